@@ -1,0 +1,35 @@
+#pragma once
+// A log directory (contract: ../shared/contracts/log-format.md): rig.yaml, one folder per
+// stream named as its sensor, optional target.yaml and map/.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fusion/io/rig.hpp"
+
+namespace fusion::io {
+
+struct LogDir {
+  std::filesystem::path root;
+  Rig rig;
+
+  /// Opens a log: checks the folder exists and reads its rig (or `rig_override` when given).
+  /// Errors (kInvalidInput) name the missing folder or file.
+  static LogDir Open(const std::filesystem::path& root,
+                     const std::optional<std::filesystem::path>& rig_override = std::nullopt);
+
+  std::filesystem::path StreamDir(const std::string& stream) const { return root / stream; }
+  /// The stream folder exists and has a data.csv.
+  bool HasStream(const std::string& stream) const;
+  /// Sensors of the rig of a type whose stream is present, sorted by name.
+  std::vector<std::string> Streams(StreamType type) const;
+  /// `map/map.yaml` when present.
+  std::optional<std::filesystem::path> MapYaml() const;
+  /// Absolute path of an image record's payload.
+  std::filesystem::path ImagePath(const std::string& stream, const std::string& filename) const {
+    return root / stream / "data" / filename;
+  }
+};
+
+}  // namespace fusion::io

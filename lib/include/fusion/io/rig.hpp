@@ -1,0 +1,65 @@
+#pragma once
+// rig.yaml of the log-directory contract: sensors (type, intrinsics, distortion, depth_scale)
+// and the transform tree (T_parent_child as 16 row-major numbers or URDF xyz + rpy).
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fusion/core/camera.hpp"
+#include "fusion/core/frames.hpp"
+
+namespace fusion::io {
+
+enum class StreamType { kCamera, kDepth, kScan, kPose, kOdometry, kCmdVel };
+
+/// "camera" | "depth" | "scan" | "pose" | "odometry" | "cmd_vel"; nullopt when unknown.
+std::optional<StreamType> ParseStreamType(const std::string& name);
+std::string ToString(StreamType type);
+
+struct SensorSpec {
+  std::string name;   ///< also the name of its frame and of its stream folder
+  StreamType type = StreamType::kCamera;
+  /// camera and depth sensors: the intrinsics (camera_model must be "pinhole").
+  std::optional<CameraModel> camera;
+  /// depth sensors: metres per unit of the 16-bit PNG.
+  double depth_scale = 0.001;
+  /// Keys the project adds beyond the contract (kept verbatim as YAML text so a rig written
+  /// back keeps them), e.g. scan sensors' `fov`, `range_max`, `height`.
+  std::map<std::string, std::string> extra;
+};
+
+/// How a transform entry was spelled, so that a rig written back keeps its spelling.
+enum class TransformSpelling { kMatrix, kXyzRpy };
+
+struct RigTransform {
+  std::string parent, child;
+  Isometry3 T_parent_child = Isometry3::Identity();
+  TransformSpelling spelling = TransformSpelling::kMatrix;
+};
+
+struct Rig {
+  std::map<std::string, SensorSpec> sensors;  ///< by name
+  std::vector<RigTransform> transforms;       ///< in file order
+
+  /// The transform tree of `transforms`.
+  TransformTree Tree() const;
+  /// The sensor called `name`, or an Error (kInvalidInput) naming the rig and the sensor.
+  const SensorSpec& Sensor(const std::string& name) const;
+  /// Names of the sensors of one type, sorted.
+  std::vector<std::string> SensorsOfType(StreamType type) const;
+  /// Adds or replaces the transform of `child` (a frame has one parent).
+  void SetTransform(const std::string& parent, const std::string& child, const Isometry3& T_parent_child);
+};
+
+/// Reads rig.yaml strictly: unknown keys, wrong types, a sensor without `type`, a camera without
+/// intrinsics, a non-rigid T or a broken tree are Errors (kInvalidInput) that name the file and key.
+Rig ReadRig(const std::filesystem::path& path);
+/// Parses rig YAML text; `origin` names it in error messages.
+Rig ParseRig(const std::string& yaml_text, const std::string& origin);
+/// Writes rig.yaml atomically (temporary file, then rename).
+void WriteRig(const std::filesystem::path& path, const Rig& rig);
+std::string RigToYaml(const Rig& rig);
+
+}  // namespace fusion::io

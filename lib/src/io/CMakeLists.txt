@@ -1,0 +1,11 @@
+fusion_add_module(NAME io
+  SOURCES yaml.cpp atomic.cpp cli.cpp rig.cpp streams.cpp images.cpp map.cpp target.cpp log.cpp
+  PUBLIC_DEPS fusion::core yaml-cpp opencv_core
+  PRIVATE_DEPS opencv_imgcodecs opencv_imgproc)
+# PCL stays in this one translation unit (its headers compile slowly).
+add_library(fusion_io_pcd OBJECT pcd.cpp)
+target_include_directories(fusion_io_pcd PRIVATE ${PROJECT_SOURCE_DIR}/lib/include)
+target_link_libraries(fusion_io_pcd PRIVATE Eigen3::Eigen PkgConfig::PCL)
+fusion_warnings(fusion_io_pcd)
+target_sources(fusion_io PRIVATE $<TARGET_OBJECTS:fusion_io_pcd>)
+target_link_libraries(fusion_io PRIVATE PkgConfig::PCL)

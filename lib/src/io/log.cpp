@@ -1,0 +1,41 @@
+#include "fusion/io/log.hpp"
+
+#include <system_error>
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/streams.hpp"
+
+namespace fusion::io {
+namespace fs = std::filesystem;
+
+LogDir LogDir::Open(const fs::path& root, const std::optional<fs::path>& rig_override) {
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) throw InputError(root.string() + ": log directory is missing");
+  LogDir log;
+  log.root = root;
+  const fs::path rig_path = rig_override ? *rig_override : root / "rig.yaml";
+  if (!fs::exists(rig_path, ec)) throw InputError(rig_path.string() + ": rig file is missing");
+  log.rig = ReadRig(rig_path);
+  return log;
+}
+
+bool LogDir::HasStream(const std::string& stream) const {
+  std::error_code ec;
+  return fs::is_regular_file(DataCsv(StreamDir(stream)), ec);
+}
+
+std::vector<std::string> LogDir::Streams(StreamType type) const {
+  std::vector<std::string> out;
+  for (const auto& name : rig.SensorsOfType(type))
+    if (HasStream(name)) out.push_back(name);
+  return out;
+}
+
+std::optional<fs::path> LogDir::MapYaml() const {
+  std::error_code ec;
+  const fs::path p = root / "map" / "map.yaml";
+  if (fs::is_regular_file(p, ec)) return p;
+  return std::nullopt;
+}
+
+}  // namespace fusion::io

@@ -1,0 +1,132 @@
+#include "fusion/io/map.hpp"
+
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/yaml.hpp"
+
+namespace fusion::io {
+namespace fs = std::filesystem;
+
+Eigen::Vector2i OccupancyGrid::CellOf(const Vec2& p_map) const {
+  const Vec2 p = origin.inverse().transform(p_map);
+  return {static_cast<int>(std::floor(p.x() / resolution_m)), static_cast<int>(std::floor(p.y() / resolution_m))};
+}
+
+Vec2 OccupancyGrid::CellCenter(int col, int row) const {
+  return origin.transform(Vec2((col + 0.5) * resolution_m, (row + 0.5) * resolution_m));
+}
+
+OccupancyGrid ReadMap(const fs::path& yaml_path, MapMetadata* metadata) {
+  const std::string where = yaml_path.string();
+  StrictMap y(LoadYamlFile(yaml_path), where);
+  MapMetadata md;
+  md.image = y.Required<std::string>("image");
+  md.resolution_m = y.Required<double>("resolution");
+  if (!(md.resolution_m > 0)) throw InputError(y.WhereKey("resolution") + ": must be positive");
+  const auto origin = y.Required<std::vector<double>>("origin");
+  if (origin.size() != 3) throw InputError(y.WhereKey("origin") + ": expected [x, y, yaw]");
+  md.origin = {origin[0], origin[1], origin[2]};
+  // map_server reads negate as an int (0/1); accept booleans too.
+  const YAML::Node neg = y.Has("negate") ? y.Node("negate") : YAML::Node();
+  if (neg) {
+    try {
+      md.negate = neg.as<int>() != 0;
+    } catch (const YAML::Exception&) {
+      md.negate = As<bool>(neg, y.WhereKey("negate"));
+    }
+  }
+  md.occupied_thresh = y.Required<double>("occupied_thresh");
+  md.free_thresh = y.Required<double>("free_thresh");
+  if (md.free_thresh > md.occupied_thresh)
+    throw InputError(y.WhereKey("free_thresh") + ": must not exceed occupied_thresh");
+  const auto mode = y.Get<std::string>("mode", "trinary");
+  if (mode == "trinary") md.mode = MapMode::kTrinary;
+  else if (mode == "scale") md.mode = MapMode::kScale;
+  else if (mode == "raw") md.mode = MapMode::kRaw;
+  else throw InputError(y.WhereKey("mode") + ": expected trinary, scale or raw, got '" + mode + "'");
+  y.Finish();
+
+  fs::path image_path = md.image;
+  if (image_path.is_relative()) image_path = yaml_path.parent_path() / image_path;
+  cv::Mat img = ReadImage(image_path);  // 8-bit, gray or BGR (alpha dropped)
+  cv::Mat gray;
+  if (img.channels() == 3) {
+    // map_server averages the colour channels.
+    gray.create(img.rows, img.cols, CV_8UC1);
+    for (int r = 0; r < img.rows; ++r)
+      for (int c = 0; c < img.cols; ++c) {
+        const cv::Vec3b p = img.at<cv::Vec3b>(r, c);
+        gray.at<uint8_t>(r, c) = static_cast<uint8_t>((p[0] + p[1] + p[2]) / 3);
+      }
+  } else {
+    gray = img;
+  }
+
+  OccupancyGrid g;
+  g.width = gray.cols;
+  g.height = gray.rows;
+  g.resolution_m = md.resolution_m;
+  g.origin = md.origin;
+  g.data.resize(static_cast<size_t>(g.width) * g.height);
+  for (int row = 0; row < g.height; ++row) {
+    const uint8_t* src = gray.ptr<uint8_t>(g.height - 1 - row);  // image top row = map's last row
+    for (int col = 0; col < g.width; ++col) {
+      int v = src[col];
+      if (md.negate) v = 255 - v;
+      int8_t out;
+      if (md.mode == MapMode::kRaw) {
+        out = static_cast<int8_t>(v > 100 ? -1 : v);  // raw: values above 100 are not occupancies
+      } else {
+        const double occ = (255.0 - v) / 255.0;
+        if (occ > md.occupied_thresh) out = 100;
+        else if (occ < md.free_thresh) out = 0;
+        else if (md.mode == MapMode::kTrinary) out = -1;
+        else out = static_cast<int8_t>(1 + 98 * (occ - md.free_thresh) / (md.occupied_thresh - md.free_thresh));
+      }
+      g.data[static_cast<size_t>(row) * g.width + col] = out;
+    }
+  }
+  if (metadata) *metadata = md;
+  return g;
+}
+
+void WriteMapImage(const fs::path& yaml_path, int width, int height, const std::vector<uint8_t>& pixels,
+                   const MapMetadata& md) {
+  FUSION_CHECK(pixels.size() == static_cast<size_t>(width) * height, "pixel count != width * height");
+  cv::Mat img(height, width, CV_8UC1);
+  for (int row = 0; row < height; ++row)
+    std::copy_n(pixels.data() + static_cast<size_t>(row) * width, width, img.ptr<uint8_t>(height - 1 - row));
+  fs::path pgm = yaml_path;
+  pgm.replace_extension(".pgm");
+  WritePng(pgm, img);  // the encoder follows the extension: binary PGM (P5)
+  std::ostringstream y;
+  y.precision(10);
+  y << "image: " << pgm.filename().string() << "\n"
+    << "resolution: " << md.resolution_m << "\n"
+    << "origin: [" << md.origin.x << ", " << md.origin.y << ", " << md.origin.theta << "]\n"
+    << "negate: " << (md.negate ? 1 : 0) << "\n"
+    << "occupied_thresh: " << md.occupied_thresh << "\n"
+    << "free_thresh: " << md.free_thresh << "\n";
+  if (md.mode == MapMode::kScale) y << "mode: scale\n";
+  if (md.mode == MapMode::kRaw) y << "mode: raw\n";
+  WriteTextFile(yaml_path, y.str());
+}
+
+void WriteMap(const fs::path& yaml_path, const OccupancyGrid& grid) {
+  std::vector<uint8_t> px(grid.data.size());
+  for (size_t i = 0; i < px.size(); ++i) {
+    const int v = grid.data[i];
+    px[i] = v < 0 ? 205 : (v >= 65 ? 0 : (v <= 19 ? 254 : 205));
+  }
+  MapMetadata md;
+  md.resolution_m = grid.resolution_m;
+  md.origin = grid.origin;
+  WriteMapImage(yaml_path, grid.width, grid.height, px, md);
+}
+
+}  // namespace fusion::io

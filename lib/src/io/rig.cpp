@@ -1,0 +1,229 @@
+#include "fusion/io/rig.hpp"
+
+#include <set>
+#include <sstream>
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/yaml.hpp"
+
+namespace fusion::io {
+namespace {
+
+// Keys the project adds to sensors beyond the contract. They are kept verbatim; any other key
+// is rejected as a likely misspelling.
+const std::set<std::string> kExtraSensorKeys = {
+    "rostopic", "description", "frame_id", "rate_hz", "hfov_deg", "fov_deg", "angle_min",
+    "angle_max", "angle_increment", "range_min", "range_max", "range_noise_m", "height_m",
+    "serial", "model", "source"};
+
+CameraModel ParseCamera(StrictMap& s) {
+  const auto model = s.Get<std::string>("camera_model", "pinhole");
+  if (model != "pinhole") throw InputError(s.WhereKey("camera_model") + ": only 'pinhole' is supported, got '" + model + "'");
+  CameraModel c;
+  const auto k = s.Required<std::vector<double>>("intrinsics");
+  if (k.size() != 4) throw InputError(s.WhereKey("intrinsics") + ": expected [fx, fy, cx, cy]");
+  c.fx = k[0]; c.fy = k[1]; c.cx = k[2]; c.cy = k[3];
+  if (!(c.fx > 0 && c.fy > 0)) throw InputError(s.WhereKey("intrinsics") + ": focal lengths must be positive");
+  const auto res = s.Required<std::vector<int>>("resolution");
+  if (res.size() != 2 || res[0] <= 0 || res[1] <= 0)
+    throw InputError(s.WhereKey("resolution") + ": expected [width, height] > 0");
+  c.width = res[0]; c.height = res[1];
+  const auto dm_name = s.Get<std::string>("distortion_model", "none");
+  const auto dm = ParseDistortionModel(dm_name);
+  if (!dm) throw InputError(s.WhereKey("distortion_model") + ": unknown model '" + dm_name + "' (radtan | equidistant | none)");
+  c.distortion = *dm;
+  const auto d = s.Get<std::vector<double>>("distortion_coeffs", {});
+  const bool ok = (c.distortion == DistortionModel::kNone && (d.empty() || d.size() <= 5)) ||
+                  (c.distortion == DistortionModel::kRadTan && (d.size() == 4 || d.size() == 5)) ||
+                  (c.distortion == DistortionModel::kEquidistant && d.size() == 4);
+  if (!ok) throw InputError(s.WhereKey("distortion_coeffs") + ": wrong number of coefficients for '" + dm_name + "'");
+  if (c.distortion != DistortionModel::kNone)
+    for (size_t i = 0; i < d.size(); ++i) c.coeffs[i] = d[i];
+  return c;
+}
+
+Isometry3 ParseMatrix(const std::vector<double>& m, const std::string& where) {
+  if (m.size() != 16) throw InputError(where + ": expected 16 numbers (row-major 4x4)");
+  Mat4 M;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) M(r, c) = m[static_cast<size_t>(4 * r + c)];
+  const Mat3 R = M.topLeftCorner<3, 3>();
+  if ((R * R.transpose() - Mat3::Identity()).norm() > 1e-4 || R.determinant() < 0)
+    throw InputError(where + ": the rotation part is not a rotation matrix");
+  if ((M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    throw InputError(where + ": the last row must be 0 0 0 1");
+  // Re-orthonormalise (YAML files carry rounded numbers).
+  Eigen::JacobiSVD<Mat3> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = svd.matrixU() * svd.matrixV().transpose();
+  T.translation() = M.topRightCorner<3, 1>();
+  return T;
+}
+
+}  // namespace
+
+std::optional<StreamType> ParseStreamType(const std::string& name) {
+  if (name == "camera") return StreamType::kCamera;
+  if (name == "depth") return StreamType::kDepth;
+  if (name == "scan") return StreamType::kScan;
+  if (name == "pose") return StreamType::kPose;
+  if (name == "odometry") return StreamType::kOdometry;
+  if (name == "cmd_vel") return StreamType::kCmdVel;
+  return std::nullopt;
+}
+
+std::string ToString(StreamType type) {
+  switch (type) {
+    case StreamType::kCamera: return "camera";
+    case StreamType::kDepth: return "depth";
+    case StreamType::kScan: return "scan";
+    case StreamType::kPose: return "pose";
+    case StreamType::kOdometry: return "odometry";
+    case StreamType::kCmdVel: return "cmd_vel";
+  }
+  return "camera";
+}
+
+TransformTree Rig::Tree() const {
+  TransformTree tree;
+  for (const auto& t : transforms) tree.Add(t.parent, t.child, t.T_parent_child);
+  return tree;
+}
+
+const SensorSpec& Rig::Sensor(const std::string& name) const {
+  auto it = sensors.find(name);
+  if (it == sensors.end()) throw InputError("rig.yaml: sensors." + name + ": no such sensor");
+  return it->second;
+}
+
+std::vector<std::string> Rig::SensorsOfType(StreamType type) const {
+  std::vector<std::string> out;
+  for (const auto& [name, s] : sensors)
+    if (s.type == type) out.push_back(name);
+  return out;
+}
+
+void Rig::SetTransform(const std::string& parent, const std::string& child, const Isometry3& T_parent_child) {
+  for (auto& t : transforms)
+    if (t.child == child) {
+      t.parent = parent;
+      t.T_parent_child = T_parent_child;
+      return;
+    }
+  transforms.push_back({parent, child, T_parent_child, TransformSpelling::kMatrix});
+}
+
+Rig ParseRig(const std::string& yaml_text, const std::string& origin) {
+  const YAML::Node root = LoadYamlString(yaml_text, origin);
+  StrictMap top(root, origin);
+  Rig rig;
+  if (top.Has("sensors")) {
+    YAML::Node sensors = top.Node("sensors");
+    if (!sensors.IsMap()) throw InputError(top.WhereKey("sensors") + ": expected a mapping of sensors");
+    for (const auto& kv : sensors) {
+      SensorSpec spec;
+      spec.name = kv.first.as<std::string>();
+      StrictMap s(kv.second, origin + ": sensors." + spec.name);
+      const auto type_name = s.Required<std::string>("type");
+      const auto type = ParseStreamType(type_name);
+      if (!type) throw InputError(s.WhereKey("type") + ": unknown stream type '" + type_name + "'");
+      spec.type = *type;
+      if (spec.type == StreamType::kCamera || spec.type == StreamType::kDepth) spec.camera = ParseCamera(s);
+      if (spec.type == StreamType::kDepth) {
+        spec.depth_scale = s.Get<double>("depth_scale", 0.001);
+        if (!(spec.depth_scale > 0)) throw InputError(s.WhereKey("depth_scale") + ": must be positive");
+      }
+      for (const auto& key : kExtraSensorKeys)
+        if (s.Has(key)) {
+          YAML::Emitter e;
+          e << YAML::Flow << s.Node(key);
+          spec.extra[key] = e.c_str();
+        }
+      s.Finish();
+      rig.sensors[spec.name] = spec;
+    }
+  }
+  if (top.Has("transforms")) {
+    YAML::Node list = top.Node("transforms");
+    if (!list.IsSequence()) throw InputError(top.WhereKey("transforms") + ": expected a list");
+    for (size_t i = 0; i < list.size(); ++i) {
+      StrictMap t(list[i], origin + ": transforms[" + std::to_string(i) + "]");
+      RigTransform rt;
+      rt.parent = t.Required<std::string>("parent");
+      rt.child = t.Required<std::string>("child");
+      if (t.Has("T")) {
+        if (t.Has("xyz") || t.Has("rpy")) throw InputError(t.WhereKey("T") + ": give either T or xyz + rpy, not both");
+        rt.T_parent_child = ParseMatrix(t.Required<std::vector<double>>("T"), t.WhereKey("T"));
+        rt.spelling = TransformSpelling::kMatrix;
+      } else {
+        const auto xyz = t.Get<std::vector<double>>("xyz", {0, 0, 0});
+        const auto rpy = t.Get<std::vector<double>>("rpy", {0, 0, 0});
+        if (xyz.size() != 3) throw InputError(t.WhereKey("xyz") + ": expected [x, y, z]");
+        if (rpy.size() != 3) throw InputError(t.WhereKey("rpy") + ": expected [roll, pitch, yaw]");
+        if (!t.Has("xyz") && !t.Has("rpy")) throw InputError(t.where() + ": needs T or xyz + rpy");
+        rt.T_parent_child = IsometryFromXyzRpy({xyz[0], xyz[1], xyz[2]}, {rpy[0], rpy[1], rpy[2]});
+        rt.spelling = TransformSpelling::kXyzRpy;
+      }
+      t.Finish();
+      rig.transforms.push_back(rt);
+    }
+    try {
+      (void)rig.Tree();
+    } catch (const Error& e) {
+      throw InputError(origin + ": transforms: " + e.what());
+    }
+  }
+  top.Finish();
+  return rig;
+}
+
+Rig ReadRig(const std::filesystem::path& path) { return ParseRig(ReadTextFile(path), path.string()); }
+
+std::string RigToYaml(const Rig& rig) {
+  YAML::Emitter e;
+  e.SetDoublePrecision(12);
+  e << YAML::BeginMap << YAML::Key << "sensors" << YAML::Value << YAML::BeginMap;
+  for (const auto& [name, s] : rig.sensors) {
+    e << YAML::Key << name << YAML::Value << YAML::BeginMap;
+    e << YAML::Key << "type" << YAML::Value << ToString(s.type);
+    if (s.camera) {
+      const CameraModel& c = *s.camera;
+      e << YAML::Key << "camera_model" << YAML::Value << "pinhole";
+      e << YAML::Key << "intrinsics" << YAML::Value << YAML::Flow << std::vector<double>{c.fx, c.fy, c.cx, c.cy};
+      e << YAML::Key << "distortion_model" << YAML::Value << ToString(c.distortion);
+      std::vector<double> d;
+      if (c.distortion == DistortionModel::kRadTan) {
+        d.assign(c.coeffs.begin(), c.coeffs.begin() + (c.coeffs[4] != 0.0 ? 5 : 4));
+      } else if (c.distortion == DistortionModel::kEquidistant) {
+        d.assign(c.coeffs.begin(), c.coeffs.begin() + 4);
+      }
+      e << YAML::Key << "distortion_coeffs" << YAML::Value << YAML::Flow << d;
+      e << YAML::Key << "resolution" << YAML::Value << YAML::Flow << std::vector<int>{c.width, c.height};
+    }
+    if (s.type == StreamType::kDepth) e << YAML::Key << "depth_scale" << YAML::Value << s.depth_scale;
+    for (const auto& [k, v] : s.extra) e << YAML::Key << k << YAML::Value << YAML::Load(v);
+    e << YAML::EndMap;
+  }
+  e << YAML::EndMap;
+  e << YAML::Key << "transforms" << YAML::Value << YAML::BeginSeq;
+  for (const auto& t : rig.transforms) {
+    e << YAML::BeginMap << YAML::Key << "parent" << YAML::Value << t.parent << YAML::Key << "child"
+      << YAML::Value << t.child;
+    if (t.spelling == TransformSpelling::kXyzRpy) {
+      const Vec3 xyz = t.T_parent_child.translation();
+      const Vec3 rpy = RpyFromRotation(t.T_parent_child.linear());
+      e << YAML::Key << "xyz" << YAML::Value << YAML::Flow << std::vector<double>{xyz.x(), xyz.y(), xyz.z()};
+      e << YAML::Key << "rpy" << YAML::Value << YAML::Flow << std::vector<double>{rpy.x(), rpy.y(), rpy.z()};
+    } else {
+      e << YAML::Key << "T" << YAML::Value << YAML::Flow << RowMajor(t.T_parent_child);
+    }
+    e << YAML::EndMap;
+  }
+  e << YAML::EndSeq << YAML::EndMap;
+  return std::string(e.c_str()) + "\n";
+}
+
+void WriteRig(const std::filesystem::path& path, const Rig& rig) { WriteTextFile(path, RigToYaml(rig)); }
+
+}  // namespace fusion::io

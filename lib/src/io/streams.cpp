@@ -1,0 +1,338 @@
+#include "fusion/io/streams.hpp"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <system_error>
+
+#include "fusion/core/error.hpp"
+
+namespace fusion::io {
+namespace fs = std::filesystem;
+
+const char* const kImageHeader = "#timestamp [ns],filename";
+const char* const kScanHeader =
+    "#timestamp [ns],angle_min [rad],angle_increment [rad],range_min [m],range_max [m],r_0,...,r_{n-1}";
+const char* const kPoseHeader = "#timestamp [ns],x [m],y [m],theta [rad]";
+const char* const kOdometryHeader = "#timestamp [ns],x [m],y [m],theta [rad],v [m/s],omega [rad/s]";
+const char* const kCmdVelHeader = "#timestamp [ns],v [m/s],omega [rad/s]";
+
+fs::path DataCsv(const fs::path& stream_dir) { return stream_dir / "data.csv"; }
+
+namespace {
+
+// Reads data.csv line by line, splitting on commas, with the file and line for messages.
+class CsvReader {
+ public:
+  explicit CsvReader(const fs::path& stream_dir) : path_(DataCsv(stream_dir)) {
+    file_ = std::fopen(path_.c_str(), "rb");
+    if (!file_) throw InputError(path_.string() + ": cannot open file");
+    if (!ReadLine() || line_.empty() || line_[0] != '#')
+      throw InputError(path_.string() + ":1: expected a header line starting with '#'");
+  }
+  ~CsvReader() {
+    if (file_) std::fclose(file_);
+    std::free(buf_);
+  }
+  CsvReader(const CsvReader&) = delete;
+  CsvReader& operator=(const CsvReader&) = delete;
+
+  // Next non-empty row split into fields; false at the end of the file.
+  bool Next() {
+    while (ReadLine()) {
+      if (line_.empty()) continue;
+      fields_.clear();
+      size_t start = 0;
+      for (;;) {
+        const size_t comma = line_.find(',', start);
+        fields_.push_back(std::string_view(line_).substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+      }
+      return true;
+    }
+    return false;
+  }
+
+  size_t size() const { return fields_.size(); }
+  std::string Where() const { return path_.string() + ":" + std::to_string(line_no_); }
+
+  void RequireColumns(size_t n, const char* what) const {
+    if (fields_.size() < n)
+      throw InputError(Where() + ": expected " + std::to_string(n) + " columns (" + what + "), got " +
+                       std::to_string(fields_.size()));
+  }
+
+  TimeNs Timestamp(TimeNs* last, bool* any) const {
+    const std::string s(Trim(fields_[0]));
+    char* end = nullptr;
+    errno = 0;
+    const long long v = std::strtoll(s.c_str(), &end, 10);
+    if (s.empty() || *end != '\0' || errno == ERANGE)
+      throw InputError(Where() + ": timestamp '" + s + "' is not an integer number of nanoseconds");
+    if (*any && v <= *last)
+      throw InputError(Where() + ": timestamp " + s + " is not after the previous one (" +
+                       std::to_string(*last) + "): timestamps must be strictly increasing");
+    *last = v;
+    *any = true;
+    return v;
+  }
+
+  double Number(size_t i) const {
+    const std::string s(Trim(fields_[i]));
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || *end != '\0')
+      throw InputError(Where() + ": column " + std::to_string(i + 1) + ": '" + s + "' is not a number");
+    return v;
+  }
+
+  std::string Text(size_t i) const { return std::string(Trim(fields_[i])); }
+
+ private:
+  static std::string_view Trim(std::string_view s) {
+    while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+    while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+    return s;
+  }
+  bool ReadLine() {
+    const ssize_t n = ::getline(&buf_, &cap_, file_);
+    if (n < 0) return false;
+    ++line_no_;
+    line_.assign(buf_, static_cast<size_t>(n));
+    while (!line_.empty() && (line_.back() == '\n' || line_.back() == '\r')) line_.pop_back();
+    return true;
+  }
+
+  fs::path path_;
+  std::FILE* file_ = nullptr;
+  char* buf_ = nullptr;
+  size_t cap_ = 0;
+  size_t line_no_ = 0;
+  std::string line_;
+  std::vector<std::string_view> fields_;
+};
+
+}  // namespace
+
+std::vector<ImageRecord> ReadImageStream(const fs::path& stream_dir) {
+  CsvReader csv(stream_dir);
+  std::vector<ImageRecord> out;
+  TimeNs last = 0;
+  bool any = false;
+  while (csv.Next()) {
+    csv.RequireColumns(2, "timestamp, filename");
+    ImageRecord r;
+    r.t_ns = csv.Timestamp(&last, &any);
+    r.filename = csv.Text(1);
+    if (r.filename.empty()) throw InputError(csv.Where() + ": empty filename");
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::vector<ScanRecord> ReadScanStream(const fs::path& stream_dir) {
+  CsvReader csv(stream_dir);
+  std::vector<ScanRecord> out;
+  TimeNs last = 0;
+  bool any = false;
+  size_t beams = 0;
+  while (csv.Next()) {
+    csv.RequireColumns(6, "timestamp, angle_min, angle_increment, range_min, range_max, ranges...");
+    if (!out.empty() && csv.size() - 5 != beams)
+      throw InputError(csv.Where() + ": expected " + std::to_string(beams + 5) + " columns as in the first row, got " +
+                       std::to_string(csv.size()));
+    ScanRecord r;
+    r.t_ns = csv.Timestamp(&last, &any);
+    r.angle_min_rad = csv.Number(1);
+    r.angle_increment_rad = csv.Number(2);
+    r.range_min_m = csv.Number(3);
+    r.range_max_m = csv.Number(4);
+    beams = csv.size() - 5;
+    r.ranges_m.resize(beams);
+    for (size_t i = 0; i < beams; ++i) r.ranges_m[i] = static_cast<float>(csv.Number(5 + i));
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::vector<PoseRecord> ReadPoseStream(const fs::path& stream_dir) {
+  CsvReader csv(stream_dir);
+  std::vector<PoseRecord> out;
+  TimeNs last = 0;
+  bool any = false;
+  while (csv.Next()) {
+    csv.RequireColumns(4, "timestamp, x, y, theta");
+    PoseRecord r;
+    r.t_ns = csv.Timestamp(&last, &any);
+    r.pose = {csv.Number(1), csv.Number(2), csv.Number(3)};
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<OdometryRecord> ReadOdometryStream(const fs::path& stream_dir) {
+  CsvReader csv(stream_dir);
+  std::vector<OdometryRecord> out;
+  TimeNs last = 0;
+  bool any = false;
+  while (csv.Next()) {
+    csv.RequireColumns(6, "timestamp, x, y, theta, v, omega");
+    OdometryRecord r;
+    r.t_ns = csv.Timestamp(&last, &any);
+    r.pose = {csv.Number(1), csv.Number(2), csv.Number(3)};
+    r.v_mps = csv.Number(4);
+    r.omega_radps = csv.Number(5);
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<CmdVelRecord> ReadCmdVelStream(const fs::path& stream_dir) {
+  CsvReader csv(stream_dir);
+  std::vector<CmdVelRecord> out;
+  TimeNs last = 0;
+  bool any = false;
+  while (csv.Next()) {
+    csv.RequireColumns(3, "timestamp, v, omega");
+    CmdVelRecord r;
+    r.t_ns = csv.Timestamp(&last, &any);
+    r.v_mps = csv.Number(1);
+    r.omega_radps = csv.Number(2);
+    out.push_back(r);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+// Shortest text that reads back to the same float / double.
+void PutNumber(std::ostream& out, double v, bool is_float) {
+  if (std::isnan(v)) { out << "nan"; return; }
+  if (std::isinf(v)) { out << (v > 0 ? "inf" : "-inf"); return; }
+  char buf[64];
+  for (int prec = is_float ? 6 : 15; prec <= 17; ++prec) {
+    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
+    const double back = std::strtod(buf, nullptr);
+    if (is_float ? static_cast<float>(back) == static_cast<float>(v) : back == v) break;
+  }
+  out << buf;
+}
+}  // namespace
+
+StreamCsvWriter::StreamCsvWriter(const fs::path& stream_dir, const std::string& header)
+    : final_(DataCsv(stream_dir)) {
+  std::error_code ec;
+  fs::create_directories(stream_dir, ec);
+  tmp_ = stream_dir / ("data.csv.tmp-" + std::to_string(::getpid()));
+  out_.open(tmp_, std::ios::binary);
+  if (!out_) throw InputError(final_.string() + ": cannot write file");
+  out_ << header << '\n';
+}
+
+StreamCsvWriter::~StreamCsvWriter() {
+  if (!closed_) {
+    out_.close();
+    std::error_code ec;
+    fs::remove(tmp_, ec);
+  }
+}
+
+void StreamCsvWriter::CheckTime(TimeNs t) {
+  FUSION_CHECK(!closed_, "write after Close()");
+  FUSION_CHECK(!any_ || t > last_t_, "stream rows must have strictly increasing timestamps");
+  last_t_ = t;
+  any_ = true;
+}
+
+void StreamCsvWriter::Write(const ImageRecord& r) {
+  CheckTime(r.t_ns);
+  out_ << r.t_ns << ',' << r.filename << '\n';
+}
+
+void StreamCsvWriter::Write(const ScanRecord& r) {
+  CheckTime(r.t_ns);
+  out_ << r.t_ns << ',';
+  PutNumber(out_, r.angle_min_rad, false);
+  out_ << ',';
+  PutNumber(out_, r.angle_increment_rad, false);
+  out_ << ',';
+  PutNumber(out_, r.range_min_m, false);
+  out_ << ',';
+  PutNumber(out_, r.range_max_m, false);
+  for (float v : r.ranges_m) {
+    out_ << ',';
+    PutNumber(out_, v, true);
+  }
+  out_ << '\n';
+}
+
+void StreamCsvWriter::Write(const PoseRecord& r) {
+  CheckTime(r.t_ns);
+  out_ << r.t_ns;
+  for (double v : {r.pose.x, r.pose.y, r.pose.theta}) {
+    out_ << ',';
+    PutNumber(out_, v, false);
+  }
+  out_ << '\n';
+}
+
+void StreamCsvWriter::Write(const OdometryRecord& r) {
+  CheckTime(r.t_ns);
+  out_ << r.t_ns;
+  for (double v : {r.pose.x, r.pose.y, r.pose.theta, r.v_mps, r.omega_radps}) {
+    out_ << ',';
+    PutNumber(out_, v, false);
+  }
+  out_ << '\n';
+}
+
+void StreamCsvWriter::Write(const CmdVelRecord& r) {
+  CheckTime(r.t_ns);
+  out_ << r.t_ns;
+  for (double v : {r.v_mps, r.omega_radps}) {
+    out_ << ',';
+    PutNumber(out_, v, false);
+  }
+  out_ << '\n';
+}
+
+void StreamCsvWriter::Close() {
+  if (closed_) return;
+  out_.flush();
+  const bool ok = static_cast<bool>(out_);
+  out_.close();
+  closed_ = true;
+  std::error_code ec;
+  if (!ok) {
+    fs::remove(tmp_, ec);
+    throw InputError(final_.string() + ": write failed");
+  }
+  fs::rename(tmp_, final_, ec);
+  if (ec) {
+    fs::remove(tmp_, ec);
+    throw InputError(final_.string() + ": cannot rename temporary file into place");
+  }
+}
+
+namespace {
+template <typename Record>
+void WriteAll(const fs::path& dir, const char* header, const std::vector<Record>& records) {
+  StreamCsvWriter w(dir, header);
+  for (const auto& r : records) w.Write(r);
+  w.Close();
+}
+}  // namespace
+
+void WriteImageStream(const fs::path& d, const std::vector<ImageRecord>& r) { WriteAll(d, kImageHeader, r); }
+void WriteScanStream(const fs::path& d, const std::vector<ScanRecord>& r) { WriteAll(d, kScanHeader, r); }
+void WritePoseStream(const fs::path& d, const std::vector<PoseRecord>& r) { WriteAll(d, kPoseHeader, r); }
+void WriteOdometryStream(const fs::path& d, const std::vector<OdometryRecord>& r) { WriteAll(d, kOdometryHeader, r); }
+void WriteCmdVelStream(const fs::path& d, const std::vector<CmdVelRecord>& r) { WriteAll(d, kCmdVelHeader, r); }
+
+}  // namespace fusion::io

@@ -1,0 +1,92 @@
+#include "fusion/io/target.hpp"
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/yaml.hpp"
+
+namespace fusion::io {
+
+std::string ToString(TargetType type) {
+  switch (type) {
+    case TargetType::kArucoMarkers: return "aruco_markers";
+    case TargetType::kArucoGrid: return "aruco_grid";
+    case TargetType::kCharuco: return "charuco";
+    case TargetType::kCheckerboard: return "checkerboard";
+    case TargetType::kAprilGrid: return "aprilgrid";
+  }
+  return "aruco_markers";
+}
+
+namespace {
+double Positive(StrictMap& y, const std::string& key) {
+  const double v = y.Required<double>(key);
+  if (!(v > 0)) throw InputError(y.WhereKey(key) + ": must be positive");
+  return v;
+}
+int PositiveInt(StrictMap& y, const std::string& key) {
+  const int v = y.Required<int>(key);
+  if (v <= 0) throw InputError(y.WhereKey(key) + ": must be a positive integer");
+  return v;
+}
+}  // namespace
+
+TargetSpec ParseTarget(const std::string& yaml_text, const std::string& origin) {
+  StrictMap y(LoadYamlString(yaml_text, origin), origin);
+  TargetSpec t;
+  const auto type = y.Required<std::string>("target_type");
+  if (type == "aruco_markers") {
+    t.type = TargetType::kArucoMarkers;
+    t.dictionary = y.Required<std::string>("dictionary");
+    t.marker_length_m = Positive(y, "marker_length");
+    t.ids = y.Get<std::vector<int>>("ids", {});
+  } else if (type == "aruco_grid") {
+    t.type = TargetType::kArucoGrid;
+    t.dictionary = y.Required<std::string>("dictionary");
+    t.rows = PositiveInt(y, "rows");
+    t.cols = PositiveInt(y, "cols");
+    t.marker_length_m = Positive(y, "marker_length");
+    t.marker_separation_m = Positive(y, "marker_separation");
+    t.first_id = y.Get<int>("first_id", 0);
+  } else if (type == "charuco") {
+    t.type = TargetType::kCharuco;
+    t.dictionary = y.Required<std::string>("dictionary");
+    t.rows = PositiveInt(y, "rows");
+    t.cols = PositiveInt(y, "cols");
+    t.square_length_m = Positive(y, "square_length");
+    t.marker_length_m = Positive(y, "marker_length");
+    if (t.marker_length_m >= t.square_length_m)
+      throw InputError(y.WhereKey("marker_length") + ": must be smaller than square_length");
+    t.first_id = y.Get<int>("first_id", 0);
+  } else if (type == "checkerboard") {
+    t.type = TargetType::kCheckerboard;
+    if (y.Has("targetCols")) {  // Kalibr's checkerboard file
+      t.cols = PositiveInt(y, "targetCols");
+      t.rows = PositiveInt(y, "targetRows");
+      t.square_length_m = Positive(y, "rowSpacingMeters");
+      const double col_spacing = y.Get<double>("colSpacingMeters", t.square_length_m);
+      if (std::abs(col_spacing - t.square_length_m) > 1e-9)
+        throw InputError(y.WhereKey("colSpacingMeters") + ": only square checkerboards are supported");
+    } else {
+      t.rows = PositiveInt(y, "rows");
+      t.cols = PositiveInt(y, "cols");
+      t.square_length_m = Positive(y, "square_length");
+    }
+  } else if (type == "aprilgrid") {  // Kalibr's aprilgrid file
+    t.type = TargetType::kAprilGrid;
+    t.dictionary = "DICT_APRILTAG_36h11";
+    t.cols = PositiveInt(y, "tagCols");
+    t.rows = PositiveInt(y, "tagRows");
+    t.marker_length_m = Positive(y, "tagSize");
+    t.marker_separation_m = t.marker_length_m * Positive(y, "tagSpacing");
+    t.first_id = y.Get<int>("codeOffset", 0);
+  } else {
+    throw InputError(y.WhereKey("target_type") + ": unknown target type '" + type +
+                     "' (aruco_markers | aruco_grid | charuco | checkerboard | aprilgrid)");
+  }
+  y.Finish();
+  return t;
+}
+
+TargetSpec ReadTarget(const std::filesystem::path& path) { return ParseTarget(ReadTextFile(path), path.string()); }
+
+}  // namespace fusion::io
