@@ -1,0 +1,76 @@
+// AprilTag 3 back end. Kept in its own translation unit so that the C library's headers stay
+// out of everything else.
+#include <memory>
+
+extern "C" {
+#include <apriltag/apriltag.h>
+#include <apriltag/tag16h5.h>
+#include <apriltag/tag25h9.h>
+#include <apriltag/tag36h10.h>
+#include <apriltag/tag36h11.h>
+}
+
+#include "calib/detect_internal.hpp"
+#include "fusion/core/error.hpp"
+
+namespace fusion::calib::internal {
+namespace {
+
+struct Family {
+  apriltag_family_t* (*create)();
+  void (*destroy)(apriltag_family_t*);
+};
+
+Family FamilyOf(const std::string& dictionary) {
+  if (dictionary == "DICT_APRILTAG_36h11") return {tag36h11_create, tag36h11_destroy};
+  if (dictionary == "DICT_APRILTAG_36h10") return {tag36h10_create, tag36h10_destroy};
+  if (dictionary == "DICT_APRILTAG_25h9") return {tag25h9_create, tag25h9_destroy};
+  if (dictionary == "DICT_APRILTAG_16h5") return {tag16h5_create, tag16h5_destroy};
+  throw InputError("AprilTag: no AprilTag family for dictionary '" + dictionary + "'");
+}
+
+// AprilTag 3 corners p[0..3] are the tag-frame points (-1,1), (1,1), (1,-1), (-1,-1) of its
+// homography, i.e. bottom-left, bottom-right, top-right, top-left of the upright tag as
+// printed; they wrap counter-clockwise in the image. OpenCV's order is top-left, top-right,
+// bottom-right, bottom-left (clockwise): OpenCV corner k is AprilTag corner kCvFromAt[k].
+// Verified against renders of OpenCV's DICT_APRILTAG_36h11 bits (test_calib_detect).
+constexpr int kCvFromAt[4] = {3, 2, 1, 0};
+// AprilTag places (0.5, 0.5) at the centre of the top-left pixel (its quads are fitted on
+// pixel corners, see AprilRobotics/apriltag#121); OpenCV places (0, 0) there.
+constexpr double kAprilTagToOpenCvPx = -0.5;
+
+}  // namespace
+
+std::vector<MarkerDetection> DetectWithAprilTag(const cv::Mat& gray, const std::string& dictionary,
+                                                const DetectOptions& options) {
+  const Family family = FamilyOf(dictionary);
+  std::unique_ptr<apriltag_family_t, void (*)(apriltag_family_t*)> fam(family.create(),
+                                                                       family.destroy);
+  std::unique_ptr<apriltag_detector_t, void (*)(apriltag_detector_t*)> td(
+      apriltag_detector_create(), apriltag_detector_destroy);
+  apriltag_detector_add_family_bits(td.get(), fam.get(), options.max_hamming);
+  td->quad_decimate = static_cast<float>(options.apriltag_quad_decimate);
+  td->quad_sigma = static_cast<float>(options.apriltag_quad_sigma);
+  td->nthreads = options.apriltag_threads;
+  td->refine_edges = true;
+  cv::Mat img = gray.isContinuous() ? gray : gray.clone();
+  image_u8_t im{img.cols, img.rows, static_cast<int32_t>(img.step[0]), img.data};
+  zarray_t* detections = apriltag_detector_detect(td.get(), &im);
+  std::vector<MarkerDetection> out;
+  out.reserve(static_cast<size_t>(zarray_size(detections)));
+  for (int i = 0; i < zarray_size(detections); ++i) {
+    apriltag_detection_t* det = nullptr;
+    zarray_get(detections, i, &det);
+    MarkerDetection m;
+    m.id = det->id;
+    for (int k = 0; k < 4; ++k) {
+      const double* p = det->p[kCvFromAt[k]];
+      m.corners_px[k] = Vec2(p[0] + kAprilTagToOpenCvPx, p[1] + kAprilTagToOpenCvPx);
+    }
+    out.push_back(m);
+  }
+  apriltag_detections_destroy(detections);
+  return out;
+}
+
+}  // namespace fusion::calib::internal
