@@ -1,0 +1,453 @@
+#include "fusion/costmap/layered_costmap.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "costmap/raytrace.hpp"
+#include "fusion/core/error.hpp"
+
+namespace fusion::costmap {
+namespace {
+
+std::int16_t Centi(double log_odds) { return static_cast<std::int16_t>(std::lround(log_odds * 100.0)); }
+
+std::string Num(double v) { return std::to_string(v); }
+
+// Integer log-odds parameters of one layer.
+struct CentiUpdate {
+  std::int16_t hit, miss, lo, hi;
+  explicit CentiUpdate(const OccupancyUpdateOptions& o)
+      : hit(Centi(o.hit_log_odds)), miss(Centi(o.miss_log_odds)), lo(Centi(o.min_log_odds)), hi(Centi(o.max_log_odds)) {}
+};
+
+template <typename T>
+void ShiftGrid(Grid<T>& grid, const GridGeometry& new_geometry, int shift_col, int shift_row, T fill) {
+  Grid<T> moved(new_geometry, fill);
+  const GridGeometry& old = grid.geometry;
+  // new (c, r) corresponds to old (c + shift_col, r + shift_row).
+  const int c0 = std::max(0, -shift_col), c1 = std::min(new_geometry.width, old.width - shift_col);
+  const int r0 = std::max(0, -shift_row), r1 = std::min(new_geometry.height, old.height - shift_row);
+  if (c0 < c1) {
+    for (int r = r0; r < r1; ++r) {
+      std::copy_n(&grid.at(c0 + shift_col, r + shift_row), c1 - c0, &moved.at(c0, r));
+    }
+  }
+  grid = std::move(moved);
+}
+
+}  // namespace
+
+void OccupancyUpdateOptions::Validate() const {
+  if (!(hit_log_odds > 0.0)) throw InputError("costmap: hit_log_odds must be > 0, got " + Num(hit_log_odds));
+  if (!(miss_log_odds > 0.0)) throw InputError("costmap: miss_log_odds must be > 0, got " + Num(miss_log_odds));
+  if (!(min_log_odds < 0.0)) throw InputError("costmap: min_log_odds must be < 0, got " + Num(min_log_odds));
+  if (!(max_log_odds > 0.0)) throw InputError("costmap: max_log_odds must be > 0, got " + Num(max_log_odds));
+  if (max_log_odds > 20.0 || min_log_odds < -20.0)
+    throw InputError("costmap: log-odds clamps must lie in [-20, 20] (probabilities 1e-9 .. 1 - 1e-9)");
+  if (Centi(hit_log_odds) < 1 || Centi(miss_log_odds) < 1)
+    throw InputError("costmap: hit_log_odds and miss_log_odds must be >= 0.01 (log-odds are kept in hundredths)");
+}
+
+void LidarLayerOptions::Validate() const {
+  update.Validate();
+  if (!(no_return_clear_range_m >= 0.0))
+    throw InputError("costmap: lidar no_return_clear_range_m must be >= 0, got " + Num(no_return_clear_range_m));
+  if (!(max_mark_range_m > 0.0))
+    throw InputError("costmap: lidar max_mark_range_m must be > 0, got " + Num(max_mark_range_m));
+}
+
+void CameraLayerOptions::Validate() const {
+  update.Validate();
+  if (!(min_obstacle_height_m < max_obstacle_height_m))
+    throw InputError("costmap: camera min_obstacle_height_m must be < max_obstacle_height_m");
+  if (!(max_clear_range_m >= 0.0)) throw InputError("costmap: camera max_clear_range_m must be >= 0");
+  if (!(max_mark_range_m > 0.0)) throw InputError("costmap: camera max_mark_range_m must be > 0");
+  if (!(clear_bin_rad > 1e-5 && clear_bin_rad <= 0.1))
+    throw InputError("costmap: camera clear_bin_rad must lie in (1e-5, 0.1] rad, got " + Num(clear_bin_rad));
+}
+
+void LayeredCostmapOptions::Validate() const {
+  if (!(resolution_m > 0.0)) throw InputError("costmap: resolution must be > 0 m, got " + Num(resolution_m));
+  if (!(window_m >= 2.0 * resolution_m))
+    throw InputError("costmap: window must be at least two cells, got " + Num(window_m) + " m");
+  if (window_m / resolution_m > 20000.0)
+    throw InputError("costmap: window / resolution must be <= 20000 cells a side");
+  if (static_occupied_percent < 1 || static_occupied_percent > 100)
+    throw InputError("costmap: static_occupied_percent must lie in 1..100");
+  lidar.Validate();
+  camera.Validate();
+}
+
+LayeredCostmap::LayeredCostmap(const LayeredCostmapOptions& options, std::optional<io::OccupancyGrid> static_map,
+                               const Pose2& initial_pose_map_base)
+    : options_(options), static_map_(std::move(static_map)) {
+  options_.Validate();
+  const double res = options_.resolution_m;
+  if (static_map_) {
+    const io::OccupancyGrid& m = *static_map_;
+    if (m.width <= 0 || m.height <= 0 || m.data.size() != static_cast<std::size_t>(m.width) * m.height ||
+        !(m.resolution_m > 0.0))
+      throw InputError("costmap: the static map is empty or inconsistent (" + std::to_string(m.width) + " x " +
+                       std::to_string(m.height) + " cells)");
+  }
+  if (static_map_ && !options_.rolling) {
+    // Axis-aligned bounding box of the map's extent in the pose frame.
+    const io::OccupancyGrid& m = *static_map_;
+    Vec2 lo(std::numeric_limits<double>::max(), std::numeric_limits<double>::max()), hi = -lo;
+    for (int i = 0; i < 4; ++i) {
+      const Vec2 corner((i & 1) * m.width * m.resolution_m, (i >> 1) * m.height * m.resolution_m);
+      const Vec2 p = m.origin.transform(corner);
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    geometry_.resolution_m = res;
+    geometry_.origin_m = lo;
+    geometry_.width = std::max(1, static_cast<int>(std::ceil((hi.x() - lo.x()) / res - 1e-6)));
+    geometry_.height = std::max(1, static_cast<int>(std::ceil((hi.y() - lo.y()) / res - 1e-6)));
+    if (static_cast<double>(geometry_.width) * geometry_.height > 4e8)
+      throw InputError("costmap: the static map at this resolution exceeds 4e8 cells; use a coarser --resolution");
+  } else {
+    const int n = static_cast<int>(std::lround(options_.window_m / res));
+    geometry_.resolution_m = res;
+    geometry_.width = geometry_.height = n;
+    geometry_.origin_m = {(std::floor(initial_pose_map_base.x / res) - n / 2) * res,
+                          (std::floor(initial_pose_map_base.y / res) - n / 2) * res};
+  }
+  static_cost_ = Grid<std::uint8_t>(geometry_, 0);
+  static_known_ = Grid<std::uint8_t>(geometry_, 0);
+  for (SensorLayer* layer : {&lidar_, &camera_}) {
+    layer->log_odds_centi = Grid<std::int16_t>(geometry_, 0);
+    layer->cost = Grid<std::uint8_t>(geometry_, 127);
+    layer->observed = Grid<std::uint8_t>(geometry_, 0);
+  }
+  fused_ = Grid<CellState>(geometry_, CellState::kUnknown);
+  stamp_.assign(geometry_.size(), 0);
+
+  // cost = floor(255 p) over every reachable integer log-odds.
+  const CentiUpdate l(options_.lidar.update), c(options_.camera.update);
+  const int lo = std::min(l.lo, c.lo), hi = std::max(l.hi, c.hi);
+  lut_offset_ = -lo;
+  cost_lut_.resize(static_cast<std::size_t>(hi - lo + 1));
+  for (int v = lo; v <= hi; ++v) {
+    const double p = 1.0 / (1.0 + std::exp(-v / 100.0));
+    cost_lut_[static_cast<std::size_t>(v - lo)] = static_cast<std::uint8_t>(std::min(255.0, std::floor(255.0 * p)));
+  }
+  PaintStatic(CellBounds::All(geometry_));
+  Fuse(CellBounds::All(geometry_));
+}
+
+void LayeredCostmap::PaintStatic(const CellBounds& b) {
+  if (b.empty()) return;
+  for (int r = b.min_row; r <= b.max_row; ++r) {
+    for (int col = b.min_col; col <= b.max_col; ++col) {
+      static_cost_.at(col, r) = 0;
+      static_known_.at(col, r) = 0;
+    }
+  }
+  if (!static_map_) return;
+  const io::OccupancyGrid& m = *static_map_;
+  const int occ = options_.static_occupied_percent;
+  const double res = geometry_.resolution_m;
+  const bool aligned = std::abs(m.origin.theta) < 1e-9;
+  const Pose2 map_T_origin_inv = m.origin.inverse();
+  for (int r = b.min_row; r <= b.max_row; ++r) {
+    for (int col = b.min_col; col <= b.max_col; ++col) {
+      bool any_occupied = false, any_unknown = false, any_known = false;
+      const auto visit = [&](int mc, int mr) {
+        if (!m.Contains(mc, mr)) {
+          any_unknown = true;
+          return;
+        }
+        const int v = m.at(mc, mr);
+        if (v < 0) {
+          any_unknown = true;
+        } else {
+          any_known = true;
+          if (v >= occ) any_occupied = true;
+        }
+      };
+      if (aligned) {
+        // Every map cell the costmap cell overlaps: an occupied one makes it occupied.
+        const double x0 = geometry_.origin_m.x() + col * res - m.origin.x;
+        const double y0 = geometry_.origin_m.y() + r * res - m.origin.y;
+        const int mc0 = static_cast<int>(std::floor(x0 / m.resolution_m + 1e-6));
+        const int mc1 = static_cast<int>(std::floor((x0 + res) / m.resolution_m - 1e-6));
+        const int mr0 = static_cast<int>(std::floor(y0 / m.resolution_m + 1e-6));
+        const int mr1 = static_cast<int>(std::floor((y0 + res) / m.resolution_m - 1e-6));
+        for (int mr = mr0; mr <= std::max(mr0, mr1); ++mr)
+          for (int mc = mc0; mc <= std::max(mc0, mc1); ++mc) visit(mc, mr);
+      } else {
+        // A rotated map: sample the map cell under the costmap cell's centre.
+        const Vec2 p = map_T_origin_inv.transform(geometry_.CellCenter(col, r));
+        visit(static_cast<int>(std::floor(p.x() / m.resolution_m)), static_cast<int>(std::floor(p.y() / m.resolution_m)));
+      }
+      if (any_occupied) {
+        static_cost_.at(col, r) = kCostOccupied;
+        static_known_.at(col, r) = 1;
+      } else if (any_known && !any_unknown) {
+        static_known_.at(col, r) = 1;
+      }
+    }
+  }
+}
+
+void LayeredCostmap::Fuse(const CellBounds& b) {
+  if (b.empty()) return;
+  const std::uint8_t* sc = static_cost_.cells.data();
+  const std::uint8_t* sk = static_known_.cells.data();
+  const std::uint8_t* lc = lidar_.cost.cells.data();
+  const std::uint8_t* lo = lidar_.observed.cells.data();
+  const std::uint8_t* cc = camera_.cost.cells.data();
+  const std::uint8_t* co = camera_.observed.cells.data();
+  CellState* out = fused_.cells.data();
+  for (int r = b.min_row; r <= b.max_row; ++r) {
+    const std::size_t i0 = geometry_.Index(b.min_col, r), i1 = geometry_.Index(b.max_col, r);
+    for (std::size_t i = i0; i <= i1; ++i) {
+      // Unobserved sensor cells hold cost 127 (L = 0), so "cost >= 128" already implies observed.
+      const bool occupied = sc[i] >= kCostObstacleThreshold || lc[i] >= kCostObstacleThreshold ||
+                            cc[i] >= kCostObstacleThreshold;
+      const bool known = sk[i] | lo[i] | co[i];
+      out[i] = occupied ? CellState::kOccupied : (known ? CellState::kFree : CellState::kUnknown);
+    }
+  }
+}
+
+void LayeredCostmap::MoveWindow(const Pose2& pose, CostmapUpdateSummary* summary) {
+  if (static_map_ && !options_.rolling) return;
+  const double res = geometry_.resolution_m;
+  const int n = geometry_.width;
+  const Vec2 new_origin((std::floor(pose.x / res) - n / 2) * res, (std::floor(pose.y / res) - n / 2) * res);
+  const int shift_col = static_cast<int>(std::lround((new_origin.x() - geometry_.origin_m.x()) / res));
+  const int shift_row = static_cast<int>(std::lround((new_origin.y() - geometry_.origin_m.y()) / res));
+  if (shift_col == 0 && shift_row == 0) return;
+  GridGeometry g = geometry_;
+  // Keep the origin an exact multiple of the resolution steps already taken (no drift).
+  g.origin_m = geometry_.origin_m + Vec2(shift_col * res, shift_row * res);
+  ShiftGrid(static_cost_, g, shift_col, shift_row, std::uint8_t{0});
+  ShiftGrid(static_known_, g, shift_col, shift_row, std::uint8_t{0});
+  for (SensorLayer* layer : {&lidar_, &camera_}) {
+    ShiftGrid(layer->log_odds_centi, g, shift_col, shift_row, std::int16_t{0});
+    ShiftGrid(layer->cost, g, shift_col, shift_row, std::uint8_t{127});
+    ShiftGrid(layer->observed, g, shift_col, shift_row, std::uint8_t{0});
+  }
+  ShiftGrid(fused_, g, shift_col, shift_row, CellState::kUnknown);
+  geometry_ = g;
+  summary->window_moved = true;
+  // The newly exposed strips: paint the static map there and fuse them.
+  CellBounds cols, rows;
+  if (std::abs(shift_col) >= n || std::abs(shift_row) >= g.height) {
+    cols = CellBounds::All(g);
+  } else {
+    if (shift_col > 0) cols = {n - shift_col, 0, n - 1, g.height - 1};
+    if (shift_col < 0) cols = {0, 0, -shift_col - 1, g.height - 1};
+    if (shift_row > 0) rows = {0, g.height - shift_row, n - 1, g.height - 1};
+    if (shift_row < 0) rows = {0, 0, n - 1, -shift_row - 1};
+  }
+  for (const CellBounds& b : {cols, rows}) {
+    PaintStatic(b);
+    Fuse(b);
+    summary->fused_bounds.Expand(b);
+  }
+}
+
+CellState LayeredCostmap::FusedAt(const Vec2& p_map) const {
+  const Eigen::Vector2i c = geometry_.CellOf(p_map);
+  return geometry_.Contains(c.x(), c.y()) ? fused_.at(c.x(), c.y()) : CellState::kUnknown;
+}
+
+namespace {
+
+// The per-observation state of one layer update: two fresh stamp ids (hit, miss) so each cell is
+// updated once per observation and a hit wins over misses of the same observation.
+class LayerWriter {
+ public:
+  LayerWriter(SensorLayer& layer, const OccupancyUpdateOptions& opts, std::vector<std::uint32_t>& stamp,
+              std::uint32_t& stamp_id, const std::vector<std::uint8_t>& lut, int lut_offset)
+      : L_(layer.log_odds_centi.cells.data()),
+        cost_(layer.cost.cells.data()),
+        observed_(layer.observed.cells.data()),
+        u_(opts),
+        stamp_(stamp.data()),
+        lut_(lut.data()),
+        lut_offset_(lut_offset),
+        width_(layer.cost.geometry.width) {
+    if (stamp_id > std::numeric_limits<std::uint32_t>::max() - 4) {
+      std::fill(stamp.begin(), stamp.end(), 0u);
+      stamp_id = 0;
+    }
+    hit_id_ = ++stamp_id;
+    miss_id_ = ++stamp_id;
+  }
+
+  /// Returns true when the cell was newly marked.
+  bool Hit(int col, int row) {
+    const std::size_t i = static_cast<std::size_t>(row) * width_ + col;
+    if (stamp_[i] == hit_id_) return false;
+    // A cell missed earlier in this observation (a ray crossed it first) is marked all the same:
+    // undo nothing, the hit simply wins.
+    stamp_[i] = hit_id_;
+    const int v = std::min<int>(L_[i] + u_.hit, u_.hi);
+    Set(i, v);
+    return true;
+  }
+  void Miss(int col, int row) {
+    const std::size_t i = static_cast<std::size_t>(row) * width_ + col;
+    if (stamp_[i] == hit_id_ || stamp_[i] == miss_id_) return;
+    stamp_[i] = miss_id_;
+    const int v = std::max<int>(L_[i] - u_.miss, u_.lo);
+    Set(i, v);
+  }
+
+ private:
+  void Set(std::size_t i, int v) {
+    L_[i] = static_cast<std::int16_t>(v);
+    cost_[i] = lut_[v + lut_offset_];
+    observed_[i] = 1;
+  }
+  std::int16_t* L_;
+  std::uint8_t* cost_;
+  std::uint8_t* observed_;
+  CentiUpdate u_;
+  std::uint32_t* stamp_;
+  const std::uint8_t* lut_;
+  int lut_offset_;
+  std::size_t width_;
+  std::uint32_t hit_id_ = 0, miss_id_ = 0;
+};
+
+// What one beam contributes: a hit at its end (a return closer than range_max and max_mark_range),
+// and the distance it clears. A max-range, inf or nan beam clears without marking; a value below
+// range_min is a sensor error and is no evidence of anything.
+struct BeamUse {
+  bool mark = false;
+  double clear_m = 0.0;
+};
+BeamUse ClassifyBeam(const io::ScanRecord& scan, std::size_t i, const LidarLayerOptions& o) {
+  const double r = scan.ranges_m[i];
+  if (std::isnan(r) || std::isinf(r)) return {false, std::isinf(r) && r < 0 ? 0.0 : o.no_return_clear_range_m};
+  if (r < scan.range_min_m) return {};
+  if (r >= scan.range_max_m) return {false, std::min(r, o.no_return_clear_range_m)};
+  if (r > o.max_mark_range_m) return {false, o.max_mark_range_m};
+  return {true, r};
+}
+
+void ExpandSegment(const GridGeometry& g, const Vec2& a, const Vec2& b, CellBounds* bounds) {
+  for (const Vec2& p : {a, b}) {
+    const Eigen::Vector2i c = g.CellOf(p);
+    bounds->Expand(std::clamp(c.x(), 0, g.width - 1), std::clamp(c.y(), 0, g.height - 1));
+  }
+}
+
+}  // namespace
+
+CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
+  CostmapUpdateSummary summary;
+  MoveWindow(input.pose_map_base, &summary);
+  const GridGeometry& g = geometry_;
+  CellBounds dirty;
+
+  for (const ScanObservation& obs : input.scans) {
+    FUSION_CHECK(obs.scan != nullptr, "ScanObservation without a scan");
+    const io::ScanRecord& scan = *obs.scan;
+    const LidarLayerOptions& o = options_.lidar;
+    LayerWriter writer(lidar_, o.update, stamp_, stamp_id_, cost_lut_, lut_offset_);
+    // A level (or upside-down) laser: the beam direction in the plane is R_xy * (cos a, sin a).
+    const Eigen::Matrix2d R = obs.T_map_laser.linear().topLeftCorner<2, 2>();
+    const Vec2 origin = obs.T_map_laser.translation().head<2>();
+    const std::size_t n = scan.ranges_m.size();
+    // Pass 1: the hits (so the misses of other beams in this scan cannot clear them).
+    for (std::size_t i = 0; i < n; ++i) {
+      const BeamUse use = ClassifyBeam(scan, i, o);
+      if (!use.mark) continue;
+      const double a = scan.Angle(i);
+      const Vec2 end = origin + R * Vec2(std::cos(a), std::sin(a)) * static_cast<double>(scan.ranges_m[i]);
+      const Eigen::Vector2i c = g.CellOf(end);
+      if (!g.Contains(c.x(), c.y())) continue;
+      if (writer.Hit(c.x(), c.y())) ++summary.lidar_hits;
+      dirty.Expand(c.x(), c.y());
+    }
+    // Pass 2: misses along every beam, up to (not including) the cell of its hit.
+    for (std::size_t i = 0; i < n; ++i) {
+      const BeamUse use = ClassifyBeam(scan, i, o);
+      if (use.clear_m <= 0.0) continue;
+      const double a = scan.Angle(i);
+      const Vec2 end = origin + R * Vec2(std::cos(a), std::sin(a)) * use.clear_m;
+      internal::TraceSegment(g, origin, end, !use.mark, [&](int col, int row) { writer.Miss(col, row); });
+      ExpandSegment(g, origin, end, &dirty);
+      ++summary.beams;
+    }
+  }
+
+  for (const CameraObservation& obs : input.cameras) {
+    FUSION_CHECK(obs.points_map != nullptr, "CameraObservation without points");
+    const CameraLayerOptions& o = options_.camera;
+    LayerWriter writer(camera_, o.update, stamp_, stamp_id_, cost_lut_, lut_offset_);
+    const Vec3 cam = obs.T_map_cam.translation();
+    const Vec2 origin = cam.head<2>();
+    const Vec3 z_axis = obs.T_map_cam.linear().col(2);
+    Vec2 fwd = z_axis.head<2>();
+    const bool can_clear = fwd.norm() > 1e-3 && obs.hfov_rad > 0.0;
+    if (can_clear) fwd.normalize();
+    const Vec2 left(-fwd.y(), fwd.x());
+    // Bearing bins uniform in tan(bearing) over the field of view plus a margin for the tilted
+    // frustum's footprint; only bins that receive points clear, so the margin clears nothing unseen.
+    const double half = std::min(0.5 * obs.hfov_rad * 1.25, DegToRad(80.0));
+    const double t_max = std::tan(half);
+    const double dt = o.clear_bin_rad;
+    const int bins = can_clear ? static_cast<int>(std::ceil(2.0 * t_max / dt)) : 0;
+    near_sq_.assign(static_cast<std::size_t>(bins), std::numeric_limits<float>::infinity());
+    far_sq_.assign(static_cast<std::size_t>(bins), 0.0f);
+    const float zmin = static_cast<float>(o.min_obstacle_height_m), zmax = static_cast<float>(o.max_obstacle_height_m);
+    const float mark_sq = static_cast<float>(o.max_mark_range_m * o.max_mark_range_m);
+    const float ox = static_cast<float>(origin.x()), oy = static_cast<float>(origin.y());
+    const float fx = static_cast<float>(fwd.x()), fy = static_cast<float>(fwd.y());
+    const float inv_res = static_cast<float>(1.0 / g.resolution_m);
+    const float gx = static_cast<float>(g.origin_m.x()), gy = static_cast<float>(g.origin_m.y());
+    const float tmf = static_cast<float>(t_max), inv_dt = static_cast<float>(1.0 / dt);
+    for (const Vec3f& p : *obs.points_map) {
+      if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) continue;
+      const float dx = p.x() - ox, dy = p.y() - oy;
+      const float d_sq = dx * dx + dy * dy;
+      const bool in_band = p.z() >= zmin && p.z() <= zmax;
+      if (in_band && d_sq <= mark_sq) {
+        const int col = static_cast<int>(std::floor((p.x() - gx) * inv_res));
+        const int row = static_cast<int>(std::floor((p.y() - gy) * inv_res));
+        if (g.Contains(col, row)) {
+          if (writer.Hit(col, row)) ++summary.camera_hits;
+          dirty.Expand(col, row);
+        }
+      }
+      if (bins > 0) {
+        const float f = dx * fx + dy * fy;
+        if (f > 1e-3f) {
+          const float l = -dx * fy + dy * fx;
+          const int b = static_cast<int>(std::floor((l / f + tmf) * inv_dt));
+          if (b >= 0 && b < bins) {
+            if (d_sq > far_sq_[b]) far_sq_[b] = d_sq;
+            if (in_band && d_sq < near_sq_[b]) near_sq_[b] = d_sq;
+          }
+        }
+      }
+    }
+    summary.camera_points += obs.points_map->size();
+    for (int b = 0; b < bins; ++b) {
+      if (far_sq_[b] <= 0.0f) continue;  // nothing measured along this bearing: no evidence
+      const double clear_m =
+          std::min({std::sqrt(static_cast<double>(far_sq_[b])), std::sqrt(static_cast<double>(near_sq_[b])), o.max_clear_range_m});
+      if (clear_m <= 0.0) continue;
+      const double bearing = std::atan((b + 0.5) * dt - t_max);
+      const Vec2 end = origin + (fwd * std::cos(bearing) + left * std::sin(bearing)) * clear_m;
+      // Stop before the cell of the nearest obstacle (or of the farthest measurement).
+      internal::TraceSegment(g, origin, end, false, [&](int col, int row) { writer.Miss(col, row); });
+      ExpandSegment(g, origin, end, &dirty);
+    }
+  }
+
+  Fuse(dirty);
+  summary.fused_bounds.Expand(dirty);
+  return summary;
+}
+
+}  // namespace fusion::costmap
