@@ -20,9 +20,11 @@ PcdCloud ReadPcd(const fs::path& path) {
   pcl::PCLPointCloud2 blob;
   pcl::PCDReader reader;
   if (reader.read(path.string(), blob) < 0) throw InputError(path.string() + ": not a readable PCD file");
-  bool has_xyz = false;
-  for (const auto& f : blob.fields) has_xyz |= f.name == "x";
-  if (!has_xyz) throw InputError(path.string() + ": PCD has no x/y/z fields");
+  int xyz = 0;
+  for (const auto& f : blob.fields) xyz += f.name == "x" || f.name == "y" || f.name == "z";
+  if (xyz != 3) throw InputError(path.string() + ": PCD has no x, y, z fields");
+  if (blob.data.size() < static_cast<size_t>(blob.width) * blob.height * blob.point_step)
+    throw InputError(path.string() + ": PCD data is shorter than its header says");
   pcl::PointCloud<pcl::PointXYZ> cloud;
   pcl::fromPCLPointCloud2(blob, cloud);
   PcdCloud out;

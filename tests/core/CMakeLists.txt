@@ -1,0 +1,1 @@
+fusion_add_test(NAME test_core SOURCES test_core.cpp DEPS fusion::core)

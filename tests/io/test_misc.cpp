@@ -1,0 +1,137 @@
+// Images, targets, PCD files, log directories and atomic outputs.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/test_paths.hpp"
+#include "fusion/core/error.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/log.hpp"
+#include "fusion/io/pcd.hpp"
+#include "fusion/io/target.hpp"
+
+namespace fusion::io {
+namespace {
+namespace fs = std::filesystem;
+
+std::string ErrorOf(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+    return e.what();
+  }
+  ADD_FAILURE() << "expected an error";
+  return "";
+}
+
+TEST(Images, DepthRoundTripAndDecodeErrors) {
+  const fs::path dir = test::ScratchDir();
+  cv::Mat depth(4, 6, CV_16UC1);
+  for (int i = 0; i < depth.rows * depth.cols; ++i) depth.at<uint16_t>(i) = static_cast<uint16_t>(i * 1000);
+  WritePng(dir / "d.png", depth);
+  const cv::Mat back = ReadDepthImage(dir / "d.png");
+  EXPECT_EQ(cv::norm(back, depth, cv::NORM_INF), 0.0);
+  std::ofstream(dir / "broken.png") << "\x89PNG this is not a png";
+  EXPECT_NE(ErrorOf([&] { ReadDepthImage(dir / "broken.png"); }).find("broken.png: image does not decode"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ReadGrayImage(dir / "missing.png"); }).find("missing.png: file is missing"), std::string::npos);
+  WritePng(dir / "gray.png", cv::Mat(3, 3, CV_8UC1, cv::Scalar(7)));
+  EXPECT_NE(ErrorOf([&] { ReadDepthImage(dir / "gray.png"); }).find("16-bit"), std::string::npos);
+  cv::Mat bgr(2, 2, CV_8UC3, cv::Scalar(10, 20, 30));
+  WritePng(dir / "bgr.png", bgr);
+  EXPECT_EQ(ReadGrayImage(dir / "bgr.png").type(), CV_8UC1);
+  EXPECT_EQ(ReadImage(dir / "bgr.png").type(), CV_8UC3);
+}
+
+TEST(Target, ContractMarkersAndKalibrAprilgrid) {
+  const TargetSpec m = ParseTarget("target_type: aruco_markers\ndictionary: DICT_6X6_250\nmarker_length: 0.16\nids: [3, 11]\n", "t.yaml");
+  EXPECT_EQ(m.type, TargetType::kArucoMarkers);
+  EXPECT_EQ(m.marker_length_m, 0.16);
+  EXPECT_EQ(m.ids, (std::vector<int>{3, 11}));
+  // Kalibr writes its aprilgrid file like this.
+  const TargetSpec a = ParseTarget("target_type: 'aprilgrid'\ntagCols: 6\ntagRows: 6\ntagSize: 0.088\ntagSpacing: 0.3\n", "april.yaml");
+  EXPECT_EQ(a.type, TargetType::kAprilGrid);
+  EXPECT_EQ(a.cols, 6);
+  EXPECT_NEAR(a.marker_separation_m, 0.0264, 1e-12);
+  const TargetSpec k = ParseTarget("target_type: 'checkerboard'\ntargetCols: 9\ntargetRows: 6\nrowSpacingMeters: 0.025\ncolSpacingMeters: 0.025\n", "cb.yaml");
+  EXPECT_EQ(k.type, TargetType::kCheckerboard);
+  EXPECT_EQ(k.square_length_m, 0.025);
+  const TargetSpec c = ParseTarget("target_type: charuco\ndictionary: DICT_6X6_250\nrows: 7\ncols: 5\nsquare_length: 0.04\nmarker_length: 0.02\n", "c.yaml");
+  EXPECT_EQ(c.rows, 7);
+  EXPECT_NE(ErrorOf([] { ParseTarget("target_type: aruco_markers\ndictionary: D\nmarker_length: -1\n", "t.yaml"); })
+                .find("t.yaml: marker_length: must be positive"), std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseTarget("target_type: aruco_markers\ndictionary: D\nmarker_length: 0.1\nmarkerLength: 2\n", "t.yaml"); })
+                .find("t.yaml: markerLength (line 4): unknown key"), std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseTarget("target_type: aruco_markers\ndictionary: D\nmarker_length: big\n", "t.yaml"); })
+                .find("t.yaml: marker_length (line 3): wrong type"), std::string::npos);
+}
+
+TEST(Pcd, ReadsRealPclCloudsAndRoundTrips) {
+  const PcdCloud milk = ReadPcd(test::DatasetsDir() / "pcd" / "milk.pcd");
+  EXPECT_EQ(milk.points.size(), 13704u);
+  EXPECT_FALSE(milk.organized());
+  const PcdCloud table = ReadPcd(test::DatasetsDir() / "pcd" / "table_scene_mug_stereo_textured.pcd");
+  EXPECT_EQ(table.width, 640);
+  EXPECT_EQ(table.height, 480);
+  size_t finite = 0;
+  double zmin = 1e9, zmax = -1e9;
+  for (const auto& p : table.points)
+    if (p.allFinite()) {
+      ++finite;
+      zmin = std::min<double>(zmin, p.z());
+      zmax = std::max<double>(zmax, p.z());
+    }
+  EXPECT_GT(finite, 100000u);
+  EXPECT_GT(zmin, 0.3);  // a stereo camera sees a table between about half a metre and 2 m
+  EXPECT_LT(zmax, 3.0);
+  const fs::path out = test::ScratchDir() / "milk_copy.pcd";
+  WritePcd(out, milk.points);
+  const PcdCloud back = ReadPcd(out);
+  ASSERT_EQ(back.points.size(), milk.points.size());
+  EXPECT_EQ(back.points[100], milk.points[100]);
+  std::ofstream(out.parent_path() / "bad.pcd") << "VERSION 0.7\nFIELDS x\nnonsense\n";
+  EXPECT_NE(ErrorOf([&] { ReadPcd(out.parent_path() / "bad.pcd"); }).find("bad.pcd"), std::string::npos);
+}
+
+TEST(OutputDir, NothingHalfWrittenOnFailureAndReplaceOnCommit) {
+  const fs::path root = test::ScratchDir();
+  const fs::path out = root / "OUT";
+  {
+    OutputDir dir(out);
+    WriteTextFile(dir.path() / "a.txt", "partial");
+    // an exception would unwind here: no Commit()
+  }
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_TRUE(fs::is_empty(root));
+  {
+    OutputDir dir(out);
+    WriteTextFile(dir.path() / "a.txt", "first");
+    dir.Commit();
+  }
+  {
+    OutputDir dir(out);
+    WriteTextFile(dir.path() / "b.txt", "second");
+    dir.Commit();
+  }
+  EXPECT_FALSE(fs::exists(out / "a.txt"));
+  EXPECT_EQ(ReadTextFile(out / "b.txt"), "second");
+  size_t entries = 0;
+  for (auto it = fs::directory_iterator(root); it != fs::directory_iterator(); ++it) ++entries;
+  EXPECT_EQ(entries, 1u);  // no temporaries left beside it
+}
+
+TEST(LogDir, OpensAndListsStreamsOfAType) {
+  const fs::path root = test::ScratchDir() / "log";
+  fs::create_directories(root / "laser");
+  std::ofstream(root / "rig.yaml") << "sensors:\n  laser: {type: scan}\n  laser2: {type: scan}\n  pose: {type: pose}\n";
+  std::ofstream(root / "laser" / "data.csv") << "#timestamp [ns],angle_min [rad],angle_increment [rad],range_min [m],range_max [m],r_0\n";
+  const LogDir log = LogDir::Open(root);
+  EXPECT_EQ(log.Streams(StreamType::kScan), std::vector<std::string>{"laser"});
+  EXPECT_FALSE(log.MapYaml().has_value());
+  EXPECT_NE(ErrorOf([&] { LogDir::Open(root / "nope"); }).find("log directory is missing"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fusion::io

@@ -1,0 +1,159 @@
+// Every stream type of the log contract round-trips exactly, and every bad row is one clear
+// error naming the file and line.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+#include "common/test_paths.hpp"
+#include "fusion/core/error.hpp"
+#include "fusion/io/streams.hpp"
+
+namespace fusion::io {
+namespace {
+namespace fs = std::filesystem;
+
+void WriteFile(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p) << text;
+}
+
+// Expects `fn` to throw a fusion::Error with code 2 whose message contains every fragment.
+template <typename Fn>
+void ExpectInputError(Fn fn, const std::vector<std::string>& fragments) {
+  try {
+    fn();
+    FAIL() << "expected an input error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+    for (const auto& f : fragments) EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << e.what();
+  }
+}
+
+TEST(Streams, ScanRoundTripIsExactIncludingNoReturns) {
+  const fs::path dir = test::ScratchDir() / "laser";
+  std::vector<ScanRecord> scans(3);
+  for (size_t k = 0; k < scans.size(); ++k) {
+    auto& s = scans[k];
+    s.t_ns = 1'600'000'000'000'000'000LL + static_cast<TimeNs>(k) * 25'000'000;
+    s.angle_min_rad = -2.0943951023931953;
+    s.angle_increment_rad = 0.004363323129985824;
+    s.range_min_m = 0.02;
+    s.range_max_m = 5.6;
+    s.ranges_m = {0.5f, 1.234567f, std::numeric_limits<float>::infinity(),
+                  std::numeric_limits<float>::quiet_NaN(), 5.59999f, 0.0f};
+  }
+  WriteScanStream(dir, scans);
+  const auto back = ReadScanStream(dir);
+  ASSERT_EQ(back.size(), scans.size());
+  for (size_t k = 0; k < scans.size(); ++k) {
+    EXPECT_EQ(back[k].t_ns, scans[k].t_ns);
+    EXPECT_EQ(back[k].angle_min_rad, scans[k].angle_min_rad);
+    EXPECT_EQ(back[k].angle_increment_rad, scans[k].angle_increment_rad);
+    EXPECT_EQ(back[k].range_max_m, scans[k].range_max_m);
+    ASSERT_EQ(back[k].ranges_m.size(), scans[k].ranges_m.size());
+    for (size_t i = 0; i < scans[k].ranges_m.size(); ++i) {
+      if (std::isnan(scans[k].ranges_m[i])) EXPECT_TRUE(std::isnan(back[k].ranges_m[i]));
+      else EXPECT_EQ(back[k].ranges_m[i], scans[k].ranges_m[i]);
+    }
+    EXPECT_TRUE(back[k].IsReturn(0));
+    EXPECT_FALSE(back[k].IsReturn(2));  // inf
+    EXPECT_FALSE(back[k].IsReturn(3));  // nan
+    EXPECT_FALSE(back[k].IsReturn(5));  // below range_min
+  }
+  std::ifstream in(DataCsv(dir));
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header, kScanHeader);
+}
+
+TEST(Streams, PoseOdometryCmdVelImageRoundTrip) {
+  const fs::path root = test::ScratchDir();
+  std::vector<PoseRecord> poses = {{10, {1.5, -2.25, 0.1}}, {20, {1.6, -2.2, -3.1}}};
+  std::vector<OdometryRecord> odom = {{5, {0.1, 0.2, 0.3}, 0.45, -0.7}, {15, {0.2, 0.2, 0.31}, 0.5, 1e-9}};
+  std::vector<CmdVelRecord> cmd = {{7, 0.3, 0.9}, {8, 0.0, -1.5}};
+  std::vector<ImageRecord> img = {{100, "100.png"}, {200, "200.png"}};
+  WritePoseStream(root / "pose", poses);
+  WriteOdometryStream(root / "odometry", odom);
+  WriteCmdVelStream(root / "cmd_vel", cmd);
+  WriteImageStream(root / "cam", img);
+  const auto p = ReadPoseStream(root / "pose");
+  const auto o = ReadOdometryStream(root / "odometry");
+  const auto c = ReadCmdVelStream(root / "cmd_vel");
+  const auto i = ReadImageStream(root / "cam");
+  ASSERT_EQ(p.size(), 2u);
+  ASSERT_EQ(o.size(), 2u);
+  ASSERT_EQ(c.size(), 2u);
+  ASSERT_EQ(i.size(), 2u);
+  EXPECT_EQ(p[1].pose.theta, -3.1);
+  EXPECT_EQ(p[0].pose.y, -2.25);
+  EXPECT_EQ(o[1].omega_radps, 1e-9);
+  EXPECT_EQ(o[0].v_mps, 0.45);
+  EXPECT_EQ(c[1].omega_radps, -1.5);
+  EXPECT_EQ(i[1].filename, "200.png");
+  EXPECT_EQ(i[1].t_ns, 200);
+}
+
+TEST(Streams, ExtraTrailingColumnsAreIgnored) {
+  const fs::path dir = test::ScratchDir() / "pose";
+  WriteFile(DataCsv(dir), "#timestamp [ns],x [m],y [m],theta [rad],quality\n1,0.5,0.25,0.1,0.9\n");
+  const auto p = ReadPoseStream(dir);
+  ASSERT_EQ(p.size(), 1u);
+  EXPECT_EQ(p[0].pose.x, 0.5);
+}
+
+TEST(Streams, WrongColumnCountNamesFileAndLine) {
+  const fs::path dir = test::ScratchDir() / "odometry";
+  WriteFile(DataCsv(dir), std::string(kOdometryHeader) + "\n1,0,0,0,0,0\n2,0,0,0\n");
+  ExpectInputError([&] { ReadOdometryStream(dir); }, {"odometry/data.csv:3", "expected 6 columns", "got 4"});
+}
+
+TEST(Streams, ScanRowsMustKeepTheirBeamCount) {
+  const fs::path dir = test::ScratchDir() / "laser";
+  WriteFile(DataCsv(dir), std::string(kScanHeader) + "\n1,-1,0.1,0.1,5,1,2,3\n2,-1,0.1,0.1,5,1,2\n");
+  ExpectInputError([&] { ReadScanStream(dir); }, {"laser/data.csv:3", "columns"});
+}
+
+TEST(Streams, NonMonotonicTimestampNamesLine) {
+  const fs::path dir = test::ScratchDir() / "cmd_vel";
+  WriteFile(DataCsv(dir), std::string(kCmdVelHeader) + "\n10,0,0\n20,0,0\n20,0,0\n");
+  ExpectInputError([&] { ReadCmdVelStream(dir); }, {"cmd_vel/data.csv:4", "strictly increasing"});
+}
+
+TEST(Streams, BadNumberAndBadTimestamp) {
+  const fs::path dir = test::ScratchDir() / "pose";
+  WriteFile(DataCsv(dir), std::string(kPoseHeader) + "\n10,0,abc,0\n");
+  ExpectInputError([&] { ReadPoseStream(dir); }, {"pose/data.csv:2", "column 3", "'abc'"});
+  WriteFile(DataCsv(dir), std::string(kPoseHeader) + "\n1.5e9,0,0,0\n");
+  ExpectInputError([&] { ReadPoseStream(dir); }, {"pose/data.csv:2", "not an integer"});
+}
+
+TEST(Streams, MissingFileAndMissingHeader) {
+  const fs::path dir = test::ScratchDir() / "nothing";
+  ExpectInputError([&] { ReadPoseStream(dir); }, {"nothing/data.csv", "cannot open"});
+  WriteFile(DataCsv(dir), "1,0,0,0\n");
+  ExpectInputError([&] { ReadPoseStream(dir); }, {"nothing/data.csv:1", "header"});
+}
+
+TEST(Streams, WriterLeavesNothingWhenNotClosed) {
+  const fs::path dir = test::ScratchDir() / "pose";
+  {
+    StreamCsvWriter w(dir, kPoseHeader);
+    w.Write(PoseRecord{1, {}});
+    // destroyed without Close(): as if an exception unwound the writer
+  }
+  EXPECT_FALSE(fs::exists(DataCsv(dir)));
+  size_t files = 0;
+  for (auto it = fs::directory_iterator(dir); it != fs::directory_iterator(); ++it) ++files;
+  EXPECT_EQ(files, 0u);
+}
+
+TEST(Streams, WriterRejectsOutOfOrderRowsAsABug) {
+  StreamCsvWriter w(test::ScratchDir() / "pose", kPoseHeader);
+  w.Write(PoseRecord{5, {}});
+  EXPECT_THROW(w.Write(PoseRecord{5, {}}), InternalError);
+}
+
+}  // namespace
+}  // namespace fusion::io
