@@ -1,0 +1,54 @@
+// fusion-export: log directories (a recording and the results of our tools) to one ROS 1 bag.
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "fusion/core/error.hpp"
+#include "fusion/core/progress.hpp"
+#include "fusion/io/cli.hpp"
+#include "fusion/ros/bag_export.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"Exports log directories to a ROS 1 bag for rviz and rqt_bag: images + camera_info, scans "
+               "(camera_scan, fused_scan too), odometry, poses, cmd_vel (geometry_msgs/Twist), rig -> /tf_static, "
+               "map/ -> /map, costmap/final/*.yaml -> /costmap/<layer> (nav_msgs/OccupancyGrid)."};
+  std::vector<std::string> logs;
+  std::string out, compression = "lz4", map_frame = "map", odom_frame = "odom", base_frame = "base_link";
+  bool quiet = false;
+  app.add_option("--log", logs, "log directory; repeat to merge logs (e.g. a recording and fusion-project's OUT)")
+      ->required();
+  app.add_option("--out", out, "output bag (written under a temporary name, renamed at the end)")->required();
+  app.add_option("--compression", compression, "chunk compression: none, lz4, bz2")->capture_default_str();
+  app.add_option("--map-frame", map_frame, "frame of poses, maps and costmaps")->capture_default_str();
+  app.add_option("--odom-frame", odom_frame, "frame of odometry")->capture_default_str();
+  app.add_option("--base-frame", base_frame, "the robot's frame")->capture_default_str();
+  app.add_flag("--quiet", quiet, "print nothing but errors; no progress bar");
+  app.footer(
+      "Example:\n"
+      "  fusion-export --log logs/robot --log out/project --out robot_fused.bag\n"
+      "  rqt_bag robot_fused.bag\n"
+      "Exit codes: 0 done, 2 bad usage or unreadable log, 1 internal error.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  return fusion::io::RunTool("fusion-export", [&] {
+    fusion::ros::ExportOptions options;
+    const auto c = fusion::ros::ParseBagCompression(compression);
+    if (!c) throw fusion::InputError("--compression: '" + compression + "' is not none, lz4 or bz2");
+    options.compression = *c;
+    options.map_frame = map_frame;
+    options.odom_frame = odom_frame;
+    options.base_frame = base_frame;
+    options.show_progress = !quiet && fusion::Progress::StderrIsTerminal();
+    std::vector<std::filesystem::path> paths(logs.begin(), logs.end());
+    const fusion::ros::ExportResult result = fusion::ros::ExportLogs(paths, out, options);
+    for (const auto& w : result.warnings) std::cerr << "fusion-export: warning: " << w << "\n";
+    if (!quiet) {
+      std::cout << out << ": " << result.messages << " messages\n";
+      for (const auto& t : result.topics) std::cout << "  " << t.topic << " (" << t.datatype << "): " << t.messages << "\n";
+    }
+    return 0;
+  });
+}

@@ -1,0 +1,59 @@
+// fusion-import: a ROS 1 bag to a log directory (contract: ../shared/contracts/log-format.md).
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "fusion/core/progress.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/cli.hpp"
+#include "fusion/io/rig.hpp"
+#include "fusion/ros/bag_import.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"Imports a ROS 1 bag (uncompressed, bz2 or lz4) into a log directory: depth and colour images "
+               "(+ camera_info -> rig intrinsics), scans, odometry, poses (PoseStamped or TF map -> base_link), "
+               "cmd_vel, /tf_static -> rig transforms, /map -> map/."};
+  std::string bag, out, topics;
+  bool quiet = false;
+  app.add_option("--bag", bag, "input bag")->required();
+  app.add_option("--out", out, "output log directory (replaced only when the import succeeds)")->required();
+  app.add_option("--topics", topics,
+                 "YAML topic mapping that replaces auto-detection (the format printed by a run without it)");
+  app.add_flag("--quiet", quiet, "print nothing but errors; no progress bar");
+  app.footer(
+      "Example:\n"
+      "  fusion-import --bag robot.bag --out logs/robot\n"
+      "  fusion-import --bag robot.bag --out logs/robot --topics topics.yaml\n"
+      "The detected mapping is printed as YAML; save it, edit it, pass it with --topics.\n"
+      "Exit codes: 0 done, 2 bad usage or unreadable bag (unindexed, truncated), 1 internal error.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  return fusion::io::RunTool("fusion-import", [&] {
+    const fusion::ros::BagInfo info = fusion::ros::InspectBag(bag);
+    const fusion::ros::TopicMapping mapping =
+        topics.empty() ? fusion::ros::AutoMapping(info) : fusion::ros::ReadTopicMapping(topics, info);
+    if (!quiet) {
+      std::cout << "# " << bag << ": " << info.messages << " messages on " << info.topics.size() << " topics, "
+                << fusion::NsToSeconds(info.end_ns - info.begin_ns) << " s\n"
+                << "# topic mapping" << (topics.empty() ? " (auto-detected; override with --topics FILE)" : " (" + topics + ")")
+                << ":\n"
+                << fusion::ros::MappingToYaml(mapping) << std::flush;
+    }
+    fusion::io::OutputDir dir(out);
+    fusion::ros::ImportOptions options;
+    options.show_progress = !quiet && fusion::Progress::StderrIsTerminal();
+    const fusion::ros::ImportResult result = fusion::ros::ImportBag(bag, mapping, dir.path(), options);
+    dir.Commit();
+    for (const auto& w : result.warnings) std::cerr << "fusion-import: warning: " << w << "\n";
+    if (!quiet) {
+      std::cout << "# wrote " << out << ":";
+      for (const auto& s : result.streams)
+        std::cout << " " << s.stream << " (" << fusion::io::ToString(s.type) << ", " << s.written << ")";
+      std::cout << "; " << result.rig_transforms << " rig transforms" << (result.map_written ? "; map/" : "") << "\n";
+    }
+    return 0;
+  });
+}

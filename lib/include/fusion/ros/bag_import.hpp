@@ -1,0 +1,134 @@
+#pragma once
+// ROS 1 bag -> log directory (contract: ../shared/contracts/log-format.md), through the rosbag
+// storage library (any compression it reads: none, bz2, lz4).
+//
+// The work is a pipeline of three steps with explicit inputs and outputs:
+//   InspectBag(bag)                   -> BagInfo      (topics, types, counts, image encodings)
+//   AutoMapping(info) / ReadTopicMapping(yaml, info) -> TopicMapping (topic -> stream)
+//   ImportBag(bag, mapping, dir)      -> ImportResult (what was written, what was dropped)
+// MappingToYaml(mapping) prints a mapping in exactly the format ReadTopicMapping reads, so the
+// printed auto-detection is the template of an override file.
+//
+// Bag errors are Errors (kInvalidInput) naming the bag: an unindexed bag (recording not closed)
+// and a truncated one (cut before its index) say so and say what `rosbag reindex` would do.
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fusion/core/time.hpp"
+#include "fusion/io/rig.hpp"
+
+namespace fusion::ros {
+
+struct BagTopic {
+  std::string topic;
+  std::string datatype;       ///< ROS type, e.g. "sensor_msgs/Image"
+  std::uint64_t messages = 0;
+  std::string image_encoding; ///< sensor_msgs/Image topics: the first message's encoding
+};
+
+struct BagInfo {
+  std::filesystem::path path;
+  std::vector<BagTopic> topics;  ///< sorted by topic name
+  TimeNs begin_ns = 0, end_ns = 0;  ///< bag (receive) time range
+  std::uint64_t messages = 0;
+
+  const BagTopic* Find(const std::string& topic) const;
+};
+
+/// Opens the bag and lists its topics. Errors (kInvalidInput): missing file, not a bag,
+/// unindexed, truncated.
+BagInfo InspectBag(const std::filesystem::path& bag);
+
+/// Which timestamp a record gets: the message's header.stamp (the sensor's clock; default) or
+/// the time the recorder received it. Messages without a header (geometry_msgs/Twist) always
+/// use the receive time.
+enum class TimeSource { kHeader, kBag };
+
+/// One topic to one log stream.
+struct TopicStream {
+  std::string stream;         ///< stream folder and rig sensor name
+  std::string topic;
+  io::StreamType type = io::StreamType::kScan;
+  std::string camera_info;    ///< camera and depth streams: the sensor_msgs/CameraInfo topic
+  double depth_scale = 0.001; ///< depth streams: metres per unit of the written 16-bit PNG
+};
+
+/// The pose stream computed from TF: parent -> ... -> child looked up (tf2, interpolated) at
+/// each /tf message whose child_frame_id is `child`.
+struct TfPoseSource {
+  std::string topic = "/tf";
+  std::string parent = "map";
+  std::string child = "base_link";
+  std::string stream = "pose";
+};
+
+struct TopicMapping {
+  TimeSource time_source = TimeSource::kHeader;
+  std::vector<TopicStream> streams;
+  std::optional<TfPoseSource> pose_from_tf;
+  std::optional<std::string> tf_static;  ///< tf2_msgs/TFMessage topic -> rig transforms
+  std::optional<std::string> map;        ///< nav_msgs/OccupancyGrid topic -> map/ (its last message)
+  /// Topics left out, each "topic (type): why" (printed only; not part of the YAML format).
+  std::vector<std::string> ignored;
+
+  /// Stream names unique, valid folder names, not "map"; depth_scale > 0; camera/depth streams
+  /// have a camera_info topic. Error (kInvalidInput) prefixed with `where` naming the rule.
+  void Validate(const std::string& where) const;
+};
+
+/// Auto-detection by type: Image (by the first message's encoding: 16UC1/32FC1 depth, mono8/
+/// bgr8/rgb8 camera) with its sibling `<namespace>/camera_info`; LaserScan -> scan; Odometry ->
+/// odometry; PoseStamped -> pose; Twist/TwistStamped -> cmd_vel; /tf_static -> rig; the
+/// OccupancyGrid on /map (or the only one) -> map/; the TF chain map -> base_link -> `pose`
+/// when /tf exists and no PoseStamped topic does. Stream names: an image topic's namespace
+/// (/camera1/depth/image_rect_raw -> camera1_depth), other topics their name (/scan -> scan).
+TopicMapping AutoMapping(const BagInfo& info);
+
+/// Reads a topics file strictly (unknown keys, wrong types, a topic that is not in the bag or
+/// has a type its stream cannot take are Errors naming the file and key). The file replaces
+/// the auto-detected mapping entirely. Format (MappingToYaml writes it):
+///   time_source: header            # header | bag
+///   streams:
+///     camera1_depth: {topic: /camera1/depth/image_rect_raw, type: depth,
+///                     camera_info: /camera1/depth/camera_info, depth_scale: 0.001}
+///     scan: {topic: /scan, type: scan}
+///   pose_from_tf: {topic: /tf, parent: map, child: base_link, stream: pose}
+///   tf_static: /tf_static
+///   map: /map
+TopicMapping ReadTopicMapping(const std::filesystem::path& yaml, const BagInfo& info);
+std::string MappingToYaml(const TopicMapping& mapping);
+
+struct ImportOptions {
+  /// Show a progress bar on stderr (the caller decides: a terminal and not --quiet).
+  bool show_progress = false;
+};
+
+struct StreamSummary {
+  std::string stream;
+  io::StreamType type = io::StreamType::kScan;
+  std::size_t written = 0;
+  /// Messages dropped because their timestamp repeated an earlier one of the stream (the
+  /// contract needs strictly increasing times; out-of-order messages are sorted, not dropped).
+  std::size_t duplicate_times = 0;
+  std::size_t depth_out_of_range_px = 0;  ///< depth pixels too far for 16 bits at depth_scale
+};
+
+struct ImportResult {
+  std::vector<StreamSummary> streams;
+  std::size_t rig_transforms = 0;   ///< transforms written to rig.yaml
+  bool map_written = false;
+  std::size_t messages_read = 0;
+  /// Things a user should know that do not stop the import (one line each).
+  std::vector<std::string> warnings;
+};
+
+/// Imports into `log_dir` (an existing, empty directory: the caller's io::OutputDir temporary,
+/// so that a failure leaves nothing half-written): one folder per stream, rig.yaml, map/.
+/// Errors (kInvalidInput) name the bag, the topic and the message index.
+ImportResult ImportBag(const std::filesystem::path& bag, const TopicMapping& mapping,
+                       const std::filesystem::path& log_dir, const ImportOptions& options = {});
+
+}  // namespace fusion::ros

@@ -1,0 +1,399 @@
+#include "fusion/ros/convert.hpp"
+
+#include <sensor_msgs/image_encodings.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "fusion/core/error.hpp"
+
+namespace fusion::ros {
+namespace enc = sensor_msgs::image_encodings;
+
+namespace {
+
+// The host's byte order as ROS spells it (Image.is_bigendian).
+bool HostIsBigEndian() {
+  const std::uint16_t probe = 1;
+  std::uint8_t first = 0;
+  std::memcpy(&first, &probe, 1);
+  return first == 0;
+}
+
+// Checks the geometry of an image message for `elem_bytes` bytes per pixel and returns a Mat
+// header over its data (no copy; the caller copies).
+cv::Mat MatOver(const sensor_msgs::Image& msg, int cv_type, std::size_t pixel_bytes, const std::string& where) {
+  if (msg.width == 0 || msg.height == 0) throw InputError(where + ": empty image (" + std::to_string(msg.width) + "x" + std::to_string(msg.height) + ")");
+  const std::size_t row_bytes = static_cast<std::size_t>(msg.width) * pixel_bytes;
+  if (msg.step < row_bytes)
+    throw InputError(where + ": step " + std::to_string(msg.step) + " is smaller than a row of " + std::to_string(msg.width) + " " + msg.encoding + " pixels");
+  if (msg.data.size() < static_cast<std::size_t>(msg.step) * msg.height)
+    throw InputError(where + ": data holds " + std::to_string(msg.data.size()) + " bytes, step x height = " +
+                     std::to_string(static_cast<std::size_t>(msg.step) * msg.height));
+  return cv::Mat(static_cast<int>(msg.height), static_cast<int>(msg.width), cv_type,
+                 const_cast<std::uint8_t*>(msg.data.data()), msg.step);
+}
+
+void FillImageHeader(sensor_msgs::Image* msg, const cv::Mat& image, const std::string& encoding,
+                     const ::ros::Time& stamp, const std::string& frame_id) {
+  msg->header.stamp = stamp;
+  msg->header.frame_id = frame_id;
+  msg->height = static_cast<std::uint32_t>(image.rows);
+  msg->width = static_cast<std::uint32_t>(image.cols);
+  msg->encoding = encoding;
+  msg->is_bigendian = HostIsBigEndian() ? 1 : 0;
+  msg->step = static_cast<std::uint32_t>(image.cols * image.elemSize());
+  msg->data.resize(static_cast<std::size_t>(msg->step) * image.rows);
+  for (int r = 0; r < image.rows; ++r)
+    std::memcpy(msg->data.data() + static_cast<std::size_t>(r) * msg->step, image.ptr(r), msg->step);
+}
+
+double YawOf(const Eigen::Quaterniond& q) {
+  return std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()), 1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
+}
+
+geometry_msgs::Quaternion YawQuaternion(double yaw_rad) {
+  geometry_msgs::Quaternion q;
+  q.x = 0.0;
+  q.y = 0.0;
+  q.z = std::sin(0.5 * yaw_rad);
+  q.w = std::cos(0.5 * yaw_rad);
+  return q;
+}
+
+Eigen::Quaterniond QuaternionFromMsg(const geometry_msgs::Quaternion& q) {
+  Eigen::Quaterniond e(q.w, q.x, q.y, q.z);
+  const double n = e.norm();
+  // An all-zero quaternion (an unset orientation) is the identity, as tf2 treats it.
+  if (n < 1e-12) return Eigen::Quaterniond::Identity();
+  return Eigen::Quaterniond(e.coeffs() / n);
+}
+
+}  // namespace
+
+::ros::Time ToRosTime(TimeNs t_ns, const std::string& where) {
+  if (t_ns < 0) throw InputError(where + ": timestamp " + std::to_string(t_ns) + " ns is negative; a ROS time cannot hold it");
+  ::ros::Time t;
+  t.fromNSec(static_cast<std::uint64_t>(t_ns));
+  return t;
+}
+
+TimeNs FromRosTime(const ::ros::Time& t) { return static_cast<TimeNs>(t.toNSec()); }
+
+cv::Mat CameraImageFromMsg(const sensor_msgs::Image& msg, const std::string& where) {
+  if (msg.encoding == enc::MONO8) return MatOver(msg, CV_8UC1, 1, where).clone();
+  if (msg.encoding == enc::BGR8) return MatOver(msg, CV_8UC3, 3, where).clone();
+  if (msg.encoding == enc::RGB8) {
+    cv::Mat bgr;
+    cv::cvtColor(MatOver(msg, CV_8UC3, 3, where), bgr, cv::COLOR_RGB2BGR);
+    return bgr;
+  }
+  throw InputError(where + ": image encoding '" + msg.encoding + "' is not supported for a camera stream (mono8, bgr8, rgb8)");
+}
+
+DepthConversion DepthImageFromMsg(const sensor_msgs::Image& msg, double depth_scale_m, const std::string& where) {
+  FUSION_CHECK(depth_scale_m > 0.0, "depth_scale must be positive");
+  const bool swap = (msg.is_bigendian != 0) != HostIsBigEndian();
+  DepthConversion out;
+  out.depth.create(static_cast<int>(msg.height), static_cast<int>(msg.width), CV_16UC1);
+  if (msg.encoding == enc::TYPE_16UC1 || msg.encoding == enc::MONO16) {
+    const cv::Mat src = MatOver(msg, CV_16UC1, 2, where);
+    const bool same_scale = depth_scale_m == kRosDepthScale16U;
+    const double factor = kRosDepthScale16U / depth_scale_m;
+    for (int r = 0; r < src.rows; ++r) {
+      const std::uint16_t* s = src.ptr<std::uint16_t>(r);
+      std::uint16_t* d = out.depth.ptr<std::uint16_t>(r);
+      for (int c = 0; c < src.cols; ++c) {
+        std::uint16_t v = s[c];
+        if (swap) v = static_cast<std::uint16_t>((v >> 8) | (v << 8));
+        if (same_scale || v == 0) {
+          d[c] = v;
+          continue;
+        }
+        const double scaled = std::round(v * factor);
+        if (scaled > 65535.0) {
+          d[c] = 0;
+          ++out.out_of_range;
+        } else {
+          d[c] = static_cast<std::uint16_t>(scaled);
+        }
+      }
+    }
+    return out;
+  }
+  if (msg.encoding == enc::TYPE_32FC1) {
+    const cv::Mat src = MatOver(msg, CV_32FC1, 4, where);
+    for (int r = 0; r < src.rows; ++r) {
+      const std::uint8_t* s = src.ptr<std::uint8_t>(r);
+      std::uint16_t* d = out.depth.ptr<std::uint16_t>(r);
+      for (int c = 0; c < src.cols; ++c) {
+        std::uint8_t b[4];
+        std::memcpy(b, s + 4 * c, 4);
+        if (swap) {
+          std::swap(b[0], b[3]);
+          std::swap(b[1], b[2]);
+        }
+        float m = 0.0f;
+        std::memcpy(&m, b, 4);
+        if (!std::isfinite(m) || m <= 0.0f) {
+          d[c] = 0;
+          continue;
+        }
+        const double units = std::round(static_cast<double>(m) / depth_scale_m);
+        if (units > 65535.0) {
+          d[c] = 0;
+          ++out.out_of_range;
+        } else {
+          d[c] = static_cast<std::uint16_t>(units);
+        }
+      }
+    }
+    return out;
+  }
+  throw InputError(where + ": image encoding '" + msg.encoding + "' is not supported for a depth stream (16UC1, 32FC1)");
+}
+
+sensor_msgs::Image CameraImageToMsg(const cv::Mat& image, const ::ros::Time& stamp, const std::string& frame_id) {
+  FUSION_CHECK(image.type() == CV_8UC1 || image.type() == CV_8UC3, "camera images are 8-bit gray or BGR");
+  sensor_msgs::Image msg;
+  FillImageHeader(&msg, image, image.type() == CV_8UC1 ? enc::MONO8 : enc::BGR8, stamp, frame_id);
+  return msg;
+}
+
+sensor_msgs::Image DepthImageToMsg(const cv::Mat& depth16, double depth_scale_m, const ::ros::Time& stamp,
+                                   const std::string& frame_id) {
+  FUSION_CHECK(depth16.type() == CV_16UC1, "depth images are 16-bit");
+  FUSION_CHECK(depth_scale_m > 0.0, "depth_scale must be positive");
+  sensor_msgs::Image msg;
+  if (depth_scale_m == kRosDepthScale16U) {
+    FillImageHeader(&msg, depth16, enc::TYPE_16UC1, stamp, frame_id);
+    return msg;
+  }
+  cv::Mat metres(depth16.size(), CV_32FC1);
+  for (int r = 0; r < depth16.rows; ++r) {
+    const std::uint16_t* s = depth16.ptr<std::uint16_t>(r);
+    float* d = metres.ptr<float>(r);
+    for (int c = 0; c < depth16.cols; ++c)
+      d[c] = s[c] == 0 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(s[c] * depth_scale_m);
+  }
+  FillImageHeader(&msg, metres, enc::TYPE_32FC1, stamp, frame_id);
+  return msg;
+}
+
+CameraModel CameraModelFromMsg(const sensor_msgs::CameraInfo& msg, const std::string& where) {
+  if (msg.width == 0 || msg.height == 0) throw InputError(where + ": camera_info has no image size");
+  if (msg.binning_x > 1 || msg.binning_y > 1)
+    throw InputError(where + ": camera_info with binning is not supported");
+  const bool full_roi = (msg.roi.width == 0 && msg.roi.height == 0) ||
+                        (msg.roi.x_offset == 0 && msg.roi.y_offset == 0 && msg.roi.width == msg.width &&
+                         msg.roi.height == msg.height);
+  if (!full_roi) throw InputError(where + ": camera_info with a region of interest is not supported");
+  const auto& K = msg.K;
+  if (!(K[0] > 0.0 && K[4] > 0.0) || K[1] != 0.0 || K[3] != 0.0 || K[6] != 0.0 || K[7] != 0.0 || K[8] != 1.0)
+    throw InputError(where + ": camera_info K is not a pinhole matrix [fx 0 cx; 0 fy cy; 0 0 1]");
+  CameraModel cam;
+  cam.width = static_cast<int>(msg.width);
+  cam.height = static_cast<int>(msg.height);
+  cam.fx = K[0];
+  cam.cx = K[2];
+  cam.fy = K[4];
+  cam.cy = K[5];
+  const auto& D = msg.D;
+  const bool all_zero = std::all_of(D.begin(), D.end(), [](double d) { return d == 0.0; });
+  const std::string& model = msg.distortion_model;
+  if (all_zero && (model.empty() || model == "plumb_bob" || model == "rational_polynomial" || model == "equidistant")) {
+    cam.distortion = DistortionModel::kNone;
+    return cam;
+  }
+  if (model == "plumb_bob" || model == "rational_polynomial") {
+    const std::size_t n = model == "plumb_bob" ? 5 : 8;
+    if (D.size() != n && !(model == "plumb_bob" && D.size() == 4))
+      throw InputError(where + ": " + model + " distortion needs " + std::to_string(n) + " coefficients, got " + std::to_string(D.size()));
+    for (std::size_t i = 5; i < D.size(); ++i)
+      if (D[i] != 0.0) throw InputError(where + ": rational_polynomial distortion with nonzero k4..k6 is not supported (radtan holds k1 k2 p1 p2 k3)");
+    cam.distortion = DistortionModel::kRadTan;
+    for (std::size_t i = 0; i < std::min<std::size_t>(5, D.size()); ++i) cam.coeffs[i] = D[i];
+    return cam;
+  }
+  if (model == "equidistant") {
+    if (D.size() != 4) throw InputError(where + ": equidistant distortion needs 4 coefficients, got " + std::to_string(D.size()));
+    cam.distortion = DistortionModel::kEquidistant;
+    for (std::size_t i = 0; i < 4; ++i) cam.coeffs[i] = D[i];
+    return cam;
+  }
+  throw InputError(where + ": distortion model '" + model + "' is not supported (plumb_bob, rational_polynomial, equidistant)");
+}
+
+sensor_msgs::CameraInfo CameraInfoToMsg(const CameraModel& camera, const ::ros::Time& stamp, const std::string& frame_id) {
+  sensor_msgs::CameraInfo msg;
+  msg.header.stamp = stamp;
+  msg.header.frame_id = frame_id;
+  msg.width = static_cast<std::uint32_t>(camera.width);
+  msg.height = static_cast<std::uint32_t>(camera.height);
+  if (camera.distortion == DistortionModel::kEquidistant) {
+    msg.distortion_model = "equidistant";
+    msg.D.assign(camera.coeffs.begin(), camera.coeffs.begin() + 4);
+  } else {
+    msg.distortion_model = "plumb_bob";
+    msg.D.assign(camera.coeffs.begin(), camera.coeffs.end());
+    if (camera.distortion == DistortionModel::kNone) std::fill(msg.D.begin(), msg.D.end(), 0.0);
+  }
+  msg.K = {camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0};
+  msg.R = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
+  msg.P = {camera.fx, 0.0, camera.cx, 0.0, 0.0, camera.fy, camera.cy, 0.0, 0.0, 0.0, 1.0, 0.0};
+  return msg;
+}
+
+io::ScanRecord ScanFromMsg(const sensor_msgs::LaserScan& msg) {
+  io::ScanRecord scan;
+  scan.t_ns = FromRosTime(msg.header.stamp);
+  scan.angle_min_rad = msg.angle_min;
+  scan.angle_increment_rad = msg.angle_increment;
+  scan.range_min_m = msg.range_min;
+  scan.range_max_m = msg.range_max;
+  scan.ranges_m = msg.ranges;
+  return scan;
+}
+
+sensor_msgs::LaserScan ScanToMsg(const io::ScanRecord& scan, const std::string& frame_id, const std::string& where) {
+  sensor_msgs::LaserScan msg;
+  msg.header.stamp = ToRosTime(scan.t_ns, where);
+  msg.header.frame_id = frame_id;
+  msg.angle_min = static_cast<float>(scan.angle_min_rad);
+  msg.angle_increment = static_cast<float>(scan.angle_increment_rad);
+  const std::size_t n = scan.ranges_m.size();
+  msg.angle_max = static_cast<float>(scan.angle_min_rad + scan.angle_increment_rad * (n > 0 ? static_cast<double>(n - 1) : 0.0));
+  msg.range_min = static_cast<float>(scan.range_min_m);
+  msg.range_max = static_cast<float>(scan.range_max_m);
+  msg.time_increment = 0.0f;  // unknown: the contract keeps no per-beam timing
+  msg.scan_time = 0.0f;
+  msg.ranges = scan.ranges_m;
+  return msg;
+}
+
+io::OdometryRecord OdometryFromMsg(const nav_msgs::Odometry& msg) {
+  io::OdometryRecord odom;
+  odom.t_ns = FromRosTime(msg.header.stamp);
+  odom.pose.x = msg.pose.pose.position.x;
+  odom.pose.y = msg.pose.pose.position.y;
+  odom.pose.theta = YawOf(QuaternionFromMsg(msg.pose.pose.orientation));
+  odom.v_mps = msg.twist.twist.linear.x;
+  odom.omega_radps = msg.twist.twist.angular.z;
+  return odom;
+}
+
+nav_msgs::Odometry OdometryToMsg(const io::OdometryRecord& odom, const std::string& odom_frame,
+                                 const std::string& base_frame, const std::string& where) {
+  nav_msgs::Odometry msg;
+  msg.header.stamp = ToRosTime(odom.t_ns, where);
+  msg.header.frame_id = odom_frame;
+  msg.child_frame_id = base_frame;
+  msg.pose.pose.position.x = odom.pose.x;
+  msg.pose.pose.position.y = odom.pose.y;
+  msg.pose.pose.orientation = YawQuaternion(odom.pose.theta);
+  msg.twist.twist.linear.x = odom.v_mps;
+  msg.twist.twist.angular.z = odom.omega_radps;
+  return msg;
+}
+
+io::PoseRecord PoseFromMsg(const geometry_msgs::PoseStamped& msg) {
+  io::PoseRecord pose;
+  pose.t_ns = FromRosTime(msg.header.stamp);
+  pose.pose.x = msg.pose.position.x;
+  pose.pose.y = msg.pose.position.y;
+  pose.pose.theta = YawOf(QuaternionFromMsg(msg.pose.orientation));
+  return pose;
+}
+
+geometry_msgs::PoseStamped PoseToMsg(const io::PoseRecord& pose, const std::string& map_frame, const std::string& where) {
+  geometry_msgs::PoseStamped msg;
+  msg.header.stamp = ToRosTime(pose.t_ns, where);
+  msg.header.frame_id = map_frame;
+  msg.pose.position.x = pose.pose.x;
+  msg.pose.position.y = pose.pose.y;
+  msg.pose.orientation = YawQuaternion(pose.pose.theta);
+  return msg;
+}
+
+io::CmdVelRecord CmdVelFromMsg(const geometry_msgs::Twist& msg, TimeNs t_ns) {
+  io::CmdVelRecord cmd;
+  cmd.t_ns = t_ns;
+  cmd.v_mps = msg.linear.x;
+  cmd.omega_radps = msg.angular.z;
+  return cmd;
+}
+
+geometry_msgs::Twist CmdVelToMsg(const io::CmdVelRecord& cmd) {
+  geometry_msgs::Twist msg;
+  msg.linear.x = cmd.v_mps;
+  msg.angular.z = cmd.omega_radps;
+  return msg;
+}
+
+io::OccupancyGrid GridFromMsg(const nav_msgs::OccupancyGrid& msg, const std::string& where) {
+  const std::size_t cells = static_cast<std::size_t>(msg.info.width) * msg.info.height;
+  if (msg.data.size() != cells)
+    throw InputError(where + ": OccupancyGrid holds " + std::to_string(msg.data.size()) + " cells, width x height = " + std::to_string(cells));
+  if (!(msg.info.resolution > 0.0f)) throw InputError(where + ": OccupancyGrid resolution must be positive");
+  const Eigen::Quaterniond q = QuaternionFromMsg(msg.info.origin.orientation);
+  const Mat3 R = q.toRotationMatrix();
+  if (std::abs(R(2, 2) - 1.0) > 1e-9) throw InputError(where + ": OccupancyGrid origin is not planar (roll/pitch nonzero)");
+  io::OccupancyGrid grid;
+  grid.width = static_cast<int>(msg.info.width);
+  grid.height = static_cast<int>(msg.info.height);
+  grid.resolution_m = msg.info.resolution;
+  grid.origin.x = msg.info.origin.position.x;
+  grid.origin.y = msg.info.origin.position.y;
+  grid.origin.theta = YawOf(q);
+  grid.data = msg.data;
+  for (std::size_t i = 0; i < grid.data.size(); ++i)
+    if (grid.data[i] < -1 || grid.data[i] > 100)
+      throw InputError(where + ": OccupancyGrid cell " + std::to_string(i) + " = " + std::to_string(grid.data[i]) + " is outside -1..100");
+  return grid;
+}
+
+nav_msgs::OccupancyGrid GridToMsg(const io::OccupancyGrid& grid, const ::ros::Time& stamp, const std::string& frame_id) {
+  FUSION_CHECK(grid.data.size() == static_cast<std::size_t>(grid.width) * grid.height, "grid data size");
+  nav_msgs::OccupancyGrid msg;
+  msg.header.stamp = stamp;
+  msg.header.frame_id = frame_id;
+  msg.info.map_load_time = stamp;
+  msg.info.resolution = static_cast<float>(grid.resolution_m);
+  msg.info.width = static_cast<std::uint32_t>(grid.width);
+  msg.info.height = static_cast<std::uint32_t>(grid.height);
+  msg.info.origin.position.x = grid.origin.x;
+  msg.info.origin.position.y = grid.origin.y;
+  msg.info.origin.orientation = YawQuaternion(grid.origin.theta);
+  msg.data = grid.data;
+  return msg;
+}
+
+Isometry3 IsometryFromMsg(const geometry_msgs::Transform& msg) {
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = QuaternionFromMsg(msg.rotation).toRotationMatrix();
+  T.translation() = Vec3(msg.translation.x, msg.translation.y, msg.translation.z);
+  return T;
+}
+
+geometry_msgs::Transform IsometryToMsg(const Isometry3& T) {
+  geometry_msgs::Transform msg;
+  const Eigen::Quaterniond q(T.linear());
+  msg.translation.x = T.translation().x();
+  msg.translation.y = T.translation().y();
+  msg.translation.z = T.translation().z();
+  msg.rotation.x = q.x();
+  msg.rotation.y = q.y();
+  msg.rotation.z = q.z();
+  msg.rotation.w = q.w();
+  return msg;
+}
+
+Pose2 PlanarPose(const Isometry3& T) {
+  return {T.translation().x(), T.translation().y(), YawOf(Eigen::Quaterniond(T.linear()))};
+}
+
+}  // namespace fusion::ros
