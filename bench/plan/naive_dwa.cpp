@@ -1,0 +1,96 @@
+#include "naive_dwa.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "fusion/core/error.hpp"
+
+namespace fusion::plan::naive {
+
+std::vector<Vec2> ObstaclePoints(const PlanningGrid& grid) {
+  std::vector<Vec2> points;
+  for (int row = 0; row < grid.height; ++row) {
+    for (int col = 0; col < grid.width; ++col) {
+      if (grid.obstacle[static_cast<size_t>(row) * grid.width + col]) {
+        points.emplace_back(grid.origin_m.x() + (col + 0.5) * grid.resolution_m,
+                            grid.origin_m.y() + (row + 0.5) * grid.resolution_m);
+      }
+    }
+  }
+  return points;
+}
+
+DwaResult NaiveDwa(const DwaOptions& o, const std::vector<Vec2>& obstacles, const GridView& grid,
+                   const DwaInput& in) {
+  FUSION_CHECK(o.footprint.IsCircle() && o.normalization == Normalization::kFixed,
+               "NaiveDwa: circular footprint and fixed normalisation only");
+  const double inf = std::numeric_limits<double>::infinity();
+  const double radius = o.footprint.radius_m, res = grid.resolution_m;
+  DwaResult r;
+  r.window = ComputeWindow(o, in.current, in.v_cap_mps);
+  if (r.window.Empty()) return r;
+  const int n = o.Steps();
+  double best_g = -inf;
+  for (double v : SampleAxis(r.window.v_lo, r.window.v_hi, o.v_samples)) {
+    for (double w : SampleAxis(r.window.omega_lo, r.window.omega_hi, o.omega_samples)) {
+      ++r.sample_count;
+      // predict_trajectory: the whole array of states first.
+      std::vector<Pose2> traj = {in.pose_map};
+      Pose2 p = in.pose_map;
+      for (int k = 0; k < n; ++k) {
+        if (o.integration == Integration::kEuler) {
+          p = {p.x + v * std::cos(p.theta) * o.sim_step_s, p.y + v * std::sin(p.theta) * o.sim_step_s,
+               p.theta + w * o.sim_step_s};
+        } else {
+          p = ArcPose(p, {v, w}, o.sim_step_s);
+        }
+        traj.push_back(p);
+      }
+      // calc_obstacle_cost: every pose against every obstacle point.
+      double dis = inf, d_o = inf;
+      for (size_t k = 0; k < traj.size(); ++k) {
+        const int col = static_cast<int>(std::floor((traj[k].x - grid.origin_m.x()) / res));
+        const int row = static_cast<int>(std::floor((traj[k].y - grid.origin_m.y()) / res));
+        double clearance = -radius;  // outside the map: unknown, contact
+        if (grid.Contains(col, row)) {
+          const Vec2 c = grid.CellCenter(col, row);
+          double nearest = inf;
+          for (const Vec2& ob : obstacles) nearest = std::min(nearest, (ob - c).norm());
+          clearance = nearest - 0.5 * res - radius;
+        }
+        if (clearance <= 0.0) {
+          if (dis == inf) dis = static_cast<double>(k) * std::abs(v) * o.sim_step_s;
+          d_o = 0.0;
+        } else if (dis == inf) {
+          d_o = std::min(d_o, clearance);
+        }
+      }
+      const bool admissible = dis == inf || (std::abs(v) <= std::sqrt(2.0 * dis * o.brake_v_mps2) &&
+                                             std::abs(w) <= std::sqrt(2.0 * dis * o.brake_omega_radps2));
+      if (!admissible) continue;
+      ++r.admissible_count;
+      const Pose2& end = traj.back();
+      const double bearing = std::atan2(in.target_map.y() - end.y, in.target_map.x() - end.x);
+      const double theta = std::abs(WrapAngle(bearing - end.theta));
+      DwaSample s;
+      s.u = {v, w};
+      s.dis_m = dis;
+      s.d_o_m = d_o;
+      s.heading = 1.0 - theta / kPi;
+      s.dist = d_o < o.r_m ? d_o / o.r_m : 1.0;
+      s.vel = v / o.v_max_mps;
+      s.admissible = true;
+      s.G = o.alpha * s.heading + o.beta * s.dist + o.gamma * s.vel;
+      if (s.G > best_g) {
+        best_g = s.G;
+        r.best = s;
+        r.found = true;
+        r.command = s.u;
+      }
+    }
+  }
+  return r;
+}
+
+}  // namespace fusion::plan::naive

@@ -1,0 +1,23 @@
+#pragma once
+// The DWA cycle the textbook way (PythonRobotics' dynamic_window_approach.py): every trajectory
+// is predicted into an array of poses, and every pose is compared with every obstacle point.
+// The baseline of BM_DwaCycleNaive and the independent reference of the test that checks the
+// distance-field DWA chooses the same (v, omega). Circular footprint, the paper's fixed
+// normalisation; the same quantisation as the grid version (a pose is taken at its cell's centre,
+// obstacles are the centres of obstacle cells, their extent is half a cell).
+#include <vector>
+
+#include "fusion/plan/dwa.hpp"
+#include "fusion/plan/grid_view.hpp"
+
+namespace fusion::plan::naive {
+
+/// Map-frame centres of the obstacle cells of a grid.
+std::vector<Vec2> ObstaclePoints(const PlanningGrid& grid);
+
+/// One cycle; `grid` supplies only the geometry (origin, resolution, size) for the quantisation.
+/// Fills found, command, best (terms, G, dis, d_o), sample_count and admissible_count.
+DwaResult NaiveDwa(const DwaOptions& options, const std::vector<Vec2>& obstacles_map, const GridView& grid,
+                   const DwaInput& input);
+
+}  // namespace fusion::plan::naive

@@ -1,0 +1,135 @@
+#pragma once
+// The Dynamic Window Approach (Fox, Burgard, Thrun 1997) as the paper (Canh et al., "Obstacle
+// avoidance algorithm") uses it:
+//   V  = Vm ∩ Vd ∩ Va
+//   Vm = [v_min, v_max] x [-omega_max, omega_max]                       (the robot's limits)
+//   Vd = [v_c - a_v dt, v_c + a_v dt] x [w_c - a_w dt, w_c + a_w dt]    (reachable in one control step dt)
+//   Va = {(v, w) : |v| <= sqrt(2 dis(v,w) v_b) and |w| <= sqrt(2 dis(v,w) w_b)}
+//   G  = alpha heading + beta dist + gamma vel,
+//        heading = 1 - theta/pi   (theta: angle between the final simulated heading and the
+//                                  direction from the final position to the target),
+//        dist    = d_o / r if d_o < r else 1   (d_o: smallest clearance along the trajectory),
+//        vel     = v / v_max.
+// dis(v, w) is the arc length along the simulated trajectory to the first pose whose footprint
+// touches an obstacle (infinite when none does within the horizon), read from the distance field.
+#include <limits>
+#include <vector>
+
+#include "fusion/core/types.hpp"
+#include "fusion/plan/footprint.hpp"
+#include "fusion/plan/grid_view.hpp"
+#include "fusion/plan/kinematics.hpp"
+
+namespace fusion::plan {
+
+/// How the three terms of G are scaled before weighting.
+enum class Normalization {
+  /// The paper: heading = 1 - theta/pi, dist = min(d_o / r, 1), vel = v / v_max (fixed scales).
+  kFixed,
+  /// Fox et al.: each term divided by its sum over the admissible samples of the window, so the
+  /// weights act on relative differences within the current window.
+  kWindow,
+};
+
+struct DwaOptions {
+  double v_min_mps = 0.0;             ///< Vm: slowest forward speed, m/s (0: never reverse)
+  double v_max_mps = 0.5;             ///< Vm: fastest forward speed, m/s
+  double omega_max_radps = 1.5;       ///< Vm: |yaw rate| limit, rad/s
+  double accel_v_mps2 = 0.5;          ///< Vd: linear acceleration (and deceleration) limit, m/s^2
+  double accel_omega_radps2 = 3.0;    ///< Vd: angular acceleration limit, rad/s^2
+  double brake_v_mps2 = 0.5;          ///< Va: v_b, the braking deceleration, m/s^2
+  double brake_omega_radps2 = 3.0;    ///< Va: w_b, the angular braking deceleration, rad/s^2
+  double control_period_s = 0.1;      ///< dt of Vd: time until the next command, s
+  int v_samples = 21;                 ///< samples of v across the window (>= 1; 1 = its centre)
+  int omega_samples = 41;             ///< samples of omega across the window (>= 1)
+  double horizon_s = 2.0;             ///< simulated time of each trajectory, s
+  double sim_step_s = 0.05;           ///< step of the simulated trajectory, s
+  Integration integration = Integration::kEuler;  ///< the paper's Euler step or the exact arc
+  double alpha = 0.8;                 ///< weight of heading, unitless
+  double beta = 0.1;                  ///< weight of dist, unitless
+  double gamma = 0.1;                 ///< weight of vel, unitless
+  double r_m = 0.5;                   ///< r: clearance at which dist saturates at 1, m
+  Normalization normalization = Normalization::kFixed;  ///< the paper's or Fox's scaling
+  Footprint footprint;                ///< circle (default radius 0.2 m) or polygon
+
+  int Steps() const;  ///< simulated steps per trajectory: round(horizon / step)
+  /// Throws fusion::InputError naming the broken rule ("dwa.v_max_mps must be > v_min_mps", ...).
+  void Validate() const;
+};
+
+/// The rectangle Vm ∩ Vd in (v, omega); empty when lo > hi in either axis.
+struct VelocityWindow {
+  double v_lo = 0.0, v_hi = 0.0;
+  double omega_lo = 0.0, omega_hi = 0.0;
+  bool Empty() const { return v_lo > v_hi || omega_lo > omega_hi; }
+};
+
+/// Vm ∩ Vd around the current velocity, with Vm's upper speed lowered to v_cap_mps when given
+/// (slowing down for the goal); an empty window means the current velocity is outside what the
+/// limits can reach in one step.
+VelocityWindow ComputeWindow(const DwaOptions& options, const Velocity& current,
+                             double v_cap_mps = std::numeric_limits<double>::infinity());
+
+/// Va: |v| <= sqrt(2 dis v_b) and |omega| <= sqrt(2 dis w_b) (dis may be +infinity).
+bool IsAdmissible(const DwaOptions& options, const Velocity& u, double dis_m);
+
+/// The sample values along one axis of the window: n evenly spaced values from lo to hi (both
+/// included), or the centre when n == 1 or lo == hi.
+std::vector<double> SampleAxis(double lo, double hi, int n);
+
+/// One trajectory's evaluation against the map.
+struct TrajectoryEvaluation {
+  double dis_m = std::numeric_limits<double>::infinity();  ///< arc length to the first contact
+  double d_o_m = std::numeric_limits<double>::infinity();  ///< smallest clearance (0 once in contact)
+  Pose2 final_pose;  ///< pose at the end of the horizon (theta not wrapped)
+  bool collides() const { return dis_m < std::numeric_limits<double>::infinity(); }
+};
+
+/// Rolls out (v, omega) from `start` and reads each pose's footprint clearance from the grid;
+/// stops reading the map at the first contact. O(steps) lookups (O(steps * edge samples) for a
+/// polygon near obstacles).
+TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintModel& footprint,
+                                        const DwaOptions& options, const Pose2& start, const Velocity& u);
+
+/// heading = 1 - theta / pi for a final pose and a target (map frame).
+double HeadingTerm(const Pose2& final_pose, const Vec2& target_map);
+
+struct DwaInput {
+  Pose2 pose_map;                  ///< base_link in the map frame
+  Velocity current;                ///< the robot's measured velocity
+  Vec2 target_map = Vec2::Zero();  ///< heading target (a look-ahead point of the global path)
+  GridView grid;                   ///< map + distance field
+  /// Upper speed for this cycle, m/s (infinity: v_max); see ComputeWindow.
+  double v_cap_mps = std::numeric_limits<double>::infinity();
+  /// 0: any omega; +1: only omega >= 0; -1: only omega <= 0 (the oscillation guard's lock).
+  int omega_sign_lock = 0;
+  bool keep_samples = false;       ///< fill DwaResult::samples (for plots and tests)
+};
+
+struct DwaSample {
+  Velocity u;
+  double dis_m = 0.0, d_o_m = 0.0;
+  double heading = 0.0, dist = 0.0, vel = 0.0;  ///< the terms as weighted (after normalisation)
+  double G = -std::numeric_limits<double>::infinity();
+  bool admissible = false;
+};
+
+struct DwaResult {
+  bool found = false;         ///< an admissible sample was chosen (false: brake, nothing is safe)
+  Velocity command;           ///< the chosen (v, omega); when !found, the strongest braking in Vd
+  DwaSample best;             ///< the chosen sample's terms, G, dis and d_o
+  VelocityWindow window;      ///< Vm ∩ Vd of this cycle
+  int sample_count = 0;       ///< samples evaluated
+  int admissible_count = 0;   ///< samples in Va (and passing the sign lock)
+  double min_clearance_m = std::numeric_limits<double>::infinity();  ///< smallest d_o over admissible samples
+  std::vector<Pose2> best_trajectory;  ///< the chosen trajectory's poses (start included)
+  std::vector<DwaSample> samples;      ///< all samples when DwaInput::keep_samples
+};
+
+/// One DWA control cycle. Ties in G go to the first sample in (v ascending, omega ascending)
+/// order. Cost: v_samples * omega_samples roll-outs of Steps() poses, one distance lookup each.
+DwaResult RunDwa(const DwaOptions& options, const DwaInput& input);
+/// The same with a footprint model prepared once by the caller (saves its allocation per cycle).
+DwaResult RunDwa(const DwaOptions& options, const FootprintModel& footprint, const DwaInput& input);
+
+}  // namespace fusion::plan

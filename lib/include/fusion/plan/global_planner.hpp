@@ -1,0 +1,52 @@
+#pragma once
+// The global path: A* over the 8-connected grid of the fused costmap's distance field. Cells whose
+// obstacle distance is below the robot's radius (+ a margin) are impassable (the costmap inflated
+// by the robot); the others cost their step length times (1 + w exp(-(d - d_block) / decay)), so
+// the path keeps away from walls and runs down the middle of corridors. The octile distance is an
+// admissible heuristic (every step costs at least its length), so the path is optimal for the cost.
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "fusion/core/types.hpp"
+#include "fusion/plan/grid_view.hpp"
+
+namespace fusion::plan {
+
+struct GlobalPlannerOptions {
+  double robot_radius_m = 0.2;     ///< clearance the path needs to an obstacle edge, m (the navigator uses the footprint's inscribed radius)
+  double safety_margin_m = 0.02;   ///< added to robot_radius_m, m
+  double wall_cost_weight = 10.0;  ///< w: extra cost factor at the impassable boundary, unitless (0: shortest path)
+  double wall_cost_decay_m = 0.25; ///< decay length of the wall cost, m
+  /// Within this distance of the start or the goal, impassable cells that are not obstacles may
+  /// be crossed (a robot parked beside a wall can still leave), m.
+  double escape_radius_m = 0.4;
+  /// Throws fusion::InputError naming the broken rule.
+  void Validate() const;
+};
+
+struct GlobalPath {
+  bool found = false;                 ///< false: no path (see failure)
+  std::vector<Vec2> points_map;       ///< start, cell centres, goal (map frame, metres)
+  double length_m = 0.0;              ///< polyline length
+  double cost = 0.0;                  ///< A* cost (metres weighted by the wall cost)
+  double min_clearance_m = std::numeric_limits<double>::infinity();  ///< smallest obstacle distance of its cells (outside the escape zones)
+  int expansions = 0;                 ///< cells expanded by A*
+  std::string failure;                ///< why nothing was found
+};
+
+/// Plans from start to goal (map frame). Cost O(N log N) in the cells explored.
+GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec2& goal_map,
+                          const GlobalPlannerOptions& options);
+
+/// Index of the path point nearest to p among points [from, from + search_ahead] (progress along
+/// the path never goes backwards).
+size_t NearestPathIndex(const std::vector<Vec2>& path, const Vec2& p, size_t from, size_t search_ahead);
+/// The point lookahead_m of arc length past path[from] (the last point when the path is shorter).
+Vec2 LookAheadPoint(const std::vector<Vec2>& path, size_t from, double lookahead_m);
+/// First index >= from whose obstacle distance is below clearance_m within max_length_m of arc
+/// length, or -1 when the stretch is clear (the path is blocked by something new).
+long FirstBlockedIndex(const GridView& grid, const std::vector<Vec2>& path, size_t from, double clearance_m,
+                       double max_length_m);
+
+}  // namespace fusion::plan

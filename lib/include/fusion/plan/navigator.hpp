@@ -1,0 +1,153 @@
+#pragma once
+// What a robot needs around the DWA to reach a goal: a global path (re-planned when blocked or
+// at a fixed rate) whose look-ahead point is the DWA's heading target, slowing down so it can
+// stop at the goal, a goal tolerance in position and heading, stopping when nothing is admissible
+// followed by a bounded number of recoveries (rotate in place towards free space, then back off),
+// and a guard against oscillation.
+//
+// Navigator::Plan is a step function: a closed-loop simulator, a log replay and a ROS node call
+// it once per control tick with the current pose, velocity and map. Its explicit state is the
+// global path, the recovery phase and counters, and the oscillation guard.
+#include <optional>
+#include <string>
+
+#include "fusion/core/time.hpp"
+#include "fusion/plan/dwa.hpp"
+#include "fusion/plan/global_planner.hpp"
+
+namespace fusion::plan {
+
+struct OscillationOptions {
+  /// Sign flips of omega (each with |omega| above min_omega_radps) tolerated before the robot has
+  /// moved reset_distance_m; one more flip locks the current turning direction.
+  int max_flips = 2;
+  double min_omega_radps = 0.1;   ///< smaller yaw rates do not count as a turning direction, rad/s
+  double reset_distance_m = 0.3;  ///< travel that clears the flip count and the lock, m
+  void Validate() const;
+};
+
+/// The guard against oscillation (after base_local_planner's oscillation flags, generalised to a
+/// flip count): dithering left-right-left in place locks the turning direction until the robot
+/// has moved on.
+class OscillationGuard {
+ public:
+  explicit OscillationGuard(const OscillationOptions& options = {});
+  /// Records the command sent at `pose_map`.
+  void Update(const Pose2& pose_map, const Velocity& command);
+  /// 0: no lock; +1 / -1: only omega >= 0 / <= 0 (DwaInput::omega_sign_lock).
+  int Lock() const { return lock_; }
+  int flips() const { return flips_; }
+  void Reset();
+
+ private:
+  OscillationOptions options_;
+  std::optional<Vec2> anchor_;  // where the flip count started
+  int last_sign_ = 0;
+  int flips_ = 0;
+  int lock_ = 0;
+};
+
+struct NavigatorOptions {
+  DwaOptions dwa;                        ///< the local planner (its footprint is the robot's)
+  GlobalPlannerOptions global;           ///< robot_radius_m is overwritten by the footprint's inscribed radius
+  OscillationOptions oscillation;
+  double lookahead_m = 1.0;              ///< arc length of the heading target past the nearest path point, m
+  double replan_period_s = 2.0;          ///< re-plan the global path at least this often, s (also when blocked)
+  double xy_goal_tolerance_m = 0.15;     ///< goal reached in position within this distance, m
+  double yaw_goal_tolerance_rad = 0.15;  ///< and in heading within this angle, rad (>= pi: heading ignored)
+  double goal_rotate_gain = 2.0;         ///< yaw rate per rad of heading error when turning to the goal heading, 1/s
+  /// Consecutive time without admissible motion (nothing admissible, or only standing still) that
+  /// starts a recovery, s.
+  double stuck_timeout_s = 1.0;
+  /// Or: moving less than progress_distance_m within progress_timeout_s starts a recovery.
+  double progress_timeout_s = 8.0;       ///< s
+  double progress_distance_m = 0.15;     ///< m
+  int max_recovery_attempts = 3;         ///< recoveries without progress before reporting failure
+  double recovery_reset_distance_m = 1.0;  ///< travel after a recovery that resets the attempt count, m
+  double recovery_omega_radps = 0.8;     ///< yaw rate of the in-place rotation, rad/s
+  double recovery_yaw_tolerance_rad = 0.1;  ///< the rotation ends this close to the free direction, rad
+  double recovery_rotate_timeout_s = 6.0;   ///< s
+  double free_space_range_m = 3.0;       ///< how far rays look for free space, m
+  double backoff_speed_mps = 0.1;        ///< speed of backing off (driven as -backoff_speed_mps), m/s
+  double backoff_distance_m = 0.3;       ///< m
+  double backoff_timeout_s = 5.0;        ///< s
+  /// Throws fusion::InputError naming the broken rule.
+  void Validate() const;
+};
+
+/// One control tick's input.
+struct PlannerInput {
+  TimeNs t_ns = 0;          ///< the tick's time (monotonic)
+  Pose2 pose_map;           ///< base_link in the map frame
+  Velocity velocity;        ///< measured (or last commanded) velocity
+  GridView grid;            ///< the map and its distance field at this instant
+  bool keep_samples = false;  ///< keep the DWA's samples in the output (plots)
+};
+
+enum class NavState {
+  kTracking,         ///< following the global path with the DWA
+  kRotatingToGoal,   ///< in position, turning to the goal heading
+  kRecoveryRotate,   ///< recovery: rotating in place towards free space
+  kRecoveryBackoff,  ///< recovery: backing off
+  kReached,          ///< goal reached (command zero)
+  kFailed,           ///< no path, or recoveries exhausted (command: brake)
+};
+const char* ToString(NavState state);
+
+struct PlannerOutput {
+  Velocity command;            ///< what to send now (always within the acceleration limits)
+  NavState state = NavState::kFailed;
+  bool dwa_ran = false;        ///< dwa holds this tick's DWA cycle
+  DwaResult dwa;
+  bool replanned = false;      ///< the global path was re-planned this tick
+  Vec2 target_map = Vec2::Zero();  ///< the heading target (look-ahead point)
+  int recovery_attempts = 0;
+  int oscillation_lock = 0;    ///< the lock applied to this tick's DWA
+  std::string event;           ///< what changed this tick ("recovery 1: rotate", "no path: ...", ...)
+};
+
+class Navigator {
+ public:
+  /// Validates the options (InputError naming the rule) and sets the goal (map frame).
+  Navigator(const NavigatorOptions& options, const Pose2& goal_map);
+
+  /// One control tick. Never throws for a hard situation: it reports kFailed instead.
+  PlannerOutput Plan(const PlannerInput& input);
+
+  NavState state() const { return state_; }
+  const GlobalPath& path() const { return path_; }
+  const Pose2& goal() const { return goal_; }
+  const NavigatorOptions& options() const { return options_; }
+
+ private:
+  bool Replan(const PlannerInput& in, PlannerOutput& out);
+  void StartRecovery(const PlannerInput& in, PlannerOutput& out);
+  Velocity Limit(const Velocity& desired, const Velocity& current) const;
+  Velocity Brake(const Velocity& current) const;
+  double FreeDirection(const PlannerInput& in, const Vec2& toward_map) const;
+  bool RotationIsFree(const PlannerInput& in, double to_theta) const;
+  bool BackoffIsFree(const PlannerInput& in) const;
+  void EndRecovery(const PlannerInput& in, PlannerOutput& out, const std::string& why);
+
+  NavigatorOptions options_;
+  Pose2 goal_;
+  const FootprintModel& Footprint(double resolution_m);
+  std::optional<FootprintModel> footprint_;  // prepared for the grid resolution of the last tick
+  double footprint_res_ = 0.0;
+  NavState state_ = NavState::kTracking;
+  GlobalPath path_;
+  size_t path_index_ = 0;
+  std::optional<TimeNs> last_plan_t_;
+  std::optional<TimeNs> stuck_since_;
+  TimeNs progress_t_ = 0;
+  Vec2 progress_anchor_ = Vec2::Zero();
+  bool progress_started_ = false;
+  int recovery_attempts_ = 0;
+  Vec2 recovery_end_ = Vec2::Zero();
+  TimeNs phase_start_t_ = 0;
+  Pose2 phase_start_pose_;
+  double recovery_theta_ = 0.0;
+  OscillationGuard oscillation_;
+};
+
+}  // namespace fusion::plan

@@ -1,0 +1,30 @@
+#pragma once
+// The planner's options as YAML, read strictly (fusion::io::StrictMap): every key is optional and
+// overrides the default; an unknown or misspelt key, a wrong type or a broken rule is an Error
+// (kInvalidInput) naming the file and key. Layout (every section optional):
+//
+//   dwa:         {v_min_mps, v_max_mps, omega_max_radps, accel_v_mps2, accel_omega_radps2,
+//                 brake_v_mps2, brake_omega_radps2, control_period_s, v_samples, omega_samples,
+//                 horizon_s, sim_step_s, integration: euler|exact_arc, alpha, beta, gamma, r_m,
+//                 normalization: fixed|window,
+//                 footprint: {radius_m: 0.2} | {polygon: [[x, y], ...]}}
+//   global:      {safety_margin_m, wall_cost_weight, wall_cost_decay_m, escape_radius_m}
+//   oscillation: {max_flips, min_omega_radps, reset_distance_m}
+//   navigator:   {lookahead_m, replan_period_s, xy_goal_tolerance_m, yaw_goal_tolerance_rad, ...
+//                 every other field of NavigatorOptions by its name}
+#include <filesystem>
+#include <string>
+
+#include "fusion/plan/navigator.hpp"
+
+namespace fusion::plan {
+
+/// Reads a YAML file over `defaults`; the result is validated.
+NavigatorOptions ReadNavigatorOptions(const std::filesystem::path& path, const NavigatorOptions& defaults = {});
+/// The same from text; `origin` names it in messages.
+NavigatorOptions ParseNavigatorOptions(const std::string& yaml_text, const std::string& origin,
+                                       const NavigatorOptions& defaults = {});
+/// All options as YAML in the layout above (ParseNavigatorOptions reads it back exactly).
+std::string NavigatorOptionsToYaml(const NavigatorOptions& options);
+
+}  // namespace fusion::plan

@@ -1,0 +1,363 @@
+#include "fusion/plan/navigator.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "fusion/core/error.hpp"
+
+namespace fusion::plan {
+namespace {
+
+constexpr double kMovingV = 1e-3;      // m/s: below this the robot is not translating
+constexpr double kMovingOmega = 1e-3;  // rad/s: below this it is not turning
+
+double Seconds(TimeNs a, TimeNs b) { return NsToSeconds(b - a); }
+
+void Require(bool ok, const std::string& rule) {
+  if (!ok) throw InputError(rule);
+}
+
+int Sign(double x, double eps) { return x > eps ? 1 : (x < -eps ? -1 : 0); }
+
+}  // namespace
+
+const char* ToString(NavState s) {
+  switch (s) {
+    case NavState::kTracking: return "tracking";
+    case NavState::kRotatingToGoal: return "rotating_to_goal";
+    case NavState::kRecoveryRotate: return "recovery_rotate";
+    case NavState::kRecoveryBackoff: return "recovery_backoff";
+    case NavState::kReached: return "reached";
+    case NavState::kFailed: return "failed";
+  }
+  return "?";
+}
+
+// ---------------------------------------------------------------------------------------------
+void OscillationOptions::Validate() const {
+  Require(max_flips >= 0, "oscillation.max_flips must be >= 0");
+  Require(min_omega_radps >= 0.0 && std::isfinite(min_omega_radps), "oscillation.min_omega_radps must be >= 0");
+  Require(reset_distance_m > 0.0 && std::isfinite(reset_distance_m), "oscillation.reset_distance_m must be > 0");
+}
+
+OscillationGuard::OscillationGuard(const OscillationOptions& options) : options_(options) { options_.Validate(); }
+
+void OscillationGuard::Reset() {
+  anchor_.reset();
+  last_sign_ = 0;
+  flips_ = 0;
+  lock_ = 0;
+}
+
+void OscillationGuard::Update(const Pose2& pose_map, const Velocity& command) {
+  const Vec2 p = pose_map.translation();
+  if (!anchor_) anchor_ = p;
+  if ((p - *anchor_).norm() >= options_.reset_distance_m) {
+    anchor_ = p;
+    flips_ = 0;
+    lock_ = 0;
+  }
+  const int sign = Sign(command.omega_radps, options_.min_omega_radps);
+  if (sign == 0) return;
+  if (last_sign_ != 0 && sign != last_sign_) {
+    ++flips_;
+    if (flips_ > options_.max_flips) lock_ = sign;
+  }
+  last_sign_ = sign;
+}
+
+// ---------------------------------------------------------------------------------------------
+void NavigatorOptions::Validate() const {
+  dwa.Validate();
+  global.Validate();
+  oscillation.Validate();
+  auto positive = [](double x) { return x > 0.0 && std::isfinite(x); };
+  Require(positive(lookahead_m), "navigator.lookahead_m must be > 0");
+  Require(positive(replan_period_s), "navigator.replan_period_s must be > 0");
+  Require(positive(xy_goal_tolerance_m), "navigator.xy_goal_tolerance_m must be > 0");
+  Require(positive(yaw_goal_tolerance_rad), "navigator.yaw_goal_tolerance_rad must be > 0");
+  Require(positive(goal_rotate_gain), "navigator.goal_rotate_gain must be > 0");
+  Require(positive(stuck_timeout_s), "navigator.stuck_timeout_s must be > 0");
+  Require(positive(progress_timeout_s), "navigator.progress_timeout_s must be > 0");
+  Require(progress_distance_m >= 0.0 && std::isfinite(progress_distance_m), "navigator.progress_distance_m must be >= 0");
+  Require(max_recovery_attempts >= 0, "navigator.max_recovery_attempts must be >= 0");
+  Require(positive(recovery_reset_distance_m), "navigator.recovery_reset_distance_m must be > 0");
+  Require(positive(recovery_omega_radps) && recovery_omega_radps <= dwa.omega_max_radps,
+          "navigator.recovery_omega_radps must be in (0, dwa.omega_max_radps]");
+  Require(positive(recovery_yaw_tolerance_rad), "navigator.recovery_yaw_tolerance_rad must be > 0");
+  Require(positive(recovery_rotate_timeout_s), "navigator.recovery_rotate_timeout_s must be > 0");
+  Require(positive(free_space_range_m), "navigator.free_space_range_m must be > 0");
+  Require(positive(backoff_speed_mps), "navigator.backoff_speed_mps must be > 0");
+  Require(positive(backoff_distance_m), "navigator.backoff_distance_m must be > 0");
+  Require(positive(backoff_timeout_s), "navigator.backoff_timeout_s must be > 0");
+}
+
+Navigator::Navigator(const NavigatorOptions& options, const Pose2& goal_map)
+    : options_(options), goal_(goal_map), oscillation_(options.oscillation) {
+  options_.Validate();
+  Require(std::isfinite(goal_map.x) && std::isfinite(goal_map.y) && std::isfinite(goal_map.theta),
+          "navigator: the goal must be finite");
+  options_.global.robot_radius_m = options_.dwa.footprint.InscribedRadius();
+}
+
+const FootprintModel& Navigator::Footprint(double resolution_m) {
+  if (!footprint_ || std::abs(footprint_res_ - resolution_m) > 1e-12) {
+    footprint_.emplace(options_.dwa.footprint, resolution_m);
+    footprint_res_ = resolution_m;
+  }
+  return *footprint_;
+}
+
+Velocity Navigator::Limit(const Velocity& desired, const Velocity& current) const {
+  const DwaOptions& d = options_.dwa;
+  const double dv = d.accel_v_mps2 * d.control_period_s, dw = d.accel_omega_radps2 * d.control_period_s;
+  Velocity u;
+  u.v_mps = std::clamp(desired.v_mps, current.v_mps - dv, current.v_mps + dv);
+  u.v_mps = std::clamp(u.v_mps, std::min(d.v_min_mps, -options_.backoff_speed_mps), d.v_max_mps);
+  u.omega_radps = std::clamp(desired.omega_radps, current.omega_radps - dw, current.omega_radps + dw);
+  u.omega_radps = std::clamp(u.omega_radps, -d.omega_max_radps, d.omega_max_radps);
+  return u;
+}
+
+Velocity Navigator::Brake(const Velocity& current) const { return Limit({0.0, 0.0}, current); }
+
+bool Navigator::Replan(const PlannerInput& in, PlannerOutput& out) {
+  last_plan_t_ = in.t_ns;
+  out.replanned = true;
+  path_ = PlanGlobalPath(in.grid, in.pose_map.translation(), goal_.translation(), options_.global);
+  path_index_ = 0;
+  if (!path_.found) out.event = "no global path: " + path_.failure;
+  return path_.found;
+}
+
+double Navigator::FreeDirection(const PlannerInput& in, const Vec2& toward_map) const {
+  // Rays every 5 degrees, marched through the distance field (sphere tracing): the free length
+  // is how far the footprint's circumscribed circle can travel before touching an obstacle.
+  const double radius = options_.dwa.footprint.CircumscribedRadius();
+  const Vec2 p0 = in.pose_map.translation();
+  const Vec2 to = toward_map - p0;
+  const double a_toward = to.norm() > 1e-9 ? std::atan2(to.y(), to.x()) : in.pose_map.theta;
+  double best_score = -1.0, best_a = in.pose_map.theta;
+  for (int k = 0; k < 72; ++k) {
+    const double a = in.pose_map.theta + k * (2.0 * kPi / 72.0);
+    const Vec2 dir(std::cos(a), std::sin(a));
+    double s = 0.0;
+    while (s < options_.free_space_range_m) {
+      const double d = in.grid.ObstacleDistance(p0 + s * dir) - radius;
+      if (d <= 0.0) break;
+      s += std::max(d, 0.5 * in.grid.resolution_m);
+    }
+    s = std::min(s, options_.free_space_range_m);
+    // Prefer the most free space, and among similar ones the side of the path.
+    const double score = s * (1.0 + 0.25 * std::cos(WrapAngle(a - a_toward)));
+    if (score > best_score) {
+      best_score = score;
+      best_a = a;
+    }
+  }
+  return WrapAngle(best_a);
+}
+
+bool Navigator::RotationIsFree(const PlannerInput& in, double to_theta) const {
+  if (options_.dwa.footprint.IsCircle()) return true;  // a circle sweeps nothing when it turns
+  const double err = WrapAngle(to_theta - in.pose_map.theta);
+  const int n = std::max(1, static_cast<int>(std::ceil(std::abs(err) / DegToRad(5.0))));
+  for (int k = 1; k <= n; ++k) {
+    Pose2 p = in.pose_map;
+    p.theta = in.pose_map.theta + err * k / n;
+    if (footprint_->Clearance(in.grid, p, 0.0) <= 0.0) return false;
+  }
+  return true;
+}
+
+bool Navigator::BackoffIsFree(const PlannerInput& in) const {
+  DwaOptions o = options_.dwa;
+  o.horizon_s = options_.backoff_distance_m / options_.backoff_speed_mps;
+  o.sim_step_s = std::min(o.sim_step_s, o.horizon_s);
+  const TrajectoryEvaluation e =
+      EvaluateTrajectory(in.grid, *footprint_, o, in.pose_map, {-options_.backoff_speed_mps, 0.0});
+  return !e.collides();
+}
+
+void Navigator::StartRecovery(const PlannerInput& in, PlannerOutput& out) {
+  stuck_since_.reset();
+  progress_anchor_ = in.pose_map.translation();
+  progress_t_ = in.t_ns;
+  oscillation_.Reset();
+  ++recovery_attempts_;
+  if (recovery_attempts_ > options_.max_recovery_attempts) {
+    state_ = NavState::kFailed;
+    out.event = "failed: still blocked after " + std::to_string(options_.max_recovery_attempts) + " recoveries";
+    return;
+  }
+  phase_start_t_ = in.t_ns;
+  phase_start_pose_ = in.pose_map;
+  const Vec2 toward = path_.found ? LookAheadPoint(path_.points_map, path_index_, options_.lookahead_m)
+                                  : goal_.translation();
+  recovery_theta_ = FreeDirection(in, toward);
+  const std::string n = "recovery " + std::to_string(recovery_attempts_) + ": ";
+  if (RotationIsFree(in, recovery_theta_)) {
+    state_ = NavState::kRecoveryRotate;
+    out.event = n + "rotate to free space";
+  } else if (BackoffIsFree(in)) {
+    state_ = NavState::kRecoveryBackoff;
+    out.event = n + "back off";
+  } else {
+    out.event = n + "neither rotating nor backing off is free";
+  }
+}
+
+void Navigator::EndRecovery(const PlannerInput& in, PlannerOutput& out, const std::string& why) {
+  state_ = NavState::kTracking;
+  recovery_end_ = in.pose_map.translation();
+  last_plan_t_.reset();  // re-plan at once
+  stuck_since_.reset();
+  progress_anchor_ = in.pose_map.translation();
+  progress_t_ = in.t_ns;
+  oscillation_.Reset();
+  out.event = why;
+}
+
+PlannerOutput Navigator::Plan(const PlannerInput& in) {
+  in.grid.Validate();
+  PlannerOutput out;
+  const FootprintModel& fp = Footprint(in.grid.resolution_m);
+  const Vec2 pos = in.pose_map.translation();
+  const double goal_dist = (goal_.translation() - pos).norm();
+  if (!progress_started_) {
+    progress_started_ = true;
+    progress_anchor_ = pos;
+    progress_t_ = in.t_ns;
+  }
+  auto finish = [&](const Velocity& cmd) {
+    out.command = cmd;
+    out.state = state_;
+    out.recovery_attempts = recovery_attempts_;
+    return out;
+  };
+
+  if (state_ == NavState::kReached || state_ == NavState::kFailed) return finish(Brake(in.velocity));
+
+  if (state_ == NavState::kTracking && goal_dist <= options_.xy_goal_tolerance_m) {
+    state_ = NavState::kRotatingToGoal;
+    out.event = "in position";
+  }
+  if (state_ == NavState::kRotatingToGoal) {
+    const double yaw_err = WrapAngle(goal_.theta - in.pose_map.theta);
+    if (options_.yaw_goal_tolerance_rad >= kPi || std::abs(yaw_err) <= options_.yaw_goal_tolerance_rad) {
+      state_ = NavState::kReached;
+      out.event = "goal reached";
+      return finish(Brake(in.velocity));
+    }
+    out.target_map = goal_.translation();
+    const double w = std::clamp(options_.goal_rotate_gain * yaw_err, -options_.recovery_omega_radps,
+                                options_.recovery_omega_radps);
+    return finish(Limit({0.0, w}, in.velocity));
+  }
+
+  if (recovery_attempts_ > 0 && (pos - recovery_end_).norm() >= options_.recovery_reset_distance_m &&
+      state_ == NavState::kTracking) {
+    recovery_attempts_ = 0;
+  }
+
+  if (state_ == NavState::kRecoveryRotate) {
+    const double err = WrapAngle(recovery_theta_ - in.pose_map.theta);
+    const bool timed_out = Seconds(phase_start_t_, in.t_ns) > options_.recovery_rotate_timeout_s;
+    if (std::abs(err) > options_.recovery_yaw_tolerance_rad && !timed_out) {
+      const double w = std::clamp(options_.goal_rotate_gain * err, -options_.recovery_omega_radps,
+                                  options_.recovery_omega_radps);
+      return finish(Limit({0.0, w}, in.velocity));
+    }
+    // Facing free space: go on if the DWA finds a way, else back off.
+    DwaInput di{in.pose_map, in.velocity, goal_.translation(), in.grid};
+    const DwaResult probe = RunDwa(options_.dwa, fp, di);
+    if (probe.found && probe.command.v_mps > kMovingV) {
+      EndRecovery(in, out, "recovery: free direction reached");
+    } else if (BackoffIsFree(in)) {
+      state_ = NavState::kRecoveryBackoff;
+      phase_start_t_ = in.t_ns;
+      phase_start_pose_ = in.pose_map;
+      out.event = "recovery " + std::to_string(recovery_attempts_) + ": back off";
+    } else {
+      EndRecovery(in, out, "recovery: rotation done, backing off is not free");
+    }
+  }
+  if (state_ == NavState::kRecoveryBackoff) {
+    const double moved = (pos - phase_start_pose_.translation()).norm();
+    const bool timed_out = Seconds(phase_start_t_, in.t_ns) > options_.backoff_timeout_s;
+    if (moved < options_.backoff_distance_m && !timed_out && BackoffIsFree(in)) {
+      return finish(Limit({-options_.backoff_speed_mps, 0.0}, in.velocity));
+    }
+    EndRecovery(in, out, "recovery: backed off");
+  }
+
+  // Tracking: the global path, its look-ahead point, the DWA.
+  const bool due = !last_plan_t_ || Seconds(*last_plan_t_, in.t_ns) >= options_.replan_period_s;
+  bool have_path = path_.found && !due;
+  if (path_.found && !due) {
+    path_index_ = NearestPathIndex(path_.points_map, pos, path_index_,
+                                   static_cast<size_t>(4.0 * options_.lookahead_m / in.grid.resolution_m) + 8);
+    // Skip the stretch next to the robot (it may be parked beside a wall), check the next few metres.
+    size_t from = path_index_;
+    while (from + 1 < path_.points_map.size() &&
+           (path_.points_map[from] - pos).norm() < options_.global.escape_radius_m) {
+      ++from;
+    }
+    if (FirstBlockedIndex(in.grid, path_.points_map, from, options_.global.robot_radius_m,
+                          3.0 * options_.lookahead_m + 2.0) >= 0) {
+      have_path = false;
+      out.event = "path blocked";
+    }
+  }
+  if (!have_path) {
+    const std::string why = out.event;
+    have_path = Replan(in, out);
+    if (have_path && !why.empty()) out.event = why + ": re-planned";
+  }
+
+  bool moving = false;
+  Velocity cmd = Brake(in.velocity);
+  if (have_path) {
+    path_index_ = NearestPathIndex(path_.points_map, pos, path_index_,
+                                   static_cast<size_t>(4.0 * options_.lookahead_m / in.grid.resolution_m) + 8);
+    out.target_map = LookAheadPoint(path_.points_map, path_index_, options_.lookahead_m);
+    DwaInput di;
+    di.pose_map = in.pose_map;
+    di.current = in.velocity;
+    di.target_map = out.target_map;
+    di.grid = in.grid;
+    // Slow down so that braking at brake_v stops the robot inside the goal tolerance.
+    di.v_cap_mps = std::sqrt(2.0 * options_.dwa.brake_v_mps2 *
+                             std::max(0.0, goal_dist - 0.5 * options_.xy_goal_tolerance_m));
+    di.omega_sign_lock = oscillation_.Lock();
+    di.keep_samples = in.keep_samples;
+    out.oscillation_lock = di.omega_sign_lock;
+    out.dwa = RunDwa(options_.dwa, fp, di);
+    out.dwa_ran = true;
+    cmd = out.dwa.command;
+    moving = out.dwa.found &&
+             (std::abs(cmd.v_mps) > kMovingV || std::abs(cmd.omega_radps) > kMovingOmega);
+  }
+
+  // Stuck: nothing admissible (or only standing still) for stuck_timeout_s, or no progress.
+  if (!moving) {
+    if (!stuck_since_) stuck_since_ = in.t_ns;
+  } else {
+    stuck_since_.reset();
+  }
+  if ((pos - progress_anchor_).norm() >= options_.progress_distance_m) {
+    progress_anchor_ = pos;
+    progress_t_ = in.t_ns;
+  }
+  const bool stuck = stuck_since_ && Seconds(*stuck_since_, in.t_ns) >= options_.stuck_timeout_s;
+  const bool no_progress = Seconds(progress_t_, in.t_ns) >= options_.progress_timeout_s;
+  if (stuck || no_progress) {
+    StartRecovery(in, out);
+    if (state_ == NavState::kFailed && !have_path) out.event += " (" + path_.failure + ")";
+    return finish(Brake(in.velocity));
+  }
+  oscillation_.Update(in.pose_map, cmd);
+  return finish(cmd);
+}
+
+}  // namespace fusion::plan
