@@ -1,4 +1,4 @@
 fusion_add_module(NAME costmap
-  SOURCES layered_costmap.cpp distance_field.cpp
+  SOURCES layered_costmap.cpp distance_field.cpp map_output.cpp
   PUBLIC_DEPS fusion::io
-  PRIVATE_DEPS opencv_imgproc)
+  PRIVATE_DEPS opencv_imgproc opencv_imgcodecs)

@@ -1,0 +1,327 @@
+// LayeredCostmap on analytic scenes: marking and clearing of the LiDAR and camera layers, the
+// paper's fusion rule with explicit unknown, the rolling window and static maps.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "costmap/analytic.hpp"
+#include "fusion/core/error.hpp"
+#include "fusion/costmap/layered_costmap.hpp"
+
+namespace fusion::costmap {
+namespace {
+
+using test::AnalyticCameraPoints;
+using test::AnalyticScan;
+using test::Disc;
+using test::LevelCamera;
+using test::PlanarScene;
+using test::Segment;
+
+constexpr double kLaserRateHz = 40.0;         // Hokuyo UTM-30LX
+constexpr double kCameraRateHz = 30.0;        // D435 depth
+constexpr double kMaxClearTimeS = 1.0;        // the "gone within 1 s of leaving the view"
+
+PlanarScene SquareRoom(double half_m) {
+  PlanarScene s;
+  const Vec2 c[4] = {{-half_m, -half_m}, {half_m, -half_m}, {half_m, half_m}, {-half_m, half_m}};
+  for (int i = 0; i < 4; ++i) s.walls.push_back({c[i], c[(i + 1) % 4]});
+  return s;
+}
+
+CostmapUpdateInput ScanInput(const Pose2& pose, const io::ScanRecord& scan, Isometry3* T_holder) {
+  *T_holder = pose.to3d();
+  CostmapUpdateInput in;
+  in.pose_map_base = pose;
+  in.scans.push_back({*T_holder, &scan});
+  return in;
+}
+
+std::uint8_t LidarCostAt(const LayeredCostmap& m, const Vec2& p) {
+  const auto c = m.geometry().CellOf(p);
+  return m.lidar().cost.at(c.x(), c.y());
+}
+bool LidarObservedAt(const LayeredCostmap& m, const Vec2& p) {
+  const auto c = m.geometry().CellOf(p);
+  return m.lidar().observed.at(c.x(), c.y()) != 0;
+}
+std::uint8_t CameraCostAt(const LayeredCostmap& m, const Vec2& p) {
+  const auto c = m.geometry().CellOf(p);
+  return m.camera().cost.at(c.x(), c.y());
+}
+bool CameraObservedAt(const LayeredCostmap& m, const Vec2& p) {
+  const auto c = m.geometry().CellOf(p);
+  return m.camera().observed.at(c.x(), c.y()) != 0;
+}
+
+TEST(LayeredCostmap, LidarMarksBeamEndsAndClearsAlongTheBeams) {
+  LayeredCostmap map(LayeredCostmapOptions{}, std::nullopt);
+  const PlanarScene room = SquareRoom(4.0);
+  const io::ScanRecord scan = AnalyticScan(room, Pose2{});
+  Isometry3 T;
+  const CostmapUpdateSummary s = map.Update(ScanInput(Pose2{}, scan, &T));
+  EXPECT_EQ(s.beams, 1081u);
+  EXPECT_GT(s.lidar_hits, 100u);
+  // A wall point in front (the scan covers +-135 deg): occupied; the cell half way: free.
+  EXPECT_GE(LidarCostAt(map, {3.99, 0.3}), kCostObstacleThreshold);
+  EXPECT_EQ(map.FusedAt({3.99, 0.3}), CellState::kOccupied);
+  EXPECT_LT(LidarCostAt(map, {2.0, 0.3}), kCostObstacleThreshold);
+  EXPECT_TRUE(LidarObservedAt(map, {2.0, 0.3}));
+  EXPECT_EQ(map.FusedAt({2.0, 0.3}), CellState::kFree);
+  // Behind the wall and in the laser's blind sector behind the robot: never observed, unknown.
+  EXPECT_EQ(map.FusedAt({5.0, 0.3}), CellState::kUnknown);
+  EXPECT_EQ(map.FusedAt({-3.0, 0.0}), CellState::kUnknown);
+}
+
+TEST(LayeredCostmap, PersonWhoWalksAwayIsClearedWellUnderOneSecond) {
+  LayeredCostmap map(LayeredCostmapOptions{}, std::nullopt);
+  PlanarScene scene = SquareRoom(6.0);
+  scene.discs.push_back({{2.0, 0.0}, 0.25});
+  Isometry3 T;
+  for (int i = 0; i < 20; ++i) {
+    const io::ScanRecord scan = AnalyticScan(scene, Pose2{});
+    map.Update(ScanInput(Pose2{}, scan, &T));
+  }
+  const Vec2 person_front(1.76, 0.0);
+  ASSERT_EQ(map.FusedAt(person_front), CellState::kOccupied);
+  scene.discs.clear();
+  // Every cell of the person's body must read free again.
+  const auto person_gone = [&] {
+    for (double x = 1.70; x <= 2.30; x += 0.02)
+      for (double y = -0.30; y <= 0.30; y += 0.02)
+        if (std::hypot(x - 2.0, y) <= 0.25 && map.FusedAt({x, y}) == CellState::kOccupied) return false;
+    return true;
+  };
+  int scans = 0;
+  while (!person_gone() && scans < 100) {
+    const io::ScanRecord scan = AnalyticScan(scene, Pose2{});
+    map.Update(ScanInput(Pose2{}, scan, &T));
+    ++scans;
+  }
+  // ceil(max_log_odds / miss_log_odds) = ceil(2.0 / 0.4) = 5 scans with the defaults.
+  const OccupancyUpdateOptions u;
+  EXPECT_EQ(scans, static_cast<int>(std::ceil(u.max_log_odds / u.miss_log_odds - 1e-9)));
+  EXPECT_LT(scans / kLaserRateHz, kMaxClearTimeS);
+  EXPECT_LT(scans / 10.0, kMaxClearTimeS);  // even at a 10 Hz scanner
+}
+
+TEST(LayeredCostmap, NoReturnBeamsClearWithoutMarking) {
+  LayeredCostmapOptions o;
+  LayeredCostmap map(o, std::nullopt);
+  const io::ScanRecord scan = AnalyticScan(PlanarScene{}, Pose2{});  // all +inf
+  Isometry3 T;
+  const CostmapUpdateSummary s = map.Update(ScanInput(Pose2{}, scan, &T));
+  EXPECT_EQ(s.lidar_hits, 0u);
+  for (std::uint8_t c : map.lidar().cost.cells) ASSERT_LT(c, kCostObstacleThreshold);
+  EXPECT_TRUE(LidarObservedAt(map, {9.5, 0.0}));  // cleared out to the window's edge (10 m)
+  EXPECT_EQ(map.FusedAt({5.0, 5.0}), CellState::kFree);
+
+  // A max-range reading (r == range_max) is no return either, and NaN as well.
+  io::ScanRecord maxed = scan;
+  for (float& r : maxed.ranges_m) r = static_cast<float>(maxed.range_max_m);
+  maxed.ranges_m[0] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(map.Update(ScanInput(Pose2{}, maxed, &T)).lidar_hits, 0u);
+}
+
+TEST(LayeredCostmap, ReadingsBelowRangeMinAreNoEvidence) {
+  LayeredCostmap map(LayeredCostmapOptions{}, std::nullopt);
+  io::ScanRecord scan = AnalyticScan(PlanarScene{}, Pose2{});
+  for (float& r : scan.ranges_m) r = 0.02f;  // below range_min 0.1: a sensor error
+  Isometry3 T;
+  map.Update(ScanInput(Pose2{}, scan, &T));
+  for (std::uint8_t o : map.lidar().observed.cells) ASSERT_EQ(o, 0);
+}
+
+// A 4 m x 4 m map at 5 cm: x < 0 free, a wall column at x in [1.0, 1.05), y > 1 unknown.
+io::OccupancyGrid TestMap() {
+  io::OccupancyGrid g;
+  g.width = g.height = 80;
+  g.resolution_m = 0.05;
+  g.origin = Pose2{-2.0, -2.0, 0.0};
+  g.data.assign(g.width * g.height, 0);
+  for (int r = 0; r < g.height; ++r)
+    for (int c = 0; c < g.width; ++c) {
+      const Vec2 p = g.CellCenter(c, r);
+      auto& v = g.data[r * g.width + c];
+      if (p.y() > 1.0) v = -1;
+      else if (p.x() >= 1.0 && p.x() < 1.05) v = 100;
+    }
+  return g;
+}
+
+TEST(LayeredCostmap, FusionRuleIsThePapersWithExplicitUnknown) {
+  LayeredCostmap map(LayeredCostmapOptions{}, TestMap());
+  EXPECT_EQ(map.geometry().width, 80);
+  EXPECT_DOUBLE_EQ(map.geometry().origin_m.x(), -2.0);
+  // Static alone: wall occupied, known free is free (the map is the prior), -1 is unknown.
+  EXPECT_EQ(map.FusedAt({1.02, 0.0}), CellState::kOccupied);
+  EXPECT_EQ(map.FusedAt({-1.0, 0.0}), CellState::kFree);
+  EXPECT_EQ(map.FusedAt({-1.0, 1.5}), CellState::kUnknown);
+  EXPECT_EQ(map.FusedAt({50.0, 0.0}), CellState::kUnknown);  // outside the grid
+
+  // A LiDAR obstacle on known-free floor and on unknown floor; rays crossing unknown floor.
+  PlanarScene scene;
+  scene.discs.push_back({{0.5, 0.0}, 0.1});
+  scene.discs.push_back({{-1.2, 1.6}, 0.1});
+  Isometry3 T;
+  const io::ScanRecord scan = AnalyticScan(scene, Pose2{-1.5, 0.0, 0.0}, 1081, DegToRad(270.0), 30.0);
+  map.Update(ScanInput(Pose2{-1.5, 0.0, 0.0}, scan, &T));
+  EXPECT_EQ(map.FusedAt({0.41, 0.0}), CellState::kOccupied);  // static 0, lidar >= 128
+  EXPECT_EQ(map.FusedAt({-1.2, 1.51}), CellState::kOccupied);  // static unknown, lidar >= 128
+  // Static unknown but seen free by the LiDAR: free; static free and seen free: free.
+  EXPECT_TRUE(LidarObservedAt(map, {-1.5, 1.3}));
+  EXPECT_EQ(map.FusedAt({-1.5, 1.3}), CellState::kFree);
+  EXPECT_EQ(map.FusedAt({0.0, 0.0}), CellState::kFree);
+  // The static wall is occupied whatever the sensors say (the ray to the disc at 0.5 does not reach it).
+  EXPECT_EQ(map.FusedAt({1.02, 0.3}), CellState::kOccupied);
+
+  // Exhaustive check of the rule on every cell.
+  const GridGeometry& g = map.geometry();
+  for (int r = 0; r < g.height; ++r)
+    for (int c = 0; c < g.width; ++c) {
+      const bool s_occ = map.static_known().at(c, r) && map.static_cost().at(c, r) == kCostOccupied;
+      const bool l_occ = map.lidar().cost.at(c, r) >= 128, c_occ = map.camera().cost.at(c, r) >= 128;
+      const bool free = map.static_known().at(c, r) && map.static_cost().at(c, r) == 0 && !l_occ && !c_occ;
+      const CellState f = map.fused().at(c, r);
+      const bool observed = map.lidar().observed.at(c, r) || map.camera().observed.at(c, r);
+      const CellState expected = (s_occ || l_occ || c_occ) ? CellState::kOccupied
+                                 : (free || observed)      ? CellState::kFree
+                                                           : CellState::kUnknown;
+      ASSERT_EQ(f, expected) << c << "," << r;
+    }
+}
+
+TEST(LayeredCostmap, CameraClearsOnlyInsideItsFrustumUpToTheMeasuredDepth) {
+  LayeredCostmap map(LayeredCostmapOptions{}, std::nullopt);
+  const double hfov = DegToRad(87.0);
+  PlanarScene scene = SquareRoom(6.0);
+  scene.discs.push_back({{2.0, 0.0}, 0.2});
+  const auto update = [&](double yaw) {
+    const Pose2 cam2d{0.0, 0.0, yaw};
+    const Points3f pts = AnalyticCameraPoints(scene, cam2d, hfov, 8.0);
+    CostmapUpdateInput in;
+    in.cameras.push_back({LevelCamera(cam2d, 0.2), hfov, &pts});
+    return map.Update(in);
+  };
+  for (int i = 0; i < 5; ++i) update(0.0);
+  const Vec2 chair(1.81, 0.0);
+  ASSERT_GE(CameraCostAt(map, chair), kCostObstacleThreshold);
+  ASSERT_EQ(map.FusedAt(chair), CellState::kOccupied);
+  // Nothing behind the obstacle was cleared, nor behind the camera.
+  EXPECT_FALSE(CameraObservedAt(map, {2.6, 0.0}));
+  EXPECT_FALSE(CameraObservedAt(map, {-1.0, 0.0}));
+  EXPECT_TRUE(CameraObservedAt(map, {1.0, 0.0}));
+
+  // The obstacle leaves, but the robot has turned by 90 degrees: it stays.
+  scene.discs.clear();
+  for (int i = 0; i < 30; ++i) update(kPi / 2);
+  EXPECT_GE(CameraCostAt(map, chair), kCostObstacleThreshold);
+  EXPECT_EQ(map.FusedAt(chair), CellState::kOccupied);
+  EXPECT_TRUE(CameraObservedAt(map, {0.0, 2.0}));
+  // Only cells inside the 87 deg frustum footprint (plus one cell) were ever touched.
+  const GridGeometry& g = map.geometry();
+  for (int r = 0; r < g.height; ++r)
+    for (int c = 0; c < g.width; ++c) {
+      if (!map.camera().observed.at(c, r)) continue;
+      const Vec2 p = g.CellCenter(c, r);
+      const double a0 = std::abs(std::atan2(p.y(), p.x()));           // from +x
+      const double a1 = std::abs(std::atan2(-p.x(), p.y()));          // from +y
+      const double slack = std::atan2(g.resolution_m, std::max(p.norm() - g.resolution_m, 1e-3));
+      ASSERT_TRUE(a0 <= hfov / 2 + slack || a1 <= hfov / 2 + slack) << p.transpose();
+    }
+  // Turned back: seen free, gone within 1 s at 30 Hz.
+  int frames = 0;
+  while (map.FusedAt(chair) == CellState::kOccupied && frames < 100) {
+    update(0.0);
+    ++frames;
+  }
+  EXPECT_LE(frames, 5);
+  EXPECT_LT(frames / kCameraRateHz, kMaxClearTimeS);
+}
+
+TEST(LayeredCostmap, CameraDoesNotClearBehindWhatItSees) {
+  LayeredCostmap map(LayeredCostmapOptions{}, std::nullopt);
+  const double hfov = DegToRad(87.0);
+  PlanarScene scene = SquareRoom(6.0);
+  scene.discs.push_back({{3.0, 0.0}, 0.2});
+  const auto update = [&] {
+    const Pose2 cam2d{0.0, 0.0, 0.0};
+    const Points3f pts = AnalyticCameraPoints(scene, cam2d, hfov, 8.0);
+    CostmapUpdateInput in;
+    in.cameras.push_back({LevelCamera(cam2d, 0.2), hfov, &pts});
+    map.Update(in);
+  };
+  for (int i = 0; i < 3; ++i) update();
+  const Vec2 far_obstacle(2.81, 0.0);
+  ASSERT_EQ(map.FusedAt(far_obstacle), CellState::kOccupied);
+  // A wide box appears in front: the far obstacle is hidden and must stay.
+  scene.walls.push_back({{1.5, -1.0}, {1.5, 1.0}});
+  for (int i = 0; i < 30; ++i) update();
+  EXPECT_EQ(map.FusedAt(far_obstacle), CellState::kOccupied);
+  EXPECT_EQ(map.FusedAt({1.51, 0.0}), CellState::kOccupied);
+}
+
+TEST(LayeredCostmap, RollingWindowKeepsObstaclesAtTheirWorldPosition) {
+  LayeredCostmapOptions o;
+  o.window_m = 10.0;
+  LayeredCostmap map(o, std::nullopt);
+  PlanarScene scene = SquareRoom(20.0);
+  scene.discs.push_back({{3.0, 1.0}, 0.2});
+  Isometry3 T;
+  const io::ScanRecord scan = AnalyticScan(scene, Pose2{});
+  map.Update(ScanInput(Pose2{}, scan, &T));
+  ASSERT_EQ(map.FusedAt({2.81, 1.0}), CellState::kOccupied);
+  const GridGeometry before = map.geometry();
+  // Move (no new scan): the window shifts by whole cells, the obstacle stays put in the world.
+  CostmapUpdateInput in;
+  in.pose_map_base = Pose2{1.37, -0.52, 0.3};
+  const CostmapUpdateSummary s = map.Update(in);
+  EXPECT_TRUE(s.window_moved);
+  const GridGeometry& after = map.geometry();
+  EXPECT_EQ(after.width, before.width);
+  const double shift_x = (after.origin_m.x() - before.origin_m.x()) / after.resolution_m;
+  const double shift_y = (after.origin_m.y() - before.origin_m.y()) / after.resolution_m;
+  EXPECT_NEAR(shift_x, std::round(shift_x), 1e-9);
+  EXPECT_NEAR(shift_y, std::round(shift_y), 1e-9);
+  EXPECT_NEAR(shift_x, 27.0, 1e-9);
+  EXPECT_NEAR(shift_y, -11.0, 1e-9);
+  EXPECT_EQ(map.FusedAt({2.81, 1.0}), CellState::kOccupied);
+  EXPECT_TRUE(after.Contains(Vec2(1.37, -0.52)));
+  // Newly exposed cells (beyond the old window's +x edge) start unknown.
+  EXPECT_EQ(map.FusedAt({before.origin_m.x() + before.width_m() + 0.3, 0.0}), CellState::kUnknown);
+}
+
+TEST(LayeredCostmap, StaticMapIsResampledWithoutLosingThinWalls) {
+  io::OccupancyGrid m = TestMap();
+  for (double res : {0.025, 0.05, 0.1, 0.2}) {
+    LayeredCostmapOptions o;
+    o.resolution_m = res;
+    LayeredCostmap map(o, m);
+    // The one-cell wall at x in [1.0, 1.05) is an obstacle at every resolution.
+    for (double y = -1.9; y < 0.9; y += 0.1) ASSERT_EQ(map.FusedAt({1.02, y}), CellState::kOccupied) << res << " " << y;
+    EXPECT_EQ(map.FusedAt({-1.0, 0.0}), CellState::kFree) << res;
+    EXPECT_EQ(map.FusedAt({-1.0, 1.6}), CellState::kUnknown) << res;
+  }
+}
+
+TEST(LayeredCostmap, InvalidOptionsAreInputErrorsNamingTheRule) {
+  LayeredCostmapOptions o;
+  o.resolution_m = 0.0;
+  try {
+    LayeredCostmap map(o, std::nullopt);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+    EXPECT_NE(std::string(e.what()).find("resolution"), std::string::npos);
+  }
+  LayeredCostmapOptions p;
+  p.lidar.update.min_log_odds = 0.5;
+  EXPECT_THROW(LayeredCostmap(p, std::nullopt), Error);
+  LayeredCostmapOptions q;
+  q.camera.min_obstacle_height_m = 2.0;
+  EXPECT_THROW(LayeredCostmap(q, std::nullopt), Error);
+  EXPECT_THROW(LayeredCostmap(LayeredCostmapOptions{}, io::OccupancyGrid{}), Error);
+}
+
+}  // namespace
+}  // namespace fusion::costmap
