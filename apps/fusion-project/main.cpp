@@ -1,0 +1,438 @@
+// fusion-project: the depth cameras of a log onto the LiDAR's scan plane (camera_scan), fused with
+// the laser (fused_scan). Contract: issue 5 and ../shared/contracts/log-format.md.
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "fusion/core/error.hpp"
+#include "fusion/core/progress.hpp"
+#include "fusion/core/time.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/cli.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/log.hpp"
+#include "fusion/io/pcd.hpp"
+#include "fusion/io/streams.hpp"
+#include "fusion/project/fusion.hpp"
+#include "fusion/project/projection.hpp"
+#include "fusion/project/rig_cameras.hpp"
+#include "fusion/project/voxel.hpp"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+
+namespace {
+
+constexpr const char* kTool = "fusion-project";
+constexpr const char* kCameraScan = "camera_scan";
+constexpr const char* kFusedScan = "fused_scan";
+constexpr const char* kCloudStream = "camera_cloud";    // --clouds: <t>.pcd per output scan
+constexpr const char* kPointsStream = "camera_points";  // --points: <t>.csv per output scan
+constexpr double kGridIncrementRad = 0.25 * kPi / 180.0;  // camera_scan grid without a laser
+constexpr size_t kDecodeChunk = 32;  // output instants whose depth frames are decoded together
+
+struct Args {
+  std::string log, out, rig;
+  double min_height_m = 0.05, max_height_m = 1.2;
+  std::vector<std::string> cameras;
+  std::string scan;
+  double max_age_s = 0.1;
+  double range_min_m = 0.2, range_max_m = 6.0;
+  int min_support_px = 3;
+  double edge_jump_ratio = 0.1;
+  bool clouds = false, points = false, quiet = false;
+  double voxel_m = 0.0;
+};
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+/// Checks the numeric options with the names the user typed.
+project::ProjectionOptions OptionsFromArgs(const Args& a) {
+  if (!std::isfinite(a.min_height_m) || !std::isfinite(a.max_height_m) || !(a.min_height_m < a.max_height_m))
+    throw InputError("--min-height (" + Num(a.min_height_m) + ") must be below --max-height (" + Num(a.max_height_m) + ")");
+  if (!(a.range_min_m >= 0.0) || !std::isfinite(a.range_max_m) || !(a.range_min_m < a.range_max_m))
+    throw InputError("--range-min (" + Num(a.range_min_m) + ") and --range-max (" + Num(a.range_max_m) +
+                     ") must satisfy 0 <= range-min < range-max");
+  if (!(a.max_age_s >= 0.0) || !std::isfinite(a.max_age_s))
+    throw InputError("--max-age (" + Num(a.max_age_s) + ") must be >= 0 seconds");
+  if (!(a.voxel_m >= 0.0) || !std::isfinite(a.voxel_m))
+    throw InputError("--voxel (" + Num(a.voxel_m) + ") must be > 0 metres (or 0: no downsampling)");
+  if (a.min_support_px < 1 || a.min_support_px > 64)
+    throw InputError("--min-support (" + Num(a.min_support_px) + ") must be in [1, 64]");
+  if (!(a.edge_jump_ratio >= 0.0) || !std::isfinite(a.edge_jump_ratio))
+    throw InputError("--edge-jump (" + Num(a.edge_jump_ratio) + ") must be >= 0");
+  project::ProjectionOptions o;
+  o.min_height_m = a.min_height_m;
+  o.max_height_m = a.max_height_m;
+  o.range_min_m = a.range_min_m;
+  o.range_max_m = a.range_max_m;
+  o.min_support_px = a.min_support_px;
+  o.edge_jump_ratio = a.edge_jump_ratio;
+  o.Validate();
+  return o;
+}
+
+/// One depth camera of the log: its rays and its frames.
+struct CameraStream {
+  project::DepthCamera cam;
+  fs::path dir;
+  std::vector<io::ImageRecord> frames;
+  std::vector<TimeNs> times;
+  std::map<size_t, cv::Mat> decoded;  // frames of the current chunk (and the last one before it)
+};
+
+/// The depth frame `index` of `s`, checked against the rig's resolution.
+cv::Mat LoadDepthFrame(const io::LogDir& log, const CameraStream& s, size_t index) {
+  const fs::path path = log.ImagePath(s.cam.name, s.frames[index].filename);
+  cv::Mat m = io::ReadDepthImage(path);
+  if (m.cols != s.cam.camera.width || m.rows != s.cam.camera.height)
+    throw InputError(path.string() + ": depth image is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                     ", the rig says " + std::to_string(s.cam.camera.width) + "x" +
+                     std::to_string(s.cam.camera.height) + " for sensor " + s.cam.name);
+  return m;
+}
+
+/// Decodes, on all cores, the frames of `needed` (camera, frame) not decoded yet. PNG decoding
+/// dominates the tool's run time; the projection itself is well under a millisecond a frame.
+void DecodeFrames(const io::LogDir& log, std::vector<CameraStream>* streams,
+                  const std::vector<std::pair<size_t, size_t>>& needed) {
+  std::vector<std::pair<size_t, size_t>> todo;
+  for (const auto& [c, i] : needed)
+    if (!(*streams)[c].decoded.count(i)) todo.emplace_back(c, i);
+  std::vector<cv::Mat> out(todo.size());
+  std::vector<std::optional<Error>> errors(todo.size());
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    for (size_t j = next++; j < todo.size(); j = next++) {
+      try {
+        out[j] = LoadDepthFrame(log, (*streams)[todo[j].first], todo[j].second);
+      } catch (const Error& e) {
+        errors[j] = e;
+      }
+    }
+  };
+  const size_t n_threads = std::min<size_t>(std::max(1u, std::thread::hardware_concurrency()), todo.size());
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < n_threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  for (const auto& e : errors)
+    if (e) throw *e;  // the first failing frame in time order
+  for (size_t j = 0; j < todo.size(); ++j) (*streams)[todo[j].first].decoded[todo[j].second] = std::move(out[j]);
+}
+
+/// The laser frame of the projection and its scan stream (if the log has one).
+struct LaserChoice {
+  std::string frame = "base_link";
+  std::optional<std::string> stream;
+};
+
+LaserChoice ChooseLaser(const io::LogDir& log, const Args& args, const std::string& rig_origin) {
+  LaserChoice choice;
+  if (!args.scan.empty()) {
+    const io::SensorSpec& s = log.rig.Sensor(args.scan);
+    if (s.type != io::StreamType::kScan)
+      throw InputError("--scan " + args.scan + ": " + rig_origin + " says its type is " + io::ToString(s.type));
+    if (!log.HasStream(args.scan))
+      throw InputError("--scan " + args.scan + ": " + io::DataCsv(log.StreamDir(args.scan)).string() + " is missing");
+    choice.frame = args.scan;
+    choice.stream = args.scan;
+    return choice;
+  }
+  std::vector<std::string> present = log.Streams(io::StreamType::kScan);
+  present.erase(std::remove_if(present.begin(), present.end(),
+                               [](const std::string& n) { return n == kCameraScan || n == kFusedScan; }),
+                present.end());
+  if (present.size() > 1)
+    throw InputError(log.root.string() + ": several scan streams (" + present[0] + ", " + present[1] +
+                     ", ...): choose one with --scan");
+  if (present.size() == 1) {
+    choice.frame = present[0];
+    choice.stream = present[0];
+    return choice;
+  }
+  // No scan stream: project onto the plane of the rig's scan sensor if it has exactly one.
+  const auto sensors = log.rig.SensorsOfType(io::StreamType::kScan);
+  if (sensors.size() == 1) choice.frame = sensors[0];
+  return choice;
+}
+
+std::vector<std::string> ChooseCameras(const io::LogDir& log, const Args& args, const std::string& rig_origin) {
+  if (args.cameras.empty()) {
+    auto names = log.Streams(io::StreamType::kDepth);
+    if (names.empty())
+      throw InputError(log.root.string() + ": no depth stream (a depth sensor of " + rig_origin +
+                       " with <name>/data.csv)");
+    return names;
+  }
+  std::set<std::string> seen;
+  for (const auto& name : args.cameras) {
+    if (!seen.insert(name).second) throw InputError("--cameras: " + name + " is listed twice");
+    if (!log.rig.sensors.count(name)) throw InputError("--cameras: " + name + ": no such sensor in " + rig_origin);
+    if (log.rig.sensors.at(name).type != io::StreamType::kDepth)
+      throw InputError("--cameras: " + name + ": " + rig_origin + " says its type is " +
+                       io::ToString(log.rig.sensors.at(name).type) + ", not depth");
+    if (!log.HasStream(name))
+      throw InputError("--cameras: " + name + ": " + io::DataCsv(log.StreamDir(name)).string() + " is missing");
+  }
+  return args.cameras;
+}
+
+/// The instants to emit camera_scan at: the laser's scans, or every depth frame.
+struct Instant {
+  TimeNs t_ns = 0;
+  const io::ScanRecord* laser = nullptr;  // null without a scan stream
+};
+
+void WritePointsCsv(const fs::path& path, const std::vector<Vec2f>& points) {
+  std::string text = "#x [m],y [m]\n";
+  text.reserve(points.size() * 20 + 16);
+  char buf[64];
+  for (const Vec2f& p : points) {
+    const int n = std::snprintf(buf, sizeof(buf), "%.4f,%.4f\n", p.x(), p.y());
+    text.append(buf, static_cast<size_t>(n));
+  }
+  io::WriteTextFile(path, text);
+}
+
+int Run(const Args& args) {
+  const project::ProjectionOptions options = OptionsFromArgs(args);
+  if (fs::weakly_canonical(args.out) == fs::weakly_canonical(args.log))
+    throw InputError("--out " + args.out + ": must differ from --log");
+  const std::optional<fs::path> rig_override = args.rig.empty() ? std::nullopt : std::optional<fs::path>(args.rig);
+  const io::LogDir log = io::LogDir::Open(args.log, rig_override);
+  const std::string rig_origin = rig_override ? args.rig : (log.root / "rig.yaml").string();
+
+  // ---- input: laser, cameras, frames ---------------------------------------------------------
+  const LaserChoice laser = ChooseLaser(log, args, rig_origin);
+  std::vector<io::ScanRecord> scans;
+  if (laser.stream) scans = io::ReadScanStream(log.StreamDir(*laser.stream));
+
+  std::vector<CameraStream> streams;
+  for (const auto& name : ChooseCameras(log, args, rig_origin)) {
+    CameraStream s;
+    s.cam = project::MakeDepthCamera(log.rig, name, laser.frame, rig_origin);
+    s.dir = log.StreamDir(name);
+    s.frames = io::ReadImageStream(s.dir);
+    s.times = io::Timestamps(s.frames);
+    streams.push_back(std::move(s));
+  }
+
+  std::vector<Instant> instants;
+  if (laser.stream) {
+    for (const auto& s : scans) instants.push_back({s.t_ns, &s});
+  } else {
+    std::set<TimeNs> t;
+    for (const auto& s : streams) t.insert(s.times.begin(), s.times.end());
+    for (TimeNs ti : t) instants.push_back({ti, nullptr});
+  }
+  std::vector<const project::CameraRays*> all_rays;
+  double camera_range_max_m = 0.0;
+  for (const auto& s : streams) {
+    all_rays.push_back(&s.cam.rays);
+    camera_range_max_m = std::max(camera_range_max_m, s.cam.rays.MaxPlanarRange(options.range_max_m));
+  }
+  const project::ScanGrid fov_grid =
+      laser.stream ? project::ScanGrid{} : project::CombinedFovGrid(all_rays, kGridIncrementRad);
+  // The grid of every laser scan must be usable before anything is written.
+  const fs::path scan_csv = laser.stream ? io::DataCsv(log.StreamDir(*laser.stream)) : fs::path();
+  for (size_t i = 0; i < scans.size(); ++i) {
+    const project::ScanGrid g{scans[i].angle_min_rad, scans[i].angle_increment_rad,
+                              static_cast<int>(scans[i].ranges_m.size())};
+    try {
+      g.Validate();
+    } catch (const Error& e) {
+      throw InputError(scan_csv.string() + ": line " + std::to_string(i + 2) + ": " + e.what());
+    }
+  }
+
+  // ---- output --------------------------------------------------------------------------------
+  io::OutputDir out(args.out);
+  io::StreamCsvWriter camera_scan_csv(out.path() / kCameraScan, io::kScanHeader);
+  io::StreamCsvWriter fused_scan_csv(out.path() / kFusedScan, io::kScanHeader);
+  std::optional<io::StreamCsvWriter> cloud_index, points_index;
+  if (args.clouds) cloud_index.emplace(out.path() / kCloudStream, io::kImageHeader);
+  if (args.points) points_index.emplace(out.path() / kPointsStream, io::kImageHeader);
+
+  const TimeNs max_age_ns = SecondsToNs(args.max_age_s);
+  project::ScanAccumulator acc;
+  std::vector<float> scratch, camera_ranges;
+  Points3f cloud;
+  std::vector<Vec2f> planar;
+  project::ProjectionStats total;
+  size_t frames_used = 0, frames_missing = 0;
+  Progress progress("project", instants.size(), !args.quiet && Progress::StderrIsTerminal());
+
+  // The per-scan loop, in chunks whose depth frames are decoded in parallel first.
+  for (size_t chunk = 0; chunk < instants.size(); chunk += kDecodeChunk) {
+    const size_t chunk_end = std::min(instants.size(), chunk + kDecodeChunk);
+    // For each instant, each camera's latest frame not newer than it and not older than max-age.
+    std::vector<std::vector<std::optional<size_t>>> use(chunk_end - chunk);
+    std::vector<std::pair<size_t, size_t>> needed;
+    for (size_t i = chunk; i < chunk_end; ++i) {
+      for (size_t c = 0; c < streams.size(); ++c) {
+        use[i - chunk].push_back(LatestNotNewer(streams[c].times, instants[i].t_ns, max_age_ns));
+        if (use[i - chunk].back()) needed.emplace_back(c, *use[i - chunk].back());
+      }
+    }
+    DecodeFrames(log, &streams, needed);
+
+    for (size_t i = chunk; i < chunk_end; ++i) {
+      const Instant& instant = instants[i];
+      // -- the grid of this instant: the laser scan's own, or the cameras' combined FOV
+      const project::ScanGrid grid =
+          instant.laser ? project::ScanGrid{instant.laser->angle_min_rad, instant.laser->angle_increment_rad,
+                                            static_cast<int>(instant.laser->ranges_m.size())}
+                        : fov_grid;
+      if (acc.grid().count != grid.count || acc.grid().angle_min_rad != grid.angle_min_rad ||
+          acc.grid().angle_increment_rad != grid.angle_increment_rad || acc.support() != options.min_support_px)
+        acc = project::ScanAccumulator(grid, options.min_support_px);
+      else
+        acc.Reset();
+      cloud.clear();
+      planar.clear();
+      project::ProjectionPoints point_out;
+      if (args.clouds) point_out.cloud_laser = &cloud;
+      if (args.points) point_out.planar_laser = &planar;
+
+      // -- every camera's frame into the one accumulator (a missing or late frame is skipped)
+      for (size_t c = 0; c < streams.size(); ++c) {
+        const auto& index = use[i - chunk][c];
+        if (!index) {
+          ++frames_missing;
+          continue;
+        }
+        const cv::Mat& m = streams[c].decoded.at(*index);
+        DepthImageView view;
+        view.data = m.ptr<std::uint16_t>();
+        view.width = m.cols;
+        view.height = m.rows;
+        view.stride = static_cast<int>(m.step1());
+        view.depth_scale = streams[c].cam.depth_scale;
+        total.Add(project::AccumulateDepthFrame(streams[c].cam.rays, view, options, &acc, &scratch, point_out));
+        ++frames_used;
+      }
+      acc.Ranges(&camera_ranges);
+
+      // -- camera_scan and fused_scan rows
+      io::ScanRecord row;
+      row.t_ns = instant.t_ns;
+      row.angle_min_rad = grid.angle_min_rad;
+      row.angle_increment_rad = grid.angle_increment_rad;
+      row.range_min_m = 0.0;
+      row.range_max_m = camera_range_max_m;
+      row.ranges_m = camera_ranges;
+      camera_scan_csv.Write(row);
+      if (instant.laser) {
+        row.ranges_m = project::FuseRanges(instant.laser->ranges_m, instant.laser->range_min_m,
+                                           instant.laser->range_max_m, camera_ranges);
+        row.range_max_m = std::max(camera_range_max_m, instant.laser->range_max_m);
+      }
+      fused_scan_csv.Write(row);  // without a laser the fused scan is the camera scan
+
+      // -- optional point outputs
+      const std::string stem = std::to_string(instant.t_ns);
+      if (args.clouds) {
+        io::WritePcd(out.path() / kCloudStream / "data" / (stem + ".pcd"),
+                     args.voxel_m > 0.0 ? project::VoxelDownsample(cloud, args.voxel_m) : cloud);
+        cloud_index->Write(io::ImageRecord{instant.t_ns, stem + ".pcd"});
+      }
+      if (args.points) {
+        WritePointsCsv(out.path() / kPointsStream / "data" / (stem + ".csv"), planar);
+        points_index->Write(io::ImageRecord{instant.t_ns, stem + ".csv"});
+      }
+      progress.Update(i + 1);
+    }
+    // Keep only each camera's last decoded frame: the next instants can still use it.
+    for (auto& s : streams)
+      if (s.decoded.size() > 1) s.decoded.erase(s.decoded.begin(), std::prev(s.decoded.end()));
+  }
+  progress.Finish();
+  camera_scan_csv.Close();
+  fused_scan_csv.Close();
+  if (cloud_index) cloud_index->Close();
+  if (points_index) points_index->Close();
+
+  // ---- rig.yaml with the two new scan sensors (in the laser frame) ----------------------------
+  io::Rig rig = log.rig;
+  for (const char* name : {kCameraScan, kFusedScan}) {
+    io::SensorSpec spec;
+    spec.name = name;
+    spec.type = io::StreamType::kScan;
+    rig.sensors[name] = spec;
+    rig.SetTransform(laser.frame, name, Isometry3::Identity());
+  }
+  io::WriteRig(out.path() / "rig.yaml", rig);
+  out.Commit();
+
+  if (!args.quiet) {
+    std::cout << kTool << ": " << instants.size() << " scans from " << streams.size() << " camera(s) into "
+              << (laser.stream ? "the grid of '" + *laser.stream + "'" : std::string("a 0.25-degree grid"))
+              << "; camera frames used " << frames_used << ", missing or older than --max-age " << frames_missing
+              << "; pixels accepted " << total.accepted << " of " << total.valid_depth << " valid (flying "
+              << total.rejected_edge << ", outside height band " << total.rejected_height << "); wrote "
+              << args.out << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  CLI::App app{"Projects the depth cameras of a log onto the LiDAR's scan plane: camera_scan (nearest "
+               "obstacle per beam within a height band above the floor) and fused_scan (min of laser and "
+               "camera), written as a log directory."};
+  app.add_option("--log", args.log, "input log directory")->required();
+  app.add_option("--out", args.out, "output log directory (replaced atomically)")->required();
+  app.add_option("--rig", args.rig, "rig.yaml to use instead of LOG/rig.yaml");
+  app.add_option("--min-height", args.min_height_m, "lowest obstacle point, z above the floor in base_link [m]")
+      ->capture_default_str();
+  app.add_option("--max-height", args.max_height_m, "highest obstacle point, z in base_link [m]")
+      ->capture_default_str();
+  app.add_option("--cameras", args.cameras, "depth streams to use, comma separated (default: all)")->delimiter(',');
+  app.add_option("--scan", args.scan, "laser scan stream (default: the log's only scan stream)");
+  app.add_option("--max-age", args.max_age_s, "oldest camera frame used for a scan [s]")->capture_default_str();
+  app.add_option("--range-min", args.range_min_m, "nearest valid depth [m]")->capture_default_str();
+  app.add_option("--range-max", args.range_max_m, "farthest valid depth [m]")->capture_default_str();
+  app.add_option("--min-support", args.min_support_px,
+                 "speckle filter: pixels a beam needs at or nearer than its range (1 = plain minimum)")
+      ->capture_default_str();
+  app.add_option("--edge-jump", args.edge_jump_ratio,
+                 "flying-pixel filter: relative depth jump to both neighbours that drops a pixel (0 = off)")
+      ->capture_default_str();
+  app.add_flag("--clouds", args.clouds, "write the 3D points per scan (laser frame) as PCD: OUT/camera_cloud/");
+  app.add_flag("--points", args.points, "write the projected 2D points per scan as CSV: OUT/camera_points/");
+  app.add_option("--voxel", args.voxel_m, "voxel size for --clouds [m] (0 = no downsampling)")->capture_default_str();
+  app.add_flag("--quiet", args.quiet, "no progress and no summary");
+  app.footer(
+      "Example:\n  fusion-project --log run1 --out run1_projected --min-height 0.05 --max-height 1.2 --clouds "
+      "--voxel 0.05\n"
+      "Each camera_scan row has the timestamp and grid of a laser scan (or, without a scan stream, of each "
+      "depth frame on a 0.25-degree grid over the cameras' field of view); each camera contributes its latest "
+      "frame not newer than the scan and not older than --max-age.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  return io::RunTool(kTool, [&] { return Run(args); });
+}

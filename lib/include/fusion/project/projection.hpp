@@ -1,0 +1,198 @@
+#pragma once
+// Depth images onto the LiDAR's scan plane: the paper's "LiDAR and depth camera data fusion"
+// (p_laser = T_laser_cam * p_cam, then drop z) made robust the way pointcloud_to_laserscan and
+// depthimage_to_laserscan users know it has to be (height band, range limits, angular binning),
+// plus a flying-pixel / speckle filter for D435 depth, and fast.
+//
+// Frames: the camera's optical frame (z forward, x right, y down), the laser frame (its x-y plane
+// is the scan plane, angles counter-clockwise from x), base_link (z up, on the floor). The height
+// band is applied to z in base_link, so tilted cameras and a LiDAR above the floor are handled
+// exactly: the floor never becomes an obstacle, a table top above the LiDAR plane does.
+//
+// Cost: CameraRays precomputes, once per camera, the ray R * K^-1 [u v 1]^T of every pixel with
+// the distortion model undone (for distortion-free cameras the rays are affine in u and v and are
+// generated per row instead of stored). A frame is then one pass over the 16-bit pixels with a
+// few multiply-adds, a branch-free arctangent and a binning write per pixel; no allocation after
+// the first frame, no file I/O, safe to call from any thread on distinct accumulators.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "fusion/core/camera.hpp"
+#include "fusion/core/types.hpp"
+
+namespace fusion::project {
+
+/// The angular grid of a planar scan (ROS LaserScan convention): beam i is the direction
+/// angle_min + i * increment and collects the points whose planar angle lies within half an
+/// increment of it. Angles in the laser frame, counter-clockwise from its x axis.
+struct ScanGrid {
+  double angle_min_rad = 0.0;        ///< direction of beam 0 (rad)
+  double angle_increment_rad = 0.0;  ///< between consecutive beams (rad, > 0)
+  int count = 0;                     ///< number of beams
+
+  double Angle(int i) const { return angle_min_rad + angle_increment_rad * i; }
+  /// Beam of a planar angle (any value; wrapped by 2 pi), or -1 outside the grid.
+  int BeamOf(double angle_rad) const;
+  /// Throws InputError naming the broken rule (count >= 1, increment > 0, span <= 2 pi).
+  void Validate() const;
+};
+
+/// Options of ProjectDepthFrame / AccumulateDepthFrame.
+struct ProjectionOptions {
+  double min_height_m = 0.05;  ///< lowest point that is an obstacle: z in base_link (m)
+  double max_height_m = 1.2;   ///< highest point that is an obstacle: z in base_link (m)
+  double range_min_m = 0.2;    ///< nearest valid depth, along the camera's z (m; D435: 0.2)
+  double range_max_m = 6.0;    ///< farthest valid depth, along the camera's z (m; D435 useful: 6)
+  /// Speckle filter per beam: a beam reports the range of its min_support_px-th nearest point, so
+  /// an obstacle needs at least this many pixels (of any camera) at or nearer than the reported
+  /// range; isolated speckle nearer than the true surface is ignored. 1 = plain minimum (pixels).
+  int min_support_px = 3;
+  /// Flying-pixel / isolated-speckle test (depth-discontinuity test): a pixel is dropped when its
+  /// depth differs from BOTH horizontal neighbours, or from BOTH vertical neighbours, by more
+  /// than max(edge_jump_min_m, edge_jump_ratio * depth). Pixels between a foreground and a
+  /// background (the D435's flying pixels) and single-pixel speckle fail it; true edges, where
+  /// one neighbour agrees, and slanted surfaces up to ~89 deg of incidence pass. A missing
+  /// neighbour (0 depth) disagrees; neighbours outside the image agree. 0 ratio disables the test.
+  double edge_jump_ratio = 0.1;  ///< fraction of the pixel's depth (unitless, >= 0)
+  double edge_jump_min_m = 0.05; ///< absolute floor of the jump threshold (m, >= 0)
+
+  /// Throws InputError naming the broken rule.
+  void Validate() const;
+};
+
+/// Precomputed per-pixel rays of one depth camera, expressed for the projection: for a pixel of
+/// depth z (metres along the optical axis) the point is p_laser = z * ray_laser(u, v) +
+/// t_laser_cam and its height is z * ray_height(u, v) + height_cam (z in base_link).
+/// Build once per camera (and again when its calibration changes).
+class CameraRays {
+ public:
+  CameraRays() = default;
+  /// `camera`: intrinsics and distortion of the depth image; T_laser_cam, T_base_laser: extrinsics.
+  /// Pixels whose ray cannot be undistorted (outside the model's valid region) never project.
+  CameraRays(const CameraModel& camera, const Isometry3& T_laser_cam, const Isometry3& T_base_laser);
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  /// True when rays are affine in (u, v) and generated per row instead of stored.
+  bool affine() const { return affine_; }
+  const Isometry3& T_laser_cam() const { return T_laser_cam_; }
+  const Isometry3& T_base_laser() const { return T_base_laser_; }
+
+  /// Fills the rays of row v (laser-frame x, y, z and base_link height, per unit depth) into
+  /// the four arrays of width() floats, or returns pointers to the stored row (table mode).
+  /// A pixel without a ray has NaN components.
+  void Row(int v, float* scratch_x, float* scratch_y, float* scratch_z, float* scratch_h,
+           const float** x, const float** y, const float** z, const float** h) const;
+
+  /// The planar angles (laser frame) of the rays of the image border, at infinite depth: the
+  /// camera's field of view on the scan plane (rad; for a combined grid over several cameras).
+  std::vector<double> BorderAnglesRad() const;
+  /// Bound on the planar range (laser frame, m) of any point of depth <= depth_max_m: a scan
+  /// written from this camera declares it as its range_max.
+  double MaxPlanarRange(double depth_max_m) const;
+
+  float tx() const { return tx_; }
+  float ty() const { return ty_; }
+  float tz() const { return tz_; }
+  float th() const { return th_; }
+
+ private:
+  int width_ = 0, height_ = 0;
+  bool affine_ = true;
+  Isometry3 T_laser_cam_ = Isometry3::Identity();
+  Isometry3 T_base_laser_ = Isometry3::Identity();
+  float tx_ = 0, ty_ = 0, tz_ = 0, th_ = 0;  // camera origin: laser x, y, z; base_link height
+  // Affine mode: ray(u, v) = c0 + u * cu + v * cv for each of the 4 components (x, y, z, h).
+  float c0_[4] = {0, 0, 0, 0}, cu_[4] = {0, 0, 0, 0}, cv_[4] = {0, 0, 0, 0};
+  // Table mode: row-major width * height floats per component.
+  std::vector<float> x_, y_, z_, h_;
+};
+
+/// What happened to the pixels of the frames accumulated (counts of pixels).
+struct ProjectionStats {
+  std::int64_t pixels = 0;          ///< pixels visited
+  std::int64_t valid_depth = 0;     ///< non-zero depth within [range_min, range_max]
+  std::int64_t rejected_edge = 0;   ///< of those, dropped by the flying-pixel test
+  std::int64_t rejected_height = 0; ///< of the rest, outside the height band
+  std::int64_t outside_grid = 0;    ///< of the rest, at a planar angle outside the scan grid
+  std::int64_t accepted = 0;        ///< binned into a beam
+  void Add(const ProjectionStats& o);
+};
+
+/// Optional per-point outputs of a frame (all in the laser frame, metres), for points that were
+/// binned (depth valid, not flying, inside the height band and the grid). Appended to.
+struct ProjectionPoints {
+  Points3f* cloud_laser = nullptr;            ///< 3D points
+  std::vector<Vec2f>* planar_laser = nullptr; ///< the same points dropped onto the scan plane
+};
+
+/// Per-beam state across the frames of one scan instant (several cameras): the min_support_px
+/// nearest squared planar ranges per beam. Reusable: Reset() between scans keeps the memory.
+class ScanAccumulator {
+ public:
+  ScanAccumulator() = default;
+  ScanAccumulator(const ScanGrid& grid, int min_support_px);
+  void Reset();
+  const ScanGrid& grid() const { return grid_; }
+  int support() const { return k_; }
+  /// Ranges per beam (planar distance from the laser origin, m); +inf where fewer than
+  /// min_support_px points fell into the beam.
+  std::vector<float> Ranges() const;
+  void Ranges(std::vector<float>* ranges_m) const;
+
+  /// Internal: the k sorted squared ranges of beam i.
+  float* beam(int i) { return &best_r2_[static_cast<size_t>(i) * k_]; }
+
+ private:
+  ScanGrid grid_;
+  int k_ = 1;
+  std::vector<float> best_r2_;
+};
+
+/// Bins one depth frame into `acc`: the heart of the projection, usable on the robot without any
+/// file I/O. `depth` must have the size of `rays` (FUSION_CHECK). `scratch` is reused between
+/// calls (any vector; grown on first use). Returns this frame's counts.
+ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageView& depth,
+                                     const ProjectionOptions& options, ScanAccumulator* acc,
+                                     std::vector<float>* scratch,
+                                     const ProjectionPoints& points = {});
+
+/// The result of projecting one frame on its own.
+struct ProjectionResult {
+  bool ok = false;                ///< false: not run
+  std::vector<float> ranges_m;    ///< per beam of the grid; +inf = no obstacle in the band
+  ProjectionStats stats;
+  int beams_with_return = 0;
+};
+
+/// Convenience: one frame to one camera scan (allocates; use AccumulateDepthFrame in a loop).
+ProjectionResult ProjectDepthFrame(const CameraRays& rays, const DepthImageView& depth,
+                                   const ScanGrid& grid, const ProjectionOptions& options);
+
+/// A grid of `increment_rad` beams (aligned to multiples of the increment) covering the planar
+/// field of view of all cameras (their border rays at infinity, unioned around their circular
+/// mean direction). Used when there is no laser scan to copy the grid from.
+ScanGrid CombinedFovGrid(const std::vector<const CameraRays*>& cameras, double increment_rad);
+
+/// Branch-free float atan2, |error| < 2e-7 rad (Abramowitz & Stegun 4.4.49 on the octant).
+inline float FastAtan2(float y, float x) {
+  const float ax = x < 0 ? -x : x, ay = y < 0 ? -y : y;
+  const float mx = ax > ay ? ax : ay, mn = ax > ay ? ay : ax;
+  const float a = mn / (mx > 0 ? mx : 1.0f);
+  const float s = a * a;
+  float r = 0.0028662257f;
+  r = r * s - 0.0161657367f;
+  r = r * s + 0.0429096138f;
+  r = r * s - 0.0752896400f;
+  r = r * s + 0.1065626393f;
+  r = r * s - 0.1420889944f;
+  r = r * s + 0.1999355085f;
+  r = r * s - 0.3333314528f;
+  r = r * s * a + a;
+  r = ay > ax ? 1.57079632679f - r : r;
+  r = x < 0 ? 3.14159265359f - r : r;
+  return y < 0 ? -r : r;
+}
+
+}  // namespace fusion::project

@@ -1,0 +1,379 @@
+#include "fusion/project/projection.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "fusion/core/error.hpp"
+
+namespace fusion::project {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr double kTwoPi = 2.0 * kPi;
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// Offset of angle_min so that (angle - offset) lands in [-increment/2, 2 pi - increment/2).
+double WrappedAngleMin(const ScanGrid& grid) { return WrapAngle(grid.angle_min_rad); }
+
+}  // namespace
+
+int ScanGrid::BeamOf(double angle_rad) const {
+  double d = WrapAngle(angle_rad) - WrappedAngleMin(*this);
+  if (d < -0.5 * angle_increment_rad) d += kTwoPi;
+  const double f = std::floor(d / angle_increment_rad + 0.5);
+  if (f < 0 || f >= count) return -1;
+  return static_cast<int>(f);
+}
+
+void ScanGrid::Validate() const {
+  if (count < 1) throw InputError("ScanGrid.count must be >= 1 (is " + Num(count) + ")");
+  if (!(angle_increment_rad > 0.0) || !std::isfinite(angle_increment_rad))
+    throw InputError("ScanGrid.angle_increment_rad must be > 0 (is " + Num(angle_increment_rad) + ")");
+  if (!std::isfinite(angle_min_rad)) throw InputError("ScanGrid.angle_min_rad must be finite");
+  if (angle_increment_rad * (count - 1) > kTwoPi + 1e-9)
+    throw InputError("ScanGrid: count * angle_increment must not exceed 2 pi");
+}
+
+void ProjectionOptions::Validate() const {
+  if (!std::isfinite(min_height_m) || !std::isfinite(max_height_m) || !(min_height_m < max_height_m))
+    throw InputError("ProjectionOptions: min_height_m (" + Num(min_height_m) + ") must be below max_height_m (" +
+                     Num(max_height_m) + ")");
+  if (!(range_min_m >= 0.0) || !std::isfinite(range_max_m) || !(range_min_m < range_max_m))
+    throw InputError("ProjectionOptions: need 0 <= range_min_m (" + Num(range_min_m) + ") < range_max_m (" +
+                     Num(range_max_m) + ")");
+  if (min_support_px < 1 || min_support_px > 64)
+    throw InputError("ProjectionOptions.min_support_px must be in [1, 64] (is " + Num(min_support_px) + ")");
+  if (!(edge_jump_ratio >= 0.0) || !std::isfinite(edge_jump_ratio))
+    throw InputError("ProjectionOptions.edge_jump_ratio must be >= 0 (is " + Num(edge_jump_ratio) + ")");
+  if (!(edge_jump_min_m >= 0.0) || !std::isfinite(edge_jump_min_m))
+    throw InputError("ProjectionOptions.edge_jump_min_m must be >= 0 (is " + Num(edge_jump_min_m) + ")");
+}
+
+// ---------------------------------------------------------------------------------------------
+// CameraRays
+
+CameraRays::CameraRays(const CameraModel& camera, const Isometry3& T_laser_cam, const Isometry3& T_base_laser)
+    : width_(camera.width), height_(camera.height), T_laser_cam_(T_laser_cam), T_base_laser_(T_base_laser) {
+  FUSION_CHECK(camera.width > 0 && camera.height > 0, "CameraRays: camera without resolution");
+  FUSION_CHECK(camera.fx > 0 && camera.fy > 0, "CameraRays: focal lengths must be positive");
+  const Mat3 R_laser_cam = T_laser_cam.linear();
+  const Vec3 t_laser_cam = T_laser_cam.translation();
+  // Height of a laser-frame vector in base_link: the third row of R_base_laser.
+  const Vec3 h_row = T_base_laser.linear().row(2).transpose();
+  tx_ = static_cast<float>(t_laser_cam.x());
+  ty_ = static_cast<float>(t_laser_cam.y());
+  tz_ = static_cast<float>(t_laser_cam.z());
+  th_ = static_cast<float>((T_base_laser * t_laser_cam).z());
+
+  const bool distortion_free =
+      camera.distortion == DistortionModel::kNone ||
+      std::all_of(camera.coeffs.begin(), camera.coeffs.end(), [](double c) { return c == 0.0; });
+  affine_ = distortion_free;
+  if (affine_) {
+    // ray = R * [(u - cx) / fx, (v - cy) / fy, 1]: affine in u and v.
+    const Vec3 c0 = R_laser_cam * Vec3(-camera.cx / camera.fx, -camera.cy / camera.fy, 1.0);
+    const Vec3 cu = R_laser_cam.col(0) / camera.fx;
+    const Vec3 cv = R_laser_cam.col(1) / camera.fy;
+    for (int i = 0; i < 3; ++i) {
+      c0_[i] = static_cast<float>(c0[i]);
+      cu_[i] = static_cast<float>(cu[i]);
+      cv_[i] = static_cast<float>(cv[i]);
+    }
+    c0_[3] = static_cast<float>(h_row.dot(c0));
+    cu_[3] = static_cast<float>(h_row.dot(cu));
+    cv_[3] = static_cast<float>(h_row.dot(cv));
+    return;
+  }
+  const size_t n = static_cast<size_t>(width_) * height_;
+  x_.resize(n);
+  y_.resize(n);
+  z_.resize(n);
+  h_.resize(n);
+  for (int v = 0; v < height_; ++v) {
+    for (int u = 0; u < width_; ++u) {
+      const size_t i = static_cast<size_t>(v) * width_ + u;
+      const auto ray_cam = camera.Ray(Vec2(u, v));
+      if (!ray_cam) {
+        x_[i] = y_[i] = z_[i] = h_[i] = kNaN;
+        continue;
+      }
+      const Vec3 r = R_laser_cam * *ray_cam;
+      x_[i] = static_cast<float>(r.x());
+      y_[i] = static_cast<float>(r.y());
+      z_[i] = static_cast<float>(r.z());
+      h_[i] = static_cast<float>(h_row.dot(r));
+    }
+  }
+}
+
+void CameraRays::Row(int v, float* sx, float* sy, float* sz, float* sh, const float** x, const float** y,
+                     const float** z, const float** h) const {
+  if (!affine_) {
+    const size_t o = static_cast<size_t>(v) * width_;
+    *x = x_.data() + o;
+    *y = y_.data() + o;
+    *z = z_.data() + o;
+    *h = h_.data() + o;
+    return;
+  }
+  float* out[4] = {sx, sy, sz, sh};
+  for (int c = 0; c < 4; ++c) {
+    const float base = c0_[c] + cv_[c] * static_cast<float>(v);
+    const float step = cu_[c];
+    float* o = out[c];
+    for (int u = 0; u < width_; ++u) o[u] = base + step * static_cast<float>(u);
+  }
+  *x = sx;
+  *y = sy;
+  *z = sz;
+  *h = sh;
+}
+
+namespace {
+// Calls fn(x, y) with the laser-frame ray (per unit depth) of every pixel of the image border.
+template <typename Fn>
+void ForEachBorderRay(const CameraRays& rays, Fn&& fn) {
+  const int w = rays.width(), h = rays.height();
+  std::vector<float> s(4 * static_cast<size_t>(w));
+  const float *x, *y, *z, *hb;
+  for (int v = 0; v < h; ++v) {
+    rays.Row(v, s.data(), s.data() + w, s.data() + 2 * w, s.data() + 3 * w, &x, &y, &z, &hb);
+    if (v == 0 || v == h - 1) {
+      for (int u = 0; u < w; ++u) fn(x[u], y[u]);
+    } else {
+      fn(x[0], y[0]);
+      fn(x[w - 1], y[w - 1]);
+    }
+  }
+}
+}  // namespace
+
+std::vector<double> CameraRays::BorderAnglesRad() const {
+  std::vector<double> angles;
+  ForEachBorderRay(*this, [&](float x, float y) {
+    if (std::isfinite(x) && std::hypot(x, y) >= 1e-6)
+      angles.push_back(std::atan2(static_cast<double>(y), static_cast<double>(x)));
+  });
+  return angles;
+}
+
+double CameraRays::MaxPlanarRange(double depth_max_m) const {
+  // |ray_xy| is the norm of a linear image of K^-1 [u v 1]: largest on the image border.
+  double max_norm = 0.0;
+  ForEachBorderRay(*this, [&](float x, float y) {
+    if (std::isfinite(x)) max_norm = std::max(max_norm, std::hypot(double{x}, double{y}));
+  });
+  return depth_max_m * max_norm + std::hypot(double{tx_}, double{ty_});
+}
+
+// ---------------------------------------------------------------------------------------------
+// Accumulation
+
+void ProjectionStats::Add(const ProjectionStats& o) {
+  pixels += o.pixels;
+  valid_depth += o.valid_depth;
+  rejected_edge += o.rejected_edge;
+  rejected_height += o.rejected_height;
+  outside_grid += o.outside_grid;
+  accepted += o.accepted;
+}
+
+ScanAccumulator::ScanAccumulator(const ScanGrid& grid, int min_support_px) : grid_(grid), k_(min_support_px) {
+  grid_.Validate();
+  FUSION_CHECK(k_ >= 1, "ScanAccumulator: support must be >= 1");
+  best_r2_.assign(static_cast<size_t>(grid_.count) * k_, kInf);
+}
+
+void ScanAccumulator::Reset() { std::fill(best_r2_.begin(), best_r2_.end(), kInf); }
+
+void ScanAccumulator::Ranges(std::vector<float>* ranges_m) const {
+  ranges_m->resize(static_cast<size_t>(grid_.count));
+  for (int i = 0; i < grid_.count; ++i) {
+    const float r2 = best_r2_[static_cast<size_t>(i) * k_ + (k_ - 1)];
+    (*ranges_m)[i] = r2 < kInf ? std::sqrt(r2) : kInf;
+  }
+}
+
+std::vector<float> ScanAccumulator::Ranges() const {
+  std::vector<float> r;
+  Ranges(&r);
+  return r;
+}
+
+ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageView& depth,
+                                     const ProjectionOptions& options, ScanAccumulator* acc,
+                                     std::vector<float>* scratch, const ProjectionPoints& points) {
+  FUSION_CHECK(acc != nullptr && scratch != nullptr, "AccumulateDepthFrame: null accumulator or scratch");
+  FUSION_CHECK(depth.data != nullptr, "AccumulateDepthFrame: empty depth view");
+  FUSION_CHECK(depth.width == rays.width() && depth.height == rays.height(),
+               "AccumulateDepthFrame: depth image " + std::to_string(depth.width) + "x" +
+                   std::to_string(depth.height) + " does not match the camera's " + std::to_string(rays.width()) +
+                   "x" + std::to_string(rays.height()));
+  FUSION_CHECK(depth.stride >= depth.width, "AccumulateDepthFrame: stride below width");
+  FUSION_CHECK(acc->support() == options.min_support_px,
+               "AccumulateDepthFrame: accumulator support differs from options.min_support_px");
+  const int w = depth.width, hgt = depth.height;
+  const size_t wp = static_cast<size_t>(w) + 2;  // depth rows padded by one pixel each side
+  // Layout: 3 padded depth rows (ring), 4 ray rows, squared range and beam index per pixel.
+  scratch->resize(3 * wp + 6 * static_cast<size_t>(w));
+  float* ring[3] = {scratch->data(), scratch->data() + wp, scratch->data() + 2 * wp};
+  float* sx = scratch->data() + 3 * wp;
+  float* sy = sx + w;
+  float* sz = sy + w;
+  float* sh = sz + w;
+  float* r2_out = sh + w;
+  float* beam_out = r2_out + w;
+
+  const float scale = static_cast<float>(depth.depth_scale);
+  auto load_row = [&](int v, float* dst) {
+    const std::uint16_t* src = depth.data + static_cast<size_t>(v) * depth.stride;
+    for (int u = 0; u < w; ++u) dst[u + 1] = static_cast<float>(src[u]) * scale;
+    dst[0] = dst[1];  // outside the image: agrees with the pixel (never a flying-pixel vote)
+    dst[w + 1] = dst[w];
+  };
+
+  const ScanGrid& grid = acc->grid();
+  const float amin = static_cast<float>(WrappedAngleMin(grid));
+  const float inv_inc = static_cast<float>(1.0 / grid.angle_increment_rad);
+  const float half_inc = static_cast<float>(0.5 * grid.angle_increment_rad);
+  const float two_pi = static_cast<float>(kTwoPi);
+  const float fcount = static_cast<float>(grid.count);
+  const float rmin = static_cast<float>(options.range_min_m), rmax = static_cast<float>(options.range_max_m);
+  const float hmin = static_cast<float>(options.min_height_m), hmax = static_cast<float>(options.max_height_m);
+  const bool edge_on = options.edge_jump_ratio > 0.0;
+  const float jratio = static_cast<float>(options.edge_jump_ratio);
+  const float jmin = static_cast<float>(options.edge_jump_min_m);
+  const float tx = rays.tx(), ty = rays.ty(), tz = rays.tz(), th = rays.th();
+  const int k = acc->support();
+  const bool want_points = points.cloud_laser != nullptr || points.planar_laser != nullptr;
+
+  ProjectionStats stats;
+  stats.pixels = static_cast<std::int64_t>(w) * hgt;
+  std::int64_t n_valid = 0, n_edge = 0, n_height = 0, n_outside = 0;
+
+  load_row(0, ring[1]);
+  if (hgt > 1) load_row(1, ring[2]);
+  for (int v = 0; v < hgt; ++v) {
+    // ring[0] = row above (or this row at the top), ring[1] = this row, ring[2] = row below.
+    const float* zu = v > 0 ? ring[0] : ring[1];
+    const float* zc = ring[1];
+    const float* zd = v + 1 < hgt ? ring[2] : ring[1];
+    const float *rx, *ry, *rz, *rh;
+    rays.Row(v, sx, sy, sz, sh, &rx, &ry, &rz, &rh);
+
+    // Pass 1, branch-free (vectorised by the compiler): validity, the flying-pixel test, the
+    // point on the scan plane, its height, its beam.
+    std::int64_t c_valid = 0, c_edge = 0, c_height = 0, c_outside = 0;
+    for (int u = 0; u < w; ++u) {
+      const float z = zc[u + 1];
+      const bool valid = z > 0.0f && z >= rmin && z <= rmax;
+      const float thr = std::max(jmin, jratio * z);
+      const bool fly_h = std::fabs(z - zc[u]) > thr && std::fabs(z - zc[u + 2]) > thr;
+      const bool fly_v = std::fabs(z - zu[u + 1]) > thr && std::fabs(z - zd[u + 1]) > thr;
+      const bool fly = edge_on && (fly_h || fly_v);
+      const float x = z * rx[u] + tx;
+      const float y = z * ry[u] + ty;
+      const float hb = z * rh[u] + th;
+      const bool band = hb >= hmin && hb <= hmax;  // false for NaN rays
+      float d = FastAtan2(y, x) - amin;
+      d = d < -half_inc ? d + two_pi : d;
+      const float f = d * inv_inc + 0.5f;
+      const bool in_grid = f >= 0.0f && f < fcount;
+      const bool keep = valid && !fly && band && in_grid;
+      r2_out[u] = keep ? x * x + y * y : kInf;
+      beam_out[u] = in_grid ? f : 0.0f;
+      c_valid += valid;
+      c_edge += valid && fly;
+      c_height += valid && !fly && !band;
+      c_outside += valid && !fly && band && !in_grid;
+    }
+    n_valid += c_valid;
+    n_edge += c_edge;
+    n_height += c_height;
+    n_outside += c_outside;
+
+    // Pass 2: the binning write (k nearest per beam, sorted).
+    for (int u = 0; u < w; ++u) {
+      const float r2 = r2_out[u];
+      if (!(r2 < kInf)) continue;
+      float* b = acc->beam(static_cast<int>(beam_out[u]));
+      if (r2 < b[k - 1]) {
+        int j = k - 1;
+        while (j > 0 && b[j - 1] > r2) {
+          b[j] = b[j - 1];
+          --j;
+        }
+        b[j] = r2;
+      }
+      if (want_points) {
+        const float z = zc[u + 1];
+        const float x = z * rx[u] + tx, y = z * ry[u] + ty;
+        if (points.cloud_laser) points.cloud_laser->emplace_back(x, y, z * rz[u] + tz);
+        if (points.planar_laser) points.planar_laser->emplace_back(x, y);
+      }
+    }
+
+    // Rotate the ring: the row below becomes this row.
+    std::rotate(ring, ring + 1, ring + 3);
+    if (v + 2 < hgt) load_row(v + 2, ring[2]);
+  }
+  stats.valid_depth = n_valid;
+  stats.rejected_edge = n_edge;
+  stats.rejected_height = n_height;
+  stats.outside_grid = n_outside;
+  stats.accepted = n_valid - n_edge - n_height - n_outside;
+  return stats;
+}
+
+ProjectionResult ProjectDepthFrame(const CameraRays& rays, const DepthImageView& depth, const ScanGrid& grid,
+                                   const ProjectionOptions& options) {
+  options.Validate();
+  ScanAccumulator acc(grid, options.min_support_px);
+  std::vector<float> scratch;
+  ProjectionResult result;
+  result.stats = AccumulateDepthFrame(rays, depth, options, &acc, &scratch);
+  acc.Ranges(&result.ranges_m);
+  result.beams_with_return = static_cast<int>(
+      std::count_if(result.ranges_m.begin(), result.ranges_m.end(), [](float r) { return std::isfinite(r); }));
+  result.ok = true;
+  return result;
+}
+
+ScanGrid CombinedFovGrid(const std::vector<const CameraRays*>& cameras, double increment_rad) {
+  FUSION_CHECK(increment_rad > 0.0, "CombinedFovGrid: increment must be > 0");
+  std::vector<double> angles;
+  for (const CameraRays* c : cameras) {
+    FUSION_CHECK(c != nullptr, "CombinedFovGrid: null camera");
+    const auto a = c->BorderAnglesRad();
+    angles.insert(angles.end(), a.begin(), a.end());
+  }
+  if (angles.empty()) throw UnsolvableError("no camera ray reaches the scan plane: cannot build a scan grid");
+  double sx = 0.0, sy = 0.0;
+  for (double a : angles) {
+    sx += std::cos(a);
+    sy += std::sin(a);
+  }
+  const double mean = std::atan2(sy, sx);
+  double lo = 0.0, hi = 0.0;
+  for (double a : angles) {
+    const double rel = WrapAngle(a - mean);
+    lo = std::min(lo, rel);
+    hi = std::max(hi, rel);
+  }
+  ScanGrid grid;
+  grid.angle_increment_rad = increment_rad;
+  grid.angle_min_rad = increment_rad * std::floor((mean + lo) / increment_rad);
+  const int max_count = static_cast<int>(std::floor(kTwoPi / increment_rad));
+  grid.count = std::min(max_count, static_cast<int>(std::ceil((mean + hi - grid.angle_min_rad) / increment_rad)) + 1);
+  return grid;
+}
+
+}  // namespace fusion::project

@@ -1,0 +1,10 @@
+add_library(fusion_test_project_scene STATIC analytic_scene.cpp)
+target_link_libraries(fusion_test_project_scene PUBLIC fusion::io)
+target_include_directories(fusion_test_project_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+fusion_warnings(fusion_test_project_scene)
+
+fusion_add_test(NAME test_project_projection SOURCES test_projection.cpp
+  DEPS fusion::project fusion_test_project_scene)
+
+fusion_add_test(NAME test_project_tool SOURCES test_tool.cpp DEPS fusion::io fusion_test_project_scene)
+add_dependencies(test_project_tool fusion-project)

@@ -1,0 +1,285 @@
+// fusion-project end to end: the built tool on logs written here (analytic scenes), its outputs
+// checked against the scene, and every bad input of the contract (exit 2, a message naming the
+// file / line / key, no OUT left behind).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <opencv2/core.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <sstream>
+#include <string>
+
+#include "analytic_scene.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/log.hpp"
+#include "fusion/io/pcd.hpp"
+#include "fusion/io/streams.hpp"
+
+namespace fs = std::filesystem;
+
+namespace fusion {
+namespace {
+
+constexpr double kBeamTolM = 0.01;   // camera_scan vs the truth of the scene
+constexpr TimeNs kMs = 1000000;
+
+const fs::path kTool = fs::path(FUSION_BINARY_DIR) / "bin" / "fusion-project";
+
+struct RunResult {
+  int code = -1;
+  std::string err, out;
+};
+
+RunResult RunTool(const std::string& args, const fs::path& dir) {
+  const fs::path err = dir / "stderr.txt", out = dir / "stdout.txt";
+  const std::string cmd = kTool.string() + " " + args + " >" + out.string() + " 2>" + err.string();
+  const int status = std::system(cmd.c_str());
+  RunResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = io::ReadTextFile(err);
+  r.out = io::ReadTextFile(out);
+  return r;
+}
+
+class ToolTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = fs::temp_directory_path() / ("fusion_project_tool_" + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    // Depth at 30 Hz from t = 1 s, laser at 40 Hz from t = 1.010 s; the left camera's stream is
+    // missing one frame in the middle (t = 1.0667 s): scans around it must use older ones, or
+    // none when older than --max-age.
+    std::vector<TimeNs> depth_t, scan_t;
+    for (int i = 0; i < 4; ++i) depth_t.push_back(1000 * kMs + i * 33333333);
+    for (int i = 0; i < 5; ++i) scan_t.push_back(1010 * kMs + i * 25 * kMs);
+    test::WriteAnalyticLog(root_ / "log", test::TestRoom(), test::PaperRig(), depth_t, scan_t);
+    test::WriteAnalyticLog(root_ / "log_noscan", test::TestRoom(), test::PaperRig(), depth_t, {});
+    // Bad inputs are tested on a small copy (quarter resolution) to keep the suite fast.
+    test::WriteAnalyticLog(root_ / "log_small", test::TestRoom(), test::PaperRig(40.0, 15.0, 212, 120), depth_t,
+                           scan_t);
+  }
+  static void TearDownTestSuite() { fs::remove_all(root_); }
+
+  fs::path Fresh(const std::string& name) {
+    const fs::path p = root_ / name;
+    fs::remove_all(p);
+    return p;
+  }
+  // A copy of the good log to break.
+  fs::path CopyLog(const std::string& name) {
+    const fs::path p = Fresh(name);
+    fs::copy(root_ / "log_small", p, fs::copy_options::recursive);
+    return p;
+  }
+
+  static fs::path root_;
+};
+fs::path ToolTest::root_;
+
+TEST_F(ToolTest, WritesCameraAndFusedScansOnTheLaserGrid) {
+  const fs::path out = Fresh("out_ok");
+  const RunResult r = RunTool("--log " + (root_ / "log").string() + " --out " + out.string() + " --clouds --voxel 0.05 --points", root_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const io::LogDir log = io::LogDir::Open(out);
+  ASSERT_TRUE(log.rig.sensors.count("camera_scan"));
+  ASSERT_TRUE(log.rig.sensors.count("fused_scan"));
+  EXPECT_EQ(log.rig.Sensor("camera_scan").type, io::StreamType::kScan);
+  EXPECT_TRUE(log.rig.Tree().Find("laser", "camera_scan")->isApprox(Isometry3::Identity()));
+  const auto cam = io::ReadScanStream(out / "camera_scan");
+  const auto fused = io::ReadScanStream(out / "fused_scan");
+  const auto laser = io::ReadScanStream(root_ / "log" / "laser");
+  ASSERT_EQ(cam.size(), laser.size());
+  ASSERT_EQ(fused.size(), laser.size());
+  const auto scene = test::TestRoom();
+  const Isometry3 T_base_laser = log.rig.Tree().T("base_link", "laser");
+  for (size_t s = 0; s < cam.size(); ++s) {
+    EXPECT_EQ(cam[s].t_ns, laser[s].t_ns);
+    EXPECT_EQ(cam[s].angle_min_rad, laser[s].angle_min_rad);
+    EXPECT_EQ(cam[s].angle_increment_rad, laser[s].angle_increment_rad);
+    ASSERT_EQ(cam[s].ranges_m.size(), laser[s].ranges_m.size());
+    int table_beams = 0;
+    for (size_t i = 0; i < cam[s].ranges_m.size(); ++i) {
+      const float c = cam[s].IsReturn(i) ? cam[s].ranges_m[i] : INFINITY;
+      const float l = laser[s].IsReturn(i) ? laser[s].ranges_m[i] : INFINITY;
+      const float f = fused[s].IsReturn(i) ? fused[s].ranges_m[i] : INFINITY;
+      EXPECT_EQ(f, std::min(c, l)) << "scan " << s << " beam " << i;
+      int box = -1;
+      const double truth = test::PlanarTruth(scene, T_base_laser, cam[s].Angle(i), 0.05, 1.2, &box);
+      if (box == 3 && std::isfinite(c) && std::abs(c - truth) < kBeamTolM && c < l - 0.5) ++table_beams;
+    }
+    // The table top above the LiDAR plane: in camera_scan and fused_scan, not in the laser.
+    EXPECT_GT(table_beams, 20) << "scan " << s;
+  }
+  // Clouds: one PCD per scan in the laser frame, downsampled to 5 cm voxels; points as CSV.
+  const auto clouds = io::ReadImageStream(out / "camera_cloud");
+  ASSERT_EQ(clouds.size(), cam.size());
+  const io::PcdCloud pcd = io::ReadPcd(out / "camera_cloud" / "data" / clouds[0].filename);
+  EXPECT_GT(pcd.points.size(), 1000u);
+  for (const auto& p : pcd.points) {
+    const Vec3 p_base = T_base_laser * p.cast<double>();
+    EXPECT_GT(p_base.z(), 0.05 - 0.05);  // voxel centroids of in-band points
+    EXPECT_LT(p_base.z(), 1.2 + 0.05);
+  }
+  const auto points = io::ReadImageStream(out / "camera_points");
+  ASSERT_EQ(points.size(), cam.size());
+  const std::string csv = io::ReadTextFile(out / "camera_points" / "data" / points[0].filename);
+  EXPECT_EQ(csv.rfind("#x [m],y [m]\n", 0), 0u);
+  EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 10000);
+}
+
+TEST_F(ToolTest, WithoutAScanStreamEmitsAtEachDepthFrameOnAQuarterDegreeGrid) {
+  const fs::path out = Fresh("out_noscan");
+  const RunResult r = RunTool("--log " + (root_ / "log_noscan").string() + " --out " + out.string() + " --quiet", root_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.out.empty());
+  const auto cam = io::ReadScanStream(out / "camera_scan");
+  const auto depth = io::ReadImageStream(root_ / "log_noscan" / "cam_left");
+  ASSERT_EQ(cam.size(), depth.size());
+  for (size_t s = 0; s < cam.size(); ++s) {
+    EXPECT_EQ(cam[s].t_ns, depth[s].t_ns);
+    EXPECT_NEAR(cam[s].angle_increment_rad, DegToRad(0.25), 1e-12);
+    // Two cameras yawed +-40 deg with 87 deg HFOV: about 167 deg in all.
+    const double span = RadToDeg(cam[s].angle_increment_rad * (cam[s].ranges_m.size() - 1));
+    EXPECT_GT(span, 160.0);
+    EXPECT_LT(span, 185.0);  // tilted 15 deg up, the top corners reach wider
+  }
+}
+
+TEST_F(ToolTest, MissingAndLateFramesAreSkipped) {
+  const fs::path log = Fresh("log_gap");
+  fs::copy(root_ / "log", log, fs::copy_options::recursive);
+  // Drop the right camera's frames after the first: scans later than --max-age after it get
+  // only the left camera.
+  {
+    auto frames = io::ReadImageStream(log / "cam_right");
+    frames.resize(1);
+    io::WriteImageStream(log / "cam_right", frames);
+  }
+  const fs::path out = Fresh("out_gap");
+  const RunResult r = RunTool("--log " + log.string() + " --out " + out.string() + " --max-age 0.05", root_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto cam = io::ReadScanStream(out / "camera_scan");
+  ASSERT_EQ(cam.size(), 5u);
+  const auto scene = test::TestRoom();
+  auto low_box_beams = [&](const io::ScanRecord& s) {  // the low box is seen by cam_right only
+    int n = 0;
+    for (size_t i = 0; i < s.ranges_m.size(); ++i) {
+      int box = -1;
+      const double truth = test::PlanarTruth(scene, IsometryFromXyzRpy(Vec3(0.12, 0, 0.3), Vec3::Zero()), s.Angle(i),
+                                             0.05, 1.2, &box);
+      if (box == 4 && s.IsReturn(i) && std::abs(s.ranges_m[i] - truth) < kBeamTolM) ++n;
+    }
+    return n;
+  };
+  EXPECT_GT(low_box_beams(cam[0]), 20);  // t = 1.010: right frame of t = 1.000 is 10 ms old
+  EXPECT_EQ(low_box_beams(cam[4]), 0);   // t = 1.110: it is 110 ms old > 50 ms
+  EXPECT_NE(r.out.find("missing or older than --max-age"), std::string::npos);
+}
+
+struct BadCase {
+  std::string name;
+  std::string args;       // {LOG} and {OUT} replaced
+  std::string expect;     // substring of the error line
+  std::function<void(const fs::path&)> damage;  // applied to a copy of the log
+};
+
+TEST_F(ToolTest, EveryBadInputExitsTwoNamingTheCulpritAndWritesNothing) {
+  const auto write = [](const fs::path& p, const std::string& text) { std::ofstream(p) << text; };
+  const std::vector<BadCase> cases = {
+      {"no_log", "--log {LOG}/nope --out {OUT}", "log directory is missing", nullptr},
+      {"no_rig", "--log {LOG} --out {OUT}", "rig.yaml", [](const fs::path& l) { fs::remove(l / "rig.yaml"); }},
+      {"bad_rig_key", "--log {LOG} --out {OUT}", "rig.yaml",
+       [&](const fs::path& l) { write(l / "rig.yaml", io::ReadTextFile(l / "rig.yaml") + "bogus_key: 1\n"); }},
+      {"rig_override_missing", "--log {LOG} --out {OUT} --rig {LOG}/other.yaml", "other.yaml", nullptr},
+      {"height_band", "--log {LOG} --out {OUT} --min-height 1.5 --max-height 1.2", "--min-height", nullptr},
+      {"range_limits", "--log {LOG} --out {OUT} --range-min 7", "--range-min", nullptr},
+      {"max_age", "--log {LOG} --out {OUT} --max-age -1", "--max-age", nullptr},
+      {"voxel", "--log {LOG} --out {OUT} --clouds --voxel -0.1", "--voxel", nullptr},
+      {"unknown_option", "--log {LOG} --out {OUT} --frobnicate", "frobnicate", nullptr},
+      {"missing_out", "--log {LOG}", "--out", nullptr},
+      {"camera_unknown", "--log {LOG} --out {OUT} --cameras cam_left,cam_middle", "cam_middle", nullptr},
+      {"camera_not_depth", "--log {LOG} --out {OUT} --cameras laser", "laser", nullptr},
+      {"scan_unknown", "--log {LOG} --out {OUT} --scan lidar2", "lidar2", nullptr},
+      {"scan_not_scan", "--log {LOG} --out {OUT} --scan cam_left", "cam_left", nullptr},
+      {"out_is_log", "--log {LOG} --out {LOG}", "--out", nullptr},
+      {"no_depth_stream", "--log {LOG} --out {OUT}", "no depth stream",
+       [](const fs::path& l) {
+         fs::remove_all(l / "cam_left");
+         fs::remove_all(l / "cam_right");
+       }},
+      {"depth_csv_bad_row", "--log {LOG} --out {OUT}", "cam_left/data.csv",
+       [&](const fs::path& l) { write(l / "cam_left" / "data.csv", "#timestamp [ns],filename\n1000,a.png\nxyz,b.png\n"); }},
+      {"depth_csv_time_order", "--log {LOG} --out {OUT}", "cam_left/data.csv",
+       [&](const fs::path& l) {
+         write(l / "cam_left" / "data.csv", "#timestamp [ns],filename\n2000,a.png\n1000,b.png\n");
+       }},
+      {"depth_png_missing", "--log {LOG} --out {OUT}", ".png",
+       [](const fs::path& l) {
+         const auto f = io::ReadImageStream(l / "cam_right");
+         fs::remove(l / "cam_right" / "data" / f[2].filename);
+       }},
+      {"depth_png_garbage", "--log {LOG} --out {OUT}", ".png",
+       [](const fs::path& l) {
+         const auto f = io::ReadImageStream(l / "cam_left");
+         std::ofstream(l / "cam_left" / "data" / f[1].filename) << "not a png";
+       }},
+      {"depth_png_8bit", "--log {LOG} --out {OUT}", "16-bit",
+       [](const fs::path& l) {
+         const auto f = io::ReadImageStream(l / "cam_left");
+         io::WritePng(l / "cam_left" / "data" / f[3].filename, cv::Mat(120, 212, CV_8UC1, cv::Scalar(10)));
+       }},
+      {"depth_size_mismatch", "--log {LOG} --out {OUT}", "212x120",
+       [&](const fs::path& l) {
+         std::string rig = io::ReadTextFile(l / "rig.yaml");
+         const auto pos = rig.find("212");
+         rig.replace(pos, 3, "210");
+         write(l / "rig.yaml", rig);
+       }},
+      {"scan_csv_bad", "--log {LOG} --out {OUT}", "laser/data.csv",
+       [&](const fs::path& l) { write(l / "laser" / "data.csv", io::ReadTextFile(l / "laser" / "data.csv") + "5000000000,0.1,oops\n"); }},
+      {"scan_increment_zero", "--log {LOG} --out {OUT}", "laser/data.csv: line 2",
+       [&](const fs::path& l) {
+         auto scans = io::ReadScanStream(l / "laser");
+         scans[0].angle_increment_rad = 0.0;
+         io::WriteScanStream(l / "laser", scans);
+       }},
+      {"no_transform", "--log {LOG} --out {OUT}", "cam_left",
+       [&](const fs::path& l) {
+         io::Rig rig = io::ReadRig(l / "rig.yaml");
+         rig.transforms.erase(std::remove_if(rig.transforms.begin(), rig.transforms.end(),
+                                             [](const io::RigTransform& t) { return t.child == "cam_left"; }),
+                              rig.transforms.end());
+         io::WriteRig(l / "rig.yaml", rig);
+       }},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const fs::path log = c.damage ? CopyLog("bad_" + c.name) : root_ / "log_small";
+    if (c.damage) c.damage(log);
+    const fs::path out = Fresh("out_bad_" + c.name);
+    std::string args = c.args;
+    for (std::string key : {"{LOG}", "{OUT}"}) {
+      const std::string value = key == "{LOG}" ? log.string() : out.string();
+      for (size_t p; (p = args.find(key)) != std::string::npos;) args.replace(p, key.size(), value);
+    }
+    const RunResult r = RunTool(args, root_);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+    // One line (CLI11's usage errors add a "Run with --help" hint line).
+    EXPECT_LE(std::count(r.err.begin(), r.err.end(), '\n'), 2) << r.err;
+    EXPECT_NE(r.err.substr(0, r.err.find('\n')).find(c.expect), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << "half-written output";
+    for (const auto& e : fs::directory_iterator(root_))
+      EXPECT_EQ(e.path().filename().string().find("out_bad_" + c.name + ".partial"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace fusion
