@@ -105,6 +105,69 @@ TEST(LayeredCostmap, PersonWhoWalksAwayIsClearedWellUnderOneSecond) {
   EXPECT_LT(scans / 10.0, kMaxClearTimeS);  // even at a 10 Hz scanner
 }
 
+// Independent reference: does the segment a-b cross the open square of a cell (slab test)?
+bool SegmentCrossesCell(const Vec2& a, const Vec2& b, const Vec2& lo, const Vec2& hi) {
+  double t0 = 0.0, t1 = 1.0;
+  const Vec2 d = b - a;
+  for (int k = 0; k < 2; ++k) {
+    if (std::abs(d[k]) < 1e-15) {
+      if (a[k] <= lo[k] || a[k] >= hi[k]) return false;
+      continue;
+    }
+    double u0 = (lo[k] - a[k]) / d[k], u1 = (hi[k] - a[k]) / d[k];
+    if (u0 > u1) std::swap(u0, u1);
+    t0 = std::max(t0, u0);
+    t1 = std::min(t1, u1);
+    if (t0 >= t1) return false;
+  }
+  return true;
+}
+
+TEST(LayeredCostmap, OneScanClearsTheCellsItsBeamsCrossAndNoOthers) {
+  // The sub-fan shortcut of the ray tracer must clear (almost) every cell a beam crosses before
+  // its end cell, and never a cell no beam crosses.
+  LayeredCostmapOptions o;
+  o.window_m = 12.0;
+  LayeredCostmap map(o, std::nullopt);
+  PlanarScene scene = SquareRoom(4.0);
+  scene.discs.push_back({{1.5, 0.5}, 0.3});
+  scene.discs.push_back({{0.8, -1.2}, 0.05});   // a chair leg
+  scene.discs.push_back({{-1.0, 2.0}, 0.25});
+  const Pose2 pose{0.13, -0.07, 0.4};
+  const io::ScanRecord scan = AnalyticScan(scene, pose);
+  Isometry3 T;
+  map.Update(ScanInput(pose, scan, &T));
+  const GridGeometry& g = map.geometry();
+  std::vector<std::uint8_t> crossed(g.size(), 0), end_cell(g.size(), 0);
+  for (std::size_t i = 0; i < scan.ranges_m.size(); ++i) {
+    const double a = pose.theta + scan.Angle(i);
+    const Vec2 d(std::cos(a), std::sin(a));
+    const Vec2 end = pose.translation() + d * static_cast<double>(scan.ranges_m[i]);
+    const auto e = g.CellOf(end);
+    if (g.Contains(e.x(), e.y())) end_cell[g.Index(e.x(), e.y())] = 1;
+    const auto c0 = g.CellOf(pose.translation().cwiseMin(end)), c1 = g.CellOf(pose.translation().cwiseMax(end));
+    for (int r = std::max(0, c0.y()); r <= std::min(g.height - 1, c1.y()); ++r)
+      for (int c = std::max(0, c0.x()); c <= std::min(g.width - 1, c1.x()); ++c) {
+        const Vec2 lo = g.origin_m + Vec2(c, r) * g.resolution_m;
+        if (!crossed[g.Index(c, r)] && SegmentCrossesCell(pose.translation(), end, lo, lo + Vec2::Constant(g.resolution_m)))
+          crossed[g.Index(c, r)] = 1;
+      }
+  }
+  std::size_t reference = 0, missed = 0, extra = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const bool observed_free = map.lidar().observed.cells[i] && map.lidar().cost.cells[i] < kCostObstacleThreshold;
+    const bool expected = crossed[i] && !end_cell[i];
+    reference += expected;
+    missed += expected && !observed_free;
+    extra += observed_free && !crossed[i];
+  }
+  EXPECT_EQ(extra, 0u);
+  EXPECT_GT(reference, 3000u);
+  RecordProperty("missed_cells", static_cast<int>(missed));
+  constexpr double kMaxMissedFraction = 0.002;  // cells only grazed at a corner by one beam
+  EXPECT_LE(static_cast<double>(missed), kMaxMissedFraction * reference) << missed << " of " << reference;
+}
+
 TEST(LayeredCostmap, NoReturnBeamsClearWithoutMarking) {
   LayeredCostmapOptions o;
   LayeredCostmap map(o, std::nullopt);

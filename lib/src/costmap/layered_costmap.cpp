@@ -333,6 +333,25 @@ BeamUse ClassifyBeam(const io::ScanRecord& scan, std::size_t i, const LidarLayer
   return {true, r};
 }
 
+// Where ray i of a fan of rays `spacing_rad` apart needs to start, given every ray's clearing
+// range `clear_m` (0: no ray). Up to the range at which a sub-fan of every 2^(k+1)-th ray is
+// still at most kFanCoverage cells apart, that sub-fan alone crosses every cell, so ray i (whose
+// index has k trailing zero bits) starts there, or where the shorter of its two sub-fan
+// neighbours i -+ 2^k ends. By induction every cell the full fan would cross up to the
+// neighbours' ranges is still crossed; near the sensor, where dozens of rays cross each cell,
+// most of the traversal is saved. (Cells seen only through a gap narrower than the sub-fan
+// spacing may clear a scan later: never more clearing than the full fan, only less.)
+constexpr double kFanCoverage = 0.7;  // lateral ray spacing, in cells, that still covers each cell
+double FanStartRange(std::size_t i, double spacing_rad, double resolution_m, const std::vector<double>& clear_m) {
+  if (i == 0 || !(spacing_rad > 0.0)) return 0.0;
+  int k = 0;
+  while (((i >> k) & 1u) == 0 && k < 30) ++k;
+  const std::size_t step = std::size_t{1} << k;
+  if (i < step || i + step >= clear_m.size()) return 0.0;
+  const double fan_m = kFanCoverage * resolution_m / (std::ldexp(1.0, k + 1) * spacing_rad);
+  return std::min({fan_m, clear_m[i - step], clear_m[i + step]});
+}
+
 void ExpandSegment(const GridGeometry& g, const Vec2& a, const Vec2& b, CellBounds* bounds) {
   for (const Vec2& p : {a, b}) {
     const Eigen::Vector2i c = g.CellOf(p);
@@ -357,12 +376,25 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
     const Eigen::Matrix2d R = obs.T_map_laser.linear().topLeftCorner<2, 2>();
     const Vec2 origin = obs.T_map_laser.translation().head<2>();
     const std::size_t n = scan.ranges_m.size();
+    // Beam directions in the pose frame by rotating the first one (no trigonometry per beam).
+    beam_dir_.resize(n);
+    {
+      const double c = std::cos(scan.angle_increment_rad), s = std::sin(scan.angle_increment_rad);
+      Vec2 d(std::cos(scan.angle_min_rad), std::sin(scan.angle_min_rad));
+      for (std::size_t i = 0; i < n; ++i) {
+        beam_dir_[i] = R * d;
+        d = Vec2(c * d.x() - s * d.y(), s * d.x() + c * d.y());
+        if ((i & 63u) == 63u) d = Vec2(std::cos(scan.Angle(i + 1)), std::sin(scan.Angle(i + 1)));  // no drift
+      }
+    }
+    const double spacing = std::abs(scan.angle_increment_rad);
+    ray_clear_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) ray_clear_[i] = ClassifyBeam(scan, i, o).clear_m;
     // Pass 1: the hits (so the misses of other beams in this scan cannot clear them).
     for (std::size_t i = 0; i < n; ++i) {
       const BeamUse use = ClassifyBeam(scan, i, o);
       if (!use.mark) continue;
-      const double a = scan.Angle(i);
-      const Vec2 end = origin + R * Vec2(std::cos(a), std::sin(a)) * static_cast<double>(scan.ranges_m[i]);
+      const Vec2 end = origin + beam_dir_[i] * static_cast<double>(scan.ranges_m[i]);
       const Eigen::Vector2i c = g.CellOf(end);
       if (!g.Contains(c.x(), c.y())) continue;
       if (writer.Hit(c.x(), c.y())) ++summary.lidar_hits;
@@ -372,9 +404,11 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
     for (std::size_t i = 0; i < n; ++i) {
       const BeamUse use = ClassifyBeam(scan, i, o);
       if (use.clear_m <= 0.0) continue;
-      const double a = scan.Angle(i);
-      const Vec2 end = origin + R * Vec2(std::cos(a), std::sin(a)) * use.clear_m;
-      internal::TraceSegment(g, origin, end, !use.mark, [&](int col, int row) { writer.Miss(col, row); });
+      const double start_m = FanStartRange(i, spacing, g.resolution_m, ray_clear_);
+      if (start_m >= use.clear_m) continue;
+      const Vec2 end = origin + beam_dir_[i] * use.clear_m;
+      internal::TraceSegment(g, origin + beam_dir_[i] * start_m, end, !use.mark,
+                             [&](int col, int row) { writer.Miss(col, row); });
       ExpandSegment(g, origin, end, &dirty);
       ++summary.beams;
     }
@@ -406,41 +440,74 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
     const float inv_res = static_cast<float>(1.0 / g.resolution_m);
     const float gx = static_cast<float>(g.origin_m.x()), gy = static_cast<float>(g.origin_m.y());
     const float tmf = static_cast<float>(t_max), inv_dt = static_cast<float>(1.0 / dt);
+    const float gw = static_cast<float>(g.width), gh = static_cast<float>(g.height);
+    const float nbins = static_cast<float>(bins);
+    // Hot loop (hundreds of thousands of points a frame): no floor() (casts of values checked to
+    // be >= 0), the last marked cell and the current bearing bin kept in registers, since
+    // consecutive pixels of a row fall into the same cell and bin.
+    std::size_t last_cell = std::numeric_limits<std::size_t>::max();
+    int cur_bin = -1;
+    float cur_far = 0.0f, cur_near = std::numeric_limits<float>::infinity();
+    const auto flush_bin = [&] {
+      if (cur_bin < 0) return;
+      if (cur_far > far_sq_[cur_bin]) far_sq_[cur_bin] = cur_far;
+      if (cur_near < near_sq_[cur_bin]) near_sq_[cur_bin] = cur_near;
+    };
     for (const Vec3f& p : *obs.points_map) {
-      if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) continue;
       const float dx = p.x() - ox, dy = p.y() - oy;
       const float d_sq = dx * dx + dy * dy;
+      if (!(d_sq < 1e12f) || !(p.z() == p.z())) continue;  // NaN or absurd
       const bool in_band = p.z() >= zmin && p.z() <= zmax;
       if (in_band && d_sq <= mark_sq) {
-        const int col = static_cast<int>(std::floor((p.x() - gx) * inv_res));
-        const int row = static_cast<int>(std::floor((p.y() - gy) * inv_res));
-        if (g.Contains(col, row)) {
-          if (writer.Hit(col, row)) ++summary.camera_hits;
-          dirty.Expand(col, row);
+        const float u = (p.x() - gx) * inv_res, v = (p.y() - gy) * inv_res;
+        if (u >= 0.0f && v >= 0.0f && u < gw && v < gh) {
+          const int col = static_cast<int>(u), row = static_cast<int>(v);
+          const std::size_t cell = g.Index(col, row);
+          if (cell != last_cell) {
+            last_cell = cell;
+            if (writer.Hit(col, row)) ++summary.camera_hits;
+            dirty.Expand(col, row);
+          }
         }
       }
       if (bins > 0) {
         const float f = dx * fx + dy * fy;
         if (f > 1e-3f) {
           const float l = -dx * fy + dy * fx;
-          const int b = static_cast<int>(std::floor((l / f + tmf) * inv_dt));
-          if (b >= 0 && b < bins) {
-            if (d_sq > far_sq_[b]) far_sq_[b] = d_sq;
-            if (in_band && d_sq < near_sq_[b]) near_sq_[b] = d_sq;
+          const float bf = (l / f + tmf) * inv_dt;
+          if (bf >= 0.0f && bf < nbins) {
+            const int b = static_cast<int>(bf);
+            if (b != cur_bin) {
+              flush_bin();
+              cur_bin = b;
+              cur_far = 0.0f;
+              cur_near = std::numeric_limits<float>::infinity();
+            }
+            cur_far = std::max(cur_far, d_sq);
+            if (in_band) cur_near = std::min(cur_near, d_sq);
           }
         }
       }
     }
+    flush_bin();
     summary.camera_points += obs.points_map->size();
+    ray_clear_.assign(static_cast<std::size_t>(bins), 0.0);
     for (int b = 0; b < bins; ++b) {
       if (far_sq_[b] <= 0.0f) continue;  // nothing measured along this bearing: no evidence
-      const double clear_m =
-          std::min({std::sqrt(static_cast<double>(far_sq_[b])), std::sqrt(static_cast<double>(near_sq_[b])), o.max_clear_range_m});
+      ray_clear_[b] = std::min({std::sqrt(static_cast<double>(far_sq_[b])), std::sqrt(static_cast<double>(near_sq_[b])),
+                                o.max_clear_range_m});
+    }
+    for (int b = 0; b < bins; ++b) {
+      const double clear_m = ray_clear_[b];
       if (clear_m <= 0.0) continue;
       const double bearing = std::atan((b + 0.5) * dt - t_max);
-      const Vec2 end = origin + (fwd * std::cos(bearing) + left * std::sin(bearing)) * clear_m;
+      const Vec2 dir = fwd * std::cos(bearing) + left * std::sin(bearing);
+      const Vec2 end = origin + dir * clear_m;
+      // Bins are at most dt apart in bearing (tan spacing is coarsest at the centre).
+      const double start_m = FanStartRange(static_cast<std::size_t>(b), dt, g.resolution_m, ray_clear_);
+      if (start_m >= clear_m) continue;
       // Stop before the cell of the nearest obstacle (or of the farthest measurement).
-      internal::TraceSegment(g, origin, end, false, [&](int col, int row) { writer.Miss(col, row); });
+      internal::TraceSegment(g, origin + dir * start_m, end, false, [&](int col, int row) { writer.Miss(col, row); });
       ExpandSegment(g, origin, end, &dirty);
     }
   }

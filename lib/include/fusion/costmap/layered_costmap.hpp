@@ -177,6 +177,8 @@ class LayeredCostmap {
   std::vector<std::uint8_t> cost_lut_;
   int lut_offset_ = 0;
   std::vector<float> near_sq_, far_sq_;  // camera clearing bins (scratch, kept to avoid reallocation)
+  std::vector<Vec2> beam_dir_;           // scan beam directions (scratch)
+  std::vector<double> ray_clear_;        // clearing range of each ray of a fan (scratch)
 };
 
 }  // namespace fusion::costmap

@@ -1,0 +1,1 @@
+fusion_add_bench(NAME bench_costmap SOURCES bench_costmap.cpp DEPS fusion::costmap opencv_imgproc)
