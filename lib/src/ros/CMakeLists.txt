@@ -41,7 +41,7 @@ endif()
 message(STATUS "fusion: ROS 1 found: building fusion::ros, fusion-import, fusion-export, fusion_node")
 
 # rosbag_storage as an imported target (its include dirs are SYSTEM: no warnings from them).
-add_library(fusion_rosbag_storage INTERFACE IMPORTED)
+add_library(fusion_rosbag_storage INTERFACE IMPORTED GLOBAL)
 target_include_directories(fusion_rosbag_storage SYSTEM INTERFACE
   ${FUSION_ROSBAG_STORAGE_INCLUDE_DIR} ${FUSION_PLUGINLIB_INCLUDE_DIR}
   ${FUSION_CLASS_LOADER_INCLUDE_DIR} ${FUSION_RCUTILS_INCLUDE_DIR}
