@@ -139,6 +139,30 @@ Vec3 AprilGridPoint(const io::TargetSpec& spec, int r, int c) {
   return Vec3((c / 2) * pitch + (c % 2) * size, (r / 2) * pitch + (r % 2) * size, 0.0);
 }
 
+// OpenCV orders chessboard corners up to a 180 degree turn. Our frame says the square
+// before corner 0 (centre (-s/2, -s/2)) is black; when rows + cols is odd the colours tell the
+// two orders apart (else the printed pattern itself is symmetric and the order stays OpenCV's).
+void OrientCheckerboard(const cv::Mat& gray, const io::TargetSpec& spec,
+                        std::vector<cv::Point2f>& corners) {
+  if ((spec.rows + spec.cols) % 2 == 0) return;
+  std::vector<cv::Point2f> grid;
+  for (int r = 0; r < spec.rows; ++r)
+    for (int c = 0; c < spec.cols; ++c) grid.emplace_back(static_cast<float>(c), static_cast<float>(r));
+  const cv::Mat H = cv::findHomography(grid, corners);
+  if (H.empty()) return;
+  const auto intensity = [&](float x, float y) {
+    std::vector<cv::Point2f> in{{x, y}}, out;
+    cv::perspectiveTransform(in, out, H);
+    const int u = cvRound(out[0].x), v = cvRound(out[0].y);
+    if (u < 0 || v < 0 || u >= gray.cols || v >= gray.rows) return -1.0;
+    return static_cast<double>(gray.at<std::uint8_t>(v, u));
+  };
+  // Squares before corner 0 (black by definition) and after it along the row (white).
+  const double black = intensity(-0.5f, -0.5f), white = intensity(0.5f, -0.5f);
+  if (black < 0 || white < 0) return;
+  if (black > white) std::reverse(corners.begin(), corners.end());
+}
+
 }  // namespace
 
 void DetectOptions::Validate() const {
@@ -267,6 +291,8 @@ DetectionResult DetectTargets(const cv::Mat& gray, const io::TargetSpec& spec,
                          cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 50, 1e-3));
       }
     }
+    if (found && corners.size() == static_cast<size_t>(spec.rows * spec.cols))
+      OrientCheckerboard(gray, spec, corners);
     if (found && corners.size() == static_cast<size_t>(spec.rows * spec.cols)) {
       TargetObservation obs;
       obs.target_id = 0;
@@ -399,6 +425,17 @@ DetectionResult DetectTargets(const cv::Mat& gray, const io::TargetSpec& spec,
                                            charuco_corners, charuco_ids, cv::noArray(),
                                            cv::noArray(), 2);
       if (static_cast<int>(charuco_ids.size()) < options.min_charuco_corners) break;
+      // OpenCV's window may reach the markers inside the white squares; refine again with a
+      // window that stays within the white gap between a chessboard corner and the markers.
+      double px_per_m = 0.0;
+      for (const auto& c : marker_corners)
+        px_per_m += 0.25 * (cv::norm(c[1] - c[0]) + cv::norm(c[2] - c[1]) + cv::norm(c[3] - c[2]) +
+                            cv::norm(c[0] - c[3])) / spec.marker_length_m;
+      px_per_m /= static_cast<double>(marker_corners.size());
+      const double gap_px = 0.5 * (spec.square_length_m - spec.marker_length_m) * px_per_m;
+      const int half = std::clamp(static_cast<int>(0.8 * gap_px), 2, 10);
+      cv::cornerSubPix(gray, charuco_corners, cv::Size(half, half), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 50, 1e-3));
       if (cv::aruco::testCharucoCornersCollinear(board, charuco_ids)) break;
       TargetObservation obs;
       obs.target_id = 0;

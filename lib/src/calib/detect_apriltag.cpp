@@ -29,12 +29,12 @@ Family FamilyOf(const std::string& dictionary) {
   throw InputError("AprilTag: no AprilTag family for dictionary '" + dictionary + "'");
 }
 
-// AprilTag 3 corners p[0..3] are the tag-frame points (-1,1), (1,1), (1,-1), (-1,-1) of its
-// homography, i.e. bottom-left, bottom-right, top-right, top-left of the upright tag as
-// printed; they wrap counter-clockwise in the image. OpenCV's order is top-left, top-right,
-// bottom-right, bottom-left (clockwise): OpenCV corner k is AprilTag corner kCvFromAt[k].
-// Verified against renders of OpenCV's DICT_APRILTAG_36h11 bits (test_calib_detect).
-constexpr int kCvFromAt[4] = {3, 2, 1, 0};
+// AprilTag 3 corners p[0..3] wrap counter-clockwise in the image starting at the top-right
+// corner of the upright tag as printed: top-right, top-left, bottom-left, bottom-right.
+// OpenCV's order is top-left, top-right, bottom-right, bottom-left (clockwise): OpenCV corner
+// k is AprilTag corner kCvFromAt[k]. Measured on renders of OpenCV's DICT_APRILTAG_* bits
+// (test_calib_detect: a wrong order shows as errors of a marker side).
+constexpr int kCvFromAt[4] = {1, 0, 3, 2};
 // AprilTag places (0.5, 0.5) at the centre of the top-left pixel (its quads are fitted on
 // pixel corners, see AprilRobotics/apriltag#121); OpenCV places (0, 0) there.
 constexpr double kAprilTagToOpenCvPx = -0.5;
@@ -52,7 +52,7 @@ std::vector<MarkerDetection> DetectWithAprilTag(const cv::Mat& gray, const std::
   td->quad_decimate = static_cast<float>(options.apriltag_quad_decimate);
   td->quad_sigma = static_cast<float>(options.apriltag_quad_sigma);
   td->nthreads = options.apriltag_threads;
-  td->refine_edges = true;
+  td->refine_edges = options.apriltag_refine_edges;
   cv::Mat img = gray.isContinuous() ? gray : gray.clone();
   image_u8_t im{img.cols, img.rows, static_cast<int32_t>(img.step[0]), img.data};
   zarray_t* detections = apriltag_detector_detect(td.get(), &im);

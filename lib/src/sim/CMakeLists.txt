@@ -11,8 +11,11 @@ set(FUSION_SIM_SOURCES
   log_writer.cpp
 )
 # marker rendering sources (calib-detect):
+list(APPEND FUSION_SIM_SOURCES markers.cpp markers_set.cpp)
 
 fusion_add_module(NAME sim
   SOURCES ${FUSION_SIM_SOURCES}
   PUBLIC_DEPS fusion::io
   PRIVATE_DEPS TBB::tbb opencv_core)
+# marker rendering (calib-detect): OpenCV aruco dictionaries and the calib target layouts.
+target_link_libraries(fusion_sim PRIVATE fusion::calib opencv_aruco opencv_imgproc)

@@ -53,6 +53,7 @@ struct DetectOptions {
   double apriltag_quad_sigma = 0.0;     ///< AprilTag Gaussian blur before quads (pixels), >= 0
   int apriltag_threads = 1;             ///< AprilTag worker threads, >= 1
   int max_hamming = 2;                  ///< AprilTag: max corrected bit errors, 0..3
+  bool apriltag_refine_edges = true;    ///< AprilTag's own edge refinement of its quads
   /// OpenCV aruco: smallest marker perimeter as a fraction of the larger image side.
   double min_marker_perimeter_rate = 0.02;
   /// Edge-line refinement: half-width of the sampled band across each edge (pixels), > 0.
