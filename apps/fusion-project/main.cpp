@@ -274,7 +274,8 @@ int Run(const Args& args) {
 
   const TimeNs max_age_ns = SecondsToNs(args.max_age_s);
   project::ScanAccumulator acc;
-  std::vector<float> scratch, camera_ranges;
+  project::ProjectionScratch scratch;
+  std::vector<float> camera_ranges;
   Points3f cloud;
   std::vector<Vec2f> planar;
   project::ProjectionStats total;

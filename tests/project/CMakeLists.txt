@@ -8,3 +8,9 @@ fusion_add_test(NAME test_project_projection SOURCES test_projection.cpp
 
 fusion_add_test(NAME test_project_tool SOURCES test_tool.cpp DEPS fusion::io fusion_test_project_scene)
 add_dependencies(test_project_tool fusion-project)
+
+# The PCL baseline of the benchmark, compiled in here too: both must give the same beams.
+fusion_add_test(NAME test_project_pcl
+  SOURCES test_pcl_agreement.cpp ${PROJECT_SOURCE_DIR}/bench/project/pcl_baseline.cpp
+  DEPS fusion::project fusion_test_project_scene PkgConfig::PCL)
+target_include_directories(test_project_pcl PRIVATE ${PROJECT_SOURCE_DIR}/bench/project)

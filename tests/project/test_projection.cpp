@@ -37,7 +37,7 @@ Checked ProjectAndCheck(const test::AnalyticScene& scene, const io::Rig& rig, co
   const Isometry3 T_base_laser = tree.T("base_link", "laser");
   const project::ScanGrid grid = LaserGrid();
   project::ScanAccumulator acc(grid, options.min_support_px);
-  std::vector<float> scratch;
+  project::ProjectionScratch scratch;
   std::vector<project::DepthCamera> dcs;
   for (const auto& name : cams) {
     dcs.push_back(project::MakeDepthCamera(rig, name, "laser", "test rig"));

@@ -90,6 +90,8 @@ CameraRays::CameraRays(const CameraModel& camera, const Isometry3& T_laser_cam, 
     c0_[3] = static_cast<float>(h_row.dot(c0));
     cu_[3] = static_cast<float>(h_row.dot(cu));
     cv_[3] = static_cast<float>(h_row.dot(cv));
+    column_.resize(static_cast<size_t>(width_));
+    for (int u = 0; u < width_; ++u) column_[u] = static_cast<float>(u);
     return;
   }
   const size_t n = static_cast<size_t>(width_) * height_;
@@ -114,27 +116,24 @@ CameraRays::CameraRays(const CameraModel& camera, const Isometry3& T_laser_cam, 
   }
 }
 
-void CameraRays::Row(int v, float* sx, float* sy, float* sz, float* sh, const float** x, const float** y,
-                     const float** z, const float** h) const {
+CameraRays::RowRays CameraRays::Row(int v) const {
+  RowRays r;
   if (!affine_) {
     const size_t o = static_cast<size_t>(v) * width_;
-    *x = x_.data() + o;
-    *y = y_.data() + o;
-    *z = z_.data() + o;
-    *h = h_.data() + o;
-    return;
+    const float* tables[4] = {x_.data(), y_.data(), z_.data(), h_.data()};
+    for (int c = 0; c < 4; ++c) {
+      r.a[c] = tables[c] + o;
+      r.b[c] = 0.0f;
+      r.k[c] = 1.0f;
+    }
+    return r;
   }
-  float* out[4] = {sx, sy, sz, sh};
   for (int c = 0; c < 4; ++c) {
-    const float base = c0_[c] + cv_[c] * static_cast<float>(v);
-    const float step = cu_[c];
-    float* o = out[c];
-    for (int u = 0; u < width_; ++u) o[u] = base + step * static_cast<float>(u);
+    r.a[c] = column_.data();
+    r.b[c] = c0_[c] + cv_[c] * static_cast<float>(v);
+    r.k[c] = cu_[c];
   }
-  *x = sx;
-  *y = sy;
-  *z = sz;
-  *h = sh;
+  return r;
 }
 
 namespace {
@@ -142,15 +141,14 @@ namespace {
 template <typename Fn>
 void ForEachBorderRay(const CameraRays& rays, Fn&& fn) {
   const int w = rays.width(), h = rays.height();
-  std::vector<float> s(4 * static_cast<size_t>(w));
-  const float *x, *y, *z, *hb;
   for (int v = 0; v < h; ++v) {
-    rays.Row(v, s.data(), s.data() + w, s.data() + 2 * w, s.data() + 3 * w, &x, &y, &z, &hb);
+    const CameraRays::RowRays r = rays.Row(v);
+    auto at = [&](int u) { fn(r.b[0] + r.k[0] * r.a[0][u], r.b[1] + r.k[1] * r.a[1][u]); };
     if (v == 0 || v == h - 1) {
-      for (int u = 0; u < w; ++u) fn(x[u], y[u]);
+      for (int u = 0; u < w; ++u) at(u);
     } else {
-      fn(x[0], y[0]);
-      fn(x[w - 1], y[w - 1]);
+      at(0);
+      at(w - 1);
     }
   }
 }
@@ -176,6 +174,74 @@ double CameraRays::MaxPlanarRange(double depth_max_m) const {
 
 // ---------------------------------------------------------------------------------------------
 // Accumulation
+
+namespace {
+
+struct RowConstants {
+  float amin = 0, inv_inc = 0, half_inc = 0, fcount = 0;  // grid
+  float rmin = 0, rmax = 0, hmin = 0, hmax = 0;           // range limits, height band
+  bool edge_on = false;
+  float jratio = 0, jmin = 0;                             // flying-pixel test
+  float tx = 0, ty = 0, th = 0;                           // camera origin (laser x, y; base height)
+};
+
+struct RowCounts {
+  int valid = 0, edge = 0, height = 0, outside = 0;
+};
+
+// One row, pass 1. Written for the auto-vectoriser: restrict pointers, bool masks combined with
+// & (no short-circuit), selects instead of branches (this file is compiled with
+// -fno-trapping-math, which lets GCC if-convert the selects; it changes no result). Cloned for
+// AVX-512 / AVX2 / baseline x86-64 and picked at load time; -ffp-contract=off keeps every clone
+// bit-identical (no FMA contraction).
+// zc/zu/zd: this row and the rows above and below, padded by one pixel each side.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void ProjectRow(const RowConstants& k, const CameraRays::RowRays& rays, int w, const float* __restrict zc,
+                const float* __restrict zu, const float* __restrict zd, float* __restrict r2_out,
+                int* __restrict beam_out, RowCounts* counts) {
+  const float* __restrict ax = rays.a[0];
+  const float* __restrict ay = rays.a[1];
+  const float* __restrict ah = rays.a[3];
+  const float bx = rays.b[0], by = rays.b[1], bh = rays.b[3];
+  const float kx = rays.k[0], ky = rays.k[1], kh = rays.k[3];
+  const float amin = k.amin, inv_inc = k.inv_inc, half_inc = k.half_inc, fcount = k.fcount;
+  const float rmin = k.rmin, rmax = k.rmax, hmin = k.hmin, hmax = k.hmax;
+  const bool edge_on = k.edge_on;
+  const float jratio = k.jratio, jmin = k.jmin, tx = k.tx, ty = k.ty, th = k.th;
+  const float two_pi = static_cast<float>(kTwoPi);
+  int c_valid = 0, c_edge = 0, c_height = 0, c_outside = 0;
+  for (int u = 0; u < w; ++u) {
+    const float z = zc[u + 1];
+    const float thr = std::max(jmin, jratio * z);
+    const bool valid = (z > 0.0f) & (z >= rmin) & (z <= rmax);
+    const bool fly_h = (std::fabs(z - zc[u]) > thr) & (std::fabs(z - zc[u + 2]) > thr);
+    const bool fly_v = (std::fabs(z - zu[u + 1]) > thr) & (std::fabs(z - zd[u + 1]) > thr);
+    const bool fly = edge_on & (fly_h | fly_v);
+    const float x = z * (bx + kx * ax[u]) + tx;
+    const float y = z * (by + ky * ay[u]) + ty;
+    const float hb = z * (bh + kh * ah[u]) + th;
+    const bool band = (hb >= hmin) & (hb <= hmax);  // false for NaN rays
+    float d = FastAtan2(y, x) - amin;
+    d = d < -half_inc ? d + two_pi : d;
+    const float f = d * inv_inc + 0.5f;
+    const bool in_grid = (f >= 0.0f) & (f < fcount);
+    const bool keep = valid & !fly & band & in_grid;
+    r2_out[u] = keep ? x * x + y * y : kInf;
+    beam_out[u] = in_grid ? static_cast<int>(f) : 0;
+    c_valid += valid;
+    c_edge += valid & fly;
+    c_height += valid & !fly & !band;
+    c_outside += valid & !fly & band & !in_grid;
+  }
+  counts->valid = c_valid;
+  counts->edge = c_edge;
+  counts->height = c_height;
+  counts->outside = c_outside;
+}
+
+}  // namespace
 
 void ProjectionStats::Add(const ProjectionStats& o) {
   pixels += o.pixels;
@@ -210,7 +276,7 @@ std::vector<float> ScanAccumulator::Ranges() const {
 
 ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageView& depth,
                                      const ProjectionOptions& options, ScanAccumulator* acc,
-                                     std::vector<float>* scratch, const ProjectionPoints& points) {
+                                     ProjectionScratch* scratch, const ProjectionPoints& points) {
   FUSION_CHECK(acc != nullptr && scratch != nullptr, "AccumulateDepthFrame: null accumulator or scratch");
   FUSION_CHECK(depth.data != nullptr, "AccumulateDepthFrame: empty depth view");
   FUSION_CHECK(depth.width == rays.width() && depth.height == rays.height(),
@@ -222,15 +288,12 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
                "AccumulateDepthFrame: accumulator support differs from options.min_support_px");
   const int w = depth.width, hgt = depth.height;
   const size_t wp = static_cast<size_t>(w) + 2;  // depth rows padded by one pixel each side
-  // Layout: 3 padded depth rows (ring), 4 ray rows, squared range and beam index per pixel.
-  scratch->resize(3 * wp + 6 * static_cast<size_t>(w));
-  float* ring[3] = {scratch->data(), scratch->data() + wp, scratch->data() + 2 * wp};
-  float* sx = scratch->data() + 3 * wp;
-  float* sy = sx + w;
-  float* sz = sy + w;
-  float* sh = sz + w;
-  float* r2_out = sh + w;
-  float* beam_out = r2_out + w;
+  scratch->depth_rows.resize(3 * wp);
+  scratch->r2.resize(static_cast<size_t>(w));
+  scratch->beam.resize(static_cast<size_t>(w));
+  float* ring[3] = {scratch->depth_rows.data(), scratch->depth_rows.data() + wp, scratch->depth_rows.data() + 2 * wp};
+  float* r2_out = scratch->r2.data();
+  int* beam_out = scratch->beam.data();
 
   const float scale = static_cast<float>(depth.depth_scale);
   auto load_row = [&](int v, float* dst) {
@@ -241,17 +304,22 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
   };
 
   const ScanGrid& grid = acc->grid();
-  const float amin = static_cast<float>(WrappedAngleMin(grid));
-  const float inv_inc = static_cast<float>(1.0 / grid.angle_increment_rad);
-  const float half_inc = static_cast<float>(0.5 * grid.angle_increment_rad);
-  const float two_pi = static_cast<float>(kTwoPi);
-  const float fcount = static_cast<float>(grid.count);
-  const float rmin = static_cast<float>(options.range_min_m), rmax = static_cast<float>(options.range_max_m);
-  const float hmin = static_cast<float>(options.min_height_m), hmax = static_cast<float>(options.max_height_m);
-  const bool edge_on = options.edge_jump_ratio > 0.0;
-  const float jratio = static_cast<float>(options.edge_jump_ratio);
-  const float jmin = static_cast<float>(options.edge_jump_min_m);
-  const float tx = rays.tx(), ty = rays.ty(), tz = rays.tz(), th = rays.th();
+  RowConstants k_row;
+  k_row.amin = static_cast<float>(WrappedAngleMin(grid));
+  k_row.inv_inc = static_cast<float>(1.0 / grid.angle_increment_rad);
+  k_row.half_inc = static_cast<float>(0.5 * grid.angle_increment_rad);
+  k_row.fcount = static_cast<float>(grid.count);
+  k_row.rmin = static_cast<float>(options.range_min_m);
+  k_row.rmax = static_cast<float>(options.range_max_m);
+  k_row.hmin = static_cast<float>(options.min_height_m);
+  k_row.hmax = static_cast<float>(options.max_height_m);
+  k_row.edge_on = options.edge_jump_ratio > 0.0;
+  k_row.jratio = static_cast<float>(options.edge_jump_ratio);
+  k_row.jmin = static_cast<float>(options.edge_jump_min_m);
+  k_row.tx = rays.tx();
+  k_row.ty = rays.ty();
+  k_row.th = rays.th();
+  const float tx = rays.tx(), ty = rays.ty(), tz = rays.tz();
   const int k = acc->support();
   const bool want_points = points.cloud_laser != nullptr || points.planar_laser != nullptr;
 
@@ -266,58 +334,45 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
     const float* zu = v > 0 ? ring[0] : ring[1];
     const float* zc = ring[1];
     const float* zd = v + 1 < hgt ? ring[2] : ring[1];
-    const float *rx, *ry, *rz, *rh;
-    rays.Row(v, sx, sy, sz, sh, &rx, &ry, &rz, &rh);
+    const CameraRays::RowRays row_rays = rays.Row(v);
 
-    // Pass 1, branch-free (vectorised by the compiler): validity, the flying-pixel test, the
-    // point on the scan plane, its height, its beam.
-    std::int64_t c_valid = 0, c_edge = 0, c_height = 0, c_outside = 0;
-    for (int u = 0; u < w; ++u) {
-      const float z = zc[u + 1];
-      const bool valid = z > 0.0f && z >= rmin && z <= rmax;
-      const float thr = std::max(jmin, jratio * z);
-      const bool fly_h = std::fabs(z - zc[u]) > thr && std::fabs(z - zc[u + 2]) > thr;
-      const bool fly_v = std::fabs(z - zu[u + 1]) > thr && std::fabs(z - zd[u + 1]) > thr;
-      const bool fly = edge_on && (fly_h || fly_v);
-      const float x = z * rx[u] + tx;
-      const float y = z * ry[u] + ty;
-      const float hb = z * rh[u] + th;
-      const bool band = hb >= hmin && hb <= hmax;  // false for NaN rays
-      float d = FastAtan2(y, x) - amin;
-      d = d < -half_inc ? d + two_pi : d;
-      const float f = d * inv_inc + 0.5f;
-      const bool in_grid = f >= 0.0f && f < fcount;
-      const bool keep = valid && !fly && band && in_grid;
-      r2_out[u] = keep ? x * x + y * y : kInf;
-      beam_out[u] = in_grid ? f : 0.0f;
-      c_valid += valid;
-      c_edge += valid && fly;
-      c_height += valid && !fly && !band;
-      c_outside += valid && !fly && band && !in_grid;
-    }
-    n_valid += c_valid;
-    n_edge += c_edge;
-    n_height += c_height;
-    n_outside += c_outside;
+    // Pass 1, branch-free (vectorised): validity, the flying-pixel test, the point on the scan
+    // plane, its height, its beam.
+    RowCounts counts;
+    ProjectRow(k_row, row_rays, w, zc, zu, zd, r2_out, beam_out, &counts);
+    n_valid += counts.valid;
+    n_edge += counts.edge;
+    n_height += counts.height;
+    n_outside += counts.outside;
 
     // Pass 2: the binning write (k nearest per beam, sorted).
-    for (int u = 0; u < w; ++u) {
-      const float r2 = r2_out[u];
-      if (!(r2 < kInf)) continue;
-      float* b = acc->beam(static_cast<int>(beam_out[u]));
-      if (r2 < b[k - 1]) {
-        int j = k - 1;
-        while (j > 0 && b[j - 1] > r2) {
-          b[j] = b[j - 1];
-          --j;
-        }
-        b[j] = r2;
+    float* const best = acc->beam(0);
+    if (k == 1 && !want_points) {
+      for (int u = 0; u < w; ++u) {
+        float& b = best[beam_out[u]];
+        b = std::min(b, r2_out[u]);  // dropped pixels carry +inf
       }
-      if (want_points) {
-        const float z = zc[u + 1];
-        const float x = z * rx[u] + tx, y = z * ry[u] + ty;
-        if (points.cloud_laser) points.cloud_laser->emplace_back(x, y, z * rz[u] + tz);
-        if (points.planar_laser) points.planar_laser->emplace_back(x, y);
+    } else {
+      for (int u = 0; u < w; ++u) {
+        const float r2 = r2_out[u];
+        if (!(r2 < kInf)) continue;
+        float* b = best + static_cast<size_t>(beam_out[u]) * k;
+        if (r2 < b[k - 1]) {
+          int j = k - 1;
+          while (j > 0 && b[j - 1] > r2) {
+            b[j] = b[j - 1];
+            --j;
+          }
+          b[j] = r2;
+        }
+        if (want_points) {
+          const float z = zc[u + 1];
+          float ray[4];
+          for (int c = 0; c < 4; ++c) ray[c] = row_rays.b[c] + row_rays.k[c] * row_rays.a[c][u];
+          const float x = z * ray[0] + tx, y = z * ray[1] + ty;
+          if (points.cloud_laser) points.cloud_laser->emplace_back(x, y, z * ray[2] + tz);
+          if (points.planar_laser) points.planar_laser->emplace_back(x, y);
+        }
       }
     }
 
@@ -337,7 +392,7 @@ ProjectionResult ProjectDepthFrame(const CameraRays& rays, const DepthImageView&
                                    const ProjectionOptions& options) {
   options.Validate();
   ScanAccumulator acc(grid, options.min_support_px);
-  std::vector<float> scratch;
+  ProjectionScratch scratch;
   ProjectionResult result;
   result.stats = AccumulateDepthFrame(rays, depth, options, &acc, &scratch);
   acc.Ranges(&result.ranges_m);

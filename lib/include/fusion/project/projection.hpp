@@ -14,6 +14,8 @@
 // generated per row instead of stored). A frame is then one pass over the 16-bit pixels with a
 // few multiply-adds, a branch-free arctangent and a binning write per pixel; no allocation after
 // the first frame, no file I/O, safe to call from any thread on distinct accumulators.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -79,12 +81,17 @@ class CameraRays {
   const Isometry3& T_laser_cam() const { return T_laser_cam_; }
   const Isometry3& T_base_laser() const { return T_base_laser_; }
 
-  /// Fills the rays of row v (laser-frame x, y, z and base_link height, per unit depth) into
-  /// the four arrays of width() floats, or returns pointers to the stored row (table mode).
-  /// A pixel without a ray has NaN components.
-  void Row(int v, float* scratch_x, float* scratch_y, float* scratch_z, float* scratch_h,
-           const float** x, const float** y, const float** z, const float** h) const;
-
+  /// The rays of one image row: component c of the ray of pixel u (per unit depth) is
+  /// b[c] + k[c] * a[c][u], c = 0..3 for laser-frame x, y, z and base_link height. Affine
+  /// cameras share one array a = (0, 1, 2, ...) with a row base b and a column step k; table
+  /// cameras point a at their stored row with b = 0, k = 1 (exact in float). A pixel without a
+  /// ray has NaN components.
+  struct RowRays {
+    const float* a[4];
+    float b[4];
+    float k[4];
+  };
+  RowRays Row(int v) const;
   /// The planar angles (laser frame) of the rays of the image border, at infinite depth: the
   /// camera's field of view on the scan plane (rad; for a combined grid over several cameras).
   std::vector<double> BorderAnglesRad() const;
@@ -105,6 +112,7 @@ class CameraRays {
   float tx_ = 0, ty_ = 0, tz_ = 0, th_ = 0;  // camera origin: laser x, y, z; base_link height
   // Affine mode: ray(u, v) = c0 + u * cu + v * cv for each of the 4 components (x, y, z, h).
   float c0_[4] = {0, 0, 0, 0}, cu_[4] = {0, 0, 0, 0}, cv_[4] = {0, 0, 0, 0};
+  std::vector<float> column_;  // affine mode: 0, 1, ..., width - 1
   // Table mode: row-major width * height floats per component.
   std::vector<float> x_, y_, z_, h_;
 };
@@ -150,13 +158,18 @@ class ScanAccumulator {
   std::vector<float> best_r2_;
 };
 
+/// Working memory of AccumulateDepthFrame, reused between calls (grown on first use).
+struct ProjectionScratch {
+  std::vector<float> depth_rows;  ///< three padded rows of depth in metres
+  std::vector<float> r2;          ///< per pixel of a row: squared planar range, inf if dropped
+  std::vector<int> beam;          ///< per pixel of a row: its beam
+};
+
 /// Bins one depth frame into `acc`: the heart of the projection, usable on the robot without any
-/// file I/O. `depth` must have the size of `rays` (FUSION_CHECK). `scratch` is reused between
-/// calls (any vector; grown on first use). Returns this frame's counts.
+/// file I/O. `depth` must have the size of `rays` (FUSION_CHECK). Returns this frame's counts.
 ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageView& depth,
                                      const ProjectionOptions& options, ScanAccumulator* acc,
-                                     std::vector<float>* scratch,
-                                     const ProjectionPoints& points = {});
+                                     ProjectionScratch* scratch, const ProjectionPoints& points = {});
 
 /// The result of projecting one frame on its own.
 struct ProjectionResult {
@@ -177,9 +190,10 @@ ScanGrid CombinedFovGrid(const std::vector<const CameraRays*>& cameras, double i
 
 /// Branch-free float atan2, |error| < 2e-7 rad (Abramowitz & Stegun 4.4.49 on the octant).
 inline float FastAtan2(float y, float x) {
-  const float ax = x < 0 ? -x : x, ay = y < 0 ? -y : y;
-  const float mx = ax > ay ? ax : ay, mn = ax > ay ? ay : ax;
-  const float a = mn / (mx > 0 ? mx : 1.0f);
+  // Written with fabs / min / max and selects only, so that loops over it vectorise.
+  const float ax = std::fabs(x), ay = std::fabs(y);
+  const float mx = std::max(ax, ay), mn = std::min(ax, ay);
+  const float a = mn / std::max(mx, 1e-30f);
   const float s = a * a;
   float r = 0.0028662257f;
   r = r * s - 0.0161657367f;
