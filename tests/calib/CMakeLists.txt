@@ -5,4 +5,4 @@ fusion_add_test(NAME test_calib_detect
 # ---- calib-solve: add your tests below ----
 fusion_add_test(NAME test_calib_solve
   SOURCES test_pnp.cpp test_bundle.cpp
-  DEPS fusion::calib fusion::sim ${OpenCV_LIBS})
+  DEPS fusion::calib ${OpenCV_LIBS})

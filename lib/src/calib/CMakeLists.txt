@@ -11,6 +11,8 @@ set(FUSION_CALIB_SOLVE_SOURCES
   graph.cpp
   bundle.cpp
   calibrate.cpp
+  lidar.cpp
+  export.cpp
 )
 # ---- end of calib-solve's list ----
 fusion_add_module(NAME calib

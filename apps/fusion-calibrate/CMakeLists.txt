@@ -1,0 +1,1 @@
+fusion_add_app(NAME fusion-calibrate SOURCES main.cpp DEPS fusion::calib)

@@ -1,0 +1,230 @@
+#include "fusion/calib/calibrate.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <map>
+#include <numeric>
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "fusion/core/error.hpp"
+#include "fusion/core/progress.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/streams.hpp"
+
+namespace fusion::calib {
+
+void CalibrateOptions::Validate() const {
+  pnp.Validate();
+  graph.Validate();
+  bundle.Validate();
+  if (sync_tolerance_ns < 0) throw InputError("CalibrateOptions.sync_tolerance_ns must be >= 0");
+}
+
+void DetectSetOptions::Validate() const {
+  detect.Validate();
+  if (!(blank_frame_max_stddev >= 0.0)) throw InputError("DetectSetOptions.blank_frame_max_stddev must be >= 0");
+}
+
+int CalibrationResult::CameraIndex(const std::string& name) const {
+  const auto it = std::find(cameras.begin(), cameras.end(), name);
+  if (it == cameras.end()) throw InputError("camera '" + name + "' is not part of the calibration");
+  return static_cast<int>(it - cameras.begin());
+}
+
+std::vector<int> AssignInstants(const std::vector<TimeNs>& t_ns, TimeNs tolerance_ns, int* count) {
+  std::vector<size_t> order(t_ns.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return t_ns[a] < t_ns[b]; });
+  std::vector<int> instant(t_ns.size(), -1);
+  int n = 0;
+  TimeNs start = 0;
+  for (size_t k = 0; k < order.size(); ++k) {
+    const TimeNs t = t_ns[order[k]];
+    if (k == 0 || t - start > tolerance_ns) {
+      ++n;
+      start = t;
+    }
+    instant[order[k]] = n - 1;
+  }
+  if (count) *count = n;
+  return instant;
+}
+
+CalibrationResult CalibrateRig(const std::vector<std::string>& cameras, const std::vector<CameraModel>& models,
+                               const std::vector<ImageObservation>& observations, const CalibrateOptions& options) {
+  options.Validate();
+  FUSION_CHECK(!cameras.empty() && cameras.size() == models.size(), "CalibrateRig: one model per camera");
+  CalibrationResult result;
+  result.cameras = cameras;
+  result.initial_models = models;
+  std::map<std::string, int> index;
+  for (size_t c = 0; c < cameras.size(); ++c) index[cameras[c]] = static_cast<int>(c);
+
+  std::vector<const ImageObservation*> used;
+  std::vector<TimeNs> times;
+  for (const auto& obs : observations) {
+    if (!index.count(obs.camera) || obs.targets.empty()) continue;
+    used.push_back(&obs);
+    times.push_back(obs.t_ns);
+  }
+  const std::vector<int> instant = AssignInstants(times, options.sync_tolerance_ns, &result.instants);
+  std::set<std::pair<int, int>> taken;  // (camera, instant)
+  for (size_t i = 0; i < used.size(); ++i) {
+    const int c = index[used[i]->camera];
+    if (!taken.insert({c, instant[i]}).second) continue;
+    CalibView view;
+    view.camera = c;
+    view.instant = instant[i];
+    view.image = *used[i];
+    for (const auto& t : view.image.targets) view.pnp.push_back(SolvePnp(t, models[c], options.pnp));
+    // A target whose pose cannot be solved in this view carries no information here.
+    std::vector<TargetObservation> targets;
+    std::vector<PnpResult> pnp;
+    for (size_t t = 0; t < view.pnp.size(); ++t) {
+      if (!view.pnp[t].ok) continue;
+      targets.push_back(view.image.targets[t]);
+      pnp.push_back(view.pnp[t]);
+    }
+    if (targets.empty()) continue;
+    view.image.targets = std::move(targets);
+    view.pnp = std::move(pnp);
+    result.views.push_back(std::move(view));
+  }
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    const bool seen = std::any_of(result.views.begin(), result.views.end(),
+                                  [&](const CalibView& v) { return v.camera == static_cast<int>(c); });
+    if (!seen) throw UnsolvableError("camera " + cameras[c] + " never sees the calibration target: no extrinsics");
+  }
+
+  result.graph = InitializeGraph(cameras, models, 0, result.views, options.graph);
+
+  BundleProblem problem;
+  problem.cameras = cameras;
+  problem.models = models;
+  problem.reference = 0;
+  problem.views = result.views;
+  problem.T_ref_cam = result.graph.T_ref_cam;
+  problem.T_ref_target = result.graph.T_ref_target;
+  result.bundle = RunBundleAdjustment(problem, options.bundle);
+  result.ok = result.bundle.converged;
+  if (!result.ok) throw UnsolvableError("bundle adjustment did not converge: " + result.bundle.solver_report);
+  return result;
+}
+
+DetectedSet DetectCalibrationSet(const io::LogDir& log, const std::vector<std::string>& cameras,
+                                 const io::TargetSpec& target, const DetectSetOptions& options) {
+  options.Validate();
+  DetectedSet set;
+  std::vector<std::pair<std::string, std::vector<io::ImageRecord>>> streams;
+  for (const auto& cam : cameras) {
+    if (!log.HasStream(cam))
+      throw InputError(log.StreamDir(cam).string() + ": camera stream '" + cam + "' is missing (no data.csv)");
+    streams.emplace_back(cam, io::ReadImageStream(log.StreamDir(cam)));
+    set.images += static_cast<int>(streams.back().second.size());
+  }
+  Progress progress("calibrate: detecting", static_cast<size_t>(set.images),
+                    options.show_progress && Progress::StderrIsTerminal());
+  size_t done = 0;
+  for (const auto& [cam, records] : streams) {
+    for (const auto& rec : records) {
+      progress.Update(++done);
+      const std::filesystem::path path = log.ImagePath(cam, rec.filename);
+      auto warn = [&](const std::string& what) { set.warnings.push_back({cam, path.string(), what}); };
+      if (!std::filesystem::exists(path)) {
+        warn("missing file");
+        continue;
+      }
+      cv::Mat gray;
+      try {
+        gray = io::ReadGrayImage(path);
+      } catch (const Error&) {
+        warn("does not decode");
+        continue;
+      }
+      cv::Scalar mean, stddev;
+      cv::meanStdDev(gray, mean, stddev);
+      if (stddev[0] < options.blank_frame_max_stddev) {
+        warn("black frame");
+        continue;
+      }
+      DetectionResult det = DetectTargets(gray, target, options.detect);
+      if (det.targets.empty()) {
+        warn("no target detected");
+        continue;
+      }
+      ImageObservation obs;
+      obs.camera = cam;
+      obs.t_ns = rec.t_ns;
+      obs.image_path = path.string();
+      obs.targets = std::move(det.targets);
+      set.observations.push_back(std::move(obs));
+    }
+  }
+  progress.Finish();
+  return set;
+}
+
+void BoardScanSetOptions::Validate() const {
+  detect.Validate();
+  pnp.Validate();
+  if (sync_tolerance_ns < 0) throw InputError("BoardScanSetOptions.sync_tolerance_ns must be >= 0");
+  if (!(board_border_m >= 0.0)) throw InputError("BoardScanSetOptions.board_border_m must be >= 0");
+  if (!(max_pnp_rms_px > 0.0)) throw InputError("BoardScanSetOptions.max_pnp_rms_px must be > 0");
+}
+
+BoardScanSet CollectBoardScans(const io::LogDir& log, const std::string& camera, const std::string& laser,
+                               const io::TargetSpec& target, const CameraModel& model,
+                               const BoardScanSetOptions& options) {
+  options.Validate();
+  if (!log.HasStream(laser))
+    throw InputError(log.StreamDir(laser).string() + ": scan stream '" + laser + "' is missing (no data.csv)");
+  const std::vector<io::ScanRecord> scans = io::ReadScanStream(log.StreamDir(laser));
+  const std::vector<TimeNs> scan_times = io::Timestamps(scans);
+  DetectedSet detected = DetectCalibrationSet(log, {camera}, target, options.detect);
+  BoardScanSet set;
+  set.warnings = detected.warnings;
+
+  const TargetPoints layout = TargetLayout(target);
+  Vec2 lo(std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());
+  Vec2 hi = -lo;
+  for (const Vec3& p : layout.points_target_m) lo = lo.cwiseMin(p.head<2>()), hi = hi.cwiseMax(p.head<2>());
+  if (layout.points_target_m.empty()) throw InputError("target: the board has no points");
+  lo.array() -= options.board_border_m;
+  hi.array() += options.board_border_m;
+
+  for (const ImageObservation& obs : detected.observations) {
+    const auto k = NearestWithin(scan_times, obs.t_ns, options.sync_tolerance_ns);
+    if (!k) {
+      set.warnings.push_back({camera, obs.image_path, "no scan within the sync tolerance"});
+      continue;
+    }
+    // The board is the observation with the most points (markers of one board share its frame
+    // only for board targets; for independent markers the largest one is used).
+    const TargetObservation* best = nullptr;
+    for (const auto& t : obs.targets)
+      if (!best || t.pixels.size() > best->pixels.size()) best = &t;
+    const PnpResult pnp = SolvePnp(*best, model, options.pnp);
+    if (!pnp.ok || pnp.best().rms_px > options.max_pnp_rms_px) {
+      set.warnings.push_back({camera, obs.image_path, "board pose not solvable or RMS above max_pnp_rms_px"});
+      continue;
+    }
+    BoardScan b;
+    b.t_ns = obs.t_ns;
+    b.T_cam_board = pnp.best().T_cam_target;
+    b.board_min_m = lo;
+    b.board_max_m = hi;
+    const io::ScanRecord& scan = scans[*k];
+    for (size_t i = 0; i < scan.ranges_m.size(); ++i) {
+      if (!scan.IsReturn(i)) continue;
+      const double a = scan.Angle(i), r = scan.ranges_m[i];
+      b.scan_points_laser_m.emplace_back(r * std::cos(a), r * std::sin(a));
+    }
+    set.boards.push_back(std::move(b));
+  }
+  return set;
+}
+
+}  // namespace fusion::calib

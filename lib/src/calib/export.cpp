@@ -1,0 +1,497 @@
+#include "fusion/calib/export.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/yaml.hpp"
+
+namespace fusion::calib {
+
+namespace {
+
+std::string Num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.10g", v);
+  return buf;
+}
+
+template <typename Range>
+std::string List(const Range& values) {
+  std::string s = "[";
+  bool first = true;
+  for (double v : values) {
+    s += (first ? "" : ", ") + Num(v);
+    first = false;
+  }
+  return s + "]";
+}
+
+std::string Matrix16(const Isometry3& T) { return List(RowMajor(T)); }
+std::string Vec3List(const Vec3& v) { return List(std::vector<double>{v.x(), v.y(), v.z()}); }
+
+std::string JsonString(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\', out += c;
+    else if (c == '\n') out += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20) out += ' ';
+    else out += c;
+  }
+  return out + "\"";
+}
+
+std::vector<double> IntrinsicsVector(const CameraModel& m) { return {m.fx, m.fy, m.cx, m.cy}; }
+std::vector<double> CoeffsVector(const CameraModel& m) {
+  if (m.distortion == DistortionModel::kNone) return {};
+  if (m.distortion == DistortionModel::kEquidistant) return {m.coeffs[0], m.coeffs[1], m.coeffs[2], m.coeffs[3]};
+  if (m.coeffs[4] == 0.0) return {m.coeffs[0], m.coeffs[1], m.coeffs[2], m.coeffs[3]};
+  return {m.coeffs.begin(), m.coeffs.end()};
+}
+
+}  // namespace
+
+std::string CalibrationYaml(const CalibrationResult& result, const std::vector<std::string>& listed) {
+  const BundleResult& b = result.bundle;
+  std::ostringstream y;
+  y << "reference: " << result.cameras[result.reference] << "\n";
+  y << "cameras:\n";
+  for (const auto& name : listed) {
+    const CameraResult& c = b.cameras[result.CameraIndex(name)];
+    y << "  " << name << ": {T_ref_cam: " << Matrix16(c.T_ref_cam) << ", rms_px: " << Num(c.rms_px)
+      << ", views: " << c.views << ", rejected_views: " << c.rejected_views << ", points: " << c.points;
+    if (c.covariance_ok) {
+      y << ", sigma_rotation_deg: " << Vec3List(c.sigma_rotation_deg)
+        << ", sigma_translation_mm: " << Vec3List(c.sigma_translation_mm);
+    }
+    y << ", intrinsics: " << List(IntrinsicsVector(c.model)) << ", distortion_model: " << ToString(c.model.distortion)
+      << ", distortion_coeffs: " << List(CoeffsVector(c.model)) << "}\n";
+  }
+  y << "pairs:\n";
+  for (size_t i = 0; i + 1 < listed.size(); ++i) {
+    const Isometry3 T = result.T_cam_cam(listed[i + 1], listed[i]);
+    y << "  - {from: " << listed[i] << ", to: " << listed[i + 1] << ", T_to_from: " << Matrix16(T)
+      << ", rotation_deg: " << Num(RadToDeg(RotationAngle(T.linear())))
+      << ", baseline_m: " << Num(T.translation().norm()) << "}\n";
+  }
+  y << "reference_rms_px: " << Num(b.cameras[result.reference].rms_px) << "\n";
+  y << "reference_views: " << b.cameras[result.reference].views << "\n";
+  y << "instants: " << result.instants << "\n";
+  y << "final_rms_px: " << Num(b.final_rms_px) << "\n";
+  y << "posterior_variance_factor: " << Num(b.posterior_variance_factor) << "\n";
+  return y.str();
+}
+
+std::string ReportJson(const CalibrationResult& result, const std::vector<std::string>& listed,
+                       const std::string& options_summary) {
+  const BundleResult& b = result.bundle;
+  std::ostringstream j;
+  j << "{\n  \"tool\": \"fusion-calibrate\",\n  \"options\": " << JsonString(options_summary) << ",\n";
+  j << "  \"reference\": " << JsonString(result.cameras[result.reference]) << ",\n";
+  j << "  \"instants\": " << result.instants << ",\n  \"views\": " << result.views.size() << ",\n";
+  j << "  \"solver\": {\"converged\": " << (b.converged ? "true" : "false") << ", \"rounds\": " << b.rounds
+    << ", \"iterations\": " << b.iterations << ", \"initial_rms_px\": " << Num(b.initial_rms_px)
+    << ", \"final_rms_px\": " << Num(b.final_rms_px)
+    << ", \"posterior_variance_factor\": " << Num(b.posterior_variance_factor)
+    << ", \"rejection_threshold_px\": " << Num(b.rejection_threshold_px)
+    << ", \"report\": " << JsonString(b.solver_report) << "},\n";
+  j << "  \"cameras\": [\n";
+  for (size_t c = 0; c < b.cameras.size(); ++c) {
+    const CameraResult& cr = b.cameras[c];
+    j << "    {\"name\": " << JsonString(cr.name) << ", \"T_ref_cam\": " << Matrix16(cr.T_ref_cam)
+      << ", \"rms_px\": " << Num(cr.rms_px) << ", \"views\": " << cr.views << ", \"rejected_views\": "
+      << cr.rejected_views << ", \"points\": " << cr.points << ", \"covariance_ok\": "
+      << (cr.covariance_ok ? "true" : "false") << ", \"sigma_rotation_deg\": " << Vec3List(cr.sigma_rotation_deg)
+      << ", \"sigma_translation_mm\": " << Vec3List(cr.sigma_translation_mm)
+      << ", \"intrinsics\": " << List(IntrinsicsVector(cr.model))
+      << ", \"distortion_model\": " << JsonString(ToString(cr.model.distortion))
+      << ", \"distortion_coeffs\": " << List(CoeffsVector(cr.model)) << ", \"chain\": [";
+    for (size_t k = 0; k < result.graph.chain[c].size(); ++k)
+      j << (k ? ", " : "") << JsonString(result.cameras[result.graph.chain[c][k]]);
+    j << "]}" << (c + 1 < b.cameras.size() ? "," : "") << "\n";
+  }
+  j << "  ],\n  \"pairs\": [\n";
+  for (size_t i = 0; i + 1 < listed.size(); ++i) {
+    const Isometry3 T = result.T_cam_cam(listed[i + 1], listed[i]);
+    j << "    {\"from\": " << JsonString(listed[i]) << ", \"to\": " << JsonString(listed[i + 1])
+      << ", \"T_to_from\": " << Matrix16(T) << ", \"rotation_deg\": " << Num(RadToDeg(RotationAngle(T.linear())))
+      << ", \"baseline_m\": " << Num(T.translation().norm()) << "}" << (i + 2 < listed.size() ? "," : "") << "\n";
+  }
+  j << "  ],\n  \"graph_edges\": [\n";
+  for (size_t e = 0; e < result.graph.edges.size(); ++e) {
+    const CameraEdge& ed = result.graph.edges[e];
+    j << "    {\"from\": " << JsonString(result.cameras[ed.from]) << ", \"to\": " << JsonString(result.cameras[ed.to])
+      << ", \"shared_targets\": " << ed.shared_targets << ", \"inliers\": " << ed.inliers
+      << ", \"rms_rotation_deg\": " << Num(ed.rms_rotation_deg) << ", \"rms_translation_m\": "
+      << Num(ed.rms_translation_m) << "}" << (e + 1 < result.graph.edges.size() ? "," : "") << "\n";
+  }
+  j << "  ],\n  \"per_view\": [\n";
+  for (size_t v = 0; v < b.views.size(); ++v) {
+    const ViewResidual& r = b.views[v];
+    j << "    {\"camera\": " << JsonString(result.cameras[r.camera]) << ", \"t_ns\": " << r.t_ns
+      << ", \"instant\": " << r.instant << ", \"image\": " << JsonString(r.image_path) << ", \"points\": " << r.points
+      << ", \"rms_px\": " << Num(r.rms_px) << ", \"max_px\": " << Num(r.max_px)
+      << ", \"rejected\": " << (r.rejected ? "true" : "false") << ", \"reason\": " << JsonString(r.reason) << "}"
+      << (v + 1 < b.views.size() ? "," : "") << "\n";
+  }
+  j << "  ],\n  \"rejected_views\": [\n";
+  std::vector<const ViewResidual*> rejected;
+  for (const auto& r : b.views)
+    if (r.rejected) rejected.push_back(&r);
+  for (size_t k = 0; k < rejected.size(); ++k) {
+    j << "    {\"camera\": " << JsonString(result.cameras[rejected[k]->camera]) << ", \"image\": "
+      << JsonString(rejected[k]->image_path) << ", \"reason\": " << JsonString(rejected[k]->reason) << "}"
+      << (k + 1 < rejected.size() ? "," : "") << "\n";
+  }
+  j << "  ],\n  \"warnings\": [\n";
+  for (size_t k = 0; k < result.warnings.size(); ++k) {
+    const InputWarning& w = result.warnings[k];
+    j << "    {\"camera\": " << JsonString(w.camera) << ", \"path\": " << JsonString(w.path)
+      << ", \"what\": " << JsonString(w.what) << "}" << (k + 1 < result.warnings.size() ? "," : "") << "\n";
+  }
+  j << "  ]\n}\n";
+  return j.str();
+}
+
+std::string KalibrCamchainYaml(const CalibrationResult& result, const std::vector<std::string>& listed) {
+  std::vector<std::string> order = {result.cameras[result.reference]};
+  for (const auto& name : listed)
+    if (name != order.front()) order.push_back(name);
+  std::ostringstream y;
+  for (size_t n = 0; n < order.size(); ++n) {
+    const CameraResult& c = result.bundle.cameras[result.CameraIndex(order[n])];
+    const CameraModel& m = c.model;
+    y << "cam" << n << ":\n";
+    if (n > 0) {
+      const Isometry3 T = result.T_cam_cam(order[n], order[n - 1]);  // T_cn_cnm1
+      y << "  T_cn_cnm1:\n";
+      for (int r = 0; r < 4; ++r) {
+        y << "  - [";
+        for (int col = 0; col < 4; ++col) y << (col ? ", " : "") << Num(T.matrix()(r, col));
+        y << "]\n";
+      }
+    }
+    y << "  cam_overlaps: []\n";
+    y << "  camera_model: pinhole\n";
+    y << "  distortion_coeffs: " << List(CoeffsVector(m)) << "\n";
+    y << "  distortion_model: " << (m.distortion == DistortionModel::kNone ? "none" : ToString(m.distortion)) << "\n";
+    y << "  intrinsics: " << List(IntrinsicsVector(m)) << "\n";
+    y << "  resolution: [" << m.width << ", " << m.height << "]\n";
+    y << "  rostopic: /" << order[n] << "/image_raw\n";
+  }
+  return y.str();
+}
+
+io::Rig RigWithRelativeTransform(io::Rig rig, const std::string& anchor, const std::string& moved,
+                                const Isometry3& T_anchor_moved) {
+  auto parent_of = [&](const std::string& child) -> std::string {
+    for (const auto& t : rig.transforms)
+      if (t.child == child) return t.parent;
+    return "";
+  };
+  const std::string parent = parent_of(moved);
+  if (!parent.empty()) {
+    bool below = false;  // the parent hangs below `moved`: it would move with it
+    for (std::string p = parent; !p.empty(); p = parent_of(p))
+      if (p == moved) below = true;
+    // T(parent, anchor) must not pass through `moved` either.
+    bool anchor_below = false;
+    for (std::string p = anchor; !p.empty(); p = parent_of(p))
+      if (p == moved) anchor_below = true;
+    const auto T_parent_anchor = rig.Tree().Find(parent, anchor);
+    if (!below && !anchor_below && T_parent_anchor) {
+      rig.SetTransform(parent, moved, *T_parent_anchor * T_anchor_moved);
+      return rig;
+    }
+  }
+  rig.SetTransform(anchor, moved, T_anchor_moved);
+  return rig;
+}
+
+io::Rig RigWithCalibration(io::Rig rig, const CalibrationResult& result, const std::vector<std::string>& listed) {
+  FUSION_CHECK(!listed.empty(), "RigWithCalibration: no camera listed");
+  const std::string& ref = result.cameras[result.reference];
+  const std::string& first = listed.front();
+  for (const auto& name : listed) {
+    auto it = rig.sensors.find(name);
+    if (it != rig.sensors.end() && it->second.camera)
+      it->second.camera = result.bundle.cameras[result.CameraIndex(name)].model;
+  }
+  const Isometry3 T_ref_first = result.bundle.cameras[result.CameraIndex(first)].T_ref_cam;
+  const bool first_placed = std::any_of(rig.transforms.begin(), rig.transforms.end(),
+                                        [&](const io::RigTransform& t) { return t.child == first; });
+  if (!first_placed) rig.SetTransform(ref, first, T_ref_first);
+  for (size_t i = 1; i < listed.size(); ++i)
+    rig = RigWithRelativeTransform(std::move(rig), first, listed[i], result.T_cam_cam(first, listed[i]));
+  if (!rig.Tree().HasFrame(ref)) rig.SetTransform(first, ref, T_ref_first.inverse());
+  return rig;
+}
+
+std::string UrdfJoints(const CalibrationResult& result, const std::vector<std::string>& listed) {
+  auto joint = [](const std::string& parent, const std::string& child, const Isometry3& T) {
+    const Vec3 rpy = RpyFromRotation(T.linear());
+    std::ostringstream j;
+    j << "  <joint name=\"" << parent << "_to_" << child << "\" type=\"fixed\">\n"
+      << "    <parent link=\"" << parent << "\"/>\n    <child link=\"" << child << "\"/>\n"
+      << "    <origin xyz=\"" << Num(T.translation().x()) << " " << Num(T.translation().y()) << " "
+      << Num(T.translation().z()) << "\" rpy=\"" << Num(rpy.x()) << " " << Num(rpy.y()) << " " << Num(rpy.z())
+      << "\"/>\n  </joint>\n";
+    return j.str();
+  };
+  const std::string& ref = result.cameras[result.reference];
+  std::ostringstream x;
+  x << "<!-- fusion-calibrate: fixed joints (optical frames: z forward, x right, y down). Paste into\n"
+       "     your robot's URDF/xacro; use either the reference joints or the pair joints. -->\n<robot name=\"calibration\">\n";
+  for (const auto& name : listed)
+    if (name != ref) x << joint(ref, name, result.bundle.cameras[result.CameraIndex(name)].T_ref_cam);
+  for (size_t i = 0; i + 1 < listed.size(); ++i)
+    x << joint(listed[i], listed[i + 1], result.T_cam_cam(listed[i], listed[i + 1]));
+  x << "</robot>\n";
+  return x.str();
+}
+
+cv::Mat DrawView(const cv::Mat& image, const CalibView& view, const ViewResidual& residual, const CameraModel& model,
+                 const Isometry3& T_cam_ref, const BundleResult& bundle) {
+  cv::Mat out;
+  if (image.channels() == 1) cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
+  else out = image.clone();
+  const double scale = std::max(1.0, out.cols / 640.0);
+  const int thick = static_cast<int>(std::lround(scale));
+  for (const auto& t : view.image.targets) {
+    const auto it = bundle.T_ref_target.find({view.instant, t.target_id});
+    for (size_t i = 0; i < t.pixels.size(); ++i) {
+      const cv::Point2d m(t.pixels[i].x(), t.pixels[i].y());
+      cv::circle(out, m, static_cast<int>(4 * scale), cv::Scalar(0, 200, 0), thick, cv::LINE_AA);
+      if (it == bundle.T_ref_target.end()) continue;
+      const auto uv = model.Project(T_cam_ref * it->second * t.points_target_m[i]);
+      if (!uv) continue;
+      const cv::Point2d p(uv->x(), uv->y());
+      const double a = 3 * scale;
+      cv::line(out, p - cv::Point2d(a, a), p + cv::Point2d(a, a), cv::Scalar(0, 0, 255), thick, cv::LINE_AA);
+      cv::line(out, p - cv::Point2d(a, -a), p + cv::Point2d(a, -a), cv::Scalar(0, 0, 255), thick, cv::LINE_AA);
+    }
+    if (!t.pixels.empty())
+      cv::putText(out, std::to_string(t.target_id), cv::Point2d(t.pixels[0].x(), t.pixels[0].y() - 6 * scale),
+                  cv::FONT_HERSHEY_SIMPLEX, 0.5 * scale, cv::Scalar(255, 128, 0), thick, cv::LINE_AA);
+  }
+  char text[160];
+  std::snprintf(text, sizeof(text), "%s t=%lld rms %.3f px%s", view.image.camera.c_str(),
+                static_cast<long long>(view.image.t_ns), residual.rms_px, residual.rejected ? " REJECTED" : "");
+  cv::putText(out, text, cv::Point(10, static_cast<int>(24 * scale)), cv::FONT_HERSHEY_SIMPLEX, 0.6 * scale,
+              residual.rejected ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 255, 255), thick, cv::LINE_AA);
+  cv::putText(out, "green o: measured   red x: adjusted model", cv::Point(10, out.rows - static_cast<int>(10 * scale)),
+              cv::FONT_HERSHEY_SIMPLEX, 0.5 * scale, cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
+  return out;
+}
+
+cv::Mat ResidualPlot(const CalibrationResult& result) {
+  const BundleResult& b = result.bundle;
+  const int n_cam = static_cast<int>(b.cameras.size());
+  const int panel = 320, margin = 40;
+  const int n_views = static_cast<int>(b.views.size());
+  const int bar_w = std::max(2, std::min(12, 900 / std::max(1, n_views)));
+  const int bars_width = std::max(panel * n_cam, margin * 2 + bar_w * n_views);
+  const int width = std::max(panel * n_cam, bars_width);
+  const int bars_height = 260;
+  cv::Mat img(panel + margin + bars_height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  const cv::Scalar black(0, 0, 0), green(0, 150, 0), red(0, 0, 220), gray(160, 160, 160);
+  // Scatter: du, dv per camera, limits from the 99th percentile of active residuals.
+  for (int c = 0; c < n_cam; ++c) {
+    std::vector<double> mags;
+    for (const auto& r : b.views)
+      if (r.camera == c && !r.rejected)
+        for (const auto& e : r.residuals_px) mags.push_back(std::max(std::abs(e.x()), std::abs(e.y())));
+    std::sort(mags.begin(), mags.end());
+    const double lim = std::max(0.5, mags.empty() ? 1.0 : 1.2 * mags[static_cast<size_t>(0.99 * (mags.size() - 1))]);
+    const cv::Point origin(c * panel + panel / 2, panel / 2 + 10);
+    const double s = (panel / 2 - margin / 2) / lim;
+    cv::rectangle(img, cv::Rect(c * panel + margin / 2, 10 + margin / 4, panel - margin, panel - margin), gray);
+    cv::line(img, origin - cv::Point(panel / 2 - margin / 2, 0), origin + cv::Point(panel / 2 - margin / 2, 0), gray);
+    cv::line(img, origin - cv::Point(0, panel / 2 - margin / 2), origin + cv::Point(0, panel / 2 - margin / 2), gray);
+    for (const auto& r : b.views) {
+      if (r.camera != c) continue;
+      for (const auto& e : r.residuals_px) {
+        const cv::Point p(origin.x + static_cast<int>(std::lround(std::clamp(e.x(), -lim, lim) * s)),
+                          origin.y + static_cast<int>(std::lround(std::clamp(e.y(), -lim, lim) * s)));
+        cv::circle(img, p, 1, r.rejected ? red : green, cv::FILLED);
+      }
+    }
+    char text[128];
+    std::snprintf(text, sizeof(text), "%s rms %.3f px (+-%.2f px)", b.cameras[c].name.c_str(), b.cameras[c].rms_px, lim);
+    cv::putText(img, text, cv::Point(c * panel + 10, panel + 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
+  }
+  // Bars: per-view RMS in view order, coloured by camera, rejected views red, threshold line.
+  const int top = panel + margin, base = top + bars_height - 30;
+  double max_rms = b.rejection_threshold_px;
+  for (const auto& r : b.views) max_rms = std::max(max_rms, r.rms_px);
+  max_rms = std::max(max_rms, 1e-3) * 1.1;
+  const double sy = (bars_height - 60) / max_rms;
+  for (int v = 0; v < n_views; ++v) {
+    const auto& r = b.views[v];
+    const int x = margin + v * bar_w;
+    const int h = static_cast<int>(std::lround(r.rms_px * sy));
+    const cv::Scalar colour = r.rejected ? red : cv::Scalar(200 - 60 * (r.camera % 3), 120 + 40 * (r.camera % 3), 60);
+    cv::rectangle(img, cv::Rect(x, base - h, std::max(1, bar_w - 1), std::max(1, h)), colour, cv::FILLED);
+  }
+  cv::line(img, cv::Point(margin, base), cv::Point(margin + n_views * bar_w, base), black);
+  if (b.rejection_threshold_px > 0) {
+    const int y = base - static_cast<int>(std::lround(b.rejection_threshold_px * sy));
+    cv::line(img, cv::Point(margin, y), cv::Point(margin + n_views * bar_w, y), red, 1, cv::LINE_AA);
+  }
+  char text[160];
+  std::snprintf(text, sizeof(text), "per-view RMS (px), max %.2f; red line: rejection threshold %.2f px; red bars: rejected",
+                max_rms / 1.1, b.rejection_threshold_px);
+  cv::putText(img, text, cv::Point(margin, top + 15), cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
+  return img;
+}
+
+void WriteCalibrationOutputs(const std::filesystem::path& dir, const CalibrationResult& result,
+                             const std::vector<std::string>& listed, const io::Rig* rig,
+                             const std::string& options_summary, int figure_views_per_camera) {
+  io::WriteTextFile(dir / "calibration.yaml", CalibrationYaml(result, listed));
+  io::WriteTextFile(dir / "report.json", ReportJson(result, listed, options_summary));
+  io::WriteTextFile(dir / "camchain.yaml", KalibrCamchainYaml(result, listed));
+  io::WriteTextFile(dir / "urdf_joints.xml", UrdfJoints(result, listed));
+  if (rig) io::WriteRig(dir / "rig.yaml", RigWithCalibration(*rig, result, listed));
+  std::filesystem::create_directories(dir / "figures");
+  io::WritePng(dir / "figures" / "residuals.png", ResidualPlot(result));
+  const BundleResult& b = result.bundle;
+  for (size_t c = 0; c < result.cameras.size(); ++c) {
+    // A few views spread over the set, plus every rejected one (people look at those).
+    std::vector<size_t> idx;
+    for (size_t v = 0; v < result.views.size(); ++v)
+      if (result.views[v].camera == static_cast<int>(c)) idx.push_back(v);
+    std::vector<size_t> pick;
+    for (int k = 0; k < figure_views_per_camera && !idx.empty(); ++k)
+      pick.push_back(idx[idx.size() * static_cast<size_t>(k) / static_cast<size_t>(figure_views_per_camera)]);
+    for (size_t v : idx)
+      if (b.views[v].rejected) pick.push_back(v);
+    std::sort(pick.begin(), pick.end());
+    pick.erase(std::unique(pick.begin(), pick.end()), pick.end());
+    for (size_t v : pick) {
+      cv::Mat image;
+      try {
+        image = io::ReadImage(result.views[v].image.image_path);
+      } catch (const Error&) {
+        continue;  // drawn from the input set; an unreadable image is already a warning
+      }
+      const CameraResult& cr = b.cameras[c];
+      const cv::Mat drawn = DrawView(image, result.views[v], b.views[v], cr.model, cr.T_ref_cam.inverse(), b);
+      io::WritePng(dir / "figures" /
+                       (result.cameras[c] + "_" + std::to_string(result.views[v].image.t_ns) + ".png"),
+                   drawn);
+    }
+  }
+}
+
+std::string LidarCalibrationYaml(const LidarCalibResult& r, const std::string& camera, const std::string& laser) {
+  std::ostringstream y;
+  y << "camera: " << camera << "\nlaser: " << laser << "\n";
+  y << "T_laser_cam: " << Matrix16(r.T_laser_cam) << "\n";
+  y << "rms_m: " << Num(r.rms_m) << "\ninitial_rms_m: " << Num(r.initial_rms_m) << "\n";
+  y << "boards_used: " << r.boards_used << "\npoints_used: " << r.points_used << "\n";
+  y << "converged: " << (r.converged ? "true" : "false") << "\n";
+  if (r.covariance_ok) {
+    y << "sigma_rotation_deg: " << Vec3List(r.sigma_rotation_deg) << "\n";
+    y << "sigma_translation_mm: " << Vec3List(r.sigma_translation_mm) << "\n";
+  }
+  y << "boards:\n";
+  for (const auto& b : r.boards)
+    y << "  - {t_ns: " << b.t_ns << ", points: " << b.points << ", rms_m: " << Num(b.rms_m) << "}\n";
+  return y.str();
+}
+
+namespace {
+
+CameraModel ModelFrom(const std::vector<double>& k4, const std::string& distortion, const std::vector<double>& coeffs,
+                      int width, int height, const std::string& where) {
+  CameraModel m;
+  if (k4.size() != 4) throw InputError(where + ": intrinsics must be [fx, fy, cx, cy]");
+  m.fx = k4[0], m.fy = k4[1], m.cx = k4[2], m.cy = k4[3];
+  m.width = width, m.height = height;
+  const auto model = ParseDistortionModel(distortion);
+  if (!model) throw InputError(where + ": unknown distortion model '" + distortion + "'");
+  m.distortion = *model;
+  const bool all_zero = std::all_of(coeffs.begin(), coeffs.end(), [](double v) { return v == 0.0; });
+  if (m.distortion == DistortionModel::kRadTan && !(coeffs.size() == 4 || coeffs.size() == 5 || coeffs.size() == 8))
+    throw InputError(where + ": radtan needs 4 or 5 coefficients (k1 k2 p1 p2 [k3])");
+  if (m.distortion == DistortionModel::kRadTan && coeffs.size() == 8 && !std::all_of(coeffs.begin() + 5, coeffs.end(), [](double v) { return v == 0.0; }))
+    throw InputError(where + ": rational_polynomial coefficients k4..k6 are not supported");
+  if (m.distortion == DistortionModel::kEquidistant && coeffs.size() != 4)
+    throw InputError(where + ": equidistant needs 4 coefficients (k1 k2 k3 k4)");
+  if (m.distortion == DistortionModel::kNone && !all_zero) throw InputError(where + ": model none with coefficients");
+  for (size_t i = 0; i < std::min<size_t>(5, coeffs.size()); ++i) m.coeffs[i] = coeffs[i];
+  if (!(m.fx > 0 && m.fy > 0) || width <= 0 || height <= 0)
+    throw InputError(where + ": focal lengths and resolution must be positive");
+  return m;
+}
+
+}  // namespace
+
+std::map<std::string, CameraModel> ReadIntrinsicsFile(const std::filesystem::path& path,
+                                                      const std::vector<std::string>& camera_order) {
+  const YAML::Node root = io::LoadYamlFile(path);
+  const std::string file = path.string();
+  if (!root.IsMap()) throw InputError(file + ": not a Kalibr camchain or ROS camera_info YAML mapping");
+  std::map<std::string, CameraModel> out;
+  if (root["camera_matrix"]) {  // ROS camera_info
+    io::StrictMap m(root, file);
+    const int width = m.Required<int>("image_width");
+    const int height = m.Required<int>("image_height");
+    const std::string name = m.Required<std::string>("camera_name");
+    io::StrictMap K = m.Map("camera_matrix");
+    K.Required<int>("rows"), K.Required<int>("cols");
+    const auto k = K.Required<std::vector<double>>("data");
+    K.Finish();
+    if (k.size() != 9) throw InputError(file + ": camera_matrix.data must have 9 numbers");
+    const std::string dist = m.Get<std::string>("distortion_model", "plumb_bob");
+    std::vector<double> coeffs;
+    if (m.Has("distortion_coefficients")) {
+      io::StrictMap D = m.Map("distortion_coefficients");
+      D.Get<int>("rows", 1), D.Get<int>("cols", 0);
+      coeffs = D.Required<std::vector<double>>("data");
+      D.Finish();
+    }
+    for (const char* key : {"rectification_matrix", "projection_matrix", "binning_x", "binning_y", "roi"})
+      if (m.Has(key)) m.Node(key);
+    m.Finish();
+    out[name] = ModelFrom({k[0], k[4], k[2], k[5]}, dist, coeffs, width, height, file);
+    return out;
+  }
+  // Kalibr camchain: cam0, cam1, ...
+  for (int n = 0;; ++n) {
+    const std::string key = "cam" + std::to_string(n);
+    if (!root[key]) {
+      if (n == 0) throw InputError(file + ": neither camera_info (camera_matrix) nor Kalibr camchain (cam0) keys");
+      break;
+    }
+    io::StrictMap c(root[key], file + ": " + key);
+    const std::string model = c.Get<std::string>("camera_model", "pinhole");
+    if (model != "pinhole") throw InputError(c.WhereKey("camera_model") + ": only pinhole is supported");
+    const auto k = c.Required<std::vector<double>>("intrinsics");
+    const std::string dist = c.Get<std::string>("distortion_model", "none");
+    const auto coeffs = c.Get<std::vector<double>>("distortion_coeffs", {});
+    const auto res = c.Required<std::vector<int>>("resolution");
+    if (res.size() != 2) throw InputError(c.WhereKey("resolution") + ": must be [width, height]");
+    const std::string topic = c.Get<std::string>("rostopic", "");
+    for (const char* extra : {"T_cn_cnm1", "T_cam_imu", "cam_overlaps", "timeshift_cam_imu", "line_delay"})
+      if (c.Has(extra)) c.Node(extra);
+    c.Finish();
+    std::string name;
+    for (const auto& cam : camera_order)
+      if (topic.find("/" + cam + "/") != std::string::npos || topic == "/" + cam) name = cam;
+    if (name.empty() && n < static_cast<int>(camera_order.size())) name = camera_order[n];
+    if (name.empty()) throw InputError(c.WhereKey("rostopic") + ": cannot tell which camera this entry is");
+    out[name] = ModelFrom(k, dist, coeffs, res[0], res[1], c.where());
+  }
+  return out;
+}
+
+}  // namespace fusion::calib
