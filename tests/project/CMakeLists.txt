@@ -14,3 +14,8 @@ fusion_add_test(NAME test_project_pcl
   SOURCES test_pcl_agreement.cpp ${PROJECT_SOURCE_DIR}/bench/project/pcl_baseline.cpp
   DEPS fusion::project fusion_test_project_scene PkgConfig::PCL)
 target_include_directories(test_project_pcl PRIVATE ${PROJECT_SOURCE_DIR}/bench/project)
+
+fusion_add_test(NAME test_project_real
+  SOURCES test_real_depth.cpp ${PROJECT_SOURCE_DIR}/bench/project/pcl_baseline.cpp
+  DEPS fusion::project fusion_test_project_scene PkgConfig::PCL opencv_imgcodecs)
+target_include_directories(test_project_real PRIVATE ${PROJECT_SOURCE_DIR}/bench/project)
