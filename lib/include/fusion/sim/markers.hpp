@@ -113,9 +113,9 @@ struct CalibrationSetOptions {
   io::TargetSpec target;        ///< default: one DICT_6X6_250 marker id 3 of 0.16 m
   int instants = 24;            ///< synchronised instants, >= 1
   /// Distance of the target centre from the reference camera (metres): with the paper rig and
-  /// a 0.16 m marker, 1.9-2.9 m gives the 30-45 px markers of the issue in the reference.
-  double min_distance_ref_m = 1.9;
-  double max_distance_ref_m = 2.9;
+  /// a 0.16 m marker, 2.4-3.4 m gives the 28-45 px markers of the issue in the reference.
+  double min_distance_ref_m = 2.4;
+  double max_distance_ref_m = 3.4;
   double max_tilt_deg = 25.0;   ///< random tilt of the face away from the cameras' bisector
   double max_incidence_deg = 60.0;  ///< a pose seen more obliquely by a camera is re-drawn
   double min_side_px = 20.0;    ///< a pose smaller than this in a camera is re-drawn
