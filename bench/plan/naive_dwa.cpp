@@ -48,7 +48,7 @@ DwaResult NaiveDwa(const DwaOptions& o, const std::vector<Vec2>& obstacles, cons
         traj.push_back(p);
       }
       // calc_obstacle_cost: every pose against every obstacle point.
-      double dis = inf, d_o = inf;
+      double dis = inf, d_o = inf, c0 = 0.0;
       for (size_t k = 0; k < traj.size(); ++k) {
         const int col = static_cast<int>(std::floor((traj[k].x - grid.origin_m.x()) / res));
         const int row = static_cast<int>(std::floor((traj[k].y - grid.origin_m.y()) / res));
@@ -59,7 +59,11 @@ DwaResult NaiveDwa(const DwaOptions& o, const std::vector<Vec2>& obstacles, cons
           for (const Vec2& ob : obstacles) nearest = std::min(nearest, (ob - c).norm());
           clearance = nearest - 0.5 * res - radius;
         }
-        if (clearance <= 0.0) {
+        if (k == 0) c0 = clearance;
+        const bool inside_margin = c0 > 0.0 && c0 <= o.contact_margin_m;
+        const bool touches = clearance <= 0.0 || (inside_margin ? (k > 0 && clearance < c0 - 1e-9)
+                                                                : clearance <= o.contact_margin_m);
+        if (touches) {
           if (dis == inf) dis = static_cast<double>(k) * std::abs(v) * o.sim_step_s;
           d_o = 0.0;
         } else if (dis == inf) {

@@ -2,3 +2,6 @@ fusion_add_test(NAME test_plan_dwa
   SOURCES test_plan_dwa.cpp ${PROJECT_SOURCE_DIR}/bench/plan/naive_dwa.cpp
   DEPS fusion::plan)
 target_include_directories(test_plan_dwa PRIVATE ${PROJECT_SOURCE_DIR}/bench)
+fusion_add_test(NAME test_plan_navigator SOURCES test_plan_navigator.cpp DEPS fusion::plan)
+fusion_add_test(NAME test_plan_global SOURCES test_plan_global.cpp DEPS fusion::plan)
+fusion_add_test(NAME test_plan_options SOURCES test_plan_options.cpp DEPS fusion::plan)

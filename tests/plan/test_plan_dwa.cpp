@@ -157,6 +157,19 @@ TEST(Va, AdmissibilityIsExactlyTheBrakingInequalities) {
   EXPECT_TRUE(IsAdmissible(o, {0.0, 0.0}, 0.0));
   EXPECT_FALSE(IsAdmissible(o, {0.0, 0.01}, 0.0));
   EXPECT_TRUE(IsAdmissible(o, {0.5, 1.5}, std::numeric_limits<double>::infinity()));
+  // With the reaction delay, dis - |v| dt must cover the braking: v = 0.3 holds 0.03 m, then
+  // needs 0.09 m: dis 0.12 is just enough, 0.119 is not.
+  DwaOptions delayed = o;
+  delayed.brake_after_control_period = true;
+  EXPECT_TRUE(IsAdmissible(delayed, {0.3, 0.0}, 0.1201));
+  EXPECT_FALSE(IsAdmissible(delayed, {0.3, 0.0}, 0.119));
+  EXPECT_TRUE(IsAdmissible(o, {0.3, 0.0}, 0.119));
+  // A polygon must also stop its turn in the angle swept before contact.
+  DwaOptions poly = o;
+  poly.footprint.polygon_base = {{0.3, 0.15}, {-0.3, 0.15}, {-0.3, -0.15}, {0.3, -0.15}};
+  EXPECT_TRUE(IsAdmissible(poly, {0.0, 0.6}, 1.0, 0.09));    // 0.6^2 / (2 * 2) = 0.09 rad
+  EXPECT_FALSE(IsAdmissible(poly, {0.0, 0.6}, 1.0, 0.089));
+  EXPECT_TRUE(IsAdmissible(o, {0.0, 0.6}, 1.0, 0.0));        // a circle: the paper's rule only
 }
 
 TEST(Va, AWallStraightAheadLeavesOnlyVelocitiesThatCanStopInTime) {
@@ -377,7 +390,9 @@ TEST(Footprint, PolygonCannotTurnInPlaceWhereTheCircleCan) {
   g.UpdateDistance();
   DwaOptions poly;
   poly.footprint = Rectangle(0.6, 0.3);
-  DwaOptions circ;
+  poly.contact_margin_m = 0.0;  // the bare footprints: the circle has 7 cm to either wall
+  DwaOptions circ = poly;
+  circ.footprint = Footprint{};
   circ.footprint.radius_m = 0.15;
   DwaInput in;
   in.pose_map = {3.0, 1.5, 0.0};

@@ -15,8 +15,8 @@ void Require(bool ok, const std::string& rule) {
 }
 
 // Clearance of the footprint at (x, y, theta): inlined for the circle (the common, hot case).
-inline double ClearanceAt(const GridView& grid, const FootprintModel& fp, double x, double y, double th,
-                          double exact_below_m) {
+inline double ClearanceAt(const GridView& grid, const FootprintModel& fp, double x, double y, double c,
+                          double s, double exact_below_m) {
   if (fp.footprint().IsCircle()) {
     const double fx = (x - grid.origin_m.x()) / grid.resolution_m;
     const double fy = (y - grid.origin_m.y()) / grid.resolution_m;
@@ -25,7 +25,7 @@ inline double ClearanceAt(const GridView& grid, const FootprintModel& fp, double
     const double d = grid.DistanceAtCell(static_cast<int>(fx), static_cast<int>(fy));
     return d - 0.5 * grid.resolution_m - fp.footprint().radius_m;
   }
-  return fp.Clearance(grid, Pose2{x, y, th}, exact_below_m);
+  return fp.Clearance(grid, x, y, c, s, exact_below_m);
 }
 
 }  // namespace
@@ -50,6 +50,7 @@ void DwaOptions::Validate() const {
   Require(alpha >= 0.0 && beta >= 0.0 && gamma >= 0.0, "alpha, beta and gamma must be >= 0");
   Require(alpha + beta + gamma > 0.0, "alpha + beta + gamma must be > 0");
   Require(r_m > 0.0 && std::isfinite(r_m), "r_m must be > 0");
+  Require(contact_margin_m >= 0.0 && std::isfinite(contact_margin_m), "contact_margin_m must be >= 0");
   footprint.Validate();
 }
 
@@ -66,10 +67,16 @@ VelocityWindow ComputeWindow(const DwaOptions& o, const Velocity& c, double v_ca
   return w;
 }
 
-bool IsAdmissible(const DwaOptions& o, const Velocity& u, double dis_m) {
+bool IsAdmissible(const DwaOptions& o, const Velocity& u, double dis_m, double angle_to_contact_rad) {
   if (dis_m == kInf) return true;
-  return std::abs(u.v_mps) <= std::sqrt(2.0 * dis_m * o.brake_v_mps2) &&
-         std::abs(u.omega_radps) <= std::sqrt(2.0 * dis_m * o.brake_omega_radps2);
+  if (o.brake_after_control_period) {
+    dis_m = std::max(0.0, dis_m - std::abs(u.v_mps) * o.control_period_s);
+    angle_to_contact_rad = std::max(0.0, angle_to_contact_rad - std::abs(u.omega_radps) * o.control_period_s);
+  }
+  const bool paper = std::abs(u.v_mps) <= std::sqrt(2.0 * dis_m * o.brake_v_mps2) &&
+                     std::abs(u.omega_radps) <= std::sqrt(2.0 * dis_m * o.brake_omega_radps2);
+  if (o.footprint.IsCircle() || !paper) return paper;
+  return std::abs(u.omega_radps) <= std::sqrt(2.0 * angle_to_contact_rad * o.brake_omega_radps2);
 }
 
 std::vector<double> SampleAxis(double lo, double hi, int n) {
@@ -86,22 +93,30 @@ TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintMod
   TrajectoryEvaluation e;
   const double exact_below = o.r_m;
   const double arc_per_step = std::abs(u.v_mps) * o.sim_step_s;
-  const double c0 = ClearanceAt(grid, fp, start.x, start.y, start.theta, exact_below);
-  bool contact = c0 <= 0.0;
+  const double c0 = ClearanceAt(grid, fp, start.x, start.y, std::cos(start.theta), std::sin(start.theta), exact_below);
+  // A robot already inside the margin (but not touching) may still move away: there a pose
+  // touches when it comes closer than the robot already is.
+  const bool inside_margin = c0 > 0.0 && c0 <= o.contact_margin_m;
+  auto touches = [&](double cl) { return cl <= 0.0 || (inside_margin ? cl < c0 - 1e-9 : cl <= o.contact_margin_m); };
+  bool contact = c0 <= 0.0 || (!inside_margin && touches(c0));
   if (contact) {
     e.dis_m = 0.0;
     e.d_o_m = 0.0;
+    e.angle_to_contact_rad = 0.0;
   } else {
     e.d_o_m = c0;
   }
   e.final_pose = start;
-  RollOut(start, u, o.sim_step_s, o.Steps(), o.integration, [&](int k, double x, double y, double th) {
+  RollOut(start, u, o.sim_step_s, o.Steps(), o.integration,
+          [&](int k, double x, double y, double th, double c, double s) {
     if (!contact) {
-      const double cl = ClearanceAt(grid, fp, x, y, th, exact_below);
-      if (cl <= 0.0) {
+      // A polygon's clearance is needed exactly only where it could lower the running minimum.
+      const double cl = ClearanceAt(grid, fp, x, y, c, s, std::min(exact_below, e.d_o_m));
+      if (touches(cl)) {
         contact = true;
         e.dis_m = k * arc_per_step;
         e.d_o_m = 0.0;
+        e.angle_to_contact_rad = k * std::abs(u.omega_radps) * o.sim_step_s;
       } else if (cl < e.d_o_m) {
         e.d_o_m = cl;
       }
@@ -149,7 +164,7 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
         const TrajectoryEvaluation e = EvaluateTrajectory(in.grid, fp, o, in.pose_map, s.u);
         s.dis_m = e.dis_m;
         s.d_o_m = e.d_o_m;
-        s.admissible = IsAdmissible(o, s.u, e.dis_m);
+        s.admissible = IsAdmissible(o, s.u, e.dis_m, e.angle_to_contact_rad);
         s.heading = HeadingTerm(e.final_pose, in.target_map);
         s.dist = std::min(std::max(e.d_o_m, 0.0) / o.r_m, 1.0);
         s.vel = v / o.v_max_mps;

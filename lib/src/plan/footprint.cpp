@@ -30,6 +30,13 @@ bool Inside(const std::vector<Vec2>& poly, const Vec2& p) {
   return in;
 }
 
+// GridView::ObstacleDistance without the division and floor (the polygon's inner loop).
+inline double FastObstacleDistance(const GridView& g, double inv_res, double x, double y) {
+  const double fx = (x - g.origin_m.x()) * inv_res, fy = (y - g.origin_m.y()) * inv_res;
+  if (!(fx >= 0.0 && fy >= 0.0 && fx < g.width && fy < g.height)) return -0.5 * g.resolution_m;
+  return static_cast<double>(g.DistanceAtCell(static_cast<int>(fx), static_cast<int>(fy))) - 0.5 * g.resolution_m;
+}
+
 }  // namespace
 
 double Footprint::CircumscribedRadius() const {
@@ -71,33 +78,45 @@ FootprintModel::FootprintModel(const Footprint& footprint, double resolution_m) 
   FUSION_CHECK(resolution_m > 0.0, "FootprintModel: resolution_m must be > 0");
   circumscribed_m_ = footprint_.CircumscribedRadius();
   inscribed_m_ = footprint_.InscribedRadius();
-  if (footprint_.IsCircle()) return;
-  // Edge samples at most half a cell apart, vertices included, so that no obstacle cell can sit
-  // between two samples without one of them falling in it or next to it.
-  const double spacing = 0.5 * resolution_m;
-  const auto& poly = footprint_.polygon_base;
-  for (size_t i = 0; i < poly.size(); ++i) {
-    const Vec2& a = poly[i];
-    const Vec2& b = poly[(i + 1) % poly.size()];
-    const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / spacing)));
-    for (int k = 0; k < n; ++k) samples_base_.push_back(a + (b - a) * (static_cast<double>(k) / n));
-  }
+  // Edge points at most half a cell apart, so that no obstacle cell can sit between two of them.
+  spacing_m_ = 0.5 * resolution_m;
 }
 
 double FootprintModel::Clearance(const GridView& grid, const Pose2& pose_map, double exact_below_m) const {
-  const double d_centre = grid.ObstacleDistance(pose_map.translation());
+  return Clearance(grid, pose_map.x, pose_map.y, std::cos(pose_map.theta), std::sin(pose_map.theta), exact_below_m);
+}
+
+double FootprintModel::Clearance(const GridView& grid, double x, double y, double c, double s,
+                                 double exact_below_m) const {
+  const double d_centre = grid.ObstacleDistance(Vec2(x, y));
   if (footprint_.IsCircle()) return d_centre - footprint_.radius_m;
   // An obstacle inside the polygon (deeper than the inscribed circle) is contact.
   if (d_centre < inscribed_m_) return d_centre - inscribed_m_;
   const double lower_bound = d_centre - circumscribed_m_;
   if (lower_bound >= exact_below_m) return lower_bound;
-  const double c = std::cos(pose_map.theta), s = std::sin(pose_map.theta);
-  double best = std::numeric_limits<double>::infinity();
-  for (const Vec2& q : samples_base_) {
-    const Vec2 p(pose_map.x + c * q.x() - s * q.y(), pose_map.y + s * q.x() + c * q.y());
-    best = std::min(best, grid.ObstacleDistance(p));
+  // Along each edge, the distance field is 1-Lipschitz: from a point at distance d, the next
+  // (d - best) metres (less the cell quantisation) cannot come below the running minimum `best`,
+  // so they are skipped.
+  double best = exact_below_m;
+  const double inv_res = 1.0 / grid.resolution_m;
+  const double quantisation_m = std::sqrt(2.0) * grid.resolution_m;
+  const auto& poly = footprint_.polygon_base;
+  for (size_t i = 0; i < poly.size(); ++i) {
+    const Vec2& a = poly[i];
+    const Vec2& b = poly[(i + 1) % poly.size()];
+    const Vec2 A(x + c * a.x() - s * a.y(), y + s * a.x() + c * a.y());
+    const Vec2 B(x + c * b.x() - s * b.y(), y + s * b.x() + c * b.y());
+    const double length = (B - A).norm();
+    const Vec2 dir = (B - A) / length;
+    for (double t = 0.0; t < length;) {
+      const double d = FastObstacleDistance(grid, inv_res, A.x() + t * dir.x(), A.y() + t * dir.y());
+      if (d <= 0.0) return d;  // contact: no need to look further
+      if (d < best) best = d;
+      // Cell lookups are 1-Lipschitz only up to a cell diagonal (each point is read at its cell).
+      t += std::max(spacing_m_, d - best - quantisation_m);
+    }
   }
-  return best;
+  return std::max(best, lower_bound);
 }
 
 }  // namespace fusion::plan

@@ -18,7 +18,7 @@ std::vector<Pose2> SimulateTrajectory(const Pose2& start, const Velocity& u, dou
   std::vector<Pose2> poses;
   poses.reserve(static_cast<size_t>(n_steps) + 1);
   poses.push_back(start);
-  RollOut(start, u, dt_s, n_steps, integration, [&](int, double x, double y, double th) {
+  RollOut(start, u, dt_s, n_steps, integration, [&](int, double x, double y, double th, double, double) {
     poses.push_back({x, y, WrapAngle(th)});
     return true;
   });

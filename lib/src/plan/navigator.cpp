@@ -19,6 +19,20 @@ void Require(bool ok, const std::string& rule) {
 
 int Sign(double x, double eps) { return x > eps ? 1 : (x < -eps ? -1 : 0); }
 
+// Every point of the segment a-b (half a cell apart) is at least clearance_m from obstacles,
+// except where it starts inside less clearance (the robot may already be close to a wall).
+bool SegmentIsClear(const GridView& grid, const Vec2& a, const Vec2& b, double clearance_m) {
+  const double length = (b - a).norm();
+  const int n = std::max(1, static_cast<int>(std::ceil(length / (0.5 * grid.resolution_m))));
+  double need = std::min(clearance_m, grid.ObstacleDistance(a));
+  for (int k = 1; k <= n; ++k) {
+    const double d = grid.ObstacleDistance(a + (b - a) * (static_cast<double>(k) / n));
+    if (d < need) return false;
+    need = std::max(need, std::min(clearance_m, d));
+  }
+  return true;
+}
+
 }  // namespace
 
 const char* ToString(NavState s) {
@@ -320,7 +334,14 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
   if (have_path) {
     path_index_ = NearestPathIndex(path_.points_map, pos, path_index_,
                                    static_cast<size_t>(4.0 * options_.lookahead_m / in.grid.resolution_m) + 8);
-    out.target_map = LookAheadPoint(path_.points_map, path_index_, options_.lookahead_m);
+    // The look-ahead point, pulled back along the path until the robot can see it (the straight
+    // line to it keeps the path's clearance), so that the heading term never aims across a corner.
+    const double lookahead = options_.lookahead_m + std::abs(in.velocity.v_mps) * options_.dwa.horizon_s;
+    const double sight_clearance = options_.global.robot_radius_m + options_.global.safety_margin_m;
+    for (double l = lookahead;; l -= in.grid.resolution_m) {
+      out.target_map = LookAheadPoint(path_.points_map, path_index_, std::max(l, 0.0));
+      if (l <= in.grid.resolution_m || SegmentIsClear(in.grid, pos, out.target_map, sight_clearance)) break;
+    }
     DwaInput di;
     di.pose_map = in.pose_map;
     di.current = in.velocity;

@@ -64,6 +64,8 @@ void ReadDwa(io::StrictMap m, DwaOptions& o) {
   Read(m, "beta", o.beta);
   Read(m, "gamma", o.gamma);
   Read(m, "r_m", o.r_m);
+  Read(m, "contact_margin_m", o.contact_margin_m);
+  Read(m, "brake_after_control_period", o.brake_after_control_period);
   if (auto s = m.Optional<std::string>("normalization")) {
     if (*s == "fixed") {
       o.normalization = Normalization::kFixed;
@@ -155,6 +157,8 @@ std::string NavigatorOptionsToYaml(const NavigatorOptions& o) {
     << "\n  horizon_s: " << d.horizon_s << "\n  sim_step_s: " << d.sim_step_s
     << "\n  integration: " << (d.integration == Integration::kEuler ? "euler" : "exact_arc")
     << "\n  alpha: " << d.alpha << "\n  beta: " << d.beta << "\n  gamma: " << d.gamma << "\n  r_m: " << d.r_m
+    << "\n  contact_margin_m: " << d.contact_margin_m
+    << "\n  brake_after_control_period: " << (d.brake_after_control_period ? "true" : "false")
     << "\n  normalization: " << (d.normalization == Normalization::kFixed ? "fixed" : "window")
     << "\n  footprint:\n";
   if (d.footprint.IsCircle()) {

@@ -11,7 +11,8 @@
 //        dist    = d_o / r if d_o < r else 1   (d_o: smallest clearance along the trajectory),
 //        vel     = v / v_max.
 // dis(v, w) is the arc length along the simulated trajectory to the first pose whose footprint
-// touches an obstacle (infinite when none does within the horizon), read from the distance field.
+// touches an obstacle (clearance <= contact_margin_m; infinite when none does within the horizon),
+// read from the distance field.
 #include <limits>
 #include <vector>
 
@@ -46,11 +47,19 @@ struct DwaOptions {
   double sim_step_s = 0.05;           ///< step of the simulated trajectory, s
   Integration integration = Integration::kEuler;  ///< the paper's Euler step or the exact arc
   double alpha = 0.8;                 ///< weight of heading, unitless
-  double beta = 0.1;                  ///< weight of dist, unitless
-  double gamma = 0.1;                 ///< weight of vel, unitless
-  double r_m = 0.5;                   ///< r: clearance at which dist saturates at 1, m
+  double beta = 0.05;                 ///< weight of dist, unitless
+  double gamma = 0.15;                ///< weight of vel, unitless
+  double r_m = 0.15;                  ///< r: clearance at which dist saturates at 1, m
   Normalization normalization = Normalization::kFixed;  ///< the paper's or Fox's scaling
   Footprint footprint;                ///< circle (default radius 0.2 m) or polygon
+  /// A pose touches an obstacle when its footprint's clearance is <= this, m: covers the grid's
+  /// one-cell quantisation of clearances and the control period before braking starts (0: the
+  /// bare footprint, exactly the paper's rule). A robot already inside the margin but not touching
+  /// may move away: for it, a pose touches when it is closer than the start (or at <= 0).
+  double contact_margin_m = 0.05;
+  /// Va with the reaction delay: the command is held for control_period_s before braking, so
+  /// dis - |v| dt and angle - |omega| dt must cover the braking (false: the paper's Va exactly).
+  bool brake_after_control_period = false;
 
   int Steps() const;  ///< simulated steps per trajectory: round(horizon / step)
   /// Throws fusion::InputError naming the broken rule ("dwa.v_max_mps must be > v_min_mps", ...).
@@ -70,8 +79,11 @@ struct VelocityWindow {
 VelocityWindow ComputeWindow(const DwaOptions& options, const Velocity& current,
                              double v_cap_mps = std::numeric_limits<double>::infinity());
 
-/// Va: |v| <= sqrt(2 dis v_b) and |omega| <= sqrt(2 dis w_b) (dis may be +infinity).
-bool IsAdmissible(const DwaOptions& options, const Velocity& u, double dis_m);
+/// Va: |v| <= sqrt(2 dis v_b) and |omega| <= sqrt(2 dis w_b) (dis may be +infinity). A polygon can
+/// also touch by turning alone, which dis (an arc length) does not see: for a polygon footprint
+/// the turn must also stop in the angle swept before contact, |omega| <= sqrt(2 angle w_b).
+bool IsAdmissible(const DwaOptions& options, const Velocity& u, double dis_m,
+                  double angle_to_contact_rad = std::numeric_limits<double>::infinity());
 
 /// The sample values along one axis of the window: n evenly spaced values from lo to hi (both
 /// included), or the centre when n == 1 or lo == hi.
@@ -80,7 +92,8 @@ std::vector<double> SampleAxis(double lo, double hi, int n);
 /// One trajectory's evaluation against the map.
 struct TrajectoryEvaluation {
   double dis_m = std::numeric_limits<double>::infinity();  ///< arc length to the first contact
-  double d_o_m = std::numeric_limits<double>::infinity();  ///< smallest clearance (0 once in contact)
+  double d_o_m = std::numeric_limits<double>::infinity();  ///< smallest footprint clearance, m (0 once in contact)
+  double angle_to_contact_rad = std::numeric_limits<double>::infinity();  ///< heading change to the first contact
   Pose2 final_pose;  ///< pose at the end of the horizon (theta not wrapped)
   bool collides() const { return dis_m < std::numeric_limits<double>::infinity(); }
 };

@@ -1,8 +1,8 @@
 #pragma once
 // The robot's footprint and its clearance to obstacles, read from a distance field (no loop over
 // obstacles): a circle of radius R has clearance ObstacleDistance(centre) - R; a polygon has the
-// smallest ObstacleDistance over points sampled along its edges (spacing <= half a cell), and is
-// in contact when the distance at its centre is below its inscribed radius (an obstacle inside it).
+// smallest ObstacleDistance over points along its edges (spacing <= half a cell), and is in
+// contact when the distance at its centre is below its inscribed radius (an obstacle inside it).
 #include <vector>
 
 #include "fusion/core/types.hpp"
@@ -27,26 +27,29 @@ struct Footprint {
   void Validate() const;
 };
 
-/// A footprint prepared for one grid resolution: the edge samples of a polygon in base_link.
+/// A footprint prepared for one grid resolution.
 class FootprintModel {
  public:
   FootprintModel(const Footprint& footprint, double resolution_m);
 
   /// Clearance of the footprint at `pose_map` to the nearest obstacle edge, metres (<= 0: in
-  /// contact). Accurate to within a cell (GridView::ObstacleDistance) for clearances below `exact_below_m`; larger clearances
-  /// of a polygon may be reported as a lower bound (centre distance less circumscribed radius),
-  /// which is never above the true value. Cost: one lookup for a circle, or for a polygon far from
-  /// obstacles; one lookup per edge sample otherwise.
+  /// contact), accurate to within a cell (GridView::ObstacleDistance) when below `exact_below_m`.
+  /// A polygon whose clearance is at least exact_below_m reports a lower bound that is itself at
+  /// least min(exact_below_m, centre distance - circumscribed radius). Cost: one lookup for a
+  /// circle or a polygon far from obstacles; otherwise edge points half a cell apart, skipping
+  /// stretches that the distance field proves cannot come below the running minimum.
   double Clearance(const GridView& grid, const Pose2& pose_map, double exact_below_m) const;
+  /// The same with the heading given as its cosine and sine (the roll-out's hot loop has them).
+  double Clearance(const GridView& grid, double x_m, double y_m, double cos_theta, double sin_theta,
+                   double exact_below_m) const;
 
   const Footprint& footprint() const { return footprint_; }
-  const std::vector<Vec2>& edge_samples_base() const { return samples_base_; }
   double circumscribed_radius_m() const { return circumscribed_m_; }
   double inscribed_radius_m() const { return inscribed_m_; }
 
  private:
   Footprint footprint_;
-  std::vector<Vec2> samples_base_;
+  double spacing_m_ = 0.0;
   double circumscribed_m_ = 0.0;
   double inscribed_m_ = 0.0;
 };

@@ -27,8 +27,9 @@ enum class Integration {
 /// the straight line when omega == 0).
 Pose2 ArcPose(const Pose2& start, const Velocity& u, double t_s);
 
-/// Rolls out n_steps steps of dt_s from `start`, calling visit(k, x, y, theta) for k = 1..n_steps
-/// (k = 0 is `start` and is not visited); visit returns false to stop early. theta is not wrapped.
+/// Rolls out n_steps steps of dt_s from `start`, calling visit(k, x, y, theta, cos_theta, sin_theta)
+/// for k = 1..n_steps (k = 0 is `start` and is not visited); visit returns false to stop early.
+/// theta is not wrapped.
 /// Uses a rotation recurrence instead of sin/cos per step (this is the planner's hot loop).
 template <typename Visit>
 void RollOut(const Pose2& start, const Velocity& u, double dt_s, int n_steps, Integration integration,
@@ -51,7 +52,7 @@ void RollOut(const Pose2& start, const Velocity& u, double dt_s, int n_steps, In
     const double c2 = c * cd - s * sd;
     s = s * cd + c * sd;
     c = c2;
-    if (!visit(k, x, y, th)) return;
+    if (!visit(k, x, y, th, c, s)) return;
   }
 }
 

@@ -51,7 +51,10 @@ struct NavigatorOptions {
   DwaOptions dwa;                        ///< the local planner (its footprint is the robot's)
   GlobalPlannerOptions global;           ///< robot_radius_m is overwritten by the footprint's inscribed radius
   OscillationOptions oscillation;
-  double lookahead_m = 1.0;              ///< arc length of the heading target past the nearest path point, m
+  /// The heading target is lookahead_m + |v| * dwa.horizon_s of arc length past the nearest path
+  /// point: always beyond where the simulated trajectories end (the heading term is read at their
+  /// final pose), and close enough not to cut corners at low speed, m.
+  double lookahead_m = 0.6;
   double replan_period_s = 2.0;          ///< re-plan the global path at least this often, s (also when blocked)
   double xy_goal_tolerance_m = 0.15;     ///< goal reached in position within this distance, m
   double yaw_goal_tolerance_rad = 0.15;  ///< and in heading within this angle, rad (>= pi: heading ignored)

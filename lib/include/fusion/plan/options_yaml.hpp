@@ -6,6 +6,7 @@
 //   dwa:         {v_min_mps, v_max_mps, omega_max_radps, accel_v_mps2, accel_omega_radps2,
 //                 brake_v_mps2, brake_omega_radps2, control_period_s, v_samples, omega_samples,
 //                 horizon_s, sim_step_s, integration: euler|exact_arc, alpha, beta, gamma, r_m,
+//                 contact_margin_m, brake_after_control_period,
 //                 normalization: fixed|window,
 //                 footprint: {radius_m: 0.2} | {polygon: [[x, y], ...]}}
 //   global:      {safety_margin_m, wall_cost_weight, wall_cost_decay_m, escape_radius_m}

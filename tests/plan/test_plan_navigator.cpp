@@ -1,0 +1,321 @@
+// The navigator around the DWA, in a kinematic closed loop on synthetic grids: the robot executes
+// each command exactly for one control period (a unicycle integrated in fine steps), and the test
+// checks what the issue asks: it reaches a goal 15 m down a corridor on a straight path, passes a
+// box with clearance, never commands a velocity that leads into an obstacle of its map, recovers
+// (rotate, back off) with a bounded number of tries, and does not oscillate.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "fusion/core/error.hpp"
+#include "fusion/plan/navigator.hpp"
+
+namespace fusion::plan {
+namespace {
+
+constexpr double kRes = 0.05;            // m
+constexpr double kTick = 0.1;            // s: control period (the DWA's default)
+constexpr double kAccelSlack = 1e-9;     // m/s, rad/s: commands within the acceleration limits
+
+struct LoopRun {
+  std::vector<Pose2> poses;
+  std::vector<PlannerOutput> outputs;
+  NavState final_state = NavState::kTracking;
+  double min_clearance_m = 1e9;          // true clearance of the executed motion
+  double min_braking_clearance_m = 1e9;  // clearance of "this command, then brake" (Fox's safety)
+  int recovery_events = 0;
+  double time_s = 0.0;
+};
+
+// Clearance of the circular robot at p, straight from the obstacle cells (not the planner's code).
+double TrueClearance(const PlanningGrid& g, const Vec2& p, double radius_m) {
+  double best = 1e9;
+  const int reach = static_cast<int>(std::ceil((radius_m + 0.5) / g.resolution_m));
+  const Eigen::Vector2i c = g.View().CellOf(p);
+  for (int row = c.y() - reach; row <= c.y() + reach; ++row) {
+    for (int col = c.x() - reach; col <= c.x() + reach; ++col) {
+      if (!g.View().Contains(col, row)) continue;
+      if (!g.obstacle[static_cast<size_t>(row) * g.width + col]) continue;
+      // Distance from p to the obstacle cell's square.
+      const Vec2 lo = g.View().CellCenter(col, row) - Vec2::Constant(0.5 * g.resolution_m);
+      const Vec2 hi = lo + Vec2::Constant(g.resolution_m);
+      const Vec2 q = p.cwiseMax(lo).cwiseMin(hi);
+      best = std::min(best, (p - q).norm());
+    }
+  }
+  return best - radius_m;
+}
+
+// FUSION_PLAN_TRACE=1 prints every tick (for debugging a failing scenario).
+void Trace(int tick, const Pose2& pose, const PlannerOutput& out) {
+  if (!std::getenv("FUSION_PLAN_TRACE")) return;
+  std::printf("%4d %7.3f %7.3f %7.3f  v=%6.3f w=%6.3f %-16s adm=%3d %s\n", tick, pose.x, pose.y, pose.theta,
+              out.command.v_mps, out.command.omega_radps, ToString(out.state), out.dwa.admissible_count,
+              out.event.c_str());
+}
+
+LoopRun Simulate(Navigator& nav, const PlanningGrid& g, Pose2 pose, double max_time_s) {
+  LoopRun run;
+  const DwaOptions& d = nav.options().dwa;
+  const double radius = d.footprint.radius_m;
+  Velocity vel;
+  for (int tick = 0; tick * kTick < max_time_s; ++tick) {
+    PlannerInput in;
+    in.t_ns = SecondsToNs(tick * kTick);
+    in.pose_map = pose;
+    in.velocity = vel;
+    in.grid = g.View();
+    const PlannerOutput out = nav.Plan(in);
+    Trace(tick, pose, out);
+    run.outputs.push_back(out);
+    run.poses.push_back(pose);
+    if (!out.event.empty() && out.event.rfind("recovery ", 0) == 0) ++run.recovery_events;
+    // The command is reachable within one step.
+    EXPECT_LE(std::abs(out.command.v_mps - vel.v_mps), d.accel_v_mps2 * kTick + kAccelSlack) << tick;
+    EXPECT_LE(std::abs(out.command.omega_radps - vel.omega_radps), d.accel_omega_radps2 * kTick + kAccelSlack);
+    // "Never commands a velocity that leads into an obstacle": holding it for one period and then
+    // braking at the limits stops short of every obstacle of the map.
+    {
+      Pose2 p = pose;
+      Velocity u = out.command;
+      double t = 0.0;
+      while (std::abs(u.v_mps) > 1e-9 || std::abs(u.omega_radps) > 1e-9) {
+        p = ArcPose(p, u, 0.01);
+        t += 0.01;
+        run.min_braking_clearance_m = std::min(run.min_braking_clearance_m, TrueClearance(g, p.translation(), radius));
+        if (t >= kTick - 1e-9) {
+          auto toward0 = [](double x, double step) { return x > 0 ? std::max(0.0, x - step) : std::min(0.0, x + step); };
+          u.v_mps = toward0(u.v_mps, d.brake_v_mps2 * 0.01);
+          u.omega_radps = toward0(u.omega_radps, d.brake_omega_radps2 * 0.01);
+        }
+        if (t > 10.0) break;
+      }
+    }
+    // Execute exactly for one period.
+    for (int k = 0; k < 10; ++k) {
+      pose = ArcPose(pose, out.command, kTick / 10);
+      run.min_clearance_m = std::min(run.min_clearance_m, TrueClearance(g, pose.translation(), radius));
+    }
+    vel = out.command;
+    run.final_state = out.state;
+    run.time_s = tick * kTick;
+    if (out.state == NavState::kReached && std::abs(vel.v_mps) < 1e-9 && std::abs(vel.omega_radps) < 1e-9) break;
+    if (out.state == NavState::kFailed && std::abs(vel.v_mps) < 1e-9 && std::abs(vel.omega_radps) < 1e-9) break;
+  }
+  run.poses.push_back(pose);
+  return run;
+}
+
+// A corridor along x: walls of 0.1 m at y = 0 and y = width_m, closed at both ends.
+PlanningGrid Corridor(double length_m, double width_m) {
+  PlanningGrid g = MakeEmptyGrid(length_m, width_m + 0.4, kRes, Vec2(0.0, -0.2));
+  g.AddBox({0.0, -0.2}, {length_m, 0.0});
+  g.AddBox({0.0, width_m}, {length_m, width_m + 0.2});
+  g.AddBox({0.0, -0.2}, {0.1, width_m + 0.2});
+  g.AddBox({length_m - 0.1, -0.2}, {length_m, width_m + 0.2});
+  g.UpdateDistance();
+  return g;
+}
+
+TEST(ClosedLoop, Reaches15mDownAnEmptyCorridorOnAStraightPath) {
+  const PlanningGrid g = Corridor(17.0, 2.0);
+  NavigatorOptions o;
+  const Pose2 goal{16.0, 1.0, 0.0};
+  Navigator nav(o, goal);
+  const LoopRun run = Simulate(nav, g, {1.0, 1.0, 0.0}, 60.0);
+  ASSERT_EQ(run.final_state, NavState::kReached) << "after " << run.time_s << " s";
+  const Pose2 end = run.poses.back();
+  EXPECT_LE(std::hypot(end.x - goal.x, end.y - goal.y), o.xy_goal_tolerance_m);
+  EXPECT_LE(std::abs(WrapAngle(end.theta - goal.theta)), o.yaw_goal_tolerance_rad);
+  // Straight: the robot stays within 5 cm of the centre line and never turns back.
+  constexpr double kStraightTolM = 0.05;
+  for (const Pose2& p : run.poses) EXPECT_NEAR(p.y, 1.0, kStraightTolM);
+  // 15 m at up to 0.5 m/s: about 30 s plus speeding up and slowing down.
+  EXPECT_LT(run.time_s, 40.0);
+  EXPECT_GT(run.min_clearance_m, 0.7);
+  EXPECT_EQ(run.recovery_events, 0);
+}
+
+TEST(ClosedLoop, PassesABoxWithClearanceAndNeverCommandsIntoAnObstacle) {
+  PlanningGrid g = Corridor(17.0, 3.0);
+  g.AddBox({7.0, 1.0}, {7.8, 2.2});  // a 0.8 x 1.2 m box in the middle of the corridor
+  g.UpdateDistance();
+  NavigatorOptions o;
+  const Pose2 goal{16.0, 1.5, 0.0};
+  Navigator nav(o, goal);
+  const LoopRun run = Simulate(nav, g, {1.0, 1.5, 0.0}, 90.0);
+  ASSERT_EQ(run.final_state, NavState::kReached) << "after " << run.time_s << " s";
+  // It went round the box (passing its x range off the box's y range) with clearance.
+  bool passed = false;
+  for (const Pose2& p : run.poses) passed = passed || (p.x > 7.0 && p.x < 7.8);
+  EXPECT_TRUE(passed);
+  constexpr double kMinClearanceM = 0.1;
+  EXPECT_GT(run.min_clearance_m, kMinClearanceM);
+  EXPECT_GT(run.min_braking_clearance_m, 0.0);
+  EXPECT_EQ(run.recovery_events, 0);
+}
+
+TEST(ClosedLoop, ReplansWhenAnObstacleAppearsOnThePath) {
+  PlanningGrid g = Corridor(12.0, 3.0);
+  NavigatorOptions o;
+  o.replan_period_s = 100.0;  // only a blocked path re-plans
+  Navigator nav(o, {11.0, 1.5, 0.0});
+  Pose2 pose{1.0, 1.5, 0.0};
+  Velocity vel;
+  bool blocked_replan = false;
+  PlanningGrid changed = g;
+  changed.AddBox({6.0, 0.8}, {6.6, 2.2});
+  changed.UpdateDistance();
+  double min_clear = 1e9;
+  for (int tick = 0; tick < 400; ++tick) {
+    const PlanningGrid& map = tick < 20 ? g : changed;  // the box shows up after 2 s
+    PlannerInput in{SecondsToNs(tick * kTick), pose, vel, map.View()};
+    const PlannerOutput out = nav.Plan(in);
+    Trace(tick, pose, out);
+    if (tick >= 20 && out.replanned && out.event.find("path blocked") != std::string::npos) blocked_replan = true;
+    for (int k = 0; k < 10; ++k) {
+      pose = ArcPose(pose, out.command, kTick / 10);
+      min_clear = std::min(min_clear, TrueClearance(changed, pose.translation(), o.dwa.footprint.radius_m));
+    }
+    vel = out.command;
+    if (out.state == NavState::kReached) break;
+  }
+  EXPECT_TRUE(blocked_replan);
+  EXPECT_EQ(nav.state(), NavState::kReached);
+  // The box appears 4 m ahead of a robot at full speed: it must not touch it.
+  EXPECT_GT(min_clear, 0.0);
+  // The new path avoids the box.
+  for (const Vec2& p : nav.path().points_map) {
+    EXPECT_GE(changed.View().ObstacleDistance(p), o.dwa.footprint.radius_m) << p.transpose();
+  }
+}
+
+TEST(Recovery, UnreachableGoalFailsAfterTheBoundedNumberOfTries) {
+  PlanningGrid g = Corridor(8.0, 2.0);
+  g.AddBox({4.0, 0.0}, {4.2, 2.0});  // the corridor is cut in two
+  g.UpdateDistance();
+  NavigatorOptions o;
+  o.max_recovery_attempts = 2;
+  Navigator nav(o, {7.0, 1.0, 0.0});
+  const LoopRun run = Simulate(nav, g, {1.0, 1.0, 0.0}, 120.0);
+  EXPECT_EQ(run.final_state, NavState::kFailed);
+  EXPECT_EQ(run.recovery_events, 2);
+  EXPECT_NE(run.outputs.back().event.find("failed"), std::string::npos) << run.outputs.back().event;
+  EXPECT_GT(run.min_clearance_m, 0.0);
+  EXPECT_LT(run.time_s, 60.0);  // bounded: it gives up rather than trying for ever
+}
+
+TEST(Recovery, BacksOffWhenItCannotTurnAndThenReachesTheGoal) {
+  // A 0.6 x 0.3 m rectangular robot has driven into a 0.5 m wide dead end: it cannot turn in
+  // place there and the DWA never reverses (v_min = 0). The goal is behind it, in the room.
+  PlanningGrid g = MakeEmptyGrid(8.0, 6.0, kRes, Vec2(0.0, 0.0));
+  g.AddBox({0.0, 0.0}, {8.0, 0.1});
+  g.AddBox({0.0, 5.9}, {8.0, 6.0});
+  g.AddBox({0.0, 0.0}, {0.1, 6.0});
+  g.AddBox({7.9, 0.0}, {8.0, 6.0});
+  // The dead end: x in [5.0, 6.2], y in [2.75, 3.25], closed at x = 6.2.
+  g.AddBox({5.0, 0.0}, {8.0, 2.74});
+  g.AddBox({5.0, 3.26}, {8.0, 6.0});
+  g.AddBox({6.2, 0.0}, {8.0, 6.0});
+  g.UpdateDistance();
+  NavigatorOptions o;
+  o.dwa.footprint.polygon_base = {{0.3, 0.15}, {-0.3, 0.15}, {-0.3, -0.15}, {0.3, -0.15}};
+  // Turning swings the corners 0.335 m out: a wider margin for the one-cell quantisation and the
+  // control period (as the BARN challenge pads its footprint by 0.1 m).
+  o.dwa.contact_margin_m = 0.1;
+  o.dwa.brake_after_control_period = true;
+  o.backoff_distance_m = 1.2;
+  o.backoff_timeout_s = 15.0;
+  Navigator nav(o, {2.0, 3.0, kPi});
+  Pose2 pose{5.77, 3.0, 0.0};  // front 0.13 m from the dead end's end
+  Velocity vel;
+  bool backed_off = false;
+  for (int tick = 0; tick < 900; ++tick) {
+    PlannerInput in{SecondsToNs(tick * kTick), pose, vel, g.View()};
+    const PlannerOutput out = nav.Plan(in);
+    backed_off = backed_off || out.state == NavState::kRecoveryBackoff;
+    Trace(tick, pose, out);
+    if (out.state == NavState::kRecoveryBackoff) {
+      EXPECT_LT(out.command.v_mps, 1e-9);
+    }
+    for (int k = 0; k < 10; ++k) pose = ArcPose(pose, out.command, kTick / 10);
+    // The rectangle never touches a wall (checked at its corners and edge midpoints).
+    for (const Vec2& q : {Vec2(0.3, 0.15), Vec2(-0.3, 0.15), Vec2(-0.3, -0.15), Vec2(0.3, -0.15), Vec2(0.3, 0.0),
+                          Vec2(-0.3, 0.0), Vec2(0.0, 0.15), Vec2(0.0, -0.15)}) {
+      ASSERT_GT(g.View().ObstacleDistance(pose.transform(q)), -1e-9) << "tick " << tick;
+    }
+    vel = out.command;
+    if (out.state == NavState::kReached || out.state == NavState::kFailed) break;
+  }
+  EXPECT_TRUE(backed_off);
+  EXPECT_EQ(nav.state(), NavState::kReached);
+}
+
+TEST(Oscillation, DitheringInPlaceLocksTheTurningDirectionUntilTheRobotMovesOn) {
+  OscillationOptions o;
+  o.max_flips = 2;
+  OscillationGuard guard(o);
+  const Pose2 here{1.0, 1.0, 0.0};
+  guard.Update(here, {0.0, 0.5});   // left
+  guard.Update(here, {0.0, -0.5});  // right: flip 1
+  EXPECT_EQ(guard.Lock(), 0);
+  guard.Update(here, {0.0, 0.05});  // too slow to count
+  guard.Update(here, {0.0, 0.5});   // left: flip 2
+  EXPECT_EQ(guard.Lock(), 0);
+  guard.Update(here, {0.0, -0.5});  // right: flip 3 > 2 -> locked to turning right
+  EXPECT_EQ(guard.Lock(), -1);
+  guard.Update({1.1, 1.0, 0.0}, {0.2, -0.3});
+  EXPECT_EQ(guard.Lock(), -1);      // moved 0.1 m < reset distance
+  guard.Update({1.0 + o.reset_distance_m, 1.0, 0.0}, {0.2, 0.3});
+  EXPECT_EQ(guard.Lock(), 0);       // moved on: cleared
+  EXPECT_EQ(guard.flips(), 1);      // the flip at the new anchor counts afresh
+}
+
+TEST(Oscillation, NavigatorHoldsOneSideInFrontOfASymmetricObstacle) {
+  // A wall segment straight ahead, symmetric about the robot's line, the goal right behind it.
+  PlanningGrid g = MakeEmptyGrid(10.0, 6.0, kRes, Vec2(0.0, 0.0));
+  g.AddBox({4.0, 1.5}, {4.3, 4.5});
+  g.UpdateDistance();
+  NavigatorOptions o;
+  Navigator nav(o, {6.0, 3.0, 0.0});
+  const LoopRun run = Simulate(nav, g, {2.0, 3.0, 0.0}, 60.0);
+  EXPECT_EQ(run.final_state, NavState::kReached);
+  // Count turning-direction flips while the robot was slow (dithering) before passing the wall.
+  int flips = 0, last = 0;
+  for (size_t i = 0; i < run.outputs.size(); ++i) {
+    const Velocity& u = run.outputs[i].command;
+    if (run.poses[i].x > 4.0 || std::abs(u.omega_radps) < o.oscillation.min_omega_radps) continue;
+    const int s = u.omega_radps > 0 ? 1 : -1;
+    if (last != 0 && s != last && std::abs(u.v_mps) < 0.1) ++flips;
+    last = s;
+  }
+  EXPECT_LE(flips, o.oscillation.max_flips + 1);
+  EXPECT_GT(run.min_clearance_m, 0.05);
+}
+
+TEST(Goal, RotatesInPlaceToTheGoalHeading) {
+  const PlanningGrid g = MakeEmptyGrid(6.0, 6.0, kRes, Vec2(0.0, 0.0));
+  NavigatorOptions o;
+  Navigator nav(o, {3.0, 3.0, kPi / 2});
+  const LoopRun run = Simulate(nav, g, {3.05, 3.0, 0.0}, 20.0);  // already in position
+  ASSERT_EQ(run.final_state, NavState::kReached);
+  EXPECT_EQ(run.outputs.front().state, NavState::kRotatingToGoal);
+  EXPECT_NEAR(WrapAngle(run.poses.back().theta - kPi / 2), 0.0, o.yaw_goal_tolerance_rad);
+  EXPECT_NEAR(run.poses.back().x, 3.05, 1e-9);  // turned in place
+}
+
+TEST(Options, ValidateNamesTheRule) {
+  NavigatorOptions o;
+  o.lookahead_m = 0.0;
+  try {
+    Navigator nav(o, {0, 0, 0});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("navigator.lookahead_m"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace fusion::plan
