@@ -11,3 +11,8 @@ fusion_add_test(NAME test_sim_markers
 fusion_add_test(NAME test_calib_solve
   SOURCES test_pnp.cpp test_bundle.cpp
   DEPS fusion::calib ${OpenCV_LIBS})
+# End-to-end: runs the built fusion-calibrate on a rendered set (needs the sim renderer).
+fusion_add_test(NAME test_calib_e2e
+  SOURCES test_calibrate_e2e.cpp
+  DEPS fusion::calib fusion::sim yaml-cpp ${OpenCV_LIBS})
+add_dependencies(test_calib_e2e fusion-calibrate)

@@ -1,0 +1,210 @@
+// End-to-end: the built fusion-calibrate on a ray-traced calibration set of the paper's rig
+// (sim/markers.hpp: 24 instants, one 0.16 m marker, lens distortion, blur, noise), with
+// known ground truth; bad inputs mixed in; the contract's exit codes.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "fusion/core/types.hpp"
+#include "fusion/io/rig.hpp"
+#include "fusion/sim/markers.hpp"
+
+namespace fusion::calib {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Issue 4's acceptance for T_cam_right_cam_left on this data.
+constexpr double kPairRotationToleranceDeg = 0.2;
+constexpr double kPairTranslationToleranceMm = 5.0;
+constexpr double kMaxRmsPx = 0.5;  // rendered corners after edge-line refinement
+
+const fs::path kTool = fs::path(FUSION_BINARY_DIR) / "bin" / "fusion-calibrate";
+
+struct ToolRun {
+  int exit_code = -1;
+  std::string stderr_text;
+};
+
+ToolRun RunTool(const std::string& args, const fs::path& dir) {
+  const fs::path err = dir / "stderr.txt";
+  const std::string cmd = kTool.string() + " " + args + " 2> " + err.string() + " > /dev/null";
+  const int status = std::system(cmd.c_str());
+  ToolRun r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(err);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  r.stderr_text = ss.str();
+  return r;
+}
+
+Isometry3 Matrix(const YAML::Node& n) { return IsometryFromRowMajor(n.as<std::vector<double>>()); }
+
+double RotErrDeg(const Isometry3& a, const Isometry3& b) {
+  return RadToDeg(RotationAngle(a.linear().transpose() * b.linear()));
+}
+double TransErrMm(const Isometry3& a, const Isometry3& b) { return 1e3 * (a.translation() - b.translation()).norm(); }
+
+int Count(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (size_t pos = text.find(what); pos != std::string::npos; pos = text.find(what, pos + 1)) ++n;
+  return n;
+}
+
+class CalibrateE2e : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = fs::path(FUSION_BINARY_DIR) / "test_tmp" / "calib_e2e";
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    sim::CalibrationSetOptions options;  // the paper rig, 24 instants, one 0.16 m marker
+    truth_ = new sim::CalibrationSetTruth(sim::WriteCalibrationSet(root_ / "set", root_ / "truth", options));
+    AddBadInputs(root_ / "set" / "cam_left");
+  }
+  static void TearDownTestSuite() {
+    delete truth_;
+    truth_ = nullptr;
+  }
+
+  // Appends four bad frames to a camera stream: one that does not decode, one listed but
+  // missing, a black frame, and a frame without marker.
+  static void AddBadInputs(const fs::path& stream) {
+    std::ifstream in(stream / "data.csv");
+    std::string line, last;
+    std::string text;
+    while (std::getline(in, line)) {
+      text += line + "\n";
+      if (!line.empty() && line[0] != '#') last = line;
+    }
+    long long t = std::stoll(last.substr(0, last.find(',')));
+    std::ofstream(stream / "data" / "corrupt.png") << "this is not a PNG";
+    cv::imwrite((stream / "data" / "black.png").string(), cv::Mat(480, 848, CV_8UC1, cv::Scalar(0)));
+    cv::Mat texture(480, 848, CV_8UC1);
+    cv::randu(texture, 60, 200);
+    cv::imwrite((stream / "data" / "nomarker.png").string(), texture);
+    for (const char* name : {"corrupt.png", "missing.png", "black.png", "nomarker.png"})
+      text += std::to_string(t += 100'000'000) + "," + name + "\n";
+    std::ofstream(stream / "data.csv") << text;
+  }
+
+  const sim::SimCamera& Cam(const std::string& name) const {
+    for (const auto& c : truth_->cameras)
+      if (c.name == name) return c;
+    throw std::runtime_error("no camera " + name);
+  }
+
+  static fs::path root_;
+  static sim::CalibrationSetTruth* truth_;
+};
+fs::path CalibrateE2e::root_;
+sim::CalibrationSetTruth* CalibrateE2e::truth_ = nullptr;
+
+TEST_F(CalibrateE2e, RenderedPaperSetMeetsTheIssueAccuracyDespiteBadFrames) {
+  const fs::path out = root_ / "out";
+  const ToolRun run = RunTool("--log " + (root_ / "set").string() + " --reference ref --cameras cam_left,cam_right --out " +
+                              out.string() + " --quiet",
+                          root_);
+  ASSERT_EQ(run.exit_code, 0) << run.stderr_text;
+  // Every bad frame warned about exactly once.
+  for (const char* what : {"corrupt.png: does not decode", "missing.png: missing file", "black.png: black frame",
+                           "nomarker.png: no target detected"})
+    EXPECT_EQ(Count(run.stderr_text, what), 1) << what << "\n" << run.stderr_text;
+
+  const YAML::Node y = YAML::LoadFile((out / "calibration.yaml").string());
+  ASSERT_EQ(y["reference"].as<std::string>(), "ref");
+  const Isometry3 truth = Cam("cam_right").T_ref_cam.inverse() * Cam("cam_left").T_ref_cam;
+  ASSERT_EQ(y["pairs"].size(), 1u);
+  EXPECT_EQ(y["pairs"][0]["from"].as<std::string>(), "cam_left");
+  EXPECT_EQ(y["pairs"][0]["to"].as<std::string>(), "cam_right");
+  const Isometry3 T = Matrix(y["pairs"][0]["T_to_from"]);
+  const double rot = RotErrDeg(T, truth), trans = TransErrMm(T, truth);
+  std::printf("rendered set: T_cam_right_cam_left error %.3f deg, %.2f mm; rms left %.3f right %.3f px\n", rot, trans,
+              y["cameras"]["cam_left"]["rms_px"].as<double>(), y["cameras"]["cam_right"]["rms_px"].as<double>());
+  EXPECT_LT(rot, kPairRotationToleranceDeg);
+  EXPECT_LT(trans, kPairTranslationToleranceMm);
+  for (const char* cam : {"cam_left", "cam_right"}) {
+    const YAML::Node c = y["cameras"][cam];
+    EXPECT_LT(RotErrDeg(Matrix(c["T_ref_cam"]), Cam(cam).T_ref_cam), 2 * kPairRotationToleranceDeg) << cam;
+    EXPECT_LT(TransErrMm(Matrix(c["T_ref_cam"]), Cam(cam).T_ref_cam), 4 * kPairTranslationToleranceMm) << cam;
+    EXPECT_LT(c["rms_px"].as<double>(), kMaxRmsPx) << cam;
+    EXPECT_GE(c["views"].as<int>(), 10) << cam;
+    EXPECT_EQ(c["sigma_rotation_deg"].size(), 3u) << cam;
+  }
+  // The other outputs.
+  for (const char* f : {"report.json", "camchain.yaml", "urdf_joints.xml", "rig.yaml", "figures/residuals.png"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  int figures = 0;
+  for (const auto& e : fs::directory_iterator(out / "figures")) figures += e.path().extension() == ".png";
+  EXPECT_GE(figures, 1 + 3 * 3);
+  // Kalibr camchain: cam2's T_cn_cnm1 is T_cam_right_cam_left.
+  const YAML::Node kalibr = YAML::LoadFile((out / "camchain.yaml").string());
+  Mat4 M;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) M(r, c) = kalibr["cam2"]["T_cn_cnm1"][r][c].as<double>();
+  EXPECT_LT((M - T.matrix()).norm(), 1e-6);
+  // rig.yaml: the pair is in the tree.
+  const io::Rig rig = io::ReadRig(out / "rig.yaml");
+  EXPECT_LT((rig.Tree().T("cam_right", "cam_left").matrix() - T.matrix()).norm(), 1e-6);
+}
+
+TEST_F(CalibrateE2e, EpnpOptionRuns) {
+  const ToolRun run = RunTool("--log " + (root_ / "set").string() +
+                              " --reference ref --cameras cam_left,cam_right --pnp epnp --quiet --out " +
+                              (root_ / "out_epnp").string(),
+                          root_);
+  ASSERT_EQ(run.exit_code, 0) << run.stderr_text;
+  const YAML::Node y = YAML::LoadFile((root_ / "out_epnp" / "calibration.yaml").string());
+  const Isometry3 truth = Cam("cam_right").T_ref_cam.inverse() * Cam("cam_left").T_ref_cam;
+  EXPECT_LT(RotErrDeg(Matrix(y["pairs"][0]["T_to_from"]), truth), kPairRotationToleranceDeg)
+      << "the cross-view consensus and the adjustment recover from EPnP's starts";
+}
+
+TEST_F(CalibrateE2e, CameraNeverSeenWithTheReferenceIsExitCode3) {
+  // cam_right's frames shifted by a quarter second: never at the same instant as anything.
+  const fs::path set = root_ / "set_shifted";
+  fs::remove_all(set);
+  fs::copy(root_ / "set", set, fs::copy_options::recursive);
+  std::ifstream in(set / "cam_right" / "data.csv");
+  std::string line, text;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') {
+      text += line + "\n";
+      continue;
+    }
+    const auto comma = line.find(',');
+    text += std::to_string(std::stoll(line.substr(0, comma)) + 250'000'000LL) + line.substr(comma) + "\n";
+  }
+  in.close();
+  std::ofstream(set / "cam_right" / "data.csv") << text;
+  const ToolRun run = RunTool("--log " + set.string() + " --reference ref --cameras cam_left,cam_right --quiet --out " +
+                              (root_ / "out_shifted").string(),
+                          root_);
+  EXPECT_EQ(run.exit_code, 3) << run.stderr_text;
+  EXPECT_NE(run.stderr_text.find("cam_right"), std::string::npos) << run.stderr_text;
+  EXPECT_FALSE(fs::exists(root_ / "out_shifted")) << "no half-written output";
+}
+
+TEST_F(CalibrateE2e, BadUsageIsExitCode2) {
+  EXPECT_EQ(RunTool("--log " + (root_ / "nope").string() + " --reference ref --cameras cam_left --out x", root_).exit_code, 2);
+  EXPECT_EQ(RunTool("--log " + (root_ / "set").string() + " --reference ref --cameras cam_left --pnp bogus --out " +
+                        (root_ / "out_bogus").string(),
+                    root_)
+                .exit_code,
+            2);
+  const ToolRun unknown = RunTool("--log " + (root_ / "set").string() + " --reference ref --cameras cam_nope --out " +
+                                  (root_ / "out_nope").string(),
+                              root_);
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_NE(unknown.stderr_text.find("cam_nope"), std::string::npos) << unknown.stderr_text;
+}
+
+}  // namespace
+}  // namespace fusion::calib
