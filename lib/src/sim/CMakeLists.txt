@@ -19,3 +19,6 @@ fusion_add_module(NAME sim
   PRIVATE_DEPS TBB::tbb opencv_core)
 # marker rendering (calib-detect): OpenCV aruco dictionaries and the calib target layouts.
 target_link_libraries(fusion_sim PRIVATE fusion::calib opencv_aruco opencv_imgproc)
+# closed loop (simloop): closed-loop simulator, scenarios, evaluation and BARN-2D (issue 8).
+target_sources(fusion_sim PRIVATE closed_loop.cpp closed_loop_output.cpp evaluation.cpp scenario.cpp barn.cpp)
+target_link_libraries(fusion_sim PUBLIC fusion::project fusion::costmap fusion::plan PRIVATE opencv_imgproc)

@@ -1,0 +1,249 @@
+// fusion-sim: the closed-loop simulator. A robot with the paper's rig (two D435 depth cameras and
+// a 2D LiDAR) drives from the start to the goal of a world (or of a map_server map) with the
+// plan module's navigator on the costmap built from its simulated sensors. Writes a log directory
+// of the contract (../shared/contracts/log-format.md) with result.json and a figure.
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "fusion/core/error.hpp"
+#include "fusion/core/progress.hpp"
+#include "fusion/costmap/map_output.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/cli.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/map.hpp"
+#include "fusion/plan/options_yaml.hpp"
+#include "fusion/sim/closed_loop.hpp"
+#include "fusion/sim/scenario.hpp"
+#include "fusion/sim/sensors.hpp"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+
+namespace {
+
+constexpr const char* kTool = "fusion-sim";
+
+struct Args {
+  std::string world, map, start, goal, out, planner, planner_config, drive, static_map;
+  std::uint64_t seed = 1;
+  std::optional<double> robot_radius_m, robot_height_m, timeout_s;
+  double v_max_mps = 0.5;
+  double success_radius_m = 0.3;
+  bool known_map = false, no_depth_log = false, quiet = false;
+  int depth_decimation = 4, depth_every = 1;
+};
+
+std::vector<double> ParseNumbers(const std::string& text, size_t n, const std::string& option) {
+  std::vector<double> v;
+  std::stringstream s(text);
+  std::string item;
+  while (std::getline(s, item, ',')) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw InputError(option + " '" + text + "': '" + item + "' is not a number");
+    }
+  }
+  if (v.size() != n) throw InputError(option + " '" + text + "': expected " + std::to_string(n) + " comma-separated numbers");
+  for (const double x : v)
+    if (!std::isfinite(x)) throw InputError(option + " '" + text + "': numbers must be finite");
+  return v;
+}
+
+// Forwards the run to the log writer and shows progress in simulated seconds.
+class AppObserver : public sim::RunLogWriter {
+ public:
+  AppObserver(const fs::path& dir, const io::Rig& rig, const sim::RunLogOptions& options, Progress* progress)
+      : RunLogWriter(dir, rig, options), progress_(progress) {}
+  void OnControl(const sim::ControlTick& tick) override {
+    progress_->Update(static_cast<size_t>(NsToSeconds(tick.t_ns)));
+  }
+
+ private:
+  Progress* progress_;
+};
+
+int Run(const Args& a) {
+  const bool map_form = !a.map.empty();
+  if (map_form && (a.start.empty() || a.goal.empty())) throw InputError("--map needs --start X,Y,THETA and --goal X,Y");
+  if (!map_form && (!a.start.empty() || !a.goal.empty()))
+    throw InputError("--start and --goal belong to the --map form (a world file has its own start and goal)");
+  if (map_form && !a.static_map.empty()) throw InputError("--static-map belongs to the --world form (use --known-map)");
+
+  // ---- The world and what the robot knows ----
+  sim::World world;
+  std::optional<io::OccupancyGrid> static_map;
+  io::OccupancyGrid log_map;
+  double timeout_s = 100.0;
+  std::optional<double> radius, height;
+  std::string name;
+  sim::StaticMapPolicy policy = sim::StaticMapPolicy::kNone;
+  if (map_form) {
+    const io::OccupancyGrid grid = io::ReadMap(a.map);
+    world = sim::WorldFromMap(grid);
+    world.rig = sim::PaperRobotRig();
+    const auto s = ParseNumbers(a.start, 3, "--start");
+    const auto g = ParseNumbers(a.goal, 2, "--goal");
+    world.start = {s[0], s[1], WrapAngle(s[2])};
+    world.goal = {g[0], g[1], 0.0};
+    if (a.known_map) static_map = grid;
+    log_map = grid;
+    name = fs::path(a.map).stem().string();
+  } else {
+    sim::Scenario sc = sim::LoadScenario(a.world, a.seed);
+    world = std::move(sc.world);
+    if (world.rig.sensors.empty()) world.rig = sim::PaperRobotRig();
+    timeout_s = sc.timeout_s;
+    radius = sc.robot_radius_m;
+    height = sc.robot_height_m;
+    policy = sc.static_map;
+    name = sc.name;
+    if (a.known_map) policy = sim::StaticMapPolicy::kAll;
+    if (!a.static_map.empty()) policy = sim::ParseStaticMapPolicy(a.static_map, "--static-map");
+    // The log's map is the world's static obstacles, as a mapping run would have recorded them.
+    log_map = sim::RasterizeWorld(world, 0);
+  }
+  if (a.timeout_s) timeout_s = *a.timeout_s;
+  if (a.robot_radius_m) radius = a.robot_radius_m;
+  if (a.robot_height_m) height = a.robot_height_m;
+
+  // ---- Options ----
+  sim::ClosedLoopOptions o;
+  if (!a.planner_config.empty()) o.navigator = plan::ReadNavigatorOptions(a.planner_config);
+  std::string planner = a.planner.empty() ? (map_form ? "lidar" : "fused") : a.planner;
+  if (planner == "fused") {
+    o.planner = sim::PlannerMode::kFused;
+  } else if (planner == "lidar") {
+    o.planner = sim::PlannerMode::kLidar;
+  } else {
+    throw InputError("--planner must be fused or lidar, got '" + planner + "'");
+  }
+  if (!a.drive.empty()) {
+    const auto d = ParseNumbers(a.drive, 2, "--drive");
+    o.controller = sim::Controller::kConstantCommand;
+    o.constant_command = {d[0], d[1]};
+  }
+  o.navigator.dwa.v_max_mps = a.v_max_mps;
+  o.robot_radius_m = radius.value_or(0.25);
+  o.robot_height_m = height.value_or(1.0);
+  o.timeout_s = timeout_s;
+  o.success_radius_m = a.success_radius_m;
+  o.seed = a.seed;
+  o.render_depth = !(a.no_depth_log && o.planner == sim::PlannerMode::kLidar);
+  if (!map_form && policy != sim::StaticMapPolicy::kNone) {
+    std::vector<sim::ObjectKind> kinds = {sim::ObjectKind::kWall};
+    if (policy == sim::StaticMapPolicy::kAll)
+      kinds = {sim::ObjectKind::kWall, sim::ObjectKind::kPolygon, sim::ObjectKind::kBox, sim::ObjectKind::kCylinder,
+               sim::ObjectKind::kChair, sim::ObjectKind::kTable, sim::ObjectKind::kMapCell};
+    bool any = false;
+    for (const auto& obj : world.objects)
+      for (const auto k : kinds) any = any || obj.kind == k;
+    if (any) static_map = sim::StaticMapOf(world, kinds, o.costmap.resolution_m);
+  }
+  o.static_map = static_map;
+  world.rig = sim::DecimateDepthSensors(world.rig, a.depth_decimation);
+  o.Validate();
+  sim::RunLogOptions log_options;
+  log_options.write_depth = !a.no_depth_log;
+  log_options.depth_every = a.depth_every;
+  log_options.Validate();
+
+  // ---- Run ----
+  io::OutputDir out(a.out);
+  Progress progress(std::string(kTool) + ": simulated seconds", static_cast<size_t>(std::ceil(o.timeout_s)),
+                    Progress::StderrIsTerminal() && !a.quiet);
+  AppObserver observer(out.path(), world.rig, log_options, &progress);
+  const sim::ClosedLoopResult result = sim::RunClosedLoop(world, o, &observer);
+  observer.Close();
+  progress.Finish();
+
+  const sim::RunOutcome& r = result.outcome;
+  fs::create_directories(out.path() / "map");
+  io::WriteMap(out.path() / "map" / "map.yaml", log_map);
+  costmap::WriteLayerMaps(*result.costmap, out.path() / "costmap");
+  io::WriteTextFile(out.path() / "planner.yaml", plan::NavigatorOptionsToYaml(o.navigator));
+  io::WriteTextFile(out.path() / "result.json", sim::RunOutcomeToJson(r, o.clearance_range_m));
+  sim::RunFigureOptions fo;
+  fo.robot_radius_m = o.robot_radius_m;
+  fo.robot_height_m = o.robot_height_m;
+  std::ostringstream title;
+  title.setf(std::ios::fixed);
+  title.precision(2);
+  title << name << "  planner=" << r.planner << " seed=" << a.seed << "  "
+        << (r.success ? "SUCCESS" : r.collided ? "COLLISION (" + r.collision_object + ")" : "TIMEOUT") << "  t=" << r.time_s
+        << " s  path=" << r.path_length_m << " m  min clearance=" << (std::isfinite(r.min_clearance_m) ? r.min_clearance_m : o.clearance_range_m) << " m";
+  io::WritePng(out.path() / "run.png", sim::RenderRunFigure(world, result, o.success_radius_m, fo, title.str()));
+  out.Commit();
+
+  if (!a.quiet) {
+    std::cout << kTool << ": " << (r.success ? "success" : r.collided ? "collided with " + r.collision_object : "timed out")
+              << " after " << r.time_s << " s, path " << r.path_length_m << " m, min clearance "
+              << (std::isfinite(r.min_clearance_m) ? r.min_clearance_m : o.clearance_range_m) << " m ("
+              << r.realtime_factor << "x real time) -> " << a.out << "\n";
+    const auto& tm = result.timing;
+    std::cout << kTool << ": wall seconds: render scan " << tm.render_scan_s << ", render depth " << tm.render_depth_s
+              << ", project " << tm.project_s << ", costmap " << tm.costmap_s << ", plan " << tm.plan_s << ", log "
+              << tm.observers_s << ", motion+judge " << tm.motion_s << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a;
+  CLI::App app{"fusion-sim: closed-loop simulation of the paper's robot (depth cameras + LiDAR -> layered costmap -> "
+               "DWA navigator) in a world or a map; writes a log directory with result.json and run.png"};
+  auto* world_opt = app.add_option("--world", a.world, "world or scenario YAML (datasets/worlds/)")->check(CLI::ExistingFile);
+  auto* map_opt = app.add_option("--map", a.map, "map_server map.yaml: occupied cells become 2 m obstacles")->check(CLI::ExistingFile);
+  world_opt->excludes(map_opt);
+  app.add_option("--start", a.start, "--map form: start pose X,Y,THETA (metres, radians, map frame)");
+  app.add_option("--goal", a.goal, "--map form: goal X,Y (metres, map frame)");
+  app.add_option("--out", a.out, "output log directory (written atomically)")->required();
+  app.add_option("--planner", a.planner, "fused (static + LiDAR + camera layers; default with --world) or lidar "
+                                         "(static + LiDAR; default with --map)");
+  app.add_option("--seed", a.seed, "seed of the scenario's random placement and of every sensor's noise (default 1)");
+  app.add_option("--robot-radius", a.robot_radius_m, "robot disc radius, m (default: the scenario's, else 0.25)");
+  app.add_option("--robot-height", a.robot_height_m, "robot height, m: lower obstacles can be hit (default: the scenario's, else 1.0)");
+  app.add_option("--v-max", a.v_max_mps, "the planner's top speed, m/s (default 0.5)");
+  app.add_option("--timeout", a.timeout_s, "simulated seconds before the run counts as timed out (default: the scenario's, else 100)");
+  app.add_option("--success-radius", a.success_radius_m, "success when this close to the goal, m (default 0.3)");
+  app.add_flag("--known-map", a.known_map, "the robot's static layer holds the map (--map) or every static obstacle (--world); "
+                                           "default: none with --map, the scenario's static_map with --world");
+  app.add_option("--static-map", a.static_map, "--world form: none|walls|all overrides the scenario's static_map");
+  app.add_option("--planner-config", a.planner_config, "navigator options YAML (plan module layout); --v-max and the robot radius override it")
+      ->check(CLI::ExistingFile);
+  app.add_option("--depth-decimation", a.depth_decimation, "render the 848x480 depth cameras at 1/N resolution, same field of view "
+                                                           "(default 4: 212x120; 1 = full resolution, ~16x slower)");
+  app.add_option("--depth-every", a.depth_every, "write every N-th depth frame to the log (default 1: all of them)");
+  app.add_flag("--no-depth-log", a.no_depth_log, "write no depth streams; with --planner lidar the cameras are not rendered at all (fast benchmarks)");
+  app.add_option("--drive", a.drive, "test hook: ignore the planner and send the constant command V,OMEGA (m/s, rad/s)");
+  app.add_flag("-q,--quiet", a.quiet, "no progress and no summary line");
+  app.footer(
+      "Examples:\n"
+      "  fusion-sim --world datasets/worlds/paper_corridor_10m.yaml --out /tmp/run --planner fused --seed 3\n"
+      "  fusion-sim --map datasets/maps/depot.yaml --start 2,2,0 --goal 10,5 --out /tmp/depot --planner lidar \\\n"
+      "             --robot-radius 0.25 --v-max 0.5 --timeout 100\n"
+      "OUT: rig.yaml, cam_left/ cam_right/ (depth PNGs), laser/ (scan), pose/ (ground truth), odom/, cmd_vel/, map/,\n"
+      "costmap/ (the robot's layers at the end), planner.yaml, result.json {success, collided, timed_out, time_s,\n"
+      "path_length_m, min_clearance_m, ...}, run.png. Exit codes: 0 done (whatever the run's outcome), 2 bad input, 1 bug.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  return io::RunTool(kTool, [&] {
+    if (a.world.empty() && a.map.empty()) throw InputError("give --world WORLD.yaml or --map MAP.yaml (see --help)");
+    return Run(a);
+  });
+}

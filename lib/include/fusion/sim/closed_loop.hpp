@@ -1,0 +1,194 @@
+#pragma once
+// The closed-loop simulator: a differential-drive robot in a World, its sensors rendered from the
+// world as it moves (depth from every depth camera of the rig, the 2D LiDAR scan, odometry), the
+// costmap built from those simulated measurements through the same library calls the robot makes
+// (project::AccumulateDepthFrame -> camera layer, the scan -> LiDAR layer, costmap::LayeredCostmap,
+// costmap::ComputeDistanceField), and the navigator (plan::Navigator: global path + DWA +
+// recoveries) run at its control rate on that costmap. Never on the ground truth: the truth is
+// only used to render the sensors, to move the people and to judge the run (evaluation.hpp).
+//
+// Timing (log clock, nanoseconds, t = 0 at the start): every stream has its own rate; events at
+// the same instant run in the order pose, odometry, scan, depth, control, so a control tick sees
+// the measurements of its own instant. Between events the robot is integrated in steps of at most
+// physics_step_s with the exact arc of its current (v, omega), which follows the last command
+// within the acceleration limits (the paper's unicycle kinematics, x' = v cos th, y' = v sin th,
+// th' = omega). After every step the footprint is checked against the world at that time.
+//
+// Determinism: each stream draws from its own generator, seeded from (seed, stream name); the
+// renderers are thread-count independent, so a run is a pure function of (world, options).
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "fusion/core/time.hpp"
+#include "fusion/costmap/distance_field.hpp"
+#include "fusion/costmap/layered_costmap.hpp"
+#include "fusion/io/map.hpp"
+#include "fusion/io/streams.hpp"
+#include "fusion/plan/navigator.hpp"
+#include "fusion/project/projection.hpp"
+#include "fusion/sim/evaluation.hpp"
+#include "fusion/sim/sensors.hpp"
+#include "fusion/sim/world.hpp"
+
+namespace fusion::sim {
+
+/// Which sensor layers feed the planner's costmap.
+enum class PlannerMode {
+  kFused,  ///< static + LiDAR + camera layers (the paper's fusion)
+  kLidar,  ///< static + LiDAR layers only (the depth cameras are not used for planning)
+};
+/// "fused" | "lidar".
+std::string ToString(PlannerMode mode);
+
+/// Who drives: the navigator, or a constant command (a test hook: drive blind into a wall).
+enum class Controller { kNavigator, kConstantCommand };
+
+struct ClosedLoopOptions {
+  PlannerMode planner = PlannerMode::kFused;
+  Controller controller = Controller::kNavigator;
+  plan::Velocity constant_command;   ///< kConstantCommand: the command sent at every control tick
+  /// The planner. dwa.footprint is replaced by a disc of robot_radius_m (the body that is judged),
+  /// dwa.control_period_s sets the control rate.
+  plan::NavigatorOptions navigator;
+  double robot_radius_m = 0.25;      ///< the robot's disc footprint, metres
+  double robot_height_m = 1.0;       ///< obstacles starting below this height can be hit, metres; also the camera layer's top
+  double success_radius_m = 0.3;     ///< success when the centre is this close to the goal, metres
+  double timeout_s = 100.0;          ///< the run ends (timed out) at this simulated time, seconds
+  double physics_step_s = 0.01;      ///< longest integration / collision-check step, seconds
+  double clearance_range_m = 5.0;    ///< obstacles farther than this do not count for min clearance, metres
+  double scan_rate_hz = 40.0;        ///< LiDAR scans per second (Hokuyo UST: 40 Hz)
+  double depth_rate_hz = 30.0;       ///< depth frames per second, every depth sensor at the same instants
+  double odometry_rate_hz = 50.0;    ///< odometry records per second
+  double pose_rate_hz = 50.0;        ///< ground-truth pose records per second
+  /// Render the depth cameras at all. false is only valid with PlannerMode::kLidar (then nothing
+  /// is rendered for them: the fast mode of map benchmarks).
+  bool render_depth = true;
+  ScanOptions scan;                  ///< the LiDAR model (its beams must match the rig's laser)
+  DepthNoiseOptions depth;           ///< the depth model of every depth camera
+  OdometryNoiseOptions odometry;     ///< wheel odometry errors (logged; the planner uses the pose)
+  /// The depth-to-points projection (flying-pixel filter etc.). Its height band is widened to
+  /// keep floor points: the camera layer needs them as evidence of free space.
+  project::ProjectionOptions projection;
+  /// The robot's costmap. Without a static map the window rolls with the robot (window_m).
+  costmap::LayeredCostmapOptions costmap;
+  costmap::DistanceFieldOptions distance;
+  /// The robot's prior map (the static layer), or none (the robot knows nothing in advance).
+  std::optional<io::OccupancyGrid> static_map;
+  std::uint64_t seed = 1;            ///< seeds every random draw
+
+  /// Throws InputError naming the broken rule.
+  void Validate() const;
+};
+
+/// One control tick, as seen by observers.
+struct ControlTick {
+  TimeNs t_ns = 0;
+  Pose2 pose_world;
+  plan::Velocity velocity;    ///< the robot's velocity at the tick
+  plan::Velocity command;     ///< the command sent
+  std::string state;          ///< navigator state
+  std::string event;          ///< navigator event ("" if none)
+};
+
+/// Receives everything the robot measured and did, in time order per stream. Default: ignore.
+class ClosedLoopObserver {
+ public:
+  virtual ~ClosedLoopObserver() = default;
+  virtual void OnPose(const std::string& /*sensor*/, const io::PoseRecord& /*truth*/) {}
+  virtual void OnOdometry(const std::string& /*sensor*/, const io::OdometryRecord& /*record*/) {}
+  virtual void OnScan(const std::string& /*sensor*/, const io::ScanRecord& /*scan*/) {}
+  virtual void OnDepth(const std::string& /*sensor*/, TimeNs /*t_ns*/, const DepthImage& /*image*/) {}
+  virtual void OnCommand(const io::CmdVelRecord& /*command*/) {}
+  virtual void OnControl(const ControlTick& /*tick*/) {}
+};
+
+struct ClosedLoopResult {
+  RunOutcome outcome;
+  std::vector<io::PoseRecord> trajectory;   ///< true base_link poses at every integration step
+  std::optional<costmap::LayeredCostmap> costmap;  ///< the robot's costmap at the end
+  std::vector<Vec2> global_path;            ///< the navigator's last global path (map frame)
+  size_t scans = 0;          ///< scans rendered
+  size_t depth_frames = 0;   ///< depth frames rendered per camera
+  size_t control_ticks = 0;
+  /// Wall-clock seconds spent per stage (for the speed report).
+  struct Timing {
+    double render_scan_s = 0.0, render_depth_s = 0.0, project_s = 0.0, costmap_s = 0.0, plan_s = 0.0,
+           observers_s = 0.0, motion_s = 0.0;
+  } timing;
+};
+
+/// Runs the robot from world.start towards world.goal until success, collision or timeout.
+/// The rig (world.rig) must have one scan sensor and, for PlannerMode::kFused with render_depth,
+/// at least one depth sensor, all connected to base_link. Throws InputError for invalid options
+/// or rig. Cost: dominated by depth rendering (pixels x primitives per frame) and the distance
+/// field of the costmap per control tick.
+ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& options,
+                               ClosedLoopObserver* observer = nullptr);
+
+/// The rig with every depth sensor's image reduced by an integer factor (intrinsics scaled so the
+/// field of view is unchanged): the cheaper depth stream of benchmarks, written to rig.yaml as
+/// rendered. factor 1 returns the rig unchanged.
+io::Rig DecimateDepthSensors(const io::Rig& rig, int factor);
+
+/// The static map a robot would have of a world: the objects of the given kinds (walls by
+/// default: furniture and people move) rasterised (RasterizeWorld) at `resolution_m`.
+io::OccupancyGrid StaticMapOf(const World& world, const std::vector<ObjectKind>& kinds, double resolution_m,
+                              double margin_m = 1.0);
+
+// ---- Output of a run ---------------------------------------------------------------------------
+
+struct RunLogOptions {
+  bool write_depth = true;  ///< write the depth streams (16-bit PNGs: the slow, large part of a log)
+  int depth_every = 1;      ///< with write_depth: keep every N-th rendered depth frame (>= 1)
+  void Validate() const;
+};
+
+/// Writes what a run measured into a log directory of the contract (../shared/contracts/
+/// log-format.md): rig.yaml (the rig plus a `cmd_vel` stream), one folder per stream (depth
+/// PNGs, scan, pose = ground truth, odometry, cmd_vel). The directory must exist (e.g. an
+/// io::OutputDir's temporary path); streams are closed by Close() (each data.csv is atomic).
+class RunLogWriter : public ClosedLoopObserver {
+ public:
+  RunLogWriter(const std::filesystem::path& dir, const io::Rig& rig, const RunLogOptions& options);
+  ~RunLogWriter() override;
+  void OnPose(const std::string& sensor, const io::PoseRecord& truth) override;
+  void OnOdometry(const std::string& sensor, const io::OdometryRecord& record) override;
+  void OnScan(const std::string& sensor, const io::ScanRecord& scan) override;
+  void OnDepth(const std::string& sensor, TimeNs t_ns, const DepthImage& image) override;
+  void OnCommand(const io::CmdVelRecord& command) override;
+  /// Closes every stream (data.csv renamed into place). Streams never written get a header only.
+  void Close();
+  /// The rig as written (with the cmd_vel sensor).
+  const io::Rig& rig() const { return rig_; }
+
+ private:
+  io::StreamCsvWriter& Stream(const std::string& sensor, const char* header);
+  std::filesystem::path dir_;
+  io::Rig rig_;
+  RunLogOptions options_;
+  std::map<std::string, std::unique_ptr<io::StreamCsvWriter>> streams_;
+  std::map<std::string, long> depth_count_;
+};
+
+struct RunFigureOptions {
+  int max_side_px = 1200;       ///< the figure's longest side, pixels (approximately)
+  bool draw_truth = true;       ///< outline the true footprints of touchable obstacles (grey)
+  double robot_height_m = 1.0;  ///< which obstacles are touchable (z_min below this), metres
+  double robot_radius_m = 0.25; ///< robot disc at the end pose, metres
+};
+
+/// The top-down figure of a run, as in the paper's figures: the robot's costmap at the end
+/// (static map black, LiDAR layer green, camera layer red, both yellow, unknown grey), the true
+/// obstacle outlines, the path driven (blue), the start and the goal (magenta cross with the
+/// success radius), and a title line. BGR, north (+y) up.
+cv::Mat RenderRunFigure(const World& world, const ClosedLoopResult& result, double success_radius_m,
+                        const RunFigureOptions& options, const std::string& title);
+
+}  // namespace fusion::sim

@@ -1,0 +1,92 @@
+#pragma once
+// Ground-truth evaluation of a robot run: the clearance of the robot's disc footprint to the true
+// 3D shape of every obstacle it can touch, and the outcome record (result.json) of a run.
+//
+// Collision model: the robot is a vertical cylinder of radius R from the floor to height H. It
+// touches an obstacle primitive (box, cylinder, prism, person at time t) when the primitive's
+// height range [z_min, z_max] overlaps (0, H) and its 2D footprint comes within R of the robot's
+// centre. So a chair seat at 0.41..0.45 m or a table top at 0.71..0.75 m is an obstacle for a
+// 1 m tall robot even though a LiDAR at 0.3 m sees only the legs; a shelf above H is not.
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "fusion/core/time.hpp"
+#include "fusion/core/types.hpp"
+#include "fusion/sim/world.hpp"
+
+namespace fusion::sim {
+
+/// The exact 2D distance from a point to the footprint of a primitive (metres; 0 inside it).
+double DistanceToBox(const Box& box, const Vec2& p_world);
+double DistanceToCylinder(const Cylinder& cylinder, const Vec2& p_world);
+double DistanceToPrism(const Prism& prism, const Vec2& p_world);
+
+/// The obstacles of a world a robot of a given height can touch, indexed for fast clearance
+/// queries (a uniform bucket grid over the static primitives; people are checked at query time).
+/// Immutable after construction; cheap queries (O(primitives near the point)).
+class WorldClearance {
+ public:
+  /// `robot_height_m` > 0: primitives whose z range does not overlap (0, robot_height_m) are ignored.
+  /// The world must outlive this object (people are read from it at query time).
+  WorldClearance(const World& world, double robot_height_m, double bucket_m = 1.0);
+
+  struct Query {
+    double distance_m = std::numeric_limits<double>::infinity();  ///< centre to nearest obstacle footprint, metres (0 inside)
+    int object = -1;  ///< index into World::objects of the nearest obstacle (-1: none within range)
+  };
+  /// Distance from p_world to the nearest touchable obstacle at time t, searched up to
+  /// `max_range_m` (farther obstacles are reported as +infinity).
+  Query Nearest(const Vec2& p_world, TimeNs t, double max_range_m) const;
+
+  size_t static_primitives() const { return boxes_.size() + cylinders_.size() + prisms_.size(); }
+
+ private:
+  struct Bounds {
+    Vec2 lo, hi;
+  };
+  template <typename F>
+  void ForBuckets(const Vec2& lo, const Vec2& hi, F f) const;
+
+  const World* world_;
+  double height_m_;
+  double bucket_m_;
+  Vec2 origin_ = Vec2::Zero();
+  int nx_ = 0, ny_ = 0;
+  std::vector<Box> boxes_;
+  std::vector<Cylinder> cylinders_;
+  std::vector<Prism> prisms_;
+  std::vector<const Person*> people_;
+  // Per bucket: primitive ids (0..boxes-1 boxes, then cylinders, then prisms).
+  std::vector<std::vector<std::uint32_t>> buckets_;
+};
+
+/// What happened in a run: the contract's result.json plus what explains it.
+struct RunOutcome {
+  bool success = false;        ///< within the success radius of the goal, no collision, before the timeout
+  bool collided = false;       ///< the footprint touched an obstacle's true shape (the run ends there)
+  bool timed_out = false;      ///< neither reached nor collided when the timeout expired
+  double time_s = 0.0;         ///< simulated time until the run ended, seconds
+  double path_length_m = 0.0;  ///< length of the true path driven, metres
+  double min_clearance_m = std::numeric_limits<double>::infinity();  ///< smallest footprint-to-obstacle distance (>= 0), metres
+  // Extras.
+  double first_motion_s = -1.0;   ///< time of the first non-zero motion, seconds (-1: never moved)
+  std::string collision_object;   ///< name of the object touched ("" when none)
+  std::string collision_kind;     ///< its ObjectKind ("chair", "table", ...)
+  double final_goal_distance_m = 0.0;  ///< distance from the robot to the goal at the end, metres
+  std::string planner_state;      ///< the navigator's last state
+  bool planner_failed = false;    ///< the navigator gave up (no path or recoveries exhausted)
+  int recoveries = 0;             ///< recovery manoeuvres started
+  std::string planner;            ///< "fused" | "lidar" | "open_loop"
+  std::uint64_t seed = 0;
+  double wall_time_s = 0.0;       ///< computing time of the simulation, seconds
+  double realtime_factor = 0.0;   ///< time_s / wall_time_s
+};
+
+/// result.json: the six contract keys first ("success", "collided", "timed_out", "time_s",
+/// "path_length_m", "min_clearance_m"), then the extras. min_clearance_m is written as a number
+/// (a run that never came within range writes the search range it used, `clearance_range_m`).
+std::string RunOutcomeToJson(const RunOutcome& outcome, double clearance_range_m);
+
+}  // namespace fusion::sim

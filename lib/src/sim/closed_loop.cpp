@@ -1,0 +1,401 @@
+#include "fusion/sim/closed_loop.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <set>
+
+#include "fusion/core/error.hpp"
+#include "fusion/costmap/distance_field.hpp"
+#include "fusion/plan/grid_view.hpp"
+
+namespace fusion::sim {
+namespace {
+
+constexpr double kMovingSpeed = 1e-3;   // m/s and rad/s: below this the robot counts as standing
+constexpr double kFarFloorM = 1e3;      // a height band this wide keeps every projected point
+
+void Require(bool ok, const std::string& rule) {
+  if (!ok) throw InputError("closed loop: " + rule);
+}
+
+// Generator of one stream from the run's seed and the stream's name (FNV-1a of the name), so a
+// stream's draws do not depend on which other streams exist.
+std::mt19937_64 RngFor(std::uint64_t seed, const std::string& stream) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (const unsigned char ch : stream) {
+    h ^= ch;
+    h *= 0x100000001b3ULL;
+  }
+  std::seed_seq seq{static_cast<std::uint32_t>(h), static_cast<std::uint32_t>(h >> 32),
+                    static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32)};
+  return std::mt19937_64(seq);
+}
+
+// Instants k / rate (exact in nanoseconds, k = 0, 1, ...).
+struct Schedule {
+  double rate_hz = 1.0;
+  long k = 0;
+  bool enabled = true;
+  TimeNs Next() const {
+    return enabled ? SecondsToNs(static_cast<double>(k) / rate_hz) : std::numeric_limits<TimeNs>::max();
+  }
+  bool Due(TimeNs t) const { return enabled && Next() <= t; }
+  void Advance() { ++k; }
+};
+
+Isometry3 InBase(const TransformTree& tree, const std::string& frame) {
+  const auto T = tree.Find("base_link", frame);
+  if (!T) throw InputError("closed loop: rig frame '" + frame + "' is not connected to base_link");
+  return *T;
+}
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point& t0) {
+  const Clock::time_point t1 = Clock::now();
+  const double s = std::chrono::duration<double>(t1 - t0).count();
+  t0 = t1;
+  return s;
+}
+
+// Velocity after dt_s of tracking `command` within the acceleration limits.
+double Approach(double current, double target, double max_step) {
+  return current + std::clamp(target - current, -max_step, max_step);
+}
+
+struct DepthSensor {
+  std::string name;
+  Isometry3 T_base_cam;
+  double depth_scale = 0.001;
+  double hfov_rad = 0.0;
+  CameraRays render_rays;
+  project::CameraRays project_rays;
+  std::mt19937_64 rng;
+};
+
+}  // namespace
+
+std::string ToString(PlannerMode mode) { return mode == PlannerMode::kFused ? "fused" : "lidar"; }
+
+void ClosedLoopOptions::Validate() const {
+  auto positive = [](double x) { return x > 0.0 && std::isfinite(x); };
+  Require(positive(robot_radius_m), "robot_radius_m must be > 0");
+  Require(positive(robot_height_m), "robot_height_m must be > 0");
+  Require(positive(success_radius_m), "success_radius_m must be > 0");
+  Require(positive(timeout_s), "timeout_s must be > 0");
+  Require(positive(physics_step_s) && physics_step_s <= 0.1, "physics_step_s must lie in (0, 0.1] s");
+  Require(positive(clearance_range_m), "clearance_range_m must be > 0");
+  for (const double r : {scan_rate_hz, depth_rate_hz, odometry_rate_hz, pose_rate_hz})
+    Require(positive(r) && r <= 1000.0, "every stream rate must lie in (0, 1000] Hz");
+  Require(render_depth || planner == PlannerMode::kLidar,
+          "render_depth = false is only possible with the lidar planner (the fused planner needs depth)");
+  Require(std::isfinite(constant_command.v_mps) && std::isfinite(constant_command.omega_radps),
+          "constant_command must be finite");
+  scan.Validate();
+  depth.Validate();
+  odometry.Validate();
+  projection.Validate();
+  costmap.Validate();
+  distance.Validate();
+  plan::NavigatorOptions nav = navigator;
+  nav.dwa.footprint = plan::Footprint{};
+  nav.dwa.footprint.radius_m = robot_radius_m;
+  nav.Validate();
+}
+
+io::Rig DecimateDepthSensors(const io::Rig& rig, int factor) {
+  if (factor < 1) throw InputError("depth decimation must be >= 1 (is " + std::to_string(factor) + ")");
+  io::Rig out = rig;
+  if (factor == 1) return out;
+  for (auto& [name, spec] : out.sensors) {
+    if (spec.type != io::StreamType::kDepth || !spec.camera) continue;
+    CameraModel& c = *spec.camera;
+    if (c.width / factor < 8 || c.height / factor < 8)
+      throw InputError("depth decimation " + std::to_string(factor) + " leaves fewer than 8 pixels of sensor '" + name + "'");
+    const double f = static_cast<double>(factor);
+    c.width /= factor;
+    c.height /= factor;
+    c.fx /= f;
+    c.fy /= f;
+    // Pixel centres: the decimated pixel (0,0) covers original pixels 0..factor-1.
+    c.cx = (c.cx + 0.5) / f - 0.5;
+    c.cy = (c.cy + 0.5) / f - 0.5;
+  }
+  return out;
+}
+
+io::OccupancyGrid StaticMapOf(const World& world, const std::vector<ObjectKind>& kinds, double resolution_m,
+                              double margin_m) {
+  const std::set<ObjectKind> keep(kinds.begin(), kinds.end());
+  auto kept = [&](int object) {
+    return object >= 0 && object < static_cast<int>(world.objects.size()) && keep.count(world.objects[object].kind) > 0;
+  };
+  World w;
+  w.floor = world.floor;
+  w.objects = world.objects;
+  for (const Box& b : world.boxes)
+    if (kept(b.object)) w.boxes.push_back(b);
+  for (const Cylinder& c : world.cylinders)
+    if (kept(c.object)) w.cylinders.push_back(c);
+  for (const Prism& p : world.prisms)
+    if (kept(p.object)) w.prisms.push_back(p);
+  if (w.boxes.empty() && w.cylinders.empty() && w.prisms.empty())
+    throw InputError("static map: the world has no objects of the kinds asked for");
+  RasterizeOptions r;
+  r.resolution_m = resolution_m;
+  r.margin_m = margin_m;
+  return RasterizeWorld(w, 0, r);
+}
+
+ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& options, ClosedLoopObserver* observer) {
+  options.Validate();
+  ValidateWorld(world);
+  const auto wall_start = std::chrono::steady_clock::now();
+  ClosedLoopObserver null_observer;
+  ClosedLoopObserver& obs = observer ? *observer : null_observer;
+
+  // ---- The rig -------------------------------------------------------------------------------
+  const io::Rig& rig = world.rig;
+  const TransformTree tree = rig.Tree();
+  const std::vector<std::string> lasers = rig.SensorsOfType(io::StreamType::kScan);
+  Require(lasers.size() == 1, "the rig needs exactly one scan sensor (has " + std::to_string(lasers.size()) + ")");
+  const std::string laser = lasers.front();
+  const Isometry3 T_base_laser = InBase(tree, laser);
+  std::mt19937_64 scan_rng = RngFor(options.seed, laser);
+
+  std::vector<DepthSensor> cameras;
+  if (options.render_depth) {
+    for (const std::string& name : rig.SensorsOfType(io::StreamType::kDepth)) {
+      const io::SensorSpec& spec = rig.Sensor(name);
+      Require(spec.camera.has_value(), "depth sensor '" + name + "' has no intrinsics");
+      const Isometry3 T_base_cam = InBase(tree, name);
+      const CameraModel& cam = *spec.camera;
+      const double hfov = 2.0 * std::atan2(0.5 * cam.width, cam.fx);
+      cameras.push_back({name, T_base_cam, spec.depth_scale, hfov, CameraRays(cam),
+                         project::CameraRays(cam, T_base_laser.inverse() * T_base_cam, T_base_laser),
+                         RngFor(options.seed, name)});
+    }
+    Require(options.planner != PlannerMode::kFused || !cameras.empty(),
+            "the fused planner needs at least one depth sensor in the rig");
+  }
+  const std::vector<std::string> pose_streams = rig.SensorsOfType(io::StreamType::kPose);
+  const std::vector<std::string> odom_streams = rig.SensorsOfType(io::StreamType::kOdometry);
+  std::vector<std::mt19937_64> odom_rngs;
+  std::vector<OdometrySimulator> odom_sims;
+  for (const std::string& name : odom_streams) {
+    odom_rngs.push_back(RngFor(options.seed, name));
+    odom_sims.emplace_back(options.odometry);
+  }
+
+  // The projection keeps every valid point (the floor is the camera layer's free-space evidence);
+  // the costmap applies its own obstacle height band.
+  project::ProjectionOptions proj = options.projection;
+  proj.min_height_m = -kFarFloorM;
+  proj.max_height_m = kFarFloorM;
+  project::ScanGrid full_circle;
+  full_circle.count = 1440;
+  full_circle.angle_increment_rad = 2.0 * kPi / full_circle.count;
+  full_circle.angle_min_rad = -kPi + 0.5 * full_circle.angle_increment_rad;
+  project::ScanAccumulator accumulator(full_circle, proj.min_support_px);
+  project::ProjectionScratch scratch;
+  std::vector<Points3f> camera_points(cameras.size());
+
+  // ---- Robot, costmap, planner ---------------------------------------------------------------
+  costmap::LayeredCostmapOptions cm_options = options.costmap;
+  cm_options.camera.max_obstacle_height_m = options.robot_height_m;
+  if (!options.static_map) {
+    // Rolling window: large enough to hold the goal from the start.
+    const double reach = (world.goal.translation() - world.start.translation()).norm();
+    cm_options.window_m = std::max(cm_options.window_m, 2.0 * reach + 4.0);
+  }
+  cm_options.Validate();
+  costmap::LayeredCostmap cm(cm_options, options.static_map, world.start);
+
+  plan::NavigatorOptions nav_options = options.navigator;
+  nav_options.dwa.footprint = plan::Footprint{};
+  nav_options.dwa.footprint.radius_m = options.robot_radius_m;
+  plan::Navigator navigator(nav_options, world.goal);
+  const double control_rate_hz = 1.0 / nav_options.dwa.control_period_s;
+  const double a_v = nav_options.dwa.accel_v_mps2, a_w = nav_options.dwa.accel_omega_radps2;
+
+  const WorldClearance clearance(world, options.robot_height_m);
+  const double search_m = options.clearance_range_m + options.robot_radius_m;
+
+  Schedule pose_s{options.pose_rate_hz}, odom_s{options.odometry_rate_hz}, scan_s{options.scan_rate_hz},
+      depth_s{options.depth_rate_hz}, control_s{control_rate_hz};
+  pose_s.enabled = !pose_streams.empty();
+  odom_s.enabled = !odom_streams.empty();
+  depth_s.enabled = !cameras.empty();
+  const TimeNs t_end = SecondsToNs(options.timeout_s);
+  const TimeNs max_step = std::max<TimeNs>(1, SecondsToNs(options.physics_step_s));
+
+  ClosedLoopResult result;
+  RunOutcome& out = result.outcome;
+  out.planner = options.controller == Controller::kConstantCommand ? "open_loop" : ToString(options.planner);
+  out.seed = options.seed;
+  Pose2 pose = world.start;
+  plan::Velocity velocity, command;
+  TimeNs t = 0;
+  plan::NavState last_state = plan::NavState::kTracking;
+  result.trajectory.push_back({t, pose});
+
+  // Judges the pose at time t; returns true when the run ends.
+  auto judge = [&]() {
+    const WorldClearance::Query q = clearance.Nearest(pose.translation(), t, search_m);
+    const double c = q.distance_m - options.robot_radius_m;
+    if (std::isfinite(q.distance_m)) out.min_clearance_m = std::min(out.min_clearance_m, std::max(0.0, c));
+    if (c <= 0.0) {
+      out.collided = true;
+      if (q.object >= 0) {
+        out.collision_object = world.objects[q.object].name;
+        out.collision_kind = ToString(world.objects[q.object].kind);
+      }
+      return true;
+    }
+    if ((world.goal.translation() - pose.translation()).norm() <= options.success_radius_m) {
+      out.success = true;
+      return true;
+    }
+    if (t >= t_end) {
+      out.timed_out = true;
+      return true;
+    }
+    return false;
+  };
+
+  ClosedLoopResult::Timing& tm = result.timing;
+  Clock::time_point tic = Clock::now();
+  bool done = judge();
+  while (!done) {
+    // ---- Events at t ----
+    if (pose_s.Due(t)) {
+      tm.motion_s += Since(tic);
+      for (const std::string& name : pose_streams) obs.OnPose(name, {t, pose});
+      pose_s.Advance();
+      tm.observers_s += Since(tic);
+    }
+    if (odom_s.Due(t)) {
+      tm.motion_s += Since(tic);
+      for (size_t i = 0; i < odom_streams.size(); ++i) obs.OnOdometry(odom_streams[i], odom_sims[i].Step(t, pose, odom_rngs[i]));
+      odom_s.Advance();
+      tm.observers_s += Since(tic);
+    }
+    if (scan_s.Due(t)) {
+      tm.motion_s += Since(tic);
+      const Isometry3 T_world_laser = pose.to3d() * T_base_laser;
+      const io::ScanRecord scan = RenderScan(world, t, T_world_laser, options.scan, scan_rng);
+      tm.render_scan_s += Since(tic);
+      obs.OnScan(laser, scan);
+      tm.observers_s += Since(tic);
+      costmap::CostmapUpdateInput in;
+      in.pose_map_base = pose;
+      in.scans.push_back({T_world_laser, &scan});
+      cm.Update(in);
+      tm.costmap_s += Since(tic);
+      ++result.scans;
+      scan_s.Advance();
+    }
+    if (depth_s.Due(t)) {
+      tm.motion_s += Since(tic);
+      costmap::CostmapUpdateInput in;
+      in.pose_map_base = pose;
+      for (size_t i = 0; i < cameras.size(); ++i) {
+        DepthSensor& cam = cameras[i];
+        const Isometry3 T_world_cam = pose.to3d() * cam.T_base_cam;
+        const DepthImage image = RenderDepth(world, t, cam.render_rays, T_world_cam, cam.depth_scale, options.depth, cam.rng);
+        tm.render_depth_s += Since(tic);
+        obs.OnDepth(cam.name, t, image);
+        tm.observers_s += Since(tic);
+        if (options.planner != PlannerMode::kFused) continue;
+        // The robot's own pipeline: depth -> points in the laser frame -> map frame.
+        Points3f& pts = camera_points[i];
+        pts.clear();
+        accumulator.Reset();
+        project::ProjectionPoints sink;
+        sink.cloud_laser = &pts;
+        project::AccumulateDepthFrame(cam.project_rays, image.view(), proj, &accumulator, &scratch, sink);
+        const Eigen::Isometry3f T_map_laser = (pose.to3d() * T_base_laser).cast<float>();
+        for (Vec3f& p : pts) p = T_map_laser * p;
+        in.cameras.push_back({T_world_cam, cam.hfov_rad, &pts});
+        tm.project_s += Since(tic);
+      }
+      if (!in.cameras.empty()) cm.Update(in);
+      tm.costmap_s += Since(tic);
+      ++result.depth_frames;
+      depth_s.Advance();
+    }
+    if (control_s.Due(t)) {
+      tm.motion_s += Since(tic);
+      ControlTick tick;
+      tick.t_ns = t;
+      tick.pose_world = pose;
+      tick.velocity = velocity;
+      if (options.controller == Controller::kConstantCommand) {
+        command = options.constant_command;
+        tick.state = "open_loop";
+      } else {
+        const costmap::DistanceField field = costmap::ComputeDistanceField(cm.fused(), options.distance);
+        const costmap::GridGeometry& g = field.geometry();
+        plan::GridView view;
+        view.width = g.width;
+        view.height = g.height;
+        view.resolution_m = g.resolution_m;
+        view.origin_m = g.origin_m;
+        view.distance_m = field.grid().cells.data();
+        plan::PlannerInput pin;
+        pin.t_ns = t;
+        pin.pose_map = pose;  // the pose stream (here: the truth, standing in for localisation)
+        pin.velocity = velocity;
+        pin.grid = view;
+        const plan::PlannerOutput po = navigator.Plan(pin);
+        command = po.command;
+        const bool recovering = po.state == plan::NavState::kRecoveryRotate || po.state == plan::NavState::kRecoveryBackoff;
+        const bool was_recovering =
+            last_state == plan::NavState::kRecoveryRotate || last_state == plan::NavState::kRecoveryBackoff;
+        if (recovering && !was_recovering) ++out.recoveries;
+        if (po.state == plan::NavState::kFailed) out.planner_failed = true;
+        last_state = po.state;
+        tick.state = plan::ToString(po.state);
+        tick.event = po.event;
+      }
+      tick.command = command;
+      tm.plan_s += Since(tic);
+      obs.OnCommand({t, command.v_mps, command.omega_radps});
+      obs.OnControl(tick);
+      ++result.control_ticks;
+      control_s.Advance();
+      tm.observers_s += Since(tic);
+    }
+
+    // ---- Motion to the next instant ----
+    TimeNs t_next = std::min({t + max_step, t_end, pose_s.Next(), odom_s.Next(), scan_s.Next(), depth_s.Next(),
+                              control_s.Next()});
+    FUSION_CHECK(t_next > t, "closed loop: time must advance");
+    const double dt = NsToSeconds(t_next - t);
+    velocity.v_mps = Approach(velocity.v_mps, command.v_mps, a_v * dt);
+    velocity.omega_radps = Approach(velocity.omega_radps, command.omega_radps, a_w * dt);
+    const Pose2 next = plan::ArcPose(pose, velocity, dt);
+    out.path_length_m += (next.translation() - pose.translation()).norm();
+    pose = {next.x, next.y, WrapAngle(next.theta)};
+    t = t_next;
+    if (out.first_motion_s < 0.0 &&
+        (std::abs(velocity.v_mps) > kMovingSpeed || std::abs(velocity.omega_radps) > kMovingSpeed))
+      out.first_motion_s = NsToSeconds(t);
+    result.trajectory.push_back({t, pose});
+    done = judge();
+  }
+
+  tm.motion_s += Since(tic);
+  out.time_s = NsToSeconds(t);
+  out.final_goal_distance_m = (world.goal.translation() - pose.translation()).norm();
+  out.planner_state = options.controller == Controller::kConstantCommand ? "open_loop" : plan::ToString(navigator.state());
+  result.global_path = navigator.path().points_map;
+  result.costmap.emplace(std::move(cm));
+  out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  out.realtime_factor = out.wall_time_s > 0.0 ? out.time_s / out.wall_time_s : 0.0;
+  return result;
+}
+
+}  // namespace fusion::sim

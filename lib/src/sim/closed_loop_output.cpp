@@ -1,0 +1,180 @@
+// Output of a closed-loop run: the log directory writer and the top-down figure.
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "fusion/core/error.hpp"
+#include "fusion/costmap/map_output.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/rig.hpp"
+#include "fusion/sim/closed_loop.hpp"
+
+namespace fusion::sim {
+
+namespace fs = std::filesystem;
+
+// ---- Log ------------------------------------------------------------------------------------
+
+void RunLogOptions::Validate() const {
+  if (depth_every < 1) throw InputError("run log: depth_every must be >= 1 (is " + std::to_string(depth_every) + ")");
+}
+
+RunLogWriter::RunLogWriter(const fs::path& dir, const io::Rig& rig, const RunLogOptions& options)
+    : dir_(dir), rig_(rig), options_(options) {
+  options_.Validate();
+  if (!options_.write_depth) {
+    // A log without depth streams does not declare them (readers would look for their folders).
+    for (auto it = rig_.sensors.begin(); it != rig_.sensors.end();) {
+      if (it->second.type == io::StreamType::kDepth) {
+        rig_.transforms.erase(std::remove_if(rig_.transforms.begin(), rig_.transforms.end(),
+                                             [&](const io::RigTransform& tr) { return tr.child == it->first; }),
+                              rig_.transforms.end());
+        it = rig_.sensors.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+  if (!rig_.sensors.count("cmd_vel")) {
+    io::SensorSpec cmd;
+    cmd.name = "cmd_vel";
+    cmd.type = io::StreamType::kCmdVel;
+    rig_.sensors["cmd_vel"] = cmd;
+  }
+  io::WriteRig(dir_ / "rig.yaml", rig_);
+  // Every stream of the rig exists, even when nothing was recorded.
+  for (const auto& [name, spec] : rig_.sensors) {
+    switch (spec.type) {
+      case io::StreamType::kDepth:
+        fs::create_directories(dir_ / name / "data");
+        Stream(name, io::kImageHeader);
+        break;
+      case io::StreamType::kScan: Stream(name, io::kScanHeader); break;
+      case io::StreamType::kPose: Stream(name, io::kPoseHeader); break;
+      case io::StreamType::kOdometry: Stream(name, io::kOdometryHeader); break;
+      case io::StreamType::kCmdVel: Stream(name, io::kCmdVelHeader); break;
+      case io::StreamType::kCamera: break;  // not rendered by the closed loop
+    }
+  }
+}
+
+RunLogWriter::~RunLogWriter() = default;
+
+io::StreamCsvWriter& RunLogWriter::Stream(const std::string& sensor, const char* header) {
+  auto it = streams_.find(sensor);
+  if (it == streams_.end()) {
+    fs::create_directories(dir_ / sensor);
+    it = streams_.emplace(sensor, std::make_unique<io::StreamCsvWriter>(dir_ / sensor, header)).first;
+  }
+  return *it->second;
+}
+
+void RunLogWriter::OnPose(const std::string& sensor, const io::PoseRecord& truth) {
+  Stream(sensor, io::kPoseHeader).Write(truth);
+}
+void RunLogWriter::OnOdometry(const std::string& sensor, const io::OdometryRecord& record) {
+  Stream(sensor, io::kOdometryHeader).Write(record);
+}
+void RunLogWriter::OnScan(const std::string& sensor, const io::ScanRecord& scan) {
+  Stream(sensor, io::kScanHeader).Write(scan);
+}
+void RunLogWriter::OnCommand(const io::CmdVelRecord& command) { Stream("cmd_vel", io::kCmdVelHeader).Write(command); }
+
+void RunLogWriter::OnDepth(const std::string& sensor, TimeNs t_ns, const DepthImage& image) {
+  if (!options_.write_depth) return;
+  const long k = depth_count_[sensor]++;
+  if (k % options_.depth_every != 0) return;
+  const io::ImageRecord record{t_ns, std::to_string(t_ns) + ".png"};
+  const cv::Mat mat(image.height, image.width, CV_16UC1, const_cast<std::uint16_t*>(image.data.data()));
+  io::WritePng(dir_ / sensor / "data" / record.filename, mat);
+  Stream(sensor, io::kImageHeader).Write(record);
+}
+
+void RunLogWriter::Close() {
+  for (auto& [name, writer] : streams_) writer->Close();
+}
+
+// ---- Figure ---------------------------------------------------------------------------------
+
+cv::Mat RenderRunFigure(const World& world, const ClosedLoopResult& result, double success_radius_m,
+                        const RunFigureOptions& options, const std::string& title) {
+  FUSION_CHECK(result.costmap.has_value(), "RenderRunFigure: the run has no costmap");
+  const costmap::LayeredCostmap& cm = *result.costmap;
+  std::vector<Pose2> path;
+  path.reserve(result.trajectory.size());
+  for (const io::PoseRecord& r : result.trajectory) path.push_back(r.pose);
+  costmap::RenderOptions ro;
+  ro.max_side_px = options.max_side_px;
+  ro.robot_radius_m = options.robot_radius_m;
+  cv::Mat img = costmap::RenderLayers(cm, path, ro);
+
+  // The same cell-to-pixel mapping as RenderLayers (integer pixels per cell, north up).
+  const costmap::GridGeometry& g = cm.geometry();
+  const int scale = std::max(1, options.max_side_px / std::max(1, std::max(g.width, g.height)));
+  const double px_per_m = scale / g.resolution_m;
+  const auto to_px = [&](const Vec2& p) {
+    const Vec2 u = (p - g.origin_m) * px_per_m;
+    return cv::Point(static_cast<int>(std::lround(u.x())), static_cast<int>(std::lround(g.height * scale - u.y())));
+  };
+  const int thick = std::max(1, scale / 3);
+
+  if (options.draw_truth) {
+    const cv::Scalar kTruth(110, 110, 110);
+    const auto touchable = [&](double z0, double z1) { return z0 < options.robot_height_m && z1 > 0.0; };
+    for (const Box& b : world.boxes) {
+      if (!touchable(b.z_min_m, b.z_max_m)) continue;
+      if (b.object >= 0 && world.objects[b.object].kind == ObjectKind::kMapCell) continue;  // the map is drawn already
+      const double c = std::cos(b.yaw_rad), s = std::sin(b.yaw_rad);
+      std::vector<cv::Point> corners;
+      for (const Vec2& k : {Vec2(1, 1), Vec2(-1, 1), Vec2(-1, -1), Vec2(1, -1)}) {
+        const Vec2 l(0.5 * b.size_xy.x() * k.x(), 0.5 * b.size_xy.y() * k.y());
+        corners.push_back(to_px(b.center_xy + Vec2(c * l.x() - s * l.y(), s * l.x() + c * l.y())));
+      }
+      cv::polylines(img, corners, true, kTruth, 1, cv::LINE_AA);
+    }
+    for (const Cylinder& cy : world.cylinders)
+      if (touchable(cy.z_min_m, cy.z_max_m))
+        cv::circle(img, to_px(cy.center_xy), std::max(1, static_cast<int>(std::lround(cy.radius_m * px_per_m))), kTruth, 1,
+                   cv::LINE_AA);
+    for (const Prism& p : world.prisms) {
+      if (!touchable(p.z_min_m, p.z_max_m)) continue;
+      std::vector<cv::Point> pts;
+      for (const Vec2& v : p.polygon_xy) pts.push_back(to_px(v));
+      cv::polylines(img, pts, true, kTruth, 1, cv::LINE_AA);
+    }
+    const TimeNs t_end = result.trajectory.empty() ? 0 : result.trajectory.back().t_ns;
+    for (const Person& person : world.people) {
+      // The walk (thin) and the body at the end of the run.
+      for (size_t i = 1; i < person.waypoints_xy.size(); ++i)
+        cv::line(img, to_px(person.waypoints_xy[i - 1]), to_px(person.waypoints_xy[i]), cv::Scalar(200, 160, 200), 1,
+                 cv::LINE_AA);
+      const Cylinder body = person.BodyAt(t_end);
+      cv::circle(img, to_px(body.center_xy), std::max(1, static_cast<int>(std::lround(body.radius_m * px_per_m))),
+                 cv::Scalar(160, 0, 160), thick, cv::LINE_AA);
+    }
+  }
+  // The navigator's last global path (orange, thin).
+  for (size_t k = 1; k < result.global_path.size(); ++k)
+    cv::line(img, to_px(result.global_path[k - 1]), to_px(result.global_path[k]), cv::Scalar(0, 140, 255), 1, cv::LINE_AA);
+  // Start (dark blue disc) and goal (magenta cross in its success circle).
+  cv::circle(img, to_px(world.start.translation()), std::max(3, 2 * thick), cv::Scalar(120, 40, 0), cv::FILLED, cv::LINE_AA);
+  const cv::Point goal = to_px(world.goal.translation());
+  const int arm = std::max(4, static_cast<int>(std::lround(0.2 * px_per_m)));
+  const cv::Scalar kGoal(200, 0, 200);
+  cv::line(img, goal - cv::Point(arm, arm), goal + cv::Point(arm, arm), kGoal, thick + 1, cv::LINE_AA);
+  cv::line(img, goal - cv::Point(arm, -arm), goal + cv::Point(arm, -arm), kGoal, thick + 1, cv::LINE_AA);
+  cv::circle(img, goal, std::max(3, static_cast<int>(std::lround(success_radius_m * px_per_m))), kGoal, 1, cv::LINE_AA);
+  if (result.outcome.collided && !path.empty())
+    cv::circle(img, to_px(path.back().translation()),
+               std::max(5, static_cast<int>(std::lround(options.robot_radius_m * px_per_m)) + 3), cv::Scalar(0, 0, 255),
+               thick + 1, cv::LINE_AA);
+
+  cv::Mat framed;
+  cv::copyMakeBorder(img, framed, 26, 0, 0, 0, cv::BORDER_CONSTANT, cv::Scalar(255, 255, 255));
+  cv::putText(framed, title, cv::Point(4, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  return framed;
+}
+
+}  // namespace fusion::sim
