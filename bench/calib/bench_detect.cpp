@@ -63,13 +63,19 @@ io::TargetSpec Spec(const std::string& dictionary) {
 }
 
 void BM_DetectTargets(benchmark::State& state, const std::string& dictionary,
-                      calib::CornerRefinement refinement) {
+                      calib::CornerRefinement refinement, double apriltag_decimate = 1.0,
+                      int max_hamming = 2) {
+  cv::setNumThreads(1);  // one core for every variant: CPU times compare like for like
   const cv::Mat img = Scene(dictionary);
   calib::DetectOptions opt;
   opt.refinement = refinement;
+  opt.apriltag_quad_decimate = apriltag_decimate;
+  opt.max_hamming = max_hamming;
+  // Built once, as for an image sequence (the AprilTag decoder's tables cost ~150 ms).
+  const calib::TargetDetector detector(Spec(dictionary), opt);
   size_t found = 0;
   for (auto _ : state) {
-    const calib::DetectionResult r = calib::DetectTargets(img, Spec(dictionary), opt);
+    const calib::DetectionResult r = detector.Detect(img);
     found = r.targets.size();
     benchmark::DoNotOptimize(found);
   }
@@ -77,6 +83,7 @@ void BM_DetectTargets(benchmark::State& state, const std::string& dictionary,
 }
 
 void BM_OpenCvDetectMarkers(benchmark::State& state, const std::string& dictionary, int refinement) {
+  cv::setNumThreads(1);
   const cv::Mat img = Scene(dictionary);
   const auto dict = cv::aruco::getPredefinedDictionary(calib::PredefinedDictionaryId(dictionary));
   auto params = cv::aruco::DetectorParameters::create();
@@ -102,6 +109,12 @@ BENCHMARK_CAPTURE(BM_OpenCvDetectMarkers, aruco6x6_subpix, "DICT_6X6_250", cv::a
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_DetectTargets, apriltag36h11_apriltag3_edge_lines, "DICT_APRILTAG_36h11",
                   calib::CornerRefinement::kEdgeLines)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DetectTargets, apriltag36h11_apriltag3_decimate2_edge_lines, "DICT_APRILTAG_36h11",
+                  calib::CornerRefinement::kEdgeLines, 2.0)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DetectTargets, apriltag36h11_apriltag3_hamming0_edge_lines, "DICT_APRILTAG_36h11",
+                  calib::CornerRefinement::kEdgeLines, 1.0, 0)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_OpenCvDetectMarkers, apriltag36h11_opencv_default, "DICT_APRILTAG_36h11",
                   cv::aruco::CORNER_REFINE_NONE)

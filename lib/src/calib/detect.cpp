@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <set>
 
 #include <opencv2/aruco.hpp>
@@ -234,17 +235,60 @@ TargetPoints TargetLayout(const io::TargetSpec& spec, int marker_id) {
   return out;
 }
 
+struct TargetDetector::Impl {
+  io::TargetSpec spec;
+  DetectOptions options;
+  std::string dictionary;  // empty for checkerboards
+  int dict_id = -1;
+  std::unique_ptr<internal::AprilTagBackend> apriltag;  // AprilTag families with the library
+
+  // Unrefined markers from the back end.
+  std::vector<MarkerDetection> Raw(const cv::Mat& gray) const {
+    return apriltag ? apriltag->Detect(gray) : DetectWithOpenCv(gray, dict_id, options);
+  }
+};
+
+namespace {
+
+std::unique_ptr<TargetDetector::Impl> MakeImpl(const io::TargetSpec& spec, const std::string& dictionary,
+                                               const DetectOptions& options) {
+  options.Validate();
+  auto impl = std::make_unique<TargetDetector::Impl>();
+  impl->spec = spec;
+  impl->options = options;
+  if (spec.type == io::TargetType::kCheckerboard) return impl;
+  impl->dictionary = dictionary;
+  impl->dict_id = PredefinedDictionaryId(dictionary);
+  if (impl->dict_id < 0) throw InputError("target: unknown dictionary '" + dictionary + "'");
+  if (IsAprilTagDictionary(impl->dict_id) && options.use_apriltag_library)
+    impl->apriltag = std::make_unique<internal::AprilTagBackend>(dictionary, options);
+  return impl;
+}
+
+void CheckImage(const cv::Mat& gray) {
+  if (gray.empty() || gray.type() != CV_8UC1)
+    throw InputError("target detection: the image must be 8-bit single-channel and not empty");
+}
+
+}  // namespace
+
+TargetDetector::TargetDetector(const io::TargetSpec& spec, const DetectOptions& options) {
+  CheckSpec(spec);
+  impl_ = MakeImpl(spec,
+                   spec.type == io::TargetType::kAprilGrid ? "DICT_APRILTAG_36h11" : spec.dictionary,
+                   options);
+}
+TargetDetector::~TargetDetector() = default;
+TargetDetector::TargetDetector(TargetDetector&&) noexcept = default;
+TargetDetector& TargetDetector::operator=(TargetDetector&&) noexcept = default;
+
 std::vector<MarkerDetection> DetectMarkers(const cv::Mat& gray, const std::string& dictionary,
                                            const DetectOptions& options) {
-  options.Validate();
-  if (gray.empty() || gray.type() != CV_8UC1)
-    throw InputError("DetectMarkers: the image must be 8-bit single-channel and not empty");
-  const int dict_id = PredefinedDictionaryId(dictionary);
-  if (dict_id < 0) throw InputError("DetectMarkers: unknown dictionary '" + dictionary + "'");
-  std::vector<MarkerDetection> raw =
-      IsAprilTagDictionary(dict_id) && options.use_apriltag_library
-          ? internal::DetectWithAprilTag(gray, dictionary, options)
-          : DetectWithOpenCv(gray, dict_id, options);
+  CheckImage(gray);
+  io::TargetSpec spec;
+  spec.dictionary = dictionary;
+  const auto impl = MakeImpl(spec, dictionary, options);
+  std::vector<MarkerDetection> raw = impl->Raw(gray);
   std::vector<MarkerDetection> out;
   out.reserve(raw.size());
   for (MarkerDetection& m : raw) {
@@ -260,10 +304,14 @@ std::vector<MarkerDetection> DetectMarkers(const cv::Mat& gray, const std::strin
 
 DetectionResult DetectTargets(const cv::Mat& gray, const io::TargetSpec& spec,
                               const DetectOptions& options) {
-  options.Validate();
-  CheckSpec(spec);
-  if (gray.empty() || gray.type() != CV_8UC1)
-    throw InputError("DetectTargets: the image must be 8-bit single-channel and not empty");
+  CheckImage(gray);
+  return TargetDetector(spec, options).Detect(gray);
+}
+
+DetectionResult TargetDetector::Detect(const cv::Mat& gray) const {
+  CheckImage(gray);
+  const io::TargetSpec& spec = impl_->spec;
+  const DetectOptions& options = impl_->options;
   DetectionResult result;
   result.ran = true;
 
@@ -308,15 +356,8 @@ DetectionResult DetectTargets(const cv::Mat& gray, const io::TargetSpec& spec,
     return result;
   }
 
-  const std::string dictionary =
-      spec.type == io::TargetType::kAprilGrid ? "DICT_APRILTAG_36h11" : spec.dictionary;
-  const int dict_id = PredefinedDictionaryId(dictionary);
-  result.detector =
-      IsAprilTagDictionary(dict_id) && options.use_apriltag_library ? "apriltag3" : "opencv-aruco";
-  // Count refinement failures: detect unrefined first, then refine each.
-  DetectOptions raw_options = options;
-  raw_options.refinement = CornerRefinement::kNone;
-  std::vector<MarkerDetection> raw = DetectMarkers(gray, dictionary, raw_options);
+  result.detector = impl_->apriltag ? "apriltag3" : "opencv-aruco";
+  std::vector<MarkerDetection> raw = impl_->Raw(gray);
   for (MarkerDetection& m : raw) {
     if (options.refinement != CornerRefinement::kNone) {
       m.refined = RefineMarkerCorners(gray, m.corners_px, options);

@@ -41,21 +41,31 @@ constexpr double kAprilTagToOpenCvPx = -0.5;
 
 }  // namespace
 
-std::vector<MarkerDetection> DetectWithAprilTag(const cv::Mat& gray, const std::string& dictionary,
-                                                const DetectOptions& options) {
+struct AprilTagBackend::Impl {
+  // Declared family first: the detector refers to it and is destroyed before it.
+  std::unique_ptr<apriltag_family_t, void (*)(apriltag_family_t*)> family{nullptr, nullptr};
+  std::unique_ptr<apriltag_detector_t, void (*)(apriltag_detector_t*)> detector{nullptr, nullptr};
+};
+
+AprilTagBackend::AprilTagBackend(const std::string& dictionary, const DetectOptions& options)
+    : impl_(std::make_unique<Impl>()) {
   const Family family = FamilyOf(dictionary);
-  std::unique_ptr<apriltag_family_t, void (*)(apriltag_family_t*)> fam(family.create(),
-                                                                       family.destroy);
-  std::unique_ptr<apriltag_detector_t, void (*)(apriltag_detector_t*)> td(
-      apriltag_detector_create(), apriltag_detector_destroy);
-  apriltag_detector_add_family_bits(td.get(), fam.get(), options.max_hamming);
+  impl_->family = {family.create(), family.destroy};
+  impl_->detector = {apriltag_detector_create(), apriltag_detector_destroy};
+  apriltag_detector_t* td = impl_->detector.get();
+  apriltag_detector_add_family_bits(td, impl_->family.get(), options.max_hamming);
   td->quad_decimate = static_cast<float>(options.apriltag_quad_decimate);
   td->quad_sigma = static_cast<float>(options.apriltag_quad_sigma);
   td->nthreads = options.apriltag_threads;
   td->refine_edges = options.apriltag_refine_edges;
+}
+
+AprilTagBackend::~AprilTagBackend() = default;
+
+std::vector<MarkerDetection> AprilTagBackend::Detect(const cv::Mat& gray) const {
   cv::Mat img = gray.isContinuous() ? gray : gray.clone();
   image_u8_t im{img.cols, img.rows, static_cast<int32_t>(img.step[0]), img.data};
-  zarray_t* detections = apriltag_detector_detect(td.get(), &im);
+  zarray_t* detections = apriltag_detector_detect(impl_->detector.get(), &im);
   std::vector<MarkerDetection> out;
   out.reserve(static_cast<size_t>(zarray_size(detections)));
   for (int i = 0; i < zarray_size(detections); ++i) {

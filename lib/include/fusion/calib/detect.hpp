@@ -20,6 +20,7 @@
 //    i % cols, origin at the outer bottom-left corner of tag 0, x right, y up, z out of the
 //    face; point id = Kalibr's (2*rows x 2*cols) grid index, 4 per tag.
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -96,7 +97,28 @@ struct DetectionResult {
   std::string detector;           ///< "opencv-aruco", "apriltag3", "chessboard-sb", ...
 };
 
-/// Detects the target of `spec` in an 8-bit single-channel image. Markers whose refinement
+/// A detector prepared for one target and options: dictionary, boards and the AprilTag decoder
+/// (whose tables take ~150 ms to build for max_hamming 2) are built once, then Detect() runs on
+/// many images. Detect() is const but not thread-safe (AprilTag keeps scratch state in its
+/// detector): use one TargetDetector per thread. Throws fusion::InputError for an invalid spec
+/// or options.
+class TargetDetector {
+ public:
+  explicit TargetDetector(const io::TargetSpec& spec, const DetectOptions& options = {});
+  ~TargetDetector();
+  TargetDetector(TargetDetector&&) noexcept;
+  TargetDetector& operator=(TargetDetector&&) noexcept;
+  /// As DetectTargets below.
+  DetectionResult Detect(const cv::Mat& gray) const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Detects the target of `spec` in an 8-bit single-channel image (a TargetDetector built for
+/// this one call: prefer TargetDetector for image sequences of AprilTag targets). Markers whose refinement
 /// fails are dropped (counted), never reported with a bad corner. Cost: ~10-30 ms for a
 /// 1280x720 image (see bench/README.md). Throws fusion::InputError for an unknown dictionary
 /// or an image that is not CV_8UC1.
