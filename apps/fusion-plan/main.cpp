@@ -1,0 +1,292 @@
+// fusion-plan: the paper's Dynamic Window Approach replayed open-loop on a log (issue 7). At each
+// control tick the costmap is built from the log's data up to that instant, the logged pose and
+// velocity are taken, and the navigator (global path + DWA) plans; the commands, per-tick terms,
+// figures and a summary are written to OUT.
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "fusion/core/error.hpp"
+#include "fusion/core/progress.hpp"
+#include "fusion/core/time.hpp"
+#include "fusion/costmap/replay.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/cli.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/log.hpp"
+#include "fusion/io/streams.hpp"
+#include "fusion/plan/costmap_map.hpp"
+#include "fusion/plan/navigator.hpp"
+#include "fusion/plan/options_yaml.hpp"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+
+namespace {
+
+constexpr const char* kTool = "fusion-plan";
+constexpr double kDiffV = 0.1;       // m/s: a command differs from the logged one by more than this
+constexpr double kDiffOmega = 0.3;   // rad/s
+constexpr int kTrajectoryEvery = 5;  // ticks between chosen trajectories drawn in the figure
+
+struct Args {
+  std::string log, goal, out, config, layers = "fused";
+  double rate_hz = 10.0;
+  bool quiet = false;
+};
+
+Pose2 ParseGoal(const std::string& text) {
+  std::vector<double> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw InputError("--goal: '" + text + "' is not X,Y or X,Y,THETA (metres, radians)");
+    }
+  }
+  if (v.size() != 2 && v.size() != 3) throw InputError("--goal: '" + text + "' is not X,Y or X,Y,THETA");
+  return {v[0], v[1], v.size() == 3 ? v[2] : 0.0};
+}
+
+struct Tick {
+  TimeNs t_ns = 0;
+  Pose2 pose;
+  plan::Velocity measured;
+  plan::PlannerOutput out;
+  std::optional<io::CmdVelRecord> logged;
+};
+
+std::string Num(double x) {
+  if (!std::isfinite(x)) return x > 0 ? "inf" : (x < 0 ? "-inf" : "nan");
+  std::ostringstream s;
+  s << std::setprecision(6) << x;
+  return s.str();
+}
+std::string JsonNum(double x) { return std::isfinite(x) ? Num(x) : "null"; }
+
+// The figure: the planning grid (free white, unknown grey, obstacle black), the logged path
+// (blue), the last global path (green), chosen trajectories (orange) and the goal (red). North up.
+cv::Mat RenderFigure(const plan::GridView& grid, const costmap::Grid<costmap::CellState>& cells,
+                     const std::vector<Tick>& ticks, const plan::GlobalPath& path, const Pose2& goal) {
+  const int scale = std::max(1, 1000 / std::max(grid.width, grid.height));
+  cv::Mat img(grid.height * scale, grid.width * scale, CV_8UC3);
+  for (int row = 0; row < grid.height; ++row) {
+    for (int col = 0; col < grid.width; ++col) {
+      const auto s = cells.at(col, row);
+      const cv::Vec3b c = s == costmap::CellState::kOccupied ? cv::Vec3b(0, 0, 0)
+                          : s == costmap::CellState::kFree   ? cv::Vec3b(255, 255, 255)
+                                                             : cv::Vec3b(160, 160, 160);
+      const int y0 = (grid.height - 1 - row) * scale;
+      img(cv::Rect(col * scale, y0, scale, scale)).setTo(c);
+    }
+  }
+  auto px = [&](const Vec2& p) {
+    return cv::Point(static_cast<int>((p.x() - grid.origin_m.x()) / grid.resolution_m * scale),
+                     static_cast<int>(img.rows - (p.y() - grid.origin_m.y()) / grid.resolution_m * scale));
+  };
+  for (size_t i = 0; i < ticks.size(); i += kTrajectoryEvery) {
+    const auto& traj = ticks[i].out.dwa.best_trajectory;
+    for (size_t k = 1; k < traj.size(); ++k) {
+      cv::line(img, px(traj[k - 1].translation()), px(traj[k].translation()), cv::Scalar(0, 140, 255), 1, cv::LINE_AA);
+    }
+  }
+  for (size_t k = 1; k < path.points_map.size(); ++k) {
+    cv::line(img, px(path.points_map[k - 1]), px(path.points_map[k]), cv::Scalar(0, 170, 0), 2, cv::LINE_AA);
+  }
+  for (size_t i = 1; i < ticks.size(); ++i) {
+    cv::line(img, px(ticks[i - 1].pose.translation()), px(ticks[i].pose.translation()), cv::Scalar(255, 0, 0), 2,
+             cv::LINE_AA);
+  }
+  cv::circle(img, px(goal.translation()), 6, cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
+  cv::putText(img, "logged path (blue), global path (green), chosen DWA trajectories (orange), goal (red)",
+              cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 200), 1, cv::LINE_AA);
+  return img;
+}
+
+int Run(const Args& a) {
+  if (!(a.rate_hz > 0.0) || !std::isfinite(a.rate_hz)) throw InputError("--rate must be > 0");
+  if (a.layers != "fused" && a.layers != "lidar") throw InputError("--layers: '" + a.layers + "' is not fused or lidar");
+  const Pose2 goal = ParseGoal(a.goal);
+  plan::NavigatorOptions options;
+  if (!a.config.empty()) options = plan::ReadNavigatorOptions(a.config);
+  // The dynamic window spans what the accelerations reach until the next tick.
+  options.dwa.control_period_s = 1.0 / a.rate_hz;
+  options.Validate();
+  const plan::PlanLayers layers = a.layers == "fused" ? plan::PlanLayers::kFused : plan::PlanLayers::kLidar;
+
+  const io::LogDir log = io::LogDir::Open(a.log);
+  costmap::CostmapReplay replay(log, costmap::CostmapReplayOptions{});
+  std::vector<io::OdometryRecord> odometry;
+  for (const auto& s : log.Streams(io::StreamType::kOdometry)) {
+    odometry = io::ReadOdometryStream(log.StreamDir(s));
+    break;
+  }
+  std::vector<io::CmdVelRecord> logged_cmd;
+  if (log.HasStream("cmd_vel")) logged_cmd = io::ReadCmdVelStream(log.StreamDir("cmd_vel"));
+  const std::vector<TimeNs> odom_t = io::Timestamps(odometry), cmd_t = io::Timestamps(logged_cmd);
+
+  const TimeNs period_ns = SecondsToNs(1.0 / a.rate_hz);
+  if (replay.end_time() <= replay.start_time()) {
+    throw UnsolvableError(a.log + ": the log's scans and depth frames span no time to plan over");
+  }
+  const std::size_t n_ticks = static_cast<std::size_t>((replay.end_time() - replay.start_time()) / period_ns) + 1;
+  plan::Navigator nav(options, goal);
+  Progress progress(std::string(kTool) + ": planning", n_ticks, !a.quiet && Progress::StderrIsTerminal());
+  std::vector<Tick> ticks;
+  ticks.reserve(n_ticks);
+  plan::CostmapPlanningMap map;
+  for (std::size_t i = 0; i < n_ticks; ++i) {
+    Tick tick;
+    tick.t_ns = replay.start_time() + static_cast<TimeNs>(i) * period_ns;
+    replay.AdvanceTo(tick.t_ns);
+    map = plan::MakePlanningMap(replay.costmap(), layers);
+    tick.pose = replay.PoseAt(tick.t_ns);
+    // The logged velocity: odometry when there is one, else the pose's finite difference.
+    if (const auto k = LatestNotNewer(odom_t, tick.t_ns, 5 * period_ns)) {
+      tick.measured = {odometry[*k].v_mps, odometry[*k].omega_radps};
+    } else if (i > 0) {
+      const Pose2 prev = replay.PoseAt(tick.t_ns - period_ns);
+      const double dt = NsToSeconds(period_ns);
+      const Vec2 d = tick.pose.translation() - prev.translation();
+      const double forward = std::cos(prev.theta) * d.x() + std::sin(prev.theta) * d.y();
+      tick.measured = {forward / dt, WrapAngle(tick.pose.theta - prev.theta) / dt};
+    }
+    if (const auto k = LatestNotNewer(cmd_t, tick.t_ns, 5 * period_ns)) tick.logged = logged_cmd[*k];
+    plan::PlannerInput in;
+    in.t_ns = tick.t_ns;
+    in.pose_map = tick.pose;
+    in.velocity = tick.measured;
+    in.grid = map.View();
+    tick.out = nav.Plan(in);
+    ticks.push_back(std::move(tick));
+    progress.Update(i + 1);
+  }
+  progress.Finish();
+
+  io::OutputDir out(a.out);
+  {
+    io::StreamCsvWriter w(out.path() / "cmd_vel", io::kCmdVelHeader);
+    for (const Tick& t : ticks) w.Write(io::CmdVelRecord{t.t_ns, t.out.command.v_mps, t.out.command.omega_radps});
+    w.Close();
+  }
+  std::ostringstream csv;
+  csv << "#timestamp [ns],x [m],y [m],theta [rad],v_measured [m/s],omega_measured [rad/s],state,"
+         "v [m/s],omega [rad/s],heading,dist,vel,G,d_o [m],dis [m],admissible,samples,"
+         "target_x [m],target_y [m],logged_v [m/s],logged_omega [rad/s],event\n";
+  std::size_t no_admissible = 0, dwa_ticks = 0, compared = 0, differing = 0;
+  double min_clearance = std::numeric_limits<double>::infinity(), sum_dv = 0.0, sum_dw = 0.0, max_dv = 0.0,
+         max_dw = 0.0;
+  std::vector<std::string> differing_times;
+  for (const Tick& t : ticks) {
+    const auto& d = t.out.dwa;
+    csv << t.t_ns << ',' << Num(t.pose.x) << ',' << Num(t.pose.y) << ',' << Num(t.pose.theta) << ','
+        << Num(t.measured.v_mps) << ',' << Num(t.measured.omega_radps) << ',' << plan::ToString(t.out.state) << ','
+        << Num(t.out.command.v_mps) << ',' << Num(t.out.command.omega_radps) << ',';
+    if (t.out.dwa_ran && d.found) {
+      csv << Num(d.best.heading) << ',' << Num(d.best.dist) << ',' << Num(d.best.vel) << ',' << Num(d.best.G) << ','
+          << Num(d.best.d_o_m) << ',' << Num(d.best.dis_m);
+      min_clearance = std::min(min_clearance, d.best.d_o_m);
+    } else {
+      csv << "nan,nan,nan,nan,nan,nan";
+    }
+    csv << ',' << (t.out.dwa_ran ? d.admissible_count : 0) << ',' << (t.out.dwa_ran ? d.sample_count : 0) << ','
+        << Num(t.out.target_map.x()) << ',' << Num(t.out.target_map.y()) << ',';
+    if (t.logged) {
+      csv << Num(t.logged->v_mps) << ',' << Num(t.logged->omega_radps);
+      const double dv = std::abs(t.logged->v_mps - t.out.command.v_mps);
+      const double dw = std::abs(t.logged->omega_radps - t.out.command.omega_radps);
+      ++compared;
+      sum_dv += dv;
+      sum_dw += dw;
+      max_dv = std::max(max_dv, dv);
+      max_dw = std::max(max_dw, dw);
+      if (dv > kDiffV || dw > kDiffOmega) {
+        ++differing;
+        if (differing_times.size() < 20) differing_times.push_back(Num(NsToSeconds(t.t_ns - ticks.front().t_ns)));
+      }
+    } else {
+      csv << "nan,nan";
+    }
+    std::string event = t.out.event;
+    std::replace(event.begin(), event.end(), ',', ';');
+    csv << ',' << event << '\n';
+    if (t.out.dwa_ran) {
+      ++dwa_ticks;
+      if (!d.found) ++no_admissible;
+    }
+  }
+  io::WriteTextFile(out.path() / "plan.csv", csv.str());
+  io::WriteTextFile(out.path() / "plan.yaml", plan::NavigatorOptionsToYaml(options));
+
+  const costmap::Grid<costmap::CellState> cells =
+      layers == plan::PlanLayers::kFused ? replay.costmap().fused() : plan::FuseStaticAndLidar(replay.costmap());
+  io::WritePng(out.path() / "plan.png", RenderFigure(map.View(), cells, ticks, nav.path(), goal));
+
+  std::ostringstream js;
+  js << "{\n  \"log\": \"" << a.log << "\",\n  \"layers\": \"" << a.layers << "\",\n  \"rate_hz\": " << Num(a.rate_hz)
+     << ",\n  \"goal\": [" << Num(goal.x) << ", " << Num(goal.y) << ", " << Num(goal.theta) << "],\n  \"ticks\": "
+     << ticks.size() << ",\n  \"dwa_ticks\": " << dwa_ticks << ",\n  \"ticks_without_admissible_velocity\": "
+     << no_admissible << ",\n  \"smallest_predicted_clearance_m\": " << JsonNum(min_clearance)
+     << ",\n  \"final_state\": \"" << plan::ToString(ticks.back().out.state) << "\",\n  \"pose_stream\": \""
+     << replay.pose_stream() << "\",\n  \"logged_cmd_vel\": ";
+  if (compared == 0) {
+    js << "null";
+  } else {
+    js << "{\"ticks_compared\": " << compared << ", \"ticks_differing\": " << differing
+       << ", \"threshold_v_mps\": " << Num(kDiffV) << ", \"threshold_omega_radps\": " << Num(kDiffOmega)
+       << ", \"mean_abs_dv_mps\": " << Num(sum_dv / compared) << ", \"max_abs_dv_mps\": " << Num(max_dv)
+       << ", \"mean_abs_domega_radps\": " << Num(sum_dw / compared) << ", \"max_abs_domega_radps\": " << Num(max_dw)
+       << ", \"first_differing_s\": [";
+    for (size_t i = 0; i < differing_times.size(); ++i) js << (i ? ", " : "") << differing_times[i];
+    js << "]}";
+  }
+  js << "\n}\n";
+  io::WriteTextFile(out.path() / "summary.json", js.str());
+  out.Commit();
+  if (!a.quiet) {
+    std::cerr << kTool << ": " << ticks.size() << " ticks, " << no_admissible << " without an admissible velocity, "
+              << "final state " << plan::ToString(ticks.back().out.state) << " -> " << a.out << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Replays a log open-loop through the paper's Dynamic Window Approach planner (global path + DWA):\n"
+               "at each control tick the costmap is built from the log up to that instant and the logged pose\n"
+               "and velocity are planned from. Writes OUT/cmd_vel/data.csv, OUT/plan.csv, OUT/plan.png,\n"
+               "OUT/plan.yaml (the options used) and OUT/summary.json."};
+  Args a;
+  app.add_option("--log", a.log, "log directory")->required();
+  app.add_option("--goal", a.goal, "goal X,Y or X,Y,THETA in the pose frame (metres, radians)")->required();
+  app.add_option("--out", a.out, "output directory (replaced atomically)")->required();
+  app.add_option("--config", a.config, "planner options YAML (sections dwa, global, oscillation, navigator)");
+  app.add_option("--layers", a.layers, "map to plan on: fused (static+LiDAR+camera) or lidar (static+LiDAR)")
+      ->capture_default_str();
+  app.add_option("--rate", a.rate_hz, "control rate, Hz")->capture_default_str();
+  app.add_flag("--quiet", a.quiet, "no progress or summary on stderr");
+  app.footer("Example:\n  fusion-plan --log logs/corridor --goal 15,0 --out out/plan --config plan.yaml --layers lidar");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  return io::RunTool(kTool, [&] { return Run(a); });
+}
