@@ -157,6 +157,22 @@ TEST(ClosedLoop, PassesABoxWithClearanceAndNeverCommandsIntoAnObstacle) {
   EXPECT_EQ(run.recovery_events, 0);
 }
 
+TEST(ClosedLoop, FoxWindowNormalisationAndAPolygonFootprintAlsoPassTheBox) {
+  PlanningGrid g = Corridor(12.0, 3.0);
+  g.AddBox({5.0, 1.0}, {5.8, 2.2});
+  g.UpdateDistance();
+  for (const bool polygon : {false, true}) {
+    NavigatorOptions o;
+    o.dwa.normalization = Normalization::kWindow;
+    if (polygon) o.dwa.footprint.polygon_base = {{0.25, 0.18}, {-0.2, 0.18}, {-0.2, -0.18}, {0.25, -0.18}};
+    Navigator nav(o, {11.0, 1.5, 0.0});
+    const LoopRun run = Simulate(nav, g, {1.0, 1.5, 0.0}, 90.0);
+    EXPECT_EQ(run.final_state, NavState::kReached) << "polygon " << polygon << " after " << run.time_s << " s";
+    // The circle of the polygon's circumscribed radius bounds it: its true clearance stays positive.
+    EXPECT_GT(run.min_clearance_m + o.dwa.footprint.CircumscribedRadius() - 0.2, 0.0) << "polygon " << polygon;
+  }
+}
+
 TEST(ClosedLoop, ReplansWhenAnObstacleAppearsOnThePath) {
   PlanningGrid g = Corridor(12.0, 3.0);
   NavigatorOptions o;

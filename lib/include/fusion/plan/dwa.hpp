@@ -46,6 +46,9 @@ struct DwaOptions {
   double horizon_s = 2.0;             ///< simulated time of each trajectory, s
   double sim_step_s = 0.05;           ///< step of the simulated trajectory, s
   Integration integration = Integration::kEuler;  ///< the paper's Euler step or the exact arc
+  // Weights and r: d_o is a minimum over the whole trajectory, so entering a gap or passing a corner
+  // lowers dist at once while vel rises only by what one control step allows; with beta >= gamma
+  // the robot stalls in front of 0.8 m gaps (tests/plan closed loop). These defaults pass them.
   double alpha = 0.8;                 ///< weight of heading, unitless
   double beta = 0.05;                 ///< weight of dist, unitless
   double gamma = 0.15;                ///< weight of vel, unitless
