@@ -113,7 +113,8 @@ MethodStats MeasureCorners(const std::string& dictionary, double side_px, double
 // Bounds achieved by the edge-line refinement on these renders (deterministic seeds), per
 // marker size, for sharp / moderately blurred (sigma <= 0.8 px) and strongly blurred
 // (sigma 1.5 px) images. Strong blur on a 25-32 px marker merges the one-cell black border
-// with the inner bits and biases any edge estimate outwards; that is the price of physics.
+// with the inner bits; the blur model of the border (DetectOptions::edge_blur_model) removes
+// most of the outward bias a plain edge estimate has there (0.44 -> 0.18 px RMS at 25 px).
 struct SizeCase {
   double side_px;
   double max_rms_px, max_err_px;            // blur <= 0.8 px
@@ -123,9 +124,9 @@ constexpr int kTrialsPerCase = 4;
 constexpr double kMinDetectionRate = 0.85;
 
 TEST(DetectCorners, EdgeRefinementAccurateAcrossSizesAndBlur) {
-  const SizeCase cases[] = {{25, 0.20, 0.45, 0.60, 1.20}, {32, 0.10, 0.25, 0.40, 0.80},
-                            {40, 0.08, 0.20, 0.15, 0.30}, {60, 0.08, 0.30, 0.10, 0.30},
-                            {100, 0.06, 0.20, 0.08, 0.20}, {200, 0.06, 0.20, 0.10, 0.20}};
+  const SizeCase cases[] = {{25, 0.15, 0.35, 0.30, 0.50}, {32, 0.08, 0.20, 0.15, 0.30},
+                            {40, 0.06, 0.15, 0.08, 0.15}, {60, 0.10, 0.30, 0.10, 0.30},
+                            {100, 0.05, 0.15, 0.06, 0.15}, {200, 0.05, 0.15, 0.05, 0.15}};
   const double blurs[] = {0.0, 0.8, 1.5};
   std::printf("side_px blur_px found  edge_rms edge_max | none_rms | cv_subpix_rms cv_subpix_max\n");
   for (const SizeCase& c : cases) {
@@ -142,7 +143,7 @@ TEST(DetectCorners, EdgeRefinementAccurateAcrossSizesAndBlur) {
       EXPECT_LT(ours.max_err, strong ? c.max_err_blur_px : c.max_err_px) << c.side_px << " px, blur " << blur;
       // The failure mode: OpenCV's subpixel window snaps onto the inner bits of small
       // markers; ours must be at least twice as accurate there.
-      if (c.side_px <= 40 && !strong) {
+      if (c.side_px <= 40) {
         ASSERT_GT(st.opencv_subpix.found, 0);
         EXPECT_LT(2.0 * ours.rms(), st.opencv_subpix.rms()) << c.side_px << " px, blur " << blur;
       }

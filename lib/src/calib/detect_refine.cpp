@@ -30,6 +30,91 @@ inline bool Sample(const cv::Mat& img, double x, double y, double& value) {
   return true;
 }
 
+// Strong blur merges the outer edge of the one-cell black border with the edge of the inner
+// bit next to it (bright-to-dark, one cell inwards): the centroid of the dark-to-bright
+// derivative then moves outwards (0.3-0.4 px for sigma 1.5 px on a 25 px marker). Here the
+// signed derivative across the border is fitted with the model of both edges blurred by the
+// same Gaussian, A [N(d - e) - r N(d - e + w)] (r: how bright the inner cell is, w: the
+// cell width), by Levenberg-Marquardt, starting at the centroid estimate e0. Only used when
+// the profile is wide (sigma > kMinSigmaPx), where the bias matters. False: keep e0.
+bool FitBlurredBorder(const cv::Mat& gray, const Vec2& base, const Vec2& nrm, double e0,
+                      double cell_px, double& e_out) {
+  constexpr double kStep = 0.25;
+  constexpr double kMinSigmaPx = 1.0;
+  const double lo = e0 - cell_px - 3.5, hi = e0 + 3.5;
+  std::vector<double> d, g;
+  double prev = 0.0;
+  for (double t = lo; t <= hi + 1e-9; t += kStep) {
+    const Vec2 q = base + t * nrm;
+    double val = 0.0;
+    if (!Sample(gray, q.x(), q.y(), val)) return false;
+    if (t > lo) {
+      d.push_back(t - 0.5 * kStep);
+      g.push_back((val - prev) / kStep);
+    }
+    prev = val;
+  }
+  // Width of the positive lobe around e0.
+  double sw = 0.0, s2 = 0.0, amax = 0.0;
+  for (size_t k = 0; k < d.size(); ++k) {
+    if (g[k] <= 0.0 || std::abs(d[k] - e0) > 3.0) continue;
+    sw += g[k];
+    s2 += g[k] * (d[k] - e0) * (d[k] - e0);
+    amax = std::max(amax, g[k]);
+  }
+  if (sw <= 0.0) return false;
+  const double sigma0 = std::sqrt(s2 / sw);
+  if (sigma0 < kMinSigmaPx) return false;
+  // Parameters: e, A, s, r, w.
+  Eigen::Matrix<double, 5, 1> p;
+  p << e0, amax, sigma0, 0.5, cell_px;
+  const auto cost_of = [&](const Eigen::Matrix<double, 5, 1>& q) {
+    double c = 0.0;
+    for (size_t k = 0; k < d.size(); ++k) {
+      const double u1 = d[k] - q[0], u2 = u1 + q[4], is2 = 1.0 / (2 * q[2] * q[2]);
+      const double m = q[1] * (std::exp(-u1 * u1 * is2) - q[3] * std::exp(-u2 * u2 * is2));
+      c += (g[k] - m) * (g[k] - m);
+    }
+    return c;
+  };
+  double cost = cost_of(p), lambda = 1e-3;
+  for (int it = 0; it < 15; ++it) {
+    Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
+    Eigen::Matrix<double, 5, 1> b = Eigen::Matrix<double, 5, 1>::Zero();
+    const double s = p[2], A = p[1], r = p[3], w = p[4];
+    for (size_t k = 0; k < d.size(); ++k) {
+      const double u1 = d[k] - p[0], u2 = u1 + w;
+      const double E1 = std::exp(-u1 * u1 / (2 * s * s)), E2 = std::exp(-u2 * u2 / (2 * s * s));
+      const double m = A * (E1 - r * E2);
+      Eigen::Matrix<double, 5, 1> J;
+      J << A * (E1 * u1 - r * E2 * u2) / (s * s), E1 - r * E2,
+          A * (E1 * u1 * u1 - r * E2 * u2 * u2) / (s * s * s), -A * E2, A * r * E2 * u2 / (s * s);
+      H += J * J.transpose();
+      b += J * (g[k] - m);
+    }
+    Eigen::Matrix<double, 5, 5> Hd = H;
+    Hd.diagonal() *= (1.0 + lambda);
+    const Eigen::Matrix<double, 5, 1> step = Hd.ldlt().solve(b);
+    if (!step.allFinite()) return false;
+    Eigen::Matrix<double, 5, 1> q = p + step;
+    q[2] = std::clamp(q[2], 0.3, 5.0);
+    q[3] = std::clamp(q[3], -0.2, 1.3);
+    q[4] = std::clamp(q[4], 0.5 * cell_px, 2.0 * cell_px);
+    const double c = cost_of(q);
+    if (c < cost) {
+      p = q;
+      cost = c;
+      lambda *= 0.3;
+      if (step.head<1>().norm() < 1e-4) break;
+    } else {
+      lambda *= 10.0;
+    }
+  }
+  if (!(std::abs(p[0] - e0) < 1.0) || p[1] <= 0.0) return false;
+  e_out = p[0];
+  return true;
+}
+
 // One edge of the marker as a curve v = a + b u + c u^2 in the frame of the chord from
 // `origin` along `dir` (u along the chord, v along `normal`, pointing outwards).
 struct EdgeFit {
@@ -99,6 +184,10 @@ bool FitEdge(const cv::Mat& gray, const Vec2& p0, const Vec2& p1, const Vec2& ce
       wsum = sum_w;
     }
     if (!ok || std::abs(offset) > band) continue;
+    if (opt.edge_blur_model) {
+      double e_model = 0.0;
+      if (FitBlurredBorder(gray, base, nrm, offset, len / 8.0, e_model)) offset = e_model;
+    }
     const Vec2 e = base + offset * nrm;
     us.push_back((e - fit.origin).dot(fit.dir));
     vs.push_back((e - fit.origin).dot(fit.normal));

@@ -61,6 +61,9 @@ struct DetectOptions {
   double edge_band_px = 2.5;
   /// Edge-line refinement: fraction of each edge trimmed at both ends (corners blur), 0..0.4.
   double edge_trim_fraction = 0.12;
+  /// Edge-line refinement: on strongly blurred edges (profile sigma > 1 px), fit both border
+  /// edges (outer and inner-bit) with one blur model instead of the plain derivative centroid.
+  bool edge_blur_model = true;
   /// A refined corner that moved more than this from the detector's corner is rejected (the
   /// marker is dropped): pixels, > 0.
   double max_refine_shift_px = 3.0;
