@@ -100,18 +100,18 @@ cv::Mat RenderFigure(const plan::GridView& grid, const costmap::Grid<costmap::Ce
     return cv::Point(static_cast<int>((p.x() - grid.origin_m.x()) / grid.resolution_m * scale),
                      static_cast<int>(img.rows - (p.y() - grid.origin_m.y()) / grid.resolution_m * scale));
   };
-  for (size_t i = 0; i < ticks.size(); i += kTrajectoryEvery) {
-    const auto& traj = ticks[i].out.dwa.best_trajectory;
-    for (size_t k = 1; k < traj.size(); ++k) {
-      cv::line(img, px(traj[k - 1].translation()), px(traj[k].translation()), cv::Scalar(0, 140, 255), 1, cv::LINE_AA);
-    }
-  }
   for (size_t k = 1; k < path.points_map.size(); ++k) {
     cv::line(img, px(path.points_map[k - 1]), px(path.points_map[k]), cv::Scalar(0, 170, 0), 2, cv::LINE_AA);
   }
   for (size_t i = 1; i < ticks.size(); ++i) {
     cv::line(img, px(ticks[i - 1].pose.translation()), px(ticks[i].pose.translation()), cv::Scalar(255, 0, 0), 2,
              cv::LINE_AA);
+  }
+  for (size_t i = 0; i < ticks.size(); i += kTrajectoryEvery) {
+    const auto& traj = ticks[i].out.dwa.best_trajectory;
+    for (size_t k = 1; k < traj.size(); ++k) {
+      cv::line(img, px(traj[k - 1].translation()), px(traj[k].translation()), cv::Scalar(0, 140, 255), 1, cv::LINE_AA);
+    }
   }
   cv::circle(img, px(goal.translation()), 6, cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
   cv::putText(img, "logged path (blue), global path (green), chosen DWA trajectories (orange), goal (red)",
@@ -280,7 +280,8 @@ int main(int argc, char** argv) {
   app.add_option("--config", a.config, "planner options YAML (sections dwa, global, oscillation, navigator)");
   app.add_option("--layers", a.layers, "map to plan on: fused (static+LiDAR+camera) or lidar (static+LiDAR)")
       ->capture_default_str();
-  app.add_option("--rate", a.rate_hz, "control rate, Hz")->capture_default_str();
+  app.add_option("--rate", a.rate_hz, "control rate, Hz (sets dwa.control_period_s = 1 / rate)")
+      ->capture_default_str();
   app.add_flag("--quiet", a.quiet, "no progress or summary on stderr");
   app.footer("Example:\n  fusion-plan --log logs/corridor --goal 15,0 --out out/plan --config plan.yaml --layers lidar");
   try {
