@@ -299,9 +299,14 @@ BundleResult RunBundleAdjustment(const BundleProblem& problem, const BundleOptio
     std::vector<double> dev;
     for (double r : rms) dev.push_back(std::abs(r - med));
     const double mad = 1.4826 * Median(dev);
-    const double threshold =
-        std::max({med + options.outlier_mads * mad, options.outlier_ratio * med, options.min_outlier_rms_px});
-    result.rejection_threshold_px = threshold;
+    // The threshold comes from the first solve, whose robust statistics already discount the
+    // outliers; recomputing it after each rejection would tighten it round after round and
+    // eat into the good views.
+    if (round == 0) {
+      result.rejection_threshold_px =
+          std::max({med + options.outlier_mads * mad, options.outlier_ratio * med, options.min_outlier_rms_px});
+    }
+    const double threshold = result.rejection_threshold_px;
     std::vector<size_t> candidates;
     for (size_t v = 0; v < problem.views.size(); ++v)
       if (active[v] && result.views[v].rms_px > threshold) candidates.push_back(v);

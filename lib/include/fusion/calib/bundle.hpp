@@ -34,10 +34,11 @@ struct BundleOptions {
   int max_iterations = 100;              ///< Ceres iterations per solve, >= 1
   double function_tolerance = 1e-10;     ///< Ceres relative cost change to stop
   /// Outlier views: a view's RMS (pixels) above max(median + outlier_mads * 1.4826 * MAD,
-  /// outlier_ratio * median, min_outlier_rms_px) over all active views is rejected.
+  /// outlier_ratio * median, min_outlier_rms_px) over all views of the first solve is rejected
+  /// (the threshold is kept for the re-solves).
   bool reject_outliers = true;
   double outlier_mads = 4.0;       ///< unitless, > 0
-  double outlier_ratio = 2.5;      ///< unitless, >= 1
+  double outlier_ratio = 3.0;      ///< unitless, >= 1
   double min_outlier_rms_px = 0.5; ///< pixels, >= 0: never reject views fitting better than this
   int max_rejection_rounds = 3;    ///< re-solves after rejection, >= 0
   bool compute_covariance = true;  ///< 1-sigma extrinsic uncertainties from ceres::Covariance
@@ -95,7 +96,7 @@ struct BundleResult {
   double initial_rms_px = 0.0;  ///< before the first solve, all views
   double final_rms_px = 0.0;    ///< after the last solve, active views
   double posterior_variance_factor = 1.0;  ///< reduced chi-square of the whitened residuals
-  /// Outlier threshold of the last rejection round (pixels; 0 when none was computed).
+  /// Outlier threshold of the view rejection (pixels; 0 when none was computed).
   double rejection_threshold_px = 0.0;
   std::vector<CameraResult> cameras;
   std::vector<ViewResidual> views;
