@@ -4,3 +4,6 @@ fusion_add_bench(NAME bench_project
   SOURCES bench_project.cpp pcl_baseline.cpp ${PROJECT_SOURCE_DIR}/tests/project/analytic_scene.cpp
   DEPS fusion::project PkgConfig::PCL)
 target_include_directories(bench_project PRIVATE ${PROJECT_SOURCE_DIR}/tests/project)
+
+# Input of throughput.sh: a 60 s log written with the sim module's log writer.
+fusion_add_bench(NAME make_sim_log SOURCES make_sim_log.cpp DEPS fusion::sim)

@@ -19,3 +19,9 @@ fusion_add_test(NAME test_project_real
   SOURCES test_real_depth.cpp ${PROJECT_SOURCE_DIR}/bench/project/pcl_baseline.cpp
   DEPS fusion::project fusion_test_project_scene PkgConfig::PCL opencv_imgcodecs)
 target_include_directories(test_project_real PRIVATE ${PROJECT_SOURCE_DIR}/bench/project)
+
+# Frames rendered by the sim module (tests may use any module).
+if(TARGET fusion_sim)
+  fusion_add_test(NAME test_project_sim SOURCES test_sim_render.cpp
+    DEPS fusion::project fusion::sim fusion_test_project_scene)
+endif()
