@@ -490,6 +490,20 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       }
     }
     flush_bin();
+    if (obs.free_space_points_map != nullptr && bins > 0) {
+      for (const Vec3f& p : *obs.free_space_points_map) {
+        const float dx = p.x() - ox, dy = p.y() - oy;
+        const float d_sq = dx * dx + dy * dy;
+        const float f = dx * fx + dy * fy;
+        if (!(d_sq < 1e12f) || !(f > 1e-3f)) continue;
+        const float bf = ((-dx * fy + dy * fx) / f + tmf) * inv_dt;
+        if (bf >= 0.0f && bf < nbins) {
+          const int b = static_cast<int>(bf);
+          if (d_sq > far_sq_[b]) far_sq_[b] = d_sq;
+        }
+      }
+      summary.camera_points += obs.free_space_points_map->size();
+    }
     summary.camera_points += obs.points_map->size();
     ray_clear_.assign(static_cast<std::size_t>(bins), 0.0);
     for (int b = 0; b < bins; ++b) {

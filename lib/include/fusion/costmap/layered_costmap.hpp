@@ -106,9 +106,13 @@ struct ScanObservation {
 struct CameraObservation {
   Isometry3 T_map_cam = Isometry3::Identity();  ///< camera optical frame (z forward) in the pose frame
   double hfov_rad = DegToRad(87.0);             ///< horizontal field of view (bounds the clearing bins)
-  /// Every valid depth point (floor included: it is the evidence of free space), metres, z up
-  /// from the floor. Not owned.
+  /// Measured points, metres, z up from the floor: those inside the height band mark (and bound
+  /// the clearing of their bearing), every one is evidence of free space up to it (the floor
+  /// included). Not owned.
   const Points3f* points_map = nullptr;
+  /// Optional further points that are only evidence of free space, never marks (e.g. every pixel
+  /// of the frame when points_map holds only the filtered height band). Not owned.
+  const Points3f* free_space_points_map = nullptr;
 };
 
 /// Everything measured at one instant.

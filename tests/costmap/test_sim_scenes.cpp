@@ -1,0 +1,217 @@
+// The costmap of simulated logs (sim module: exact ray casting, the paper's rig, D435 depth noise,
+// Hokuyo scans), replayed through CostmapReplay exactly as fusion-project --costmap does.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "common/test_paths.hpp"
+#include "fusion/costmap/replay.hpp"
+#include "fusion/io/log.hpp"
+#include "fusion/sim/log_writer.hpp"
+#include "fusion/sim/world.hpp"
+
+namespace fusion::costmap {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kCellTolM = 0.08;        // a cell and a half: pose interpolation + depth noise
+constexpr double kMaxClearTimeS = 1.0;    // gone from every layer within 1 s of leaving the view
+
+sim::SimLogOptions LogOptions(double depth_hz, double scan_hz, bool map) {
+  sim::SimLogOptions o;
+  o.depth_rate_hz = depth_hz;
+  o.scan_rate_hz = scan_hz;
+  o.pose_rate_hz = 20.0;
+  o.odometry_rate_hz = 20.0;
+  o.pose = sim::PoseNoiseOptions::Exact();  // the layers' geometry is checked to a cell
+  o.write_map = map;
+  o.seed = 11;
+  return o;
+}
+
+std::vector<io::PoseRecord> Standing(const Pose2& p, double duration_s) {
+  return {{0, p}, {SecondsToNs(duration_s), p}};
+}
+
+sim::World Room() {
+  sim::World w;
+  w.rig = sim::PaperRobotRig();
+  sim::AddWall(w, {4.0, -3.0}, {4.0, 3.0}, 0.1, 2.0, "front");
+  sim::AddWall(w, {-1.0, 3.0}, {4.0, 3.0}, 0.1, 2.0, "left");
+  sim::AddWall(w, {-1.0, -3.0}, {4.0, -3.0}, 0.1, 2.0, "right");
+  return w;
+}
+
+struct Layers {
+  std::uint8_t lidar, camera;
+  CellState fused;
+  bool lidar_seen, camera_seen;
+};
+Layers At(const LayeredCostmap& m, const Vec2& p) {
+  const auto c = m.geometry().CellOf(p);
+  EXPECT_TRUE(m.geometry().Contains(c.x(), c.y()));
+  return {m.lidar().cost.at(c.x(), c.y()), m.camera().cost.at(c.x(), c.y()), m.fused().at(c.x(), c.y()),
+          m.lidar().observed.at(c.x(), c.y()) != 0, m.camera().observed.at(c.x(), c.y()) != 0};
+}
+
+/// The highest cost of a layer within radius_m of p.
+std::uint8_t MaxCost(const Grid<std::uint8_t>& layer, const Vec2& p, double radius_m) {
+  const GridGeometry& g = layer.geometry;
+  std::uint8_t best = 0;
+  const auto lo = g.CellOf(p - Vec2::Constant(radius_m)), hi = g.CellOf(p + Vec2::Constant(radius_m));
+  for (int r = std::max(0, lo.y()); r <= std::min(g.height - 1, hi.y()); ++r)
+    for (int c = std::max(0, lo.x()); c <= std::min(g.width - 1, hi.x()); ++c)
+      if ((g.CellCenter(c, r) - p).norm() <= radius_m) best = std::max(best, layer.at(c, r));
+  return best;
+}
+
+TEST(SimScenes, UnderAChairSeatLidarIsFreeCameraAndFusedAreOccupied) {
+  sim::World w = Room();
+  sim::ChairSpec chair;
+  chair.pose = Pose2{1.3, 0.45, 0.0};  // in the left camera's view, 1.3 m ahead
+  sim::AddChair(w, chair);
+  sim::Box box;
+  box.center_xy = {1.6, -0.6};
+  box.size_xy = {0.4, 0.4};
+  box.z_max_m = 0.6;  // taller than the LiDAR plane (0.3 m)
+  sim::AddBox(w, box, "box");
+  const fs::path log_dir = fusion::test::ScratchDir() / "log";
+  sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, 1.0), LogOptions(10.0, 20.0, false));
+
+  CostmapReplay replay(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  replay.AdvanceToEnd();
+  EXPECT_GE(replay.stats().scans, 20u);
+  EXPECT_GE(replay.stats().depth_frames, 20u);
+  const LayeredCostmap& m = replay.costmap();
+  EXPECT_FALSE(m.has_static_map());
+
+  // Under the seat, between the legs: the LiDAR sees through (observed, free), the cameras see
+  // the seat (occupied), and so is the fused map.
+  const double inner = chair.seat_depth_m / 2 - chair.leg_width_m - kCellTolM;
+  int under = 0;
+  for (double dx = -inner; dx <= inner; dx += 0.05)
+    for (double dy = -inner; dy <= inner; dy += 0.05) {
+      const Vec2 p = chair.pose.translation() + Vec2(dx, dy);
+      const Layers l = At(m, p);
+      EXPECT_LT(l.lidar, kCostObstacleThreshold) << p.transpose();
+      ++under;
+    }
+  EXPECT_GT(under, 10);
+  // The LiDAR marks only the legs: every LiDAR obstacle within the chair's footprint is at a leg.
+  const GridGeometry& g = m.geometry();
+  int leg_cells = 0;
+  for (int r = 0; r < g.height; ++r)
+    for (int c = 0; c < g.width; ++c) {
+      if (m.lidar().cost.at(c, r) < kCostObstacleThreshold) continue;
+      const Vec2 d = g.CellCenter(c, r) - chair.pose.translation();
+      if (d.cwiseAbs().maxCoeff() > chair.seat_depth_m / 2 + kCellTolM) continue;
+      const double leg = chair.seat_depth_m / 2 - chair.leg_width_m / 2;
+      const double to_leg = (d.cwiseAbs() - Vec2(leg, leg)).norm();
+      EXPECT_LT(to_leg, chair.leg_width_m / 2 + kCellTolM) << "LiDAR obstacle off the legs at " << g.CellCenter(c, r).transpose();
+      ++leg_cells;
+    }
+  EXPECT_GE(leg_cells, 2);  // the front legs at least (the rear ones hide behind them)
+  // The seat's front edge as the cameras see it.
+  const Vec2 seat_front = chair.pose.translation() + Vec2(-chair.seat_depth_m / 2 + 0.03, 0.0);
+  EXPECT_GE(MaxCost(m.camera().cost, seat_front, kCellTolM), kCostObstacleThreshold);
+  EXPECT_EQ(At(m, seat_front).fused, CellState::kOccupied);
+  // Just in front of the chair: free in every layer.
+  const Layers before = At(m, chair.pose.translation() - Vec2(0.45, 0.0));
+  EXPECT_EQ(before.fused, CellState::kFree);
+
+  // The box, taller than the LiDAR plane: occupied in all layers at its front face.
+  const Vec2 box_front(box.center_xy.x() - box.size_xy.x() / 2 + 0.02, box.center_xy.y());
+  EXPECT_GE(MaxCost(m.lidar().cost, box_front, kCellTolM), kCostObstacleThreshold);
+  EXPECT_GE(MaxCost(m.camera().cost, box_front, kCellTolM), kCostObstacleThreshold);
+  EXPECT_EQ(At(m, box_front).fused, CellState::kOccupied);
+}
+
+TEST(SimScenes, PersonWhoCrossesAndLeavesIsGoneFromEveryLayerWithinOneSecond) {
+  sim::World w = Room();
+  sim::Person person;
+  person.waypoints_xy = {{1.8, -2.0}, {1.8, 4.5}};  // crosses in front of the robot, leaves behind the left wall
+  person.speed_mps = 1.6;
+  person.mode = sim::WalkMode::kOnce;
+  person.start_time_s = 0.5;
+  sim::AddPerson(w, person, "walker");
+  const double duration_s = 5.0;
+  const fs::path log_dir = fusion::test::ScratchDir() / "log";
+  sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, duration_s), LogOptions(10.0, 20.0, false));
+
+  CostmapReplay replay(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  // While crossing (at x = 1.8 - r, y = 0 at t = 0.5 + 2 / 1.6 s): seen in every layer.
+  const double t_centre = 0.5 + 2.0 / person.speed_mps;
+  replay.AdvanceTo(SecondsToNs(t_centre));
+  const Vec2 front(1.8 - person.radius_m, 0.0);
+  EXPECT_GE(MaxCost(replay.costmap().lidar().cost, front, 0.15), kCostObstacleThreshold);
+  EXPECT_GE(MaxCost(replay.costmap().camera().cost, front, 0.15), kCostObstacleThreshold);
+  // Out of view once it is behind the left wall (y > 3 + r).
+  const double t_left = 0.5 + (3.0 + 0.05 + person.radius_m + 2.0) / person.speed_mps;
+  ASSERT_LT(t_left + kMaxClearTimeS, duration_s);
+  replay.AdvanceTo(SecondsToNs(t_left + kMaxClearTimeS));
+  // Nothing is occupied along its path inside the room any more, in any layer.
+  const LayeredCostmap& m = replay.costmap();
+  for (double y = -1.7; y <= 2.5; y += 0.05) {  // clear of the side walls (inner faces at |y| = 2.95)
+    const Vec2 p(1.8, y);
+    EXPECT_LT(MaxCost(m.lidar().cost, p, person.radius_m + 0.05), kCostObstacleThreshold) << "lidar at y " << y;
+    EXPECT_LT(MaxCost(m.camera().cost, p, person.radius_m + 0.05), kCostObstacleThreshold) << "camera at y " << y;
+  }
+}
+
+TEST(SimScenes, NothingIsClearedOutsideTheCameraFrustum) {
+  sim::World w = Room();
+  // A person stands 1.5 m ahead-left, seen by the left camera, then walks away behind the left
+  // wall while the robot turns right by 90 degrees: that place is now outside both cameras'
+  // fields of view (but still inside the LiDAR's 240 degrees).
+  sim::Person person;
+  person.waypoints_xy = {{1.5, 0.55}, {1.5, 5.0}};
+  person.speed_mps = 2.0;
+  person.mode = sim::WalkMode::kOnce;
+  person.start_time_s = 2.2;
+  sim::AddPerson(w, person, "stander");
+  const std::vector<io::PoseRecord> traj{{0, Pose2{}}, {SecondsToNs(1.0), Pose2{}},
+                                         {SecondsToNs(2.0), Pose2{0, 0, -DegToRad(90.0)}},
+                                         {SecondsToNs(4.5), Pose2{0, 0, -DegToRad(90.0)}}};
+  const fs::path log_dir = fusion::test::ScratchDir() / "log";
+  sim::WriteSimulatedLog(log_dir, w, traj, LogOptions(10.0, 20.0, false));
+  CostmapReplay replay(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  replay.AdvanceTo(SecondsToNs(1.0));
+  const Vec2 front = Vec2(1.5, 0.55) - Vec2(1.5, 0.55).normalized() * person.radius_m;
+  ASSERT_GE(MaxCost(replay.costmap().camera().cost, front, 0.1), kCostObstacleThreshold);
+  replay.AdvanceToEnd();
+  const LayeredCostmap& m = replay.costmap();
+  // The camera layer keeps it (never seen free), the LiDAR has cleared it, the fused map keeps it.
+  EXPECT_GE(MaxCost(m.camera().cost, front, 0.1), kCostObstacleThreshold);
+  EXPECT_LT(MaxCost(m.lidar().cost, front, 0.1), kCostObstacleThreshold);
+  const auto c = m.geometry().CellOf(front);
+  bool fused_occupied = false;
+  for (int dr = -2; dr <= 2; ++dr)
+    for (int dc = -2; dc <= 2; ++dc) fused_occupied |= m.fused().at(c.x() + dc, c.y() + dr) == CellState::kOccupied;
+  EXPECT_TRUE(fused_occupied);
+}
+
+TEST(SimScenes, TheLogsMapIsTheStaticLayerInThePoseFrame) {
+  sim::World w = Room();
+  const fs::path log_dir = fusion::test::ScratchDir() / "log";
+  sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{0.5, 0.2, 0.3}, 0.5), LogOptions(4.0, 10.0, true));
+  const io::LogDir log = io::LogDir::Open(log_dir);
+  const io::OccupancyGrid map = io::ReadMap(*log.MapYaml());
+  CostmapReplay replay(log, CostmapReplayOptions{});
+  replay.AdvanceToEnd();
+  const LayeredCostmap& m = replay.costmap();
+  ASSERT_TRUE(m.has_static_map());
+  EXPECT_EQ(m.geometry().width, map.width);
+  EXPECT_NEAR(m.geometry().origin_m.x(), map.origin.x, 1e-9);
+  // The front wall is a static obstacle and the LiDAR sees it at the same place.
+  const Vec2 wall(3.96, 0.0);
+  EXPECT_EQ(m.FusedAt(wall), CellState::kOccupied);
+  EXPECT_GE(MaxCost(m.static_cost(), wall, kCellTolM), kCostOccupied);
+  EXPECT_GE(MaxCost(m.lidar().cost, wall, kCellTolM), kCostObstacleThreshold);
+  EXPECT_EQ(replay.pose_stream(), "pose");
+  EXPECT_TRUE(replay.map_poses());
+}
+
+}  // namespace
+}  // namespace fusion::costmap
