@@ -79,9 +79,28 @@ constexpr double kNearZ = 1e-6;  // metres: the clipping plane of the broad phas
 
 struct Candidate {
   float min_x, min_y, max_x, max_y;  // bounds in normalised image coordinates
-  double min_range;                  // metres from the camera centre to the solid's bounding box
+  double min_range2;                 // squared distance (m^2) from the camera centre to the solid's bounding box
   int solid;
+  // Boxes (the bulk of a furnished world) take a fast path in camera-ray space: the box-local
+  // direction of the ray (x, y, 1) is M * ray, and the slabs relative to the camera centre are
+  // [lo[i], hi[i]]; the ray parameter is then the z-depth directly.
+  bool is_box = false;
+  double M[6];  // rows 0 and 1 of R_box_world * R_world_cam (row 2 is shared by all boxes)
+  double lo[3], hi[3];
 };
+
+// A box in camera-ray space. The z slab direction dz and 1 / dz are shared by every box (boxes
+// rotate about z only) and come from the caller. On a hit nearer than s, updates s and the
+// normal's component along the ray (unnormalised) in n_dot_d.
+inline bool HitBox(const Candidate& c, double x, double y, double dz, double inv_dz, double s_min, double& s,
+                   double& n_dot_d) {
+  const double ld[3] = {c.M[0] * x + c.M[1] * y + c.M[2], c.M[3] * x + c.M[4] * y + c.M[5], dz};
+  const double inv[3] = {1.0 / ld[0], 1.0 / ld[1], inv_dz};
+  int axis = -1;
+  if (!internal::SlabHit(c.lo, c.hi, ld, inv, s_min, s, axis)) return false;
+  n_dot_d = ld[axis];
+  return true;
+}
 
 // Bounds of a solid's bounding box clipped to z >= kNearZ in the camera frame; false when it is
 // entirely behind the camera or beyond max_z.
@@ -147,14 +166,31 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
   std::vector<Candidate> cands;
   cands.reserve(scene.solids.size());
   for (size_t i = 0; i < scene.solids.size(); ++i) {
+    const internal::Solid& solid = scene.solids[i];
     Candidate c;
-    if (!ProjectedBounds(scene.solids[i].aabb, R_cam_world, o, noise.max_depth_m, c)) continue;
-    c.min_range = scene.solids[i].aabb.Distance(o);
+    if (!ProjectedBounds(solid.aabb, R_cam_world, o, noise.max_depth_m, c)) continue;
+    const double dist = solid.aabb.Distance(o);
+    c.min_range2 = dist * dist;
     c.solid = static_cast<int>(i);
+    if (solid.kind == internal::Solid::kBox) {
+      Mat3 R_box_world;
+      R_box_world << solid.c, solid.s, 0, -solid.s, solid.c, 0, 0, 0, 1;
+      const Mat3 M = R_box_world * R_world_cam;
+      for (int r = 0; r < 2; ++r)
+        for (int k = 0; k < 3; ++k) c.M[3 * r + k] = M(r, k);
+      const Vec3 centre(solid.cx, solid.cy, 0.0);
+      const Vec3 o_box = R_box_world * (o - centre);
+      const double bmin[3] = {-solid.hx, -solid.hy, solid.z0}, bmax[3] = {solid.hx, solid.hy, solid.z1};
+      for (int k = 0; k < 3; ++k) {
+        c.lo[k] = bmin[k] - o_box[k];
+        c.hi[k] = bmax[k] - o_box[k];
+      }
+      c.is_box = true;
+    }
     cands.push_back(c);
   }
   std::sort(cands.begin(), cands.end(), [](const Candidate& a, const Candidate& b) {
-    return a.min_range < b.min_range || (a.min_range == b.min_range && a.solid < b.solid);
+    return a.min_range2 < b.min_range2 || (a.min_range2 == b.min_range2 && a.solid < b.solid);
   });
   const int n_tiles = rays.tiles_x() * rays.tiles_y();
   std::vector<int> offsets(static_cast<size_t>(n_tiles) + 1, 0);
@@ -172,8 +208,12 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
   const std::uint64_t frame_seed = rng();
   const double sigma_per_z2 = noise.noise ? noise.subpixel_rms_px / (cam.fx * noise.baseline_m) : 0.0;
   const double cos_max_incidence = noise.max_incidence_deg >= 90.0 ? -1.0 : std::cos(DegToRad(noise.max_incidence_deg));
+  const double cos2_max = cos_max_incidence > 0.0 ? cos_max_incidence * cos_max_incidence : 0.0;
   const double s_limit = std::nextafter(noise.max_depth_m, std::numeric_limits<double>::infinity());
+  const double inv_scale = 1.0 / depth_scale;
   constexpr double kMinS = 1e-9;
+  // World z of the ray (x, y, 1): the floor and ceiling need only this row of R_world_cam.
+  const Vec3 Rz = R_world_cam.row(2).transpose();
 
   auto render_rows = [&](const tbb::blocked_range<int>& range) {
     for (int v = range.begin(); v != range.end(); ++v) {
@@ -182,24 +222,52 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
       const int ty = v / rays.tile_px();
       for (int u = 0; u < cam.width; ++u) {
         if (!rays.valid(u, v)) continue;
-        const Vec3 d = R_world_cam * rays.ray(u, v).cast<double>();  // z_cam = 1: s is the z-depth
-        const double d_norm = d.norm();
+        const Vec3f& rf = rays.ray(u, v);
+        const double x = rf.x(), y = rf.y();
+        const double d2 = x * x + y * y + 1.0;  // |ray|^2 (rotations keep it)
         double s = s_limit;
-        Vec3 n;
-        bool hit = internal::IntersectPlanes(scene, o, d, kMinS, s, n);
+        double n_dot_d = 0.0;                   // normal . ray of the nearest hit so far
+        bool hit = false;
+        const double dz = Rz.x() * x + Rz.y() * y + Rz.z();
+        const double inv_dz = 1.0 / dz;  // inf when level: the slab code tests dz == 0 first
+        if (scene.floor && dz < 0.0 && o.z() > 0.0) {
+          const double t = -o.z() / dz;
+          if (t > kMinS && t < s) {
+            s = t;
+            n_dot_d = dz;
+            hit = true;
+          }
+        }
+        if (scene.has_ceiling && dz > 0.0 && o.z() < scene.ceiling_z) {
+          const double t = (scene.ceiling_z - o.z()) / dz;
+          if (t > kMinS && t < s) {
+            s = t;
+            n_dot_d = dz;
+            hit = true;
+          }
+        }
         const int ti = ty * rays.tiles_x() + u / rays.tile_px();
         for (int k = offsets[static_cast<size_t>(ti)]; k < offsets[static_cast<size_t>(ti) + 1]; ++k) {
           const Candidate& c = cands[static_cast<size_t>(lists[static_cast<size_t>(k)])];
-          if (c.min_range > s * d_norm) break;
-          hit |= internal::Intersect(scene.solids[static_cast<size_t>(c.solid)], o, d, kMinS, s, n);
+          if (c.min_range2 > s * s * d2) break;  // sorted: nothing further can be nearer
+          if (c.is_box) {
+            hit |= HitBox(c, x, y, dz, inv_dz, kMinS, s, n_dot_d);
+          } else {
+            Vec3 n;
+            const Vec3 d = R_world_cam * Vec3(x, y, 1.0);
+            if (internal::Intersect(scene.solids[static_cast<size_t>(c.solid)], o, d, kMinS, s, n)) {
+              n_dot_d = n.dot(d);
+              hit = true;
+            }
+          }
         }
         if (!hit || s < noise.min_depth_m || s > noise.max_depth_m) continue;
-        if (std::abs(n.dot(d)) < cos_max_incidence * d_norm) continue;
+        if (n_dot_d * n_dot_d < cos2_max * d2) continue;  // grazing
         if (noise.dropout_rate > 0.0 && gen.Uniform() < noise.dropout_rate) continue;
         double z = s;
         if (sigma_per_z2 > 0.0) z += sigma_per_z2 * z * z * gen.Normal();
-        const double q = std::round(z / depth_scale);
-        if (q >= 1.0 && q <= 65535.0) out[u] = static_cast<std::uint16_t>(q);
+        const double q = z * inv_scale + 0.5;  // round half up (z > 0 here)
+        if (q >= 1.0 && q < 65536.0) out[u] = static_cast<std::uint16_t>(q);
       }
     }
   };

@@ -70,44 +70,13 @@ void CapHit(double z, const Vec3& o, const Vec3& d, double s_min, double& s_best
 bool IntersectBox(const Solid& b, const Vec3& o, const Vec3& d, double s_min, double& s_best, Vec3& n) {
   // Into the box frame (rotation about z): p_local = R^T (p - c).
   const double px = o.x() - b.cx, py = o.y() - b.cy;
-  const double lo[3] = {b.c * px + b.s * py, -b.s * px + b.c * py, o.z()};
+  const double lx = b.c * px + b.s * py, ly = -b.s * px + b.c * py;
+  const double lo[3] = {-b.hx - lx, -b.hy - ly, b.z0 - o.z()};
+  const double hi[3] = {b.hx - lx, b.hy - ly, b.z1 - o.z()};
   const double ld[3] = {b.c * d.x() + b.s * d.y(), -b.s * d.x() + b.c * d.y(), d.z()};
-  const double bmin[3] = {-b.hx, -b.hy, b.z0};
-  const double bmax[3] = {b.hx, b.hy, b.z1};
-  double t_enter = -std::numeric_limits<double>::infinity();
-  double t_exit = std::numeric_limits<double>::infinity();
-  int enter_axis = -1, exit_axis = -1;
-  for (int i = 0; i < 3; ++i) {
-    if (ld[i] == 0.0) {
-      if (lo[i] < bmin[i] || lo[i] > bmax[i]) return false;
-      continue;
-    }
-    const double inv = 1.0 / ld[i];
-    double t0 = (bmin[i] - lo[i]) * inv;
-    double t1 = (bmax[i] - lo[i]) * inv;
-    if (t0 > t1) std::swap(t0, t1);
-    if (t0 > t_enter) {
-      t_enter = t0;
-      enter_axis = i;
-    }
-    if (t1 < t_exit) {
-      t_exit = t1;
-      exit_axis = i;
-    }
-  }
-  if (t_enter > t_exit) return false;
-  double s;
-  int axis;
-  if (t_enter > s_min) {
-    s = t_enter;
-    axis = enter_axis;
-  } else if (t_exit > s_min) {
-    s = t_exit;  // the ray starts inside: its first surface is the exit face
-    axis = exit_axis;
-  } else {
-    return false;
-  }
-  if (s >= s_best || axis < 0) return false;
+  const double inv[3] = {1.0 / ld[0], 1.0 / ld[1], 1.0 / ld[2]};
+  int axis = -1;
+  if (!SlabHit(lo, hi, ld, inv, s_min, s_best, axis)) return false;
   // Normal facing the origin: against the direction along that axis, back to world.
   const double sign = ld[axis] > 0 ? -1.0 : 1.0;
   if (axis == 2) {
@@ -117,7 +86,6 @@ bool IntersectBox(const Solid& b, const Vec3& o, const Vec3& d, double s_min, do
   } else {
     n = Vec3(-sign * b.s, sign * b.c, 0);
   }
-  s_best = s;
   return true;
 }
 

@@ -2,6 +2,7 @@
 // Private to the sim module: the world at one instant flattened into a list of solids with their
 // bounds, closed-form ray intersections, and a small deterministic random generator.
 #include <cmath>
+#include <utility>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -57,6 +58,48 @@ Scene BuildScene(const World& world, TimeNs t);
 /// dir need not be unit (s is then in units of |dir|).
 bool Intersect(const Solid& solid, const Vec3& origin, const Vec3& dir, double s_min, double& s_best, Vec3& n);
 
+/// Slab test of a ray against an axis-aligned box given relative to the ray's origin
+/// (lo[i] = box_min[i] - origin[i], hi[i] = box_max[i] - origin[i]); d is the direction and inv_d
+/// its reciprocal per axis (ignored where d is 0). A ray starting inside meets the exit face.
+/// On a hit in (s_min, s_best) sets s_best and the axis of the face met, and returns true.
+inline bool SlabHit(const double lo[3], const double hi[3], const double d[3], const double inv_d[3], double s_min,
+                    double& s_best, int& axis) {
+  double t_enter = -std::numeric_limits<double>::infinity(), t_exit = std::numeric_limits<double>::infinity();
+  int enter_axis = -1, exit_axis = -1;
+  for (int i = 0; i < 3; ++i) {
+    if (d[i] == 0.0) {
+      if (lo[i] > 0.0 || hi[i] < 0.0) return false;
+      continue;
+    }
+    double t0 = lo[i] * inv_d[i], t1 = hi[i] * inv_d[i];
+    if (t0 > t1) std::swap(t0, t1);
+    if (t0 > t_enter) {
+      t_enter = t0;
+      enter_axis = i;
+    }
+    if (t1 < t_exit) {
+      t_exit = t1;
+      exit_axis = i;
+    }
+    if (t_enter > t_exit || t_enter >= s_best) return false;
+  }
+  double t;
+  int a;
+  if (t_enter > s_min) {
+    t = t_enter;
+    a = enter_axis;
+  } else if (t_exit > s_min) {
+    t = t_exit;
+    a = exit_axis;
+  } else {
+    return false;
+  }
+  if (t >= s_best || a < 0) return false;
+  s_best = t;
+  axis = a;
+  return true;
+}
+
 /// Floor and ceiling: same contract as Intersect.
 bool IntersectPlanes(const Scene& scene, const Vec3& origin, const Vec3& dir, double s_min, double& s_best,
                      Vec3& n);
@@ -90,17 +133,29 @@ class Rng {
   }
   /// Uniform in [0, 1).
   double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }
-  /// Standard normal (Box-Muller; one value per call).
+  /// Standard normal (Marsaglia's polar method: no trigonometry, one log per two values).
   double Normal() {
-    double u1 = Uniform();
-    if (u1 < 1e-300) u1 = 1e-300;
-    const double u2 = Uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    double a, b, r2;
+    do {
+      a = 2.0 * Uniform() - 1.0;
+      b = 2.0 * Uniform() - 1.0;
+      r2 = a * a + b * b;
+    } while (r2 >= 1.0 || r2 == 0.0);
+    const double f = std::sqrt(-2.0 * std::log(r2) / r2);
+    spare_ = b * f;
+    has_spare_ = true;
+    return a * f;
   }
 
  private:
   static std::uint64_t Rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   std::uint64_t s_[4];
+  double spare_ = 0.0;
+  bool has_spare_ = false;
 };
 
 }  // namespace fusion::sim::internal
