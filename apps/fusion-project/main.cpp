@@ -31,6 +31,7 @@
 #include "fusion/project/projection.hpp"
 #include "fusion/project/rig_cameras.hpp"
 #include "fusion/project/voxel.hpp"
+#include "costmap_output.hpp"  // costmap (issue 6): --costmap
 
 namespace fs = std::filesystem;
 using namespace fusion;
@@ -56,6 +57,7 @@ struct Args {
   double edge_jump_ratio = 0.1;
   bool clouds = false, points = false, quiet = false;
   double voxel_m = 0.0;
+  apps::CostmapArgs costmap;  // costmap (issue 6): --costmap, --resolution, --window, --costmap-every, --map
 };
 
 std::string Num(double v) {
@@ -382,6 +384,7 @@ int Run(const Args& args) {
     rig.SetTransform(laser.frame, name, Isometry3::Identity());
   }
   io::WriteRig(out.path() / "rig.yaml", rig);
+  if (args.costmap.enabled) apps::WriteCostmapOutput(args.costmap, log, options, out.path(), args.quiet);  // costmap (issue 6)
   out.Commit();
 
   if (!args.quiet) {
@@ -424,6 +427,7 @@ int main(int argc, char** argv) {
   app.add_flag("--points", args.points, "write the projected 2D points per scan as CSV: OUT/camera_points/");
   app.add_option("--voxel", args.voxel_m, "voxel size for --clouds [m] (0 = no downsampling)")->capture_default_str();
   app.add_flag("--quiet", args.quiet, "no progress and no summary");
+  apps::AddCostmapOptions(app, &args.costmap);  // costmap (issue 6)
   app.footer(
       "Example:\n  fusion-project --log run1 --out run1_projected --min-height 0.05 --max-height 1.2 --clouds "
       "--voxel 0.05\n"

@@ -7,3 +7,6 @@ if(TARGET fusion_sim)
     SOURCES test_sim_scenes.cpp
     DEPS fusion::costmap fusion::sim)
 endif()
+if(TARGET fusion_sim AND TARGET fusion-project)
+  add_dependencies(test_costmap_sim fusion-project)
+endif()

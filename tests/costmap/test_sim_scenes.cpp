@@ -215,3 +215,65 @@ TEST(SimScenes, TheLogsMapIsTheStaticLayerInThePoseFrame) {
 
 }  // namespace
 }  // namespace fusion::costmap
+
+namespace fusion::costmap {
+namespace {
+
+// fusion-project --costmap end to end on a rendered log.
+TEST(CostmapTool, WritesTheFourLayersAsMapServerMapsAndFigures) {
+  sim::World w = Room();
+  sim::ChairSpec chair;
+  chair.pose = Pose2{1.3, 0.45, 0.0};
+  sim::AddChair(w, chair);
+  const fs::path dir = fusion::test::ScratchDir();
+  const fs::path log_dir = dir / "log", out = dir / "out";
+  sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{0.3, -0.2, 0.1}, 1.0), LogOptions(5.0, 10.0, true));
+  const std::string tool = fusion::test::ToolPath("fusion-project").string();
+  std::string output;
+  ASSERT_EQ(fusion::test::RunCommand(tool + " --log " + log_dir.string() + " --out " + out.string() +
+                                         " --costmap --resolution 0.05 --costmap-every 0.5 --quiet",
+                                     &output),
+            0)
+      << output;
+  const io::OccupancyGrid log_map = io::ReadMap(log_dir / "map" / "map.yaml");
+  for (const fs::path& snap : {out / "costmap" / "final", out / "costmap" / "frames" / "500000000"}) {
+    io::OccupancyGrid first;
+    for (const char* layer : {"static", "lidar", "camera", "fused"}) {
+      const io::OccupancyGrid g = io::ReadMap(snap / (std::string(layer) + ".yaml"));
+      if (first.width == 0) first = g;
+      EXPECT_EQ(g.width, first.width) << layer;
+      EXPECT_EQ(g.height, first.height) << layer;
+      EXPECT_EQ(g.origin.x, first.origin.x) << layer;
+      EXPECT_EQ(g.origin.y, first.origin.y) << layer;
+    }
+    // A map-sized costmap: the log's map frame, origin and extent.
+    EXPECT_NEAR(first.origin.x, log_map.origin.x, 1e-9);
+    EXPECT_EQ(first.width, log_map.width);
+    EXPECT_TRUE(fs::exists(snap / "costmap.png"));
+    EXPECT_TRUE(fs::exists(snap / "summary.json"));
+  }
+  // The chair's seat front: occupied in the fused map read back by map_server's rules.
+  const io::OccupancyGrid fused = io::ReadMap(out / "costmap" / "final" / "fused.yaml");
+  const Vec2 seat_front = chair.pose.translation() + Vec2(-chair.seat_depth_m / 2 + 0.03, 0.0);
+  bool occupied = false;
+  const auto c = fused.CellOf(seat_front);
+  for (int dr = -1; dr <= 1; ++dr)
+    for (int dc = -1; dc <= 1; ++dc) occupied |= fused.at(c.x() + dc, c.y() + dr) == 100;
+  EXPECT_TRUE(occupied);
+  EXPECT_TRUE(fs::exists(out / "costmap" / "frames" / "data.csv"));
+
+  // Usage errors exit 2: a costmap option without --costmap, a bad resolution, a missing map.
+  EXPECT_EQ(fusion::test::RunCommand(tool + " --log " + log_dir.string() + " --out " + (dir / "o2").string() +
+                                     " --resolution 0.1"),
+            2);
+  EXPECT_EQ(fusion::test::RunCommand(tool + " --log " + log_dir.string() + " --out " + (dir / "o3").string() +
+                                     " --costmap --resolution -1"),
+            2);
+  EXPECT_EQ(fusion::test::RunCommand(tool + " --log " + log_dir.string() + " --out " + (dir / "o4").string() +
+                                     " --costmap --map " + (dir / "nope.yaml").string()),
+            2);
+  EXPECT_FALSE(fs::exists(dir / "o3"));
+}
+
+}  // namespace
+}  // namespace fusion::costmap

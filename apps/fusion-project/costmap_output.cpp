@@ -1,0 +1,136 @@
+#include "costmap_output.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <vector>
+
+#include "fusion/core/error.hpp"
+#include "fusion/core/progress.hpp"
+#include "fusion/costmap/map_output.hpp"
+#include "fusion/costmap/replay.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/map.hpp"
+
+namespace fs = std::filesystem;
+
+namespace fusion::apps {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+std::string SummaryJson(const costmap::CostmapReplay& replay, TimeNs t, const std::string& static_source) {
+  const costmap::LayeredCostmap& m = replay.costmap();
+  const costmap::GridGeometry& g = m.geometry();
+  std::size_t occ[4] = {0, 0, 0, 0}, free_cells = 0, unknown = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    occ[0] += m.static_known().cells[i] && m.static_cost().cells[i] >= costmap::kCostObstacleThreshold;
+    occ[1] += m.lidar().cost.cells[i] >= costmap::kCostObstacleThreshold;
+    occ[2] += m.camera().cost.cells[i] >= costmap::kCostObstacleThreshold;
+    occ[3] += m.fused().cells[i] == costmap::CellState::kOccupied;
+    free_cells += m.fused().cells[i] == costmap::CellState::kFree;
+    unknown += m.fused().cells[i] == costmap::CellState::kUnknown;
+  }
+  const auto& st = replay.stats();
+  std::ostringstream j;
+  j << "{\n"
+    << "  \"timestamp_ns\": " << t << ",\n"
+    << "  \"frame\": \"" << (replay.map_poses() ? "map" : "odom") << "\",\n"
+    << "  \"pose_stream\": \"" << replay.pose_stream() << "\",\n"
+    << "  \"static_map\": \"" << static_source << "\",\n"
+    << "  \"rolling_window\": " << (m.has_static_map() && !m.options().rolling ? "false" : "true") << ",\n"
+    << "  \"width\": " << g.width << ", \"height\": " << g.height << ",\n"
+    << "  \"resolution_m\": " << Num(g.resolution_m) << ",\n"
+    << "  \"origin_m\": [" << Num(g.origin_m.x()) << ", " << Num(g.origin_m.y()) << "],\n"
+    << "  \"occupied_cells\": {\"static\": " << occ[0] << ", \"lidar\": " << occ[1] << ", \"camera\": " << occ[2]
+    << ", \"fused\": " << occ[3] << "},\n"
+    << "  \"fused_free_cells\": " << free_cells << ", \"fused_unknown_cells\": " << unknown << ",\n"
+    << "  \"scans\": " << st.scans << ", \"depth_frames\": " << st.depth_frames
+    << ", \"skipped_without_pose\": " << st.skipped_no_pose << ", \"camera_band_points\": " << st.band_points << "\n"
+    << "}\n";
+  return j.str();
+}
+
+void WriteSnapshot(const costmap::CostmapReplay& replay, TimeNs t, const fs::path& dir, const std::string& static_source) {
+  costmap::WriteLayerMaps(replay.costmap(), dir);
+  io::WritePng(dir / "costmap.png", costmap::RenderLayers(replay.costmap(), replay.PathSoFar()));
+  io::WriteTextFile(dir / "summary.json", SummaryJson(replay, t, static_source));
+}
+
+}  // namespace
+
+void AddCostmapOptions(CLI::App& app, CostmapArgs* args) {
+  CLI::Option* on = app.add_flag("--costmap", args->enabled,
+                                 "also write the multilayer fusion costmap (static, LiDAR, camera, fused) as map_server "
+                                 "maps and figures: OUT/costmap/");
+  app.add_option("--resolution", args->resolution_m, "costmap cell size [m]")->capture_default_str()->needs(on);
+  app.add_option("--window", args->window_m, "side of the rolling costmap window without a static map [m]")
+      ->capture_default_str()
+      ->needs(on);
+  app.add_option("--costmap-every", args->every_s, "also write the costmap every SECONDS of log time (0 = only the final)")
+      ->capture_default_str()
+      ->needs(on);
+  app.add_option("--map", args->map, "static map (map_server YAML) instead of LOG/map/map.yaml")->needs(on);
+}
+
+void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const project::ProjectionOptions& projection,
+                        const fs::path& out_dir, bool quiet) {
+  if (!(args.resolution_m > 0.0) || !std::isfinite(args.resolution_m))
+    throw InputError("--resolution (" + Num(args.resolution_m) + ") must be > 0 metres");
+  if (!(args.window_m >= 2 * args.resolution_m) || !std::isfinite(args.window_m))
+    throw InputError("--window (" + Num(args.window_m) + ") must be at least two cells of --resolution");
+  if (!(args.every_s >= 0.0) || !std::isfinite(args.every_s))
+    throw InputError("--costmap-every (" + Num(args.every_s) + ") must be >= 0 seconds");
+
+  costmap::CostmapReplayOptions options;
+  options.costmap.resolution_m = args.resolution_m;
+  options.costmap.window_m = args.window_m;
+  options.projection = projection;
+  std::optional<io::OccupancyGrid> static_map;
+  std::string static_source = "none";
+  if (!args.map.empty()) {
+    static_map = io::ReadMap(args.map);
+    static_source = args.map;
+  }
+  costmap::CostmapReplay replay(log, options, static_map);
+  if (!static_map && replay.costmap().has_static_map()) static_source = log.MapYaml()->string();
+
+  const fs::path root = out_dir / "costmap";
+  std::size_t frames = 0;
+  if (args.every_s > 0.0) {
+    const TimeNs step = std::max<TimeNs>(1, SecondsToNs(args.every_s));
+    const std::size_t total = static_cast<std::size_t>((replay.end_time() - replay.start_time()) / step) + 1;
+    Progress progress("costmap", total, !quiet && Progress::StderrIsTerminal());
+    std::string index = "#timestamp [ns],folder\n";
+    for (TimeNs t = replay.start_time(); t <= replay.end_time(); t += step) {
+      replay.AdvanceTo(t);
+      const std::string name = std::to_string(t);
+      WriteSnapshot(replay, t, root / "frames" / name, static_source);
+      index += name + "," + name + "\n";
+      progress.Update(++frames);
+    }
+    progress.Finish();
+    io::WriteTextFile(root / "frames" / "data.csv", index);
+  }
+  replay.AdvanceToEnd();
+  WriteSnapshot(replay, replay.end_time(), root / "final", static_source);
+  if (!quiet) {
+    const auto& st = replay.stats();
+    const auto& g = replay.costmap().geometry();
+    std::cout << "fusion-project: costmap " << g.width << "x" << g.height << " cells at " << g.resolution_m
+              << " m in the " << (replay.map_poses() ? "map" : "odom") << " frame of '" << replay.pose_stream()
+              << "' (static map: " << static_source << "); " << st.scans << " scans, " << st.depth_frames
+              << " depth frames" << (st.skipped_no_pose ? ", " + std::to_string(st.skipped_no_pose) + " without pose" : "")
+              << (frames ? "; " + std::to_string(frames) + " snapshots" : "") << "; wrote costmap/final\n";
+  }
+}
+
+}  // namespace fusion::apps

@@ -1,0 +1,39 @@
+#pragma once
+// fusion-project --costmap (issue 6; owned by the costmap module): the multilayer fusion costmap of
+// the log, replayed from its scans, depth frames and poses, written as ROS map_server maps and
+// colour figures under OUT/costmap/.
+//
+//   OUT/costmap/final/{static,lidar,camera,fused}.{yaml,pgm}   the costmap after the whole log
+//   OUT/costmap/final/costmap.png                              all layers in the paper's colours + path
+//   OUT/costmap/final/summary.json                             grid, pose source, counts
+//   OUT/costmap/frames/<t_ns>/...                              the same every --costmap-every seconds
+//   OUT/costmap/frames/data.csv                                #timestamp [ns],folder
+#include <filesystem>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "fusion/io/log.hpp"
+#include "fusion/project/projection.hpp"
+
+namespace fusion::apps {
+
+struct CostmapArgs {
+  bool enabled = false;        ///< --costmap
+  double resolution_m = 0.05;  ///< --resolution, metres per cell
+  double window_m = 20.0;      ///< --window, metres (rolling window side, without a static map)
+  double every_s = 0.0;        ///< --costmap-every, seconds (0: final only)
+  std::string map;             ///< --map, a map_server YAML overriding the log's map/
+};
+
+/// Adds --costmap, --resolution, --window, --costmap-every, --map to `app` (the last four need --costmap).
+void AddCostmapOptions(CLI::App& app, CostmapArgs* args);
+
+/// Replays the log into the costmap and writes `out_dir`/costmap/ (out_dir: the tool's temporary
+/// output directory, committed by the caller). `projection`: the camera points' height band, range
+/// limits and filters (the tool's own, so scans and costmap agree). Errors: InputError for invalid
+/// options or unreadable input (naming the option or file), UnsolvableError without poses.
+void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const project::ProjectionOptions& projection,
+                        const std::filesystem::path& out_dir, bool quiet);
+
+}  // namespace fusion::apps
