@@ -151,7 +151,7 @@ int Run(const Args& a) {
     if (any) static_map = sim::StaticMapOf(world, kinds, o.costmap.resolution_m);
   }
   o.static_map = static_map;
-  world.rig = sim::DecimateDepthSensors(world.rig, a.depth_decimation);
+  o.depth_decimation = a.depth_decimation;
   o.Validate();
   sim::RunLogOptions log_options;
   log_options.write_depth = !a.no_depth_log;
@@ -162,7 +162,7 @@ int Run(const Args& a) {
   io::OutputDir out(a.out);
   Progress progress(std::string(kTool) + ": simulated seconds", static_cast<size_t>(std::ceil(o.timeout_s)),
                     Progress::StderrIsTerminal() && !a.quiet);
-  AppObserver observer(out.path(), world.rig, log_options, &progress);
+  AppObserver observer(out.path(), sim::DecimateDepthSensors(world.rig, o.depth_decimation), log_options, &progress);
   const sim::ClosedLoopResult result = sim::RunClosedLoop(world, o, &observer);
   observer.Close();
   progress.Finish();

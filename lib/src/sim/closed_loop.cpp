@@ -91,6 +91,7 @@ void ClosedLoopOptions::Validate() const {
     Require(positive(r) && r <= 1000.0, "every stream rate must lie in (0, 1000] Hz");
   Require(render_depth || planner == PlannerMode::kLidar,
           "render_depth = false is only possible with the lidar planner (the fused planner needs depth)");
+  Require(depth_decimation >= 1 && depth_decimation <= 64, "depth_decimation must lie in [1, 64]");
   Require(std::isfinite(constant_command.v_mps) && std::isfinite(constant_command.omega_radps),
           "constant_command must be finite");
   scan.Validate();
@@ -157,7 +158,9 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   ClosedLoopObserver& obs = observer ? *observer : null_observer;
 
   // ---- The rig -------------------------------------------------------------------------------
-  const io::Rig& rig = world.rig;
+  const io::Rig rig = DecimateDepthSensors(world.rig, options.depth_decimation);
+  DepthNoiseOptions depth_noise = options.depth;
+  depth_noise.subpixel_rms_px /= options.depth_decimation;
   const TransformTree tree = rig.Tree();
   const std::vector<std::string> lasers = rig.SensorsOfType(io::StreamType::kScan);
   Require(lasers.size() == 1, "the rig needs exactly one scan sensor (has " + std::to_string(lasers.size()) + ")");
@@ -304,7 +307,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
       for (size_t i = 0; i < cameras.size(); ++i) {
         DepthSensor& cam = cameras[i];
         const Isometry3 T_world_cam = pose.to3d() * cam.T_base_cam;
-        const DepthImage image = RenderDepth(world, t, cam.render_rays, T_world_cam, cam.depth_scale, options.depth, cam.rng);
+        const DepthImage image = RenderDepth(world, t, cam.render_rays, T_world_cam, cam.depth_scale, depth_noise, cam.rng);
         tm.render_depth_s += Since(tic);
         obs.OnDepth(cam.name, t, image);
         tm.observers_s += Since(tic);

@@ -70,6 +70,10 @@ struct ClosedLoopOptions {
   /// Render the depth cameras at all. false is only valid with PlannerMode::kLidar (then nothing
   /// is rendered for them: the fast mode of map benchmarks).
   bool render_depth = true;
+  /// Render every depth sensor of the rig at 1/N of its resolution (same field of view; see
+  /// DecimateDepthSensors); the stereo noise is scaled so that it stays the full-resolution
+  /// sensor's (its disparity error is in full-resolution pixels). 1 = as in the rig.
+  int depth_decimation = 1;
   ScanOptions scan;                  ///< the LiDAR model (its beams must match the rig's laser)
   DepthNoiseOptions depth;           ///< the depth model of every depth camera
   OdometryNoiseOptions odometry;     ///< wheel odometry errors (logged; the planner uses the pose)
@@ -125,6 +129,7 @@ struct ClosedLoopResult {
 };
 
 /// Runs the robot from world.start towards world.goal until success, collision or timeout.
+/// The depth sensors are rendered as DecimateDepthSensors(world.rig, options.depth_decimation).
 /// The rig (world.rig) must have one scan sensor and, for PlannerMode::kFused with render_depth,
 /// at least one depth sensor, all connected to base_link. Throws InputError for invalid options
 /// or rig. Cost: dominated by depth rendering (pixels x primitives per frame) and the distance
