@@ -7,6 +7,7 @@
 #include "common/test_paths.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/io/atomic.hpp"
+#include "fusion/io/calibration.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/log.hpp"
 #include "fusion/io/pcd.hpp"
@@ -131,6 +132,24 @@ TEST(LogDir, OpensAndListsStreamsOfAType) {
   EXPECT_EQ(log.Streams(StreamType::kScan), std::vector<std::string>{"laser"});
   EXPECT_FALSE(log.MapYaml().has_value());
   EXPECT_NE(ErrorOf([&] { LogDir::Open(root / "nope"); }).find("log directory is missing"), std::string::npos);
+}
+
+TEST(CalibrationFile, ReadsTheContractShape) {
+  const fs::path p = test::ScratchDir() / "calibration.yaml";
+  std::ofstream(p) << "reference: ref\ncameras:\n"
+                      "  cam_left:  {T_ref_cam: [1,0,0,0.1, 0,1,0,0, 0,0,1,0, 0,0,0,1], rms_px: 0.21, views: 12}\n"
+                      "  cam_right: {T_ref_cam: [0,-1,0,0, 1,0,0,0.2, 0,0,1,0, 0,0,0,1], rms_px: 0.19, views: 12}\n"
+                      "pairs:\n  - {from: cam_left, to: cam_right, T_to_from: [0,1,0,-0.2, -1,0,0,-0.1, 0,0,1,0, 0,0,0,1]}\n";
+  const CalibrationFile c = ReadCalibrationFile(p);
+  EXPECT_EQ(c.reference, "ref");
+  ASSERT_EQ(c.T_ref_cam.size(), 2u);
+  ASSERT_EQ(c.pairs.size(), 1u);
+  // The pair is consistent with the two poses: T_right_left = inv(T_ref_right) * T_ref_left.
+  const Isometry3 expected = c.T_ref_cam.at("cam_right").inverse() * c.T_ref_cam.at("cam_left");
+  EXPECT_NEAR((c.pairs[0].T_to_from.matrix() - expected.matrix()).norm(), 0.0, 1e-12);
+  std::ofstream(p) << "reference: ref\ncameras:\n  cam_left: {T_ref_cam: [1, 2]}\n";
+  EXPECT_NE(ErrorOf([&] { ReadCalibrationFile(p); }).find("cameras.cam_left.T_ref_cam: expected 16 numbers"),
+            std::string::npos);
 }
 
 }  // namespace

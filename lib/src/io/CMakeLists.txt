@@ -1,5 +1,5 @@
 fusion_add_module(NAME io
-  SOURCES yaml.cpp atomic.cpp cli.cpp rig.cpp streams.cpp images.cpp map.cpp target.cpp log.cpp
+  SOURCES yaml.cpp atomic.cpp cli.cpp rig.cpp streams.cpp images.cpp map.cpp target.cpp log.cpp calibration.cpp
   PUBLIC_DEPS fusion::core yaml-cpp opencv_core
   PRIVATE_DEPS opencv_imgcodecs opencv_imgproc)
 # PCL stays in this one translation unit (its headers compile slowly).
