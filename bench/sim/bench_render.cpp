@@ -41,6 +41,20 @@ void BM_RenderDepthFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderDepthFrame)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+void BM_RenderDepthFrameExact(benchmark::State& state) {
+  // Noise-free, no dropout: the ray casting alone (1 thread).
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, 1);
+  const Setup& s = TheSetup();
+  const CameraRays rays(s.camera);
+  const DepthNoiseOptions noise = DepthNoiseOptions::Exact();
+  std::mt19937_64 rng(1);
+  for (auto _ : state) {
+    DepthImage img = RenderDepth(s.world, s.t, rays, s.T_world_cam, 0.001, noise, rng);
+    benchmark::DoNotOptimize(img.data.data());
+  }
+}
+BENCHMARK(BM_RenderDepthFrameExact)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_RenderDepthFrameWithRayTable(benchmark::State& state) {
   // Includes building the CameraRays each frame (the convenience overload).
   const Setup& s = TheSetup();
