@@ -297,3 +297,58 @@ TEST(DetectOptionsTest, ValidateNamesTheBrokenRule) {
 
 }  // namespace
 }  // namespace fusion::calib
+
+namespace fusion::calib {
+namespace {
+
+TEST(DetectMarkersTest, BlackFrameAndEmptySceneGiveNoObservations) {
+  io::TargetSpec markers;
+  markers.dictionary = "DICT_6X6_250";
+  markers.marker_length_m = 0.16;
+  io::TargetSpec april = markers;
+  april.dictionary = "DICT_APRILTAG_36h11";
+  io::TargetSpec board;
+  board.type = io::TargetType::kCheckerboard;
+  board.rows = 6;
+  board.cols = 9;
+  board.square_length_m = 0.025;
+  // 640x360: findChessboardCornersSB's exhaustive search is slow on frames without a board.
+  const cv::Mat black(360, 640, CV_8UC1, cv::Scalar(0));
+  // A scene without targets: the renderer's textured background only.
+  const sim::PixelCornerRays rays =
+      sim::ComputePixelCornerRays(CameraModel::FromHorizontalFov(640, 360, DegToRad(90.0)));
+  sim::MarkerRenderOptions ro;
+  ro.noise_sigma = 2.0;
+  const cv::Mat empty = sim::RenderTargets(rays, {}, ro);
+  for (const cv::Mat* img : {&black, &empty})
+    for (const io::TargetSpec* spec : {&markers, &april, &board}) {
+      const DetectionResult r = DetectTargets(*img, *spec);
+      EXPECT_TRUE(r.ran);
+      EXPECT_TRUE(r.targets.empty()) << io::ToString(spec->type) << " " << spec->dictionary;
+    }
+}
+
+TEST(DetectMarkersTest, PreparedDetectorGivesTheSameResultAsDetectTargets) {
+  io::TargetSpec spec;
+  spec.dictionary = "DICT_APRILTAG_36h11";
+  spec.marker_length_m = 0.16;
+  const CameraModel cam = WideCamera();
+  const sim::PixelCornerRays rays = sim::ComputePixelCornerRays(cam);
+  const sim::PrintedTarget t = sim::MakePrintedTarget(spec, 4);
+  std::mt19937_64 rng(2);
+  const Isometry3 T = PoseFacingCamera(cam, Vec2(640, 360), 50, 0.16, Vec3::UnitZ(), Vec3::UnitY(),
+                                       Vec3::Zero(), 20.0, rng);
+  const cv::Mat img = sim::RenderTargets(rays, {{&t, T}}, {});
+  const TargetDetector detector(spec);
+  for (int repeat = 0; repeat < 2; ++repeat) {
+    const DetectionResult a = detector.Detect(img);
+    const DetectionResult b = DetectTargets(img, spec);
+    ASSERT_EQ(a.targets.size(), 1u);
+    ASSERT_EQ(b.targets.size(), 1u);
+    EXPECT_EQ(a.detector, "apriltag3");
+    for (int k = 0; k < 4; ++k) EXPECT_EQ(a.targets[0].pixels[k], b.targets[0].pixels[k]);
+  }
+}
+
+}  // namespace
+}  // namespace fusion::calib
