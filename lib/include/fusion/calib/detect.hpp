@@ -122,8 +122,9 @@ class TargetDetector {
 
 /// Detects the target of `spec` in an 8-bit single-channel image (a TargetDetector built for
 /// this one call: prefer TargetDetector for image sequences of AprilTag targets). Markers whose refinement
-/// fails are dropped (counted), never reported with a bad corner. Cost: ~10-30 ms for a
-/// 1280x720 image (see bench/README.md). Throws fusion::InputError for an unknown dictionary
+/// fails are dropped (counted), never reported with a bad corner. Cost for a 1280x720 image
+/// with 8 markers, one core (bench/README.md): ~9 ms ArUco with edge refinement, ~75 ms for
+/// AprilTag 3 at full resolution (plus ~150 ms to build its decoder: see TargetDetector). Throws fusion::InputError for an unknown dictionary
 /// or an image that is not CV_8UC1.
 DetectionResult DetectTargets(const cv::Mat& gray, const io::TargetSpec& spec,
                               const DetectOptions& options = {});

@@ -89,7 +89,8 @@ struct MarkerRenderOptions {
 };
 
 /// Renders the targets seen by one camera into an 8-bit gray image (height x width).
-/// Nearer targets occlude farther ones. Cost: about 30-100 ms for 1280x720 on one core.
+/// Nearer targets occlude farther ones. Cost: the 72 images of a default calibration set
+/// (1280x720 + 2 x 848x480, with their PNGs) took 14-21 s wall on the team's loaded 2 cores.
 cv::Mat RenderTargets(const PixelCornerRays& rays, const std::vector<TargetInView>& targets,
                       const MarkerRenderOptions& options);
 
