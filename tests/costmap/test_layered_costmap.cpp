@@ -367,6 +367,28 @@ TEST(LayeredCostmap, StaticMapIsResampledWithoutLosingThinWalls) {
   }
 }
 
+TEST(LayeredCostmap, RollingWindowInsideAStaticMapRepaintsTheExposedCells) {
+  LayeredCostmapOptions o;
+  o.rolling = true;
+  o.window_m = 2.0;
+  const io::OccupancyGrid m = TestMap();
+  LayeredCostmap map(o, m);
+  EXPECT_EQ(map.geometry().width, 40);
+  for (const Pose2& p : {Pose2{-1.0, -1.0, 0.0}, Pose2{0.37, 0.12, 0.0}, Pose2{1.4, 0.9, 0.0}, Pose2{-0.2, -1.6, 0.0}}) {
+    CostmapUpdateInput in;
+    in.pose_map_base = p;
+    map.Update(in);
+    const GridGeometry& g = map.geometry();
+    for (int r = 0; r < g.height; ++r)
+      for (int c = 0; c < g.width; ++c) {
+        const auto mc = m.CellOf(g.CellCenter(c, r));
+        const int v = m.Contains(mc.x(), mc.y()) ? m.at(mc.x(), mc.y()) : -1;
+        const CellState expected = v < 0 ? CellState::kUnknown : (v >= 50 ? CellState::kOccupied : CellState::kFree);
+        ASSERT_EQ(map.fused().at(c, r), expected) << p.x << "," << p.y << " cell " << c << "," << r;
+      }
+  }
+}
+
 TEST(LayeredCostmap, InvalidOptionsAreInputErrorsNamingTheRule) {
   LayeredCostmapOptions o;
   o.resolution_m = 0.0;

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "common/test_paths.hpp"
+#include "fusion/core/error.hpp"
 #include "fusion/costmap/replay.hpp"
 #include "fusion/io/log.hpp"
 #include "fusion/sim/log_writer.hpp"
@@ -211,6 +212,25 @@ TEST(SimScenes, TheLogsMapIsTheStaticLayerInThePoseFrame) {
   EXPECT_GE(MaxCost(m.lidar().cost, wall, kCellTolM), kCostObstacleThreshold);
   EXPECT_EQ(replay.pose_stream(), "pose");
   EXPECT_TRUE(replay.map_poses());
+
+  // Without the pose stream: odometry poses (odom frame), so the map's frame no longer applies and
+  // the costmap is a rolling window of the sensors alone.
+  fs::remove_all(log_dir / "pose");
+  CostmapReplay odom(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  odom.AdvanceToEnd();
+  EXPECT_EQ(odom.pose_stream(), "odom");
+  EXPECT_FALSE(odom.map_poses());
+  EXPECT_FALSE(odom.costmap().has_static_map());
+  EXPECT_EQ(odom.costmap().geometry().width, 400);
+  EXPECT_GT(odom.stats().scans, 0u);
+  // Without poses at all: the costmap cannot be computed (exit code 3).
+  fs::remove_all(log_dir / "odom");
+  try {
+    CostmapReplay none(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+    FAIL() << "no error without poses";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kUnsolvable);
+  }
 }
 
 }  // namespace
