@@ -55,6 +55,20 @@ void BM_RenderDepthFrameExact(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderDepthFrameExact)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+void BM_RenderDepthFrameHalfResolution(benchmark::State& state) {
+  // The D435's 424x240 depth mode (same FOV), D435 noise, 1 thread: a closed-loop option.
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, 1);
+  const Setup& s = TheSetup();
+  const CameraRays rays(D435DepthCamera(424, 240));
+  const DepthNoiseOptions noise;
+  std::mt19937_64 rng(1);
+  for (auto _ : state) {
+    DepthImage img = RenderDepth(s.world, s.t, rays, s.T_world_cam, 0.001, noise, rng);
+    benchmark::DoNotOptimize(img.data.data());
+  }
+}
+BENCHMARK(BM_RenderDepthFrameHalfResolution)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_RenderDepthFrameWithRayTable(benchmark::State& state) {
   // Includes building the CameraRays each frame (the convenience overload).
   const Setup& s = TheSetup();
