@@ -124,7 +124,7 @@ TEST(MapOutput, RenderShowsLayersInThePapersColours) {
 
 TEST(MapOutput, RealMapsLoadAsStaticLayers) {
   const auto dir = fusion::test::DatasetsDir() / "maps";
-  for (const auto& yaml : {dir / "willow_2010" / "willow-2010-02-18-0.10.yaml", dir / "nav2_depot" / "depot.yaml"}) {
+  for (const auto& yaml : {dir / "willow-2010-02-18-0.10.yaml", dir / "depot.yaml"}) {
     const io::OccupancyGrid m = io::ReadMap(yaml);
     LayeredCostmapOptions o;
     o.resolution_m = m.resolution_m;  // the map's own resolution: one costmap cell per map cell
