@@ -9,7 +9,7 @@ fusion_add_test(NAME test_sim_markers
   DEPS fusion::sim fusion::calib ${OpenCV_LIBS})
 # ---- calib-solve: add your tests below ----
 fusion_add_test(NAME test_calib_solve
-  SOURCES test_pnp.cpp test_bundle.cpp test_graph.cpp test_lidar.cpp test_stereo_real.cpp
+  SOURCES test_pnp.cpp test_bundle.cpp test_graph.cpp test_lidar.cpp test_stereo_real.cpp test_export.cpp
   DEPS fusion::calib ${OpenCV_LIBS})
 # End-to-end: runs the built fusion-calibrate on a rendered set (needs the sim renderer).
 fusion_add_test(NAME test_calib_e2e
