@@ -12,6 +12,7 @@ packages=(
   libapriltag-dev libyaml-cpp-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
   librosbag-storage-dev libroscpp-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
   libtf2-ros-dev libtf2-msgs-dev libstd-msgs-dev ros-core python3-rosbag
+  python3-sensor-msgs python3-nav-msgs python3-geometry-msgs python3-tf2-msgs
 )
 
 missing=()

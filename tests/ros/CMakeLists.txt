@@ -7,3 +7,17 @@ fusion_add_test(NAME test_ros_bag
   DEPS fusion::ros fusion_rosbag_storage ${OpenCV_LIBS}
   TIMEOUT 120)
 add_dependencies(test_ros_bag fusion-import fusion-export)
+fusion_add_test(NAME test_ros_live
+  SOURCES test_ros_live.cpp
+  DEPS fusion::ros ${OpenCV_LIBS})
+# End to end with a real rosmaster (ros-core) on a free loopback port and the real fusion_node.
+if(TARGET fusion_node)
+  find_program(FUSION_ROSMASTER rosmaster)
+  if(FUSION_ROSMASTER)
+    fusion_add_test(NAME test_ros_node
+      SOURCES test_ros_node.cpp
+      DEPS fusion::ros fusion::sim PkgConfig::FUSION_ROS1 ${OpenCV_LIBS}
+      TIMEOUT 120 LABELS ros)
+    add_dependencies(test_ros_node fusion_node)
+  endif()
+endif()

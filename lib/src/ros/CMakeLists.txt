@@ -14,8 +14,9 @@ if(NOT FUSION_BUILD_ROS)
   return()
 endif()
 
-pkg_check_modules(FUSION_ROS1 QUIET IMPORTED_TARGET
+pkg_check_modules(FUSION_ROS1 QUIET IMPORTED_TARGET GLOBAL
   roscpp sensor_msgs nav_msgs geometry_msgs tf2_msgs std_msgs tf2 roslz4 console_bridge)
+pkg_check_modules(FUSION_TF2_ROS QUIET IMPORTED_TARGET GLOBAL tf2_ros)
 find_library(FUSION_ROSBAG_STORAGE_LIBRARY rosbag_storage)
 find_path(FUSION_ROSBAG_STORAGE_INCLUDE_DIR rosbag/bag.h)
 find_path(FUSION_PLUGINLIB_INCLUDE_DIR pluginlib/class_loader.hpp PATH_SUFFIXES pluginlib)
@@ -50,6 +51,6 @@ target_link_libraries(fusion_rosbag_storage INTERFACE
   ${FUSION_ROSBAG_STORAGE_LIBRARY} PkgConfig::FUSION_ROS1 Boost::filesystem)
 
 fusion_add_module(NAME ros
-  SOURCES convert.cpp bag_import.cpp bag_export.cpp
-  PUBLIC_DEPS fusion::io PkgConfig::FUSION_ROS1 ${OpenCV_LIBS}
+  SOURCES convert.cpp bag_import.cpp bag_export.cpp live_pipeline.cpp node_params.cpp
+  PUBLIC_DEPS fusion::io fusion::project fusion::costmap fusion::plan PkgConfig::FUSION_ROS1 ${OpenCV_LIBS}
   PRIVATE_DEPS fusion_rosbag_storage yaml-cpp)

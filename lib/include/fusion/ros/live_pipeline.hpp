@@ -1,0 +1,129 @@
+#pragma once
+// The toolkit live, as fusion_node runs it on the robot, without ROS types: so the same code is
+// unit-tested offline and driven by the node's callbacks.
+//
+// Per laser scan (the control clock, as on the paper's robot):
+//   1. camera_scan: each depth camera's latest frame not newer than the scan and not older than
+//      max_age_s is projected onto the scan's own beam grid (fusion::project, the height band in
+//      base_link); fused_scan = per beam the nearer of laser and camera (project::FuseRanges);
+//   2. the multilayer costmap (fusion::costmap, a rolling window around the robot in the pose
+//      frame) is updated with the scan and the cameras' depth points;
+//   3. when asked (a control tick) and a goal is set, the Navigator (fusion::plan: global path +
+//      the paper's DWA) plans on the fused map's distance field.
+// SensorWatchdog decides when sensors are stale (the node then stops the robot and says why).
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "fusion/core/camera.hpp"
+#include "fusion/core/time.hpp"
+#include "fusion/costmap/distance_field.hpp"
+#include "fusion/costmap/layered_costmap.hpp"
+#include "fusion/io/map.hpp"
+#include "fusion/io/streams.hpp"
+#include "fusion/plan/navigator.hpp"
+#include "fusion/project/projection.hpp"
+
+namespace fusion::ros {
+
+struct LiveOptions {
+  project::ProjectionOptions projection;   ///< height band, depth range, speckle filters
+  double max_age_s = 0.1;                  ///< oldest depth frame used for a scan, s (fusion-project --max-age)
+  int cloud_stride_px = 4;                 ///< every n-th pixel in u and v feeds the costmap's camera layer (pixels, >= 1)
+  /// The costmap (always a rolling window: the node has no static map); resolution_m and
+  /// window_m are fusion-project's --resolution and --window.
+  costmap::LayeredCostmapOptions costmap;
+  costmap::DistanceFieldOptions distance;  ///< the planner's distance field over the fused grid
+  plan::NavigatorOptions navigator;        ///< global path + DWA (plan.yaml of fusion-plan)
+  /// Throws InputError naming the broken rule.
+  void Validate() const;
+};
+
+/// The output of one scan.
+struct LiveTick {
+  io::ScanRecord camera_scan;  ///< the scan's grid; +inf where no camera saw an obstacle
+  io::ScanRecord fused_scan;   ///< per beam min(laser return, camera)
+  int cameras_used = 0;        ///< depth frames that went into camera_scan
+  costmap::CostmapUpdateSummary costmap;
+  bool planned = false;        ///< `plan` holds this tick's planner output
+  plan::PlannerOutput plan;
+};
+
+class LivePipeline {
+ public:
+  explicit LivePipeline(const LiveOptions& options);
+  ~LivePipeline();
+  LivePipeline(const LivePipeline&) = delete;
+  LivePipeline& operator=(const LivePipeline&) = delete;
+
+  /// Registers a depth camera (intrinsics of its 16-bit images at depth_scale, extrinsics in
+  /// base_link). The laser's extrinsics T_base_laser must be the scans' (one laser). Returns its index.
+  std::size_t AddCamera(const std::string& name, const CameraModel& camera, double depth_scale,
+                        const Isometry3& T_base_cam, const Isometry3& T_base_laser);
+  std::size_t cameras() const { return cameras_.size(); }
+  /// Index of a camera by name, if registered.
+  std::optional<std::size_t> CameraIndex(const std::string& name) const;
+
+  /// A depth frame (CV_16UC1 of the camera's size; FUSION_CHECK) taken at t_ns. The last few
+  /// frames per camera are kept so that a scan finds the latest one not newer than itself.
+  void AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16);
+
+  void SetGoal(const Pose2& goal_map);
+  bool has_goal() const { return navigator_ != nullptr; }
+
+  /// Processes a scan taken at scan.t_ns by the laser at T_base_laser (the one the cameras were
+  /// added with), base_link at `pose_map_base` (the pose frame: map or odom) moving at
+  /// `velocity`; plans when `plan_now` and a goal is set.
+  LiveTick OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
+                  const plan::Velocity& velocity, bool plan_now);
+
+  /// The costmap (nullptr before the first scan).
+  const costmap::LayeredCostmap* costmap() const { return costmap_.get(); }
+  /// The fused grid as an occupancy grid in the pose frame: 100 occupied, 0 free, -1 unknown.
+  io::OccupancyGrid FusedGrid() const;
+  const LiveOptions& options() const { return options_; }
+
+ private:
+  struct Camera;
+  LiveOptions options_;
+  std::vector<std::unique_ptr<Camera>> cameras_;
+  std::unique_ptr<costmap::LayeredCostmap> costmap_;
+  std::unique_ptr<plan::Navigator> navigator_;
+  project::ScanAccumulator accumulator_;
+  project::ProjectionScratch scratch_;
+  std::vector<Points3f> clouds_map_;
+};
+
+struct StaleOptions {
+  double scan_timeout_s = 0.5;   ///< no scan for this long stops the robot, s
+  double depth_timeout_s = 0.5;  ///< no frame from a depth camera for this long stops the robot, s
+  void Validate() const;
+};
+
+/// Which sensors are stale. Sensors are "scan" and the depth cameras by name; a sensor never
+/// seen is stale once its timeout has passed since Start().
+class SensorWatchdog {
+ public:
+  SensorWatchdog(const StaleOptions& options, std::vector<std::string> depth_cameras, TimeNs start_ns);
+  void SeenScan(TimeNs now_ns);
+  void SeenDepth(std::size_t camera, TimeNs now_ns);
+
+  struct Status {
+    bool stale = false;
+    std::string reason;    ///< why, when stale ("no scan for 0.73 s (scan_timeout 0.5 s)")
+    bool changed = false;  ///< stale flipped with this check: the moment to say it, once
+  };
+  Status Check(TimeNs now_ns);
+
+ private:
+  StaleOptions options_;
+  std::vector<std::string> depth_names_;
+  TimeNs last_scan_ns_;
+  std::vector<TimeNs> last_depth_ns_;
+  bool stale_ = false;
+};
+
+}  // namespace fusion::ros

@@ -1,0 +1,86 @@
+#include "fusion/ros/node_params.hpp"
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/yaml.hpp"
+#include "fusion/plan/options_yaml.hpp"
+
+namespace fusion::ros {
+
+void NodeOptions::Validate() const {
+  if (scan_topic.empty()) throw InputError("scan_topic must not be empty");
+  if (depth_topics.empty()) throw InputError("depth_topics must name at least one depth image topic");
+  if (pose_source != "odom" && pose_source != "tf") throw InputError("pose_source must be odom or tf, not '" + pose_source + "'");
+  if (pose_source == "odom" && odom_topic.empty()) throw InputError("odom_topic must not be empty with pose_source odom");
+  if (!(costmap_period_s > 0.0)) throw InputError("costmap_period must be > 0 s");
+  stale.Validate();
+  live.Validate();
+}
+
+NodeOptions ReadNodeOptions(const YAML::Node& params, const std::string& origin) {
+  NodeOptions o;
+  if (!params || params.IsNull()) {
+    o.Validate();
+    return o;
+  }
+  io::StrictMap p(params, origin);
+  o.scan_topic = p.Get("scan_topic", o.scan_topic);
+  o.depth_topics = p.Get("depth_topics", o.depth_topics);
+  o.odom_topic = p.Get("odom_topic", o.odom_topic);
+  o.goal_topic = p.Get("goal_topic", o.goal_topic);
+  o.pose_source = p.Get("pose_source", o.pose_source);
+  o.map_frame = p.Get("map_frame", o.map_frame);
+  o.base_frame = p.Get("base_frame", o.base_frame);
+  o.costmap_period_s = p.Get("costmap_period", o.costmap_period_s);
+  o.stale.scan_timeout_s = p.Get("scan_timeout", o.stale.scan_timeout_s);
+  o.stale.depth_timeout_s = p.Get("depth_timeout", o.stale.depth_timeout_s);
+  project::ProjectionOptions& pr = o.live.projection;
+  pr.min_height_m = p.Get("min_height", pr.min_height_m);
+  pr.max_height_m = p.Get("max_height", pr.max_height_m);
+  pr.range_min_m = p.Get("range_min", pr.range_min_m);
+  pr.range_max_m = p.Get("range_max", pr.range_max_m);
+  pr.min_support_px = p.Get("min_support", pr.min_support_px);
+  pr.edge_jump_ratio = p.Get("edge_jump", pr.edge_jump_ratio);
+  o.live.max_age_s = p.Get("max_age", o.live.max_age_s);
+  o.live.costmap.resolution_m = p.Get("resolution", o.live.costmap.resolution_m);
+  o.live.costmap.window_m = p.Get("window", o.live.costmap.window_m);
+  o.live.distance.unknown_is_obstacle = p.Get("unknown_is_obstacle", o.live.distance.unknown_is_obstacle);
+  // The planner's sections go to its own strict reader, as one YAML document.
+  YAML::Node plan_yaml(YAML::NodeType::Map);
+  for (const char* section : {"dwa", "global", "oscillation", "navigator"})
+    if (p.Has(section)) plan_yaml[section] = p.Node(section);
+  p.Finish();
+  if (plan_yaml.size() > 0) {
+    YAML::Emitter e;
+    e << plan_yaml;
+    o.live.navigator = plan::ParseNavigatorOptions(e.c_str(), origin, o.live.navigator);
+  }
+  o.Validate();
+  return o;
+}
+
+YAML::Node YamlFromXmlRpc(XmlRpc::XmlRpcValue& v) {
+  switch (v.getType()) {
+    case XmlRpc::XmlRpcValue::TypeBoolean: return YAML::Node(static_cast<bool>(v));
+    case XmlRpc::XmlRpcValue::TypeInt: return YAML::Node(static_cast<int>(v));
+    case XmlRpc::XmlRpcValue::TypeDouble: return YAML::Node(static_cast<double>(v));
+    case XmlRpc::XmlRpcValue::TypeString: return YAML::Node(static_cast<std::string>(v));
+    case XmlRpc::XmlRpcValue::TypeArray: {
+      YAML::Node seq(YAML::NodeType::Sequence);
+      for (int i = 0; i < v.size(); ++i) seq.push_back(YamlFromXmlRpc(v[i]));
+      return seq;
+    }
+    case XmlRpc::XmlRpcValue::TypeStruct: {
+      YAML::Node map(YAML::NodeType::Map);
+      for (auto& kv : v) map[kv.first] = YamlFromXmlRpc(kv.second);
+      return map;
+    }
+    default: throw InputError("parameter server: a parameter of an unsupported type (date, binary)");
+  }
+}
+
+std::string CameraInfoTopic(const std::string& image_topic) {
+  const auto slash = image_topic.find_last_of('/');
+  return slash == std::string::npos ? std::string("camera_info") : image_topic.substr(0, slash) + "/camera_info";
+}
+
+}  // namespace fusion::ros

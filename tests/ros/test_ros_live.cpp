@@ -1,0 +1,135 @@
+// The node's ROS-free core: LivePipeline on a scene of known geometry, the stale-sensor
+// watchdog, and the strict parameter reading.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/yaml.hpp"
+#include "fusion/ros/live_pipeline.hpp"
+#include "fusion/ros/node_params.hpp"
+
+using namespace fusion;
+namespace fros = fusion::ros;
+
+namespace {
+constexpr double kWallX = 2.0;            // m: a wall across the robot's path, in base_link x
+constexpr double kLaserHeight = 0.3;      // m
+constexpr double kBeamTolM = 0.03;        // m: half a 1-degree beam at 40 degrees off-axis, 2 m away
+constexpr double kVelocityTol = 1e-9;     // m/s, rad/s
+}  // namespace
+
+TEST(LivePipeline, CameraScanFusedScanCostmapAndPlanOnAWall) {
+  fros::LiveOptions options;
+  options.costmap.window_m = 8.0;
+  fros::LivePipeline pipeline(options);
+  // A level camera at the laser's origin looking along base_link x; the wall fills its view.
+  const CameraModel cam = CameraModel::FromHorizontalFov(424, 240, DegToRad(87.0));  // 0.2 deg per column
+  Isometry3 T_base_laser = Isometry3::Identity();
+  T_base_laser.translation() = Vec3(0.0, 0.0, kLaserHeight);
+  Isometry3 T_base_cam = T_base_laser;
+  T_base_cam.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // optical: z forward, x right, y down
+  const std::size_t c = pipeline.AddCamera("cam", cam, 0.001, T_base_cam, T_base_laser);
+  // A fronto-parallel wall: every pixel's depth (along z) is the wall's distance.
+  cv::Mat depth(cam.height, cam.width, CV_16UC1, cv::Scalar(static_cast<int>(kWallX * 1000)));
+  pipeline.AddDepth(c, 1000, depth);
+  pipeline.SetGoal({4.0, 0.0, 0.0});
+
+  io::ScanRecord scan;
+  scan.t_ns = 1000 + SecondsToNs(0.02);
+  scan.angle_min_rad = -DegToRad(120.0);
+  scan.angle_increment_rad = DegToRad(1.0);
+  scan.range_min_m = 0.05;
+  scan.range_max_m = 30.0;
+  scan.ranges_m.assign(241, 5.0f);  // the laser sees something behind: it is not the wall's height
+  const fros::LiveTick tick = pipeline.OnScan(scan, T_base_laser, Pose2{}, plan::Velocity{}, true);
+  EXPECT_EQ(tick.cameras_used, 1);
+  ASSERT_EQ(tick.camera_scan.ranges_m.size(), scan.ranges_m.size());
+  int wall_beams = 0;
+  for (std::size_t i = 0; i < scan.ranges_m.size(); ++i) {
+    const double a = scan.Angle(i);
+    const float r = tick.camera_scan.ranges_m[i];
+    if (std::abs(a) < DegToRad(40.0)) {  // well inside the 87-degree view
+      EXPECT_NEAR(r, kWallX / std::cos(a), kBeamTolM) << "beam " << i;
+      EXPECT_NEAR(tick.fused_scan.ranges_m[i], r, 1e-6);
+      ++wall_beams;
+    } else if (std::abs(a) > DegToRad(45.0)) {  // outside the view: no camera return
+      EXPECT_TRUE(std::isinf(r)) << "beam " << i;
+      EXPECT_EQ(tick.fused_scan.ranges_m[i], 5.0f);
+    }
+  }
+  EXPECT_GT(wall_beams, 70);
+  // The wall is in the fused costmap; the robot's own cell is not.
+  const io::OccupancyGrid grid = pipeline.FusedGrid();
+  const Eigen::Vector2i wall_cell = grid.CellOf({kWallX + 0.02, 0.0});
+  const Eigen::Vector2i robot_cell = grid.CellOf({0.0, 0.0});
+  EXPECT_EQ(grid.at(wall_cell.x(), wall_cell.y()), 100);
+  EXPECT_NE(grid.at(robot_cell.x(), robot_cell.y()), 100);
+  // The first command from rest lies in the dynamic window.
+  ASSERT_TRUE(tick.planned);
+  const plan::DwaOptions& dwa = options.navigator.dwa;
+  EXPECT_GE(tick.plan.command.v_mps, -kVelocityTol);
+  EXPECT_LE(tick.plan.command.v_mps, dwa.accel_v_mps2 * dwa.control_period_s + kVelocityTol);
+  EXPECT_LE(std::abs(tick.plan.command.omega_radps), dwa.accel_omega_radps2 * dwa.control_period_s + kVelocityTol);
+
+  // A depth frame older than max_age is not used.
+  scan.t_ns += SecondsToNs(options.max_age_s + 0.05);
+  EXPECT_EQ(pipeline.OnScan(scan, T_base_laser, Pose2{}, plan::Velocity{}, false).cameras_used, 0);
+}
+
+TEST(SensorWatchdog, StaleOnceWithTheReasonAndBackAgain) {
+  fros::StaleOptions o;
+  fros::SensorWatchdog w(o, {"/cam_left/image", "/cam_right/image"}, 0);
+  EXPECT_FALSE(w.Check(SecondsToNs(0.4)).stale);
+  w.SeenScan(SecondsToNs(0.45));
+  w.SeenDepth(0, SecondsToNs(0.45));
+  w.SeenDepth(1, SecondsToNs(0.45));
+  EXPECT_FALSE(w.Check(SecondsToNs(0.9)).stale);
+  w.SeenScan(SecondsToNs(0.9));
+  w.SeenDepth(0, SecondsToNs(0.9));
+  fros::SensorWatchdog::Status s = w.Check(SecondsToNs(1.0));  // cam_right last seen 0.55 s ago
+  EXPECT_TRUE(s.stale);
+  EXPECT_TRUE(s.changed);
+  EXPECT_NE(s.reason.find("/cam_right/image"), std::string::npos) << s.reason;
+  s = w.Check(SecondsToNs(1.05));
+  EXPECT_TRUE(s.stale);
+  EXPECT_FALSE(s.changed);  // said once
+  w.SeenDepth(1, SecondsToNs(1.1));
+  s = w.Check(SecondsToNs(1.1));
+  EXPECT_FALSE(s.stale);
+  EXPECT_TRUE(s.changed);
+  s = w.Check(SecondsToNs(2.0));
+  EXPECT_TRUE(s.stale);
+  EXPECT_NE(s.reason.find("no scan for"), std::string::npos) << s.reason;
+}
+
+TEST(NodeParams, SameNamesAsTheToolsAndStrict) {
+  const fros::NodeOptions defaults = fros::ReadNodeOptions(YAML::Node(), "params");
+  EXPECT_EQ(defaults.stale.scan_timeout_s, 0.5);
+  EXPECT_EQ(defaults.live.projection.min_height_m, project::ProjectionOptions{}.min_height_m);
+  EXPECT_EQ(defaults.live.navigator.dwa.v_max_mps, plan::NavigatorOptions{}.dwa.v_max_mps);
+  const fros::NodeOptions o = fros::ReadNodeOptions(
+      io::LoadYamlString("{scan_topic: /laser, depth_timeout: 0.3, max_height: 1.0, window: 10,"
+                         " dwa: {v_max_mps: 0.35}, navigator: {lookahead_m: 1.5}}", "t"),
+      "params");
+  EXPECT_EQ(o.scan_topic, "/laser");
+  EXPECT_EQ(o.stale.depth_timeout_s, 0.3);
+  EXPECT_EQ(o.live.projection.max_height_m, 1.0);
+  EXPECT_EQ(o.live.costmap.window_m, 10.0);
+  EXPECT_EQ(o.live.navigator.dwa.v_max_mps, 0.35);
+  EXPECT_EQ(o.live.navigator.lookahead_m, 1.5);
+  auto message = [](const std::string& yaml) {
+    try {
+      fros::ReadNodeOptions(io::LoadYamlString(yaml, "t"), "params");
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("{scan_timout: 0.5}").find("scan_timout"), std::string::npos);
+  EXPECT_NE(message("{dwa: {v_max: 0.5}}").find("v_max"), std::string::npos);
+  EXPECT_NE(message("{pose_source: gps}").find("pose_source"), std::string::npos);
+  EXPECT_NE(message("{scan_timeout: fast}").find("scan_timeout"), std::string::npos);
+}
