@@ -61,11 +61,13 @@ int Count(const std::string& text, const std::string& what) {
 
 class CalibrateE2e : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    root_ = fs::path(FUSION_BINARY_DIR) / "test_tmp" / "calib_e2e";
+  static void SetUpTestSuite() { Build("calib_e2e", 24); }
+  static void Build(const std::string& name, int instants) {
+    root_ = fs::path(FUSION_BINARY_DIR) / "test_tmp" / name;
     fs::remove_all(root_);
     fs::create_directories(root_);
-    sim::CalibrationSetOptions options;  // the paper rig, 24 instants, one 0.16 m marker
+    sim::CalibrationSetOptions options;  // the paper rig, one 0.16 m marker
+    options.instants = instants;
     truth_ = new sim::CalibrationSetTruth(sim::WriteCalibrationSet(root_ / "set", root_ / "truth", options));
     AddBadInputs(root_ / "set" / "cam_left");
   }
@@ -153,21 +155,24 @@ TEST_F(CalibrateE2e, RenderedPaperSetMeetsTheIssueAccuracyDespiteBadFrames) {
   // rig.yaml: the pair is in the tree.
   const io::Rig rig = io::ReadRig(out / "rig.yaml");
   EXPECT_LT((rig.Tree().T("cam_right", "cam_left").matrix() - T.matrix()).norm(), 1e-6);
-}
-
-TEST_F(CalibrateE2e, EpnpOptionRuns) {
-  const ToolRun run = RunTool("--log " + (root_ / "set").string() +
+  // --pnp epnp (the paper's method) as the start: consensus and adjustment still get there.
+  const ToolRun epnp_run = RunTool("--log " + (root_ / "set").string() +
                               " --reference ref --cameras cam_left,cam_right --pnp epnp --quiet --out " +
                               (root_ / "out_epnp").string(),
                           root_);
-  ASSERT_EQ(run.exit_code, 0) << run.stderr_text;
-  const YAML::Node y = YAML::LoadFile((root_ / "out_epnp" / "calibration.yaml").string());
-  const Isometry3 truth = Cam("cam_right").T_ref_cam.inverse() * Cam("cam_left").T_ref_cam;
-  EXPECT_LT(RotErrDeg(Matrix(y["pairs"][0]["T_to_from"]), truth), kPairRotationToleranceDeg)
+  ASSERT_EQ(epnp_run.exit_code, 0) << epnp_run.stderr_text;
+  const YAML::Node y_epnp = YAML::LoadFile((root_ / "out_epnp" / "calibration.yaml").string());
+  EXPECT_LT(RotErrDeg(Matrix(y_epnp["pairs"][0]["T_to_from"]), truth), kPairRotationToleranceDeg)
       << "the cross-view consensus and the adjustment recover from EPnP's starts";
 }
 
-TEST_F(CalibrateE2e, CameraNeverSeenWithTheReferenceIsExitCode3) {
+// Exit codes need a set, not accuracy: 4 instants render in a fraction of the time.
+class CalibrateE2eSmall : public CalibrateE2e {
+ protected:
+  static void SetUpTestSuite() { Build("calib_e2e_small", 4); }
+};
+
+TEST_F(CalibrateE2eSmall, CameraNeverSeenWithTheReferenceIsExitCode3) {
   // cam_right's frames shifted by a quarter second: never at the same instant as anything.
   const fs::path set = root_ / "set_shifted";
   fs::remove_all(set);
@@ -192,7 +197,7 @@ TEST_F(CalibrateE2e, CameraNeverSeenWithTheReferenceIsExitCode3) {
   EXPECT_FALSE(fs::exists(root_ / "out_shifted")) << "no half-written output";
 }
 
-TEST_F(CalibrateE2e, BadUsageIsExitCode2) {
+TEST_F(CalibrateE2eSmall, BadUsageIsExitCode2) {
   EXPECT_EQ(RunTool("--log " + (root_ / "nope").string() + " --reference ref --cameras cam_left --out x", root_).exit_code, 2);
   EXPECT_EQ(RunTool("--log " + (root_ / "set").string() + " --reference ref --cameras cam_left --pnp bogus --out " +
                         (root_ / "out_bogus").string(),
