@@ -11,3 +11,4 @@ endforeach()
 
 # closed loop (simloop): closed-loop simulator, fusion-sim and BARN-2D regression tests (issue 8).
 fusion_add_test(NAME test_sim_closed_loop SOURCES test_closed_loop.cpp DEPS fusion::sim)
+fusion_add_test(NAME test_sim_barn SOURCES test_barn.cpp DEPS fusion::sim)

@@ -99,5 +99,110 @@ TEST(ClosedLoop, TurningInPlaceMarksNoFloorInTheCameraLayer) {
   EXPECT_EQ(marked_inside, 0);
 }
 
+TEST(ClosedLoop, BenchAcrossThePathIsAvoidedWithTheFusedPlanner) {
+  // A bench (a chair 1.3 m wide): its legs stand 1.3 m apart across the path, so the LiDAR at
+  // 0.3 m sees room between them; its seat (0.41..0.45 m) is below the robot's 1.0 m.
+  World w = Corridor(6.5);
+  ChairSpec bench;
+  bench.pose = {3.8, 0.0, 0.0};
+  bench.seat_width_m = 1.3;
+  AddChair(w, bench, "bench");
+  const ClosedLoopResult fused = RunClosedLoop(w, Options(PlannerMode::kFused, 40.0));
+  EXPECT_TRUE(fused.outcome.success) << fused.outcome.planner_state;
+  EXPECT_FALSE(fused.outcome.collided) << fused.outcome.collision_object;
+  EXPECT_GT(fused.outcome.min_clearance_m, 0.0);
+  // The camera layer holds the seat: occupied cells inside the seat's footprint.
+  const costmap::LayeredCostmap& cm = *fused.costmap;
+  int seat_cells = 0;
+  for (double x = 3.6; x <= 4.0; x += 0.05)
+    for (double y = -0.6; y <= 0.6; y += 0.05) {
+      const Eigen::Vector2i c = cm.geometry().CellOf({x, y});
+      if (cm.geometry().Contains(c.x(), c.y()) && cm.camera().cost.at(c.x(), c.y()) >= costmap::kCostObstacleThreshold)
+        ++seat_cells;
+    }
+  EXPECT_GT(seat_cells, 20);
+  // The LiDAR alone drives under the seat: the paper's point.
+  const ClosedLoopResult lidar = RunClosedLoop(w, Options(PlannerMode::kLidar, 40.0));
+  EXPECT_TRUE(lidar.outcome.collided);
+  EXPECT_EQ(lidar.outcome.collision_object, "bench");
+  EXPECT_EQ(lidar.outcome.collision_kind, "chair");
+  EXPECT_FALSE(lidar.outcome.success);
+  EXPECT_EQ(lidar.outcome.min_clearance_m, 0.0);
+}
+
+TEST(ClosedLoop, BlockedCorridorTimesOut) {
+  World w = Corridor(8.0);
+  Box block;
+  block.center_xy = {4.0, 0.0};
+  block.size_xy = {0.4, 2.0 * kCorridorHalfWidthM + 0.1};
+  block.z_max_m = 1.5;
+  AddBox(w, block, "block");
+  constexpr double kTimeoutS = 12.0;
+  const ClosedLoopResult r = RunClosedLoop(w, Options(PlannerMode::kLidar, kTimeoutS));
+  EXPECT_TRUE(r.outcome.timed_out);
+  EXPECT_FALSE(r.outcome.collided);
+  EXPECT_FALSE(r.outcome.success);
+  EXPECT_DOUBLE_EQ(r.outcome.time_s, kTimeoutS);
+  // It stopped in front of the block (block face at x = 3.8, robot radius 0.25).
+  EXPECT_LT(r.trajectory.back().pose.x, 3.8 - 0.25);
+  EXPECT_GT(r.outcome.min_clearance_m, 0.0);
+}
+
+TEST(ClosedLoop, DrivingBlindIntoAWallCollidesWhenTheFootprintTouches) {
+  World w = Corridor(11.0);
+  w.goal = {11.0, 1.0, 0.0};  // off the line driven: the run can only end at the wall
+  ClosedLoopOptions o = Options(PlannerMode::kLidar, 60.0);
+  o.controller = Controller::kConstantCommand;
+  o.constant_command = {0.3, 0.0};
+  o.render_depth = false;
+  const ClosedLoopResult r = RunClosedLoop(w, o);
+  ASSERT_TRUE(r.outcome.collided);
+  EXPECT_EQ(r.outcome.collision_object, "wall_east");
+  EXPECT_FALSE(r.outcome.success);
+  EXPECT_FALSE(r.outcome.timed_out);
+  // The east wall's face is at x = 12.0: contact when the centre reaches 11.75 (within one step).
+  constexpr double kStepTravelM = 0.3 * 0.01;
+  EXPECT_NEAR(r.trajectory.back().pose.x, 12.0 - 0.25, kStepTravelM + 1e-9);
+  // Ramp to 0.3 m/s at 0.5 m/s^2 (0.6 s, 0.09 m), then constant: (10.75 - 0.09) / 0.3 + 0.6 s.
+  EXPECT_NEAR(r.outcome.time_s, (10.75 - 0.09) / 0.3 + 0.6, 0.02);
+  EXPECT_NEAR(r.outcome.path_length_m, 10.75, kStepTravelM + 1e-9);
+}
+
+TEST(Evaluation, ClearanceToPrimitivesIsExact) {
+  Box b;
+  b.center_xy = {1.0, 2.0};
+  b.size_xy = {2.0, 1.0};
+  b.yaw_rad = kPi / 2;  // now 1 m along x, 2 m along y
+  EXPECT_NEAR(DistanceToBox(b, {2.5, 2.0}), 1.0, 1e-12);
+  EXPECT_NEAR(DistanceToBox(b, {1.0, 4.0}), 1.0, 1e-12);
+  EXPECT_NEAR(DistanceToBox(b, {2.5, 4.0}), std::hypot(1.0, 1.0), 1e-12);
+  EXPECT_EQ(DistanceToBox(b, {1.2, 2.5}), 0.0);
+  Cylinder c;
+  c.center_xy = {0, 0};
+  c.radius_m = 0.5;
+  EXPECT_NEAR(DistanceToCylinder(c, {2.0, 0.0}), 1.5, 1e-12);
+  Prism p;
+  p.polygon_xy = {{0, 0}, {2, 0}, {2, 2}, {1, 1}, {0, 2}};  // a notch at the top
+  EXPECT_EQ(DistanceToPrism(p, {0.5, 0.5}), 0.0);
+  EXPECT_NEAR(DistanceToPrism(p, {1.0, 1.8}), 0.8 / std::sqrt(2.0), 1e-12);  // in the notch: to its edges
+  // Only what is below the robot's height counts.
+  World w;
+  Box shelf;
+  shelf.center_xy = {0, 0};
+  shelf.size_xy = {1, 1};
+  shelf.z_min_m = 1.2;
+  shelf.z_max_m = 1.5;
+  AddBox(w, shelf, "shelf");
+  Box seat = shelf;
+  seat.center_xy = {3, 0};
+  seat.z_min_m = 0.41;
+  seat.z_max_m = 0.45;
+  AddBox(w, seat, "seat");
+  const WorldClearance wc(w, 1.0);
+  const WorldClearance::Query q = wc.Nearest({0, 0}, 0, 10.0);
+  EXPECT_NEAR(q.distance_m, 2.5, 1e-12);
+  EXPECT_EQ(w.objects[q.object].name, "seat");
+}
+
 }  // namespace
 }  // namespace fusion::sim

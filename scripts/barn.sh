@@ -1,0 +1,128 @@
+#!/usr/bin/env bash
+# BARN-2D (issue 8): the 300 BARN worlds (datasets/barn/, Perille et al. 2020) as worlds of
+# cylinders, the BARN Challenge task (start (-2.25, 3) facing +y, goal (-2.25, 13), success within
+# 1 m, timeout 100 s) driven by fusion-sim with the LiDAR-only planner and a 0.2 m-radius disc at
+# 0.5 and 1.0 m/s. Reports success / collision / timeout rates and the challenge score (2022: a = 4,
+# 2024: a = 2), overall and for the 50 hardest worlds by the paper's difficulty metrics, beside
+# the published Gazebo DWA baseline. A kinematic simulation: "BARN-2D", never a challenge score.
+# Writes results/barn-2d.md, results/barn-2d.csv and results/figures/barn/ (failed runs).
+# Usage: scripts/barn.sh [--worlds all|hard50|public50|"i j k"] [--speeds "0.5 1.0"] [--jobs 2] [--bin DIR] [--work DIR]
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+worlds=all speeds="0.5 1.0" jobs=2 bin="$root/build/bin" work="${TMPDIR:-/tmp}/fusion-barn"
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --worlds) worlds="$2"; shift 2 ;;
+    --speeds) speeds="$2"; shift 2 ;;
+    --jobs) jobs="$2"; shift 2 ;;
+    --bin) bin="$2"; shift 2 ;;
+    --work) work="$2"; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    *) echo "barn.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+sim="$bin/fusion-sim"
+[[ -x "$sim" ]] || { echo "barn.sh: $sim not found (build fusion-sim or pass --bin)" >&2; exit 2; }
+mkdir -p "$work/worlds" "$root/results/figures/barn"
+data="$root/datasets/barn"
+
+# Worlds: YAML files of cylinders (the sim's world format), and the list to run.
+python3 - "$data" "$work/worlds" "$worlds" > "$work/world_list.txt" <<'PY'
+import csv, sys, os
+data, out, sel = sys.argv[1:4]
+stats = {int(r["world_idx"]): r for r in csv.DictReader(open(os.path.join(data, "barn_world_stats.csv")))}
+cyl = {}
+for r in csv.DictReader(open(os.path.join(data, "barn_cylinders_world_frame.csv"))):
+    cyl.setdefault(int(r["world_idx"]), []).append((r["x_m"], r["y_m"], r["radius_m"]))
+for i, cs in cyl.items():
+    with open(os.path.join(out, f"barn_{i}.yaml"), "w") as f:
+        f.write(f"# BARN world {i} (Perille et al. 2020; datasets/barn/MANIFEST.md), cylinders 2 m high\n")
+        f.write("rig: paper_robot\nstart: [-2.25, 3.0, 89.954373]\ngoal: [-2.25, 13.0, 90]\ncylinders:\n")
+        for x, y, r in cs: f.write(f"  - {{center: [{x}, {y}], radius: {r}, z: [0, 2.0]}}\n")
+def difficulty(r):  # larger = harder: near obstacles, low visibility, dispersed, narrow, tortuous
+    return (-float(r["nm_dist_closest_obstacle"]) - float(r["nm_avg_visibility"]) + float(r["nm_dispersion"])
+            - float(r["nm_characteristic_dimension"]) + float(r["nm_tortuosity"]))
+if sel == "all": ids = sorted(cyl)
+elif sel == "hard50": ids = sorted(sorted(cyl, key=lambda i: -difficulty(stats[i]))[:50])
+elif sel == "public50": ids = [6 * k for k in range(50)]
+else: ids = [int(x) for x in sel.split()]
+print("\n".join(str(i) for i in ids))
+PY
+jobfile="$work/jobs.txt"
+: > "$jobfile"
+for v in $speeds; do while read -r i; do echo "$i $v" >> "$jobfile"; done < "$work/world_list.txt"; done
+echo "barn.sh: $(wc -l < "$jobfile") runs, $jobs at a time, work dir $work" >&2
+start=$(date +%s)
+export sim work
+xargs -P "$jobs" -L 1 bash -c '
+  i=$0 v=$1 out="$work/run_${0}_v$1"
+  [[ -f "$out/result.json" ]] && exit 0
+  "$sim" --world "$work/worlds/barn_$i.yaml" --out "$out" --planner lidar --static-map none --robot-radius 0.2 \
+    --v-max "$v" --timeout 100 --success-radius 1.0 --no-depth-log -q || { echo "barn.sh: world $i at $v m/s failed" >&2; exit 255; }' < "$jobfile"
+elapsed=$(( $(date +%s) - start ))
+
+python3 - "$data" "$work" "$root/results" "$elapsed" "$worlds" $speeds <<'PY'
+import csv, json, os, shutil, sys, statistics as st
+data, work, results, elapsed, sel, speeds = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5], sys.argv[6:]
+stats = {int(r["world_idx"]): r for r in csv.DictReader(open(os.path.join(data, "barn_world_stats.csv")))}
+ids = [int(x) for x in open(os.path.join(work, "world_list.txt")).read().split()]
+def difficulty(r):
+    return (-float(r["nm_dist_closest_obstacle"]) - float(r["nm_avg_visibility"]) + float(r["nm_dispersion"])
+            - float(r["nm_characteristic_dimension"]) + float(r["nm_tortuosity"]))
+hard = set(sorted(stats, key=lambda i: -difficulty(stats[i]))[:50])
+def score(r, ot, a):
+    if not r["success"]: return 0.0
+    t = r["time_s"] - max(r["first_motion_s"], 0.0)
+    return ot / min(max(t, a * ot), 8 * ot)
+rows = []
+for v in speeds:
+    for i in ids:
+        r = json.load(open(os.path.join(work, f"run_{i}_v{v}", "result.json")))
+        ot = float(stats[i]["challenge_optimal_time_s"])
+        rows.append(dict(world=i, v_max=float(v), hard=i in hard, success=r["success"], collided=r["collided"], timed_out=r["timed_out"],
+                         time_s=r["time_s"] - max(r["first_motion_s"], 0.0), min_clearance_m=r["min_clearance_m"],
+                         score_2022=score(r, ot, 4.0), score_2024=score(r, ot, 2.0), hit=r["collision_object"],
+                         state=r["planner_state"], recoveries=r["recoveries"], left_m=r["final_goal_distance_m"]))
+keys = ["world","v_max","hard","success","collided","timed_out","time_s","min_clearance_m","score_2022","score_2024"]
+with open(os.path.join(results, "barn-2d.csv"), "w") as f:
+    f.write(",".join(keys) + "\n")
+    for r in rows: f.write(",".join(("true" if r[k] else "false") if isinstance(r[k], bool) else (f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k])) for k in keys) + "\n")
+def summary(rs):
+    n = len(rs); ok = [r for r in rs if r["success"]]
+    pct = lambda k: 100.0 * sum(r[k] for r in rs) / n
+    return (f"{n} | {pct('success'):.1f} % | {pct('collided'):.1f} % | {pct('timed_out'):.1f} % | "
+            f"{(st.mean(r['time_s'] for r in ok) if ok else float('nan')):.1f} | {st.mean(r['score_2022'] for r in rs):.4f} | {st.mean(r['score_2024'] for r in rs):.4f}")
+subset = "all 300 worlds" if sel == "all" else f"worlds `{sel}` ({len(ids)} worlds)"
+md = ["# BARN-2D: the BARN worlds in fusion-sim (kinematic), beside the published Gazebo figures", "",
+      f"Generated by `scripts/barn.sh --worlds {sel}`: {subset}, the BARN Challenge task (start (-2.25, 3) facing +y, goal",
+      "(-2.25, 13), success within 1 m, no collision, 100 s timeout), fusion-sim's LiDAR-only planner (plan module navigator:",
+      "A* + DWA + recoveries) on the costmap of its simulated 240-degree LiDAR, no prior map, a disc of 0.2 m radius",
+      "(Jackal width), collision = the disc touched a true cylinder. T = time from the first motion. Score per trial =",
+      "1[success] OT / clip(T, a OT, 8 OT) (2022: a = 4, max 0.25; 2024: a = 2, max 0.5). Hardest 50 = the 50 worlds",
+      "with the largest sum of the paper's z-scored difficulty metrics (closer obstacles, less visibility, more",
+      "dispersion, narrower, more tortuous). **BARN-2D is a kinematic simulation (no wheel slip, no odometry error, exact",
+      "LiDAR model): compare with care, never as a challenge score.**", "",
+      "| set | v_max [m/s] | worlds | success | collision | timeout | mean T of successes [s] | score (2022, a=4) | score (2024, a=2) |",
+      "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+for v in speeds:
+    rs = [r for r in rows if r["v_max"] == float(v)]
+    md.append(f"| BARN-2D, {'all run' if sel != 'all' else 'all 300'} | {v} | " + summary(rs) + " |")
+    hr = [r for r in rs if r["hard"]]
+    if hr: md.append(f"| BARN-2D, hardest 50 (of those run) | {v} | " + summary(hr) + " |")
+md += ["| DWA baseline, Gazebo (the-barn-challenge README, 2022) | 0.5 | 300 | 88 % | 4.8 % | 7.2 % | 33.5 | 0.1693 | - |", "",
+       "## Failures", ""]
+fails = [r for r in rows if not r["success"]]
+for r in fails:
+    what = f"collided with {r['hit']}" if r["collided"] else f"timed out ({r['state']}, {r['left_m']:.1f} m from the goal, {r['recoveries']} recoveries)"
+    md.append(f"- world {r['world']} at {r['v_max']} m/s{' (hard)' if r['hard'] else ''}: {what}")
+if not fails: md.append("- none")
+for r in fails[:16]:
+    src = os.path.join(work, f"run_{r['world']}_v{r['v_max']:g}", "run.png")
+    if not os.path.exists(src): src = os.path.join(work, f"run_{r['world']}_v{r['v_max']}", "run.png")
+    if os.path.exists(src): shutil.copyfile(src, os.path.join(results, "figures", "barn", f"barn_{r['world']}_v{r['v_max']:g}.png"))
+md += ["", "Figures of (up to 16) failed runs: `results/figures/barn/barn_<world>_v<speed>.png`.", "",
+       f"{len(rows)} runs in {elapsed} s of wall time (2 processes on the shared 2-core machine).", "",
+       "Reproduce: `scripts/barn.sh` (all 300 worlds, both speeds) or `scripts/barn.sh --worlds hard50`."]
+open(os.path.join(results, "barn-2d.md"), "w").write("\n".join(md) + "\n")
+print("\n".join(md[11:11 + 2 + 2 * len(speeds) + 1]))
+PY
