@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration_cmds.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
 #include "fusion/costmap/map_output.hpp"
@@ -209,7 +210,7 @@ int main(int argc, char** argv) {
   world_opt->excludes(map_opt);
   app.add_option("--start", a.start, "--map form: start pose X,Y,THETA (metres, radians, map frame)");
   app.add_option("--goal", a.goal, "--map form: goal X,Y (metres, map frame)");
-  app.add_option("--out", a.out, "output log directory (written atomically)")->required();
+  app.add_option("--out", a.out, "output log directory (written atomically; required)");
   app.add_option("--planner", a.planner, "fused (static + LiDAR + camera layers; default with --world) or lidar "
                                          "(static + LiDAR; default with --map)");
   app.add_option("--seed", a.seed, "seed of the scenario's random placement and of every sensor's noise (default 1)");
@@ -236,13 +237,19 @@ int main(int argc, char** argv) {
       "             --robot-radius 0.25 --v-max 0.5 --timeout 100\n"
       "OUT: rig.yaml, cam_left/ cam_right/ (depth PNGs), laser/ (scan), pose/ (ground truth), odom/, cmd_vel/, map/,\n"
       "costmap/ (the robot's layers at the end), planner.yaml, result.json {success, collided, timed_out, time_s,\n"
-      "path_length_m, min_clearance_m, ...}, run.png. Exit codes: 0 done (whatever the run's outcome), 2 bad input, 1 bug.");
+      "path_length_m, min_clearance_m, ...}, run.png. Exit codes: 0 done (whatever the run's outcome), 2 bad input, 1 bug.\n"
+      "Calibration sets: fusion-sim calibration-set --help, fusion-sim calibration-error --help");
+  fusion::apps::CalibrationCommands calib;
+  fusion::apps::AddCalibrationCommands(app, calib);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   return io::RunTool(kTool, [&] {
+    if (calib.set->parsed()) return fusion::apps::RunCalibrationSetCommand(calib);
+    if (calib.error->parsed()) return fusion::apps::RunCalibrationErrorCommand(calib);
+    if (a.out.empty()) throw InputError("--out is required (see --help)");
     if (a.world.empty() && a.map.empty()) throw InputError("give --world WORLD.yaml or --map MAP.yaml (see --help)");
     return Run(a);
   });

@@ -1,0 +1,102 @@
+#include "calibration_cmds.hpp"
+
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/atomic.hpp"
+#include "fusion/io/calibration.hpp"
+#include "fusion/sim/markers.hpp"
+
+namespace fusion::apps {
+
+void AddCalibrationCommands(CLI::App& app, CalibrationCommands& c) {
+  c.set = app.add_subcommand("calibration-set",
+                             "render a calibration set of the paper's rig (reference camera + two D435i cameras "
+                             "yawed outwards and tilted up, one 0.16 m ArUco marker) with ground truth beside it");
+  c.set->add_option("--out", c.out, "calibration set (log directory: rig.yaml, target.yaml, camera streams)")->required();
+  c.set->add_option("--truth", c.truth, "ground-truth folder (truth.yaml, corners.csv), outside --out")->required();
+  c.set->add_option("--seed", c.seed, "seed of poses, blur, noise and lighting")->capture_default_str();
+  c.set->add_option("--instants", c.instants, "synchronised instants")->capture_default_str();
+  c.set->add_option("--yaw-deg", c.yaw_deg, "cameras' outward yaw, degrees")->capture_default_str();
+  c.set->add_option("--tilt-deg", c.tilt_deg, "cameras' upward tilt, degrees")->capture_default_str();
+  c.set->add_flag("--quiet", c.quiet, "no summary line");
+  c.set->footer("Example:\n  fusion-sim calibration-set --out /tmp/set --truth /tmp/truth --seed 1\n"
+                "  fusion-calibrate --log /tmp/set --reference ref --cameras cam_left,cam_right --out /tmp/calib");
+
+  c.error = app.add_subcommand("calibration-error", "compare a calibration.yaml with a rendered set's truth.yaml");
+  c.error->add_option("--calibration", c.calibration, "calibration.yaml written by fusion-calibrate")
+      ->required()->check(CLI::ExistingFile);
+  c.error->add_option("--truth", c.truth, "ground-truth folder or its truth.yaml")->required()->check(CLI::ExistingPath);
+  c.error->add_option("--json", c.json, "also write the errors as JSON to this file");
+  c.error->footer("Example:\n  fusion-sim calibration-error --calibration /tmp/calib/calibration.yaml --truth /tmp/truth");
+}
+
+int RunCalibrationSetCommand(const CalibrationCommands& c) {
+  sim::CalibrationSetOptions options;
+  options.cameras = sim::PaperCalibrationRig(c.yaw_deg, c.tilt_deg);
+  options.instants = c.instants;
+  options.seed = c.seed;
+  options.Validate();
+  const auto truth = sim::WriteCalibrationSet(c.out, c.truth, options);
+  if (!c.quiet)
+    std::cerr << "fusion-sim: calibration set of " << truth.cameras.size() << " cameras x " << truth.t_ns.size()
+              << " instants -> " << c.out << " (truth: " << c.truth << ")\n";
+  return 0;
+}
+
+namespace {
+struct PoseError {
+  double rotation_deg = 0.0, translation_mm = 0.0;
+};
+PoseError Compare(const Isometry3& estimate, const Isometry3& truth) {
+  const Isometry3 d = truth.inverse() * estimate;
+  return {RadToDeg(RotationAngle(d.linear())), 1000.0 * d.translation().norm()};
+}
+}  // namespace
+
+int RunCalibrationErrorCommand(const CalibrationCommands& c) {
+  std::filesystem::path truth_path = c.truth;
+  if (std::filesystem::is_directory(truth_path)) truth_path /= "truth.yaml";
+  const io::CalibrationFile est = io::ReadCalibrationFile(c.calibration);
+  const io::CalibrationFile truth = io::ReadCalibrationFile(truth_path);
+  if (est.reference != truth.reference)
+    throw InputError(c.calibration + ": reference '" + est.reference + "' differs from the truth's '" +
+                     truth.reference + "'");
+  std::ostringstream json, table;
+  json << "{\n  \"cameras\": {";
+  table << "error against ground truth (" << truth_path.string() << ")\n";
+  char line[256];
+  bool first = true;
+  for (const auto& [name, T_true] : truth.T_ref_cam) {
+    auto it = est.T_ref_cam.find(name);
+    if (it == est.T_ref_cam.end() || name == truth.reference) continue;
+    const PoseError e = Compare(it->second, T_true);
+    std::snprintf(line, sizeof line, "  T_%s_%s   %8.4f deg  %7.2f mm\n", truth.reference.c_str(), name.c_str(),
+                  e.rotation_deg, e.translation_mm);
+    table << line;
+    json << (first ? "" : ",") << "\n    \"" << name << "\": {\"rotation_deg\": " << e.rotation_deg
+         << ", \"translation_mm\": " << e.translation_mm << "}";
+    first = false;
+  }
+  json << "\n  },\n  \"pairs\": [";
+  first = true;
+  for (const auto& tp : truth.pairs)
+    for (const auto& ep : est.pairs)
+      if (ep.from == tp.from && ep.to == tp.to) {
+        const PoseError e = Compare(ep.T_to_from, tp.T_to_from);
+        std::snprintf(line, sizeof line, "  T_%s_%s   %8.4f deg  %7.2f mm\n", tp.to.c_str(), tp.from.c_str(),
+                      e.rotation_deg, e.translation_mm);
+        table << line;
+        json << (first ? "" : ",") << "\n    {\"from\": \"" << tp.from << "\", \"to\": \"" << tp.to
+             << "\", \"rotation_deg\": " << e.rotation_deg << ", \"translation_mm\": " << e.translation_mm << "}";
+        first = false;
+      }
+  json << "\n  ]\n}\n";
+  std::cout << table.str();
+  if (!c.json.empty()) io::WriteTextFile(c.json, json.str());
+  return 0;
+}
+
+}  // namespace fusion::apps
