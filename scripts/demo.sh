@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The main job end to end on the data embedded in datasets/ (sets up first):
+#   1. calibrate the paper's rig (two D435i cameras through a reference camera) on a rendered
+#      calibration set with known truth, and compare with the truth;
+#   2. drive the paper's corridor scenario in closed loop (rendered depth + LiDAR -> fused costmap
+#      -> DWA) and log it;
+#   3. replay that log: project depth onto the scan plane and build the multilayer costmap;
+#   4. replay it through the planner open loop (fused vs LiDAR-only layers).
+# Usage: scripts/demo.sh [OUT_DIR]   (default: out/demo)
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+out="${1:-$here/out/demo}"
+"$here/scripts/setup.sh"
+bin="$here/build/bin"
+mkdir -p "$out"
+step() { printf '\n== %s\n' "$*" >&2; }
+
+step "1/4 calibration: render a calibration set of the paper's rig, then fusion-calibrate"
+"$bin/fusion-sim" calibration-set --out "$out/calib_set" --truth "$out/calib_truth" --seed 1 --quiet
+"$bin/fusion-calibrate" --log "$out/calib_set" --reference ref --cameras cam_left,cam_right --out "$out/calib" --quiet
+"$bin/fusion-sim" calibration-error --calibration "$out/calib/calibration.yaml" --truth "$out/calib_truth" \
+  --json "$out/calib/error_vs_truth.json"
+
+world="$here/datasets/worlds/paper_corridor_10m.yaml"
+step "2/4 closed loop: the paper's corridor (A to B 10 m) with the fused planner"
+"$bin/fusion-sim" --world "$world" --out "$out/run" --planner fused --seed 1 --quiet
+cat "$out/run/result.json"
+
+step "3/4 projection + multilayer costmap from the run's log"
+"$bin/fusion-project" --log "$out/run" --out "$out/project" --costmap --min-height 0.05 --max-height 1.2 --quiet
+
+# fusion-plan and fusion-project print a one-line summary each unless --quiet.
+step "4/4 open-loop planning on the log: fused and LiDAR-only layers"
+# The scenario's goal (x, y) from its `goal: [x, y, theta]` line.
+goal=$(sed -n 's/^ *goal: *\[ *\([-0-9.]*\) *, *\([-0-9.]*\).*/\1,\2/p' "$world" | head -n 1)
+"$bin/fusion-plan" --log "$out/run" --goal "$goal" --out "$out/plan_fused" --layers fused --quiet
+"$bin/fusion-plan" --log "$out/run" --goal "$goal" --out "$out/plan_lidar" --layers lidar --quiet
+
+cat <<EOT
+
+Results under $out:
+  calibration   $out/calib/calibration.yaml  report.json  figures/*.png
+  closed loop   $out/run/result.json  run.png  (log: depth, scan, pose, odometry, cmd_vel)
+  projection    $out/project/camera_scan/data.csv  fused_scan/data.csv
+  costmap       $out/project/costmap/final/{static,lidar,camera,fused}.yaml/.pgm  + colour PNG
+  planning      $out/plan_fused/{plan.csv,plan.png,summary.json}  $out/plan_lidar/...
+EOT
