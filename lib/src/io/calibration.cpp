@@ -1,24 +1,13 @@
 #include "fusion/io/calibration.hpp"
 
 #include "fusion/core/error.hpp"
+#include "fusion/io/rig.hpp"
 #include "fusion/io/yaml.hpp"
 
 namespace fusion::io {
 namespace {
 Isometry3 Matrix(const YAML::Node& node, const std::string& where) {
-  const auto m = As<std::vector<double>>(node, where);
-  if (m.size() != 16) throw InputError(where + ": expected 16 numbers (row-major 4x4)");
-  Mat4 M;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) M(r, c) = m[static_cast<size_t>(4 * r + c)];
-  const Mat3 R = M.topLeftCorner<3, 3>();
-  if ((R * R.transpose() - Mat3::Identity()).norm() > 1e-4 || R.determinant() < 0)
-    throw InputError(where + ": the rotation part is not a rotation matrix");
-  Eigen::JacobiSVD<Mat3> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Isometry3 T = Isometry3::Identity();
-  T.linear() = svd.matrixU() * svd.matrixV().transpose();
-  T.translation() = M.topRightCorner<3, 1>();
-  return T;
+  return ParseRigidMatrix(As<std::vector<double>>(node, where), where);
 }
 }  // namespace
 

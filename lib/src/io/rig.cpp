@@ -43,7 +43,9 @@ CameraModel ParseCamera(StrictMap& s) {
   return c;
 }
 
-Isometry3 ParseMatrix(const std::vector<double>& m, const std::string& where) {
+}  // namespace
+
+Isometry3 ParseRigidMatrix(const std::vector<double>& m, const std::string& where) {
   if (m.size() != 16) throw InputError(where + ": expected 16 numbers (row-major 4x4)");
   Mat4 M;
   for (int r = 0; r < 4; ++r)
@@ -60,8 +62,6 @@ Isometry3 ParseMatrix(const std::vector<double>& m, const std::string& where) {
   T.translation() = M.topRightCorner<3, 1>();
   return T;
 }
-
-}  // namespace
 
 std::optional<StreamType> ParseStreamType(const std::string& name) {
   if (name == "camera") return StreamType::kCamera;
@@ -154,7 +154,7 @@ Rig ParseRig(const std::string& yaml_text, const std::string& origin) {
       rt.child = t.Required<std::string>("child");
       if (t.Has("T")) {
         if (t.Has("xyz") || t.Has("rpy")) throw InputError(t.WhereKey("T") + ": give either T or xyz + rpy, not both");
-        rt.T_parent_child = ParseMatrix(t.Required<std::vector<double>>("T"), t.WhereKey("T"));
+        rt.T_parent_child = ParseRigidMatrix(t.Required<std::vector<double>>("T"), t.WhereKey("T"));
         rt.spelling = TransformSpelling::kMatrix;
       } else {
         const auto xyz = t.Get<std::vector<double>>("xyz", {0, 0, 0});

@@ -53,6 +53,11 @@ struct Rig {
   void SetTransform(const std::string& parent, const std::string& child, const Isometry3& T_parent_child);
 };
 
+/// A rigid transform from 16 row-major numbers as YAML files spell it; an Error (kInvalidInput)
+/// naming `where` when it is not 16 numbers, its rotation part is not a rotation (to 1e-4: files
+/// carry rounded numbers, so the result is re-orthonormalised) or its last row is not 0 0 0 1.
+Isometry3 ParseRigidMatrix(const std::vector<double>& m16, const std::string& where);
+
 /// Reads rig.yaml strictly: unknown keys, wrong types, a sensor without `type`, a camera without
 /// intrinsics, a non-rigid T or a broken tree are Errors (kInvalidInput) that name the file and key.
 Rig ReadRig(const std::filesystem::path& path);
