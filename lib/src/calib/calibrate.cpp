@@ -128,6 +128,8 @@ DetectedSet DetectCalibrationSet(const io::LogDir& log, const std::vector<std::s
   Progress progress("calibrate: detecting", static_cast<size_t>(set.images),
                     options.show_progress && Progress::StderrIsTerminal());
   size_t done = 0;
+  // One detector for the whole set: an AprilTag decoder costs ~150 ms to build.
+  const TargetDetector detector(target, options.detect);
   for (const auto& [cam, records] : streams) {
     for (const auto& rec : records) {
       progress.Update(++done);
@@ -150,7 +152,7 @@ DetectedSet DetectCalibrationSet(const io::LogDir& log, const std::vector<std::s
         warn("black frame");
         continue;
       }
-      DetectionResult det = DetectTargets(gray, target, options.detect);
+      DetectionResult det = detector.Detect(gray);
       if (det.targets.empty()) {
         warn("no target detected");
         continue;
