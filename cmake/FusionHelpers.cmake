@@ -68,3 +68,21 @@ function(fusion_add_bench)
   set_target_properties(${A_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
   fusion_warnings(${A_NAME})
 endfunction()
+
+# fusion_add_module_subdirectories(): adds every subfolder of the current folder that has a
+# CMakeLists.txt, skipping folders named after a module that is not in FUSION_ENABLED_MODULES
+# and, without the tools (FUSION_BUILD_APPS off), folders not named after a module (e2e tests).
+function(fusion_add_module_subdirectories)
+  file(GLOB dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+  foreach(d ${dirs})
+    get_filename_component(name ${d} NAME)
+    list(FIND FUSION_MODULES ${name} is_module)
+    list(FIND FUSION_ENABLED_MODULES ${name} is_enabled)
+    if(IS_DIRECTORY ${d} AND EXISTS ${d}/CMakeLists.txt AND (is_module LESS 0 OR is_enabled GREATER -1))
+      if(is_module LESS 0 AND NOT FUSION_BUILD_APPS)
+        continue()
+      endif()
+      add_subdirectory(${d})
+    endif()
+  endforeach()
+endfunction()
