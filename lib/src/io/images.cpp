@@ -5,29 +5,16 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <system_error>
+#include <vector>
 
 #include "fusion/core/error.hpp"
 
 namespace fusion::io {
 namespace fs = std::filesystem;
 
-namespace {
-cv::Mat Load(const fs::path& path, int flags) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw InputError(path.string() + ": file is missing");
-  cv::Mat m;
-  try {
-    m = cv::imread(path.string(), flags);
-  } catch (const cv::Exception&) {
-    m.release();
-  }
-  if (m.empty()) throw InputError(path.string() + ": image does not decode");
-  return m;
-}
-}  // namespace
-
 cv::Mat ReadGrayImage(const fs::path& path) {
-  cv::Mat m = Load(path, cv::IMREAD_UNCHANGED);
+  cv::Mat m;
+  PngReader().Read(path, &m);
   if (m.depth() == CV_16U) m.convertTo(m, CV_8U, 1.0 / 257.0);
   if (m.depth() != CV_8U) throw InputError(path.string() + ": expected an 8-bit image");
   if (m.channels() == 3) cv::cvtColor(m, m, cv::COLOR_BGR2GRAY);
@@ -36,27 +23,32 @@ cv::Mat ReadGrayImage(const fs::path& path) {
 }
 
 cv::Mat ReadImage(const fs::path& path) {
-  cv::Mat m = Load(path, cv::IMREAD_UNCHANGED);
+  cv::Mat m;
+  PngReader().Read(path, &m);
   if (m.depth() != CV_8U) throw InputError(path.string() + ": expected an 8-bit image");
   if (m.channels() == 4) cv::cvtColor(m, m, cv::COLOR_BGRA2BGR);
   return m;
 }
 
 cv::Mat ReadDepthImage(const fs::path& path) {
-  cv::Mat m = Load(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
-  if (m.type() != CV_16UC1)
-    throw InputError(path.string() + ": expected a 16-bit single-channel depth image");
+  cv::Mat m;
+  PngReader().ReadDepth(path, &m);
   return m;
 }
 
-void WritePng(const fs::path& path, const cv::Mat& image) {
+void WritePng(const fs::path& path, const cv::Mat& image, const PngWriteOptions& options) {
+  if (options.compression_level < -1 || options.compression_level > 9)
+    throw InputError(path.string() + ": PNG compression level " + std::to_string(options.compression_level) +
+                     " is outside -1..9");
+  std::vector<int> params;
+  if (options.compression_level >= 0) params = {cv::IMWRITE_PNG_COMPRESSION, options.compression_level};
   std::error_code ec;
   if (!path.parent_path().empty()) fs::create_directories(path.parent_path(), ec);
   // Keep the extension so that OpenCV picks the encoder from the temporary name.
   const fs::path tmp = path.parent_path() / (".tmp-" + std::to_string(::getpid()) + "-" + path.filename().string());
   bool ok = false;
   try {
-    ok = cv::imwrite(tmp.string(), image);
+    ok = cv::imwrite(tmp.string(), image, params);
   } catch (const cv::Exception&) {
     ok = false;
   }

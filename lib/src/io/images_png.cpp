@@ -1,0 +1,321 @@
+// PngReader: the fast path for the contract's PNG payloads (see images.hpp).
+//
+// Why it exists: fusion-project spent 59 % of its time in zlib + libpng decoding the 16-bit depth
+// frames. libdeflate inflates the whole IDAT stream in one call into a buffer of the exact size
+// (it checks the Adler-32 as zlib does), the un-filtering is written for the byte widths the
+// contract uses (1, 2, 3 bytes per pixel), and the 16-bit byte swap is one vectorised pass.
+//
+// Equivalence with cv::imread(IMREAD_UNCHANGED) (libpng): the fast path takes only files whose
+// decoded pixels libpng delivers unchanged through OpenCV: non-interlaced, bit depth 8 or 16 gray,
+// bit depth 8 RGB (returned as BGR), without tRNS (OpenCV would add alpha) or eXIf (OpenCV may
+// rotate). Critical chunks are CRC-checked as libpng does; ancillary ones are skipped (libpng
+// only warns about their CRC). A file that is a PNG of another kind, or no PNG at all, goes to
+// cv::imdecode. A PNG that is broken (truncated, bad CRC, bad deflate data, wrong data length,
+// bad filter byte) is an error naming the file and the fault, where libpng would fail too.
+#include <libdeflate.h>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <opencv2/imgcodecs.hpp>
+#include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/images.hpp"
+
+namespace fusion::io {
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr std::uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+
+std::uint32_t Be32(const std::uint8_t* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
+}
+
+bool TypeIs(const std::uint8_t* p, const char* type) { return std::memcmp(p, type, 4) == 0; }
+
+// Un-filters one row in place (PNG spec section 9). `bpp`: bytes per complete pixel (1..3 here);
+// `prev`: the previous row, already un-filtered (zeros for the first row).
+template <int kBpp>
+void UnfilterSub(std::uint8_t* __restrict x, size_t n) {
+  size_t i = kBpp;
+#if defined(__SSE2__)
+  if constexpr (kBpp == 1 || kBpp == 2) {
+    // Sub is a running sum per byte lane: a log-step prefix sum over 16 bytes (8 pixels of 16-bit
+    // gray), plus the last pixel of the previous block. The depth streams are written with Sub.
+    __m128i carry = _mm_setzero_si128();
+    size_t b = 0;
+    for (; b + 16 <= n; b += 16) {
+      __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(x + b));
+      v = _mm_add_epi8(v, _mm_slli_si128(v, kBpp));
+      v = _mm_add_epi8(v, _mm_slli_si128(v, 2 * kBpp));
+      v = _mm_add_epi8(v, _mm_slli_si128(v, 4 * kBpp));
+      if constexpr (kBpp == 1) v = _mm_add_epi8(v, _mm_slli_si128(v, 8));
+      v = _mm_add_epi8(v, carry);
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(x + b), v);
+      if constexpr (kBpp == 2) carry = _mm_shuffle_epi32(_mm_shufflehi_epi16(v, 0xff), 0xff);
+      else carry = _mm_set1_epi8(static_cast<char>(x[b + 15]));
+    }
+    i = std::max<size_t>(b, kBpp);
+  }
+#endif
+  for (; i < n; ++i) x[i] = static_cast<std::uint8_t>(x[i] + x[i - kBpp]);
+}
+
+void UnfilterUp(std::uint8_t* __restrict x, const std::uint8_t* __restrict prev, size_t n) {
+  for (size_t i = 0; i < n; ++i) x[i] = static_cast<std::uint8_t>(x[i] + prev[i]);
+}
+
+template <int kBpp>
+void UnfilterAverage(std::uint8_t* __restrict x, const std::uint8_t* __restrict prev, size_t n) {
+  for (size_t i = 0; i < kBpp && i < n; ++i) x[i] = static_cast<std::uint8_t>(x[i] + (prev[i] >> 1));
+  for (size_t i = kBpp; i < n; ++i)
+    x[i] = static_cast<std::uint8_t>(x[i] + ((unsigned{x[i - kBpp]} + unsigned{prev[i]}) >> 1));
+}
+
+inline std::uint8_t Paeth(int a, int b, int c) {
+  // Branch-free form of the spec's predictor (ties: a, then b, then c).
+  const int p = a + b - c;
+  const int pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+  const int ab = pb < pa ? b : a;
+  const int pab = pb < pa ? pb : pa;
+  return static_cast<std::uint8_t>(pc < pab ? c : ab);
+}
+
+template <int kBpp>
+void UnfilterPaeth(std::uint8_t* __restrict x, const std::uint8_t* __restrict prev, size_t n) {
+  for (size_t i = 0; i < kBpp && i < n; ++i) x[i] = static_cast<std::uint8_t>(x[i] + prev[i]);  // a = c = 0
+  for (size_t i = kBpp; i < n; ++i)
+    x[i] = static_cast<std::uint8_t>(x[i] + Paeth(x[i - kBpp], prev[i], prev[i - kBpp]));
+}
+
+template <int kBpp>
+bool UnfilterRow(int filter, std::uint8_t* x, const std::uint8_t* prev, size_t n) {
+  switch (filter) {
+    case 0: return true;
+    case 1: UnfilterSub<kBpp>(x, n); return true;
+    case 2: UnfilterUp(x, prev, n); return true;
+    case 3: UnfilterAverage<kBpp>(x, prev, n); return true;
+    case 4: UnfilterPaeth<kBpp>(x, prev, n); return true;
+    default: return false;
+  }
+}
+
+void SwapBytes16(const std::uint8_t* __restrict src, std::uint16_t* __restrict dst, size_t n) {
+  for (size_t i = 0; i < n; ++i)
+    dst[i] = static_cast<std::uint16_t>((unsigned{src[2 * i]} << 8) | src[2 * i + 1]);
+}
+
+void RgbToBgr(const std::uint8_t* __restrict src, std::uint8_t* __restrict dst, size_t pixels) {
+  for (size_t i = 0; i < pixels; ++i) {
+    dst[3 * i] = src[3 * i + 2];
+    dst[3 * i + 1] = src[3 * i + 1];
+    dst[3 * i + 2] = src[3 * i];
+  }
+}
+
+}  // namespace
+
+struct PngReader::Impl {
+  libdeflate_decompressor* inflater = nullptr;
+  std::vector<std::uint8_t> file;      // the file's bytes
+  std::vector<std::uint8_t> idat;      // concatenated IDAT data (when split over chunks)
+  std::vector<std::uint8_t> filtered;  // inflated rows: filter byte + row bytes each
+  std::vector<std::uint8_t> zeros;     // the row before the first
+
+  Impl() {
+    inflater = libdeflate_alloc_decompressor();
+    if (!inflater) throw std::bad_alloc();
+  }
+  ~Impl() { libdeflate_free_decompressor(inflater); }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+
+  // The fast path; false when this PNG is of a kind it does not cover (the caller uses OpenCV).
+  bool DecodeFast(const std::uint8_t* data, size_t size, const std::string& name, cv::Mat* image);
+  // The fast path, else cv::imdecode with `opencv_flags`.
+  PngPath Decode(const std::uint8_t* data, size_t size, const std::string& name, cv::Mat* image, int opencv_flags);
+  PngPath Read(const fs::path& path, cv::Mat* image, int opencv_flags);
+};
+
+bool PngReader::Impl::DecodeFast(const std::uint8_t* data, size_t size, const std::string& name, cv::Mat* image) {
+  auto corrupt = [&](const std::string& why) { return InputError(name + ": image does not decode: " + why); };
+  if (size < 8 || std::memcmp(data, kSignature, 8) != 0) return false;  // not a PNG: OpenCV decides
+  size_t pos = 8;
+  std::uint32_t width = 0, height = 0;
+  int bit_depth = 0, color_type = 0;
+  bool have_header = false, have_end = false;
+  std::vector<std::pair<const std::uint8_t*, size_t>> idat_parts;
+  bool idat_done = false;  // a chunk came after the IDAT run
+  while (!have_end) {
+    if (size - pos < 12) throw corrupt("truncated PNG (chunk at byte " + std::to_string(pos) + " is cut off)");
+    const std::uint32_t length = Be32(data + pos);
+    const std::uint8_t* type = data + pos + 4;
+    if (length > 0x7fffffffu) throw corrupt("corrupt PNG (chunk length at byte " + std::to_string(pos) + ")");
+    if (size - pos - 12 < length)
+      throw corrupt("truncated PNG (chunk '" + std::string(reinterpret_cast<const char*>(type), 4) + "' at byte " +
+                    std::to_string(pos) + " runs past the end of the file)");
+    const std::uint8_t* body = type + 4;
+    const bool critical = (type[0] & 0x20) == 0;
+    if (critical) {
+      const std::uint32_t crc = static_cast<std::uint32_t>(libdeflate_crc32(0, type, length + 4));
+      if (crc != Be32(body + length))
+        throw corrupt("corrupt PNG (CRC of chunk '" + std::string(reinterpret_cast<const char*>(type), 4) +
+                      "' at byte " + std::to_string(pos) + ")");
+    }
+    if (!have_header) {
+      if (!TypeIs(type, "IHDR") || length != 13) throw corrupt("corrupt PNG (the first chunk is not IHDR)");
+      width = Be32(body);
+      height = Be32(body + 4);
+      bit_depth = body[8];
+      color_type = body[9];
+      const int compression = body[10], filter = body[11], interlace = body[12];
+      if (width == 0 || height == 0 || width > 0x7fffffffu || height > 0x7fffffffu) return false;
+      if (compression != 0 || filter != 0 || interlace != 0) return false;
+      const bool gray = color_type == 0 && (bit_depth == 8 || bit_depth == 16);
+      const bool rgb = color_type == 2 && bit_depth == 8;
+      if (!gray && !rgb) return false;
+      have_header = true;
+    } else if (TypeIs(type, "IDAT")) {
+      if (idat_done) throw corrupt("corrupt PNG (IDAT chunks are not consecutive)");
+      idat_parts.emplace_back(body, length);
+    } else {
+      if (!idat_parts.empty()) idat_done = true;
+      if (TypeIs(type, "IEND")) {
+        have_end = true;
+      } else if (TypeIs(type, "tRNS") || TypeIs(type, "eXIf")) {
+        return false;  // OpenCV adds alpha / may rotate: its business
+      } else if (critical && !(TypeIs(type, "PLTE") && color_type == 2)) {
+        return false;  // unknown critical chunk (or PLTE in gray): let libpng judge
+      }
+    }
+    pos += 12 + size_t{length};
+  }
+  if (idat_parts.empty()) throw corrupt("corrupt PNG (no IDAT chunk)");
+
+  const int channels = color_type == 2 ? 3 : 1;
+  const size_t bpp = static_cast<size_t>(channels) * (bit_depth / 8);
+  const size_t row_bytes = bpp * width;
+  const size_t expected = (row_bytes + 1) * height;
+
+  const std::uint8_t* zdata = idat_parts[0].first;
+  size_t zsize = idat_parts[0].second;
+  if (idat_parts.size() > 1) {
+    size_t total = 0;
+    for (const auto& p : idat_parts) total += p.second;
+    idat.resize(total);
+    size_t o = 0;
+    for (const auto& p : idat_parts) {
+      std::memcpy(idat.data() + o, p.first, p.second);
+      o += p.second;
+    }
+    zdata = idat.data();
+    zsize = total;
+  }
+  filtered.resize(expected);
+  const libdeflate_result r = libdeflate_zlib_decompress(inflater, zdata, zsize, filtered.data(), expected, nullptr);
+  if (r == LIBDEFLATE_INSUFFICIENT_SPACE) return false;  // more data than the image needs: libpng's call
+  if (r == LIBDEFLATE_SHORT_OUTPUT)
+    throw corrupt("truncated image data (less than the " + std::to_string(width) + "x" + std::to_string(height) +
+                  " pixels of IHDR)");
+  if (r != LIBDEFLATE_SUCCESS) throw corrupt("corrupt compressed image data (deflate/zlib stream)");
+
+  const int cv_type = bit_depth == 16 ? CV_16UC1 : (channels == 3 ? CV_8UC3 : CV_8UC1);
+  image->create(static_cast<int>(height), static_cast<int>(width), cv_type);
+  zeros.assign(row_bytes, 0);
+  const std::uint8_t* prev = zeros.data();
+  for (size_t v = 0; v < height; ++v) {
+    std::uint8_t* row = filtered.data() + v * (row_bytes + 1);
+    const int filter = row[0];
+    std::uint8_t* x = row + 1;
+    bool ok = false;
+    switch (bpp) {
+      case 1: ok = UnfilterRow<1>(filter, x, prev, row_bytes); break;
+      case 2: ok = UnfilterRow<2>(filter, x, prev, row_bytes); break;
+      case 3: ok = UnfilterRow<3>(filter, x, prev, row_bytes); break;
+      default: FUSION_CHECK(false, "PngReader: unexpected bytes per pixel");
+    }
+    if (!ok) throw corrupt("corrupt PNG (row " + std::to_string(v) + " has filter type " + std::to_string(filter) + ")");
+    std::uint8_t* dst = image->ptr<std::uint8_t>(static_cast<int>(v));
+    if (bit_depth == 16) SwapBytes16(x, reinterpret_cast<std::uint16_t*>(dst), width);
+    else if (channels == 3) RgbToBgr(x, dst, width);
+    else std::memcpy(dst, x, row_bytes);
+    prev = x;
+  }
+  return true;
+}
+
+PngReader::PngReader() : impl_(std::make_unique<Impl>()) {}
+PngReader::~PngReader() = default;
+PngReader::PngReader(PngReader&&) noexcept = default;
+PngReader& PngReader::operator=(PngReader&&) noexcept = default;
+
+PngPath PngReader::Impl::Decode(const std::uint8_t* data, size_t size, const std::string& name, cv::Mat* image,
+                                int opencv_flags) {
+  FUSION_CHECK(image != nullptr, "PngReader: null image");
+  if (DecodeFast(data, size, name, image)) return PngPath::kFast;
+  cv::Mat m;
+  try {
+    m = cv::imdecode(cv::_InputArray(data, static_cast<int>(size)), opencv_flags);
+  } catch (const cv::Exception&) {
+    m.release();
+  }
+  if (m.empty()) throw InputError(name + ": image does not decode");
+  *image = m;
+  return PngPath::kOpenCv;
+}
+
+PngPath PngReader::Impl::Read(const fs::path& path, cv::Mat* image, int opencv_flags) {
+  const std::string name = path.string();
+  const int fd = ::open(name.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT || errno == ENOTDIR) throw InputError(name + ": file is missing");
+    throw InputError(name + ": cannot open file (" + std::strerror(errno) + ")");
+  }
+  struct stat st {};
+  bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
+  size_t got = 0;
+  if (ok) {
+    file.resize(static_cast<size_t>(st.st_size));
+    while (got < file.size()) {
+      const ssize_t n = ::read(fd, file.data() + got, file.size() - got);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      got += static_cast<size_t>(n);
+    }
+    ok = got == file.size();
+  }
+  ::close(fd);
+  if (!ok) throw InputError(name + ": cannot read file");
+  return Decode(file.data(), file.size(), name, image, opencv_flags);
+}
+
+PngPath PngReader::Decode(const std::uint8_t* data, size_t size, const std::string& name, cv::Mat* image) {
+  return impl_->Decode(data, size, name, image, cv::IMREAD_UNCHANGED);
+}
+
+PngPath PngReader::Read(const fs::path& path, cv::Mat* image) {
+  return impl_->Read(path, image, cv::IMREAD_UNCHANGED);
+}
+
+PngPath PngReader::ReadDepth(const fs::path& path, cv::Mat* depth) {
+  // OpenCV's flags of the depth reader before the fast path existed (ANYCOLOR: EXIF orientation
+  // applies), so that files outside the fast path decode exactly as they always did.
+  const PngPath p = impl_->Read(path, depth, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+  if (depth->type() != CV_16UC1)
+    throw InputError(path.string() + ": expected a 16-bit single-channel depth image");
+  return p;
+}
+
+}  // namespace fusion::io
