@@ -10,6 +10,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <unistd.h>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include "fusion/core/types.hpp"
@@ -62,8 +64,11 @@ int Count(const std::string& text, const std::string& what) {
 class CalibrateE2e : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { Build("calib_e2e", 24); }
+  // ctest runs every test of a suite in its own process, concurrently under -j: each process
+  // renders its set into its own folder (a shared one was wiped by the other process's
+  // SetUpTestSuite mid-run: the flaky failure of session 1).
   static void Build(const std::string& name, int instants) {
-    root_ = fs::path(FUSION_BINARY_DIR) / "test_tmp" / name;
+    root_ = fs::path(FUSION_BINARY_DIR) / "test_tmp" / (name + "_" + std::to_string(::getpid()));
     fs::remove_all(root_);
     fs::create_directories(root_);
     sim::CalibrationSetOptions options;  // the paper rig, one 0.16 m marker
@@ -72,6 +77,8 @@ class CalibrateE2e : public ::testing::Test {
     AddBadInputs(root_ / "set" / "cam_left");
   }
   static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(root_, ec);
     delete truth_;
     truth_ = nullptr;
   }
