@@ -3,12 +3,10 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <limits>
-#include <map>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -28,6 +26,7 @@
 #include "fusion/io/pcd.hpp"
 #include "fusion/io/streams.hpp"
 #include "fusion/project/fusion.hpp"
+#include "fusion/project/prefetch.hpp"
 #include "fusion/project/projection.hpp"
 #include "fusion/project/rig_cameras.hpp"
 #include "fusion/project/voxel.hpp"
@@ -44,7 +43,7 @@ constexpr const char* kFusedScan = "fused_scan";
 constexpr const char* kCloudStream = "camera_cloud";    // --clouds: <t>.pcd per output scan
 constexpr const char* kPointsStream = "camera_points";  // --points: <t>.csv per output scan
 constexpr double kGridIncrementRad = 0.25 * kPi / 180.0;  // camera_scan grid without a laser
-constexpr size_t kDecodeChunk = 32;  // output instants whose depth frames are decoded together
+constexpr size_t kPrefetchFrames = 8;  // depth frames decoded and projected ahead of the output
 
 struct Args {
   std::string log, out, rig;
@@ -98,48 +97,36 @@ struct CameraStream {
   fs::path dir;
   std::vector<io::ImageRecord> frames;
   std::vector<TimeNs> times;
-  std::map<size_t, cv::Mat> decoded;  // frames of the current chunk (and the last one before it)
 };
 
-/// The depth frame `index` of `s`, checked against the rig's resolution.
-cv::Mat LoadDepthFrame(const io::LogDir& log, const CameraStream& s, size_t index) {
+/// Reads the depth frame `index` of `s` into *m (memory reused), checked against the rig's resolution.
+void LoadDepthFrame(const io::LogDir& log, const CameraStream& s, size_t index, io::PngReader* reader, cv::Mat* m) {
   const fs::path path = log.ImagePath(s.cam.name, s.frames[index].filename);
-  cv::Mat m = io::ReadDepthImage(path);
-  if (m.cols != s.cam.camera.width || m.rows != s.cam.camera.height)
-    throw InputError(path.string() + ": depth image is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+  reader->ReadDepth(path, m);
+  if (m->cols != s.cam.camera.width || m->rows != s.cam.camera.height)
+    throw InputError(path.string() + ": depth image is " + std::to_string(m->cols) + "x" + std::to_string(m->rows) +
                      ", the rig says " + std::to_string(s.cam.camera.width) + "x" +
                      std::to_string(s.cam.camera.height) + " for sensor " + s.cam.name);
-  return m;
 }
 
-/// Decodes, on all cores, the frames of `needed` (camera, frame) not decoded yet. PNG decoding
-/// dominates the tool's run time; the projection itself is well under a millisecond a frame.
-void DecodeFrames(const io::LogDir& log, std::vector<CameraStream>* streams,
-                  const std::vector<std::pair<size_t, size_t>>& needed) {
-  std::vector<std::pair<size_t, size_t>> todo;
-  for (const auto& [c, i] : needed)
-    if (!(*streams)[c].decoded.count(i)) todo.emplace_back(c, i);
-  std::vector<cv::Mat> out(todo.size());
-  std::vector<std::optional<Error>> errors(todo.size());
-  std::atomic<size_t> next{0};
-  auto worker = [&] {
-    for (size_t j = next++; j < todo.size(); j = next++) {
-      try {
-        out[j] = LoadDepthFrame(log, (*streams)[todo[j].first], todo[j].second);
-      } catch (const Error& e) {
-        errors[j] = e;
-      }
-    }
-  };
-  const size_t n_threads = std::min<size_t>(std::max(1u, std::thread::hardware_concurrency()), todo.size());
-  std::vector<std::thread> pool;
-  for (size_t t = 1; t < n_threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  for (const auto& e : errors)
-    if (e) throw *e;  // the first failing frame in time order
-  for (size_t j = 0; j < todo.size(); ++j) (*streams)[todo[j].first].decoded[todo[j].second] = std::move(out[j]);
-}
+/// One depth frame projected onto one scan grid: computed once, used by every scan that
+/// associates with the frame (ScanAccumulator::Merge gives exactly the result of projecting the
+/// frame into each scan's accumulator).
+struct FrameJob {
+  size_t camera = 0, frame = 0, grid = 0;  // grid: index into the distinct grids
+};
+struct ProjectedFrame {
+  project::ScanAccumulator acc;
+  project::ProjectionStats stats;
+  Points3f cloud;              // --clouds
+  std::vector<Vec2f> planar;   // --points
+};
+/// Per worker thread: reused decode and projection memory.
+struct WorkerScratch {
+  io::PngReader reader;
+  cv::Mat depth;
+  project::ProjectionScratch projection;
+};
 
 /// The laser frame of the projection and its scan stream (if the log has one).
 struct LaserChoice {
@@ -275,98 +262,139 @@ int Run(const Args& args) {
   if (args.points) points_index.emplace(out.path() / kPointsStream, io::kImageHeader);
 
   const TimeNs max_age_ns = SecondsToNs(args.max_age_s);
+
+  // ---- plan: each instant's grid and, per camera, the projected frame it uses -----------------
+  // For each instant, each camera's latest frame not newer than it and not older than max-age.
+  // A frame is projected once per grid it is used with (consecutive scans share it), in the order
+  // the output first needs it.
+  std::vector<project::ScanGrid> grids;
+  std::vector<size_t> instant_grid(instants.size());
+  for (size_t i = 0; i < instants.size(); ++i) {
+    const Instant& instant = instants[i];
+    const project::ScanGrid grid =
+        instant.laser ? project::ScanGrid{instant.laser->angle_min_rad, instant.laser->angle_increment_rad,
+                                          static_cast<int>(instant.laser->ranges_m.size())}
+                      : fov_grid;
+    const bool same = !grids.empty() && grids.back().count == grid.count &&
+                      grids.back().angle_min_rad == grid.angle_min_rad &&
+                      grids.back().angle_increment_rad == grid.angle_increment_rad;
+    if (!same) grids.push_back(grid);
+    instant_grid[i] = grids.size() - 1;
+  }
+  std::vector<FrameJob> jobs;
+  std::vector<std::vector<std::optional<size_t>>> use(instants.size());  // job per camera
+  std::vector<size_t> last_use;                                          // instant, per job
+  {
+    std::vector<std::optional<size_t>> last_job(streams.size());
+    for (size_t i = 0; i < instants.size(); ++i) {
+      for (size_t c = 0; c < streams.size(); ++c) {
+        const std::optional<size_t> frame = LatestNotNewer(streams[c].times, instants[i].t_ns, max_age_ns);
+        if (!frame) {
+          use[i].push_back(std::nullopt);
+          continue;
+        }
+        const FrameJob job{c, *frame, instant_grid[i]};
+        const auto& prev = last_job[c];
+        if (!prev || jobs[*prev].frame != job.frame || jobs[*prev].grid != job.grid) {
+          last_job[c] = jobs.size();
+          jobs.push_back(job);
+          last_use.push_back(i);
+        }
+        use[i].push_back(last_job[c]);
+        last_use[*last_job[c]] = i;
+      }
+    }
+  }
+
+  // ---- decode + project ahead on all cores (PNG decoding dominates), in output order ----------
+  const size_t n_threads = std::max(1u, std::thread::hardware_concurrency());
+  std::vector<WorkerScratch> worker_scratch(n_threads);
+  project::OrderedPrefetch<ProjectedFrame> frames(
+      jobs.size(), kPrefetchFrames, n_threads, [&](size_t j, size_t thread) {
+        const FrameJob& job = jobs[j];
+        const CameraStream& s = streams[job.camera];
+        WorkerScratch& w = worker_scratch[thread];
+        LoadDepthFrame(log, s, job.frame, &w.reader, &w.depth);
+        DepthImageView view;
+        view.data = w.depth.ptr<std::uint16_t>();
+        view.width = w.depth.cols;
+        view.height = w.depth.rows;
+        view.stride = static_cast<int>(w.depth.step1());
+        view.depth_scale = s.cam.depth_scale;
+        ProjectedFrame out;
+        out.acc = project::ScanAccumulator(grids[job.grid], options.min_support_px);
+        project::ProjectionPoints point_out;
+        if (args.clouds) point_out.cloud_laser = &out.cloud;
+        if (args.points) point_out.planar_laser = &out.planar;
+        out.stats = project::AccumulateDepthFrame(s.cam.rays, view, options, &out.acc, &w.projection, point_out);
+        return out;
+      });
+
   project::ScanAccumulator acc;
-  project::ProjectionScratch scratch;
   std::vector<float> camera_ranges;
   Points3f cloud;
   std::vector<Vec2f> planar;
   project::ProjectionStats total;
   size_t frames_used = 0, frames_missing = 0;
   Progress progress("project", instants.size(), !args.quiet && Progress::StderrIsTerminal());
+  io::ScanRecord row;
 
-  // The per-scan loop, in chunks whose depth frames are decoded in parallel first.
-  for (size_t chunk = 0; chunk < instants.size(); chunk += kDecodeChunk) {
-    const size_t chunk_end = std::min(instants.size(), chunk + kDecodeChunk);
-    // For each instant, each camera's latest frame not newer than it and not older than max-age.
-    std::vector<std::vector<std::optional<size_t>>> use(chunk_end - chunk);
-    std::vector<std::pair<size_t, size_t>> needed;
-    for (size_t i = chunk; i < chunk_end; ++i) {
-      for (size_t c = 0; c < streams.size(); ++c) {
-        use[i - chunk].push_back(LatestNotNewer(streams[c].times, instants[i].t_ns, max_age_ns));
-        if (use[i - chunk].back()) needed.emplace_back(c, *use[i - chunk].back());
+  for (size_t i = 0; i < instants.size(); ++i) {
+    const Instant& instant = instants[i];
+    // -- the grid of this instant: the laser scan's own, or the cameras' combined FOV
+    const project::ScanGrid& grid = grids[instant_grid[i]];
+    if (acc.grid().count != grid.count || acc.grid().angle_min_rad != grid.angle_min_rad ||
+        acc.grid().angle_increment_rad != grid.angle_increment_rad || acc.support() != options.min_support_px)
+      acc = project::ScanAccumulator(grid, options.min_support_px);
+    else
+      acc.Reset();
+    cloud.clear();
+    planar.clear();
+
+    // -- every camera's projected frame into the one accumulator (a missing or late frame is skipped)
+    for (size_t c = 0; c < streams.size(); ++c) {
+      const auto& job = use[i][c];
+      if (!job) {
+        ++frames_missing;
+        continue;
       }
+      const ProjectedFrame& f = frames.Get(*job);
+      acc.Merge(f.acc);
+      total.Add(f.stats);
+      if (args.clouds) cloud.insert(cloud.end(), f.cloud.begin(), f.cloud.end());
+      if (args.points) planar.insert(planar.end(), f.planar.begin(), f.planar.end());
+      ++frames_used;
+      if (last_use[*job] == i) frames.Release(*job);
     }
-    DecodeFrames(log, &streams, needed);
+    acc.Ranges(&camera_ranges);
 
-    for (size_t i = chunk; i < chunk_end; ++i) {
-      const Instant& instant = instants[i];
-      // -- the grid of this instant: the laser scan's own, or the cameras' combined FOV
-      const project::ScanGrid grid =
-          instant.laser ? project::ScanGrid{instant.laser->angle_min_rad, instant.laser->angle_increment_rad,
-                                            static_cast<int>(instant.laser->ranges_m.size())}
-                        : fov_grid;
-      if (acc.grid().count != grid.count || acc.grid().angle_min_rad != grid.angle_min_rad ||
-          acc.grid().angle_increment_rad != grid.angle_increment_rad || acc.support() != options.min_support_px)
-        acc = project::ScanAccumulator(grid, options.min_support_px);
-      else
-        acc.Reset();
-      cloud.clear();
-      planar.clear();
-      project::ProjectionPoints point_out;
-      if (args.clouds) point_out.cloud_laser = &cloud;
-      if (args.points) point_out.planar_laser = &planar;
-
-      // -- every camera's frame into the one accumulator (a missing or late frame is skipped)
-      for (size_t c = 0; c < streams.size(); ++c) {
-        const auto& index = use[i - chunk][c];
-        if (!index) {
-          ++frames_missing;
-          continue;
-        }
-        const cv::Mat& m = streams[c].decoded.at(*index);
-        DepthImageView view;
-        view.data = m.ptr<std::uint16_t>();
-        view.width = m.cols;
-        view.height = m.rows;
-        view.stride = static_cast<int>(m.step1());
-        view.depth_scale = streams[c].cam.depth_scale;
-        total.Add(project::AccumulateDepthFrame(streams[c].cam.rays, view, options, &acc, &scratch, point_out));
-        ++frames_used;
-      }
-      acc.Ranges(&camera_ranges);
-
-      // -- camera_scan and fused_scan rows
-      io::ScanRecord row;
-      row.t_ns = instant.t_ns;
-      row.angle_min_rad = grid.angle_min_rad;
-      row.angle_increment_rad = grid.angle_increment_rad;
-      row.range_min_m = 0.0;
-      row.range_max_m = camera_range_max_m;
-      row.ranges_m = camera_ranges;
-      camera_scan_csv.Write(row);
-      if (instant.laser) {
-        row.ranges_m = project::FuseRanges(instant.laser->ranges_m, instant.laser->range_min_m,
-                                           instant.laser->range_max_m, camera_ranges);
-        row.range_max_m = std::max(camera_range_max_m, instant.laser->range_max_m);
-      }
-      fused_scan_csv.Write(row);  // without a laser the fused scan is the camera scan
-
-      // -- optional point outputs
-      const std::string stem = std::to_string(instant.t_ns);
-      if (args.clouds) {
-        io::WritePcd(out.path() / kCloudStream / "data" / (stem + ".pcd"),
-                     args.voxel_m > 0.0 ? project::VoxelDownsample(cloud, args.voxel_m) : cloud);
-        cloud_index->Write(io::ImageRecord{instant.t_ns, stem + ".pcd"});
-      }
-      if (args.points) {
-        WritePointsCsv(out.path() / kPointsStream / "data" / (stem + ".csv"), planar);
-        points_index->Write(io::ImageRecord{instant.t_ns, stem + ".csv"});
-      }
-      progress.Update(i + 1);
+    // -- camera_scan and fused_scan rows
+    row.t_ns = instant.t_ns;
+    row.angle_min_rad = grid.angle_min_rad;
+    row.angle_increment_rad = grid.angle_increment_rad;
+    row.range_min_m = 0.0;
+    row.range_max_m = camera_range_max_m;
+    row.ranges_m = camera_ranges;
+    camera_scan_csv.Write(row);
+    if (instant.laser) {
+      row.ranges_m = project::FuseRanges(instant.laser->ranges_m, instant.laser->range_min_m,
+                                         instant.laser->range_max_m, camera_ranges);
+      row.range_max_m = std::max(camera_range_max_m, instant.laser->range_max_m);
     }
-    // Keep only each camera's last decoded frame: the next instants can still use it.
-    for (auto& s : streams)
-      if (s.decoded.size() > 1) s.decoded.erase(s.decoded.begin(), std::prev(s.decoded.end()));
+    fused_scan_csv.Write(row);  // without a laser the fused scan is the camera scan
+
+    // -- optional point outputs
+    const std::string stem = std::to_string(instant.t_ns);
+    if (args.clouds) {
+      io::WritePcd(out.path() / kCloudStream / "data" / (stem + ".pcd"),
+                   args.voxel_m > 0.0 ? project::VoxelDownsample(cloud, args.voxel_m) : cloud);
+      cloud_index->Write(io::ImageRecord{instant.t_ns, stem + ".pcd"});
+    }
+    if (args.points) {
+      WritePointsCsv(out.path() / kPointsStream / "data" / (stem + ".csv"), planar);
+      points_index->Write(io::ImageRecord{instant.t_ns, stem + ".csv"});
+    }
+    progress.Update(i + 1);
   }
   progress.Finish();
   camera_scan_csv.Close();

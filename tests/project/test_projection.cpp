@@ -193,6 +193,38 @@ TEST(Projection, FlyingPixelsAndSpeckleAreFiltered) {
   EXPECT_GT(wrong_raw, 50);  // without the filters, speckle makes phantom obstacles
 }
 
+// fusion-project projects each camera frame once and merges it into every scan that uses it:
+// the merge must give exactly (bit for bit) what accumulating both frames into one accumulator gives.
+TEST(Projection, MergingPerFrameAccumulatorsEqualsAccumulatingTogether) {
+  const io::Rig rig = test::PaperRig(40.0, 15.0, 212, 120);
+  const TransformTree tree = rig.Tree();
+  for (int support : {1, 3, 7}) {
+    project::ProjectionOptions options;
+    options.min_support_px = support;
+    project::ScanAccumulator together(LaserGrid(), support), merged(LaserGrid(), support);
+    project::ProjectionScratch scratch;
+    int beams = 0;
+    for (const char* name : {"cam_left", "cam_right", "cam_left"}) {  // a frame used twice as well
+      const project::DepthCamera cam = project::MakeDepthCamera(rig, name, "laser", "test rig");
+      const auto img = test::RenderDepth(test::TestRoom(), cam.camera, tree.T("base_link", name), 0.001);
+      const DepthImageView view{img.data(), cam.camera.width, cam.camera.height, cam.camera.width, 0.001};
+      project::AccumulateDepthFrame(cam.rays, view, options, &together, &scratch);
+      project::ScanAccumulator one(LaserGrid(), support);
+      project::AccumulateDepthFrame(cam.rays, view, options, &one, &scratch);
+      merged.Merge(one);
+    }
+    const std::vector<float> a = together.Ranges(), b = merged.Ranges();
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i], b[i]) << "beam " << i << " support " << support;
+      beams += std::isfinite(a[i]);
+    }
+    EXPECT_GT(beams, 100) << "the frames must hit something for the test to mean anything";
+  }
+  project::ScanAccumulator other({0.0, 0.01, 10}, 1), mine(LaserGrid(), 1);
+  EXPECT_THROW(mine.Merge(other), InternalError);
+}
+
 TEST(Projection, GridBeamOfFollowsRosConvention) {
   const project::ScanGrid g{DegToRad(-120.0), DegToRad(0.25), 961};
   EXPECT_EQ(g.BeamOf(DegToRad(-120.0)), 0);

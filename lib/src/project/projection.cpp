@@ -268,6 +268,27 @@ void ScanAccumulator::Ranges(std::vector<float>* ranges_m) const {
   }
 }
 
+void ScanAccumulator::Merge(const ScanAccumulator& other) {
+  FUSION_CHECK(other.k_ == k_ && other.grid_.count == grid_.count && other.grid_.angle_min_rad == grid_.angle_min_rad &&
+                   other.grid_.angle_increment_rad == grid_.angle_increment_rad,
+               "ScanAccumulator::Merge: different grid or support");
+  const float* b = other.best_r2_.data();
+  float* a = best_r2_.data();
+  const size_t beams = static_cast<size_t>(grid_.count);
+  if (k_ == 1) {
+    for (size_t i = 0; i < beams; ++i) a[i] = std::min(a[i], b[i]);
+    return;
+  }
+  float merged[64];
+  FUSION_CHECK(k_ <= 64, "ScanAccumulator::Merge: support above 64");
+  for (size_t i = 0; i < beams; ++i, a += k_, b += k_) {
+    if (!(b[0] < a[k_ - 1])) continue;  // nothing of `other` is among the k nearest
+    int ia = 0, ib = 0;
+    for (int j = 0; j < k_; ++j) merged[j] = b[ib] < a[ia] ? b[ib++] : a[ia++];
+    std::copy(merged, merged + k_, a);
+  }
+}
+
 std::vector<float> ScanAccumulator::Ranges() const {
   std::vector<float> r;
   Ranges(&r);

@@ -148,6 +148,10 @@ class ScanAccumulator {
   /// min_support_px points fell into the beam.
   std::vector<float> Ranges() const;
   void Ranges(std::vector<float>* ranges_m) const;
+  /// Adds the frames accumulated into `other` (same grid and support, FUSION_CHECK): the result is
+  /// exactly that of accumulating all their frames into this one (per beam, the min_support_px
+  /// smallest of the union), so a frame projected once can serve every scan that uses it.
+  void Merge(const ScanAccumulator& other);
 
   /// Internal: the k sorted squared ranges of beam i.
   float* beam(int i) { return &best_r2_[static_cast<size_t>(i) * k_]; }
