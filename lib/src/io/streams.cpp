@@ -2,7 +2,9 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -211,17 +213,39 @@ std::vector<CmdVelRecord> ReadCmdVelStream(const fs::path& stream_dir) {
 // ---------------------------------------------------------------------------------------------
 
 namespace {
-// Shortest text that reads back to the same float / double.
+// Significant digits of the shortest decimal that reads back to `f` (Ryu, via std::to_chars).
+int ShortestDigits(float f) {
+  char buf[32];
+  const std::to_chars_result r = std::to_chars(buf, buf + sizeof buf, f, std::chars_format::scientific);
+  int first = -1, last = -1, i = 0;
+  for (const char* q = buf; q < r.ptr && *q != 'e'; ++q) {
+    if (*q < '0' || *q > '9') continue;
+    if (*q != '0') {
+      if (first < 0) first = i;
+      last = i;
+    }
+    ++i;
+  }
+  return first < 0 ? 1 : last - first + 1;
+}
+
+// Shortest text that reads back to the same float / double: the first of %.6g (floats; %.15g
+// doubles), %.7g, ... that does. std::to_chars with a precision is printf's %.*g and from_chars
+// reads as strtod does, at a fraction of their cost (scan rows are millions of numbers). For a
+// float no precision below its shortest round-trip digit count can read back, so the search
+// starts there: the text is the same as the search from 6 gives.
 void PutNumber(std::ostream& out, double v, bool is_float) {
   if (std::isnan(v)) { out << "nan"; return; }
   if (std::isinf(v)) { out << (v > 0 ? "inf" : "-inf"); return; }
   char buf[64];
-  for (int prec = is_float ? 6 : 15; prec <= 17; ++prec) {
-    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-    const double back = std::strtod(buf, nullptr);
+  std::to_chars_result r{buf, std::errc()};
+  for (int prec = is_float ? std::max(6, ShortestDigits(static_cast<float>(v))) : 15; prec <= 17; ++prec) {
+    r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, prec);
+    double back = 0.0;
+    std::from_chars(buf, r.ptr, back);
     if (is_float ? static_cast<float>(back) == static_cast<float>(v) : back == v) break;
   }
-  out << buf;
+  out.write(buf, r.ptr - buf);
 }
 }  // namespace
 
