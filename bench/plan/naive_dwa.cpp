@@ -60,9 +60,8 @@ DwaResult NaiveDwa(const DwaOptions& o, const std::vector<Vec2>& obstacles, cons
           clearance = nearest - 0.5 * res - radius;
         }
         if (k == 0) c0 = clearance;
-        const bool inside_margin = c0 > 0.0 && c0 <= o.contact_margin_m;
-        const bool touches = clearance <= 0.0 || (inside_margin ? (k > 0 && clearance < c0 - 1e-9)
-                                                                : clearance <= o.contact_margin_m);
+        const bool inside_margin = c0 <= o.contact_margin_m;
+        const bool touches = inside_margin ? (k > 0 && clearance < c0 - 1e-9) : clearance <= o.contact_margin_m;
         if (touches) {
           if (dis == inf) dis = static_cast<double>(k) * std::abs(v) * o.sim_step_s;
           d_o = 0.0;

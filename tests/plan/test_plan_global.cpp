@@ -16,7 +16,10 @@ constexpr double kRes = 0.05;  // m
 double DijkstraCost(const PlanningGrid& g, const Vec2& s, const Vec2& t, const GlobalPlannerOptions& o) {
   const GridView v = g.View();
   const double d_block = o.robot_radius_m + o.safety_margin_m;
-  auto ok = [&](int c, int r) { return v.Contains(c, r) && v.DistanceAtCell(c, r) - 0.5 * kRes >= d_block; };
+  // Clear: clearance (edge distance less the radius) above the margin, as the DWA's contact test.
+  auto ok = [&](int c, int r) {
+    return v.Contains(c, r) && v.DistanceAtCell(c, r) - 0.5 * kRes - o.robot_radius_m > o.safety_margin_m;
+  };
   std::vector<double> dist(static_cast<size_t>(g.width) * g.height, 1e18);
   using Q = std::pair<double, int>;
   std::priority_queue<Q, std::vector<Q>, std::greater<Q>> q;
@@ -121,8 +124,37 @@ TEST(GlobalPath, ReportsWhyNothingWasFound) {
   gap.AddBox({3.0, 1.65}, {3.2, 3.0});
   gap.UpdateDistance();
   EXPECT_FALSE(PlanGlobalPath(gap.View(), {1.0, 1.5}, {5.0, 1.5}, o).found);
-  o.robot_radius_m = 0.1;
+  // Its middle cells are 0.125 m from the obstacle edges: clear for a 0.05 m radius (+ 0.05 margin).
+  o.robot_radius_m = 0.05;
   EXPECT_TRUE(PlanGlobalPath(gap.View(), {1.0, 1.5}, {5.0, 1.5}, o).found);
+}
+
+TEST(GlobalPath, KeepoutDiscsCloseAGapUnlessTheyHoldTheStartOrTheGoal) {
+  // A wall across the room with two gaps of 0.8 m: the direct one at y = 1.5, a detour at y = 4.5.
+  PlanningGrid g = MakeEmptyGrid(6.0, 6.0, kRes, Vec2(0.0, 0.0));
+  g.AddBox({3.0, 0.0}, {3.2, 1.1});
+  g.AddBox({3.0, 1.9}, {3.2, 4.1});
+  g.AddBox({3.0, 4.9}, {3.2, 6.0});
+  g.UpdateDistance();
+  const GlobalPlannerOptions o;
+  const Vec2 start(1.0, 1.5), goal(5.0, 1.5);
+  auto max_y = [](const GlobalPath& p) {
+    double m = -1e9;
+    for (const Vec2& q : p.points_map) m = std::max(m, q.y());
+    return m;
+  };
+  const GlobalPath direct = PlanGlobalPath(g.View(), start, goal, o);
+  ASSERT_TRUE(direct.found);
+  EXPECT_LT(max_y(direct), 2.0);
+  const std::vector<Keepout> gap = {{Vec2(3.1, 1.5), 0.2}};
+  const GlobalPath detour = PlanGlobalPath(g.View(), start, goal, o, gap);
+  ASSERT_TRUE(detour.found);
+  EXPECT_GT(max_y(detour), 4.1);  // through the other gap
+  for (const Vec2& q : detour.points_map) EXPECT_GT((q - gap[0].centre_m).norm(), gap[0].radius_m);
+  // Both gaps kept out: no path.
+  EXPECT_FALSE(PlanGlobalPath(g.View(), start, goal, o, {gap[0], {Vec2(3.1, 4.5), 0.2}}).found);
+  // A disc around the start or the goal is ignored (the robot must be able to leave and arrive).
+  EXPECT_TRUE(PlanGlobalPath(g.View(), start, goal, o, {{start, 0.3}, {goal, 0.3}}).found);
 }
 
 TEST(GlobalPath, LookAheadAndBlockedStretch) {
@@ -135,8 +167,10 @@ TEST(GlobalPath, LookAheadAndBlockedStretch) {
   PlanningGrid g = MakeEmptyGrid(4.0, 4.0, kRes, Vec2(-1.0, -1.0));
   g.AddDisc({2.0, 1.0}, 0.1);
   g.UpdateDistance();
-  EXPECT_EQ(FirstBlockedIndex(g.View(), path, 0, 0.2, 10.0), 3);
-  EXPECT_EQ(FirstBlockedIndex(g.View(), path, 0, 0.2, 1.5), -1);  // beyond the checked length
+  EXPECT_EQ(FirstBlockedIndex(g.View(), path, 0, 0.2, 0.0, 10.0), 3);
+  EXPECT_EQ(FirstBlockedIndex(g.View(), path, 0, 0.2, 0.0, 1.5), -1);  // beyond the checked length
+  // (1, 0) is about 1.3 m from the disc's cells, (0, 0) about 2.1 m: radius + margin 1.4 m blocks (1, 0).
+  EXPECT_EQ(FirstBlockedIndex(g.View(), path, 0, 1.3, 0.1, 10.0), 1);
 }
 
 }  // namespace

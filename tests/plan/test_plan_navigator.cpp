@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <vector>
+#include <algorithm>
 
 #include "fusion/core/error.hpp"
 #include "fusion/plan/navigator.hpp"
@@ -56,7 +58,9 @@ void Trace(int tick, const Pose2& pose, const PlannerOutput& out) {
               out.event.c_str());
 }
 
-LoopRun Simulate(Navigator& nav, const PlanningGrid& g, Pose2 pose, double max_time_s) {
+// The planner reads `view` when given (e.g. with an unknown mask), else g.View(); the truth is g.
+LoopRun Simulate(Navigator& nav, const PlanningGrid& g, Pose2 pose, double max_time_s,
+                 const GridView* view = nullptr) {
   LoopRun run;
   const DwaOptions& d = nav.options().dwa;
   const double radius = d.footprint.radius_m;
@@ -66,7 +70,7 @@ LoopRun Simulate(Navigator& nav, const PlanningGrid& g, Pose2 pose, double max_t
     in.t_ns = SecondsToNs(tick * kTick);
     in.pose_map = pose;
     in.velocity = vel;
-    in.grid = g.View();
+    in.grid = view ? *view : g.View();
     const PlannerOutput out = nav.Plan(in);
     Trace(tick, pose, out);
     run.outputs.push_back(out);
@@ -136,6 +140,84 @@ TEST(ClosedLoop, Reaches15mDownAnEmptyCorridorOnAStraightPath) {
   EXPECT_LT(run.time_s, 40.0);
   EXPECT_GT(run.min_clearance_m, 0.7);
   EXPECT_EQ(run.recovery_events, 0);
+}
+
+// A BARN-like start (issue: every BARN run began with a loop of about 1 m): the robot stands in a
+// U-shaped pen facing +y, an obstacle field ahead leaves a 0.8 m channel, the goal lies beyond it.
+// Its LiDAR sees 240 degrees: the stretch of the pen's back wall in the 60-degree sector behind it
+// is unseen (unknown in its map, not an obstacle), like everything outside the pen and beyond the
+// field's front. Through the unseen back wall and round the pen is
+// shorter for a planner that costs unknown space like free space and walls heavily than the
+// channel: the first path went backwards and the robot circled. Unknown space must cost more.
+struct BlindStart {
+  PlanningGrid grid;
+  std::vector<std::uint8_t> unknown;
+  Pose2 start{2.25, 3.0, kPi / 2};
+  Pose2 goal{2.25, 13.0, kPi / 2};
+  GridView View() const {
+    GridView v = grid.View();
+    v.unknown = unknown.data();
+    return v;
+  }
+};
+
+BlindStart MakeBlindStart() {
+  BlindStart b;
+  b.grid = MakeEmptyGrid(12.5, 18.0, kRes, Vec2(-4.0, -3.0));
+  b.grid.AddBox({0.0, 0.0}, {0.1, 5.0});   // the pen's sides
+  b.grid.AddBox({4.4, 0.0}, {4.5, 5.0});
+  b.grid.AddBox({0.0, 5.0}, {1.85, 9.5});  // the field, with a 0.8 m channel at x in [1.85, 2.65]
+  b.grid.AddBox({2.65, 5.0}, {4.5, 9.5});
+  b.unknown.assign(b.grid.obstacle.size(), 0);
+  const Vec2 p0 = b.start.translation();
+  for (int row = 0; row < b.grid.height; ++row) {
+    for (int col = 0; col < b.grid.width; ++col) {
+      const Vec2 c = b.grid.View().CellCenter(col, row);
+      const Vec2 d = c - p0;
+      const bool behind = d.norm() > 1e-9 && std::acos(std::clamp(-d.y() / d.norm(), -1.0, 1.0)) < DegToRad(30.0);
+      const bool outside = c.x() < 0.0 || c.x() > 4.5 || c.y() < 0.0 || c.y() > 5.0;
+      const size_t i = static_cast<size_t>(row) * b.grid.width + col;
+      // The back wall (y in [0, 0.1]) is seen only outside the blind sector.
+      if (c.y() >= 0.0 && c.y() <= 0.1 && c.x() >= 0.0 && c.x() <= 4.5 && !behind) b.grid.obstacle[i] = 1;
+      b.unknown[i] = (behind || outside) && !b.grid.obstacle[i] ? 1 : 0;
+    }
+  }
+  b.grid.UpdateDistance();
+  return b;
+}
+
+TEST(ClosedLoop, StartsTowardsTheGoalWhenItCannotSeeBehindIt) {
+  const BlindStart b = MakeBlindStart();
+  NavigatorOptions o;
+  {
+    // The cause, kept visible: unknown space priced like free space sends the path backwards.
+    GlobalPlannerOptions free_unknown = o.global;
+    free_unknown.robot_radius_m = o.dwa.footprint.radius_m;
+    free_unknown.safety_margin_m = o.dwa.contact_margin_m;
+    free_unknown.unknown_cost_weight = 0.0;
+    const GlobalPath back = PlanGlobalPath(b.View(), b.start.translation(), b.goal.translation(), free_unknown);
+    ASSERT_TRUE(back.found);
+    double min_y = 1e9;
+    for (const Vec2& q : back.points_map) min_y = std::min(min_y, q.y());
+    EXPECT_LT(min_y, 0.0) << "the unseen back wall is no longer the cheaper way: the test lost its point";
+  }
+  Navigator nav(o, b.goal);
+  const GridView view = b.View();
+  const LoopRun run = Simulate(nav, b.grid, b.start, 60.0, &view);
+  ASSERT_EQ(run.final_state, NavState::kReached);
+  // No loop: the driven path is within 5 % of the straight line, and the heading never turns
+  // more than 30 degrees away from +y (the direction of the goal and of the channel).
+  double length = 0.0, worst_heading = 0.0;
+  for (size_t k = 1; k < run.poses.size(); ++k) {
+    length += (run.poses[k].translation() - run.poses[k - 1].translation()).norm();
+    worst_heading = std::max(worst_heading, std::abs(WrapAngle(run.poses[k].theta - kPi / 2)));
+  }
+  const double straight = (b.goal.translation() - b.start.translation()).norm();
+  constexpr double kMaxDetour = 1.05;
+  const double kMaxHeadingOffRad = DegToRad(30.0);
+  EXPECT_LT(length, kMaxDetour * straight);
+  EXPECT_LT(worst_heading, kMaxHeadingOffRad);
+  EXPECT_GT(run.min_clearance_m, 0.0);
 }
 
 TEST(ClosedLoop, PassesABoxWithClearanceAndNeverCommandsIntoAnObstacle) {

@@ -22,6 +22,12 @@ costmap::Grid<costmap::CellState> FuseStaticAndLidar(const costmap::LayeredCostm
   return out;
 }
 
+std::vector<std::uint8_t> UnknownMask(const costmap::Grid<costmap::CellState>& cells) {
+  std::vector<std::uint8_t> mask(cells.cells.size());
+  for (size_t i = 0; i < mask.size(); ++i) mask[i] = cells.cells[i] == costmap::CellState::kUnknown ? 1 : 0;
+  return mask;
+}
+
 GridView CostmapPlanningMap::View() const {
   FUSION_CHECK(!field.empty(), "CostmapPlanningMap: empty distance field");
   GridView v;
@@ -30,14 +36,23 @@ GridView CostmapPlanningMap::View() const {
   v.resolution_m = field.geometry().resolution_m;
   v.origin_m = field.geometry().origin_m;
   v.distance_m = field.grid().cells.data();
+  FUSION_CHECK(unknown.empty() || unknown.size() == field.grid().cells.size(),
+               "CostmapPlanningMap: the unknown mask must hold one byte per cell");
+  v.unknown = unknown.empty() ? nullptr : unknown.data();
   return v;
 }
 
 CostmapPlanningMap MakePlanningMap(const costmap::LayeredCostmap& c, PlanLayers layers,
                                    const costmap::DistanceFieldOptions& options) {
   CostmapPlanningMap m;
-  m.field = layers == PlanLayers::kFused ? costmap::ComputeDistanceField(c.fused(), options)
-                                         : costmap::ComputeDistanceField(FuseStaticAndLidar(c), options);
+  if (layers == PlanLayers::kFused) {
+    m.field = costmap::ComputeDistanceField(c.fused(), options);
+    m.unknown = UnknownMask(c.fused());
+  } else {
+    const costmap::Grid<costmap::CellState> cells = FuseStaticAndLidar(c);
+    m.field = costmap::ComputeDistanceField(cells, options);
+    m.unknown = UnknownMask(cells);
+  }
   return m;
 }
 

@@ -94,18 +94,13 @@ TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintMod
   const double exact_below = o.r_m;
   const double arc_per_step = std::abs(u.v_mps) * o.sim_step_s;
   const double c0 = ClearanceAt(grid, fp, start.x, start.y, std::cos(start.theta), std::sin(start.theta), exact_below);
-  // A robot already inside the margin (but not touching) may still move away: there a pose
-  // touches when it comes closer than the robot already is.
-  const bool inside_margin = c0 > 0.0 && c0 <= o.contact_margin_m;
-  auto touches = [&](double cl) { return cl <= 0.0 || (inside_margin ? cl < c0 - 1e-9 : cl <= o.contact_margin_m); };
-  bool contact = c0 <= 0.0 || (!inside_margin && touches(c0));
-  if (contact) {
-    e.dis_m = 0.0;
-    e.d_o_m = 0.0;
-    e.angle_to_contact_rad = 0.0;
-  } else {
-    e.d_o_m = c0;
-  }
+  // A robot already inside the margin, or even in contact by the map's estimate (a thin obstacle
+  // seen better from close by), may still move away: there a pose touches when it comes closer
+  // than the robot already is. Otherwise nothing but standing still would be admissible, for ever.
+  const bool inside_margin = c0 <= o.contact_margin_m;
+  auto touches = [&](double cl) { return inside_margin ? cl < c0 - 1e-9 : cl <= o.contact_margin_m; };
+  bool contact = false;
+  e.d_o_m = c0;
   e.final_pose = start;
   RollOut(start, u, o.sim_step_s, o.Steps(), o.integration,
           [&](int k, double x, double y, double th, double c, double s) {

@@ -18,10 +18,11 @@ void GlobalPlannerOptions::Validate() const {
   require(wall_cost_weight >= 0.0 && std::isfinite(wall_cost_weight), "wall_cost_weight must be >= 0");
   require(wall_cost_decay_m > 0.0 && std::isfinite(wall_cost_decay_m), "wall_cost_decay_m must be > 0");
   require(escape_radius_m >= 0.0 && std::isfinite(escape_radius_m), "escape_radius_m must be >= 0");
+  require(unknown_cost_weight >= 0.0 && std::isfinite(unknown_cost_weight), "unknown_cost_weight must be >= 0");
 }
 
 GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec2& goal_map,
-                          const GlobalPlannerOptions& o) {
+                          const GlobalPlannerOptions& o, const std::vector<Keepout>& keepouts) {
   grid.Validate();
   o.Validate();
   GlobalPath out;
@@ -44,10 +45,20 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
     const Vec2 p = grid.CellCenter(c, r);
     return (p - start_map).norm() <= o.escape_radius_m || (p - goal_map).norm() <= o.escape_radius_m;
   };
+  std::vector<Keepout> keep;  // those that hold neither the start nor the goal
+  for (const Keepout& k : keepouts) {
+    if ((k.centre_m - start_map).norm() > k.radius_m && (k.centre_m - goal_map).norm() > k.radius_m) keep.push_back(k);
+  }
+  auto kept_out = [&](int c, int r) {
+    const Vec2 p = grid.CellCenter(c, r);
+    for (const Keepout& k : keep)
+      if ((p - k.centre_m).norm() <= k.radius_m) return true;
+    return false;
+  };
   auto passable = [&](int c, int r) {
     const size_t i = index(c, r);
-    const double d = obstacle_distance(i);
-    if (d >= d_block) return true;
+    if (!keep.empty() && kept_out(c, r)) return false;
+    if (IsClear(obstacle_distance(i), o.robot_radius_m, o.safety_margin_m)) return true;
     return grid.distance_m[i] > 0.0f && in_escape(c, r);
   };
   if (grid.distance_m[index(s.x(), s.y())] <= 0.0f) {
@@ -95,7 +106,8 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
       if (k >= 4 && (!passable(c + kDc[k], r) || !passable(c, r + kDr[k]))) continue;
       const double step = (k >= 4 ? std::sqrt(2.0) : 1.0) * res;
       const double d = std::max(0.0, obstacle_distance(ni) - d_block);
-      const double w = 1.0 + o.wall_cost_weight * std::exp(-d / o.wall_cost_decay_m);
+      const double w = 1.0 + o.wall_cost_weight * std::exp(-d / o.wall_cost_decay_m) +
+                       (grid.UnknownAtCell(nc, nr) ? o.unknown_cost_weight : 0.0);
       const double cand = cost_to[i] + step * w;
       if (cand < cost_to[ni]) {
         cost_to[ni] = static_cast<float>(cand);
@@ -152,13 +164,13 @@ Vec2 LookAheadPoint(const std::vector<Vec2>& path, size_t from, double lookahead
   return path.back();
 }
 
-long FirstBlockedIndex(const GridView& grid, const std::vector<Vec2>& path, size_t from, double clearance_m,
-                       double max_length_m) {
+long FirstBlockedIndex(const GridView& grid, const std::vector<Vec2>& path, size_t from, double radius_m,
+                       double margin_m, double max_length_m) {
   double length = 0.0;
   for (size_t k = from; k < path.size(); ++k) {
     if (k > from) length += (path[k] - path[k - 1]).norm();
     if (length > max_length_m) break;
-    if (grid.ObstacleDistance(path[k]) < clearance_m) return static_cast<long>(k);
+    if (!IsClear(grid.ObstacleDistance(path[k]), radius_m, margin_m)) return static_cast<long>(k);
   }
   return -1;
 }

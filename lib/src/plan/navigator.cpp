@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 
 #include "fusion/core/error.hpp"
 
@@ -94,6 +96,8 @@ void NavigatorOptions::Validate() const {
   Require(positive(stuck_timeout_s), "navigator.stuck_timeout_s must be > 0");
   Require(positive(progress_timeout_s), "navigator.progress_timeout_s must be > 0");
   Require(progress_distance_m >= 0.0 && std::isfinite(progress_distance_m), "navigator.progress_distance_m must be >= 0");
+  Require(positive(stall_keepout_radius_m), "navigator.stall_keepout_radius_m must be > 0");
+  Require(max_keepouts >= 0, "navigator.max_keepouts must be >= 0");
   Require(max_recovery_attempts >= 0, "navigator.max_recovery_attempts must be >= 0");
   Require(positive(recovery_reset_distance_m), "navigator.recovery_reset_distance_m must be > 0");
   Require(positive(recovery_omega_radps) && recovery_omega_radps <= dwa.omega_max_radps,
@@ -111,7 +115,10 @@ Navigator::Navigator(const NavigatorOptions& options, const Pose2& goal_map)
   options_.Validate();
   Require(std::isfinite(goal_map.x) && std::isfinite(goal_map.y) && std::isfinite(goal_map.theta),
           "navigator: the goal must be finite");
+  // One clearance rule for the path and the DWA (IsClear): the path never leads through a cell
+  // whose poses the DWA would reject as touching.
   options_.global.robot_radius_m = options_.dwa.footprint.InscribedRadius();
+  options_.global.safety_margin_m = options_.dwa.contact_margin_m;
 }
 
 const FootprintModel& Navigator::Footprint(double resolution_m) {
@@ -138,10 +145,56 @@ Velocity Navigator::Brake(const Velocity& current) const { return Limit({0.0, 0.
 bool Navigator::Replan(const PlannerInput& in, PlannerOutput& out) {
   last_plan_t_ = in.t_ns;
   out.replanned = true;
-  path_ = PlanGlobalPath(in.grid, in.pose_map.translation(), goal_.translation(), options_.global);
+  path_ = PlanGlobalPath(in.grid, in.pose_map.translation(), goal_.translation(), options_.global, keepouts_);
+  if (!path_.found && !keepouts_.empty()) {
+    // The places where the robot stalled may be the only way after all: try them again.
+    keepouts_.clear();
+    path_ = PlanGlobalPath(in.grid, in.pose_map.translation(), goal_.translation(), options_.global);
+  }
   path_index_ = 0;
   if (!path_.found) out.event = "no global path: " + path_.failure;
   return path_.found;
+}
+
+bool Navigator::ReplanAroundStall(const PlannerInput& in, PlannerOutput& out) {
+  if (!path_.found || static_cast<int>(keepouts_.size()) >= options_.max_keepouts) return false;
+  const Vec2 pos = in.pose_map.translation();
+  const double radius = options_.stall_keepout_radius_m;
+  // The narrowest point of the path ahead, within what the DWA's trajectories reach, outside a
+  // disc around the robot (the new path must be able to leave) and not at the goal.
+  const double reach = options_.lookahead_m + options_.dwa.v_max_mps * options_.dwa.horizon_s;
+  double length = 0.0, narrowest = std::numeric_limits<double>::infinity();
+  std::optional<Vec2> spot;
+  for (size_t k = path_index_; k < path_.points_map.size(); ++k) {
+    if (k > path_index_) length += (path_.points_map[k] - path_.points_map[k - 1]).norm();
+    if (length > reach) break;
+    const Vec2& p = path_.points_map[k];
+    if ((p - pos).norm() <= radius + in.grid.resolution_m || (p - goal_.translation()).norm() <= radius) continue;
+    const double d = in.grid.ObstacleDistance(p);
+    if (d < narrowest) {
+      narrowest = d;
+      spot = p;
+    }
+  }
+  if (!spot) return false;
+  keepouts_.push_back({*spot, radius});
+  GlobalPath around = PlanGlobalPath(in.grid, pos, goal_.translation(), options_.global, keepouts_);
+  if (!around.found) {
+    keepouts_.clear();  // no other way: recover, then try the old ones again
+    return false;
+  }
+  path_ = std::move(around);
+  path_index_ = 0;
+  last_plan_t_ = in.t_ns;
+  out.replanned = true;
+  stuck_since_.reset();
+  progress_anchor_ = pos;
+  progress_t_ = in.t_ns;
+  oscillation_.Reset();
+  char where[64];
+  std::snprintf(where, sizeof where, "(%.2f, %.2f)", spot->x(), spot->y());
+  out.event = "stalled: re-planned around " + std::string(where);
+  return true;
 }
 
 double Navigator::FreeDirection(const PlannerInput& in, const Vec2& toward_map) const {
@@ -155,10 +208,13 @@ double Navigator::FreeDirection(const PlannerInput& in, const Vec2& toward_map) 
   for (int k = 0; k < 72; ++k) {
     const double a = in.pose_map.theta + k * (2.0 * kPi / 72.0);
     const Vec2 dir(std::cos(a), std::sin(a));
+    // A robot in contact by the map's estimate measures from where it stands: the ray ends where
+    // it comes closer to an obstacle than the robot is.
+    const double d0 = in.grid.ObstacleDistance(p0) - radius;
     double s = 0.0;
     while (s < options_.free_space_range_m) {
       const double d = in.grid.ObstacleDistance(p0 + s * dir) - radius;
-      if (d <= 0.0) break;
+      if (d <= 0.0 && (d0 > 0.0 || d < d0 - 1e-9)) break;
       s += std::max(d, 0.5 * in.grid.resolution_m);
     }
     s = std::min(s, options_.free_space_range_m);
@@ -318,7 +374,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
       ++from;
     }
     if (FirstBlockedIndex(in.grid, path_.points_map, from, options_.global.robot_radius_m,
-                          3.0 * options_.lookahead_m + 2.0) >= 0) {
+                          options_.global.safety_margin_m, 3.0 * options_.lookahead_m + 2.0) >= 0) {
       have_path = false;
       out.event = "path blocked";
     }
@@ -373,6 +429,8 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
   const bool stuck = stuck_since_ && Seconds(*stuck_since_, in.t_ns) >= options_.stuck_timeout_s;
   const bool no_progress = Seconds(progress_t_, in.t_ns) >= options_.progress_timeout_s;
   if (stuck || no_progress) {
+    // Stalled on the path: first a path around the place where the DWA gave up, then recoveries.
+    if (ReplanAroundStall(in, out)) return finish(Brake(in.velocity));
     StartRecovery(in, out);
     if (state_ == NavState::kFailed && !have_path) out.event += " (" + path_.failure + ")";
     return finish(Brake(in.velocity));

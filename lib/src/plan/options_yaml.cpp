@@ -80,10 +80,10 @@ void ReadDwa(io::StrictMap m, DwaOptions& o) {
 }
 
 void ReadGlobal(io::StrictMap m, GlobalPlannerOptions& o) {
-  Read(m, "safety_margin_m", o.safety_margin_m);
   Read(m, "wall_cost_weight", o.wall_cost_weight);
   Read(m, "wall_cost_decay_m", o.wall_cost_decay_m);
   Read(m, "escape_radius_m", o.escape_radius_m);
+  Read(m, "unknown_cost_weight", o.unknown_cost_weight);
   m.Finish();
 }
 
@@ -103,6 +103,8 @@ void ReadNavigator(io::StrictMap m, NavigatorOptions& o) {
   Read(m, "stuck_timeout_s", o.stuck_timeout_s);
   Read(m, "progress_timeout_s", o.progress_timeout_s);
   Read(m, "progress_distance_m", o.progress_distance_m);
+  Read(m, "stall_keepout_radius_m", o.stall_keepout_radius_m);
+  Read(m, "max_keepouts", o.max_keepouts);
   Read(m, "max_recovery_attempts", o.max_recovery_attempts);
   Read(m, "recovery_reset_distance_m", o.recovery_reset_distance_m);
   Read(m, "recovery_omega_radps", o.recovery_omega_radps);
@@ -170,8 +172,9 @@ std::string NavigatorOptionsToYaml(const NavigatorOptions& o) {
     }
     s << "]\n";
   }
-  s << "global:\n  safety_margin_m: " << o.global.safety_margin_m << "\n  wall_cost_weight: " << o.global.wall_cost_weight
+  s << "global:\n  wall_cost_weight: " << o.global.wall_cost_weight
     << "\n  wall_cost_decay_m: " << o.global.wall_cost_decay_m << "\n  escape_radius_m: " << o.global.escape_radius_m
+    << "\n  unknown_cost_weight: " << o.global.unknown_cost_weight
     << "\n";
   s << "oscillation:\n  max_flips: " << o.oscillation.max_flips << "\n  min_omega_radps: " << o.oscillation.min_omega_radps
     << "\n  reset_distance_m: " << o.oscillation.reset_distance_m << "\n";
@@ -179,6 +182,7 @@ std::string NavigatorOptionsToYaml(const NavigatorOptions& o) {
     << "\n  xy_goal_tolerance_m: " << o.xy_goal_tolerance_m << "\n  yaw_goal_tolerance_rad: " << o.yaw_goal_tolerance_rad
     << "\n  goal_rotate_gain: " << o.goal_rotate_gain << "\n  stuck_timeout_s: " << o.stuck_timeout_s
     << "\n  progress_timeout_s: " << o.progress_timeout_s << "\n  progress_distance_m: " << o.progress_distance_m
+    << "\n  stall_keepout_radius_m: " << o.stall_keepout_radius_m << "\n  max_keepouts: " << o.max_keepouts
     << "\n  max_recovery_attempts: " << o.max_recovery_attempts
     << "\n  recovery_reset_distance_m: " << o.recovery_reset_distance_m
     << "\n  recovery_omega_radps: " << o.recovery_omega_radps

@@ -9,6 +9,7 @@
 
 #include "fusion/core/error.hpp"
 #include "fusion/costmap/distance_field.hpp"
+#include "fusion/plan/costmap_map.hpp"
 #include "fusion/plan/grid_view.hpp"
 
 namespace fusion::sim {
@@ -347,6 +348,8 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
         view.resolution_m = g.resolution_m;
         view.origin_m = g.origin_m;
         view.distance_m = field.grid().cells.data();
+        const std::vector<std::uint8_t> unknown = plan::UnknownMask(cm.fused());  // unseen space costs more to plan through
+        view.unknown = unknown.data();
         plan::PlannerInput pin;
         pin.t_ns = t;
         pin.pose_map = pose;  // the pose stream (here: the truth, standing in for localisation)

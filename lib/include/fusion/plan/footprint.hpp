@@ -10,6 +10,16 @@
 
 namespace fusion::plan {
 
+/// The one clearance rule of the global path and the DWA: a robot of radius radius_m at a point
+/// whose obstacle distance is obstacle_distance_m (GridView::ObstacleDistance: the distance field
+/// at the point's cell less half a cell) is clear of obstacles when its clearance
+/// obstacle_distance_m - radius_m exceeds margin_m. The DWA's pose "touches" exactly when this is
+/// false (DwaOptions::contact_margin_m), and the navigator gives the global planner the DWA's
+/// radius and margin, so the global path never leads through a cell that the DWA refuses.
+inline bool IsClear(double obstacle_distance_m, double radius_m, double margin_m) {
+  return obstacle_distance_m - radius_m > margin_m;
+}
+
 struct Footprint {
   /// Radius of a circular robot, metres (used when `polygon_base` is empty).
   double radius_m = 0.2;

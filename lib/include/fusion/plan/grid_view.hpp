@@ -24,6 +24,10 @@ struct GridView {
   /// obstacle cell), width * height floats, row-major from the bottom row. An "obstacle" is any
   /// cell that is not free in the fused costmap.
   const float* distance_m = nullptr;
+  /// Optional, width * height bytes in the same order: non-zero where the cell was never observed
+  /// (unknown space, planned through but at a price: GlobalPlannerOptions::unknown_cost_weight).
+  /// nullptr: every cell counts as observed.
+  const std::uint8_t* unknown = nullptr;
 
   bool Contains(int col, int row) const { return col >= 0 && row >= 0 && col < width && row < height; }
   /// Cell of a map-frame point (floor); may lie outside the grid.
@@ -33,6 +37,9 @@ struct GridView {
   }
   Vec2 CellCenter(int col, int row) const {
     return {origin_m.x() + (col + 0.5) * resolution_m, origin_m.y() + (row + 0.5) * resolution_m};
+  }
+  bool UnknownAtCell(int col, int row) const {
+    return unknown != nullptr && unknown[static_cast<size_t>(row) * static_cast<size_t>(width) + static_cast<size_t>(col)] != 0;
   }
   float DistanceAtCell(int col, int row) const {
     return distance_m[static_cast<size_t>(row) * static_cast<size_t>(width) + static_cast<size_t>(col)];

@@ -10,6 +10,7 @@
 // global path, the recovery phase and counters, and the oscillation guard.
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "fusion/core/time.hpp"
 #include "fusion/plan/dwa.hpp"
@@ -49,7 +50,9 @@ class OscillationGuard {
 
 struct NavigatorOptions {
   DwaOptions dwa;                        ///< the local planner (its footprint is the robot's)
-  GlobalPlannerOptions global;           ///< robot_radius_m is overwritten by the footprint's inscribed radius
+  /// robot_radius_m and safety_margin_m are overwritten by the footprint's inscribed radius and
+  /// dwa.contact_margin_m: the path and the DWA share one clearance rule (IsClear).
+  GlobalPlannerOptions global;
   OscillationOptions oscillation;
   /// The heading target is lookahead_m + |v| * dwa.horizon_s of arc length past the nearest path
   /// point: always beyond where the simulated trajectories end (the heading term is read at their
@@ -65,6 +68,12 @@ struct NavigatorOptions {
   /// Or: moving less than progress_distance_m within progress_timeout_s starts a recovery.
   double progress_timeout_s = 8.0;       ///< s
   double progress_distance_m = 0.15;     ///< m
+  /// When the robot stalls on its path (stuck or no progress), the path's narrowest point ahead
+  /// becomes a keep-out disc of this radius and the path is re-planned around it before any
+  /// recovery; the discs are kept (so the robot does not come back to a gap it cannot pass) until
+  /// no path avoids them all, m.
+  double stall_keepout_radius_m = 0.2;
+  int max_keepouts = 8;                  ///< at most this many keep-out discs at once (0: never re-plan around a stall)
   int max_recovery_attempts = 3;         ///< recoveries without progress before reporting failure
   double recovery_reset_distance_m = 1.0;  ///< travel after a recovery that resets the attempt count, m
   double recovery_omega_radps = 0.8;     ///< yaw rate of the in-place rotation, rad/s
@@ -119,11 +128,14 @@ class Navigator {
 
   NavState state() const { return state_; }
   const GlobalPath& path() const { return path_; }
+  /// Keep-out discs of the places where the robot stalled (the path avoids them).
+  const std::vector<Keepout>& keepouts() const { return keepouts_; }
   const Pose2& goal() const { return goal_; }
   const NavigatorOptions& options() const { return options_; }
 
  private:
   bool Replan(const PlannerInput& in, PlannerOutput& out);
+  bool ReplanAroundStall(const PlannerInput& in, PlannerOutput& out);
   void StartRecovery(const PlannerInput& in, PlannerOutput& out);
   Velocity Limit(const Velocity& desired, const Velocity& current) const;
   Velocity Brake(const Velocity& current) const;
@@ -140,6 +152,7 @@ class Navigator {
   NavState state_ = NavState::kTracking;
   GlobalPath path_;
   size_t path_index_ = 0;
+  std::vector<Keepout> keepouts_;  // where the robot stalled (map frame)
   std::optional<TimeNs> last_plan_t_;
   std::optional<TimeNs> stuck_since_;
   TimeNs progress_t_ = 0;

@@ -9,7 +9,8 @@
 //                 contact_margin_m, brake_after_control_period,
 //                 normalization: fixed|window,
 //                 footprint: {radius_m: 0.2} | {polygon: [[x, y], ...]}}
-//   global:      {safety_margin_m, wall_cost_weight, wall_cost_decay_m, escape_radius_m}
+//   global:      {wall_cost_weight, wall_cost_decay_m, escape_radius_m, unknown_cost_weight} (its radius and clearance
+//                 margin are the DWA's footprint and contact_margin_m: one clearance rule)
 //   oscillation: {max_flips, min_omega_radps, reset_distance_m}
 //   navigator:   {lookahead_m, replan_period_s, xy_goal_tolerance_m, yaw_goal_tolerance_rad, ...
 //                 every other field of NavigatorOptions by its name}
