@@ -8,6 +8,7 @@
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/calibration.hpp"
 #include "fusion/sim/markers.hpp"
+#include "fusion/sim/markers_lidar.hpp"
 
 namespace fusion::apps {
 
@@ -31,6 +32,42 @@ void AddCalibrationCommands(CLI::App& app, CalibrationCommands& c) {
   c.error->add_option("--truth", c.truth, "ground-truth folder or its truth.yaml")->required()->check(CLI::ExistingPath);
   c.error->add_option("--json", c.json, "also write the errors as JSON to this file");
   c.error->footer("Example:\n  fusion-sim calibration-error --calibration /tmp/calib/calibration.yaml --truth /tmp/truth");
+
+  c.lidar_set = app.add_subcommand(
+      "lidar-calibration-set",
+      "render a camera-to-LiDAR calibration set: a ChArUco board at tilted poses seen by the paper robot's left "
+      "camera and cut by the Hokuyo's scan plane (images + scans), with ground truth beside it");
+  c.lidar_set->add_option("--out", c.out, "log directory (rig.yaml with the nominal mounting, target.yaml, cam_left/, laser/)")
+      ->required();
+  c.lidar_set->add_option("--truth", c.truth, "ground-truth folder (truth.yaml), outside --out")->required();
+  c.lidar_set->add_option("--seed", c.seed, "seed of mounting error, poses, blur, image and range noise")->capture_default_str();
+  c.lidar_set->add_option("--instants", c.lidar_instants, "board poses (>= 3)")->capture_default_str();
+  c.lidar_set->add_option("--mounting-error-deg", c.mounting_error_deg, "true camera mounting vs rig.yaml: rotation, degrees")
+      ->capture_default_str();
+  c.lidar_set->add_option("--mounting-error-m", c.mounting_error_m, "... and translation, metres")->capture_default_str();
+  c.lidar_set->add_option("--range-sigma", c.range_sigma_m, "1-sigma range noise of the scan, metres")->capture_default_str();
+  c.lidar_set->add_flag("--quiet", c.quiet, "no summary line");
+  c.lidar_set->footer(
+      "Example:\n  fusion-sim lidar-calibration-set --out /tmp/lset --truth /tmp/ltruth --seed 1\n"
+      "  fusion-calibrate lidar --log /tmp/lset --camera cam_left --laser laser --board-border 0.14 --out /tmp/lcal");
+}
+
+int RunLidarCalibrationSetCommand(const CalibrationCommands& c) {
+  sim::LidarCalibrationSetOptions options;
+  options.instants = c.lidar_instants;
+  options.seed = c.seed;
+  options.mounting_error_deg = c.mounting_error_deg;
+  options.mounting_error_m = c.mounting_error_m;
+  options.scan.range_sigma_m = c.range_sigma_m;
+  const auto truth = sim::WriteLidarCalibrationSet(c.out, c.truth, options);
+  if (!c.quiet) {
+    int returns = 0;
+    for (int n : truth.board_returns) returns += n;
+    std::cerr << "fusion-sim: camera-LiDAR set of " << truth.t_ns.size() << " board poses (" << returns
+              << " scan returns on the board, board border " << truth.board_border_m << " m) -> " << c.out
+              << " (truth: " << c.truth << ")\n";
+  }
+  return 0;
 }
 
 int RunCalibrationSetCommand(const CalibrationCommands& c) {

@@ -249,6 +249,7 @@ int main(int argc, char** argv) {
   return io::RunTool(kTool, [&] {
     if (calib.set->parsed()) return fusion::apps::RunCalibrationSetCommand(calib);
     if (calib.error->parsed()) return fusion::apps::RunCalibrationErrorCommand(calib);
+    if (calib.lidar_set->parsed()) return fusion::apps::RunLidarCalibrationSetCommand(calib);
     if (a.out.empty()) throw InputError("--out is required (see --help)");
     if (a.world.empty() && a.map.empty()) throw InputError("give --world WORLD.yaml or --map MAP.yaml (see --help)");
     return Run(a);

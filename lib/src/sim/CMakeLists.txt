@@ -11,7 +11,7 @@ set(FUSION_SIM_SOURCES
   log_writer.cpp
 )
 # marker rendering sources (calib-detect):
-list(APPEND FUSION_SIM_SOURCES markers.cpp markers_set.cpp)
+list(APPEND FUSION_SIM_SOURCES markers.cpp markers_set.cpp markers_lidar_set.cpp)
 
 fusion_add_module(NAME sim
   SOURCES ${FUSION_SIM_SOURCES}

@@ -13,70 +13,19 @@
 #include "fusion/io/rig.hpp"
 #include "fusion/io/streams.hpp"
 #include "fusion/sim/markers.hpp"
+#include "sim/markers_internal.hpp"
 
 namespace fusion::sim {
 namespace {
 
-Mat3 Ry(double a) { return Eigen::AngleAxisd(a, Vec3::UnitY()).toRotationMatrix(); }
-Mat3 Rz(double a) { return Eigen::AngleAxisd(a, Vec3::UnitZ()).toRotationMatrix(); }
-
-// Optical frame (z forward, x right, y down) in a body frame (x forward, y left, z up).
-Mat3 R_body_optical() {
-  Mat3 R;
-  R.col(0) = Vec3(0, -1, 0);
-  R.col(1) = Vec3(0, 0, -1);
-  R.col(2) = Vec3(1, 0, 0);
-  return R;
-}
-
-Isometry3 MakePose(const Mat3& R, const Vec3& t) {
-  Isometry3 T = Isometry3::Identity();
-  T.linear() = R;
-  T.translation() = t;
-  return T;
-}
-
-std::string Matrix16(const Isometry3& T) {
-  std::ostringstream s;
-  s << std::setprecision(12) << "[";
-  const Mat4 M = T.matrix();
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) s << (r + c ? ", " : "") << M(r, c);
-  s << "]";
-  return s.str();
-}
-
-bool Inside(const std::filesystem::path& child, const std::filesystem::path& parent) {
-  const auto c = std::filesystem::weakly_canonical(child);
-  const auto p = std::filesystem::weakly_canonical(parent);
-  auto ci = c.begin();
-  for (auto pi = p.begin(); pi != p.end(); ++pi, ++ci)
-    if (ci == c.end() || *ci != *pi) return false;
-  return true;
-}
-
-// Projected points of the whole target in a camera, or empty when one is behind it.
-std::vector<Vec2> ProjectAll(const CameraModel& cam, const Isometry3& T_cam_target,
-                             const std::vector<Vec3>& pts) {
-  std::vector<Vec2> out;
-  for (const Vec3& p : pts) {
-    const auto uv = cam.Project(T_cam_target * p);
-    if (!uv) return {};
-    out.push_back(*uv);
-  }
-  return out;
-}
-
-// The outline of the printed pattern (sheet corners and every marker corner / chessboard
-// corner) must be inside the image for a view to count as "sees the whole target".
-std::vector<Vec3> Outline(const PrintedTarget& t, const calib::TargetPoints& layout) {
-  std::vector<Vec3> pts = layout.points_target_m;
-  pts.emplace_back(t.sheet_min_m.x(), t.sheet_min_m.y(), 0);
-  pts.emplace_back(t.sheet_max_m.x(), t.sheet_min_m.y(), 0);
-  pts.emplace_back(t.sheet_max_m.x(), t.sheet_max_m.y(), 0);
-  pts.emplace_back(t.sheet_min_m.x(), t.sheet_max_m.y(), 0);
-  return pts;
-}
+using internal::Inside;
+using internal::MakePose;
+using internal::Matrix16;
+using internal::Outline;
+using internal::ProjectAll;
+using internal::R_body_optical;
+using internal::Ry;
+using internal::Rz;
 
 struct ViewCheck {
   bool sees = false;
@@ -87,11 +36,7 @@ ViewCheck Check(const SimCamera& cam, const Isometry3& T_ref_target, const Print
                 const std::vector<Vec3>& outline, const CalibrationSetOptions& o) {
   ViewCheck out;
   const Isometry3 T_cam_target = cam.T_ref_cam.inverse() * T_ref_target;
-  const Vec3 face = T_cam_target.linear() * target.face_normal_target;
-  const Vec3 centre = T_cam_target * (0.5 * (Vec3(target.sheet_min_m.x(), target.sheet_min_m.y(), 0) +
-                                             Vec3(target.sheet_max_m.x(), target.sheet_max_m.y(), 0)));
-  const double cos_inc = -face.dot(centre.normalized());
-  if (cos_inc < std::cos(DegToRad(o.max_incidence_deg))) return out;
+  if (internal::FaceCosine(target, T_cam_target) < std::cos(DegToRad(o.max_incidence_deg))) return out;
   const std::vector<Vec2> uv = ProjectAll(cam.camera, T_cam_target, outline);
   if (uv.empty()) return out;
   constexpr double kMarginPx = 4.0;
@@ -217,8 +162,7 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
   const PrintedTarget target = MakePrintedTarget(spec, marker_id);
   const calib::TargetPoints layout = calib::TargetLayout(spec, marker_id);
   const std::vector<Vec3> outline = Outline(target, layout);
-  const Vec3 centre_t(0.5 * (target.sheet_min_m.x() + target.sheet_max_m.x()),
-                      0.5 * (target.sheet_min_m.y() + target.sheet_max_m.y()), 0.0);
+  const Vec3 centre_t = internal::SheetCentre(target);
   // Target "up" in its own frame: marker image up (corner 3 -> corner 0).
   Vec3 up_t = -Vec3::UnitY();
   if (!target.markers.empty()) {
@@ -308,12 +252,9 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
     std::vector<io::ImageRecord> records;
     std::filesystem::create_directories(out.path() / cam.name / "data");
     for (int i = 0; i < options.instants; ++i) {
-      MarkerRenderOptions ro;
-      ro.blur_sigma_px = options.max_blur_sigma_px * U(rng);
-      ro.noise_sigma = options.noise_sigma;
-      ro.gain = options.min_gain + (options.max_gain - options.min_gain) * U(rng);
-      ro.light_gradient = options.max_light_gradient * (2.0 * U(rng) - 1.0);
-      ro.seed = options.seed * 1000003ULL + k * 1009ULL + static_cast<std::uint64_t>(i);
+      const MarkerRenderOptions ro = internal::DrawImageConditions(
+          options.max_blur_sigma_px, options.noise_sigma, options.min_gain, options.max_gain,
+          options.max_light_gradient, options.seed * 1000003ULL + k * 1009ULL + static_cast<std::uint64_t>(i), rng);
       const Isometry3 T_cam_target = cam.T_ref_cam.inverse() * truth.T_ref_target[i];
       const cv::Mat img = RenderTargets(rays, {TargetInView{&target, T_cam_target}}, ro);
       io::ImageRecord rec;
