@@ -98,6 +98,9 @@ int main(int argc, char** argv) {
 
   return io::RunTool("fusion-calibrate", [&]() -> int {
     if (lidar->parsed()) {
+      if (!(l_sigma > 0.0)) throw InputError("--range-sigma must be > 0 (metres)");
+      if (!(l_gate > 0.0)) throw InputError("--initial-gate must be > 0 (metres)");
+      if (!(l_border >= 0.0)) throw InputError("--board-border must be >= 0 (metres)");
       const io::LogDir log = io::LogDir::Open(l_log, l_rig.empty() ? std::nullopt : std::optional<std::filesystem::path>(l_rig));
       const io::TargetSpec target = io::ReadTarget(l_target.empty() ? log.root / "target.yaml" : std::filesystem::path(l_target));
       const CameraModel model = ModelOf(log.rig, {}, l_camera, "rig.yaml");
@@ -177,7 +180,11 @@ int main(int argc, char** argv) {
       for (size_t i = 0; i + 1 < listed.size(); ++i) {
         const Isometry3 T = result.T_cam_cam(listed[i + 1], listed[i]);
         std::cout << "T_" << listed[i + 1] << "_" << listed[i] << ": rotation " << RadToDeg(RotationAngle(T.linear()))
-                  << " deg, baseline " << T.translation().norm() * 1e3 << " mm\n";
+                  << " deg, baseline " << T.translation().norm() * 1e3 << " mm";
+        Vec3 sr, st;
+        if (result.bundle.PairSigmas(result.CameraIndex(listed[i + 1]), result.CameraIndex(listed[i]), &sr, &st))
+          std::cout << ", sigma rot " << sr.norm() << " deg, trans " << st.norm() << " mm";
+        std::cout << "\n";
       }
     }
     return 0;

@@ -108,10 +108,11 @@ TEST(Bundle, RejectsACorruptedViewAndStaysAccurate) {
 }
 
 TEST(Bundle, UncertaintyMatchesActualErrors) {
-  // Normalised errors (error / reported sigma, per axis, of cam_left's T_ref_cam) over seeds:
-  // their RMS must be near 1 if the covariance is right.
+  // Normalised errors (error / reported sigma, per axis, of cam_left's T_ref_cam and of the
+  // pair T_cam_right_cam_left) over seeds: their RMS must be near 1 if the covariance is right.
   constexpr int kSeeds = 16;
-  double z2_rot = 0.0, z2_trans = 0.0;
+  double z2_rot = 0.0, z2_trans = 0.0, pz2_rot = 0.0, pz2_trans = 0.0;
+  double pair_rot2 = 0.0, pair_sigma_rot2 = 0.0;
   int n = 0;
   for (unsigned seed = 0; seed < kSeeds; ++seed) {
     SyntheticOptions o;
@@ -127,20 +128,43 @@ TEST(Bundle, UncertaintyMatchesActualErrors) {
     const Eigen::AngleAxisd aa(dR);
     const Vec3 phi_deg = RadToDeg(aa.angle()) * aa.axis();
     const Vec3 dt_mm = 1e3 * (c.T_ref_cam.translation() - set.T_ref_cam[1].translation());
+    // The pair: T_b_a = (Exp(w) R, t + v) in cam_right's frame.
+    const Isometry3 T = r.T_cam_cam("cam_right", "cam_left");
+    const Isometry3 T_true = TrueRightLeft(set);
+    Vec3 ps_rot, ps_trans;
+    ASSERT_TRUE(r.bundle.PairSigmas(2, 1, &ps_rot, &ps_trans));
+    const Eigen::AngleAxisd paa(T.linear() * T_true.linear().transpose());
+    const Vec3 pphi_deg = RadToDeg(paa.angle()) * paa.axis();
+    const Vec3 pdt_mm = 1e3 * (T.translation() - T_true.translation());
+    // Every seed within 3 sigma (norms: P(|e| > 3 sqrt(trace C)) < 1 % for any 3D Gaussian).
+    EXPECT_LT(pphi_deg.norm(), 3.0 * ps_rot.norm()) << "seed " << o.seed;
+    EXPECT_LT(pdt_mm.norm(), 3.0 * ps_trans.norm()) << "seed " << o.seed;
+    pair_rot2 += pphi_deg.squaredNorm();
+    pair_sigma_rot2 += ps_rot.squaredNorm();
     for (int i = 0; i < 3; ++i) {
       z2_rot += std::pow(phi_deg[i] / c.sigma_rotation_deg[i], 2);
       z2_trans += std::pow(dt_mm[i] / c.sigma_translation_mm[i], 2);
+      pz2_rot += std::pow(pphi_deg[i] / ps_rot[i], 2);
+      pz2_trans += std::pow(pdt_mm[i] / ps_trans[i], 2);
       ++n;
     }
   }
   const double z_rot = std::sqrt(z2_rot / n), z_trans = std::sqrt(z2_trans / n);
-  std::printf("normalised error RMS over %d seeds: rotation %.2f, translation %.2f (1 = calibrated)\n", kSeeds, z_rot,
-              z_trans);
+  const double pz_rot = std::sqrt(pz2_rot / n), pz_trans = std::sqrt(pz2_trans / n);
+  std::printf("normalised error RMS over %d seeds: cam_left rotation %.2f, translation %.2f; pair rotation %.2f, "
+              "translation %.2f (1 = calibrated); pair RMS error %.4f deg vs RMS sigma %.4f deg\n",
+              kSeeds, z_rot, z_trans, pz_rot, pz_trans, std::sqrt(pair_rot2 / kSeeds),
+              std::sqrt(pair_sigma_rot2 / kSeeds));
   constexpr double kMinZ = 0.5, kMaxZ = 1.6;  // chi-square spread of 48 samples, with margin
   EXPECT_GT(z_rot, kMinZ);
   EXPECT_LT(z_rot, kMaxZ);
   EXPECT_GT(z_trans, kMinZ);
   EXPECT_LT(z_trans, kMaxZ);
+  // The pair's sigma is neither too small (errors beyond it) nor absurdly large (z far below 1).
+  EXPECT_GT(pz_rot, kMinZ);
+  EXPECT_LT(pz_rot, kMaxZ);
+  EXPECT_GT(pz_trans, kMinZ);
+  EXPECT_LT(pz_trans, kMaxZ);
 }
 
 TEST(Bundle, EstimatesIntrinsicsFromAPerturbedStart) {

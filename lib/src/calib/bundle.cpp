@@ -139,6 +139,58 @@ bool AllConnected(const BundleProblem& problem, const std::vector<bool>& active)
 
 }  // namespace
 
+bool BundleResult::PairCovariance(int b, int a, Eigen::Matrix<double, 6, 6>* cov) const {
+  const int n = static_cast<int>(cameras.size());
+  if (extrinsics_covariance.rows() != 6 * n || a < 0 || b < 0 || a >= n || b >= n) return false;
+  // Numerical Jacobian of T_b_a's perturbation with respect to the two cameras' perturbations
+  // (exact to ~1e-9 relative: the map is smooth and the step tiny).
+  const Isometry3 T0 = T_cam_cam(b, a);
+  auto perturbed = [&](int cam, const Eigen::Matrix<double, 6, 1>& d) {
+    Isometry3 T = cameras[cam].T_ref_cam;
+    const Vec3 w = d.head<3>();
+    if (w.norm() > 0.0) T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
+    T.translation() += d.tail<3>();
+    return T;
+  };
+  auto error = [&](const Isometry3& T) {
+    const Eigen::AngleAxisd aa(T.linear() * T0.linear().transpose());
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = aa.angle() * aa.axis();
+    e.tail<3>() = T.translation() - T0.translation();
+    return e;
+  };
+  constexpr double kStep = 1e-7;
+  Eigen::Matrix<double, 6, 12> J;
+  for (int k = 0; k < 12; ++k) {
+    Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+    d[k % 6] = kStep;
+    const bool is_a = k < 6;
+    const Isometry3 plus = is_a ? perturbed(b, Eigen::Matrix<double, 6, 1>::Zero()).inverse() * perturbed(a, d)
+                                : perturbed(b, d).inverse() * cameras[a].T_ref_cam;
+    d = -d;
+    const Isometry3 minus = is_a ? cameras[b].T_ref_cam.inverse() * perturbed(a, d)
+                                 : perturbed(b, d).inverse() * cameras[a].T_ref_cam;
+    J.col(k) = (error(plus) - error(minus)) / (2.0 * kStep);
+  }
+  Eigen::Matrix<double, 12, 12> C;
+  C.topLeftCorner<6, 6>() = extrinsics_covariance.block<6, 6>(6 * a, 6 * a);
+  C.topRightCorner<6, 6>() = extrinsics_covariance.block<6, 6>(6 * a, 6 * b);
+  C.bottomLeftCorner<6, 6>() = extrinsics_covariance.block<6, 6>(6 * b, 6 * a);
+  C.bottomRightCorner<6, 6>() = extrinsics_covariance.block<6, 6>(6 * b, 6 * b);
+  *cov = J * C * J.transpose();
+  return true;
+}
+
+bool BundleResult::PairSigmas(int b, int a, Vec3* sigma_rotation_deg, Vec3* sigma_translation_mm) const {
+  Eigen::Matrix<double, 6, 6> C;
+  if (!PairCovariance(b, a, &C)) return false;
+  for (int i = 0; i < 3; ++i) {
+    (*sigma_rotation_deg)[i] = RadToDeg(std::sqrt(std::max(0.0, C(i, i))));
+    (*sigma_translation_mm)[i] = 1e3 * std::sqrt(std::max(0.0, C(3 + i, 3 + i)));
+  }
+  return true;
+}
+
 BundleResult RunBundleAdjustment(const BundleProblem& problem, const BundleOptions& options) {
   options.Validate();
   const int n_cam = static_cast<int>(problem.cameras.size());
@@ -356,7 +408,35 @@ BundleResult RunBundleAdjustment(const BundleProblem& problem, const BundleOptio
     for (int c = 0; c < n_cam; ++c)
       if (c != problem.reference && last_problem->HasParameterBlock(cam_pose[c].data()))
         blocks.emplace_back(cam_pose[c].data(), cam_pose[c].data());
+    std::vector<int> free_cams;
+    for (int c = 0; c < n_cam; ++c)
+      if (c != problem.reference && last_problem->HasParameterBlock(cam_pose[c].data())) free_cams.push_back(c);
+    for (size_t i = 0; i < free_cams.size(); ++i)
+      for (size_t k = i + 1; k < free_cams.size(); ++k)
+        blocks.emplace_back(cam_pose[free_cams[i]].data(), cam_pose[free_cams[k]].data());
     if (!blocks.empty() && covariance.Compute(blocks, last_problem.get())) {
+      // Joint covariance in the tangent convention of extrinsics_covariance: d(angle-axis) maps
+      // to the rotation perturbation about the reference's axes by the left Jacobian.
+      result.extrinsics_covariance = Eigen::MatrixXd::Zero(6 * n_cam, 6 * n_cam);
+      bool all_blocks = true;
+      auto tangent = [&](int c) {
+        Eigen::Matrix<double, 6, 6> G = Eigen::Matrix<double, 6, 6>::Identity();
+        G.topLeftCorner<3, 3>() = internal::LeftJacobianSo3(Vec3(cam_pose[c][0], cam_pose[c][1], cam_pose[c][2]));
+        return G;
+      };
+      for (int c : free_cams)
+        for (int d : free_cams) {
+          if (d < c) continue;
+          Eigen::Matrix<double, 6, 6, Eigen::RowMajor> B;
+          if (!covariance.GetCovarianceBlock(cam_pose[c].data(), cam_pose[d].data(), B.data())) {
+            all_blocks = false;
+            continue;
+          }
+          const Eigen::Matrix<double, 6, 6> T = result.posterior_variance_factor * tangent(c) * B * tangent(d).transpose();
+          result.extrinsics_covariance.block<6, 6>(6 * c, 6 * d) = T;
+          result.extrinsics_covariance.block<6, 6>(6 * d, 6 * c) = T.transpose();
+        }
+      if (!all_blocks) result.extrinsics_covariance.resize(0, 0);
       for (int c = 0; c < n_cam; ++c) {
         if (c == problem.reference || !last_problem->HasParameterBlock(cam_pose[c].data())) continue;
         Eigen::Matrix<double, 6, 6, Eigen::RowMajor> C;

@@ -216,6 +216,12 @@ BoardScanSet CollectBoardScans(const io::LogDir& log, const std::string& camera,
     BoardScan b;
     b.t_ns = obs.t_ns;
     b.T_cam_board = pnp.best().T_cam_target;
+    // The corners' noise from this fit's own residuals (2n residuals, 6 parameters).
+    const double n_px = static_cast<double>(best->pixels.size());
+    if (2.0 * n_px > 6.0) {
+      const double sigma_px = pnp.best().rms_px * std::sqrt(n_px / (2.0 * n_px - 6.0));
+      b.cov_T_cam_board = PoseCovariance(*best, model, b.T_cam_board, sigma_px);
+    }
     b.board_min_m = lo;
     b.board_max_m = hi;
     const io::ScanRecord& scan = scans[*k];

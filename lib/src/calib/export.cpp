@@ -79,7 +79,11 @@ std::string CalibrationYaml(const CalibrationResult& result, const std::vector<s
     const Isometry3 T = result.T_cam_cam(listed[i + 1], listed[i]);
     y << "  - {from: " << listed[i] << ", to: " << listed[i + 1] << ", T_to_from: " << Matrix16(T)
       << ", rotation_deg: " << Num(RadToDeg(RotationAngle(T.linear())))
-      << ", baseline_m: " << Num(T.translation().norm()) << "}\n";
+      << ", baseline_m: " << Num(T.translation().norm());
+    Vec3 sr, st;
+    if (b.PairSigmas(result.CameraIndex(listed[i + 1]), result.CameraIndex(listed[i]), &sr, &st))
+      y << ", sigma_rotation_deg: " << Vec3List(sr) << ", sigma_translation_mm: " << Vec3List(st);
+    y << "}\n";
   }
   y << "reference_rms_px: " << Num(b.cameras[result.reference].rms_px) << "\n";
   y << "reference_views: " << b.cameras[result.reference].views << "\n";
@@ -122,7 +126,12 @@ std::string ReportJson(const CalibrationResult& result, const std::vector<std::s
     const Isometry3 T = result.T_cam_cam(listed[i + 1], listed[i]);
     j << "    {\"from\": " << JsonString(listed[i]) << ", \"to\": " << JsonString(listed[i + 1])
       << ", \"T_to_from\": " << Matrix16(T) << ", \"rotation_deg\": " << Num(RadToDeg(RotationAngle(T.linear())))
-      << ", \"baseline_m\": " << Num(T.translation().norm()) << "}" << (i + 2 < listed.size() ? "," : "") << "\n";
+      << ", \"baseline_m\": " << Num(T.translation().norm());
+    Vec3 sr, st;
+    const bool ok = b.PairSigmas(result.CameraIndex(listed[i + 1]), result.CameraIndex(listed[i]), &sr, &st);
+    j << ", \"covariance_ok\": " << (ok ? "true" : "false");
+    if (ok) j << ", \"sigma_rotation_deg\": " << Vec3List(sr) << ", \"sigma_translation_mm\": " << Vec3List(st);
+    j << "}" << (i + 2 < listed.size() ? "," : "") << "\n";
   }
   j << "  ],\n  \"graph_edges\": [\n";
   for (size_t e = 0; e < result.graph.edges.size(); ++e) {
@@ -398,6 +407,7 @@ std::string LidarCalibrationYaml(const LidarCalibResult& r, const std::string& c
   y << "rms_m: " << Num(r.rms_m) << "\ninitial_rms_m: " << Num(r.initial_rms_m) << "\n";
   y << "boards_used: " << r.boards_used << "\npoints_used: " << r.points_used << "\n";
   y << "converged: " << (r.converged ? "true" : "false") << "\n";
+  y << "range_sigma_m: " << Num(r.point_sigma_m) << "  # of the last round (estimated from the residuals)\n";
   if (r.covariance_ok) {
     y << "sigma_rotation_deg: " << Vec3List(r.sigma_rotation_deg) << "\n";
     y << "sigma_translation_mm: " << Vec3List(r.sigma_translation_mm) << "\n";

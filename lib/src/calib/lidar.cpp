@@ -1,6 +1,7 @@
 #include "fusion/calib/lidar.hpp"
 
 #include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
 #include <ceres/rotation.h>
 
 #include <algorithm>
@@ -42,29 +43,43 @@ std::vector<Vec2> PointsOnBoard(const BoardScan& board, const Isometry3& T_laser
 
 namespace {
 
-// Parameters: angle-axis of R_laser_cam (3), t_laser_cam (3).
+// Parameters: angle-axis of R_laser_cam and t_laser_cam (6); the board's pose correction (w, v)
+// (6): plane normal Exp(w) n0, through t0 + v (camera frame).
 struct PointOnPlaneCost {
-  PointOnPlaneCost(const Vec2& p_laser, const Vec3& n_cam, double d_cam, double inv_sigma)
-      : p_(p_laser), n_(n_cam), d_(d_cam), inv_sigma_(inv_sigma) {}
+  PointOnPlaneCost(const Vec2& p_laser, const Vec3& n0_cam, const Vec3& t0_cam, double inv_sigma)
+      : p_(p_laser), n0_(n0_cam), t0_(t0_cam), inv_sigma_(inv_sigma) {}
   template <typename T>
-  bool operator()(const T* laser_cam, T* residual) const {
+  bool operator()(const T* laser_cam, const T* board, T* residual) const {
     const T diff[3] = {T(p_.x()) - laser_cam[3], T(p_.y()) - laser_cam[4], -laser_cam[5]};
     const T inv_rot[3] = {-laser_cam[0], -laser_cam[1], -laser_cam[2]};
     T p_cam[3];
     ceres::AngleAxisRotatePoint(inv_rot, diff, p_cam);
-    residual[0] = (T(n_.x()) * p_cam[0] + T(n_.y()) * p_cam[1] + T(n_.z()) * p_cam[2] - T(d_)) * T(inv_sigma_);
+    const T n0[3] = {T(n0_.x()), T(n0_.y()), T(n0_.z())};
+    T n[3];
+    ceres::AngleAxisRotatePoint(board, n0, n);
+    T r = T(0.0);
+    for (int i = 0; i < 3; ++i) r += n[i] * (p_cam[i] - T(t0_[i]) - board[3 + i]);
+    residual[0] = r * T(inv_sigma_);
     return true;
   }
   Vec2 p_;
-  Vec3 n_;
-  double d_;
+  Vec3 n0_, t0_;
   double inv_sigma_;
 };
 
+Isometry3 Corrected(const Isometry3& T_cam_board, const internal::Pose6& delta) {
+  Isometry3 T = T_cam_board;
+  const Vec3 w(delta[0], delta[1], delta[2]);
+  if (w.norm() > 0.0) T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
+  T.translation() += Vec3(delta[3], delta[4], delta[5]);
+  return T;
+}
+
 // Signed point-to-plane distances of the points under T_laser_cam (metres).
-std::vector<double> Distances(const BoardScan& board, const std::vector<Vec2>& points, const Isometry3& T_laser_cam) {
-  const Vec3 n = board.T_cam_board.linear().col(2);
-  const double d = n.dot(board.T_cam_board.translation());
+std::vector<double> Distances(const Isometry3& T_cam_board, const std::vector<Vec2>& points,
+                              const Isometry3& T_laser_cam) {
+  const Vec3 n = T_cam_board.linear().col(2);
+  const double d = n.dot(T_cam_board.translation());
   const Isometry3 T_cam_laser = T_laser_cam.inverse();
   std::vector<double> out;
   for (const Vec2& p : points) out.push_back(n.dot(T_cam_laser * Vec3(p.x(), p.y(), 0.0)) - d);
@@ -78,14 +93,39 @@ LidarCalibResult CalibrateCameraLidar(const std::vector<BoardScan>& boards, cons
   options.Validate();
   LidarCalibResult result;
   internal::Pose6 params = internal::ToPose6(T_laser_cam_seed);
+  std::vector<internal::Pose6> delta(boards.size(), internal::Pose6{0, 0, 0, 0, 0, 0});
+  // Square-root information of each board pose with a usable covariance: prior residual
+  // A (x - 0) with A^T A = C^-1 (A = L^T of C^-1 = L L^T).
+  std::vector<bool> adjusted(boards.size(), false);
+  std::vector<Mat6> sqrt_info(boards.size(), Mat6::Zero());
+  for (size_t b = 0; b < boards.size() && options.adjust_board_poses; ++b) {
+    const Mat6& C = boards[b].cov_T_cam_board;
+    if (!C.allFinite() || !(C.diagonal().minCoeff() > 0.0)) continue;
+    const Eigen::LLT<Mat6> llt(C.inverse());
+    if (llt.info() != Eigen::Success) continue;
+    sqrt_info[b] = llt.matrixL().transpose();
+    adjusted[b] = sqrt_info[b].allFinite();
+  }
+  auto board_pose = [&](size_t b) { return Corrected(boards[b].T_cam_board, delta[b]); };
   double gate = options.initial_gate_m;
+  double sigma = options.point_sigma_m;
   std::unique_ptr<ceres::Problem> last;
   std::vector<std::vector<Vec2>> assigned(boards.size());
+  // Sum of squared point residuals (metres^2) and their count, over the assigned points.
+  auto point_sum2 = [&](const Isometry3& T_laser_cam, int* count) {
+    double s2 = 0.0;
+    *count = 0;
+    for (size_t b = 0; b < boards.size(); ++b)
+      for (double d : Distances(board_pose(b), assigned[b], T_laser_cam)) s2 += d * d, ++*count;
+    return s2;
+  };
   for (int round = 0; round < options.segmentation_rounds; ++round) {
     const Isometry3 T_current = internal::FromPose6(params.data());
     int used_boards = 0;
     for (size_t b = 0; b < boards.size(); ++b) {
-      assigned[b] = PointsOnBoard(boards[b], T_current, gate, options.board_margin_m, options.edge_exclusion_m);
+      BoardScan corrected = boards[b];
+      corrected.T_cam_board = board_pose(b);
+      assigned[b] = PointsOnBoard(corrected, T_current, gate, options.board_margin_m, options.edge_exclusion_m);
       if (static_cast<int>(assigned[b].size()) >= options.min_points_per_board) ++used_boards;
       else assigned[b].clear();
     }
@@ -95,24 +135,29 @@ LidarCalibResult CalibrateCameraLidar(const std::vector<BoardScan>& boards, cons
                             " non-parallel boards are needed (check the seed transform and the scan)");
     }
     if (round == 0) {
-      double s2 = 0.0;
       int n = 0;
-      for (size_t b = 0; b < boards.size(); ++b)
-        for (double d : Distances(boards[b], assigned[b], T_current)) s2 += d * d, ++n;
+      const double s2 = point_sum2(T_current, &n);
       result.initial_rms_m = n > 0 ? std::sqrt(s2 / n) : 0.0;
     }
     auto problem = std::make_unique<ceres::Problem>();
     for (size_t b = 0; b < boards.size(); ++b) {
-      const Vec3 n = boards[b].T_cam_board.linear().col(2);
-      const double d = n.dot(boards[b].T_cam_board.translation());
+      if (assigned[b].empty()) continue;
+      const Vec3 n0 = boards[b].T_cam_board.linear().col(2);
+      const Vec3 t0 = boards[b].T_cam_board.translation();
       for (const Vec2& p : assigned[b]) {
-        problem->AddResidualBlock(new ceres::AutoDiffCostFunction<PointOnPlaneCost, 1, 6>(
-                                      new PointOnPlaneCost(p, n, d, 1.0 / options.point_sigma_m)),
-                                  internal::MakeLoss(options.loss, options.loss_scale), params.data());
+        problem->AddResidualBlock(new ceres::AutoDiffCostFunction<PointOnPlaneCost, 1, 6, 6>(
+                                      new PointOnPlaneCost(p, n0, t0, 1.0 / sigma)),
+                                  internal::MakeLoss(options.loss, options.loss_scale), params.data(),
+                                  delta[b].data());
+      }
+      if (adjusted[b]) {
+        problem->AddResidualBlock(new ceres::NormalPrior(sqrt_info[b], Vec6::Zero()), nullptr, delta[b].data());
+      } else {
+        problem->SetParameterBlockConstant(delta[b].data());
       }
     }
     ceres::Solver::Options solver_options;
-    solver_options.linear_solver_type = ceres::DENSE_QR;
+    solver_options.linear_solver_type = ceres::DENSE_SCHUR;
     solver_options.max_num_iterations = options.max_iterations;
     solver_options.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
@@ -121,22 +166,25 @@ LidarCalibResult CalibrateCameraLidar(const std::vector<BoardScan>& boards, cons
     result.converged = summary.IsSolutionUsable();
     result.solver_report = summary.BriefReport();
     last = std::move(problem);
-    // Re-assign with a gate from the achieved fit.
-    double s2 = 0.0;
+    result.point_sigma_m = sigma;
+    // Re-assign with a gate from the achieved fit; the next round weighs the points by it.
     int count = 0;
-    for (size_t b = 0; b < boards.size(); ++b)
-      for (double d : Distances(boards[b], assigned[b], internal::FromPose6(params.data()))) s2 += d * d, ++count;
+    const double s2 = point_sum2(internal::FromPose6(params.data()), &count);
     const double rms = count > 0 ? std::sqrt(s2 / count) : 0.0;
     gate = std::max(options.final_gate_sigmas * rms, options.min_gate_m);
+    if (options.estimate_point_sigma && count > 6 && round + 1 < options.segmentation_rounds)
+      sigma = std::max(std::sqrt(s2 / (count - 6)), 1e-6);
   }
 
   result.T_laser_cam = internal::FromPose6(params.data());
   result.boards.resize(boards.size());
+  result.T_cam_board.resize(boards.size());
   double s2 = 0.0;
   for (size_t b = 0; b < boards.size(); ++b) {
     BoardResidual& br = result.boards[b];
     br.t_ns = boards[b].t_ns;
-    br.residuals_m = Distances(boards[b], assigned[b], result.T_laser_cam);
+    result.T_cam_board[b] = board_pose(b);
+    br.residuals_m = Distances(result.T_cam_board[b], assigned[b], result.T_laser_cam);
     br.points = static_cast<int>(br.residuals_m.size());
     br.used = br.points > 0;
     double b2 = 0.0;
@@ -155,9 +203,12 @@ LidarCalibResult CalibrateCameraLidar(const std::vector<BoardScan>& boards, cons
     Eigen::Matrix<double, 6, 6, Eigen::RowMajor> C;
     if (covariance.Compute(blocks, last.get()) &&
         covariance.GetCovarianceBlock(params.data(), params.data(), C.data())) {
-      const int dof = result.points_used - 6;
-      const double whitened2 = s2 / (options.point_sigma_m * options.point_sigma_m);
-      C *= dof > 0 ? whitened2 / dof : 1.0;
+      // Without a re-estimated sigma the given one is an assumption: scale by the posterior
+      // variance factor of the points instead.
+      if (!options.estimate_point_sigma || options.segmentation_rounds < 2) {
+        const int dof = result.points_used - 6;
+        if (dof > 0) C *= s2 / (result.point_sigma_m * result.point_sigma_m) / dof;
+      }
       internal::PoseSigmas(C, params, &result.sigma_rotation_deg, &result.sigma_translation_mm);
       result.covariance_ok = true;
     }

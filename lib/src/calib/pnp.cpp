@@ -43,6 +43,43 @@ double ReprojectionRms(const TargetObservation& target, const CameraModel& camer
   return std::sqrt(sum2 / static_cast<double>(target.pixels.size()));
 }
 
+Mat6 PoseCovariance(const TargetObservation& target, const CameraModel& camera, const Isometry3& T_cam_target,
+                    double sigma_px) {
+  const size_t n = target.pixels.size();
+  if (n < 3) return Mat6::Zero();
+  // Central differences: the projection is smooth, 1e-6 rad / m is far from both rounding and
+  // curvature at calibration distances.
+  constexpr double kStep = 1e-6;
+  const auto project = [&](const Vec6& d, size_t i, Vec2* uv) {
+    Isometry3 T = T_cam_target;
+    const Vec3 w = d.head<3>();
+    if (w.norm() > 0.0) T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
+    T.translation() += d.tail<3>();
+    const auto p = camera.Project(T * target.points_target_m[i]);
+    if (p) *uv = *p;
+    return p.has_value();
+  };
+  Mat6 info = Mat6::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    Eigen::Matrix<double, 2, 6> J;
+    for (int k = 0; k < 6; ++k) {
+      Vec6 d = Vec6::Zero();
+      Vec2 plus, minus;
+      d[k] = kStep;
+      const bool ok_plus = project(d, i, &plus);
+      d[k] = -kStep;
+      if (!ok_plus || !project(d, i, &minus)) return Mat6::Zero();
+      J.col(k) = (plus - minus) / (2.0 * kStep);
+    }
+    info += J.transpose() * J;
+  }
+  const Eigen::SelfAdjointEigenSolver<Mat6> eig(info);
+  if (eig.info() != Eigen::Success || !(eig.eigenvalues().minCoeff() > 1e-12 * eig.eigenvalues().maxCoeff()))
+    return Mat6::Zero();
+  return sigma_px * sigma_px * eig.eigenvectors() * eig.eigenvalues().cwiseInverse().asDiagonal() *
+         eig.eigenvectors().transpose();
+}
+
 namespace {
 
 // Whether the 4 points are OpenCV's IPPE_SQUARE layout: (-s,s), (s,s), (s,-s), (-s,-s), z = 0.

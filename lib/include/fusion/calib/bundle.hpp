@@ -8,8 +8,10 @@
 // exactly fusion::CameraModel), divided by the corner's sigma, under a robust loss.
 // Views (one camera, one instant) whose RMS is an outlier among all views are rejected and the
 // problem solved again, as long as rejection does not disconnect a camera from the reference.
-// The 1-sigma uncertainty of each extrinsic comes from ceres::Covariance scaled by the
-// posterior variance factor (reduced chi-square) of the final solution.
+// The 1-sigma uncertainty of each extrinsic, and of each camera pair T_b_a (the two cameras'
+// joint covariance, cross terms included, propagated through inv(T_ref_b) * T_ref_a), comes from
+// ceres::Covariance scaled by the posterior variance factor (reduced chi-square) of the final
+// solution.
 //
 // Cost: sparse Schur; 3 cameras x 200 instants solve in well under a second (bench/README.md).
 #include <map>
@@ -102,9 +104,21 @@ struct BundleResult {
   std::vector<ViewResidual> views;
   std::map<TargetKey, Isometry3> T_ref_target;
   std::string solver_report;  ///< Ceres BriefReport of the last round
+  /// Joint covariance of every camera's T_ref_cam (6 rows per camera, in camera order: the
+  /// rotation perturbation w about the reference's axes, radians, R = Exp(w) R_ref_cam, then the
+  /// translation, metres), posterior-variance scaled, cross terms included; the reference's rows
+  /// are zero. Empty when not computed (compute_covariance off or Ceres failed).
+  Eigen::MatrixXd extrinsics_covariance;
 
   /// T_b_a = inv(T_ref_b) * T_ref_a for cameras a, b (indices).
   Isometry3 T_cam_cam(int b, int a) const { return cameras[b].T_ref_cam.inverse() * cameras[a].T_ref_cam; }
+  /// Covariance of T_b_a as the perturbation (w, v) in b's frame, T_b_a = (Exp(w) R, t + v), from
+  /// extrinsics_covariance (both cameras' uncertainties and their correlation). False when that
+  /// is empty.
+  bool PairCovariance(int b, int a, Eigen::Matrix<double, 6, 6>* cov) const;
+  /// 1-sigma per axis of PairCovariance: rotation about b's axes (degrees), translation along
+  /// them (millimetres).
+  bool PairSigmas(int b, int a, Vec3* sigma_rotation_deg, Vec3* sigma_translation_mm) const;
 };
 
 /// Runs the adjustment. Throws fusion::UnsolvableError when a camera has no active view left.

@@ -104,7 +104,8 @@ struct BoardScanSet {
 /// Camera-LiDAR data from a log: the board pose in every usable image of `camera` (PnP over
 /// the target's points; the best hypothesis: boards have many points) paired with the scan of
 /// `laser` nearest in time. The board rectangle is the bounding box of the target's layout
-/// grown by board_border_m.
+/// grown by board_border_m. Each board pose carries its covariance (PoseCovariance with the
+/// corner sigma estimated from the PnP fit's residuals).
 BoardScanSet CollectBoardScans(const io::LogDir& log, const std::string& camera, const std::string& laser,
                                const io::TargetSpec& target, const CameraModel& model,
                                const BoardScanSetOptions& options = {});

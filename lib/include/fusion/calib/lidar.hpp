@@ -8,10 +8,20 @@
 // The solve is seeded by the mechanical mounting; scan points are assigned to the board by
 // gating against the board's rectangle under the current estimate, and re-assigned after each
 // solve.
+//
+// Uncertainty: the board poses come from PnP and carry errors of their own, common to every
+// point of a board (a board tilted by 0.05 deg moves its points by 0.2 mm at 0.25 m; its depth
+// is good to ~0.5 mm at 1.5 m, against 1 cm per range but ~1 mm per board's mean). So each board
+// with a pose covariance gets a 6-DoF correction of its pose, estimated jointly with T_laser_cam
+// under a Gaussian prior of that covariance (equivalent to adjusting the board poses against
+// their corners, linearised); the reported covariance of T_laser_cam is the marginal of that
+// joint problem and so includes the board-pose error. The range sigma is estimated from the
+// point residuals of the previous round.
 #include <string>
 #include <vector>
 
 #include "fusion/calib/bundle.hpp"
+#include "fusion/calib/pnp.hpp"
 #include "fusion/core/time.hpp"
 #include "fusion/core/types.hpp"
 
@@ -25,12 +35,21 @@ struct BoardScan {
   Vec2 board_min_m = Vec2::Zero();
   Vec2 board_max_m = Vec2::Zero();
   std::vector<Vec2> scan_points_laser_m;  ///< every valid return of the scan, laser frame (z = 0)
+  /// Covariance of T_cam_board as a perturbation (w, v): the true pose is
+  /// (Exp(w) * R_cam_board, t_cam_board + v), w in radians about the camera's axes, v in
+  /// metres (calib::PoseCovariance of the board's PnP). Zero: the pose is taken as exact.
+  Mat6 cov_T_cam_board = Mat6::Zero();
 };
 
 struct LidarCalibOptions {
   RobustLoss loss = RobustLoss::kHuber;  ///< robust loss on the whitened point-to-plane distance
   double loss_scale = 2.0;               ///< in sigmas, > 0
   double point_sigma_m = 0.01;           ///< 1-sigma range noise of the LiDAR (metres), > 0
+  /// Re-estimate the range sigma from the point residuals after each round (the first round
+  /// uses point_sigma_m); false keeps point_sigma_m throughout.
+  bool estimate_point_sigma = true;
+  /// Adjust every board pose that has a covariance jointly, under its prior (see the top).
+  bool adjust_board_poses = true;
   /// First assignment of scan points to the board: at most this far from the board plane
   /// (metres) and inside the rectangle grown by board_margin_m, under the seed.
   double initial_gate_m = 0.10;
@@ -65,9 +84,13 @@ struct LidarCalibResult {
   int points_used = 0;
   int iterations = 0;
   std::vector<BoardResidual> boards;  ///< per input board
+  /// Per input board, its pose after the joint adjustment (the input when not adjusted).
+  std::vector<Isometry3> T_cam_board;
+  double point_sigma_m = 0.0;  ///< range sigma of the last round (estimated or given), metres
   bool covariance_ok = false;
   /// 1-sigma of T_laser_cam's rotation about the laser's x, y, z axes (degrees) and of its
-  /// translation (millimetres), posterior-variance scaled.
+  /// translation (millimetres), including the board-pose error when the boards carry
+  /// covariances and adjust_board_poses is set.
   Vec3 sigma_rotation_deg = Vec3::Zero();
   Vec3 sigma_translation_mm = Vec3::Zero();
   std::string solver_report;

@@ -63,6 +63,16 @@ struct PnpResult {
 PnpResult SolvePnp(const TargetObservation& target, const CameraModel& camera,
                    const PnpOptions& options = {});
 
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+/// Covariance of a target pose from its corners (Gauss-Newton at T_cam_target): sigma_px^2 *
+/// (J^T J)^-1, J the Jacobian of the projected corners (full camera model) with respect to the
+/// perturbation (w, v) of the pose (Exp(w) * R_cam_target, t_cam_target + v): w radians about the
+/// camera's axes, v metres. Zero when fewer than 3 points or the information is singular.
+Mat6 PoseCovariance(const TargetObservation& target, const CameraModel& camera, const Isometry3& T_cam_target,
+                    double sigma_px);
+
 /// Reprojection RMS (pixels) of `target` under T_cam_target with the full camera model; points
 /// behind the camera count as 1e3 px.
 double ReprojectionRms(const TargetObservation& target, const CameraModel& camera,
