@@ -324,6 +324,42 @@ TEST(LayeredCostmap, CameraDoesNotClearBehindWhatItSees) {
   EXPECT_EQ(map.FusedAt({1.51, 0.0}), CellState::kOccupied);
 }
 
+// Regression (session 2): the camera marked up to 6 m but cleared only up to 4 m, so a person
+// walking away between 4 and 6 m left a trail of obstacles that nothing cleared.
+TEST(LayeredCostmap, CameraClearsEveryCellItCanMarkPersonWalkingAwayBetweenFourAndSixMetres) {
+  LayeredCostmap map(LayeredCostmapOptions{}, std::nullopt);
+  const CameraLayerOptions& o = map.options().camera;
+  ASSERT_GE(o.max_clear_range_m, o.max_mark_range_m);
+  const double hfov = DegToRad(87.0);
+  const Pose2 cam2d{0.0, 0.0, 0.0};
+  PlanarScene scene = SquareRoom(9.0);
+  scene.discs.push_back({{0.0, 0.0}, 0.25});
+  const auto update = [&] {
+    const Points3f pts = AnalyticCameraPoints(scene, cam2d, hfov, 8.0);  // the D435 measures beyond 6 m
+    CostmapUpdateInput in;
+    in.cameras.push_back({LevelCamera(cam2d, 0.2), hfov, &pts});
+    map.Update(in);
+  };
+  // The person walks away from 4 m at 1.2 m/s, seen at 30 Hz; its front leaves the marking range
+  // at centre x = 6.25. Walk on until one second after that.
+  const double speed_mps = 1.2, leave_x = o.max_mark_range_m + 0.25;
+  bool marked_between_4_and_6 = false;
+  for (double x = 4.25; x <= leave_x + speed_mps * kMaxClearTimeS; x += speed_mps / kCameraRateHz) {
+    scene.discs[0].center = {x, 0.0};
+    update();
+    if (x > 5.0 && x < 5.5 && CameraCostAt(map, {x - 0.25, 0.0}) >= kCostObstacleThreshold) marked_between_4_and_6 = true;
+  }
+  EXPECT_TRUE(marked_between_4_and_6);
+  // Nothing it marked on the way is left, in the camera layer or the fused map.
+  for (double px = 3.9; px <= 6.1; px += 0.02)
+    for (double py = -0.3; py <= 0.3; py += 0.02) {
+      ASSERT_LT(CameraCostAt(map, {px, py}), kCostObstacleThreshold) << px << ", " << py;
+      ASSERT_NE(map.FusedAt({px, py}), CellState::kOccupied) << px << ", " << py;
+    }
+  // The wall at 9 m and the person at 7.5 m are beyond the marking range: never marked.
+  EXPECT_LT(CameraCostAt(map, {8.99, 0.0}), kCostObstacleThreshold);
+}
+
 TEST(LayeredCostmap, RollingWindowKeepsObstaclesAtTheirWorldPosition) {
   LayeredCostmapOptions o;
   o.window_m = 10.0;
@@ -406,6 +442,17 @@ TEST(LayeredCostmap, InvalidOptionsAreInputErrorsNamingTheRule) {
   q.camera.min_obstacle_height_m = 2.0;
   EXPECT_THROW(LayeredCostmap(q, std::nullopt), Error);
   EXPECT_THROW(LayeredCostmap(LayeredCostmapOptions{}, io::OccupancyGrid{}), Error);
+  // Clearing shorter than marking would leave cells nothing can clear.
+  LayeredCostmapOptions c;
+  c.camera.max_clear_range_m = 4.0;
+  c.camera.max_mark_range_m = 6.0;
+  try {
+    LayeredCostmap map(c, std::nullopt);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+    EXPECT_NE(std::string(e.what()).find("max_clear_range_m"), std::string::npos);
+  }
 }
 
 }  // namespace

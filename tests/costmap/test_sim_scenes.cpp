@@ -10,6 +10,7 @@
 #include "fusion/costmap/replay.hpp"
 #include "fusion/io/log.hpp"
 #include "fusion/sim/log_writer.hpp"
+#include "fusion/sim/sensors.hpp"
 #include "fusion/sim/world.hpp"
 
 namespace fusion::costmap {
@@ -159,6 +160,51 @@ TEST(SimScenes, PersonWhoCrossesAndLeavesIsGoneFromEveryLayerWithinOneSecond) {
     EXPECT_LT(MaxCost(m.lidar().cost, p, person.radius_m + 0.05), kCostObstacleThreshold) << "lidar at y " << y;
     EXPECT_LT(MaxCost(m.camera().cost, p, person.radius_m + 0.05), kCostObstacleThreshold) << "camera at y " << y;
   }
+}
+
+// Regression (session 2): the camera layer marked up to 6 m but cleared only up to 4 m, so a
+// person walking away between 4 and 6 m left a trail that blocked the paper's corridor.
+TEST(SimScenes, PersonWalkingAwayBetweenFourAndSixMetresLeavesNoTrail) {
+  sim::World w;
+  w.rig = sim::PaperRobotRig();
+  sim::AddWall(w, {11.0, -2.5}, {11.0, 2.5}, 0.1, 2.0, "front");
+  sim::AddWall(w, {-1.0, 2.5}, {11.0, 2.5}, 0.1, 2.0, "left");
+  sim::AddWall(w, {-1.0, -2.5}, {11.0, -2.5}, 0.1, 2.0, "right");
+  sim::Person person;
+  person.waypoints_xy = {{4.3, 0.3}, {10.0, 0.3}};  // straight away from the robot, in both cameras' view
+  person.speed_mps = 1.0;
+  person.mode = sim::WalkMode::kOnce;
+  person.start_time_s = 0.5;
+  sim::AddPerson(w, person, "walker");
+  const fs::path log_dir = fusion::test::ScratchDir() / "log";
+  sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, 4.5), LogOptions(10.0, 20.0, false));
+  CostmapReplay replay(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  const CameraLayerOptions& o = replay.costmap().options().camera;
+  const double cam_x = sim::PaperRigOptions{}.camera_x_m;
+
+  // Half way (centre at 5.2 m, its front 4.8 m from the cameras): marked by the cameras.
+  const double x_half = 5.2;
+  replay.AdvanceTo(SecondsToNs(person.start_time_s + (x_half - 4.3) / person.speed_mps));
+  EXPECT_GE(MaxCost(replay.costmap().camera().cost, {x_half - person.radius_m, 0.3}, 0.15), kCostObstacleThreshold);
+  // Its front leaves the cameras' marking range (from either camera, 0.1 m off the axis).
+  const double x_leave = cam_x + o.max_mark_range_m + person.radius_m + 0.05;
+  const double t_leave = person.start_time_s + (x_leave - 4.3) / person.speed_mps;
+  ASSERT_LT(t_leave + kMaxClearTimeS, 4.5);
+  replay.AdvanceTo(SecondsToNs(t_leave + kMaxClearTimeS));
+  const LayeredCostmap& m = replay.costmap();
+  const GridGeometry& g = m.geometry();
+  // Everything it covered between 4 and 6 m is free again in the camera layer and the fused map.
+  int cells = 0;
+  for (int r = 0; r < g.height; ++r)
+    for (int c = 0; c < g.width; ++c) {
+      const Vec2 p = g.CellCenter(c, r);
+      if (p.x() < 4.0 || p.x() > cam_x + o.max_mark_range_m || std::abs(p.y() - 0.3) > person.radius_m + 0.05) continue;
+      EXPECT_LT(m.camera().cost.at(c, r), kCostObstacleThreshold) << "camera at " << p.transpose();
+      EXPECT_NE(m.fused().at(c, r), CellState::kOccupied) << "fused at " << p.transpose();
+      EXPECT_TRUE(m.camera().observed.at(c, r)) << "camera at " << p.transpose();
+      ++cells;
+    }
+  EXPECT_GT(cells, 300);
 }
 
 TEST(SimScenes, NothingIsClearedOutsideTheCameraFrustum) {

@@ -64,6 +64,10 @@ void CameraLayerOptions::Validate() const {
     throw InputError("costmap: camera min_obstacle_height_m must be < max_obstacle_height_m");
   if (!(max_clear_range_m >= 0.0)) throw InputError("costmap: camera max_clear_range_m must be >= 0");
   if (!(max_mark_range_m > 0.0)) throw InputError("costmap: camera max_mark_range_m must be > 0");
+  if (!(max_clear_range_m >= max_mark_range_m))
+    throw InputError("costmap: camera max_clear_range_m (" + Num(max_clear_range_m) +
+                     ") must be >= max_mark_range_m (" + Num(max_mark_range_m) +
+                     "): a cell marked beyond the clearing range could never be cleared");
   if (!(clear_bin_rad > 1e-5 && clear_bin_rad <= 0.1))
     throw InputError("costmap: camera clear_bin_rad must lie in (1e-5, 0.1] rad, got " + Num(clear_bin_rad));
 }
@@ -429,7 +433,9 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
     // frustum's footprint; only bins that receive points clear, so the margin clears nothing unseen.
     const double half = std::min(0.5 * obs.hfov_rad * 1.25, DegToRad(80.0));
     const double t_max = std::tan(half);
-    const double dt = o.clear_bin_rad;
+    // Bins at most dt apart in bearing (tan spacing is coarsest at the centre), and their rays at
+    // most kFanCoverage cells apart out to the clearing range, so that every cell is crossed.
+    const double dt = std::min(o.clear_bin_rad, kFanCoverage * g.resolution_m / std::max(o.max_clear_range_m, 1e-3));
     const int bins = can_clear ? static_cast<int>(std::ceil(2.0 * t_max / dt)) : 0;
     near_sq_.assign(static_cast<std::size_t>(bins), std::numeric_limits<float>::infinity());
     far_sq_.assign(static_cast<std::size_t>(bins), 0.0f);
@@ -457,6 +463,12 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       const float dx = p.x() - ox, dy = p.y() - oy;
       const float d_sq = dx * dx + dy * dy;
       if (!(d_sq < 1e12f) || !(p.z() == p.z())) continue;  // NaN or absurd
+      // Only points inside a clearing bin count (and mark): a cell marked where this camera
+      // cannot clear would stay forever.
+      const float f = dx * fx + dy * fy;
+      if (!(f > 1e-3f)) continue;
+      const float bf = ((-dx * fy + dy * fx) / f + tmf) * inv_dt;
+      if (!(bf >= 0.0f && bf < nbins)) continue;
       const bool in_band = p.z() >= zmin && p.z() <= zmax;
       if (in_band && d_sq <= mark_sq) {
         const float u = (p.x() - gx) * inv_res, v = (p.y() - gy) * inv_res;
@@ -470,24 +482,15 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
           }
         }
       }
-      if (bins > 0) {
-        const float f = dx * fx + dy * fy;
-        if (f > 1e-3f) {
-          const float l = -dx * fy + dy * fx;
-          const float bf = (l / f + tmf) * inv_dt;
-          if (bf >= 0.0f && bf < nbins) {
-            const int b = static_cast<int>(bf);
-            if (b != cur_bin) {
-              flush_bin();
-              cur_bin = b;
-              cur_far = 0.0f;
-              cur_near = std::numeric_limits<float>::infinity();
-            }
-            cur_far = std::max(cur_far, d_sq);
-            if (in_band) cur_near = std::min(cur_near, d_sq);
-          }
-        }
+      const int b = static_cast<int>(bf);
+      if (b != cur_bin) {
+        flush_bin();
+        cur_bin = b;
+        cur_far = 0.0f;
+        cur_near = std::numeric_limits<float>::infinity();
       }
+      cur_far = std::max(cur_far, d_sq);
+      if (in_band) cur_near = std::min(cur_near, d_sq);
     }
     flush_bin();
     if (obs.free_space_points_map != nullptr && bins > 0) {
@@ -505,23 +508,36 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       summary.camera_points += obs.free_space_points_map->size();
     }
     summary.camera_points += obs.points_map->size();
+    // Each bin clears up to its nearest in-band point (an obstacle; never behind it), else up to
+    // its farthest measured point (never beyond what was measured), stopping before that point's
+    // cell; where the clearing range binds first, through the cell at that range (a point marked
+    // there is cleared too), unless the obstacle or the last measurement lies in that same cell.
     ray_clear_.assign(static_cast<std::size_t>(bins), 0.0);
+    bin_dir_.resize(static_cast<std::size_t>(bins));
+    clear_end_cell_.assign(static_cast<std::size_t>(bins), 0);
     for (int b = 0; b < bins; ++b) {
       if (far_sq_[b] <= 0.0f) continue;  // nothing measured along this bearing: no evidence
-      ray_clear_[b] = std::min({std::sqrt(static_cast<double>(far_sq_[b])), std::sqrt(static_cast<double>(near_sq_[b])),
-                                o.max_clear_range_m});
+      const double bearing = std::atan((b + 0.5) * dt - t_max);
+      const Vec2 dir = fwd * std::cos(bearing) + left * std::sin(bearing);
+      bin_dir_[b] = dir;
+      // The in-band points are among the measured ones, so near <= far whenever near is finite.
+      const double seen_m = std::min(std::sqrt(static_cast<double>(far_sq_[b])), std::sqrt(static_cast<double>(near_sq_[b])));
+      if (seen_m > o.max_clear_range_m) {
+        ray_clear_[b] = o.max_clear_range_m;
+        clear_end_cell_[b] = g.CellOf(origin + dir * o.max_clear_range_m) != g.CellOf(origin + dir * seen_m);
+      } else {
+        ray_clear_[b] = seen_m;
+      }
     }
     for (int b = 0; b < bins; ++b) {
       const double clear_m = ray_clear_[b];
       if (clear_m <= 0.0) continue;
-      const double bearing = std::atan((b + 0.5) * dt - t_max);
-      const Vec2 dir = fwd * std::cos(bearing) + left * std::sin(bearing);
+      const Vec2 dir = bin_dir_[b];
       const Vec2 end = origin + dir * clear_m;
-      // Bins are at most dt apart in bearing (tan spacing is coarsest at the centre).
       const double start_m = FanStartRange(static_cast<std::size_t>(b), dt, g.resolution_m, ray_clear_);
       if (start_m >= clear_m) continue;
-      // Stop before the cell of the nearest obstacle (or of the farthest measurement).
-      internal::TraceSegment(g, origin + dir * start_m, end, false, [&](int col, int row) { writer.Miss(col, row); });
+      internal::TraceSegment(g, origin + dir * start_m, end, clear_end_cell_[b] != 0,
+                             [&](int col, int row) { writer.Miss(col, row); });
       ExpandSegment(g, origin, end, &dirty);
     }
   }

@@ -15,11 +15,16 @@
 //    per scan (a hit wins over misses of other beams in the same scan), and log-odds are clamped,
 //    so a cell saturated by a person reads free after ceil(max_log_odds / miss_log_odds) scans
 //    that see through it (5 with the defaults: 125 ms at the Hokuyo's 40 Hz, 0.5 s at 10 Hz).
-//  * camera: the same log-odds update, marked by camera points inside the height band and cleared
-//    by rays inside each camera's frustum 2D footprint, along bearing bins that received depth
-//    points, up to min(nearest in-band point, farthest measured point, max_clear_range_m). Cells
-//    outside the field of view, beyond what was measured or behind an obstacle are never cleared,
-//    so an obstacle that leaves the narrow D435 view as the robot turns stays until seen free.
+//  * camera: the same log-odds update, marked by camera points inside the height band (up to
+//    max_mark_range_m) and cleared by rays inside each camera's frustum 2D footprint, along bearing
+//    bins that received depth points, up to min(nearest in-band point, farthest measured point,
+//    max_clear_range_m). Cells outside the field of view, beyond what was measured or behind an
+//    obstacle are never cleared, so an obstacle that leaves the narrow D435 view as the robot
+//    turns stays until seen free. Clearing reaches at least as far as marking (validated), and a
+//    point marks only inside the bearing bins, so every cell a camera marks is cleared as soon as
+//    that camera sees through it (a camera whose optical axis is vertical has no bearing bins:
+//    it neither marks nor clears). Free-space evidence should include pixels measured beyond the
+//    marking range (see CostmapReplay): they clear their ray up to max_clear_range_m.
 //
 // Cost of a sensor cell: cost = floor(255 * p), p = 1 / (1 + exp(-L)); a never-observed cell has
 // L = 0 (cost 127) and is flagged unobserved. Log-odds are kept in integer hundredths, so updates
@@ -80,9 +85,15 @@ struct CameraLayerOptions {
   OccupancyUpdateOptions update;
   double min_obstacle_height_m = 0.05;  ///< metres above the floor; lower points are floor
   double max_obstacle_height_m = 1.50;  ///< metres; points above cannot hit the robot (its height)
-  double max_clear_range_m = 4.0;       ///< metres; clearing stops there (D435 depth is poor beyond)
-  double max_mark_range_m = 6.0;        ///< metres; farther in-band points mark nothing
-  double clear_bin_rad = 0.005;         ///< radians; width of a clearing bearing bin
+  double max_mark_range_m = 6.0;        ///< metres (horizontal, from the camera); farther in-band points mark nothing
+  /// Metres (horizontal, from the camera); clearing stops there. Must be >= max_mark_range_m, so
+  /// that every cell the camera can mark it can also clear while it sees the cell free (with
+  /// clearing shorter than marking, a person walking between the two ranges leaves a trail of
+  /// obstacles nothing removes). Clearing reaches through the cell at this range.
+  double max_clear_range_m = 6.0;
+  /// Radians; the widest clearing bearing bin. Narrowed where needed so that the bins' rays lie
+  /// at most 0.7 cells apart at max_clear_range_m (every cell up to there is crossed by a ray).
+  double clear_bin_rad = 0.005;
   void Validate() const;
 };
 
@@ -183,6 +194,8 @@ class LayeredCostmap {
   std::vector<float> near_sq_, far_sq_;  // camera clearing bins (scratch, kept to avoid reallocation)
   std::vector<Vec2> beam_dir_;           // scan beam directions (scratch)
   std::vector<double> ray_clear_;        // clearing range of each ray of a fan (scratch)
+  std::vector<Vec2> bin_dir_;            // camera clearing bins: ray direction (scratch)
+  std::vector<std::uint8_t> clear_end_cell_;  // camera clearing bins: clear through the end cell (scratch)
 };
 
 }  // namespace fusion::costmap

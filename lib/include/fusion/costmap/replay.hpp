@@ -12,7 +12,8 @@
 // T_map_laser = T_map_base(t) * T_base_laser from the rig.
 // Depth frames: the height band points come from the project module's projection
 // (project::AccumulateDepthFrame: height band in base_link, range limits, flying-pixel filter),
-// the free-space evidence from every `depth_stride`-th pixel with a valid depth.
+// the free-space evidence from every `depth_stride`-th pixel with a measured depth (also beyond the
+// projection's range_max: such a pixel says its ray is free up to the marking range).
 #include <filesystem>
 #include <memory>
 #include <optional>
