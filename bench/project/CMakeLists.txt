@@ -7,3 +7,6 @@ target_include_directories(bench_project PRIVATE ${PROJECT_SOURCE_DIR}/tests/pro
 
 # Input of throughput.sh: a 60 s log written with the sim module's log writer.
 fusion_add_bench(NAME make_sim_log SOURCES make_sim_log.cpp DEPS fusion::sim)
+
+# Rewrites PNGs at another zlib level (what the payloads' level costs the tool).
+fusion_add_bench(NAME png_level SOURCES png_level.cpp DEPS fusion::io)
