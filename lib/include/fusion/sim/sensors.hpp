@@ -87,8 +87,11 @@ class CameraRays {
 /// Renders the depth image of a camera at pose T_world_cam at log time t: per pixel the z-depth
 /// of the first surface (exact ray casting against the world's primitives, floor and ceiling),
 /// noise and invalid pixels per `noise`, rounded to the nearest multiple of depth_scale (values
-/// that do not fit 16 bits are 0). Cost: O(pixels x primitives overlapping the pixel's tile);
-/// rows run in parallel (TBB). Throws InputError when `noise` or depth_scale is invalid.
+/// that do not fit 16 bits are 0). Cost, pinhole camera: O(pixels + pixels covered by the boxes'
+/// faces seen (one multiply-add each) + pixels in the projected bounds of the cylinders and
+/// prisms (one exact ray test each)); a distorted camera tests every solid per pixel in its
+/// tiles. Bands of rows run in parallel (TBB). Throws InputError when `noise` or depth_scale is
+/// invalid.
 DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, const Isometry3& T_world_cam,
                        double depth_scale, const DepthNoiseOptions& noise, std::mt19937_64& rng);
 /// Same, building the CameraRays of `camera` first (prefer the overload above for streams).
