@@ -46,7 +46,9 @@ TEST_P(BarnRegression, ReachesTheGoalWithoutCollision) {
   EXPECT_GT(r.outcome.min_clearance_m, 0.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(Worlds, BarnRegression, ::testing::Values(0, 6, 12));
+// 62 and 255 (hard): session 1 stalled there in front of a gap the global path led into and the
+// DWA refused, did 3 recoveries and failed (one clearance rule and re-planning around stalls since).
+INSTANTIATE_TEST_SUITE_P(Worlds, BarnRegression, ::testing::Values(0, 6, 12, 62, 255));
 
 }  // namespace
 }  // namespace fusion::sim
