@@ -77,7 +77,7 @@ def score(r, ot, a):
 rows = []
 for v in speeds:
     for i in ids:
-        r = json.load(open(os.path.join(work, f"run_{i}_v{v}", "result.json")))
+        r = json.load(open(os.path.join(work, f"run_{i}_v{v}", "details.json")))
         ot = float(stats[i]["challenge_optimal_time_s"])
         rows.append(dict(world=i, v_max=float(v), hard=i in hard, success=r["success"], collided=r["collided"], timed_out=r["timed_out"],
                          time_s=r["time_s"] - max(r["first_motion_s"], 0.0), min_clearance_m=r["min_clearance_m"],

@@ -55,7 +55,7 @@ sim_time = cpu_wall = 0.0
 for s in scenarios:
     for p in ("lidar", "fused"):
         for seed in range(1, seeds + 1):
-            r = json.load(open(os.path.join(work, f"{s}_{p}_{seed}", "result.json")))
+            r = json.load(open(os.path.join(work, f"{s}_{p}_{seed}", "details.json")))
             rows.append([s, p, seed] + [r[k] for k in cols[3:]])
             extra[(s, p, seed)] = r
             sim_time += r["time_s"]; cpu_wall += r["wall_time_s"]

@@ -174,6 +174,7 @@ int Run(const Args& a) {
   costmap::WriteLayerMaps(*result.costmap, out.path() / "costmap");
   io::WriteTextFile(out.path() / "planner.yaml", plan::NavigatorOptionsToYaml(o.navigator));
   io::WriteTextFile(out.path() / "result.json", sim::RunOutcomeToJson(r, o.clearance_range_m));
+  io::WriteTextFile(out.path() / "details.json", sim::RunOutcomeToJson(r, o.clearance_range_m, true));
   sim::RunFigureOptions fo;
   fo.robot_radius_m = o.robot_radius_m;
   fo.robot_height_m = o.robot_height_m;
@@ -237,7 +238,8 @@ int main(int argc, char** argv) {
       "             --robot-radius 0.25 --v-max 0.5 --timeout 100\n"
       "OUT: rig.yaml, cam_left/ cam_right/ (depth PNGs), laser/ (scan), pose/ (ground truth), odom/, cmd_vel/, map/,\n"
       "costmap/ (the robot's layers at the end), planner.yaml, result.json {success, collided, timed_out, time_s,\n"
-      "path_length_m, min_clearance_m, ...}, run.png. Exit codes: 0 done (whatever the run's outcome), 2 bad input, 1 bug.\n"
+      "path_length_m, min_clearance_m}, details.json (the same plus what explains it), run.png.\n"
+      "Exit codes: 0 done (whatever the run's outcome), 2 bad input, 1 bug.\n"
       "Calibration sets: fusion-sim calibration-set --help, fusion-sim calibration-error --help");
   fusion::apps::CalibrationCommands calib;
   fusion::apps::AddCalibrationCommands(app, calib);

@@ -154,7 +154,7 @@ WorldClearance::Query WorldClearance::Nearest(const Vec2& p, TimeNs t, double ma
   return q;
 }
 
-std::string RunOutcomeToJson(const RunOutcome& o, double clearance_range_m) {
+std::string RunOutcomeToJson(const RunOutcome& o, double clearance_range_m, bool with_details) {
   const double clearance = std::isfinite(o.min_clearance_m) ? o.min_clearance_m : clearance_range_m;
   std::ostringstream s;
   s << "{\n"
@@ -163,19 +163,22 @@ std::string RunOutcomeToJson(const RunOutcome& o, double clearance_range_m) {
     << "  \"timed_out\": " << (o.timed_out ? "true" : "false") << ",\n"
     << "  \"time_s\": " << Num(o.time_s) << ",\n"
     << "  \"path_length_m\": " << Num(o.path_length_m) << ",\n"
-    << "  \"min_clearance_m\": " << Num(clearance) << ",\n"
-    << "  \"first_motion_s\": " << Num(o.first_motion_s) << ",\n"
-    << "  \"collision_object\": " << Quote(o.collision_object) << ",\n"
-    << "  \"collision_kind\": " << Quote(o.collision_kind) << ",\n"
-    << "  \"final_goal_distance_m\": " << Num(o.final_goal_distance_m) << ",\n"
-    << "  \"planner\": " << Quote(o.planner) << ",\n"
-    << "  \"planner_state\": " << Quote(o.planner_state) << ",\n"
-    << "  \"planner_failed\": " << (o.planner_failed ? "true" : "false") << ",\n"
-    << "  \"recoveries\": " << o.recoveries << ",\n"
-    << "  \"seed\": " << o.seed << ",\n"
-    << "  \"wall_time_s\": " << Num(o.wall_time_s) << ",\n"
-    << "  \"realtime_factor\": " << Num(o.realtime_factor) << "\n"
-    << "}\n";
+    << "  \"min_clearance_m\": " << Num(clearance);
+  if (with_details) {
+    s << ",\n"
+      << "  \"first_motion_s\": " << Num(o.first_motion_s) << ",\n"
+      << "  \"collision_object\": " << Quote(o.collision_object) << ",\n"
+      << "  \"collision_kind\": " << Quote(o.collision_kind) << ",\n"
+      << "  \"final_goal_distance_m\": " << Num(o.final_goal_distance_m) << ",\n"
+      << "  \"planner\": " << Quote(o.planner) << ",\n"
+      << "  \"planner_state\": " << Quote(o.planner_state) << ",\n"
+      << "  \"planner_failed\": " << (o.planner_failed ? "true" : "false") << ",\n"
+      << "  \"recoveries\": " << o.recoveries << ",\n"
+      << "  \"seed\": " << o.seed << ",\n"
+      << "  \"wall_time_s\": " << Num(o.wall_time_s) << ",\n"
+      << "  \"realtime_factor\": " << Num(o.realtime_factor);
+  }
+  s << "\n}\n";
   return s.str();
 }
 

@@ -84,9 +84,10 @@ struct RunOutcome {
   double realtime_factor = 0.0;   ///< time_s / wall_time_s
 };
 
-/// result.json: the six contract keys first ("success", "collided", "timed_out", "time_s",
-/// "path_length_m", "min_clearance_m"), then the extras. min_clearance_m is written as a number
-/// (a run that never came within range writes the search range it used, `clearance_range_m`).
-std::string RunOutcomeToJson(const RunOutcome& outcome, double clearance_range_m);
+/// result.json of the contract: exactly its six keys ("success", "collided", "timed_out",
+/// "time_s", "path_length_m", "min_clearance_m"); with_details appends the extras (fusion-sim's
+/// details.json). min_clearance_m is written as a number (a run that never came within range
+/// writes the search range it used, `clearance_range_m`).
+std::string RunOutcomeToJson(const RunOutcome& outcome, double clearance_range_m, bool with_details = false);
 
 }  // namespace fusion::sim

@@ -1,0 +1,199 @@
+// fusion-sim's closed-loop command line itself, both forms of the contract:
+//   fusion-sim --world WORLD.yaml --out OUT [--planner fused|lidar] [--seed N]
+//   fusion-sim --map MAP.yaml --start X,Y,THETA --goal X,Y --out OUT [...]
+// against what happened in the (known) world: reaching the goal, driving into a wall, a blocked
+// corridor, and bad input. Runs are short and use cheap depth (--depth-decimation 8).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include "common/test_paths.hpp"
+
+namespace fusion::sim {
+namespace {
+
+namespace fs = std::filesystem;
+using fusion::test::RunCommand;
+using fusion::test::ScratchDir;
+using fusion::test::ToolPath;
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void WriteFile(const fs::path& p, const std::string& text) {
+  std::ofstream out(p);
+  out << text;
+}
+
+// result.json as key -> raw value text (a flat object of numbers, booleans and strings).
+std::map<std::string, std::string> ReadResult(const fs::path& out) {
+  const std::string text = ReadFile(out / "result.json");
+  std::map<std::string, std::string> kv;
+  const std::regex entry("\"([a-z_]+)\"\\s*:\\s*(\"[^\"]*\"|[^,}\\s]+)");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), entry); it != std::sregex_iterator(); ++it)
+    kv[(*it)[1]] = (*it)[2];
+  return kv;
+}
+
+bool IsBool(const std::string& v) { return v == "true" || v == "false"; }
+double Number(const std::string& v) {
+  size_t used = 0;
+  const double x = std::stod(v, &used);
+  EXPECT_EQ(used, v.size()) << v;
+  return x;
+}
+
+// A corridor 3 m wide (inner faces at y = +-1.5) from x = 0 to x = length, the paper's robot
+// at (1, 0) facing +x; `extra` is appended to the YAML (e.g. a box).
+std::string CorridorWorld(double length_m, double goal_x, double goal_y, const std::string& extra = "") {
+  std::ostringstream s;
+  s << "rig: paper_robot\n"
+    << "start: [1.0, 0.0, 0]\n"
+    << "goal: [" << goal_x << ", " << goal_y << ", 0]\n"
+    << "walls:\n"
+    << "  - {from: [0, -1.55], to: [" << length_m << ", -1.55], thickness: 0.1, height: 2.5, name: wall_south}\n"
+    << "  - {from: [0, 1.55], to: [" << length_m << ", 1.55], thickness: 0.1, height: 2.5, name: wall_north}\n"
+    << "  - {from: [-0.05, -1.6], to: [-0.05, 1.6], thickness: 0.1, height: 2.5, name: wall_west}\n"
+    << "  - {from: [" << length_m + 0.05 << ", -1.6], to: [" << length_m + 0.05
+    << ", 1.6], thickness: 0.1, height: 2.5, name: wall_east}\n"
+    << extra;
+  return s.str();
+}
+
+std::string Sim(const std::string& args) { return ToolPath("fusion-sim").string() + " --quiet --depth-decimation 8 " + args; }
+
+TEST(FusionSimCli, WorldFormReachesTheGoalAndWritesTheContract) {
+  const fs::path dir = ScratchDir();
+  WriteFile(dir / "corridor.yaml", CorridorWorld(6.0, 3.5, 0.0));
+  const fs::path out = dir / "run";
+  std::string log;
+  ASSERT_EQ(RunCommand(Sim("--world " + (dir / "corridor.yaml").string() + " --out " + out.string() +
+                           " --planner fused --seed 3"),
+                       &log),
+            0)
+      << log;
+  // result.json: exactly the contract's six keys, with their types.
+  const auto r = ReadResult(out);
+  const std::vector<std::string> keys = {"success", "collided", "timed_out", "time_s", "path_length_m", "min_clearance_m"};
+  ASSERT_EQ(r.size(), keys.size()) << ReadFile(out / "result.json");
+  for (const std::string& k : keys) ASSERT_TRUE(r.count(k)) << k;
+  for (const char* k : {"success", "collided", "timed_out"}) EXPECT_TRUE(IsBool(r.at(k))) << k;
+  EXPECT_EQ(r.at("success"), "true");
+  EXPECT_EQ(r.at("collided"), "false");
+  EXPECT_EQ(r.at("timed_out"), "false");
+  // 2.5 m straight ahead less the 0.3 m success radius, at <= 0.5 m/s after a 1 s ramp.
+  EXPECT_GT(Number(r.at("path_length_m")), 2.1);
+  EXPECT_LT(Number(r.at("path_length_m")), 2.8);
+  EXPECT_GT(Number(r.at("time_s")), 2.2 / 0.5);
+  // The nearest obstacle is the west wall behind the start (face at x = 0, the disc of 0.25 m
+  // centred at x = 1): 0.75 m, unless the robot backed towards it; the side walls are 1.25 m away.
+  EXPECT_GT(Number(r.at("min_clearance_m")), 0.7);
+  EXPECT_LE(Number(r.at("min_clearance_m")), 0.75 + 1e-6);
+  // The log directory of the contract.
+  for (const char* f : {"rig.yaml", "cam_left/data.csv", "cam_right/data.csv", "laser/data.csv", "pose/data.csv",
+                        "odom/data.csv", "cmd_vel/data.csv", "map/map.yaml", "run.png"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  EXPECT_FALSE(fs::is_empty(out / "cam_left" / "data"));
+}
+
+TEST(FusionSimCli, MapFormReachesTheGoal) {
+  // A 6 m x 3 m room of 0.05 m cells: a border of occupied cells, free inside (P2 PGM: 0 is
+  // occupied, 254 free with the map_server's default thresholds, negate 0).
+  const fs::path dir = ScratchDir();
+  constexpr int kW = 120, kH = 60;
+  std::ostringstream pgm;
+  pgm << "P2\n" << kW << " " << kH << "\n255\n";
+  for (int r = 0; r < kH; ++r) {
+    for (int c = 0; c < kW; ++c) pgm << ((r < 2 || r >= kH - 2 || c < 2 || c >= kW - 2) ? 0 : 254) << " ";
+    pgm << "\n";
+  }
+  WriteFile(dir / "room.pgm", pgm.str());
+  WriteFile(dir / "room.yaml",
+            "image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n");
+  const fs::path out = dir / "run";
+  std::string log;
+  ASSERT_EQ(RunCommand(Sim("--map " + (dir / "room.yaml").string() + " --start 1,1.5,0 --goal 4,1.5 --out " +
+                           out.string() + " --planner lidar --robot-radius 0.25 --v-max 0.5 --timeout 30"),
+                       &log),
+            0)
+      << log;
+  const auto r = ReadResult(out);
+  EXPECT_EQ(r.at("success"), "true") << ReadFile(out / "result.json");
+  EXPECT_EQ(r.at("collided"), "false");
+  EXPECT_GT(Number(r.at("path_length_m")), 2.5);
+  EXPECT_LT(Number(r.at("path_length_m")), 3.2);
+  EXPECT_TRUE(fs::exists(out / "map" / "map.yaml"));
+  EXPECT_TRUE(fs::exists(out / "laser" / "data.csv"));
+}
+
+TEST(FusionSimCli, DrivingIntoAWallReportsCollided) {
+  const fs::path dir = ScratchDir();
+  WriteFile(dir / "corridor.yaml", CorridorWorld(3.0, 2.5, 1.0));  // goal off the line driven
+  const fs::path out = dir / "run";
+  std::string log;
+  ASSERT_EQ(RunCommand(Sim("--world " + (dir / "corridor.yaml").string() + " --out " + out.string() +
+                           " --planner lidar --no-depth-log --drive 0.5,0 --timeout 30"),
+                       &log),
+            0)
+      << log;
+  const auto r = ReadResult(out);
+  EXPECT_EQ(r.at("collided"), "true");
+  EXPECT_EQ(r.at("success"), "false");
+  EXPECT_EQ(r.at("timed_out"), "false");
+  EXPECT_EQ(Number(r.at("min_clearance_m")), 0.0);
+  // The east wall's face is at x = 3: the disc touches it when the centre reaches 2.75.
+  EXPECT_NEAR(Number(r.at("path_length_m")), 1.75, 0.5 * 0.01 + 1e-6);
+}
+
+TEST(FusionSimCli, BlockedCorridorReportsTimedOut) {
+  const fs::path dir = ScratchDir();
+  WriteFile(dir / "corridor.yaml",
+            CorridorWorld(6.0, 5.0, 0.0, "boxes:\n  - {center: [3.0, 0.0], size: [0.4, 3.1], z: [0, 1.5], name: block}\n"));
+  const fs::path out = dir / "run";
+  std::string log;
+  ASSERT_EQ(RunCommand(Sim("--world " + (dir / "corridor.yaml").string() + " --out " + out.string() +
+                           " --planner lidar --no-depth-log --timeout 8"),
+                       &log),
+            0)
+      << log;
+  const auto r = ReadResult(out);
+  EXPECT_EQ(r.at("timed_out"), "true");
+  EXPECT_EQ(r.at("success"), "false");
+  EXPECT_EQ(r.at("collided"), "false");
+  EXPECT_DOUBLE_EQ(Number(r.at("time_s")), 8.0);
+  // It never touched the block (its face at x = 2.8) nor the walls.
+  EXPECT_GT(Number(r.at("min_clearance_m")), 0.0);
+}
+
+TEST(FusionSimCli, BadInputExitsWithTwoAndWritesNothing) {
+  const fs::path dir = ScratchDir();
+  const fs::path out = dir / "run";
+  std::string log;
+  // A misspelt key in the world file: the message names the file and the key.
+  WriteFile(dir / "bad.yaml", CorridorWorld(6.0, 3.5, 0.0) + "chiars: []\n");
+  EXPECT_EQ(RunCommand(Sim("--world " + (dir / "bad.yaml").string() + " --out " + out.string()), &log), 2) << log;
+  EXPECT_NE(log.find("bad.yaml"), std::string::npos) << log;
+  EXPECT_NE(log.find("chiars"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+  // The map form without a start and goal, a malformed start, and a missing file.
+  WriteFile(dir / "m.pgm", "P2\n4 4\n255\n254 254 254 254\n254 254 254 254\n254 254 254 254\n254 254 254 254\n");
+  WriteFile(dir / "m.yaml", "image: m.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n");
+  EXPECT_EQ(RunCommand(Sim("--map " + (dir / "m.yaml").string() + " --out " + out.string()), &log), 2) << log;
+  EXPECT_EQ(RunCommand(Sim("--map " + (dir / "m.yaml").string() + " --start 1,x,0 --goal 1,1 --out " + out.string()), &log), 2)
+      << log;
+  EXPECT_NE(log.find("--start"), std::string::npos) << log;
+  EXPECT_EQ(RunCommand(Sim("--world " + (dir / "missing.yaml").string() + " --out " + out.string()), &log), 2) << log;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
+}  // namespace fusion::sim
