@@ -373,6 +373,21 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
         float& b = best[beam_out[u]];
         b = std::min(b, r2_out[u]);  // dropped pixels carry +inf
       }
+    } else if (!want_points) {
+      // Dropped pixels carry +inf, which is never below b[k - 1]: no test of their own (about
+      // half the pixels are dropped, in no predictable pattern).
+      for (int u = 0; u < w; ++u) {
+        const float r2 = r2_out[u];
+        float* b = best + static_cast<size_t>(beam_out[u]) * k;
+        if (r2 < b[k - 1]) {
+          int j = k - 1;
+          while (j > 0 && b[j - 1] > r2) {
+            b[j] = b[j - 1];
+            --j;
+          }
+          b[j] = r2;
+        }
+      }
     } else {
       for (int u = 0; u < w; ++u) {
         const float r2 = r2_out[u];
