@@ -185,6 +185,17 @@ struct RowConstants {
   float tx = 0, ty = 0, th = 0;                           // camera origin (laser x, y; base height)
 };
 
+// Keeps the k nearest squared ranges of a beam, sorted ascending (b[k - 1] is the k-th).
+inline void InsertNearest(float* b, int k, float r2) {
+  if (!(r2 < b[k - 1])) return;
+  int j = k - 1;
+  while (j > 0 && b[j - 1] > r2) {
+    b[j] = b[j - 1];
+    --j;
+  }
+  b[j] = r2;
+}
+
 struct RowCounts {
   int valid = 0, edge = 0, height = 0, outside = 0;
 };
@@ -378,29 +389,13 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
       // half the pixels are dropped, in no predictable pattern).
       for (int u = 0; u < w; ++u) {
         const float r2 = r2_out[u];
-        float* b = best + static_cast<size_t>(beam_out[u]) * k;
-        if (r2 < b[k - 1]) {
-          int j = k - 1;
-          while (j > 0 && b[j - 1] > r2) {
-            b[j] = b[j - 1];
-            --j;
-          }
-          b[j] = r2;
-        }
+        InsertNearest(best + static_cast<size_t>(beam_out[u]) * k, k, r2);
       }
     } else {
       for (int u = 0; u < w; ++u) {
         const float r2 = r2_out[u];
         if (!(r2 < kInf)) continue;
-        float* b = best + static_cast<size_t>(beam_out[u]) * k;
-        if (r2 < b[k - 1]) {
-          int j = k - 1;
-          while (j > 0 && b[j - 1] > r2) {
-            b[j] = b[j - 1];
-            --j;
-          }
-          b[j] = r2;
-        }
+        InsertNearest(best + static_cast<size_t>(beam_out[u]) * k, k, r2);
         if (want_points) {
           const float z = zc[u + 1];
           float ray[4];
