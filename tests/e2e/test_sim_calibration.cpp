@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
+
 #include "common/test_paths.hpp"
 
 namespace fusion {
@@ -30,6 +32,21 @@ TEST(SimCalibrationTools, RenderedSetCalibratesWithinTheIssueBoundsAgainstItsTru
   EXPECT_LT(err["pairs"][0]["translation_mm"].as<double>(), kPairTranslationToleranceMm);
   EXPECT_TRUE(err["cameras"]["cam_left"]) << out;
   EXPECT_TRUE(err["cameras"]["cam_right"]) << out;
+  // The pair's reported 1-sigma covers the actual error (3 sigma, norms over the axes) and is
+  // small enough to mean something (a quarter of the issue's bounds; measured on seed 3:
+  // 0.013 deg, 0.47 mm for an error of 0.0095 deg, 0.33 mm).
+  const YAML::Node pair = YAML::LoadFile((dir / "calib" / "calibration.yaml").string())["pairs"][0];
+  const auto norm = [](const YAML::Node& n) {
+    double s2 = 0.0;
+    for (const auto& v : n) s2 += v.as<double>() * v.as<double>();
+    return std::sqrt(s2);
+  };
+  ASSERT_TRUE(pair["sigma_rotation_deg"]) << "the pair carries its uncertainty";
+  const double sigma_rot = norm(pair["sigma_rotation_deg"]), sigma_trans = norm(pair["sigma_translation_mm"]);
+  EXPECT_LT(err["pairs"][0]["rotation_deg"].as<double>(), 3.0 * sigma_rot);
+  EXPECT_LT(err["pairs"][0]["translation_mm"].as<double>(), 3.0 * sigma_trans);
+  EXPECT_LT(sigma_rot, 0.25 * kPairRotationToleranceDeg);
+  EXPECT_LT(sigma_trans, 0.25 * kPairTranslationToleranceMm);
 
   // The truth compared with itself is exact: the comparison itself is not biased.
   ASSERT_EQ(test::RunCommand(sim + " calibration-error --calibration " + (dir / "truth" / "truth.yaml").string() +
