@@ -113,8 +113,12 @@ bool UnfilterRow(int filter, std::uint8_t* x, const std::uint8_t* prev, size_t n
 }
 
 void SwapBytes16(const std::uint8_t* __restrict src, std::uint16_t* __restrict dst, size_t n) {
-  for (size_t i = 0; i < n; ++i)
-    dst[i] = static_cast<std::uint16_t>((unsigned{src[2 * i]} << 8) | src[2 * i + 1]);
+  // 16-bit loads and shifts: GCC vectorises this with plain SSE2 (the byte-wise form it does not).
+  for (size_t i = 0; i < n; ++i) {
+    std::uint16_t v;
+    std::memcpy(&v, src + 2 * i, 2);
+    dst[i] = static_cast<std::uint16_t>((v >> 8) | (v << 8));
+  }
 }
 
 void RgbToBgr(const std::uint8_t* __restrict src, std::uint8_t* __restrict dst, size_t pixels) {
