@@ -4,7 +4,9 @@
 //
 // Subscribes: <scan_topic> (sensor_msgs/LaserScan), each of <depth_topics> (sensor_msgs/Image,
 // 16UC1 mm or 32FC1 m) with its <ns>/camera_info, <odom_topic> (nav_msgs/Odometry) or TF
-// map_frame -> base_frame, <goal_topic> (geometry_msgs/PoseStamped), TF for the sensors' mounts.
+// map_frame -> base_frame, <goal_topic> (geometry_msgs/PoseStamped), TF for the sensors' mounts,
+// and with map_topic set a static map (nav_msgs/OccupancyGrid, latched, e.g. map_server's /map);
+// map_file loads a map_server YAML at start instead. With a map the costmap covers the map.
 // Publishes: cmd_vel (geometry_msgs/Twist), cmd_vel_stamped (geometry_msgs/TwistStamped; its
 // stamp is that of the scan that caused it, so latency can be measured from message stamps),
 // camera_scan and fused_scan (sensor_msgs/LaserScan, the laser's frame and stamp), costmap
@@ -28,6 +30,7 @@
 
 #include "fusion/core/error.hpp"
 #include "fusion/io/cli.hpp"
+#include "fusion/io/map.hpp"
 #include "fusion/ros/convert.hpp"
 #include "fusion/ros/live_pipeline.hpp"
 #include "fusion/ros/node_params.hpp"
@@ -59,6 +62,11 @@ class FusionNode {
     if (options.pose_source == "odom")
       odom_sub_ = nh.subscribe(options.odom_topic, 20, &FusionNode::OnOdom, this, ros::TransportHints().tcpNoDelay());
     goal_sub_ = nh.subscribe(options.goal_topic, 1, &FusionNode::OnGoal, this);
+    if (!options.map_file.empty()) {
+      pipeline_.SetStaticMap(fusion::io::ReadMap(options.map_file));  // InputError naming the file: exit 2
+      ROS_INFO("fusion_node: static map %s", options.map_file.c_str());
+    }
+    if (!options.map_topic.empty()) map_sub_ = nh.subscribe(options.map_topic, 1, &FusionNode::OnMap, this);
     depth_.resize(options.depth_topics.size());
     for (std::size_t i = 0; i < depth_.size(); ++i) {
       DepthInput& d = depth_[i];
@@ -144,6 +152,20 @@ class FusionNode {
     const fusion::Pose2 goal = fr::PlanarPose(T_goal);
     pipeline_.SetGoal(goal);
     ROS_INFO("fusion_node: goal (%.3f, %.3f, %.3f rad) in %s", goal.x, goal.y, goal.theta, frame.c_str());
+  }
+
+  void OnMap(const nav_msgs::OccupancyGrid::ConstPtr& m) {
+    try {
+      const std::string frame = PoseFrame();
+      if (!m->header.frame_id.empty() && !frame.empty() && m->header.frame_id != frame)
+        ROS_WARN("fusion_node: static map is in frame %s, poses are in %s; using it as if it were in %s",
+                 m->header.frame_id.c_str(), frame.c_str(), frame.c_str());
+      pipeline_.SetStaticMap(fr::GridFromMsg(*m, map_sub_.getTopic()));
+      ROS_INFO("fusion_node: static map %ux%u at %.3f m from %s; the costmap now covers it", m->info.width,
+               m->info.height, m->info.resolution, map_sub_.getTopic().c_str());
+    } catch (const fusion::Error& e) {
+      ROS_ERROR("fusion_node: static map ignored: %s", e.what());
+    }
   }
 
   void OnDepth(std::size_t i, const sensor_msgs::Image::ConstPtr& m) {
@@ -243,7 +265,7 @@ class FusionNode {
   fr::SensorWatchdog watchdog_;
   std::vector<DepthInput> depth_;
   ros::Publisher cmd_pub_, cmd_stamped_pub_, camera_scan_pub_, fused_scan_pub_, costmap_pub_;
-  ros::Subscriber scan_sub_, odom_sub_, goal_sub_;
+  ros::Subscriber scan_sub_, odom_sub_, goal_sub_, map_sub_;
   ros::Timer watch_timer_, costmap_timer_;
   nav_msgs::Odometry::ConstPtr odom_;
   geometry_msgs::PoseStamped::ConstPtr pending_goal_;  // a goal that came before the first pose
@@ -262,13 +284,14 @@ int main(int argc, char** argv) {
     if (a == "--help" || a == "-h") {
       std::cout << "fusion_node: the fusion toolkit live on a ROS 1 robot.\n"
                    "Parameters (private, ~name; defaults as the CLI tools): scan_topic, depth_topics, odom_topic,\n"
-                   "goal_topic, pose_source (odom|tf), map_frame, base_frame, scan_timeout, depth_timeout,\n"
+                   "goal_topic, pose_source (odom|tf), map_frame, base_frame, map_topic (static map,\n"
+                   "nav_msgs/OccupancyGrid), map_file (map_server YAML), scan_timeout, depth_timeout,\n"
                    "min_height, max_height, max_age, range_min, range_max, min_support, edge_jump, resolution,\n"
                    "window, costmap_period, unknown_is_obstacle, and fusion-plan's plan.yaml sections dwa/,\n"
                    "global/, oscillation/, navigator/.\n"
                    "Example:\n"
                    "  fusion_node _depth_topics:='[cam_left/depth/image_rect_raw, cam_right/depth/image_rect_raw]' \\\n"
-                   "      _dwa/v_max_mps:=0.4 _scan_timeout:=0.5\n"
+                   "      _dwa/v_max_mps:=0.4 _scan_timeout:=0.5 _map_topic:=map\n"
                    "Publishes cmd_vel, cmd_vel_stamped, camera_scan, fused_scan, costmap.\n"
                    "Exit codes: 0 shut down, 2 invalid parameters, 1 internal error.\n";
       return 0;

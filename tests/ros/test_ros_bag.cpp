@@ -150,6 +150,7 @@ struct CppBag {
       s.ranges[5] = std::numeric_limits<float>::infinity();
       s.ranges[6] = std::nanf("");
       s.ranges[7] = 45.0f;  // beyond range_max: kept as written, readers see no return
+      if (k < 4) s.intensities.assign(s.ranges.size(), 100.0f + k);  // dropped, with a warning
       scans.push_back(s);
     }
     for (int k = 0; k < 10; ++k) {
@@ -493,6 +494,18 @@ TEST(RosBagImport, CppWrittenBagMessageByMessage) {
     EXPECT_EQ(*m.map, "/map");
     ExpectLogHoldsCppBag(ImportWithLibrary(bag, dir / (std::string(name) + "_log")), truth);
   }
+  // Intensities have no place in the log format: the import says how many scans lost them.
+  const fs::path out = dir / "intensities_log";
+  fs::create_directories(out);
+  const fs::path bag = dir / "none.bag";
+  const fros::ImportResult result = fros::ImportBag(bag, fros::AutoMapping(fros::InspectBag(bag)), out);
+  const auto scan = std::find_if(result.streams.begin(), result.streams.end(),
+                                 [](const fros::StreamSummary& s) { return s.stream == "scan"; });
+  ASSERT_NE(scan, result.streams.end());
+  EXPECT_EQ(scan->scans_with_intensities, 4u);
+  EXPECT_EQ(std::count_if(result.warnings.begin(), result.warnings.end(),
+                          [](const std::string& w) { return w.find("scan: intensities of 4 scans") == 0; }),
+            1);
 }
 
 TEST(RosBagImport, PythonWrittenBagMessageByMessage) {

@@ -132,4 +132,99 @@ TEST(NodeParams, SameNamesAsTheToolsAndStrict) {
   EXPECT_NE(message("{dwa: {v_max: 0.5}}").find("v_max"), std::string::npos);
   EXPECT_NE(message("{pose_source: gps}").find("pose_source"), std::string::npos);
   EXPECT_NE(message("{scan_timeout: fast}").find("scan_timeout"), std::string::npos);
+  EXPECT_NE(message("{map_topic: map, map_file: m.yaml}").find("map_topic"), std::string::npos);
+  EXPECT_EQ(fros::ReadNodeOptions(io::LoadYamlString("{map_topic: /map}", "t"), "params").map_topic, "/map");
+}
+
+namespace {
+// A 40 m x 4 m corridor as a map_server-style grid: walls one cell thick along y = 0 and y = 4.
+io::OccupancyGrid CorridorMap() {
+  io::OccupancyGrid map;
+  map.resolution_m = 0.05;
+  map.width = 800;
+  map.height = 80;
+  map.origin = {0.0, 0.0, 0.0};
+  map.data.assign(static_cast<std::size_t>(map.width) * map.height, 0);
+  for (int col = 0; col < map.width; ++col) {
+    map.data[col] = 100;
+    map.data[static_cast<std::size_t>(map.height - 1) * map.width + col] = 100;
+  }
+  return map;
+}
+
+// What a level laser at (x, 2) sees of the corridor's walls (y = 0.05 and y = 3.95 faces).
+io::ScanRecord CorridorScan(TimeNs t_ns) {
+  io::ScanRecord scan;
+  scan.t_ns = t_ns;
+  scan.angle_min_rad = -DegToRad(120.0);
+  scan.angle_increment_rad = DegToRad(0.5);
+  scan.range_min_m = 0.05;
+  scan.range_max_m = 30.0;
+  for (int i = 0; i < 481; ++i) {
+    const double s = std::sin(scan.Angle(i));
+    scan.ranges_m.push_back(std::abs(s) < 1e-6 ? std::numeric_limits<float>::infinity()
+                                               : static_cast<float>(std::min(30.5, 1.95 / std::abs(s))));
+  }
+  return scan;
+}
+}  // namespace
+
+TEST(LivePipeline, StaticMapLetsTheGoalLieBeyondTheRollingWindow) {
+  fros::LiveOptions options;  // 20 m rolling window
+  Isometry3 T_base_laser = Isometry3::Identity();
+  T_base_laser.translation() = Vec3(0.0, 0.0, kLaserHeight);
+  const Pose2 start{1.0, 2.0, 0.0};
+  const Pose2 goal{35.0, 2.0, 0.0};  // 34 m ahead: outside a 20 m window around the start
+
+  // Without a map: the window does not hold the goal, so there is no global path to it.
+  fros::LivePipeline rolling(options);
+  rolling.SetGoal(goal);
+  const fros::LiveTick no_map = rolling.OnScan(CorridorScan(1000), T_base_laser, start, plan::Velocity{}, true);
+  ASSERT_TRUE(no_map.planned);
+  EXPECT_NE(no_map.plan.event.find("no global path: goal is outside the map"), std::string::npos) << no_map.plan.event;
+  EXPECT_FALSE(rolling.has_static_map());
+
+  // With the map: map-sized costmap, the far walls are there from the static layer, and the
+  // robot drives off along the corridor.
+  fros::LivePipeline mapped(options);
+  mapped.SetStaticMap(CorridorMap());
+  EXPECT_TRUE(mapped.has_static_map());
+  mapped.SetGoal(goal);
+  Pose2 pose = start;
+  plan::Velocity velocity;
+  fros::LiveTick tick;
+  for (int k = 0; k < 10; ++k) {
+    tick = mapped.OnScan(CorridorScan(1000 + SecondsToNs(0.1 * k)), T_base_laser, pose, velocity, true);
+    ASSERT_TRUE(tick.planned);
+    EXPECT_EQ(tick.plan.state, plan::NavState::kTracking) << "tick " << k << ": " << tick.plan.event;
+    EXPECT_EQ(tick.plan.event.find("no global path"), std::string::npos) << "tick " << k << ": " << tick.plan.event;
+    if (k == 0) {
+      EXPECT_TRUE(tick.plan.replanned);
+    }
+    velocity = tick.plan.command;
+  }
+  EXPECT_GT(velocity.v_mps, 0.05);                       // accelerating towards the goal
+  EXPECT_GT(tick.plan.target_map.x(), start.x + 0.5);    // the look-ahead lies down the corridor
+  EXPECT_NEAR(tick.plan.target_map.y(), start.y, 0.3);   // ... in its middle
+  const io::OccupancyGrid grid = mapped.FusedGrid();
+  EXPECT_EQ(grid.width, 800);
+  EXPECT_EQ(grid.height, 80);
+  const Eigen::Vector2i far_wall = grid.CellOf({30.0, 0.02});  // 29 m away: only the map knows it
+  EXPECT_EQ(grid.at(far_wall.x(), far_wall.y()), 100);
+  const Eigen::Vector2i far_middle = grid.CellOf({30.0, 2.0});
+  EXPECT_EQ(grid.at(far_middle.x(), far_middle.y()), 0);     // the map says free
+
+  auto rejected = [&mapped](io::OccupancyGrid map) {
+    try {
+      mapped.SetStaticMap(std::move(map));
+    } catch (const Error& e) {
+      return e.code() == ExitCode::kInvalidInput;
+    }
+    return false;
+  };
+  io::OccupancyGrid broken = CorridorMap();
+  broken.data.pop_back();
+  EXPECT_TRUE(rejected(broken));
+  EXPECT_TRUE(rejected(io::OccupancyGrid{}));
+  EXPECT_TRUE(mapped.has_static_map());  // the good map stays
 }

@@ -1,6 +1,8 @@
 // fusion_node end to end: a real rosmaster on a free loopback port, the real fusion_node, and a
 // simulated log (fusion::sim: the paper's robot before a box) played as ROS messages in real
-// time. Checks the published topics, their rates, the first cmd_vel and the stale-sensor stop;
+// time, with a static map on a latched /map (as map_server publishes it) and a goal beyond the
+// rolling window that only the map makes reachable. Checks the published topics, their rates,
+// the costmap's extent (the map's), the first cmd_vel and the stale-sensor stop;
 // reports the scan -> cmd_vel latency measured from message stamps (not asserted: timing).
 // Everything started here is shut down by RAII guards, also when an assertion fails.
 #include <gtest/gtest.h>
@@ -178,6 +180,22 @@ fs::path MakeLog(const fs::path& dir) {
   return log;
 }
 
+// The static map: 12 m x 6 m of free floor in the odom frame, walled round, origin (-2, -3).
+constexpr int kMapWidth = 240, kMapHeight = 120;
+fusion::io::OccupancyGrid StaticMap() {
+  fusion::io::OccupancyGrid map;
+  map.width = kMapWidth;
+  map.height = kMapHeight;
+  map.resolution_m = 0.05;
+  map.origin = {-2.0, -3.0, 0.0};
+  map.data.assign(static_cast<std::size_t>(kMapWidth) * kMapHeight, 0);
+  for (int row = 0; row < kMapHeight; ++row)
+    for (int col = 0; col < kMapWidth; ++col)
+      if (row == 0 || col == 0 || row == kMapHeight - 1 || col == kMapWidth - 1)
+        map.data[static_cast<std::size_t>(row) * kMapWidth + col] = 100;
+  return map;
+}
+
 }  // namespace
 
 TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
@@ -212,7 +230,8 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
   ros::param::set("/fusion_node/odom_topic", std::string("/odom"));
   ros::param::set("/fusion_node/scan_timeout", 0.5);
   ros::param::set("/fusion_node/depth_timeout", 0.5);
-  ros::param::set("/fusion_node/window", 8.0);  // metres: a small window keeps the test light
+  ros::param::set("/fusion_node/window", 8.0);  // metres: what the node would use without the map
+  ros::param::set("/fusion_node/map_topic", std::string("/map"));
   Child node({(fs::path(FUSION_BINARY_DIR) / "bin" / "fusion_node").string()}, dir / "fusion_node.txt");
 
   ros::NodeHandle nh;
@@ -232,6 +251,8 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
 
   ros::Publisher tf_pub = nh.advertise<tf2_msgs::TFMessage>("/tf_static", 1, true);
   ros::Publisher goal_pub = nh.advertise<geometry_msgs::PoseStamped>("/move_base_simple/goal", 1, true);
+  ros::Publisher map_pub = nh.advertise<nav_msgs::OccupancyGrid>("/map", 1, true);
+  map_pub.publish(fros::GridToMsg(StaticMap(), ros::Time::now(), "odom"));
   ros::Publisher scan_pub = nh.advertise<sensor_msgs::LaserScan>("/laser", 10);
   ros::Publisher odom_pub = nh.advertise<nav_msgs::Odometry>("/odom", 10);
   std::vector<ros::Publisher> image_pubs, info_pubs;
@@ -257,7 +278,7 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
   bool connected = false;
   for (int i = 0; i < 150 && !connected; ++i) {
     connected = node.Running() && scan_pub.getNumSubscribers() > 0 && odom_pub.getNumSubscribers() > 0 &&
-                goal_pub.getNumSubscribers() > 0 &&
+                goal_pub.getNumSubscribers() > 0 && map_pub.getNumSubscribers() > 0 &&
                 std::all_of(image_pubs.begin(), image_pubs.end(), [](const ros::Publisher& p) { return p.getNumSubscribers() > 0; });
     if (!connected) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
@@ -265,7 +286,7 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
   geometry_msgs::PoseStamped goal;
   goal.header.stamp = ros::Time::now();
   goal.header.frame_id = "odom";
-  goal.pose.position.x = 3.0;  // behind the box, inside the 8 m rolling window
+  goal.pose.position.x = 6.0;  // behind the box, beyond the 8 m rolling window: only the map holds it
   goal.pose.orientation.w = 1.0;
   goal_pub.publish(goal);
 
@@ -356,8 +377,24 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
   }
   EXPECT_TRUE(box_seen);
   ASSERT_FALSE(grids.empty()) << node_output;
-  EXPECT_EQ(grids.back().second.info.width, static_cast<unsigned>(std::lround(8.0 / 0.05)));
-  EXPECT_GT(std::count(grids.back().second.data.begin(), grids.back().second.data.end(), 100), 0);
+  // The costmap covers the static map (not the 8 m window), with the map's walls and the box.
+  const nav_msgs::OccupancyGrid& last_grid = grids.back().second;
+  EXPECT_EQ(last_grid.info.width, static_cast<unsigned>(kMapWidth));
+  EXPECT_EQ(last_grid.info.height, static_cast<unsigned>(kMapHeight));
+  EXPECT_NEAR(last_grid.info.origin.position.x, -2.0, 1e-9);
+  EXPECT_EQ(last_grid.data[static_cast<std::size_t>(kMapHeight / 2) * kMapWidth + kMapWidth - 1], 100);  // far wall
+  bool box_marked = false;  // the box's face (x = 1.8 m, |y| <= 0.2 m), seen by the sensors
+  for (int row = (3 - 0.2) / 0.05; row <= (3 + 0.2) / 0.05; ++row)
+    for (int col = (2 + 1.7) / 0.05; col <= (2 + 1.9) / 0.05; ++col)
+      if (last_grid.data[static_cast<std::size_t>(row) * kMapWidth + col] == 100) box_marked = true;
+  if (!box_marked) {
+    for (int row = 40; row <= 80; ++row)
+      for (int col = 40; col <= 120; ++col)
+        if (last_grid.data[static_cast<std::size_t>(row) * kMapWidth + col] == 100)
+          std::cout << "occupied cell x " << -2.0 + 0.05 * col << " y " << -3.0 + 0.05 * row << "\n";
+  }
+  EXPECT_TRUE(box_marked);
+  EXPECT_NE(node_output.find("static map 240x120"), std::string::npos) << node_output;
 
   // The first command: from rest, inside the paper's dynamic window (Vd: one control period of
   // acceleration) and moving off towards the goal.

@@ -405,6 +405,7 @@ struct StreamState {
   std::vector<io::CmdVelRecord> cmds;
   std::size_t duplicates = 0;
   std::size_t depth_out_of_range = 0;
+  std::size_t scans_with_intensities = 0;
 };
 
 struct StaticEdge {
@@ -542,6 +543,7 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
             auto scan = m.instantiate<sensor_msgs::LaserScan>();
             if (!scan) throw InputError(where + ": not a sensor_msgs/LaserScan");
             if (st->frame_id.empty()) st->frame_id = scan->header.frame_id;
+            if (!scan->intensities.empty()) ++st->scans_with_intensities;
             io::ScanRecord rec = ScanFromMsg(*scan);
             rec.t_ns = stamp(scan->header);
             st->scans.push_back(std::move(rec));
@@ -603,6 +605,7 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
     summary.type = spec.type;
     summary.duplicate_times = st.duplicates;
     summary.depth_out_of_range_px = st.depth_out_of_range;
+    summary.scans_with_intensities = st.scans_with_intensities;
     io::SensorSpec sensor;
     sensor.name = spec.stream;
     sensor.type = spec.type;
@@ -658,6 +661,9 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
     if (summary.depth_out_of_range_px > 0)
       result.warnings.push_back(spec.stream + ": " + std::to_string(summary.depth_out_of_range_px) +
                                 " depth pixels beyond 65535 x depth_scale set to 0 (no measurement)");
+    if (summary.scans_with_intensities > 0)
+      result.warnings.push_back(spec.stream + ": intensities of " + std::to_string(summary.scans_with_intensities) +
+                                " scans not kept (the log format's scan stream holds ranges only)");
     rig.sensors[sensor.name] = sensor;
     // The sensor's frame is named as the sensor: hang it under the message's frame with an
     // identity, so the TF tree places it.

@@ -3,6 +3,7 @@
 #include <sensor_msgs/image_encodings.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -334,6 +335,16 @@ geometry_msgs::Twist CmdVelToMsg(const io::CmdVelRecord& cmd) {
   return msg;
 }
 
+namespace {
+double ShortestDecimal(float value) {
+  char text[32];
+  const auto written = std::to_chars(text, text + sizeof text, value);
+  double parsed = value;
+  std::from_chars(text, written.ptr, parsed);
+  return parsed;
+}
+}  // namespace
+
 io::OccupancyGrid GridFromMsg(const nav_msgs::OccupancyGrid& msg, const std::string& where) {
   const std::size_t cells = static_cast<std::size_t>(msg.info.width) * msg.info.height;
   if (msg.data.size() != cells)
@@ -345,7 +356,10 @@ io::OccupancyGrid GridFromMsg(const nav_msgs::OccupancyGrid& msg, const std::str
   io::OccupancyGrid grid;
   grid.width = static_cast<int>(msg.info.width);
   grid.height = static_cast<int>(msg.info.height);
-  grid.resolution_m = msg.info.resolution;
+  // The message's resolution is a float (0.05f = 0.0500000007...): take the decimal it was
+  // written as (the shortest one that reads back as that float), so that 240 cells of "0.05 m"
+  // span 12 m and not 12.0000002 m (which a costmap at 0.05 m would round up to 241 cells).
+  grid.resolution_m = ShortestDecimal(msg.info.resolution);
   grid.origin.x = msg.info.origin.position.x;
   grid.origin.y = msg.info.origin.position.y;
   grid.origin.theta = YawOf(q);

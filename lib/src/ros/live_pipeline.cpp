@@ -98,6 +98,18 @@ void LivePipeline::SetGoal(const Pose2& goal_map) {
   navigator_ = std::make_unique<plan::Navigator>(options_.navigator, goal_map);
 }
 
+void LivePipeline::SetStaticMap(io::OccupancyGrid map_pose_frame) {
+  if (map_pose_frame.width <= 0 || map_pose_frame.height <= 0)
+    throw InputError("static map is empty (" + std::to_string(map_pose_frame.width) + " x " +
+                     std::to_string(map_pose_frame.height) + " cells)");
+  if (map_pose_frame.data.size() != static_cast<std::size_t>(map_pose_frame.width) * map_pose_frame.height)
+    throw InputError("static map holds " + std::to_string(map_pose_frame.data.size()) + " cells for " +
+                     std::to_string(map_pose_frame.width) + " x " + std::to_string(map_pose_frame.height));
+  if (!(map_pose_frame.resolution_m > 0.0)) throw InputError("static map resolution must be > 0 m");
+  static_map_ = std::move(map_pose_frame);
+  costmap_.reset();  // rebuilt on the map's extent at the next scan
+}
+
 LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
                               const plan::Velocity& velocity, bool plan_now) {
   LiveTick tick;
@@ -185,7 +197,11 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
   tick.fused_scan.ranges_m =
       project::FuseRanges(scan.ranges_m, scan.range_min_m, scan.range_max_m, tick.camera_scan.ranges_m);
 
-  if (!costmap_) costmap_ = std::make_unique<costmap::LayeredCostmap>(options_.costmap, std::nullopt, pose_map_base);
+  if (!costmap_) {
+    costmap::LayeredCostmapOptions costmap_options = options_.costmap;
+    costmap_options.rolling = !static_map_;  // map-sized with a map, so any goal on it has a path
+    costmap_ = std::make_unique<costmap::LayeredCostmap>(costmap_options, static_map_, pose_map_base);
+  }
   input.scans.push_back({T_map_base * T_base_laser, &scan});
   tick.costmap = costmap_->Update(input);
 

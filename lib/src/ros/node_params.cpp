@@ -12,6 +12,8 @@ void NodeOptions::Validate() const {
   if (pose_source != "odom" && pose_source != "tf") throw InputError("pose_source must be odom or tf, not '" + pose_source + "'");
   if (pose_source == "odom" && odom_topic.empty()) throw InputError("odom_topic must not be empty with pose_source odom");
   if (!(costmap_period_s > 0.0)) throw InputError("costmap_period must be > 0 s");
+  if (!map_topic.empty() && !map_file.empty())
+    throw InputError("map_topic and map_file both set: give the static map one way");
   stale.Validate();
   live.Validate();
 }
@@ -30,6 +32,8 @@ NodeOptions ReadNodeOptions(const YAML::Node& params, const std::string& origin)
   o.pose_source = p.Get("pose_source", o.pose_source);
   o.map_frame = p.Get("map_frame", o.map_frame);
   o.base_frame = p.Get("base_frame", o.base_frame);
+  o.map_topic = p.Get("map_topic", o.map_topic);
+  o.map_file = p.Get("map_file", o.map_file);
   o.costmap_period_s = p.Get("costmap_period", o.costmap_period_s);
   o.stale.scan_timeout_s = p.Get("scan_timeout", o.stale.scan_timeout_s);
   o.stale.depth_timeout_s = p.Get("depth_timeout", o.stale.depth_timeout_s);

@@ -114,6 +114,9 @@ struct StreamSummary {
   /// contract needs strictly increasing times; out-of-order messages are sorted, not dropped).
   std::size_t duplicate_times = 0;
   std::size_t depth_out_of_range_px = 0;  ///< depth pixels too far for 16 bits at depth_scale
+  /// LaserScans that carried intensities: not kept, the log format's scan stream holds ranges
+  /// only (a warning says so).
+  std::size_t scans_with_intensities = 0;
 };
 
 struct ImportResult {

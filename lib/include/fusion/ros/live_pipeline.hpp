@@ -6,8 +6,10 @@
 //   1. camera_scan: each depth camera's latest frame not newer than the scan and not older than
 //      max_age_s is projected onto the scan's own beam grid (fusion::project, the height band in
 //      base_link); fused_scan = per beam the nearer of laser and camera (project::FuseRanges);
-//   2. the multilayer costmap (fusion::costmap, a rolling window around the robot in the pose
-//      frame) is updated with the scan and the cameras' depth points;
+//   2. the multilayer costmap (fusion::costmap) is updated with the scan and the cameras' depth
+//      points: a rolling window around the robot in the pose frame, or, once a static map is set
+//      (SetStaticMap: map_server file or nav_msgs/OccupancyGrid), the map's whole extent with the
+//      map as its static layer, so the global planner reaches goals anywhere on the map;
 //   3. when asked (a control tick) and a goal is set, the Navigator (fusion::plan: global path +
 //      the paper's DWA) plans on the fused map's distance field.
 // SensorWatchdog decides when sensors are stale (the node then stops the robot and says why).
@@ -33,8 +35,9 @@ struct LiveOptions {
   project::ProjectionOptions projection;   ///< height band, depth range, speckle filters
   double max_age_s = 0.1;                  ///< oldest depth frame used for a scan, s (fusion-project --max-age)
   int cloud_stride_px = 4;                 ///< every n-th pixel in u and v feeds the costmap's camera layer (pixels, >= 1)
-  /// The costmap (always a rolling window: the node has no static map); resolution_m and
-  /// window_m are fusion-project's --resolution and --window.
+  /// The costmap: resolution_m and window_m are fusion-project's --resolution and --window. It is
+  /// a rolling window of window_m until a static map is set, then map-sized (`rolling` is set
+  /// from that, not from here).
   costmap::LayeredCostmapOptions costmap;
   costmap::DistanceFieldOptions distance;  ///< the planner's distance field over the fused grid
   plan::NavigatorOptions navigator;        ///< global path + DWA (plan.yaml of fusion-plan)
@@ -74,6 +77,13 @@ class LivePipeline {
   void SetGoal(const Pose2& goal_map);
   bool has_goal() const { return navigator_ != nullptr; }
 
+  /// The static layer: a map in the pose frame (its origin and resolution say where; occupancy
+  /// -1 unknown, 0..100 percent). The costmap is rebuilt on the map's extent at the next scan, so
+  /// the sensor layers start again from the prior (a new map is a new world). Throws InputError
+  /// for an empty map or one whose cells do not match its size.
+  void SetStaticMap(io::OccupancyGrid map_pose_frame);
+  bool has_static_map() const { return static_map_.has_value(); }
+
   /// Processes a scan taken at scan.t_ns by the laser at T_base_laser (the one the cameras were
   /// added with), base_link at `pose_map_base` (the pose frame: map or odom) moving at
   /// `velocity`; plans when `plan_now` and a goal is set.
@@ -90,6 +100,7 @@ class LivePipeline {
   struct Camera;
   LiveOptions options_;
   std::vector<std::unique_ptr<Camera>> cameras_;
+  std::optional<io::OccupancyGrid> static_map_;
   std::unique_ptr<costmap::LayeredCostmap> costmap_;
   std::unique_ptr<plan::Navigator> navigator_;
   project::ScanAccumulator accumulator_;

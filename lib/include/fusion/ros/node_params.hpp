@@ -7,6 +7,11 @@
 //                       odom_topic: odom, goal_topic: /move_base_simple/goal,
 //                       pose_source: odom | tf (TF map_frame -> base_frame), map_frame: map,
 //                       base_frame: base_link
+//   static map          map_topic: "" (e.g. map: a latched nav_msgs/OccupancyGrid from map_server
+//                       or Cartographer; "" = none), map_file: "" (a map_server YAML read at
+//                       start; "" = none). Either makes the costmap map-sized with the map as its
+//                       static layer; the map must be in the pose frame (map_frame with
+//                       pose_source tf, the odometry's frame with odom)
 //   stale sensors       scan_timeout: 0.5, depth_timeout: 0.5 (s)
 //   projection          fusion-project's options: min_height 0.05, max_height 1.2, max_age 0.1,
 //                       range_min 0.2, range_max 6.0, min_support 3, edge_jump 0.1
@@ -32,6 +37,8 @@ struct NodeOptions {
   std::string pose_source = "odom";  ///< "odom" (nav_msgs/Odometry, odom frame) or "tf" (map_frame -> base_frame)
   std::string map_frame = "map";     ///< pose frame with pose_source tf
   std::string base_frame = "base_link";
+  std::string map_topic;             ///< nav_msgs/OccupancyGrid static map topic ("" = none)
+  std::string map_file;              ///< map_server YAML loaded at start ("" = none)
   double costmap_period_s = 0.5;     ///< s between published fused costmaps
   StaleOptions stale;
   LiveOptions live;
