@@ -19,6 +19,8 @@ namespace fs = std::filesystem;
 
 void RunLogOptions::Validate() const {
   if (depth_every < 1) throw InputError("run log: depth_every must be >= 1 (is " + std::to_string(depth_every) + ")");
+  if (png_compression_level < -1 || png_compression_level > 9)
+    throw InputError("run log: png_compression_level must lie in -1..9 (is " + std::to_string(png_compression_level) + ")");
 }
 
 RunLogWriter::RunLogWriter(const fs::path& dir, const io::Rig& rig, const RunLogOptions& options)
@@ -88,7 +90,9 @@ void RunLogWriter::OnDepth(const std::string& sensor, TimeNs t_ns, const DepthIm
   if (k % options_.depth_every != 0) return;
   const io::ImageRecord record{t_ns, std::to_string(t_ns) + ".png"};
   const cv::Mat mat(image.height, image.width, CV_16UC1, const_cast<std::uint16_t*>(image.data.data()));
-  io::WritePng(dir_ / sensor / "data" / record.filename, mat);
+  io::PngWriteOptions png;
+  png.compression_level = options_.png_compression_level;
+  io::WritePng(dir_ / sensor / "data" / record.filename, mat, png);
   Stream(sensor, io::kImageHeader).Write(record);
 }
 
