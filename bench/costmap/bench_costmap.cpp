@@ -5,7 +5,8 @@
 // and a 1081-beam, 270-degree LiDAR; the costmap is a 20 m x 20 m window at 5 cm (400 x 400).
 //
 //  BM_CostmapUpdate          LayeredCostmap::Update: one scan + both cameras' depth points
-//                            (arg = pixel stride: 1 = every pixel, 407k points per frame).
+//                            (arg = pixel stride: 1 = every pixel, 339k points per frame), 1 thread.
+//  BM_CostmapUpdateTwoThreads the same with camera_threads = 2 (wall time; process CPU time).
 //  BM_CostmapUpdateBaseline  what costmap_2d's ObstacleLayer does and a user would write: float
 //                            log-odds, a ray traced to every point of the clearing cloud (camera
 //                            points included), cost via std::exp and the whole window re-fused.
@@ -133,6 +134,23 @@ void BM_CostmapUpdate(benchmark::State& state) {
   state.counters["camera_points"] = static_cast<double>(in.left.size() + in.right.size());
 }
 BENCHMARK(BM_CostmapUpdate)->Arg(1)->Arg(2)->Arg(4)->Unit(benchmark::kMillisecond);
+
+// The same update with camera_threads = 2 (the two cameras' points gathered on 2 threads, as on the
+// paper's 2-core robot): wall time (UseRealTime), CPU time of the whole process.
+void BM_CostmapUpdateTwoThreads(benchmark::State& state) {
+  const Inputs in(static_cast<int>(state.range(0)));
+  LayeredCostmapOptions o;
+  o.camera_threads = 2;
+  LayeredCostmap map(o, std::nullopt);
+  const CostmapUpdateInput input = in.Input();
+  for (auto _ : state) {
+    const CostmapUpdateSummary s = map.Update(input);
+    benchmark::DoNotOptimize(s);
+  }
+  state.counters["camera_points"] = static_cast<double>(in.left.size() + in.right.size());
+  state.counters["threads"] = 2;
+}
+BENCHMARK(BM_CostmapUpdateTwoThreads)->Arg(1)->Arg(2)->UseRealTime()->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 // ---- The baseline ---------------------------------------------------------------------------
 class BaselineCostmap {

@@ -360,6 +360,30 @@ TEST(LayeredCostmap, CameraClearsEveryCellItCanMarkPersonWalkingAwayBetweenFourA
   EXPECT_LT(CameraCostAt(map, {8.99, 0.0}), kCostObstacleThreshold);
 }
 
+TEST(LayeredCostmap, CameraThreadsGiveTheSameLayersAsOneThread) {
+  LayeredCostmapOptions one, two;
+  two.camera_threads = 2;
+  LayeredCostmap a(one, std::nullopt), b(two, std::nullopt);
+  PlanarScene scene = SquareRoom(5.0);
+  scene.discs.push_back({{2.0, 0.5}, 0.25});
+  scene.discs.push_back({{1.0, -2.0}, 0.2});
+  const double hfov = DegToRad(87.0);
+  for (int i = 0; i < 6; ++i) {
+    const Pose2 left{0.0, 0.1, DegToRad(40.0) + 0.05 * i}, right{0.0, -0.1, DegToRad(-40.0) + 0.05 * i};
+    const Points3f pl = AnalyticCameraPoints(scene, left, hfov, 8.0), pr = AnalyticCameraPoints(scene, right, hfov, 8.0);
+    if (i == 3) scene.discs.pop_back();  // something to clear
+    CostmapUpdateInput in;
+    in.cameras.push_back({LevelCamera(left, 0.2), hfov, &pl});
+    in.cameras.push_back({LevelCamera(right, 0.2), hfov, &pr});
+    const CostmapUpdateSummary sa = a.Update(in), sb = b.Update(in);
+    EXPECT_EQ(sa.camera_hits, sb.camera_hits);
+    EXPECT_GT(sa.camera_hits, 0u);
+  }
+  EXPECT_EQ(a.camera().log_odds_centi.cells, b.camera().log_odds_centi.cells);
+  EXPECT_EQ(a.camera().observed.cells, b.camera().observed.cells);
+  EXPECT_EQ(a.fused().cells, b.fused().cells);
+}
+
 TEST(LayeredCostmap, RollingWindowKeepsObstaclesAtTheirWorldPosition) {
   LayeredCostmapOptions o;
   o.window_m = 10.0;

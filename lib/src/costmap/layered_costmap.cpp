@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
+#include <thread>
 
 #include "costmap/raytrace.hpp"
 #include "fusion/core/error.hpp"
@@ -80,6 +82,11 @@ void LayeredCostmapOptions::Validate() const {
     throw InputError("costmap: window / resolution must be <= 20000 cells a side");
   if (static_occupied_percent < 1 || static_occupied_percent > 100)
     throw InputError("costmap: static_occupied_percent must lie in 1..100");
+  const double box_cells = 2.0 * camera.max_mark_range_m / resolution_m + 3.0;
+  if (box_cells * box_cells >= 16777216.0)
+    throw InputError("costmap: camera max_mark_range_m / resolution must be < 2000 cells (the marking box is indexed in float)");
+  if (camera_threads < 1 || camera_threads > 64)
+    throw InputError("costmap: camera_threads must lie in 1..64, got " + std::to_string(camera_threads));
   lidar.Validate();
   camera.Validate();
 }
@@ -365,6 +372,178 @@ void ExpandSegment(const GridGeometry& g, const Vec2& a, const Vec2& b, CellBoun
 
 }  // namespace
 
+// ---- Camera evidence ---------------------------------------------------------------------------
+// Clearing bins are uniform in tan(bearing) over the field of view plus a margin for the tilted
+// frustum's footprint; only bins that receive points clear, so the margin clears nothing unseen.
+LayeredCostmap::CameraFrame LayeredCostmap::CameraFrameOf(const CameraObservation& obs, const CameraLayerOptions& o,
+                                                          const GridGeometry& g) {
+  LayeredCostmap::CameraFrame f;
+  f.origin = obs.T_map_cam.translation().head<2>();
+  f.fwd = obs.T_map_cam.linear().col(2).head<2>();
+  // A camera looking (nearly) straight up or down has no bearing to bin by: it neither clears
+  // nor, therefore, marks.
+  if (f.fwd.norm() > 1e-3 && obs.hfov_rad > 0.0) {
+    f.fwd.normalize();
+    f.left = Vec2(-f.fwd.y(), f.fwd.x());
+    const double half = std::min(0.5 * obs.hfov_rad * 1.25, DegToRad(80.0));
+    f.t_max = std::tan(half);
+    // Bins at most dt apart in bearing (tan spacing is coarsest at the centre), and their rays at
+    // most kFanCoverage cells apart out to the clearing range, so that every cell is crossed.
+    f.dt = std::min(o.clear_bin_rad, kFanCoverage * g.resolution_m / o.max_clear_range_m);
+    f.bins = static_cast<int>(std::ceil(2.0 * f.t_max / f.dt));
+  }
+  // The cells within the marking range (and a cell of margin), clipped to the grid.
+  const double reach = o.max_mark_range_m;
+  const Eigen::Vector2i lo = g.CellOf(f.origin - Vec2::Constant(reach)), hi = g.CellOf(f.origin + Vec2::Constant(reach));
+  const int c0 = std::max(0, lo.x() - 1), c1 = std::min(g.width - 1, hi.x() + 1);
+  const int r0 = std::max(0, lo.y() - 1), r1 = std::min(g.height - 1, hi.y() + 1);
+  if (f.bins > 0 && c0 <= c1 && r0 <= r1) {
+    f.box_col0 = c0;
+    f.box_row0 = r0;
+    f.box_w = c1 - c0 + 1;
+    f.box_h = r1 - r0 + 1;
+  }
+  return f;
+}
+
+namespace {
+
+constexpr int kChunk = 256;   // points per block of the two-pass loop below
+constexpr int kCopies = 4;    // interleaved per-bin accumulators (a power of two)
+
+// Constants of the per-point loop, in float.
+struct PointParams {
+  float ox, oy, fx, fy, tmf, inv_dt, nbins, zmin, zmax, mark_sq, gx, gy, inv_res, c0, r0, bw, bh;
+  int box_w, dump_cell;
+};
+
+// Per block of points: pass A (branch-free, vectorised by the compiler) computes each point's
+// bin, squared horizontal distance and marked cell; pass B scatters them into kCopies interleaved
+// per-bin accumulators (consecutive points of the same bin do not wait on each other's stores)
+// and into the byte grid of marked cells. Points outside every bin go to a dump bin and never
+// mark, so a camera marks only where it can also clear.
+template <bool kMarks>
+void ScatterPoints(const Points3f& points, const PointParams& P, std::size_t acc_stride, std::int32_t* __restrict acc,
+                   std::uint8_t* __restrict hits) {
+  alignas(64) float px[kChunk], py[kChunk], pz[kChunk];
+  alignas(64) int bin[kChunk];
+  alignas(64) int cell[kChunk];
+  alignas(64) float near_key[kChunk];
+  alignas(64) float far_key[kChunk];
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  const float* xyz = points.empty() ? nullptr : points.data()->data();
+  const std::size_t n = points.size();
+  const float dump_cell = static_cast<float>(P.dump_cell), bw1 = P.bw - 1.0f, bh1 = P.bh - 1.0f;
+  const int dump_bin = static_cast<int>(P.nbins), dump_index = P.dump_cell;
+  for (std::size_t base = 0; base < n; base += kChunk) {
+    const int m = static_cast<int>(std::min<std::size_t>(kChunk, n - base));
+    const float* q = xyz + 3 * base;
+    for (int i = 0; i < m; ++i) {  // to structure-of-arrays, so that the next loop runs 4 points at once
+      px[i] = q[3 * i];
+      py[i] = q[3 * i + 1];
+      pz[i] = q[3 * i + 2];
+    }
+    // Branch-free (selects and min/max only; -fno-trapping-math lets GCC vectorise them).
+    for (int i = 0; i < m; ++i) {
+      const float x = px[i], y = py[i], z = pz[i];
+      const float dx = x - P.ox, dy = y - P.oy;
+      const float d_sq = dx * dx + dy * dy;
+      const float f = dx * P.fx + dy * P.fy;
+      const float l = dy * P.fx - dx * P.fy;
+      const float bf = (l / std::max(f, 1e-3f) + P.tmf) * P.inv_dt;
+      // NaN or absurd coordinates fail d_sq < 1e12 or z == z: the dump bin, no mark.
+      const bool ok = (f > 1e-3f) & (bf >= 0.0f) & (bf < P.nbins) & (d_sq < 1e12f) & (z == z);
+      bin[i] = static_cast<int>(ok ? bf : P.nbins);
+      far_key[i] = d_sq;
+      if constexpr (kMarks) {
+        near_key[i] = ((z >= P.zmin) & (z <= P.zmax)) ? d_sq : kInf;
+        // Cell coordinates relative to the marking box; (x - gx) / res - c0 is exact in float
+        // where it is >= 0, so the cell is the one (x - gx) / res falls in. A point marks when it
+        // is in the band, within the marking range and in the box (and, below, in a bin).
+        const float lu = (x - P.gx) * P.inv_res - P.c0, lv = (y - P.gy) * P.inv_res - P.r0;
+        const float margin = std::min(std::min(std::min(lu, lv), std::min(P.bw - lu, P.bh - lv)),
+                                      std::min(P.mark_sq - d_sq, std::min(z - P.zmin, P.zmax - z)));
+        const float luc = std::max(0.0f, std::min(lu, bw1)), lvc = std::max(0.0f, std::min(lv, bh1));
+        // Exact: the box has fewer than 2^24 cells (LayeredCostmapOptions::Validate).
+        const float cf = static_cast<float>(static_cast<int>(lvc)) * P.bw + static_cast<float>(static_cast<int>(luc));
+        cell[i] = static_cast<int>(margin >= 0.0f ? cf : dump_cell);
+      }
+    }
+    // Squared distances are >= 0 (or +inf), so their bit patterns order as int32: integer
+    // min/max compile to conditional moves, where float ones became mispredicted branches.
+    for (int i = 0; i < m; ++i) {
+      const int b = bin[i];
+      std::int32_t* a = acc + (static_cast<std::size_t>(i & (kCopies - 1)) * acc_stride + static_cast<std::size_t>(b)) * 2;
+      std::int32_t far_bits;
+      std::memcpy(&far_bits, &far_key[i], sizeof(far_bits));
+      if constexpr (kMarks) {
+        std::int32_t near_bits;
+        std::memcpy(&near_bits, &near_key[i], sizeof(near_bits));
+        a[0] = std::min(a[0], near_bits);
+        const int c = b == dump_bin ? dump_index : cell[i];  // marks only where this camera can also clear
+        hits[c] = 1;
+      }
+      a[1] = std::max(a[1], far_bits);
+    }
+  }
+}
+
+}  // namespace
+
+void LayeredCostmap::GatherCameraEvidence(const CameraObservation& obs, const CameraLayerOptions& o,
+                                          const GridGeometry& g, CameraScratch* s) {
+  const LayeredCostmap::CameraFrame& f = s->frame;
+  const int bins = f.bins;
+  const std::size_t stride = static_cast<std::size_t>(bins) + 1;  // + the dump bin
+  s->acc.resize(kCopies * stride * 2);
+  std::int32_t inf_bits, zero_bits;
+  const float inf = std::numeric_limits<float>::infinity(), zero = 0.0f;
+  std::memcpy(&inf_bits, &inf, sizeof(inf_bits));
+  std::memcpy(&zero_bits, &zero, sizeof(zero_bits));
+  for (std::size_t i = 0; i < s->acc.size(); i += 2) {
+    s->acc[i] = inf_bits;
+    s->acc[i + 1] = zero_bits;
+  }
+  const std::size_t box = static_cast<std::size_t>(f.box_w) * f.box_h;
+  if (s->hits.size() < box + 1) s->hits.assign(box + 1, 0);  // kept all zero between updates
+  s->near_sq.assign(static_cast<std::size_t>(bins), std::numeric_limits<float>::infinity());
+  s->far_sq.assign(static_cast<std::size_t>(bins), 0.0f);
+  if (bins == 0) return;
+
+  PointParams P;
+  P.ox = static_cast<float>(f.origin.x());
+  P.oy = static_cast<float>(f.origin.y());
+  P.fx = static_cast<float>(f.fwd.x());
+  P.fy = static_cast<float>(f.fwd.y());
+  P.tmf = static_cast<float>(f.t_max);
+  P.inv_dt = static_cast<float>(1.0 / f.dt);
+  P.nbins = static_cast<float>(bins);
+  P.zmin = static_cast<float>(o.min_obstacle_height_m);
+  P.zmax = static_cast<float>(o.max_obstacle_height_m);
+  P.mark_sq = static_cast<float>(o.max_mark_range_m * o.max_mark_range_m);
+  P.gx = static_cast<float>(g.origin_m.x());
+  P.gy = static_cast<float>(g.origin_m.y());
+  P.inv_res = static_cast<float>(1.0 / g.resolution_m);
+  P.c0 = static_cast<float>(f.box_col0);
+  P.r0 = static_cast<float>(f.box_row0);
+  P.bw = static_cast<float>(f.box_w);
+  P.bh = static_cast<float>(f.box_h);
+  P.box_w = f.box_w;
+  P.dump_cell = static_cast<int>(box);
+  ScatterPoints<true>(*obs.points_map, P, stride, s->acc.data(), s->hits.data());
+  if (obs.free_space_points_map != nullptr) ScatterPoints<false>(*obs.free_space_points_map, P, stride, s->acc.data(), nullptr);
+  for (int b = 0; b < bins; ++b) {
+    for (int k = 0; k < kCopies; ++k) {
+      const std::int32_t* a = s->acc.data() + (static_cast<std::size_t>(k) * stride + static_cast<std::size_t>(b)) * 2;
+      float near_sq, far_sq;
+      std::memcpy(&near_sq, &a[0], sizeof(near_sq));
+      std::memcpy(&far_sq, &a[1], sizeof(far_sq));
+      s->near_sq[b] = std::min(s->near_sq[b], near_sq);
+      s->far_sq[b] = std::max(s->far_sq[b], far_sq);
+    }
+  }
+}
+
 CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
   CostmapUpdateSummary summary;
   MoveWindow(input.pose_map_base, &summary);
@@ -418,113 +597,80 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
     }
   }
 
-  for (const CameraObservation& obs : input.cameras) {
+  // Cameras: first each camera's evidence is gathered from its points without touching the layers
+  // (in parallel with options.camera_threads), then applied to the camera layer in input order,
+  // so the result does not depend on the thread count.
+  const CameraLayerOptions& co = options_.camera;
+  const std::size_t n_cams = input.cameras.size();
+  if (camera_scratch_.size() < n_cams) camera_scratch_.resize(n_cams);
+  for (std::size_t k = 0; k < n_cams; ++k) {
+    const CameraObservation& obs = input.cameras[k];
     FUSION_CHECK(obs.points_map != nullptr, "CameraObservation without points");
-    const CameraLayerOptions& o = options_.camera;
-    LayerWriter writer(camera_, o.update, stamp_, stamp_id_, cost_lut_, lut_offset_);
-    const Vec3 cam = obs.T_map_cam.translation();
-    const Vec2 origin = cam.head<2>();
-    const Vec3 z_axis = obs.T_map_cam.linear().col(2);
-    Vec2 fwd = z_axis.head<2>();
-    const bool can_clear = fwd.norm() > 1e-3 && obs.hfov_rad > 0.0;
-    if (can_clear) fwd.normalize();
-    const Vec2 left(-fwd.y(), fwd.x());
-    // Bearing bins uniform in tan(bearing) over the field of view plus a margin for the tilted
-    // frustum's footprint; only bins that receive points clear, so the margin clears nothing unseen.
-    const double half = std::min(0.5 * obs.hfov_rad * 1.25, DegToRad(80.0));
-    const double t_max = std::tan(half);
-    // Bins at most dt apart in bearing (tan spacing is coarsest at the centre), and their rays at
-    // most kFanCoverage cells apart out to the clearing range, so that every cell is crossed.
-    const double dt = std::min(o.clear_bin_rad, kFanCoverage * g.resolution_m / std::max(o.max_clear_range_m, 1e-3));
-    const int bins = can_clear ? static_cast<int>(std::ceil(2.0 * t_max / dt)) : 0;
-    near_sq_.assign(static_cast<std::size_t>(bins), std::numeric_limits<float>::infinity());
-    far_sq_.assign(static_cast<std::size_t>(bins), 0.0f);
-    const float zmin = static_cast<float>(o.min_obstacle_height_m), zmax = static_cast<float>(o.max_obstacle_height_m);
-    const float mark_sq = static_cast<float>(o.max_mark_range_m * o.max_mark_range_m);
-    const float ox = static_cast<float>(origin.x()), oy = static_cast<float>(origin.y());
-    const float fx = static_cast<float>(fwd.x()), fy = static_cast<float>(fwd.y());
-    const float inv_res = static_cast<float>(1.0 / g.resolution_m);
-    const float gx = static_cast<float>(g.origin_m.x()), gy = static_cast<float>(g.origin_m.y());
-    const float tmf = static_cast<float>(t_max), inv_dt = static_cast<float>(1.0 / dt);
-    const float gw = static_cast<float>(g.width), gh = static_cast<float>(g.height);
-    const float nbins = static_cast<float>(bins);
-    // Hot loop (hundreds of thousands of points a frame): no floor() (casts of values checked to
-    // be >= 0), the last marked cell and the current bearing bin kept in registers, since
-    // consecutive pixels of a row fall into the same cell and bin.
-    std::size_t last_cell = std::numeric_limits<std::size_t>::max();
-    int cur_bin = -1;
-    float cur_far = 0.0f, cur_near = std::numeric_limits<float>::infinity();
-    const auto flush_bin = [&] {
-      if (cur_bin < 0) return;
-      if (cur_far > far_sq_[cur_bin]) far_sq_[cur_bin] = cur_far;
-      if (cur_near < near_sq_[cur_bin]) near_sq_[cur_bin] = cur_near;
-    };
-    for (const Vec3f& p : *obs.points_map) {
-      const float dx = p.x() - ox, dy = p.y() - oy;
-      const float d_sq = dx * dx + dy * dy;
-      if (!(d_sq < 1e12f) || !(p.z() == p.z())) continue;  // NaN or absurd
-      // Only points inside a clearing bin count (and mark): a cell marked where this camera
-      // cannot clear would stay forever.
-      const float f = dx * fx + dy * fy;
-      if (!(f > 1e-3f)) continue;
-      const float bf = ((-dx * fy + dy * fx) / f + tmf) * inv_dt;
-      if (!(bf >= 0.0f && bf < nbins)) continue;
-      const bool in_band = p.z() >= zmin && p.z() <= zmax;
-      if (in_band && d_sq <= mark_sq) {
-        const float u = (p.x() - gx) * inv_res, v = (p.y() - gy) * inv_res;
-        if (u >= 0.0f && v >= 0.0f && u < gw && v < gh) {
-          const int col = static_cast<int>(u), row = static_cast<int>(v);
-          const std::size_t cell = g.Index(col, row);
-          if (cell != last_cell) {
-            last_cell = cell;
-            if (writer.Hit(col, row)) ++summary.camera_hits;
-            dirty.Expand(col, row);
+    camera_scratch_[k].frame = CameraFrameOf(obs, co, g);
+    summary.camera_points += obs.points_map->size();
+    if (obs.free_space_points_map != nullptr) summary.camera_points += obs.free_space_points_map->size();
+  }
+  const std::size_t n_threads = std::min<std::size_t>(static_cast<std::size_t>(options_.camera_threads), n_cams);
+  const auto gather = [&](std::size_t first) {
+    for (std::size_t k = first; k < n_cams; k += std::max<std::size_t>(n_threads, 1))
+      GatherCameraEvidence(input.cameras[k], co, g, &camera_scratch_[k]);
+  };
+  if (n_threads > 1) {
+    std::vector<std::thread> workers;
+    workers.reserve(n_threads - 1);
+    for (std::size_t t = 1; t < n_threads; ++t) workers.emplace_back(gather, t);
+    gather(0);
+    for (std::thread& w : workers) w.join();
+  } else {
+    gather(0);
+  }
+
+  for (std::size_t k = 0; k < n_cams; ++k) {
+    CameraScratch& cs = camera_scratch_[k];
+    const CameraFrame& cf = cs.frame;
+    LayerWriter writer(camera_, co.update, stamp_, stamp_id_, cost_lut_, lut_offset_);
+    // The marks first (so that the clearing rays of this frame cannot clear them).
+    for (int lr = 0; lr < cf.box_h; ++lr) {
+      std::uint8_t* row = cs.hits.data() + static_cast<std::size_t>(lr) * cf.box_w;
+      for (int lc = 0; lc < cf.box_w;) {
+        if (lc + 8 <= cf.box_w) {
+          std::uint64_t word;
+          std::memcpy(&word, row + lc, sizeof(word));
+          if (word == 0) {
+            lc += 8;
+            continue;
           }
         }
-      }
-      const int b = static_cast<int>(bf);
-      if (b != cur_bin) {
-        flush_bin();
-        cur_bin = b;
-        cur_far = 0.0f;
-        cur_near = std::numeric_limits<float>::infinity();
-      }
-      cur_far = std::max(cur_far, d_sq);
-      if (in_band) cur_near = std::min(cur_near, d_sq);
-    }
-    flush_bin();
-    if (obs.free_space_points_map != nullptr && bins > 0) {
-      for (const Vec3f& p : *obs.free_space_points_map) {
-        const float dx = p.x() - ox, dy = p.y() - oy;
-        const float d_sq = dx * dx + dy * dy;
-        const float f = dx * fx + dy * fy;
-        if (!(d_sq < 1e12f) || !(f > 1e-3f)) continue;
-        const float bf = ((-dx * fy + dy * fx) / f + tmf) * inv_dt;
-        if (bf >= 0.0f && bf < nbins) {
-          const int b = static_cast<int>(bf);
-          if (d_sq > far_sq_[b]) far_sq_[b] = d_sq;
+        if (row[lc] != 0) {
+          row[lc] = 0;
+          const int col = cf.box_col0 + lc, r = cf.box_row0 + lr;
+          if (writer.Hit(col, r)) ++summary.camera_hits;
+          dirty.Expand(col, r);
         }
+        ++lc;
       }
-      summary.camera_points += obs.free_space_points_map->size();
     }
-    summary.camera_points += obs.points_map->size();
+    cs.hits[static_cast<std::size_t>(cf.box_w) * cf.box_h] = 0;  // the dump cell of non-marking points
+
     // Each bin clears up to its nearest in-band point (an obstacle; never behind it), else up to
     // its farthest measured point (never beyond what was measured), stopping before that point's
     // cell; where the clearing range binds first, through the cell at that range (a point marked
     // there is cleared too), unless the obstacle or the last measurement lies in that same cell.
+    const int bins = cf.bins;
     ray_clear_.assign(static_cast<std::size_t>(bins), 0.0);
-    bin_dir_.resize(static_cast<std::size_t>(bins));
-    clear_end_cell_.assign(static_cast<std::size_t>(bins), 0);
+    cs.bin_dir.resize(static_cast<std::size_t>(bins));
+    cs.clear_end_cell.assign(static_cast<std::size_t>(bins), 0);
     for (int b = 0; b < bins; ++b) {
-      if (far_sq_[b] <= 0.0f) continue;  // nothing measured along this bearing: no evidence
-      const double bearing = std::atan((b + 0.5) * dt - t_max);
-      const Vec2 dir = fwd * std::cos(bearing) + left * std::sin(bearing);
-      bin_dir_[b] = dir;
+      if (cs.far_sq[b] <= 0.0f) continue;  // nothing measured along this bearing: no evidence
+      const double bearing = std::atan((b + 0.5) * cf.dt - cf.t_max);
+      const Vec2 dir = cf.fwd * std::cos(bearing) + cf.left * std::sin(bearing);
+      cs.bin_dir[b] = dir;
       // The in-band points are among the measured ones, so near <= far whenever near is finite.
-      const double seen_m = std::min(std::sqrt(static_cast<double>(far_sq_[b])), std::sqrt(static_cast<double>(near_sq_[b])));
-      if (seen_m > o.max_clear_range_m) {
-        ray_clear_[b] = o.max_clear_range_m;
-        clear_end_cell_[b] = g.CellOf(origin + dir * o.max_clear_range_m) != g.CellOf(origin + dir * seen_m);
+      const double seen_m =
+          std::min(std::sqrt(static_cast<double>(cs.far_sq[b])), std::sqrt(static_cast<double>(cs.near_sq[b])));
+      if (seen_m > co.max_clear_range_m) {
+        ray_clear_[b] = co.max_clear_range_m;
+        cs.clear_end_cell[b] = g.CellOf(cf.origin + dir * co.max_clear_range_m) != g.CellOf(cf.origin + dir * seen_m);
       } else {
         ray_clear_[b] = seen_m;
       }
@@ -532,13 +678,13 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
     for (int b = 0; b < bins; ++b) {
       const double clear_m = ray_clear_[b];
       if (clear_m <= 0.0) continue;
-      const Vec2 dir = bin_dir_[b];
-      const Vec2 end = origin + dir * clear_m;
-      const double start_m = FanStartRange(static_cast<std::size_t>(b), dt, g.resolution_m, ray_clear_);
+      const Vec2 dir = cs.bin_dir[b];
+      const Vec2 end = cf.origin + dir * clear_m;
+      const double start_m = FanStartRange(static_cast<std::size_t>(b), cf.dt, g.resolution_m, ray_clear_);
       if (start_m >= clear_m) continue;
-      internal::TraceSegment(g, origin + dir * start_m, end, clear_end_cell_[b] != 0,
+      internal::TraceSegment(g, cf.origin + dir * start_m, end, cs.clear_end_cell[b] != 0,
                              [&](int col, int row) { writer.Miss(col, row); });
-      ExpandSegment(g, origin, end, &dirty);
+      ExpandSegment(g, cf.origin, end, &dirty);
     }
   }
 

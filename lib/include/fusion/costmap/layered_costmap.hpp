@@ -43,7 +43,10 @@
 // is kept, new cells start unknown), its origin a multiple of the resolution in the pose frame.
 //
 // Cost: an update touches only the cells the rays cross and re-fuses only the bounding box of
-// what changed (see bench/costmap: one 1081-beam scan + two depth frames into 20 m x 20 m at 5 cm).
+// what changed; camera points cost one branch-free pass each (bin, distance, marked cell; SSE2
+// vectorised) and a scatter into per-bin accumulators and a byte grid of marks. Measured in
+// bench/costmap (one 1081-beam scan + two 848x480 depth frames into 20 m x 20 m at 5 cm: ~4 ms
+// of CPU on the shared 2-core machine, ~22x the costmap_2d-style baseline).
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -102,6 +105,11 @@ struct LayeredCostmapOptions {
   int static_occupied_percent = 50;  ///< a map cell with occupancy >= this percent is a static obstacle
   double window_m = 20.0;      ///< metres; side of the rolling window
   bool rolling = false;        ///< with a static map: false = map-sized grid, true = window in the map frame
+  /// Threads gathering the cameras' points (one camera per thread; 1 = the caller's thread only).
+  /// The result is the same for any count (tested). On the paper's robot (2 cameras, 2 idle cores)
+  /// 2 runs the two cameras' point loops side by side; on a loaded machine it only adds the
+  /// threads' start-up (bench/README.md). A std::thread per extra camera per update.
+  int camera_threads = 1;
   LidarLayerOptions lidar;
   CameraLayerOptions camera;
   void Validate() const;
@@ -191,11 +199,30 @@ class LayeredCostmap {
   std::uint32_t stamp_id_ = 0;
   std::vector<std::uint8_t> cost_lut_;
   int lut_offset_ = 0;
-  std::vector<float> near_sq_, far_sq_;  // camera clearing bins (scratch, kept to avoid reallocation)
   std::vector<Vec2> beam_dir_;           // scan beam directions (scratch)
   std::vector<double> ray_clear_;        // clearing range of each ray of a fan (scratch)
-  std::vector<Vec2> bin_dir_;            // camera clearing bins: ray direction (scratch)
-  std::vector<std::uint8_t> clear_end_cell_;  // camera clearing bins: clear through the end cell (scratch)
+
+  // One camera frame's clearing bins and the box of cells it can mark.
+  struct CameraFrame {
+    Vec2 origin{0.0, 0.0}, fwd{1.0, 0.0}, left{0.0, 1.0};  // in the pose frame
+    double t_max = 0.0, dt = 0.0;  // bins uniform in tan(bearing) over [-t_max, t_max), dt wide
+    int bins = 0;
+    int box_col0 = 0, box_row0 = 0, box_w = 0, box_h = 0;
+  };
+  // What one camera's points say, gathered without touching the layers (so cameras can be gathered
+  // in parallel). Kept between updates to avoid reallocation.
+  struct CameraScratch {
+    CameraFrame frame;
+    std::vector<std::int32_t> acc;       // interleaved per-bin (nearest in-band, farthest) accumulators, float bits
+    std::vector<float> near_sq, far_sq;  // per bin, squared horizontal metres
+    std::vector<std::uint8_t> hits;      // marked cells of the box (+ a dump cell); all zero between updates
+    std::vector<Vec2> bin_dir;
+    std::vector<std::uint8_t> clear_end_cell;
+  };
+  static CameraFrame CameraFrameOf(const CameraObservation& obs, const CameraLayerOptions& o, const GridGeometry& g);
+  static void GatherCameraEvidence(const CameraObservation& obs, const CameraLayerOptions& o, const GridGeometry& g,
+                                   CameraScratch* s);
+  std::vector<CameraScratch> camera_scratch_;
 };
 
 }  // namespace fusion::costmap
