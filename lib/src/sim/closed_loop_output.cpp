@@ -4,6 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <thread>
 
 #include "fusion/core/error.hpp"
 #include "fusion/costmap/map_output.hpp"
@@ -22,6 +27,68 @@ void RunLogOptions::Validate() const {
   if (png_compression_level < -1 || png_compression_level > 9)
     throw InputError("run log: png_compression_level must lie in -1..9 (is " + std::to_string(png_compression_level) + ")");
 }
+
+// A bounded queue of depth frames to write, drained by one thread. Frames are written in the
+// order queued; the first error stops the writing and is rethrown by Finish().
+struct RunLogWriter::PngQueue {
+  struct Job {
+    fs::path path;
+    cv::Mat image;  // owns a copy of the frame
+  };
+  static constexpr size_t kMaxQueued = 16;  // frames (bounded memory: 16 x 0.8 MB at 848x480)
+  io::PngWriteOptions png;
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::deque<Job> jobs;
+  bool closing = false;
+  std::exception_ptr error;
+  std::thread worker;
+
+  explicit PngQueue(const io::PngWriteOptions& options) : png(options), worker([this] { Run(); }) {}
+  ~PngQueue() {
+    try {
+      Finish();
+    } catch (...) {  // an unfinished log is discarded by its OutputDir anyway
+    }
+  }
+  void Push(Job job) {
+    std::unique_lock<std::mutex> lock(mutex);
+    changed.wait(lock, [&] { return jobs.size() < kMaxQueued || error; });
+    if (error) std::rethrow_exception(error);
+    jobs.push_back(std::move(job));
+    changed.notify_all();
+  }
+  void Finish() {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      closing = true;
+    }
+    changed.notify_all();
+    if (worker.joinable()) worker.join();
+    if (error) std::rethrow_exception(error);
+  }
+  void Run() {
+    for (;;) {
+      Job job;
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        changed.wait(lock, [&] { return !jobs.empty() || closing; });
+        if (jobs.empty() || error) return;
+        job = std::move(jobs.front());
+        jobs.pop_front();
+      }
+      changed.notify_all();
+      try {
+        io::WritePng(job.path, job.image, png);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex);
+        error = std::current_exception();
+        changed.notify_all();
+        return;
+      }
+    }
+  }
+};
 
 RunLogWriter::RunLogWriter(const fs::path& dir, const io::Rig& rig, const RunLogOptions& options)
     : dir_(dir), rig_(rig), options_(options) {
@@ -90,13 +157,17 @@ void RunLogWriter::OnDepth(const std::string& sensor, TimeNs t_ns, const DepthIm
   if (k % options_.depth_every != 0) return;
   const io::ImageRecord record{t_ns, std::to_string(t_ns) + ".png"};
   const cv::Mat mat(image.height, image.width, CV_16UC1, const_cast<std::uint16_t*>(image.data.data()));
-  io::PngWriteOptions png;
-  png.compression_level = options_.png_compression_level;
-  io::WritePng(dir_ / sensor / "data" / record.filename, mat, png);
+  if (!png_queue_) {
+    io::PngWriteOptions png;
+    png.compression_level = options_.png_compression_level;
+    png_queue_ = std::make_unique<PngQueue>(png);
+  }
+  png_queue_->Push({dir_ / sensor / "data" / record.filename, mat.clone()});
   Stream(sensor, io::kImageHeader).Write(record);
 }
 
 void RunLogWriter::Close() {
+  if (png_queue_) png_queue_->Finish();
   for (auto& [name, writer] : streams_) writer->Close();
 }
 

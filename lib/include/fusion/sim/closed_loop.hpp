@@ -183,6 +183,10 @@ class RunLogWriter : public ClosedLoopObserver {
   RunLogOptions options_;
   std::map<std::string, std::unique_ptr<io::StreamCsvWriter>> streams_;
   std::map<std::string, long> depth_count_;
+  /// Depth PNGs are encoded and written by one background thread (the simulation goes on
+  /// meanwhile); Close() waits for them and rethrows the first write error.
+  struct PngQueue;
+  std::unique_ptr<PngQueue> png_queue_;
 };
 
 struct RunFigureOptions {
