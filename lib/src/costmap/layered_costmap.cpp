@@ -215,12 +215,16 @@ void LayeredCostmap::Fuse(const CellBounds& b) {
   CellState* out = fused_.cells.data();
   for (int r = b.min_row; r <= b.max_row; ++r) {
     const std::size_t i0 = geometry_.Index(b.min_col, r), i1 = geometry_.Index(b.max_col, r);
+    // Branch-free on bytes (vectorised): cost >= 128 is bit 7, the known/observed flags are 0 or 1.
+    // Unobserved sensor cells hold cost 127 (L = 0), so "cost >= 128" already implies observed.
+    static_assert(kCostObstacleThreshold == 128 && static_cast<int>(CellState::kOccupied) == 1 &&
+                      static_cast<int>(CellState::kUnknown) == 2 && static_cast<int>(CellState::kFree) == 0,
+                  "the byte arithmetic below");
+    std::uint8_t* out8 = reinterpret_cast<std::uint8_t*>(out);
     for (std::size_t i = i0; i <= i1; ++i) {
-      // Unobserved sensor cells hold cost 127 (L = 0), so "cost >= 128" already implies observed.
-      const bool occupied = sc[i] >= kCostObstacleThreshold || lc[i] >= kCostObstacleThreshold ||
-                            cc[i] >= kCostObstacleThreshold;
-      const bool known = sk[i] | lo[i] | co[i];
-      out[i] = occupied ? CellState::kOccupied : (known ? CellState::kFree : CellState::kUnknown);
+      const std::uint8_t occupied = static_cast<std::uint8_t>((sc[i] | lc[i] | cc[i]) >> 7);
+      const std::uint8_t unknown = static_cast<std::uint8_t>((sk[i] | lo[i] | co[i] | occupied) ^ 1u);
+      out8[i] = static_cast<std::uint8_t>(occupied | (unknown << 1));
     }
   }
 }
