@@ -227,7 +227,7 @@ int main(int argc, char** argv) {
   app.add_option("--planner-config", a.planner_config, "navigator options YAML (plan module layout); --v-max and the robot radius override it")
       ->check(CLI::ExistingFile);
   app.add_option("--depth-decimation", a.depth_decimation, "render the 848x480 depth cameras at 1/N resolution, same field of view "
-                                                           "(default 4: 212x120; 1 = full resolution, ~16x slower)");
+                                                           "(default 4: 212x120; 1 = full resolution, ~8x slower with the log)");
   app.add_option("--depth-every", a.depth_every, "write every N-th depth frame to the log (default 1: all of them)");
   app.add_option("--png-level", a.png_level, "zlib level of the depth PNGs written: 0 (stored: ~2x larger, almost free to "
                                              "write and read) .. 9; default -1: OpenCV's (level 1)");
