@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <tuple>
 
 #include <opencv2/core/mat.hpp>
@@ -208,20 +209,9 @@ void CostmapReplay::Feed(std::size_t event_index) {
   // range_max (too noisy there to mark, but the ray is free up to the marking range all the same,
   // as a LiDAR's max-range beam; without it a person who walks away into open space, where nothing
   // is measured within range_max, could not be cleared). 0 (no measurement) is no evidence.
-  const int w = view.width, stride = options_.depth_stride;
   s.evidence_map.clear();
-  const float zmin = static_cast<float>(options_.projection.range_min_m);
-  const float tx = d.cam.rays.tx(), ty = d.cam.rays.ty(), tz = d.cam.rays.tz();
-  for (int v = 0; v < view.height; v += stride) {
-    const project::CameraRays::RowRays r = d.cam.rays.Row(v);
-    for (int u = 0; u < w; u += stride) {
-      const float z = static_cast<float>(view.at(u, v) * view.depth_scale);
-      if (!(z >= zmin)) continue;
-      const Vec3f ray(r.b[0] + r.k[0] * r.a[0][u], r.b[1] + r.k[1] * r.a[1][u], r.b[2] + r.k[2] * r.a[2][u]);
-      if (!ray.allFinite()) continue;  // a pixel without a ray
-      s.evidence_map.push_back(T * Vec3f(z * ray.x() + tx, z * ray.y() + ty, z * ray.z() + tz));
-    }
-  }
+  project::SampleDepthPoints(d.cam.rays, view, options_.depth_stride, options_.projection.range_min_m,
+                             std::numeric_limits<double>::infinity(), T, &s.evidence_map);
   in.cameras.push_back({T_map_base * d.T_base_cam, d.footprint_fov_rad, &s.band_map, &s.evidence_map});
   costmap_->Update(in);
   ++stats_.depth_frames;

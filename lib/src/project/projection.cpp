@@ -433,6 +433,24 @@ ProjectionResult ProjectDepthFrame(const CameraRays& rays, const DepthImageView&
   return result;
 }
 
+void SampleDepthPoints(const CameraRays& rays, const DepthImageView& depth, int stride_px, double range_min_m,
+                       double range_max_m, const Eigen::Isometry3f& T_out_laser, Points3f* out) {
+  FUSION_CHECK(depth.width == rays.width() && depth.height == rays.height(), "depth frame and rays differ in size");
+  FUSION_CHECK(stride_px >= 1, "stride must be >= 1 pixel");
+  const float zmin = static_cast<float>(range_min_m), zmax = static_cast<float>(range_max_m);
+  const float tx = rays.tx(), ty = rays.ty(), tz = rays.tz();
+  for (int v = 0; v < depth.height; v += stride_px) {
+    const CameraRays::RowRays r = rays.Row(v);
+    for (int u = 0; u < depth.width; u += stride_px) {
+      const float z = static_cast<float>(depth.at(u, v) * depth.depth_scale);
+      if (!(z >= zmin && z <= zmax)) continue;
+      const Vec3f ray(r.b[0] + r.k[0] * r.a[0][u], r.b[1] + r.k[1] * r.a[1][u], r.b[2] + r.k[2] * r.a[2][u]);
+      if (!ray.allFinite()) continue;  // a pixel without a ray
+      out->push_back(T_out_laser * Vec3f(z * ray.x() + tx, z * ray.y() + ty, z * ray.z() + tz));
+    }
+  }
+}
+
 ScanGrid CombinedFovGrid(const std::vector<const CameraRays*>& cameras, double increment_rad) {
   FUSION_CHECK(increment_rad > 0.0, "CombinedFovGrid: increment must be > 0");
   std::vector<double> angles;

@@ -155,32 +155,20 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
     ++tick.cameras_used;
     camera_range_max = std::max(camera_range_max, c.max_planar_range_m);
 
-    // The costmap's camera evidence in the pose frame: the filtered band (marks) and every
-    // stride-th valid pixel (free space up to it).
+    // The costmap's camera evidence in the pose frame: the filtered band marks; every stride-th
+    // measured pixel, also beyond range_max (too far to mark, but its ray is free up to the
+    // camera layer's range all the same), is free-space evidence only.
     const Eigen::Isometry3f T_map_laser = (T_map_base * c.rays.T_base_laser()).cast<float>();
     c.band_map.resize(c.band_laser.size());
     for (std::size_t i = 0; i < c.band_laser.size(); ++i) c.band_map[i] = T_map_laser * c.band_laser[i];
-    const int w = view.width, stride = options_.cloud_stride_px;
     c.evidence_map.clear();
-    const float zmin = static_cast<float>(options_.projection.range_min_m);
-    const float zmax = static_cast<float>(options_.projection.range_max_m);
-    for (int v = 0; v < view.height; v += stride) {
-      const project::CameraRays::RowRays r = c.rays.Row(v);
-      for (int u = 0; u < w; u += stride) {
-        const float z = static_cast<float>(view.at(u, v) * view.depth_scale);
-        const float rx = r.b[0] + r.k[0] * r.a[0][u], ry = r.b[1] + r.k[1] * r.a[1][u], rz = r.b[2] + r.k[2] * r.a[2][u];
-        if (!(z >= zmin && z <= zmax) || std::isnan(rx)) continue;
-        c.evidence_map.push_back(T_map_laser * Vec3f(z * rx + c.rays.tx(), z * ry + c.rays.ty(), z * rz + c.rays.tz()));
-      }
-    }
+    project::SampleDepthPoints(c.rays, view, options_.cloud_stride_px, options_.projection.range_min_m,
+                               std::numeric_limits<double>::infinity(), T_map_laser, &c.evidence_map);
     costmap::CameraObservation obs;
     obs.T_map_cam = T_map_base * c.T_base_cam;
     obs.hfov_rad = c.footprint_fov_rad;
-    // One list works with both readings of points_map (every valid point, or marks + free
-    // space): the filtered band first, then the stride-th pixels (free-space evidence; where
-    // they lie in the band they mark too, unfiltered).
-    c.band_map.insert(c.band_map.end(), c.evidence_map.begin(), c.evidence_map.end());
     obs.points_map = &c.band_map;
+    obs.free_space_points_map = &c.evidence_map;
     input.cameras.push_back(obs);
   }
 

@@ -205,6 +205,12 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   project::ScanAccumulator accumulator(full_circle, proj.min_support_px);
   project::ProjectionScratch scratch;
   std::vector<Points3f> camera_points(cameras.size());
+  // Pixels measured beyond the projection's range_max: too far to mark, but their rays are free
+  // space up to the camera layer's range (without them a person walking away into open space,
+  // where nothing else is measured within range_max, would leave a trail). Every 2nd pixel in u
+  // and v is dense enough for 5 cm cells at 6 m.
+  constexpr int kFreeSpaceStridePx = 2;
+  std::vector<Points3f> camera_free(cameras.size());
 
   // ---- Robot, costmap, planner ---------------------------------------------------------------
   costmap::LayeredCostmapOptions cm_options = options.costmap;
@@ -322,7 +328,10 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
         project::AccumulateDepthFrame(cam.project_rays, image.view(), proj, &accumulator, &scratch, sink);
         const Eigen::Isometry3f T_map_laser = (pose.to3d() * T_base_laser).cast<float>();
         for (Vec3f& p : pts) p = T_map_laser * p;
-        in.cameras.push_back({T_world_cam, cam.hfov_rad, &pts});
+        camera_free[i].clear();
+        project::SampleDepthPoints(cam.project_rays, image.view(), kFreeSpaceStridePx, proj.range_max_m,
+                                   std::numeric_limits<double>::infinity(), T_map_laser, &camera_free[i]);
+        in.cameras.push_back({T_world_cam, cam.hfov_rad, &pts, &camera_free[i]});
         tm.project_s += Since(tic);
       }
       if (!in.cameras.empty()) cm.Update(in);

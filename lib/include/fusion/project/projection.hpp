@@ -187,6 +187,14 @@ struct ProjectionResult {
 ProjectionResult ProjectDepthFrame(const CameraRays& rays, const DepthImageView& depth,
                                    const ScanGrid& grid, const ProjectionOptions& options);
 
+/// Every `stride_px`-th pixel (in u and v) whose depth is at least `range_min_m` and at most
+/// `range_max_m` (+inf: no upper bound), deprojected and mapped by T_out_laser into another frame,
+/// appended to `out`. A costmap's camera layer takes these as free-space evidence: the ray to a
+/// measured pixel is free up to it, also where the depth is too far or too noisy to mark. Depth 0
+/// (no measurement) and pixels without a ray give nothing. `depth` must have the size of `rays`.
+void SampleDepthPoints(const CameraRays& rays, const DepthImageView& depth, int stride_px, double range_min_m,
+                       double range_max_m, const Eigen::Isometry3f& T_out_laser, Points3f* out);
+
 /// A grid of `increment_rad` beams (aligned to multiples of the increment) covering the planar
 /// field of view of all cameras (their border rays at infinity, unioned around their circular
 /// mean direction). Used when there is no laser scan to copy the grid from.
