@@ -4,7 +4,9 @@
 // of the contract (../shared/contracts/log-format.md) with result.json and a figure.
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -68,10 +70,22 @@ class AppObserver : public sim::RunLogWriter {
       : RunLogWriter(dir, rig, options), progress_(progress) {}
   void OnControl(const sim::ControlTick& tick) override {
     progress_->Update(static_cast<size_t>(NsToSeconds(tick.t_ns)));
+    if (!tick.event.empty() || tick.state != last_state_) {
+      char row[160];
+      std::snprintf(row, sizeof row, "%.3f,%.3f,%.3f,%.4f,%s,", NsToSeconds(tick.t_ns), tick.pose_world.x,
+                    tick.pose_world.y, tick.pose_world.theta, tick.state.c_str());
+      std::string event = tick.event;
+      std::replace(event.begin(), event.end(), ',', ';');  // one CSV field
+      events_ += row + event + "\n";
+      last_state_ = tick.state;
+    }
   }
+  /// The navigator's state changes and events, CSV (what explains a failed run).
+  std::string EventsCsv() const { return "#t [s],x [m],y [m],theta [rad],state,event\n" + events_; }
 
  private:
   Progress* progress_;
+  std::string events_, last_state_;
 };
 
 int Run(const Args& a) {
@@ -176,6 +190,7 @@ int Run(const Args& a) {
   io::WriteTextFile(out.path() / "planner.yaml", plan::NavigatorOptionsToYaml(o.navigator));
   io::WriteTextFile(out.path() / "result.json", sim::RunOutcomeToJson(r, o.clearance_range_m));
   io::WriteTextFile(out.path() / "details.json", sim::RunOutcomeToJson(r, o.clearance_range_m, true));
+  io::WriteTextFile(out.path() / "planner_events.csv", observer.EventsCsv());
   sim::RunFigureOptions fo;
   fo.robot_radius_m = o.robot_radius_m;
   fo.robot_height_m = o.robot_height_m;
@@ -241,7 +256,8 @@ int main(int argc, char** argv) {
       "             --robot-radius 0.25 --v-max 0.5 --timeout 100\n"
       "OUT: rig.yaml, cam_left/ cam_right/ (depth PNGs), laser/ (scan), pose/ (ground truth), odom/, cmd_vel/, map/,\n"
       "costmap/ (the robot's layers at the end), planner.yaml, result.json {success, collided, timed_out, time_s,\n"
-      "path_length_m, min_clearance_m}, details.json (the same plus what explains it), run.png.\n"
+      "path_length_m, min_clearance_m}, details.json (the same plus what explains it), planner_events.csv (the\n"
+      "navigator's state changes and events with the pose), run.png.\n"
       "Exit codes: 0 done (whatever the run's outcome), 2 bad input, 1 bug.\n"
       "Calibration sets: fusion-sim calibration-set --help, fusion-sim calibration-error --help");
   fusion::apps::CalibrationCommands calib;
