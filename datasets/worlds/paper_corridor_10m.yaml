@@ -27,10 +27,13 @@ random:
     # length along the corridor's width: legs 1.0 m apart across the path
     - {pose: [6.8, 0.0, 90], jitter: [0.3, 0.25, 8], length: 1.2, width: 0.8, height: 0.75, name: table}
   chairs:
+    # chair_1/chair_2 stand against the walls beside the table: 0.78 m between seat and table
+    # edge on either side at the nominal pose (at y = +-1.45, as first written, it was 0.63 m, the
+    # limit of a 0.5 m robot with 5 cm margins, and the 5 cm cells decided whether a path existed)
     # a waiting-room bench (a chair 1.3 m wide): legs only at its ends, across the path
     - {pose: [10.2, 0.0, 0], jitter: [0.3, 0.25, 8], seat_width: 1.3, seat_depth: 0.45, name: bench}
-    - {pose: [6.8, -1.45, 90], jitter: [0.15, 0.1, 20], name: chair_1}
-    - {pose: [6.8, 1.45, -90], jitter: [0.15, 0.1, 20], name: chair_2}
+    - {pose: [6.8, -1.6, 90], jitter: [0.15, 0.05, 20], name: chair_1}
+    - {pose: [6.8, 1.6, -90], jitter: [0.15, 0.05, 20], name: chair_2}
   people:
     # walks across the corridor in front of the robot, once; when depends on the seed
     - {waypoints: [[8.6, -1.8], [8.6, 1.8]], jitter: [0.4, 0.0], speed: [0.8, 1.2], start_time: [6, 16], mode: once, name: person}

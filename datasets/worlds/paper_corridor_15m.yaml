@@ -23,9 +23,12 @@ random:
     - {pose: [7.0, 0.0, 90], jitter: [0.3, 0.25, 8], length: 1.2, width: 0.8, height: 0.75, name: table_1}
     - {pose: [14.5, 0.0, 90], jitter: [0.3, 0.3, 8], length: 1.4, width: 0.7, height: 0.72, name: table_2}
   chairs:
+    # chair_1/chair_2 stand against the walls beside the table: 0.78 m between seat and table
+    # edge on either side at the nominal pose (at y = +-1.45, as first written, it was 0.63 m, the
+    # limit of a 0.5 m robot with 5 cm margins, and the 5 cm cells decided whether a path existed)
     - {pose: [10.0, 0.0, 0], jitter: [0.3, 0.25, 8], seat_width: 1.3, seat_depth: 0.45, name: bench}
-    - {pose: [7.0, -1.45, 90], jitter: [0.15, 0.1, 20], name: chair_1}
-    - {pose: [7.0, 1.45, -90], jitter: [0.15, 0.1, 20], name: chair_2}
+    - {pose: [7.0, -1.6, 90], jitter: [0.15, 0.05, 20], name: chair_1}
+    - {pose: [7.0, 1.6, -90], jitter: [0.15, 0.05, 20], name: chair_2}
     - {pose: [14.5, 1.5, -90], jitter: [0.15, 0.1, 20], name: chair_3}
   people:
     - {waypoints: [[12.2, 1.8], [12.2, -1.8]], jitter: [0.4, 0.0], speed: [0.8, 1.2], start_time: [12, 24], mode: once, name: person}
