@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job end to end on the data embedded in datasets/ (sets up first):
 #   1. calibrate the paper's rig (two D435i cameras through a reference camera) on a rendered
-#      calibration set with known truth, and compare with the truth;
+#      calibration set with known truth, and compare with the truth; then camera to LiDAR on a
+#      rendered ChArUco plate cut by the scan plane;
 #   2. drive the paper's corridor scenario in closed loop (rendered depth + LiDAR -> fused costmap
 #      -> DWA) and log it;
 #   3. replay that log: project depth onto the scan plane and build the multilayer costmap;
@@ -20,6 +21,9 @@ step "1/4 calibration: render a calibration set of the paper's rig, then fusion-
 "$bin/fusion-calibrate" --log "$out/calib_set" --reference ref --cameras cam_left,cam_right --out "$out/calib" --quiet
 "$bin/fusion-sim" calibration-error --calibration "$out/calib/calibration.yaml" --truth "$out/calib_truth" \
   --json "$out/calib/error_vs_truth.json"
+"$bin/fusion-sim" lidar-calibration-set --out "$out/lidar_set" --truth "$out/lidar_truth" --seed 1 --quiet
+"$bin/fusion-calibrate" lidar --log "$out/lidar_set" --camera cam_left --laser laser --board-border 0.14 \
+  --out "$out/lidar_calib"
 
 world="$here/datasets/worlds/paper_corridor_10m.yaml"
 step "2/4 closed loop: the paper's corridor (A to B 10 m) with the fused planner"
@@ -40,6 +44,7 @@ cat <<EOT
 
 Results under $out:
   calibration   $out/calib/calibration.yaml  report.json  figures/*.png
+  camera-LiDAR  $out/lidar_calib/lidar_calibration.yaml  (truth: $out/lidar_truth/truth.yaml)
   closed loop   $out/run/result.json  run.png  (log: depth, scan, pose, odometry, cmd_vel)
   projection    $out/project/camera_scan/data.csv  fused_scan/data.csv
   costmap       $out/project/costmap/final/{static,lidar,camera,fused}.yaml/.pgm  + colour PNG
