@@ -3,7 +3,7 @@
 #   1. calibrate the paper's rig (two D435i cameras through a reference camera) on a rendered
 #      calibration set with known truth, and compare with the truth; then camera to LiDAR on a
 #      rendered ChArUco plate cut by the scan plane;
-#   2. drive the paper's corridor scenario in closed loop (rendered depth + LiDAR -> fused costmap
+#   2. drive the paper's room scenario in closed loop (rendered depth + LiDAR -> fused costmap
 #      -> DWA) and log it;
 #   3. replay that log: project depth onto the scan plane and build the multilayer costmap;
 #   4. replay it through the planner open loop (fused vs LiDAR-only layers).
@@ -25,8 +25,11 @@ step "1/4 calibration: render a calibration set of the paper's rig, then fusion-
 "$bin/fusion-calibrate" lidar --log "$out/lidar_set" --camera cam_left --laser laser --board-border 0.14 \
   --out "$out/lidar_calib"
 
-world="$here/datasets/worlds/paper_corridor_10m.yaml"
-step "2/4 closed loop: the paper's corridor (A to B 10 m) with the fused planner"
+# The paper's room (A to B 5 m past a row of shelves with a table in it). In the corridor
+# scenarios the crossing person walks into the braking robot in some seeds (seed 1 among them at
+# the default depth resolution): results/paper-experiments.md has every scenario and seed.
+world="$here/datasets/worlds/paper_room_5m.yaml"
+step "2/4 closed loop: the paper's room (A to B 5 m) with the fused planner"
 "$bin/fusion-sim" --world "$world" --out "$out/run" --planner fused --seed 1 --quiet
 cat "$out/run/result.json"
 
