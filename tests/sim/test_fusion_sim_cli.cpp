@@ -103,6 +103,13 @@ TEST(FusionSimCli, WorldFormReachesTheGoalAndWritesTheContract) {
                         "odom/data.csv", "cmd_vel/data.csv", "map/map.yaml", "run.png"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   EXPECT_FALSE(fs::is_empty(out / "cam_left" / "data"));
+  // planner_events.csv: the header, the first state at t = 0 at the start pose, and no failure
+  // on the way.
+  const std::string events = ReadFile(out / "planner_events.csv");
+  EXPECT_EQ(events.rfind("#t [s],x [m],y [m],theta [rad],state,event\n", 0), 0u) << events;
+  const std::size_t first_row = events.find('\n') + 1;
+  EXPECT_EQ(events.compare(first_row, 18, "0.000,1.000,0.000,"), 0) << events;
+  EXPECT_EQ(events.find("failed"), std::string::npos) << events;
 }
 
 TEST(FusionSimCli, MapFormReachesTheGoal) {
