@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "common/expect_error.hpp"
 #include "common/test_paths.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/io/images.hpp"
@@ -23,16 +24,7 @@ namespace {
 namespace fs = std::filesystem;
 using Bytes = std::vector<std::uint8_t>;
 
-std::string ErrorOf(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an error";
-  return "";
-}
+using fusion::testing::InputErrorOf;
 
 void WriteBytes(const fs::path& p, const Bytes& b) {
   std::ofstream(p, std::ios::binary).write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
@@ -305,14 +297,14 @@ TEST(PngReader, BrokenFilesAreErrorsNamingTheFileAndTheFault) {
     const fs::path p = dir / "cut.png";
     WriteBytes(p, Bytes(good.begin(), good.begin() + cut));
     EXPECT_TRUE(cv::imread(p.string(), cv::IMREAD_UNCHANGED).empty()) << "libpng decodes a file cut at " << cut;
-    const std::string e = ErrorOf([&] { reader.Read(p, &out); });
+    const std::string e = InputErrorOf([&] { reader.Read(p, &out); });
     EXPECT_NE(e.find("cut.png: image does not decode"), std::string::npos) << e;
   }
   auto expect_fault = [&](const Bytes& bytes, const std::string& name, const std::string& fault) {
     const fs::path p = dir / name;
     WriteBytes(p, bytes);
     EXPECT_TRUE(cv::imread(p.string(), cv::IMREAD_UNCHANGED).empty()) << name << ": libpng decodes it";
-    const std::string e = ErrorOf([&] { ReadDepthImage(p); });
+    const std::string e = InputErrorOf([&] { ReadDepthImage(p); });
     EXPECT_NE(e.find(name + ": image does not decode"), std::string::npos) << e;
     EXPECT_NE(e.find(fault), std::string::npos) << e;
   };
@@ -350,14 +342,14 @@ TEST(PngReader, BrokenFilesAreErrorsNamingTheFileAndTheFault) {
   // No IDAT.
   expect_fault(Assemble(ihdr, {}, {}), "noidat.png", "no IDAT");
   // Missing file; not a PNG.
-  EXPECT_NE(ErrorOf([&] { ReadDepthImage(dir / "missing.png"); }).find("missing.png: file is missing"),
+  EXPECT_NE(InputErrorOf([&] { ReadDepthImage(dir / "missing.png"); }).find("missing.png: file is missing"),
             std::string::npos);
   WriteBytes(dir / "text.png", Bytes{'h', 'e', 'l', 'l', 'o'});
-  EXPECT_NE(ErrorOf([&] { ReadDepthImage(dir / "text.png"); }).find("text.png: image does not decode"),
+  EXPECT_NE(InputErrorOf([&] { ReadDepthImage(dir / "text.png"); }).find("text.png: image does not decode"),
             std::string::npos);
   // An 8-bit PNG where depth is expected.
   WriteBytes(dir / "gray8.png", EncodePng(Noise8(8, 8, 1, 14), {}));
-  EXPECT_NE(ErrorOf([&] { ReadDepthImage(dir / "gray8.png"); }).find("gray8.png: expected a 16-bit"), std::string::npos);
+  EXPECT_NE(InputErrorOf([&] { ReadDepthImage(dir / "gray8.png"); }).find("gray8.png: expected a 16-bit"), std::string::npos);
 }
 
 TEST(PngWriter, EveryCompressionLevelRoundTripsAndBadLevelsAreErrors) {
@@ -376,7 +368,7 @@ TEST(PngWriter, EveryCompressionLevelRoundTripsAndBadLevelsAreErrors) {
   EXPECT_GT(size_level0, size_level9);
   PngWriteOptions bad;
   bad.compression_level = 10;
-  EXPECT_NE(ErrorOf([&] { WritePng(dir / "bad.png", depth, bad); }).find("compression level 10"), std::string::npos);
+  EXPECT_NE(InputErrorOf([&] { WritePng(dir / "bad.png", depth, bad); }).find("compression level 10"), std::string::npos);
   EXPECT_FALSE(fs::exists(dir / "bad.png"));
 }
 

@@ -5,6 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/test_paths.hpp"
+#include "common/expect_error.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/calibration.hpp"
@@ -17,16 +18,7 @@ namespace fusion::io {
 namespace {
 namespace fs = std::filesystem;
 
-std::string ErrorOf(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an error";
-  return "";
-}
+using fusion::testing::InputErrorOf;
 
 TEST(Images, DepthRoundTripAndDecodeErrors) {
   const fs::path dir = test::ScratchDir();
@@ -36,10 +28,10 @@ TEST(Images, DepthRoundTripAndDecodeErrors) {
   const cv::Mat back = ReadDepthImage(dir / "d.png");
   EXPECT_EQ(cv::norm(back, depth, cv::NORM_INF), 0.0);
   std::ofstream(dir / "broken.png") << "\x89PNG this is not a png";
-  EXPECT_NE(ErrorOf([&] { ReadDepthImage(dir / "broken.png"); }).find("broken.png: image does not decode"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { ReadGrayImage(dir / "missing.png"); }).find("missing.png: file is missing"), std::string::npos);
+  EXPECT_NE(InputErrorOf([&] { ReadDepthImage(dir / "broken.png"); }).find("broken.png: image does not decode"), std::string::npos);
+  EXPECT_NE(InputErrorOf([&] { ReadGrayImage(dir / "missing.png"); }).find("missing.png: file is missing"), std::string::npos);
   WritePng(dir / "gray.png", cv::Mat(3, 3, CV_8UC1, cv::Scalar(7)));
-  EXPECT_NE(ErrorOf([&] { ReadDepthImage(dir / "gray.png"); }).find("16-bit"), std::string::npos);
+  EXPECT_NE(InputErrorOf([&] { ReadDepthImage(dir / "gray.png"); }).find("16-bit"), std::string::npos);
   cv::Mat bgr(2, 2, CV_8UC3, cv::Scalar(10, 20, 30));
   WritePng(dir / "bgr.png", bgr);
   EXPECT_EQ(ReadGrayImage(dir / "bgr.png").type(), CV_8UC1);
@@ -61,11 +53,11 @@ TEST(Target, ContractMarkersAndKalibrAprilgrid) {
   EXPECT_EQ(k.square_length_m, 0.025);
   const TargetSpec c = ParseTarget("target_type: charuco\ndictionary: DICT_6X6_250\nrows: 7\ncols: 5\nsquare_length: 0.04\nmarker_length: 0.02\n", "c.yaml");
   EXPECT_EQ(c.rows, 7);
-  EXPECT_NE(ErrorOf([] { ParseTarget("target_type: aruco_markers\ndictionary: D\nmarker_length: -1\n", "t.yaml"); })
+  EXPECT_NE(InputErrorOf([] { ParseTarget("target_type: aruco_markers\ndictionary: D\nmarker_length: -1\n", "t.yaml"); })
                 .find("t.yaml: marker_length: must be positive"), std::string::npos);
-  EXPECT_NE(ErrorOf([] { ParseTarget("target_type: aruco_markers\ndictionary: D\nmarker_length: 0.1\nmarkerLength: 2\n", "t.yaml"); })
+  EXPECT_NE(InputErrorOf([] { ParseTarget("target_type: aruco_markers\ndictionary: D\nmarker_length: 0.1\nmarkerLength: 2\n", "t.yaml"); })
                 .find("t.yaml: markerLength (line 4): unknown key"), std::string::npos);
-  EXPECT_NE(ErrorOf([] { ParseTarget("target_type: aruco_markers\ndictionary: D\nmarker_length: big\n", "t.yaml"); })
+  EXPECT_NE(InputErrorOf([] { ParseTarget("target_type: aruco_markers\ndictionary: D\nmarker_length: big\n", "t.yaml"); })
                 .find("t.yaml: marker_length (line 3): wrong type"), std::string::npos);
 }
 
@@ -93,7 +85,7 @@ TEST(Pcd, ReadsRealPclCloudsAndRoundTrips) {
   ASSERT_EQ(back.points.size(), milk.points.size());
   EXPECT_EQ(back.points[100], milk.points[100]);
   std::ofstream(out.parent_path() / "bad.pcd") << "VERSION 0.7\nFIELDS x\nnonsense\n";
-  EXPECT_NE(ErrorOf([&] { ReadPcd(out.parent_path() / "bad.pcd"); }).find("bad.pcd"), std::string::npos);
+  EXPECT_NE(InputErrorOf([&] { ReadPcd(out.parent_path() / "bad.pcd"); }).find("bad.pcd"), std::string::npos);
 }
 
 TEST(OutputDir, NothingHalfWrittenOnFailureAndReplaceOnCommit) {
@@ -131,7 +123,7 @@ TEST(LogDir, OpensAndListsStreamsOfAType) {
   const LogDir log = LogDir::Open(root);
   EXPECT_EQ(log.Streams(StreamType::kScan), std::vector<std::string>{"laser"});
   EXPECT_FALSE(log.MapYaml().has_value());
-  EXPECT_NE(ErrorOf([&] { LogDir::Open(root / "nope"); }).find("log directory is missing"), std::string::npos);
+  EXPECT_NE(InputErrorOf([&] { LogDir::Open(root / "nope"); }).find("log directory is missing"), std::string::npos);
 }
 
 TEST(CalibrationFile, ReadsTheContractShape) {
@@ -148,7 +140,7 @@ TEST(CalibrationFile, ReadsTheContractShape) {
   const Isometry3 expected = c.T_ref_cam.at("cam_right").inverse() * c.T_ref_cam.at("cam_left");
   EXPECT_NEAR((c.pairs[0].T_to_from.matrix() - expected.matrix()).norm(), 0.0, 1e-12);
   std::ofstream(p) << "reference: ref\ncameras:\n  cam_left: {T_ref_cam: [1, 2]}\n";
-  EXPECT_NE(ErrorOf([&] { ReadCalibrationFile(p); }).find("cameras.cam_left.T_ref_cam: expected 16 numbers"),
+  EXPECT_NE(InputErrorOf([&] { ReadCalibrationFile(p); }).find("cameras.cam_left.T_ref_cam: expected 16 numbers"),
             std::string::npos);
 }
 
