@@ -275,10 +275,7 @@ int Run(const Args& args) {
         instant.laser ? project::ScanGrid{instant.laser->angle_min_rad, instant.laser->angle_increment_rad,
                                           static_cast<int>(instant.laser->ranges_m.size())}
                       : fov_grid;
-    const bool same = !grids.empty() && grids.back().count == grid.count &&
-                      grids.back().angle_min_rad == grid.angle_min_rad &&
-                      grids.back().angle_increment_rad == grid.angle_increment_rad;
-    if (!same) grids.push_back(grid);
+    if (grids.empty() || grids.back() != grid) grids.push_back(grid);
     instant_grid[i] = grids.size() - 1;
   }
   std::vector<FrameJob> jobs;
@@ -343,11 +340,7 @@ int Run(const Args& args) {
     const Instant& instant = instants[i];
     // -- the grid of this instant: the laser scan's own, or the cameras' combined FOV
     const project::ScanGrid& grid = grids[instant_grid[i]];
-    if (acc.grid().count != grid.count || acc.grid().angle_min_rad != grid.angle_min_rad ||
-        acc.grid().angle_increment_rad != grid.angle_increment_rad || acc.support() != options.min_support_px)
-      acc = project::ScanAccumulator(grid, options.min_support_px);
-    else
-      acc.Reset();
+    acc.Reset(grid, options.min_support_px);
     cloud.clear();
     planar.clear();
 

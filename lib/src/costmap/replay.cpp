@@ -192,11 +192,7 @@ void CostmapReplay::Feed(std::size_t event_index) {
 
   // The height band, filtered, from the project module (laser frame = base_link here).
   const project::ScanGrid grid = project::CombinedFovGrid({&d.cam.rays}, DegToRad(0.25));
-  if (s.acc.grid().count != grid.count || s.acc.grid().angle_min_rad != grid.angle_min_rad ||
-      s.acc.support() != options_.projection.min_support_px)
-    s.acc = project::ScanAccumulator(grid, options_.projection.min_support_px);
-  else
-    s.acc.Reset();
+  s.acc.Reset(grid, options_.projection.min_support_px);
   s.band_base.clear();
   project::ProjectionPoints out;
   out.cloud_laser = &s.band_base;

@@ -271,6 +271,13 @@ ScanAccumulator::ScanAccumulator(const ScanGrid& grid, int min_support_px) : gri
 
 void ScanAccumulator::Reset() { std::fill(best_r2_.begin(), best_r2_.end(), kInf); }
 
+void ScanAccumulator::Reset(const ScanGrid& grid, int min_support_px) {
+  if (grid == grid_ && min_support_px == k_ && !best_r2_.empty())
+    Reset();
+  else
+    *this = ScanAccumulator(grid, min_support_px);
+}
+
 void ScanAccumulator::Ranges(std::vector<float>* ranges_m) const {
   ranges_m->resize(static_cast<size_t>(grid_.count));
   for (int i = 0; i < grid_.count; ++i) {
@@ -280,9 +287,7 @@ void ScanAccumulator::Ranges(std::vector<float>* ranges_m) const {
 }
 
 void ScanAccumulator::Merge(const ScanAccumulator& other) {
-  FUSION_CHECK(other.k_ == k_ && other.grid_.count == grid_.count && other.grid_.angle_min_rad == grid_.angle_min_rad &&
-                   other.grid_.angle_increment_rad == grid_.angle_increment_rad,
-               "ScanAccumulator::Merge: different grid or support");
+  FUSION_CHECK(other.k_ == k_ && other.grid_ == grid_, "ScanAccumulator::Merge: different grid or support");
   const float* b = other.best_r2_.data();
   float* a = best_r2_.data();
   const size_t beams = static_cast<size_t>(grid_.count);

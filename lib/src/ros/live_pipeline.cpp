@@ -119,12 +119,7 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
   grid.angle_min_rad = scan.angle_min_rad;
   grid.angle_increment_rad = scan.angle_increment_rad;
   grid.count = n;
-  if (accumulator_.grid().count != n || accumulator_.grid().angle_min_rad != grid.angle_min_rad ||
-      accumulator_.grid().angle_increment_rad != grid.angle_increment_rad ||
-      accumulator_.support() != options_.projection.min_support_px)
-    accumulator_ = project::ScanAccumulator(grid, options_.projection.min_support_px);
-  else
-    accumulator_.Reset();
+  accumulator_.Reset(grid, options_.projection.min_support_px);
 
   const Isometry3 T_map_base = pose_map_base.to3d();
   costmap::CostmapUpdateInput input;

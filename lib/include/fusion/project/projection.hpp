@@ -38,6 +38,11 @@ struct ScanGrid {
   int BeamOf(double angle_rad) const;
   /// Throws InputError naming the broken rule (count >= 1, increment > 0, span <= 2 pi).
   void Validate() const;
+  /// The same beams (exact comparison: grids are copied from scans, never recomputed).
+  bool operator==(const ScanGrid& o) const {
+    return count == o.count && angle_min_rad == o.angle_min_rad && angle_increment_rad == o.angle_increment_rad;
+  }
+  bool operator!=(const ScanGrid& o) const { return !(*this == o); }
 };
 
 /// Options of ProjectDepthFrame / AccumulateDepthFrame.
@@ -142,6 +147,8 @@ class ScanAccumulator {
   ScanAccumulator() = default;
   ScanAccumulator(const ScanGrid& grid, int min_support_px);
   void Reset();
+  /// Empty on `grid` with `min_support_px`: reuses the memory when both are unchanged.
+  void Reset(const ScanGrid& grid, int min_support_px);
   const ScanGrid& grid() const { return grid_; }
   int support() const { return k_; }
   /// Ranges per beam (planar distance from the laser origin, m); +inf where fewer than
