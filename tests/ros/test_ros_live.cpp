@@ -73,6 +73,23 @@ TEST(LivePipeline, CameraScanFusedScanCostmapAndPlanOnAWall) {
   EXPECT_LE(tick.plan.command.v_mps, dwa.accel_v_mps2 * dwa.control_period_s + kVelocityTol);
   EXPECT_LE(std::abs(tick.plan.command.omega_radps), dwa.accel_omega_radps2 * dwa.control_period_s + kVelocityTol);
 
+  // The next scan (40 Hz) still uses the same 30 Hz frame: the same camera_scan, and the frame's
+  // evidence is not counted a second time in the camera layer.
+  const auto camera_log_odds = [&pipeline](const Vec2& p) {
+    const costmap::SensorLayer& layer = pipeline.costmap()->camera();
+    const Eigen::Vector2i c = layer.log_odds_centi.geometry.CellOf(p);
+    return layer.log_odds_centi.at(c.x(), c.y());
+  };
+  const Vec2 wall_point(kWallX + 0.02, 0.0);
+  const std::int16_t wall_log_odds = camera_log_odds(wall_point);
+  EXPECT_GT(wall_log_odds, 0);
+  io::ScanRecord next = scan;
+  next.t_ns += SecondsToNs(0.025);
+  const fros::LiveTick again = pipeline.OnScan(next, T_base_laser, Pose2{}, plan::Velocity{}, false);
+  EXPECT_EQ(again.cameras_used, 1);
+  EXPECT_EQ(again.camera_scan.ranges_m, tick.camera_scan.ranges_m);
+  EXPECT_EQ(camera_log_odds(wall_point), wall_log_odds);
+
   // A depth frame older than max_age is not used.
   scan.t_ns += SecondsToNs(options.max_age_s + 0.05);
   EXPECT_EQ(pipeline.OnScan(scan, T_base_laser, Pose2{}, plan::Velocity{}, false).cameras_used, 0);

@@ -36,6 +36,10 @@ struct LivePipeline::Camera {
     cv::Mat depth;
   };
   std::deque<Frame> frames;  // oldest first
+  // A 30 Hz camera serves about 1.3 of the 40 Hz scans: its latest frame is projected once (onto
+  // the scan grid, then merged into each scan's accumulator) and inserted into the costmap once.
+  std::optional<TimeNs> projected_t_ns, in_costmap_t_ns;
+  project::ScanAccumulator frame_acc;
   Points3f band_laser, band_map, evidence_map;
 };
 
@@ -107,7 +111,8 @@ void LivePipeline::SetStaticMap(io::OccupancyGrid map_pose_frame) {
                      std::to_string(map_pose_frame.width) + " x " + std::to_string(map_pose_frame.height));
   if (!(map_pose_frame.resolution_m > 0.0)) throw InputError("static map resolution must be > 0 m");
   static_map_ = std::move(map_pose_frame);
-  costmap_.reset();  // rebuilt on the map's extent at the next scan
+  costmap_.reset();  // rebuilt on the map's extent at the next scan, with the current frames in it
+  for (auto& c : cameras_) c->in_costmap_t_ns.reset();
 }
 
 LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
@@ -143,12 +148,20 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
     view.height = frame->depth.rows;
     view.stride = static_cast<int>(frame->depth.step1());
     view.depth_scale = c.depth_scale;
-    c.band_laser.clear();
-    project::ProjectionPoints points;
-    points.cloud_laser = &c.band_laser;
-    project::AccumulateDepthFrame(c.rays, view, options_.projection, &accumulator_, &scratch_, points);
+    if (c.projected_t_ns != frame->t_ns || c.frame_acc.grid() != grid ||
+        c.frame_acc.support() != options_.projection.min_support_px) {
+      c.frame_acc.Reset(grid, options_.projection.min_support_px);
+      c.band_laser.clear();
+      project::ProjectionPoints points;
+      points.cloud_laser = &c.band_laser;
+      project::AccumulateDepthFrame(c.rays, view, options_.projection, &c.frame_acc, &scratch_, points);
+      c.projected_t_ns = frame->t_ns;
+    }
+    accumulator_.Merge(c.frame_acc);
     ++tick.cameras_used;
     camera_range_max = std::max(camera_range_max, c.max_planar_range_m);
+    if (c.in_costmap_t_ns == frame->t_ns) continue;  // this frame's evidence is in the costmap already
+    c.in_costmap_t_ns = frame->t_ns;
 
     // The costmap's camera evidence in the pose frame: the filtered band marks; every stride-th
     // measured pixel, also beyond range_max (too far to mark, but its ray is free up to the

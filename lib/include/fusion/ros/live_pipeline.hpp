@@ -7,7 +7,8 @@
 //      max_age_s is projected onto the scan's own beam grid (fusion::project, the height band in
 //      base_link); fused_scan = per beam the nearer of laser and camera (project::FuseRanges);
 //   2. the multilayer costmap (fusion::costmap) is updated with the scan and the cameras' depth
-//      points: a rolling window around the robot in the pose frame, or, once a static map is set
+//      points (each depth frame once, with the first scan that uses it; the projection of a frame
+//      is also computed once and merged into every scan's camera_scan): a rolling window around the robot in the pose frame, or, once a static map is set
 //      (SetStaticMap: map_server file or nav_msgs/OccupancyGrid), the map's whole extent with the
 //      map as its static layer, so the global planner reaches goals anywhere on the map;
 //   3. when asked (a control tick) and a goal is set, the Navigator (fusion::plan: global path +
