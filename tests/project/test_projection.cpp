@@ -5,12 +5,14 @@
 // distorted camera (the precomputed-table path).
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <random>
 
 #include "analytic_scene.hpp"
 #include "fusion/core/error.hpp"
+#include "fusion/project/prefetch.hpp"
 #include "fusion/project/projection.hpp"
 #include "fusion/project/rig_cameras.hpp"
 
@@ -269,6 +271,37 @@ TEST(Projection, OptionsValidateNameTheRule) {
   o = {};
   o.range_min_m = 7.0;
   EXPECT_THROW(o.Validate(), Error);
+}
+
+// OrderedPrefetch (fusion-project's decode-ahead): results in the consumer's order whatever the
+// threads do, never more than `window` jobs started beyond the highest one asked for, and a job's
+// exception reaches the consumer when it asks for that job, not before.
+TEST(OrderedPrefetch, InOrderBoundedAndErrorsWhereAsked) {
+  constexpr std::size_t kJobs = 40, kWindow = 3;
+  std::atomic<std::size_t> started{0}, highest_asked{0}, overrun{0};
+  project::OrderedPrefetch<std::size_t> jobs(kJobs, kWindow, 2, [&](std::size_t j, std::size_t thread) {
+    ++started;
+    if (j >= highest_asked.load() + kWindow + 1) ++overrun;
+    EXPECT_LT(thread, 2u);
+    if (j == 25) throw InputError("frame 25 is broken");
+    return j * j;
+  });
+  for (std::size_t j = 0; j < 25; ++j) {
+    highest_asked = j;
+    EXPECT_EQ(jobs.Get(j), j * j);
+    jobs.Release(j);
+  }
+  EXPECT_EQ(overrun.load(), 0u);
+  EXPECT_LE(started.load(), 25 + kWindow);  // job 24 asked: at most jobs 0..27 started
+  highest_asked = 25;
+  try {
+    jobs.Get(25);
+    ADD_FAILURE() << "job 25's error did not reach the consumer";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 25"), std::string::npos);
+  }
+  highest_asked = 26;
+  EXPECT_EQ(jobs.Get(26), 26u * 26u);  // the others are unaffected
 }
 
 }  // namespace
