@@ -146,11 +146,7 @@ bool BundleResult::PairCovariance(int b, int a, Eigen::Matrix<double, 6, 6>* cov
   // (exact to ~1e-9 relative: the map is smooth and the step tiny).
   const Isometry3 T0 = T_cam_cam(b, a);
   auto perturbed = [&](int cam, const Eigen::Matrix<double, 6, 1>& d) {
-    Isometry3 T = cameras[cam].T_ref_cam;
-    const Vec3 w = d.head<3>();
-    if (w.norm() > 0.0) T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
-    T.translation() += d.tail<3>();
-    return T;
+    return internal::PerturbLeft(cameras[cam].T_ref_cam, d.head<3>(), d.tail<3>());
   };
   auto error = [&](const Isometry3& T) {
     const Eigen::AngleAxisd aa(T.linear() * T0.linear().transpose());

@@ -68,11 +68,7 @@ struct PointOnPlaneCost {
 };
 
 Isometry3 Corrected(const Isometry3& T_cam_board, const internal::Pose6& delta) {
-  Isometry3 T = T_cam_board;
-  const Vec3 w(delta[0], delta[1], delta[2]);
-  if (w.norm() > 0.0) T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
-  T.translation() += Vec3(delta[3], delta[4], delta[5]);
-  return T;
+  return internal::PerturbLeft(T_cam_board, Vec3(delta[0], delta[1], delta[2]), Vec3(delta[3], delta[4], delta[5]));
 }
 
 // Signed point-to-plane distances of the points under T_laser_cam (metres).

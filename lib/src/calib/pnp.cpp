@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "fusion/core/error.hpp"
+#include "solve_internal.hpp"
 
 namespace fusion::calib {
 
@@ -51,11 +52,7 @@ Mat6 PoseCovariance(const TargetObservation& target, const CameraModel& camera, 
   // curvature at calibration distances.
   constexpr double kStep = 1e-6;
   const auto project = [&](const Vec6& d, size_t i, Vec2* uv) {
-    Isometry3 T = T_cam_target;
-    const Vec3 w = d.head<3>();
-    if (w.norm() > 0.0) T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
-    T.translation() += d.tail<3>();
-    const auto p = camera.Project(T * target.points_target_m[i]);
+    const auto p = camera.Project(internal::PerturbLeft(T_cam_target, d.head<3>(), d.tail<3>()) * target.points_target_m[i]);
     if (p) *uv = *p;
     return p.has_value();
   };

@@ -29,6 +29,15 @@ inline Isometry3 FromPose6(const double* p) {
   return T;
 }
 
+/// T perturbed on the left, the tangent convention of every calibration covariance: the rotation
+/// exp(dw) applied about the parent frame's axes, then dt added to the translation.
+inline Isometry3 PerturbLeft(const Isometry3& T, const Vec3& dw, const Vec3& dt) {
+  Isometry3 out = T;
+  if (dw.norm() > 0.0) out.linear() = Eigen::AngleAxisd(dw.norm(), dw.normalized()).toRotationMatrix() * T.linear();
+  out.translation() += dt;
+  return out;
+}
+
 /// Left Jacobian of SO(3) at rotation vector w: exp(w + dw) ~ exp(J_l(w) dw) exp(w). Maps an
 /// angle-axis covariance to that of a rotation perturbation in the parent frame.
 inline Mat3 LeftJacobianSo3(const Vec3& w) {
