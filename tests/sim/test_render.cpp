@@ -3,6 +3,7 @@
 #include <tbb/global_control.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "fusion/sim/sensors.hpp"
@@ -300,6 +301,57 @@ TEST(RenderDepth, DropoutRateAndNoiseGrowWithSquareOfDistance) {
     EXPECT_NEAR(sigma_measured[k], expected, 0.03 * expected) << distances[k];
   }
   EXPECT_GT(sigma_measured[1] / sigma_measured[0], 8.0);  // ~9 for z^2, diluted by the rounding at 1 m
+}
+
+TEST(RenderDepth, NoiseIsGaussianWithTheModelsSigmaAndNoBias) {
+  // A fronto-parallel plane at 4 m: every pixel has the same z, so its errors are samples of one
+  // distribution; at 4 m the model's sigma (57 mm) dwarfs the 1 mm rounding. Five frames
+  // (2 M samples): sigma within 1 %, mean within 5 standard errors of 0, the fractions within
+  // 1, 2 and 3 sigma those of a normal distribution, and neighbouring pixels uncorrelated.
+  World w = EmptyWorld();
+  constexpr double kD = 4.0;  // metres
+  AddWallFacing(w, Vec2(kD, 0), Vec2(-1, 0));
+  const CameraModel cam = D435DepthCamera();
+  const CameraRays rays(cam);
+  DepthNoiseOptions opt;
+  opt.dropout_rate = 0.0;
+  opt.max_incidence_deg = 90.0;
+  const double sigma_model = opt.subpixel_rms_px * kD * kD / (cam.fx * opt.baseline_m);
+  std::mt19937_64 rng(3);
+  double sum = 0, sum2 = 0, lag_sum = 0;
+  size_t n = 0, n_lag = 0, within[3] = {0, 0, 0};
+  for (int frame = 0; frame < 5; ++frame) {
+    const DepthImage img = RenderDepth(w, 0, rays, CameraLooking(Vec3(0, 0, 1), 0.0), kScale, opt, rng);
+    for (int v = 0; v < img.height; ++v) {
+      double previous = std::numeric_limits<double>::quiet_NaN();
+      for (int u = 0; u < img.width; ++u) {
+        ASSERT_NE(img.at(u, v), 0) << u << "," << v;  // no dropout, in range
+        const double e = img.DepthAt(u, v) - kD;
+        sum += e;
+        sum2 += e * e;
+        ++n;
+        for (int k = 0; k < 3; ++k) within[k] += std::abs(e) <= (k + 1) * sigma_model;
+        if (u > 0) {
+          lag_sum += e * previous;
+          ++n_lag;
+        }
+        previous = e;
+      }
+    }
+  }
+  const double mean = sum / n;
+  const double sigma = std::sqrt(sum2 / n - mean * mean);
+  const double expected = std::sqrt(sigma_model * sigma_model + kScale * kScale / 12.0);
+  EXPECT_NEAR(sigma, expected, 0.01 * expected);
+  EXPECT_NEAR(mean, 0.0, 5.0 * sigma / std::sqrt(static_cast<double>(n)));
+  for (int k = 0; k < 3; ++k) {
+    // |e| <= (k + 1) sigma for the rounded e: |e| below the next half quantum, for the normal.
+    const double bound = (std::floor((k + 1) * sigma_model / kScale) + 0.5) * kScale;
+    const double p = std::erf(bound / (sigma_model * std::sqrt(2.0)));
+    EXPECT_NEAR(static_cast<double>(within[k]) / n, p, 5.0 * std::sqrt(p * (1 - p) / n)) << k + 1 << " sigma";
+  }
+  const double lag_correlation = lag_sum / n_lag / (sigma * sigma);
+  EXPECT_LT(std::abs(lag_correlation), 0.005);
 }
 
 TEST(RenderDepth, DeterministicForASeedWhateverTheThreads) {

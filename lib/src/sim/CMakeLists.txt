@@ -13,6 +13,12 @@ set(FUSION_SIM_SOURCES
 # marker rendering sources (calib-detect):
 list(APPEND FUSION_SIM_SOURCES markers.cpp markers_set.cpp markers_lidar_set.cpp)
 
+# depth.cpp's row kernels are written for the auto-vectoriser and cloned per ISA:
+# -fno-trapping-math lets GCC if-convert their selects and -fno-math-errno inline sqrt (neither
+# changes a result: only whether FP exceptions and errno are observable), -ffp-contract=off
+# keeps the AVX2 / AVX-512 clones bit-identical to the baseline (no FMA contraction).
+set_source_files_properties(depth.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno;-ffp-contract=off")
+
 fusion_add_module(NAME sim
   SOURCES ${FUSION_SIM_SOURCES}
   PUBLIC_DEPS fusion::io

@@ -14,9 +14,6 @@
 #include <array>
 #include <cmath>
 
-#ifdef __SSE2__
-#include <emmintrin.h>
-#endif
 
 #include "fusion/core/error.hpp"
 #include "fusion/sim/sensors.hpp"
@@ -82,64 +79,137 @@ namespace {
 
 constexpr double kNearZ = 1e-6;  // metres: surfaces are clipped to z >= this in the camera frame
 constexpr double kMinS = 1e-9;   // ray parameter: a ray does not hit the surface it starts on
-constexpr int kBandRows = 16;    // rows rendered together (the unit of parallel work)
+constexpr int kBandRows = 8;     // rows rendered together (the unit of parallel work)
 
 // ---- Noise -------------------------------------------------------------------------------------
+//
+// The draws are counter-based: pixel i of a frame (i = v * width + u) takes its random bits from
+// a hash of i keyed by the frame's seed, so a pixel's draws are independent of the other pixels,
+// of the order pixels are visited in and of the thread count, and a row's draws are computed
+// many at a time (no generator state is carried from pixel to pixel).
+//
+// The standard normal is the inverse CDF of 31 uniform bits plus a sign bit: p = (m + 1/2) / 2^32
+// in (0, 1/2] and |x| = -Phi^-1(p), which as a function of t = sqrt(-log2 p) in [1, sqrt(33)] is
+// smooth enough for one polynomial of degree 8 (Chebyshev interpolant, max error 1.1e-4 sigma);
+// log2 p is the float's exponent plus a degree-5 polynomial of its mantissa (error 1.7e-5).
+// No tables (they would be gathers) and no branches: the tails reach 6.4 sigma (p = 2^-33) and
+// the sign bit makes the distribution exactly symmetric (mean 0).
 
-// The ziggurat method for the standard normal (Marsaglia & Tsang, "The ziggurat method for
-// generating random variables", J. Stat. Softw. 5(8), 2000; 128 layers): exact, and in 98.8 % of
-// draws one table lookup, one compare and one multiply on 32 random bits.
-struct ZigguratTables {
-  std::uint32_t kn[128];
-  double wn[128], fn[128];
-  ZigguratTables() {
-    const double m1 = 2147483648.0;
-    double dn = 3.442619855899, tn = dn;
-    const double vn = 9.91256303526217e-3;
-    const double q = vn / std::exp(-0.5 * dn * dn);
-    kn[0] = static_cast<std::uint32_t>((dn / q) * m1);
-    kn[1] = 0;
-    wn[0] = q / m1;
-    wn[127] = dn / m1;
-    fn[0] = 1.0;
-    fn[127] = std::exp(-0.5 * dn * dn);
-    for (int i = 126; i >= 1; --i) {
-      dn = std::sqrt(-2.0 * std::log(vn / dn + std::exp(-0.5 * dn * dn)));
-      kn[i + 1] = static_cast<std::uint32_t>((dn / tn) * m1);
-      tn = dn;
-      fn[i] = std::exp(-0.5 * dn * dn);
-      wn[i] = dn / m1;
-    }
-  }
-};
+// log2(m) for m in [1, 2), in s = 2 m - 3 (Chebyshev interpolant at 6 nodes, error 1.7e-5).
+constexpr float kLog2Poly[] = {0.584950745f, 0.480901718f, -0.079939425f, 0.017750686f, -0.00499851303f, 0.00134390488f};
+// -Phi^-1(2^(-t^2)) for t in [1, sqrt(33)], in s = (2 t - 1 - sqrt(33)) / (sqrt(33) - 1)
+// (Chebyshev interpolant at 9 nodes, error 1.1e-4).
+constexpr float kHalfNormalPoly[] = {3.36898589f,    3.05649972f,    -0.134942323f, 0.0782263726f, -0.0446041599f,
+                                     0.00962448958f, -0.00502689974f, 0.0245629065f, -0.0153914448f};
+constexpr float kSqrt33 = 5.74456264653803f;
 
-const ZigguratTables& Ziggurat() {
-  static const ZigguratTables tables;  // immutable constants, built once
-  return tables;
+template <size_t N>
+inline float Horner(const float (&c)[N], float s) {
+  float r = c[N - 1];
+  for (size_t j = N - 1; j-- > 0;) r = r * s + c[j];
+  return r;
 }
 
-// Uniform in (0, 1), never 0 (its log is taken).
-inline double OpenUniform(internal::Rng& gen) { return (static_cast<double>(gen.Next() >> 11) + 0.5) * 0x1.0p-53; }
+// Wellons' "lowbias32" integer hash: a bijection of 32 bits with near-ideal avalanche.
+inline std::uint32_t Mix32(std::uint32_t x) {
+  x ^= x >> 16;
+  x *= 0x7feb352dU;
+  x ^= x >> 15;
+  x *= 0x846ca68bU;
+  x ^= x >> 16;
+  return x;
+}
 
-// A standard normal from the 32 random bits `bits` (more are drawn from gen in the rare slow path).
-inline double ZigguratNormal(const ZigguratTables& z, std::uint32_t bits, internal::Rng& gen) {
-  constexpr double kR = 3.442620;  // start of the tail
-  for (;;) {
-    const auto hz = static_cast<std::int32_t>(bits);
-    const int iz = static_cast<int>(bits & 127u);
-    const std::uint32_t mag = hz < 0 ? 0u - static_cast<std::uint32_t>(hz) : static_cast<std::uint32_t>(hz);
-    const double x = hz * z.wn[iz];
-    if (mag < z.kn[iz]) return x;
-    if (iz == 0) {  // the tail beyond kR (Marsaglia's method)
-      double xt, yt;
-      do {
-        xt = -std::log(OpenUniform(gen)) / kR;
-        yt = -std::log(OpenUniform(gen));
-      } while (yt + yt < xt * xt);
-      return hz > 0 ? kR + xt : -kR - xt;
-    }
-    if (z.fn[iz] + OpenUniform(gen) * (z.fn[iz - 1] - z.fn[iz]) < std::exp(-0.5 * x * x)) return x;
-    bits = static_cast<std::uint32_t>(gen.Next());
+// The keys of one frame's draws, from one 64-bit value of the caller's generator.
+struct NoiseKeys {
+  std::uint32_t k0 = 0, k1 = 0;
+  std::uint32_t dropout_below = 0;  // a pixel drops out when its first 32 random bits are below this
+  bool dropout = false;
+};
+
+// ---- Row kernels ----------------------------------------------------------------------------
+//
+// Written for the auto-vectoriser (restrict pointers, selects instead of branches; depth.cpp is
+// compiled with -fno-trapping-math so that GCC may if-convert them) and cloned for AVX-512 /
+// AVX2 / baseline x86-64, picked at load time; -ffp-contract=off keeps every clone bit-identical
+// (no FMA contraction).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define FUSION_SIM_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define FUSION_SIM_CLONES
+#endif
+
+// The floor (w = -dz / h) and the ceiling (w = dz / (ceiling - h)) of one pinhole row: the world
+// z of the ray (x, y, 1) is dz = dz_0 + dz_u u. inv_h / inv_c are 0 where there is no such plane.
+FUSION_SIM_CLONES
+void PlanesRow(double dz_0, double dz_u, double inv_h, double inv_c, double q_floor, double q_ceiling, int n,
+               double* __restrict w, double* __restrict q) {
+  for (int u = 0; u < n; ++u) {
+    const double dz = dz_0 + dz_u * static_cast<double>(u);
+    const bool down = dz < 0.0;
+    w[u] = down ? (0.0 - dz) * inv_h : dz * inv_c;
+    q[u] = down ? q_floor : q_ceiling;
+  }
+}
+
+// Pixels u0 .. u1 of one row of a face: w = base + a_u u where nearer than what is there.
+FUSION_SIM_CLONES
+void FaceSpan(double base, double a_u, double q_face, int u0, int u1, double* __restrict w, double* __restrict q) {
+  for (int u = u0; u <= u1; ++u) {
+    const double wv = base + a_u * static_cast<double>(u);
+    const bool nearer = wv > w[u];
+    w[u] = nearer ? wv : w[u];
+    q[u] = nearer ? q_face : q[u];
+  }
+}
+
+struct QuantiseConstants {
+  double min_z, max_z;     // metres
+  double cos2_max;         // squared cosine of the largest incidence kept (0: none cut)
+  double sigma_per_z2;     // noise sigma / z^2, 1 / metres
+  double inv_scale;        // depth units per metre
+};
+
+// One row: z = 1 / w where valid (in range, not grazing: cos = |w q| / |ray|, |ray|^2 = x2[u] +
+// y2_1), plus sigma(z) times the standard normal g[u] (NaN: dropped out), rounded to depth units.
+FUSION_SIM_CLONES
+void QuantiseRow(const QuantiseConstants& k, const double* __restrict w, const double* __restrict q,
+                 const double* __restrict x2, double y2_1, const float* __restrict g, int n,
+                 std::uint16_t* __restrict out) {
+  const double min_z = k.min_z, max_z = k.max_z, cos2 = k.cos2_max, s = k.sigma_per_z2, inv_scale = k.inv_scale;
+  for (int u = 0; u < n; ++u) {
+    const double wv = w[u];
+    const double z = 1.0 / wv;
+    const double c = wv * q[u];
+    const bool ok = (wv > 0.0) & (z >= min_z) & (z <= max_z) & (c * c >= cos2 * (x2[u] + y2_1));
+    const double zn = z + s * z * z * static_cast<double>(g[u]);
+    const double qz = zn * inv_scale + 0.5;  // round half up (z > 0 here)
+    const bool keep = ok & (qz >= 1.0) & (qz < 65536.0);
+    out[u] = static_cast<std::uint16_t>(static_cast<std::int32_t>(keep ? qz : 0.0));
+  }
+}
+
+// The standard normal of pixels first .. first + n - 1 into g[0 .. n), NaN where the pixel drops
+// out. Pixel i's first 32 random bits y = Mix32(i + k0) ^ k1 decide its dropout; the normal is
+// drawn from Mix32(y), which is as unrelated to y < dropout_below as to any other property of y.
+FUSION_SIM_CLONES
+void NormalRow(const NoiseKeys& keys, std::uint32_t first, int n, float* __restrict g) {
+  const std::uint32_t k0 = keys.k0, k1 = keys.k1, below = keys.dropout_below;
+  const bool dropout = keys.dropout;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float t_scale = 2.0f / (kSqrt33 - 1.0f), t_offset = (1.0f + kSqrt33) / (kSqrt33 - 1.0f);
+  for (int u = 0; u < n; ++u) {
+    const std::uint32_t y = Mix32(first + static_cast<std::uint32_t>(u) + k0) ^ k1;
+    const std::uint32_t h = Mix32(y);
+    const float p = static_cast<float>(static_cast<std::int32_t>(h & 0x7fffffffU)) * 0x1p-32f + 0x1p-33f;
+    const std::uint32_t bits = __builtin_bit_cast(std::uint32_t, p);
+    const float e = static_cast<float>(static_cast<std::int32_t>(bits >> 23) - 127);  // floor(log2 p)
+    const float m = __builtin_bit_cast(float, (bits & 0x007fffffU) | 0x3f800000U);      // p / 2^e in [1, 2)
+    const float minus_log2_p = 0.0f - (e + Horner(kLog2Poly, 2.0f * m - 3.0f));        // in [1, 33]
+    const float t = std::sqrt(minus_log2_p);
+    const float mag = std::max(Horner(kHalfNormalPoly, t * t_scale - t_offset), 0.0f);
+    const float x = __builtin_bit_cast(float, __builtin_bit_cast(std::uint32_t, mag) | (h & 0x80000000U));
+    g[u] = dropout && y < below ? nan : x;
   }
 }
 
@@ -151,7 +221,8 @@ inline double ZigguratNormal(const ZigguratTables& z, std::uint32_t bits, intern
 // (n . ray = w * (n . p0) for unit n), for a curved surface (n . ray) / w at the hit.
 struct BandBuffers {
   std::vector<double> w, q;
-  std::vector<double> ray2;  // one row: |ray|^2 per column
+  std::vector<double> ray2;  // one row: |ray|^2 per column (distorted cameras)
+  std::vector<float> normal;  // one row: the pixels' standard normal draws (NaN: dropped out)
 };
 
 // One planar face of a box in the camera frame, clipped to z >= kNearZ and projected to pixel
@@ -258,29 +329,8 @@ void FillFace(const FacePolygon& f, int width, int r0, int r1, BandBuffers& band
     const double u_lo = std::max(0.0, std::ceil(lo)), u_hi = std::min(width - 1.0, std::floor(hi));
     if (!(u_lo <= u_hi)) continue;
     const int u0 = static_cast<int>(u_lo), u1 = static_cast<int>(u_hi);
-    double* __restrict wr = band.w.data() + static_cast<size_t>(v - r0) * width;
-    double* __restrict qr = band.q.data() + static_cast<size_t>(v - r0) * width;
-    const double base = f.a_v * vv + f.a_0, a_u = f.a_u, q = f.q;
-    int u = u0;
-#ifdef __SSE2__
-    // Two pixels at a time (the same arithmetic as the scalar loop below, bit for bit).
-    const __m128d vq = _mm_set1_pd(q), va = _mm_set1_pd(a_u), vb = _mm_set1_pd(base), two = _mm_set1_pd(2.0);
-    __m128d vu = _mm_set_pd(u0 + 1.0, u0);
-    for (; u + 1 <= u1; u += 2) {
-      const __m128d wv = _mm_add_pd(vb, _mm_mul_pd(va, vu));
-      const __m128d wo = _mm_loadu_pd(wr + u), qo = _mm_loadu_pd(qr + u);
-      const __m128d m = _mm_cmpgt_pd(wv, wo);
-      _mm_storeu_pd(wr + u, _mm_or_pd(_mm_and_pd(m, wv), _mm_andnot_pd(m, wo)));
-      _mm_storeu_pd(qr + u, _mm_or_pd(_mm_and_pd(m, vq), _mm_andnot_pd(m, qo)));
-      vu = _mm_add_pd(vu, two);
-    }
-#endif
-    for (; u <= u1; ++u) {
-      const double wv = base + a_u * u;
-      const bool nearer = wv > wr[u];
-      wr[u] = nearer ? wv : wr[u];
-      qr[u] = nearer ? q : qr[u];
-    }
+    const size_t row = static_cast<size_t>(v - r0) * width;
+    FaceSpan(f.a_v * vv + f.a_0, f.a_u, f.q, u0, u1, band.w.data() + row, band.q.data() + row);
   }
 }
 
@@ -386,77 +436,104 @@ void FillSolid(const internal::Solid& solid, const PixelRect& rect, const Mat3& 
   }
 }
 
-// The same for a vertical cylinder, inlined (the bulk of the per-pixel work: pillars, people).
-template <typename RayOf>
+// A vertical cylinder seen by a pinhole camera (the bulk of the per-pixel work: pillars,
+// people). Along a row the world direction of the ray (x, y, 1) is affine in u, d = d0 + u du.
+struct CylinderRowConstants {
+  double d0[3], du[3];  // world ray direction at u = 0, and per pixel
+  double px, py, oz;    // camera centre relative to the axis (x, y), and its world z
+  double cc;            // px^2 + py^2 - r^2 (> 0: the camera is outside)
+  double r, r2, z0, z1;
+  bool cap;             // the camera is above the top or below the bottom: that cap can be seen
+  double cap_z;         // its height
+};
+
+// Pixels u0 .. u1 of one row: the exact ray-cylinder intersection (side: nearest root in
+// (kMinS, current) within [z0, z1]; cap: inside the disc), kept where nearer than what is there.
+// Branch-free for the auto-vectoriser (see the row kernels above); the same arithmetic as
+// internal::Intersect's cylinder, with n . d computed without normalising.
+FUSION_SIM_CLONES
+void CylinderRow(const CylinderRowConstants& k, int u0, int u1, double* __restrict w, double* __restrict q) {
+  const double d0x = k.d0[0], d0y = k.d0[1], d0z = k.d0[2], dux = k.du[0], duy = k.du[1], duz = k.du[2];
+  const double px = k.px, py = k.py, oz = k.oz, cc = k.cc, r = k.r, r2 = k.r2, z0 = k.z0, z1 = k.z1;
+  const bool cap = k.cap;
+  const double cap_z = k.cap_z;
+  for (int u = u0; u <= u1; ++u) {
+    const double fu = static_cast<double>(u);
+    const double dx = d0x + fu * dux, dy = d0y + fu * duy, dz = d0z + fu * duz;
+    const double wv = w[u];
+    const double s_now = 1.0 / wv;  // +inf where nothing was found yet
+    // Side: a s^2 + 2 bh s + cc = 0, numerically stable roots.
+    const double a = dx * dx + dy * dy, bh = px * dx + py * dy;
+    const double disc = bh * bh - a * cc;
+    const double sq = std::sqrt(std::max(disc, 0.0));
+    const double qr = bh >= 0.0 ? -(bh + sq) : -(bh - sq);
+    const double s0 = qr / a, s1 = qr != 0.0 ? cc / qr : s0;
+    const double lo = std::min(s0, s1), hi = std::max(s0, s1);
+    const bool real = (a > 0.0) & (disc >= 0.0);
+    const double z_lo = oz + lo * dz, z_hi = oz + hi * dz;
+    const bool ok_lo = real & (lo > kMinS) & (lo < s_now) & (z_lo >= z0) & (z_lo <= z1);
+    const bool ok_hi = real & !ok_lo & (hi > kMinS) & (hi < s_now) & (z_hi >= z0) & (z_hi <= z1);
+    const bool side = ok_lo | ok_hi;
+    const double s_side = ok_lo ? lo : hi;
+    const double nd_side = ((px + s_side * dx) * dx + (py + s_side * dy) * dy) / r;
+    const double s1_now = side ? s_side : s_now;
+    // Cap.
+    const double sc = (cap_z - oz) / dz;
+    const double hx = px + sc * dx, hy = py + sc * dy;
+    const bool ok_cap = cap & (dz != 0.0) & (sc > kMinS) & (sc < s1_now) & (hx * hx + hy * hy <= r2);
+    const double s = ok_cap ? sc : s1_now;
+    const double nd = ok_cap ? dz : nd_side;
+    const bool hit = side | ok_cap;
+    w[u] = hit ? 1.0 / s : wv;
+    q[u] = hit ? nd * s : q[u];
+  }
+}
+
 void FillCylinder(const internal::Solid& c, const PixelRect& rect, const Mat3& R_world_cam, const Vec3& o,
-                  const CameraModel& cam, bool pinhole, int r0, int r1, const RayOf& ray_of, BandBuffers& band) {
+                  const CameraModel& cam, int r0, int r1, BandBuffers& band) {
   const int width = cam.width;
   const int v0 = std::max(r0, rect.v0), v1 = std::min(r1 - 1, rect.v1);
-  const double min_range2 = rect.min_range * rect.min_range;
-  const double px = o.x() - c.cx, py = o.y() - c.cy, r2 = c.r * c.r;
-  const double cc = px * px + py * py - r2;
+  CylinderRowConstants k;
+  k.px = o.x() - c.cx;
+  k.py = o.y() - c.cy;
+  k.oz = o.z();
+  k.r = c.r;
+  k.r2 = c.r * c.r;
+  k.cc = k.px * k.px + k.py * k.py - k.r2;
+  k.z0 = c.z0;
+  k.z1 = c.z1;
   // Caps are seen only from above the top or below the bottom.
-  const bool top = o.z() > c.z1, bottom = o.z() < c.z0;
+  k.cap = o.z() > c.z1 || o.z() < c.z0;
+  k.cap_z = o.z() > c.z1 ? c.z1 : c.z0;
+  const Vec3 d_col = R_world_cam.col(0) / cam.fx;
+  for (int i = 0; i < 3; ++i) k.du[i] = d_col[i];
   for (int v = v0; v <= v1; ++v) {
-    double* wr = band.w.data() + static_cast<size_t>(v - r0) * width;
-    double* qr = band.q.data() + static_cast<size_t>(v - r0) * width;
-    // Pinhole: the world direction of the ray (x, y, 1) is affine in u along the row.
-    Vec3 d_row = Vec3::Zero(), d_col = Vec3::Zero();
-    if (pinhole) {
-      d_col = R_world_cam.col(0) / cam.fx;
-      d_row = R_world_cam * Vec3(-cam.cx / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+    const Vec3 d_row = R_world_cam * Vec3(-cam.cx / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+    for (int i = 0; i < 3; ++i) k.d0[i] = d_row[i];
+    int u0 = rect.u0, u1 = rect.u1;
+    if (!k.cap && k.cc > 0.0) {
+      // From outside, without a cap, only rays with a real root can hit: the root's
+      // discriminant along the row is the quadratic K2 u^2 + K1 u + K0 (>= 0 between its roots
+      // when K2 < 0). Its roots, widened by a margin for rounding, bound the pixels to test.
+      constexpr double kMarginPx = 2.0;
+      const double A2 = k.du[0] * k.du[0] + k.du[1] * k.du[1];
+      const double A1 = 2.0 * (k.d0[0] * k.du[0] + k.d0[1] * k.du[1]);
+      const double A0 = k.d0[0] * k.d0[0] + k.d0[1] * k.d0[1];
+      const double B1 = k.px * k.du[0] + k.py * k.du[1], B0 = k.px * k.d0[0] + k.py * k.d0[1];
+      const double K2 = B1 * B1 - k.cc * A2, K1 = 2.0 * B0 * B1 - k.cc * A1, K0 = B0 * B0 - k.cc * A0;
+      const double D = K1 * K1 - 4.0 * K2 * K0;
+      if (K2 < 0.0 && D < 0.0) continue;  // no ray of this row meets the infinite cylinder
+      if (K2 < 0.0) {
+        const double sq = std::sqrt(D);
+        const double ua = (-K1 + sq) / (2.0 * K2), ub = (-K1 - sq) / (2.0 * K2);
+        const double lo = std::min(ua, ub) - kMarginPx, hi = std::max(ua, ub) + kMarginPx;
+        if (hi < u0 || lo > u1) continue;
+        u0 = static_cast<int>(std::max<double>(u0, std::floor(lo)));
+        u1 = static_cast<int>(std::min<double>(u1, std::ceil(hi)));
+      }
     }
-    for (int u = rect.u0; u <= rect.u1; ++u) {
-      Vec3 d;
-      if (pinhole) {
-        d = d_row + static_cast<double>(u) * d_col;
-        // Misses of the infinite cylinder first: nothing else is needed for them.
-        const double a = d.x() * d.x() + d.y() * d.y(), bh = px * d.x() + py * d.y();
-        if (bh * bh - a * cc < 0.0 && !(top || bottom)) continue;
-      } else {
-        Vec3 ray;
-        if (!ray_of(u, v, ray)) continue;
-        d = R_world_cam * ray;
-      }
-      double s = wr[u] > 0.0 ? 1.0 / wr[u] : std::numeric_limits<double>::infinity();
-      if (min_range2 > s * s * d.squaredNorm()) continue;  // cannot be nearer than what is there
-      bool hit = false;
-      double n_dot_d = 0.0;
-      const double a = d.x() * d.x() + d.y() * d.y();
-      if (a > 0.0) {
-        const double bh = px * d.x() + py * d.y();
-        const double disc = bh * bh - a * cc;
-        if (disc >= 0.0) {
-          const double sq = std::sqrt(disc);
-          const double q = bh >= 0 ? -(bh + sq) : -(bh - sq);  // numerically stable roots
-          double s0 = q / a, s1 = q != 0.0 ? cc / q : s0;
-          if (s0 > s1) std::swap(s0, s1);
-          for (const double sr : {s0, s1}) {
-            if (sr <= kMinS || sr >= s) continue;
-            const double z = o.z() + sr * d.z();
-            if (z < c.z0 || z > c.z1) continue;
-            n_dot_d = ((px + sr * d.x()) * d.x() + (py + sr * d.y()) * d.y()) / c.r;
-            s = sr;
-            hit = true;
-            break;
-          }
-        }
-      }
-      if ((top || bottom) && d.z() != 0.0) {
-        const double sc = ((top ? c.z1 : c.z0) - o.z()) / d.z();
-        if (sc > kMinS && sc < s) {
-          const double hx = px + sc * d.x(), hy = py + sc * d.y();
-          if (hx * hx + hy * hy <= r2) {
-            s = sc;
-            n_dot_d = d.z();
-            hit = true;
-          }
-        }
-      }
-      if (!hit) continue;
-      wr[u] = 1.0 / s;
-      qr[u] = n_dot_d * s;
-    }
+    const size_t row = static_cast<size_t>(v - r0) * width;
+    CylinderRow(k, u0, u1, band.w.data() + row, band.q.data() + row);
   }
 }
 
@@ -537,15 +614,28 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
 
   // ---- Per pixel: noise and invalid pixels ----
   const std::uint64_t frame_seed = rng();
-  const double sigma_per_z2 = noise.noise ? noise.subpixel_rms_px / (cam.fx * noise.baseline_m) : 0.0;
   const double cos_max_incidence = noise.max_incidence_deg >= 90.0 ? -1.0 : std::cos(DegToRad(noise.max_incidence_deg));
-  const double cos2_max = cos_max_incidence > 0.0 ? cos_max_incidence * cos_max_incidence : 0.0;
-  const bool dropout = noise.dropout_rate > 0.0;
-  // The top 32 bits of a draw below this: probability dropout_rate.
-  const double dropout_threshold = noise.dropout_rate * 0x1.0p32;
-  const bool draws = dropout || sigma_per_z2 > 0.0;
-  const double inv_scale = 1.0 / depth_scale;
-  const ZigguratTables& zig = Ziggurat();
+  QuantiseConstants qk;
+  qk.min_z = noise.min_depth_m;
+  qk.max_z = noise.max_depth_m;
+  qk.cos2_max = cos_max_incidence > 0.0 ? cos_max_incidence * cos_max_incidence : 0.0;
+  qk.sigma_per_z2 = noise.noise ? noise.subpixel_rms_px / (cam.fx * noise.baseline_m) : 0.0;
+  qk.inv_scale = 1.0 / depth_scale;
+  if (noise.dropout_rate >= 1.0) return image;  // every pixel drops out
+  NoiseKeys keys;
+  {
+    // SplitMix64's finaliser spreads the caller's draw over both keys.
+    std::uint64_t z = frame_seed + 0x9E3779B97F4A7C15ULL;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    keys.k0 = static_cast<std::uint32_t>(z);
+    keys.k1 = static_cast<std::uint32_t>(z >> 32);
+    // Probability dropout_rate, rounded to a multiple of 2^-32.
+    keys.dropout_below = static_cast<std::uint32_t>(std::min<long long>(std::llround(noise.dropout_rate * 0x1.0p32), 0xFFFFFFFFLL));
+    keys.dropout = keys.dropout_below > 0;
+  }
+  const bool draws = keys.dropout || qk.sigma_per_z2 > 0.0;
   // World z of the ray (x, y, 1): the floor and ceiling need only this row of R_world_cam.
   const Vec3 Rz = R_world_cam.row(2).transpose();
   const bool floor = scene.floor && o.z() > 0.0;
@@ -557,42 +647,26 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
   auto render_band = [&](int band_index, BandBuffers& band) {
     const int r0 = band_index * kBandRows, r1 = std::min(H, r0 + kBandRows);
     const size_t n = static_cast<size_t>(r1 - r0) * W;
-    band.w.assign(n, 0.0);
-    band.q.assign(n, 0.0);
-    band.ray2.resize(static_cast<size_t>(W));
+    // The floor and ceiling of a pinhole camera set every pixel: no need to clear first.
+    const bool planes_cover = (floor || ceiling) && pinhole;
+    if (planes_cover) {
+      band.w.resize(n);
+      band.q.resize(n);
+    } else {
+      band.w.assign(n, 0.0);
+      band.q.assign(n, 0.0);
+    }
     // The floor (w = -dz / h) and the ceiling (w = dz / (ceiling - h)), dz = world z of the ray.
-    if ((floor || ceiling) && pinhole) {
+    if (planes_cover) {
       // dz is affine in u along a row: one multiply-add per pixel.
       const double dz_u = Rz.x() * inv_fx;
       const double inv_h = floor ? 1.0 / o.z() : 0.0;
       const double inv_c = ceiling ? 1.0 / (scene.ceiling_z - o.z()) : 0.0;
       const double q_floor = o.z(), q_ceiling = scene.ceiling_z - o.z();
       for (int v = r0; v < r1; ++v) {
-        double* __restrict wr = band.w.data() + static_cast<size_t>(v - r0) * W;
-        double* __restrict qr = band.q.data() + static_cast<size_t>(v - r0) * W;
+        const size_t row = static_cast<size_t>(v - r0) * W;
         const double dz_0 = Rz.y() * ((v - cam.cy) * inv_fy) + Rz.z() - Rz.x() * (cam.cx * inv_fx);
-        int u = 0;
-#ifdef __SSE2__
-        const __m128d vdz0 = _mm_set1_pd(dz_0), vdzu = _mm_set1_pd(dz_u), two = _mm_set1_pd(2.0);
-        const __m128d vih = _mm_set1_pd(inv_h), vic = _mm_set1_pd(inv_c), zero = _mm_setzero_pd();
-        const __m128d vqf = _mm_set1_pd(q_floor), vqc = _mm_set1_pd(q_ceiling);
-        __m128d vu = _mm_set_pd(1.0, 0.0);
-        for (; u + 1 < W; u += 2) {
-          const __m128d dz = _mm_add_pd(vdz0, _mm_mul_pd(vdzu, vu));
-          const __m128d down = _mm_cmplt_pd(dz, zero);
-          const __m128d w_down = _mm_mul_pd(_mm_sub_pd(zero, dz), vih), w_up = _mm_mul_pd(dz, vic);
-          _mm_storeu_pd(wr + u, _mm_or_pd(_mm_and_pd(down, w_down), _mm_andnot_pd(down, w_up)));
-          _mm_storeu_pd(qr + u, _mm_or_pd(_mm_and_pd(down, vqf), _mm_andnot_pd(down, vqc)));
-          vu = _mm_add_pd(vu, two);
-        }
-#endif
-        for (; u < W; ++u) {
-          const double dz = dz_0 + dz_u * u;
-          const bool down = dz < 0.0;
-          const double w = down ? (0.0 - dz) * inv_h : dz * inv_c;  // 0 where there is no such plane
-          wr[u] = w;
-          qr[u] = down ? q_floor : q_ceiling;
-        }
+        PlanesRow(dz_0, dz_u, inv_h, inv_c, q_floor, q_ceiling, W, band.w.data() + row, band.q.data() + row);
       }
     } else if (floor || ceiling) {
       for (int v = r0; v < r1; ++v) {
@@ -617,67 +691,31 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
     for (const PixelRect& r : rects)
       if (r.v1 >= r0 && r.v0 <= r1 - 1) {
         const internal::Solid& solid = scene.solids[static_cast<size_t>(r.solid)];
-        if (solid.kind == internal::Solid::kCylinder) {
-          FillCylinder(solid, r, R_world_cam, o, cam, pinhole, r0, r1, ray_of, band);
+        if (pinhole && solid.kind == internal::Solid::kCylinder) {
+          FillCylinder(solid, r, R_world_cam, o, cam, r0, r1, band);
         } else {
           FillSolid(solid, r, R_world_cam, o, W, r0, r1, ray_of, band);
         }
       }
 
-    // Valid z per pixel (0: none, out of range or grazing) in place of w, two at a time.
+    // Per row: the draws, then valid z (range, grazing), noise, dropout and quantisation.
+    band.normal.resize(static_cast<size_t>(W));
+    if (!draws) std::fill(band.normal.begin(), band.normal.end(), 0.0f);
+    if (!pinhole) band.ray2.resize(static_cast<size_t>(W));
     for (int v = r0; v < r1; ++v) {
-      double* __restrict wr = band.w.data() + static_cast<size_t>(v - r0) * W;
-      const double* __restrict qr = band.q.data() + static_cast<size_t>(v - r0) * W;
-      double* __restrict r2 = band.ray2.data();  // |ray|^2 per column
+      const size_t row = static_cast<size_t>(v - r0) * W;
+      if (draws) NormalRow(keys, static_cast<std::uint32_t>(v) * static_cast<std::uint32_t>(W), W, band.normal.data());
+      const double* r2 = x2.data();
+      double y2_1 = 0.0;
       if (pinhole) {
-        const double y = (v - cam.cy) * inv_fy, y2_1 = y * y + 1.0;
-        for (int u = 0; u < W; ++u) r2[u] = x2[static_cast<size_t>(u)] + y2_1;
+        const double y = (v - cam.cy) * inv_fy;
+        y2_1 = y * y + 1.0;
       } else {
-        for (int u = 0; u < W; ++u) r2[u] = rays.valid(u, v) ? rays.ray(u, v).cast<double>().squaredNorm() : 1.0;
+        for (int u = 0; u < W; ++u) band.ray2[static_cast<size_t>(u)] = rays.valid(u, v) ? rays.ray(u, v).cast<double>().squaredNorm() : 1.0;
+        r2 = band.ray2.data();
       }
-      int u = 0;
-#ifdef __SSE2__
-      const __m128d one = _mm_set1_pd(1.0), zero = _mm_setzero_pd();
-      const __m128d zmin = _mm_set1_pd(noise.min_depth_m), zmax = _mm_set1_pd(noise.max_depth_m);
-      const __m128d vcos2 = _mm_set1_pd(cos2_max);
-      for (; u + 1 < W; u += 2) {
-        const __m128d w = _mm_loadu_pd(wr + u);
-        const __m128d z = _mm_div_pd(one, w);
-        const __m128d c = _mm_mul_pd(w, _mm_loadu_pd(qr + u));
-        __m128d ok = _mm_and_pd(_mm_cmpgt_pd(w, zero), _mm_and_pd(_mm_cmpge_pd(z, zmin), _mm_cmple_pd(z, zmax)));
-        ok = _mm_and_pd(ok, _mm_cmpge_pd(_mm_mul_pd(c, c), _mm_mul_pd(vcos2, _mm_loadu_pd(r2 + u))));
-        _mm_storeu_pd(wr + u, _mm_and_pd(ok, z));
-      }
-#endif
-      for (; u < W; ++u) {
-        const double w = wr[u];
-        const double z = 1.0 / w;
-        const double c = w * qr[u];  // cosine of the incidence times |ray|
-        const bool ok = w > 0.0 && z >= noise.min_depth_m && z <= noise.max_depth_m && c * c >= cos2_max * r2[u];
-        wr[u] = ok ? z : 0.0;
-      }
-    }
-    // Dropout, noise and quantisation, with a generator per image row.
-    for (int v = r0; v < r1; ++v) {
-      std::uint16_t* out = image.data.data() + static_cast<size_t>(v) * W;
-      const double* zr = band.w.data() + static_cast<size_t>(v - r0) * W;
-      if (!draws) {
-        for (int u = 0; u < W; ++u) {
-          const double qz = zr[u] * inv_scale + 0.5;  // round half up (z > 0 here)
-          out[u] = qz >= 1.0 && qz < 65536.0 ? static_cast<std::uint16_t>(qz) : 0;
-        }
-        continue;
-      }
-      internal::Rng gen(frame_seed + 0xD1B54A32D192ED03ULL * static_cast<std::uint64_t>(v + 1));
-      for (int u = 0; u < W; ++u) {
-        double z = zr[u];
-        if (z == 0.0) continue;
-        const std::uint64_t bits = gen.Next();
-        if (dropout && static_cast<double>(bits >> 32) < dropout_threshold) continue;
-        if (sigma_per_z2 > 0.0) z += sigma_per_z2 * z * z * ZigguratNormal(zig, static_cast<std::uint32_t>(bits), gen);
-        const double qz = z * inv_scale + 0.5;
-        if (qz >= 1.0 && qz < 65536.0) out[u] = static_cast<std::uint16_t>(qz);
-      }
+      QuantiseRow(qk, band.w.data() + row, band.q.data() + row, r2, y2_1, band.normal.data(), W,
+                  image.data.data() + static_cast<size_t>(v) * W);
     }
   };
   const int n_bands = (H + kBandRows - 1) / kBandRows;

@@ -8,8 +8,9 @@
 // world (= map) frame. Units: metres, radians, seconds, log-clock nanoseconds.
 //
 // Determinism: every random draw comes from the caller's std::mt19937_64. A render draws a fixed
-// number of values from it and derives per-row generators from them, so the output for a given
-// generator state is identical whatever the thread count.
+// number of values from it and derives its draws from them (a depth frame: counter-based, a hash
+// of the pixel index), so the output for a given generator state is identical whatever the
+// thread count and the instruction set the kernels were dispatched to.
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -90,8 +91,9 @@ class CameraRays {
 /// that do not fit 16 bits are 0). Cost, pinhole camera: O(pixels + pixels covered by the boxes'
 /// faces seen (one multiply-add each) + pixels in the projected bounds of the cylinders and
 /// prisms (one exact ray test each)); a distorted camera tests every solid per pixel in its
-/// tiles. Bands of rows run in parallel (TBB). Throws InputError when `noise` or depth_scale is
-/// invalid.
+/// tiles. The noise is one counter-based Gaussian draw per pixel (inverse CDF, vectorised).
+/// Bands of rows run in parallel (TBB); about 1.5 ms of one core for an 848x480 frame of a
+/// furnished room (bench/README.md). Throws InputError when `noise` or depth_scale is invalid.
 DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, const Isometry3& T_world_cam,
                        double depth_scale, const DepthNoiseOptions& noise, std::mt19937_64& rng);
 /// Same, building the CameraRays of `camera` first (prefer the overload above for streams).
