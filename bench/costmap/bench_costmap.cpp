@@ -5,7 +5,9 @@
 // and a 1081-beam, 270-degree LiDAR; the costmap is a 20 m x 20 m window at 5 cm (400 x 400).
 //
 //  BM_CostmapUpdate          LayeredCostmap::Update: one scan + both cameras' depth points
-//                            (arg = pixel stride: 1 = every pixel, 339k points per frame), 1 thread.
+//                            (arg = pixel stride: 1 = every pixel, 339k points per frame), 1 thread;
+//                            the camera points' loop in AVX2 where the CPU has it.
+//  BM_CostmapUpdatePortable  the same on the portable SSE2 loop (use_avx2 = false).
 //  BM_CostmapUpdateTwoThreads the same with camera_threads = 2 (wall time; process CPU time).
 //  BM_CostmapUpdateBaseline  what costmap_2d's ObstacleLayer does and a user would write: float
 //                            log-odds, a ray traced to every point of the clearing cloud (camera
@@ -123,24 +125,10 @@ struct Inputs {
   }
 };
 
-void BM_CostmapUpdate(benchmark::State& state) {
+// Updates with the same scan and frames over and over (the layers saturate; the work per update
+// is the same).
+void RunUpdates(benchmark::State& state, const LayeredCostmapOptions& o) {
   const Inputs in(static_cast<int>(state.range(0)));
-  LayeredCostmap map(LayeredCostmapOptions{}, std::nullopt);
-  const CostmapUpdateInput input = in.Input();
-  for (auto _ : state) {
-    const CostmapUpdateSummary s = map.Update(input);
-    benchmark::DoNotOptimize(s);
-  }
-  state.counters["camera_points"] = static_cast<double>(in.left.size() + in.right.size());
-}
-BENCHMARK(BM_CostmapUpdate)->Arg(1)->Arg(2)->Arg(4)->Unit(benchmark::kMillisecond);
-
-// The same update with camera_threads = 2 (the two cameras' points gathered on 2 threads, as on the
-// paper's 2-core robot): wall time (UseRealTime), CPU time of the whole process.
-void BM_CostmapUpdateTwoThreads(benchmark::State& state) {
-  const Inputs in(static_cast<int>(state.range(0)));
-  LayeredCostmapOptions o;
-  o.camera_threads = 2;
   LayeredCostmap map(o, std::nullopt);
   const CostmapUpdateInput input = in.Input();
   for (auto _ : state) {
@@ -148,6 +136,25 @@ void BM_CostmapUpdateTwoThreads(benchmark::State& state) {
     benchmark::DoNotOptimize(s);
   }
   state.counters["camera_points"] = static_cast<double>(in.left.size() + in.right.size());
+}
+
+void BM_CostmapUpdate(benchmark::State& state) { RunUpdates(state, LayeredCostmapOptions{}); }
+BENCHMARK(BM_CostmapUpdate)->Arg(1)->Arg(2)->Arg(4)->Unit(benchmark::kMillisecond);
+
+// The same update on the portable (SSE2) camera points' loop, as on a CPU without AVX2.
+void BM_CostmapUpdatePortable(benchmark::State& state) {
+  LayeredCostmapOptions o;
+  o.use_avx2 = false;
+  RunUpdates(state, o);
+}
+BENCHMARK(BM_CostmapUpdatePortable)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// The same update with camera_threads = 2 (the two cameras' points gathered on 2 threads, as on the
+// paper's 2-core robot): wall time (UseRealTime), CPU time of the whole process.
+void BM_CostmapUpdateTwoThreads(benchmark::State& state) {
+  LayeredCostmapOptions o;
+  o.camera_threads = 2;
+  RunUpdates(state, o);
   state.counters["threads"] = 2;
 }
 BENCHMARK(BM_CostmapUpdateTwoThreads)->Arg(1)->Arg(2)->UseRealTime()->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
 
 #include "costmap/analytic.hpp"
 #include "fusion/core/error.hpp"
@@ -380,6 +383,57 @@ TEST(LayeredCostmap, CameraThreadsGiveTheSameLayersAsOneThread) {
     EXPECT_GT(sa.camera_hits, 0u);
   }
   EXPECT_EQ(a.camera().log_odds_centi.cells, b.camera().log_odds_centi.cells);
+  EXPECT_EQ(a.camera().observed.cells, b.camera().observed.cells);
+  EXPECT_EQ(a.fused().cells, b.fused().cells);
+}
+
+// The camera points' AVX2 loop (picked at run time) and the portable one must give the same bits:
+// the same float operations in the same order, minima of the same integers. Points include NaN,
+// infinite, behind-the-camera and out-of-window ones, clouds whose length is no multiple of the
+// vector width, free-space-only points and an obstacle that leaves (something to clear).
+TEST(LayeredCostmap, Avx2AndPortablePointLoopsGiveTheSameLayers) {
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+  if (!__builtin_cpu_supports("avx2")) std::printf("note: this CPU has no AVX2, both maps run the portable loop\n");
+#endif
+  LayeredCostmapOptions fast, portable;
+  portable.use_avx2 = false;
+  fast.window_m = portable.window_m = 12.0;  // the room's far wall lies outside the window
+  LayeredCostmap a(fast, std::nullopt), b(portable, std::nullopt);
+  PlanarScene scene = SquareRoom(7.0);
+  scene.discs.push_back({{2.0, 0.5}, 0.25});
+  scene.discs.push_back({{1.0, -2.0}, 0.2});
+  const double hfov = DegToRad(87.0);
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  for (int i = 0; i < 6; ++i) {
+    const Pose2 left{0.1 * i, 0.1, DegToRad(40.0) + 0.05 * i}, right{0.1 * i, -0.1, DegToRad(-40.0) + 0.05 * i};
+    Points3f pl = AnalyticCameraPoints(scene, left, hfov, 8.0), pr = AnalyticCameraPoints(scene, right, hfov, 8.0);
+    for (Points3f* p : {&pl, &pr}) {
+      p->insert(p->begin() + 17, Vec3f(nan, 1.0f, 0.5f));
+      p->insert(p->begin() + 40, Vec3f(1.0f, 1.0f, nan));
+      p->insert(p->begin() + 63, Vec3f(inf, -inf, 0.5f));
+      p->push_back(Vec3f(1e20f, -1e20f, 0.5f));
+      p->push_back(Vec3f(static_cast<float>(left.x), 0.1f, 0.5f));  // at a camera
+      p->push_back(Vec3f(-3.0f, 0.2f, 0.5f));                       // behind both
+      p->resize(p->size() - static_cast<std::size_t>(i));            // tails of every length
+    }
+    // Points scattered over 7 m around the left camera, so that some lie on the edges of the
+    // bins, of the marking range, of the height band and of the (window-clipped) marking box.
+    std::mt19937 rng(42 + i);
+    std::uniform_real_distribution<float> u(-7.0f, 7.0f);
+    const float band_z[] = {0.0f, 0.05f, 0.3f, 1.5f, 1.6f};
+    for (int k = 0; k < 20000; ++k)
+      pl.push_back(Vec3f(static_cast<float>(left.x) + u(rng), 0.1f + u(rng), band_z[k % 5]));
+    const Points3f free_space = AnalyticCameraPoints(scene, right, hfov, 8.0, 0.1, 1.0, 0.0037, 0.2, 0.05);
+    if (i == 3) scene.discs.pop_back();  // something to clear
+    CostmapUpdateInput in;
+    in.pose_map_base = Pose2{0.1 * i, 0.0, 0.05 * i};
+    in.cameras.push_back({LevelCamera(left, 0.2), hfov, &pl});
+    in.cameras.push_back({LevelCamera(right, 0.2), hfov, &pr, i % 2 == 0 ? &free_space : nullptr});
+    const CostmapUpdateSummary sa = a.Update(in), sb = b.Update(in);
+    EXPECT_EQ(sa.camera_hits, sb.camera_hits);
+    EXPECT_GT(sa.camera_hits, 0u);
+    EXPECT_EQ(a.camera().log_odds_centi.cells, b.camera().log_odds_centi.cells) << "update " << i;
+  }
   EXPECT_EQ(a.camera().observed.cells, b.camera().observed.cells);
   EXPECT_EQ(a.fused().cells, b.fused().cells);
 }

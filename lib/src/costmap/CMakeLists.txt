@@ -5,5 +5,5 @@ fusion_add_module(NAME costmap
 # The camera points' loop is branch-free with selects and min/max of floats; GCC vectorises it
 # only when float compares may not trap (no numerical result changes: nothing enables FP traps).
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(layered_costmap.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+  set_source_files_properties(layered_costmap.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-ffp-contract=off")
 endif()

@@ -7,6 +7,10 @@
 #include <string>
 #include <thread>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "costmap/raytrace.hpp"
 #include "fusion/core/error.hpp"
 
@@ -367,11 +371,11 @@ double FanStartRange(std::size_t i, double spacing_rad, double resolution_m, con
   return std::min({fan_m, clear_m[i - step], clear_m[i + step]});
 }
 
-void ExpandSegment(const GridGeometry& g, const Vec2& a, const Vec2& b, CellBounds* bounds) {
-  for (const Vec2& p : {a, b}) {
-    const Eigen::Vector2i c = g.CellOf(p);
-    bounds->Expand(std::clamp(c.x(), 0, g.width - 1), std::clamp(c.y(), 0, g.height - 1));
-  }
+// Expands bounds by the cell of p, clamped to the grid (a ray's bounding box is that of its two
+// ends' cells; the rays of one sensor share their start, added once).
+void ExpandClamped(const GridGeometry& g, const Vec2& p, CellBounds* bounds) {
+  const Eigen::Vector2i c = g.CellOf(p);
+  bounds->Expand(std::clamp(c.x(), 0, g.width - 1), std::clamp(c.y(), 0, g.height - 1));
 }
 
 }  // namespace
@@ -421,92 +425,215 @@ struct PointParams {
   int box_w, dump_cell;
 };
 
-// Per block of points: pass A (branch-free, vectorised by the compiler) computes each point's
-// bin, squared horizontal distance and marked cell; pass B scatters them into kCopies interleaved
-// per-bin accumulators (consecutive points of the same bin do not wait on each other's stores)
-// and into the byte grid of marked cells. Points outside every bin go to a dump bin and never
-// mark, so a camera marks only where it can also clear.
+// Pass A's output for one block of points: per point the index (in int32 units) of its
+// accumulator pair (copy i % kCopies, bin), its marked cell (the dump cell when it marks nothing)
+// and its two keys as int32 bit patterns of non-negative floats, (nearest in-band squared distance
+// or +inf, minus the squared distance): both halves of a pair are kept as minima, so that one
+// two-lane min updates both (SSE4.1 pminsd on the AVX2 path).
+struct PointBlock {
+  alignas(64) int acc_index[kChunk];
+  alignas(64) int cell[kChunk];
+  alignas(64) std::int32_t key[2 * kChunk];
+};
+
+// Pass A over m <= kChunk points, branch-free (selects and min/max only; -fno-trapping-math lets
+// GCC vectorise it with SSE2). NaN or absurd coordinates fail d_sq < 1e12 or z == z: the dump
+// bin, no mark. A point marks when it is in the band, within the marking range, in the box and
+// in a bin (so a camera marks only where it can also clear).
 template <bool kMarks>
-void ScatterPoints(const Points3f& points, const PointParams& P, std::size_t acc_stride, std::int32_t* __restrict acc,
-                   std::uint8_t* __restrict hits) {
+void ComputeBlock(const float* q, int m, const PointParams& P, int acc_stride, int* __restrict acc_index,
+                  int* __restrict cell, std::int32_t* __restrict key) {
   alignas(64) float px[kChunk], py[kChunk], pz[kChunk];
   alignas(64) int bin[kChunk];
-  alignas(64) int cell[kChunk];
-  alignas(64) float near_key[kChunk];
-  alignas(64) float far_key[kChunk];
+  alignas(64) float near_key[kChunk], far_key[kChunk];
   constexpr float kInf = std::numeric_limits<float>::infinity();
+  const float dump_cell = static_cast<float>(P.dump_cell), bw1 = P.bw - 1.0f, bh1 = P.bh - 1.0f;
+  for (int i = 0; i < m; ++i) {  // to structure-of-arrays, so that the next loop runs 4 points at once
+    px[i] = q[3 * i];
+    py[i] = q[3 * i + 1];
+    pz[i] = q[3 * i + 2];
+  }
+  for (int i = 0; i < m; ++i) {
+    const float x = px[i], y = py[i], z = pz[i];
+    const float dx = x - P.ox, dy = y - P.oy;
+    const float d_sq = dx * dx + dy * dy;
+    const float f = dx * P.fx + dy * P.fy;
+    const float l = dy * P.fx - dx * P.fy;
+    const float bf = (l / std::max(f, 1e-3f) + P.tmf) * P.inv_dt;
+    const bool ok = (f > 1e-3f) & (bf >= 0.0f) & (bf < P.nbins) & (d_sq < 1e12f) & (z == z);
+    bin[i] = static_cast<int>(ok ? bf : P.nbins);
+    far_key[i] = d_sq;
+    if constexpr (kMarks) {
+      near_key[i] = ((z >= P.zmin) & (z <= P.zmax)) ? d_sq : kInf;
+      // Cell coordinates relative to the marking box; (x - gx) / res - c0 is exact in float
+      // where it is >= 0, so the cell is the one (x - gx) / res falls in.
+      const float lu = (x - P.gx) * P.inv_res - P.c0, lv = (y - P.gy) * P.inv_res - P.r0;
+      const float margin = std::min(std::min(std::min(lu, lv), std::min(P.bw - lu, P.bh - lv)),
+                                    std::min(P.mark_sq - d_sq, std::min(z - P.zmin, P.zmax - z)));
+      const float luc = std::max(0.0f, std::min(lu, bw1)), lvc = std::max(0.0f, std::min(lv, bh1));
+      // Exact: the box has fewer than 2^24 cells (LayeredCostmapOptions::Validate).
+      const float cf = static_cast<float>(static_cast<int>(lvc)) * P.bw + static_cast<float>(static_cast<int>(luc));
+      cell[i] = static_cast<int>((margin >= 0.0f) & ok ? cf : dump_cell);
+    }
+  }
+  // Squared distances are >= 0 (or +inf), so their bit patterns order as int32 (NaN ones go to
+  // the dump bin, which is never read); the negation is computed without overflow.
+  for (int i = 0; i < m; ++i) {
+    std::int32_t far_bits, near_bits = std::numeric_limits<std::int32_t>::max();
+    std::memcpy(&far_bits, &far_key[i], sizeof(far_bits));
+    if constexpr (kMarks) std::memcpy(&near_bits, &near_key[i], sizeof(near_bits));
+    key[2 * i] = near_bits;
+    key[2 * i + 1] = static_cast<std::int32_t>(0u - static_cast<std::uint32_t>(far_bits));
+    acc_index[i] = 2 * ((i & (kCopies - 1)) * acc_stride + bin[i]);
+  }
+}
+
+// Per block of points: pass A computes each point's accumulator pair, keys and marked cell; pass
+// B scatters them into kCopies interleaved per-bin accumulators (consecutive points of the same
+// bin do not wait on each other's stores) and into the byte grid of marked cells. Points outside
+// every bin go to a dump bin and never mark. acc holds kCopies * acc_stride pairs.
+template <bool kMarks>
+void ScatterPointsDefault(const Points3f& points, const PointParams& P, int acc_stride, std::int32_t* __restrict acc,
+                          std::uint8_t* __restrict hits) {
+  alignas(64) PointBlock blk;
   const float* xyz = points.empty() ? nullptr : points.data()->data();
   const std::size_t n = points.size();
-  const float dump_cell = static_cast<float>(P.dump_cell), bw1 = P.bw - 1.0f, bh1 = P.bh - 1.0f;
-  const int dump_bin = static_cast<int>(P.nbins), dump_index = P.dump_cell;
+  for (std::size_t base = 0; base < n; base += kChunk) {
+    const int m = static_cast<int>(std::min<std::size_t>(kChunk, n - base));
+    ComputeBlock<kMarks>(xyz + 3 * base, m, P, acc_stride, blk.acc_index, blk.cell, blk.key);
+    for (int i = 0; i < m; ++i) {
+      std::int32_t* a = acc + blk.acc_index[i];
+      if constexpr (kMarks) {
+        a[0] = std::min(a[0], blk.key[2 * i]);
+        hits[blk.cell[i]] = 1;
+      }
+      a[1] = std::min(a[1], blk.key[2 * i + 1]);
+    }
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define FUSION_COSTMAP_AVX2 1
+// std::min(a, b) and std::max(a, b) lane by lane, NaN cases included.
+__attribute__((target("avx2"))) inline __m256 Min8(__m256 a, __m256 b) { return _mm256_min_ps(b, a); }
+__attribute__((target("avx2"))) inline __m256 Max8(__m256 a, __m256 b) { return _mm256_max_ps(b, a); }
+
+// Pass A of 8 points with AVX2: the same float operations in the same order as ComputeBlock (no
+// FMA), std::min(a, b) as _mm256_min_ps(b, a) and std::max(a, b) as _mm256_max_ps(b, a) (the
+// same result for NaN too), so the outputs are bit-identical. q: 8 points, xyz interleaved. The
+// points come out in the lane order of the transpose, i.e. permuted within the 8; every output of
+// a point stays with it.
+__attribute__((target("avx2"))) inline void ComputeEightAvx2(const float* q, const PointParams& P, __m256i copy_base,
+                                                             bool marks, int* acc_index, int* cell,
+                                                             std::int32_t* key) {
+  // AoS -> SoA of 8 points (24 floats) with in-lane shuffles.
+  __m256 m03 = _mm256_castps128_ps256(_mm_loadu_ps(q));
+  __m256 m14 = _mm256_castps128_ps256(_mm_loadu_ps(q + 4));
+  __m256 m25 = _mm256_castps128_ps256(_mm_loadu_ps(q + 8));
+  m03 = _mm256_insertf128_ps(m03, _mm_loadu_ps(q + 12), 1);
+  m14 = _mm256_insertf128_ps(m14, _mm_loadu_ps(q + 16), 1);
+  m25 = _mm256_insertf128_ps(m25, _mm_loadu_ps(q + 20), 1);
+  const __m256 xy = _mm256_shuffle_ps(m14, m25, _MM_SHUFFLE(2, 1, 3, 2));
+  const __m256 yz = _mm256_shuffle_ps(m03, m14, _MM_SHUFFLE(1, 0, 2, 1));
+  const __m256 x = _mm256_shuffle_ps(m03, xy, _MM_SHUFFLE(2, 0, 3, 0));
+  const __m256 y = _mm256_shuffle_ps(yz, xy, _MM_SHUFFLE(3, 1, 2, 0));
+  const __m256 z = _mm256_shuffle_ps(yz, m25, _MM_SHUFFLE(3, 0, 3, 1));
+
+  const __m256 dx = _mm256_sub_ps(x, _mm256_set1_ps(P.ox)), dy = _mm256_sub_ps(y, _mm256_set1_ps(P.oy));
+  const __m256 d_sq = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
+  const __m256 f = _mm256_add_ps(_mm256_mul_ps(dx, _mm256_set1_ps(P.fx)), _mm256_mul_ps(dy, _mm256_set1_ps(P.fy)));
+  const __m256 l = _mm256_sub_ps(_mm256_mul_ps(dy, _mm256_set1_ps(P.fx)), _mm256_mul_ps(dx, _mm256_set1_ps(P.fy)));
+  const __m256 eps = _mm256_set1_ps(1e-3f);
+  const __m256 bf =
+      _mm256_mul_ps(_mm256_add_ps(_mm256_div_ps(l, _mm256_max_ps(eps, f)), _mm256_set1_ps(P.tmf)), _mm256_set1_ps(P.inv_dt));
+  const __m256 nbins = _mm256_set1_ps(P.nbins);
+  const __m256 ok = _mm256_and_ps(
+      _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(f, eps, _CMP_GT_OQ), _mm256_cmp_ps(bf, _mm256_setzero_ps(), _CMP_GE_OQ)),
+                    _mm256_and_ps(_mm256_cmp_ps(bf, nbins, _CMP_LT_OQ), _mm256_cmp_ps(d_sq, _mm256_set1_ps(1e12f), _CMP_LT_OQ))),
+      _mm256_cmp_ps(z, z, _CMP_EQ_OQ));
+  const __m256i oki = _mm256_castps_si256(ok);
+  const __m256i bin = _mm256_blendv_epi8(_mm256_set1_epi32(static_cast<int>(P.nbins)), _mm256_cvttps_epi32(bf), oki);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(acc_index), _mm256_slli_epi32(_mm256_add_epi32(copy_base, bin), 1));
+  const __m256i far_bits = _mm256_castps_si256(d_sq);
+  const __m256i neg_far = _mm256_sub_epi32(_mm256_setzero_si256(), far_bits);
+  __m256i near_bits = _mm256_set1_epi32(std::numeric_limits<std::int32_t>::max());
+  if (marks) {
+    const __m256 zmin = _mm256_set1_ps(P.zmin), zmax = _mm256_set1_ps(P.zmax);
+    const __m256 band = _mm256_and_ps(_mm256_cmp_ps(z, zmin, _CMP_GE_OQ), _mm256_cmp_ps(z, zmax, _CMP_LE_OQ));
+    near_bits = _mm256_castps_si256(_mm256_blendv_ps(_mm256_set1_ps(std::numeric_limits<float>::infinity()), d_sq, band));
+    const __m256 bw = _mm256_set1_ps(P.bw), bh = _mm256_set1_ps(P.bh);
+    const __m256 lu = _mm256_sub_ps(_mm256_mul_ps(_mm256_sub_ps(x, _mm256_set1_ps(P.gx)), _mm256_set1_ps(P.inv_res)), _mm256_set1_ps(P.c0));
+    const __m256 lv = _mm256_sub_ps(_mm256_mul_ps(_mm256_sub_ps(y, _mm256_set1_ps(P.gy)), _mm256_set1_ps(P.inv_res)), _mm256_set1_ps(P.r0));
+    const __m256 margin =
+        Min8(Min8(Min8(lu, lv), Min8(_mm256_sub_ps(bw, lu), _mm256_sub_ps(bh, lv))),
+           Min8(_mm256_sub_ps(_mm256_set1_ps(P.mark_sq), d_sq), Min8(_mm256_sub_ps(z, zmin), _mm256_sub_ps(zmax, z))));
+    const __m256 luc = Max8(_mm256_setzero_ps(), Min8(lu, _mm256_set1_ps(P.bw - 1.0f)));
+    const __m256 lvc = Max8(_mm256_setzero_ps(), Min8(lv, _mm256_set1_ps(P.bh - 1.0f)));
+    const __m256 cf = _mm256_add_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvttps_epi32(lvc)), bw),
+                                    _mm256_cvtepi32_ps(_mm256_cvttps_epi32(luc)));
+    const __m256i marks_here = _mm256_castps_si256(_mm256_and_ps(_mm256_cmp_ps(margin, _mm256_setzero_ps(), _CMP_GE_OQ), ok));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(cell),
+                        _mm256_blendv_epi8(_mm256_set1_epi32(P.dump_cell), _mm256_cvttps_epi32(cf), marks_here));
+  }
+  // Interleave (near, -far) per point, in the points' lane order.
+  const __m256i lo = _mm256_unpacklo_epi32(near_bits, neg_far), hi = _mm256_unpackhi_epi32(near_bits, neg_far);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(key), _mm256_permute2x128_si256(lo, hi, 0x20));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(key + 8), _mm256_permute2x128_si256(lo, hi, 0x31));
+}
+
+template <bool kMarks>
+__attribute__((target("avx2"))) void ScatterPointsAvx2(const Points3f& points, const PointParams& P, int acc_stride,
+                                                       std::int32_t* __restrict acc, std::uint8_t* __restrict hits) {
+  alignas(64) PointBlock blk;
+  const float* xyz = points.empty() ? nullptr : points.data()->data();
+  const std::size_t n = points.size();
+  const __m256i copy_base = _mm256_setr_epi32(0, acc_stride, 2 * acc_stride, 3 * acc_stride, 0, acc_stride,
+                                              2 * acc_stride, 3 * acc_stride);
+  static_assert(kCopies == 4 && kChunk % 8 == 0, "copy_base and the groups of 8 below");
   for (std::size_t base = 0; base < n; base += kChunk) {
     const int m = static_cast<int>(std::min<std::size_t>(kChunk, n - base));
     const float* q = xyz + 3 * base;
-    for (int i = 0; i < m; ++i) {  // to structure-of-arrays, so that the next loop runs 4 points at once
-      px[i] = q[3 * i];
-      py[i] = q[3 * i + 1];
-      pz[i] = q[3 * i + 2];
-    }
-    // Branch-free (selects and min/max only; -fno-trapping-math lets GCC vectorise them).
+    const int m8 = m & ~7;
+    for (int i = 0; i < m8; i += 8)
+      ComputeEightAvx2(q + 3 * i, P, copy_base, kMarks, blk.acc_index + i, blk.cell + i, blk.key + 2 * i);
+    if (m8 < m) ComputeBlock<kMarks>(q + 3 * m8, m - m8, P, acc_stride, blk.acc_index + m8, blk.cell + m8, blk.key + 2 * m8);
     for (int i = 0; i < m; ++i) {
-      const float x = px[i], y = py[i], z = pz[i];
-      const float dx = x - P.ox, dy = y - P.oy;
-      const float d_sq = dx * dx + dy * dy;
-      const float f = dx * P.fx + dy * P.fy;
-      const float l = dy * P.fx - dx * P.fy;
-      const float bf = (l / std::max(f, 1e-3f) + P.tmf) * P.inv_dt;
-      // NaN or absurd coordinates fail d_sq < 1e12 or z == z: the dump bin, no mark.
-      const bool ok = (f > 1e-3f) & (bf >= 0.0f) & (bf < P.nbins) & (d_sq < 1e12f) & (z == z);
-      bin[i] = static_cast<int>(ok ? bf : P.nbins);
-      far_key[i] = d_sq;
-      if constexpr (kMarks) {
-        near_key[i] = ((z >= P.zmin) & (z <= P.zmax)) ? d_sq : kInf;
-        // Cell coordinates relative to the marking box; (x - gx) / res - c0 is exact in float
-        // where it is >= 0, so the cell is the one (x - gx) / res falls in. A point marks when it
-        // is in the band, within the marking range and in the box (and, below, in a bin).
-        const float lu = (x - P.gx) * P.inv_res - P.c0, lv = (y - P.gy) * P.inv_res - P.r0;
-        const float margin = std::min(std::min(std::min(lu, lv), std::min(P.bw - lu, P.bh - lv)),
-                                      std::min(P.mark_sq - d_sq, std::min(z - P.zmin, P.zmax - z)));
-        const float luc = std::max(0.0f, std::min(lu, bw1)), lvc = std::max(0.0f, std::min(lv, bh1));
-        // Exact: the box has fewer than 2^24 cells (LayeredCostmapOptions::Validate).
-        const float cf = static_cast<float>(static_cast<int>(lvc)) * P.bw + static_cast<float>(static_cast<int>(luc));
-        cell[i] = static_cast<int>(margin >= 0.0f ? cf : dump_cell);
-      }
-    }
-    // Squared distances are >= 0 (or +inf), so their bit patterns order as int32: integer
-    // min/max compile to conditional moves, where float ones became mispredicted branches.
-    for (int i = 0; i < m; ++i) {
-      const int b = bin[i];
-      std::int32_t* a = acc + (static_cast<std::size_t>(i & (kCopies - 1)) * acc_stride + static_cast<std::size_t>(b)) * 2;
-      std::int32_t far_bits;
-      std::memcpy(&far_bits, &far_key[i], sizeof(far_bits));
-      if constexpr (kMarks) {
-        std::int32_t near_bits;
-        std::memcpy(&near_bits, &near_key[i], sizeof(near_bits));
-        a[0] = std::min(a[0], near_bits);
-        const int c = b == dump_bin ? dump_index : cell[i];  // marks only where this camera can also clear
-        hits[c] = 1;
-      }
-      a[1] = std::max(a[1], far_bits);
+      std::int32_t* a = acc + blk.acc_index[i];
+      const __m128i k = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(blk.key + 2 * i));
+      const __m128i v = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(a));
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(a), _mm_min_epi32(v, k));
+      if constexpr (kMarks) hits[blk.cell[i]] = 1;
     }
   }
+}
+#endif
+
+template <bool kMarks>
+void ScatterPoints(const Points3f& points, const PointParams& P, int acc_stride, bool use_avx2, std::int32_t* acc,
+                   std::uint8_t* hits) {
+#ifdef FUSION_COSTMAP_AVX2
+  if (use_avx2 && __builtin_cpu_supports("avx2")) return ScatterPointsAvx2<kMarks>(points, P, acc_stride, acc, hits);
+#else
+  (void)use_avx2;
+#endif
+  ScatterPointsDefault<kMarks>(points, P, acc_stride, acc, hits);
 }
 
 }  // namespace
 
 void LayeredCostmap::GatherCameraEvidence(const CameraObservation& obs, const CameraLayerOptions& o,
-                                          const GridGeometry& g, CameraScratch* s) {
+                                          const GridGeometry& g, bool use_avx2, CameraScratch* s) {
   const LayeredCostmap::CameraFrame& f = s->frame;
   const int bins = f.bins;
   const std::size_t stride = static_cast<std::size_t>(bins) + 1;  // + the dump bin
   s->acc.resize(kCopies * stride * 2);
-  std::int32_t inf_bits, zero_bits;
-  const float inf = std::numeric_limits<float>::infinity(), zero = 0.0f;
+  // Pairs (nearest in-band, minus farthest) as int32 bit patterns: (+inf, -0.0f's bits = 0).
+  std::int32_t inf_bits;
+  const float inf = std::numeric_limits<float>::infinity();
   std::memcpy(&inf_bits, &inf, sizeof(inf_bits));
-  std::memcpy(&zero_bits, &zero, sizeof(zero_bits));
   for (std::size_t i = 0; i < s->acc.size(); i += 2) {
     s->acc[i] = inf_bits;
-    s->acc[i + 1] = zero_bits;
+    s->acc[i + 1] = 0;
   }
   const std::size_t box = static_cast<std::size_t>(f.box_w) * f.box_h;
   if (s->hits.size() < box + 1) s->hits.assign(box + 1, 0);  // kept all zero between updates
@@ -534,14 +661,17 @@ void LayeredCostmap::GatherCameraEvidence(const CameraObservation& obs, const Ca
   P.bh = static_cast<float>(f.box_h);
   P.box_w = f.box_w;
   P.dump_cell = static_cast<int>(box);
-  ScatterPoints<true>(*obs.points_map, P, stride, s->acc.data(), s->hits.data());
-  if (obs.free_space_points_map != nullptr) ScatterPoints<false>(*obs.free_space_points_map, P, stride, s->acc.data(), nullptr);
+  const int acc_stride = static_cast<int>(stride);
+  ScatterPoints<true>(*obs.points_map, P, acc_stride, use_avx2, s->acc.data(), s->hits.data());
+  if (obs.free_space_points_map != nullptr)
+    ScatterPoints<false>(*obs.free_space_points_map, P, acc_stride, use_avx2, s->acc.data(), nullptr);
   for (int b = 0; b < bins; ++b) {
     for (int k = 0; k < kCopies; ++k) {
       const std::int32_t* a = s->acc.data() + (static_cast<std::size_t>(k) * stride + static_cast<std::size_t>(b)) * 2;
+      const std::int32_t far_bits = static_cast<std::int32_t>(0u - static_cast<std::uint32_t>(a[1]));
       float near_sq, far_sq;
       std::memcpy(&near_sq, &a[0], sizeof(near_sq));
-      std::memcpy(&far_sq, &a[1], sizeof(far_sq));
+      std::memcpy(&far_sq, &far_bits, sizeof(far_sq));
       s->near_sq[b] = std::min(s->near_sq[b], near_sq);
       s->far_sq[b] = std::max(s->far_sq[b], far_sq);
     }
@@ -588,6 +718,7 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       dirty.Expand(c.x(), c.y());
     }
     // Pass 2: misses along every beam, up to (not including) the cell of its hit.
+    bool traced = false;
     for (std::size_t i = 0; i < n; ++i) {
       const BeamUse use = ClassifyBeam(scan, i, o);
       if (use.clear_m <= 0.0) continue;
@@ -596,9 +727,11 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       const Vec2 end = origin + beam_dir_[i] * use.clear_m;
       internal::TraceSegment(g, origin + beam_dir_[i] * start_m, end, !use.mark,
                              [&](int col, int row) { writer.Miss(col, row); });
-      ExpandSegment(g, origin, end, &dirty);
+      ExpandClamped(g, end, &dirty);
       ++summary.beams;
+      traced = true;
     }
+    if (traced) ExpandClamped(g, origin, &dirty);
   }
 
   // Cameras: first each camera's evidence is gathered from its points without touching the layers
@@ -617,7 +750,7 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
   const std::size_t n_threads = std::min<std::size_t>(static_cast<std::size_t>(options_.camera_threads), n_cams);
   const auto gather = [&](std::size_t first) {
     for (std::size_t k = first; k < n_cams; k += std::max<std::size_t>(n_threads, 1))
-      GatherCameraEvidence(input.cameras[k], co, g, &camera_scratch_[k]);
+      GatherCameraEvidence(input.cameras[k], co, g, options_.use_avx2, &camera_scratch_[k]);
   };
   if (n_threads > 1) {
     std::vector<std::thread> workers;
@@ -679,6 +812,7 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
         ray_clear_[b] = seen_m;
       }
     }
+    bool traced = false;
     for (int b = 0; b < bins; ++b) {
       const double clear_m = ray_clear_[b];
       if (clear_m <= 0.0) continue;
@@ -688,8 +822,10 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       if (start_m >= clear_m) continue;
       internal::TraceSegment(g, cf.origin + dir * start_m, end, cs.clear_end_cell[b] != 0,
                              [&](int col, int row) { writer.Miss(col, row); });
-      ExpandSegment(g, cf.origin, end, &dirty);
+      ExpandClamped(g, end, &dirty);
+      traced = true;
     }
+    if (traced) ExpandClamped(g, cf.origin, &dirty);
   }
 
   Fuse(dirty);

@@ -43,10 +43,10 @@
 // is kept, new cells start unknown), its origin a multiple of the resolution in the pose frame.
 //
 // Cost: an update touches only the cells the rays cross and re-fuses only the bounding box of
-// what changed; camera points cost one branch-free pass each (bin, distance, marked cell; SSE2
-// vectorised) and a scatter into per-bin accumulators and a byte grid of marks. Measured in
-// bench/costmap (one 1081-beam scan + two 848x480 depth frames into 20 m x 20 m at 5 cm: ~4 ms
-// of CPU on the shared 2-core machine, ~22x the costmap_2d-style baseline).
+// what changed; camera points cost one branch-free pass each (bin, distance, marked cell; AVX2
+// where the CPU has it, picked at run time, else SSE2; bit-identical) and a scatter into per-bin
+// accumulators and a byte grid of marks. Measured in bench/costmap (one 1081-beam scan + two
+// 848x480 depth frames into 20 m x 20 m at 5 cm): see bench/README.md.
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -110,6 +110,9 @@ struct LayeredCostmapOptions {
   /// 2 runs the two cameras' point loops side by side; on a loaded machine it only adds the
   /// threads' start-up (bench/README.md). A std::thread per extra camera per update.
   int camera_threads = 1;
+  /// The camera points' loop in AVX2 where the CPU has it (x86-64 GCC builds; picked at run time),
+  /// else the portable SSE2 one. Both give bit-identical layers (tested); false forces the portable one.
+  bool use_avx2 = true;
   LidarLayerOptions lidar;
   CameraLayerOptions camera;
   void Validate() const;
@@ -221,7 +224,7 @@ class LayeredCostmap {
   };
   static CameraFrame CameraFrameOf(const CameraObservation& obs, const CameraLayerOptions& o, const GridGeometry& g);
   static void GatherCameraEvidence(const CameraObservation& obs, const CameraLayerOptions& o, const GridGeometry& g,
-                                   CameraScratch* s);
+                                   bool use_avx2, CameraScratch* s);
   std::vector<CameraScratch> camera_scratch_;
 };
 
