@@ -27,10 +27,12 @@ const Frame& TheFrame() {
   return frame;
 }
 
-void RunOurs(benchmark::State& state, const project::CameraRays& rays, const project::ProjectionOptions& options) {
+void RunOurs(benchmark::State& state, const project::CameraRays& rays, const project::ProjectionOptions& options,
+             bool portable_candidates = false) {
   const Frame& f = TheFrame();
   project::ScanAccumulator acc(f.grid, options.min_support_px);
   project::ProjectionScratch scratch;
+  scratch.portable_candidates = portable_candidates;
   std::vector<float> ranges;
   for (auto _ : state) {
     acc.Reset();
@@ -44,6 +46,12 @@ void RunOurs(benchmark::State& state, const project::CameraRays& rays, const pro
 // Default options: the speckle (3 supporting pixels) and flying-pixel filters on.
 void BM_ProjectDepthFrame(benchmark::State& state) { RunOurs(state, TheFrame().cam.rays, {}); }
 BENCHMARK(BM_ProjectDepthFrame)->Unit(benchmark::kMicrosecond);
+
+// The same with the binning's candidate test in portable code instead of AVX2 gathers.
+void BM_ProjectDepthFramePortableCandidates(benchmark::State& state) {
+  RunOurs(state, TheFrame().cam.rays, {}, /*portable_candidates=*/true);
+}
+BENCHMARK(BM_ProjectDepthFramePortableCandidates)->Unit(benchmark::kMicrosecond);
 
 // Filters off: exactly what the PCL baseline computes (the like-for-like ratio).
 void BM_ProjectDepthFrameNoFilters(benchmark::State& state) {

@@ -227,6 +227,57 @@ TEST(Projection, MergingPerFrameAccumulatorsEqualsAccumulatingTogether) {
   EXPECT_THROW(mine.Merge(other), InternalError);
 }
 
+// The binning visits only the candidates of a row (pixels nearer than their beam's k-th nearest
+// when the row began), found with AVX2 gathers where the CPU has them, else in portable code:
+// both must give bit for bit the same beams, counts and points, on a noisy frame (speckle at
+// random ranges: many insertions into the k nearest) for several supports, with points too.
+TEST(Projection, CandidateTestAvx2AndPortableAgreeBitForBit) {
+  const io::Rig rig = test::PaperRig(40.0, 15.0);
+  const TransformTree tree = rig.Tree();
+  const auto dc = project::MakeDepthCamera(rig, "cam_left", "laser", "test rig");
+  auto img = test::RenderDepth(test::TestRoom(), dc.camera, tree.T("base_link", "cam_left"), 0.001);
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<int> noise(-30, 30), speckle(200, 6000);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  for (auto& d : img) {
+    if (d > 0) d = static_cast<std::uint16_t>(std::max(1, d + noise(rng)));
+    if (uni(rng) < 0.01) d = static_cast<std::uint16_t>(speckle(rng));
+  }
+  const DepthImageView view{img.data(), dc.camera.width, dc.camera.height, dc.camera.width, 0.001};
+  for (int support : {1, 3, 7}) {
+    project::ProjectionOptions options;
+    options.min_support_px = support;
+    project::ScanAccumulator acc[2] = {{LaserGrid(), support}, {LaserGrid(), support}};
+    Points3f cloud[2];
+    std::vector<Vec2f> planar[2];
+    project::ProjectionStats stats[2];
+    for (int portable = 0; portable < 2; ++portable) {
+      project::ProjectionScratch scratch;
+      scratch.portable_candidates = portable == 1;
+      project::ScanAccumulator with_points(LaserGrid(), support);
+      stats[portable] = project::AccumulateDepthFrame(dc.rays, view, options, &acc[portable], &scratch);
+      project::AccumulateDepthFrame(dc.rays, view, options, &with_points, &scratch,
+                                    {&cloud[portable], &planar[portable]});
+      EXPECT_EQ(with_points.Ranges(), acc[portable].Ranges()) << "points wanted or not: the same beams";
+    }
+    const std::vector<float> a = acc[0].Ranges(), b = acc[1].Ranges();
+    int beams = 0;
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i], b[i]) << "beam " << i << " support " << support;
+      beams += std::isfinite(a[i]);
+    }
+    EXPECT_GT(beams, 100);
+    EXPECT_EQ(stats[0].accepted, stats[1].accepted);
+    EXPECT_EQ(stats[0].rejected_edge, stats[1].rejected_edge);
+    EXPECT_GT(stats[0].accepted, 10000);
+    ASSERT_EQ(cloud[0].size(), static_cast<size_t>(stats[0].accepted));
+    ASSERT_EQ(cloud[0].size(), cloud[1].size());
+    ASSERT_EQ(planar[0].size(), planar[1].size());
+    for (size_t i = 0; i < cloud[0].size(); ++i) ASSERT_EQ(cloud[0][i], cloud[1][i]) << "point " << i;
+    for (size_t i = 0; i < planar[0].size(); ++i) ASSERT_EQ(planar[0][i], planar[1][i]) << "point " << i;
+  }
+}
+
 TEST(Projection, GridBeamOfFollowsRosConvention) {
   const project::ScanGrid g{DegToRad(-120.0), DegToRad(0.25), 961};
   EXPECT_EQ(g.BeamOf(DegToRad(-120.0)), 0);

@@ -2,8 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#include <immintrin.h>
+#endif
 
 #include "fusion/core/error.hpp"
 
@@ -12,6 +17,8 @@ namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+// The k-th nearest of a beam when every binned pixel is wanted (points output): no pixel is cut.
+constexpr float kInfThreshold = kInf;
 constexpr double kTwoPi = 2.0 * kPi;
 
 std::string Num(double v) {
@@ -200,57 +207,166 @@ struct RowCounts {
   int valid = 0, edge = 0, height = 0, outside = 0;
 };
 
-// One row, pass 1. Written for the auto-vectoriser: restrict pointers, bool masks combined with
-// & (no short-circuit), selects instead of branches (this file is compiled with
-// -fno-trapping-math, which lets GCC if-convert the selects; it changes no result). Cloned for
-// AVX-512 / AVX2 / baseline x86-64 and picked at load time; -ffp-contract=off keeps every clone
-// bit-identical (no FMA contraction).
+// Pixels per block of the row kernel: stage 2 runs on the blocks where some pixel survived stage 1.
+constexpr int kBlockPx = 16;
+
+// Per-row working arrays of ProjectRow (each of the row's width).
+struct RowBuffers {
+  float* x;                // stage 1: laser-frame x of the point (m)
+  float* y;                // stage 1: laser-frame y (m)
+  std::int32_t* pre;       // stage 1: valid, not flying, inside the height band (0 / 1)
+  float* r2;               // stage 2: squared planar range (m^2), +inf if dropped
+  int* beam;               // stage 2: beam (0 if outside the grid)
+};
+
+// Whether some flag of [begin, end) is set; a block of kBlockPx flags as eight 64-bit words.
+inline bool AnyNonZero(const std::int32_t* flags, int begin, int end) {
+  if (end - begin == kBlockPx) {
+    std::uint64_t words[kBlockPx / 2];
+    std::memcpy(words, flags + begin, sizeof(words));
+    std::uint64_t any = 0;
+    for (std::uint64_t word : words) any |= word;
+    return any != 0;
+  }
+  return std::any_of(flags + begin, flags + end, [](std::int32_t f) { return f != 0; });
+}
+
+// One row in two vectorised stages. Stage 1 (cheap, every pixel): validity, the flying-pixel
+// test, the point on the scan plane and its height. Stage 2 (the arctangent and the beam, ~2/3
+// of the arithmetic) only on the blocks of kBlockPx pixels where some pixel survived stage 1:
+// about half the pixels of a frame are floor, ceiling or invalid, in whole stretches of rows.
+// The arithmetic of every pixel that reaches stage 2 is unchanged, so the result does not depend
+// on the blocking.
+// Written for the auto-vectoriser: restrict pointers, masks combined with & (no short-circuit),
+// selects instead of branches (this file is compiled with -fno-trapping-math, which lets GCC
+// if-convert the selects; it changes no result). Cloned for AVX-512 / AVX2 / baseline x86-64
+// and picked at load time; -ffp-contract=off keeps every clone bit-identical (no FMA contraction).
 // zc/zu/zd: this row and the rows above and below, padded by one pixel each side.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
 void ProjectRow(const RowConstants& k, const CameraRays::RowRays& rays, int w, const float* __restrict zc,
-                const float* __restrict zu, const float* __restrict zd, float* __restrict r2_out,
-                int* __restrict beam_out, RowCounts* counts) {
-  const float* __restrict ax = rays.a[0];
-  const float* __restrict ay = rays.a[1];
-  const float* __restrict ah = rays.a[3];
-  const float bx = rays.b[0], by = rays.b[1], bh = rays.b[3];
-  const float kx = rays.k[0], ky = rays.k[1], kh = rays.k[3];
-  const float amin = k.amin, inv_inc = k.inv_inc, half_inc = k.half_inc, fcount = k.fcount;
-  const float rmin = k.rmin, rmax = k.rmax, hmin = k.hmin, hmax = k.hmax;
-  const bool edge_on = k.edge_on;
-  const float jratio = k.jratio, jmin = k.jmin, tx = k.tx, ty = k.ty, th = k.th;
-  const float two_pi = static_cast<float>(kTwoPi);
-  int c_valid = 0, c_edge = 0, c_height = 0, c_outside = 0;
-  for (int u = 0; u < w; ++u) {
-    const float z = zc[u + 1];
-    const float thr = std::max(jmin, jratio * z);
-    const bool valid = (z > 0.0f) & (z >= rmin) & (z <= rmax);
-    const bool fly_h = (std::fabs(z - zc[u]) > thr) & (std::fabs(z - zc[u + 2]) > thr);
-    const bool fly_v = (std::fabs(z - zu[u + 1]) > thr) & (std::fabs(z - zd[u + 1]) > thr);
-    const bool fly = edge_on & (fly_h | fly_v);
-    const float x = z * (bx + kx * ax[u]) + tx;
-    const float y = z * (by + ky * ay[u]) + ty;
-    const float hb = z * (bh + kh * ah[u]) + th;
-    const bool band = (hb >= hmin) & (hb <= hmax);  // false for NaN rays
-    float d = FastAtan2(y, x) - amin;
-    d = d < -half_inc ? d + two_pi : d;
-    const float f = d * inv_inc + 0.5f;
-    const bool in_grid = (f >= 0.0f) & (f < fcount);
-    const bool keep = valid & !fly & band & in_grid;
-    r2_out[u] = keep ? x * x + y * y : kInf;
-    beam_out[u] = in_grid ? static_cast<int>(f) : 0;
-    c_valid += valid;
-    c_edge += valid & fly;
-    c_height += valid & !fly & !band;
-    c_outside += valid & !fly & band & !in_grid;
+                const float* __restrict zu, const float* __restrict zd, const RowBuffers& out,
+                RowCounts* counts) {
+  float* __restrict xs = out.x;
+  float* __restrict ys = out.y;
+  std::int32_t* __restrict pre = out.pre;
+  float* __restrict r2_out = out.r2;
+  int* __restrict beam_out = out.beam;
+  {
+    const float* __restrict ax = rays.a[0];
+    const float* __restrict ay = rays.a[1];
+    const float* __restrict ah = rays.a[3];
+    const float bx = rays.b[0], by = rays.b[1], bh = rays.b[3];
+    const float kx = rays.k[0], ky = rays.k[1], kh = rays.k[3];
+    const float rmin = k.rmin, rmax = k.rmax, hmin = k.hmin, hmax = k.hmax;
+    const bool edge_on = k.edge_on;
+    const float jratio = k.jratio, jmin = k.jmin, tx = k.tx, ty = k.ty, th = k.th;
+    int c_valid = 0, c_edge = 0, c_height = 0;
+    for (int u = 0; u < w; ++u) {
+      const float z = zc[u + 1];
+      const float thr = std::max(jmin, jratio * z);
+      const bool valid = (z > 0.0f) & (z >= rmin) & (z <= rmax);
+      const bool fly_h = (std::fabs(z - zc[u]) > thr) & (std::fabs(z - zc[u + 2]) > thr);
+      const bool fly_v = (std::fabs(z - zu[u + 1]) > thr) & (std::fabs(z - zd[u + 1]) > thr);
+      const bool fly = edge_on & (fly_h | fly_v);
+      xs[u] = z * (bx + kx * ax[u]) + tx;
+      ys[u] = z * (by + ky * ay[u]) + ty;
+      const float hb = z * (bh + kh * ah[u]) + th;
+      const bool band = (hb >= hmin) & (hb <= hmax);  // false for NaN rays
+      pre[u] = valid & !fly & band;
+      c_valid += valid;
+      c_edge += valid & fly;
+      c_height += valid & !fly & !band;
+    }
+    counts->valid = c_valid;
+    counts->edge = c_edge;
+    counts->height = c_height;
   }
-  counts->valid = c_valid;
-  counts->edge = c_edge;
-  counts->height = c_height;
+
+  const float amin = k.amin, inv_inc = k.inv_inc, half_inc = k.half_inc, fcount = k.fcount;
+  const float two_pi = static_cast<float>(kTwoPi);
+  int c_outside = 0;
+  auto any_pre = [&](int b) { return AnyNonZero(pre, b * kBlockPx, std::min(w, (b + 1) * kBlockPx)); };
+  const int n_blocks = (w + kBlockPx - 1) / kBlockPx;
+  for (int b = 0; b < n_blocks;) {
+    const int b0 = b;
+    const bool on = any_pre(b);
+    while (b < n_blocks && any_pre(b) == on) ++b;
+    const int u_begin = b0 * kBlockPx, u_end = std::min(w, b * kBlockPx);
+    if (!on) {  // what stage 2 gives pixels that did not survive stage 1
+      std::fill(r2_out + u_begin, r2_out + u_end, kInf);
+      std::fill(beam_out + u_begin, beam_out + u_end, 0);
+      continue;
+    }
+    for (int u = u_begin; u < u_end; ++u) {
+      const float x = xs[u], y = ys[u];
+      float d = FastAtan2(y, x) - amin;
+      d = d < -half_inc ? d + two_pi : d;
+      const float f = d * inv_inc + 0.5f;
+      const bool in_grid = (f >= 0.0f) & (f < fcount);
+      const bool p = pre[u] != 0;
+      const bool keep = p & in_grid;
+      const float r2 = keep ? x * x + y * y : kInf;
+      const int beam = in_grid ? static_cast<int>(f) : 0;
+      r2_out[u] = r2;
+      beam_out[u] = beam;
+      c_outside += p & !in_grid;
+    }
+  }
   counts->outside = c_outside;
 }
+
+// A row of depth pixels to metres, padded by one pixel each side (cloned as ProjectRow).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void LoadDepthRow(const std::uint16_t* __restrict src, int w, float scale, float* __restrict dst) {
+  for (int u = 0; u < w; ++u) dst[u + 1] = static_cast<float>(src[u]) * scale;
+  dst[0] = dst[1];  // outside the image: agrees with the pixel (never a flying-pixel vote)
+  dst[w + 1] = dst[w];
+}
+
+// The binning's own test, for a whole row at once: bit u % 64 of masks[u / 64] is set when
+// r2[u] < kth_r2[beam[u] * kth_stride], the beam's k-th nearest squared range before the row.
+// It only decreases while a frame is binned, so a pixel without its bit would never enter the k
+// nearest later in the row either: the binning visits only the (rare) candidates, and its result
+// is that of testing every pixel. kth_stride 0 with kth_r2 -> +inf: every binned pixel.
+void CandidateMasksPortable(const float* r2, const int* beam, const float* kth_r2, int kth_stride, int w,
+                            std::uint64_t* masks) {
+  for (int m = 0; m * 64 < w; ++m) {
+    std::uint64_t bits = 0;
+    for (int u = m * 64, end = std::min(w, u + 64); u < end; ++u)
+      bits |= std::uint64_t{r2[u] < kth_r2[beam[u] * kth_stride]} << (u - m * 64);
+    masks[m] = bits;
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define FUSION_PROJECT_HAVE_AVX2_CANDIDATES 1
+// The same with AVX2 gathers (GCC does not vectorise the indexed load); picked at run time.
+__attribute__((target("avx2"))) void CandidateMasksAvx2(const float* r2, const int* beam, const float* kth_r2,
+                                                         int kth_stride, int w, std::uint64_t* masks) {
+  const __m256i stride = _mm256_set1_epi32(kth_stride);
+  const __m256 inf = _mm256_set1_ps(kInf);
+  for (int m = 0; m * 64 < w; ++m) {
+    std::uint64_t bits = 0;
+    int u = m * 64;
+    const int end = std::min(w, u + 64);
+    for (; u + 8 <= end; u += 8) {
+      const __m256 r = _mm256_loadu_ps(r2 + u);
+      if (_mm256_movemask_ps(_mm256_cmp_ps(r, inf, _CMP_LT_OQ)) == 0) continue;  // none binned: no gather
+      const __m256i index =
+          _mm256_mullo_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(beam + u)), stride);
+      const __m256 kth = _mm256_i32gather_ps(kth_r2, index, 4);
+      const __m256 below = _mm256_cmp_ps(r, kth, _CMP_LT_OQ);
+      bits |= std::uint64_t{static_cast<unsigned>(_mm256_movemask_ps(below))} << (u - m * 64);
+    }
+    for (; u < end; ++u) bits |= std::uint64_t{r2[u] < kth_r2[beam[u] * kth_stride]} << (u - m * 64);
+    masks[m] = bits;
+  }
+}
+#endif
 
 }  // namespace
 
@@ -328,16 +444,21 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
   scratch->depth_rows.resize(3 * wp);
   scratch->r2.resize(static_cast<size_t>(w));
   scratch->beam.resize(static_cast<size_t>(w));
+  scratch->x.resize(static_cast<size_t>(w));
+  scratch->y.resize(static_cast<size_t>(w));
+  scratch->pre.resize(static_cast<size_t>(w));
+  scratch->candidates.resize(static_cast<size_t>(w + 63) / 64);
   float* ring[3] = {scratch->depth_rows.data(), scratch->depth_rows.data() + wp, scratch->depth_rows.data() + 2 * wp};
-  float* r2_out = scratch->r2.data();
-  int* beam_out = scratch->beam.data();
+  const RowBuffers bufs{scratch->x.data(),  scratch->y.data(),    scratch->pre.data(),
+                        scratch->r2.data(), scratch->beam.data()};
+  std::uint64_t* masks = scratch->candidates.data();
+#ifdef FUSION_PROJECT_HAVE_AVX2_CANDIDATES
+  const bool use_avx2 = !scratch->portable_candidates && __builtin_cpu_supports("avx2");
+#endif
 
   const float scale = static_cast<float>(depth.depth_scale);
   auto load_row = [&](int v, float* dst) {
-    const std::uint16_t* src = depth.data + static_cast<size_t>(v) * depth.stride;
-    for (int u = 0; u < w; ++u) dst[u + 1] = static_cast<float>(src[u]) * scale;
-    dst[0] = dst[1];  // outside the image: agrees with the pixel (never a flying-pixel vote)
-    dst[w + 1] = dst[w];
+    LoadDepthRow(depth.data + static_cast<size_t>(v) * depth.stride, w, scale, dst);
   };
 
   const ScanGrid& grid = acc->grid();
@@ -376,31 +497,30 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
     // Pass 1, branch-free (vectorised): validity, the flying-pixel test, the point on the scan
     // plane, its height, its beam.
     RowCounts counts;
-    ProjectRow(k_row, row_rays, w, zc, zu, zd, r2_out, beam_out, &counts);
+    ProjectRow(k_row, row_rays, w, zc, zu, zd, bufs, &counts);
     n_valid += counts.valid;
     n_edge += counts.edge;
     n_height += counts.height;
     n_outside += counts.outside;
 
-    // Pass 2: the binning write (k nearest per beam, sorted).
+    // Pass 2: the binning write (k nearest per beam, sorted) of the candidates.
     float* const best = acc->beam(0);
-    if (k == 1 && !want_points) {
-      for (int u = 0; u < w; ++u) {
-        float& b = best[beam_out[u]];
-        b = std::min(b, r2_out[u]);  // dropped pixels carry +inf
-      }
-    } else if (!want_points) {
-      // Dropped pixels carry +inf, which is never below b[k - 1]: no test of their own (about
-      // half the pixels are dropped, in no predictable pattern).
-      for (int u = 0; u < w; ++u) {
-        const float r2 = r2_out[u];
-        InsertNearest(best + static_cast<size_t>(beam_out[u]) * k, k, r2);
-      }
-    } else {
-      for (int u = 0; u < w; ++u) {
-        const float r2 = r2_out[u];
-        if (!(r2 < kInf)) continue;
-        InsertNearest(best + static_cast<size_t>(beam_out[u]) * k, k, r2);
+    const float* kth_r2 = want_points ? &kInfThreshold : best + (k - 1);
+    const int kth_stride = want_points ? 0 : k;
+#ifdef FUSION_PROJECT_HAVE_AVX2_CANDIDATES
+    if (use_avx2)
+      CandidateMasksAvx2(bufs.r2, bufs.beam, kth_r2, kth_stride, w, masks);
+    else
+#endif
+      CandidateMasksPortable(bufs.r2, bufs.beam, kth_r2, kth_stride, w, masks);
+    for (int m = 0; m * 64 < w; ++m) {
+      for (std::uint64_t bits = masks[m]; bits != 0; bits &= bits - 1) {
+        const int u = m * 64 + __builtin_ctzll(bits);
+        float* b = best + static_cast<size_t>(bufs.beam[u]) * k;
+        if (k == 1)
+          b[0] = std::min(b[0], bufs.r2[u]);
+        else
+          InsertNearest(b, k, bufs.r2[u]);
         if (want_points) {
           const float z = zc[u + 1];
           float ray[4];

@@ -172,8 +172,13 @@ class ScanAccumulator {
 /// Working memory of AccumulateDepthFrame, reused between calls (grown on first use).
 struct ProjectionScratch {
   std::vector<float> depth_rows;  ///< three padded rows of depth in metres
+  std::vector<float> x, y;        ///< per pixel of a row: the point in the laser frame (m)
+  std::vector<std::int32_t> pre;  ///< per pixel of a row: valid, not flying, in the height band
   std::vector<float> r2;          ///< per pixel of a row: squared planar range, inf if dropped
   std::vector<int> beam;          ///< per pixel of a row: its beam
+  std::vector<std::uint64_t> candidates;  ///< per pixel of a row, one bit: may enter its beam's k nearest
+  /// Tests only: the portable candidate test instead of the AVX2 one (the results are identical).
+  bool portable_candidates = false;
 };
 
 /// Bins one depth frame into `acc`: the heart of the projection, usable on the robot without any
