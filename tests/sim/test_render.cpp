@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -398,6 +399,38 @@ TEST(RenderDepth, AgreesWithRaycastInAFurnishedRoom) {
     }
     EXPECT_GT(valid, 90000);
     EXPECT_LE(disagree, kMaxEdgeTies);
+  }
+}
+
+TEST(RenderDepth, ConcavePrismMatchesRaycastBetweenAndAboveItsCaps) {
+  // An L-shaped prism seen into its notch, clockwise and counter-clockwise, from between its
+  // caps (its sides are drawn as polygons) and from above (per-pixel ray tests), against Raycast.
+  const CameraModel cam = D435DepthCamera(424, 240);
+  const CameraRays rays(cam);
+  for (const bool clockwise : {false, true}) {
+    World w;
+    w.floor = false;
+    Prism p;
+    p.polygon_xy = {{0, 0}, {2, 0}, {2, 1}, {1, 1}, {1, 2}, {0, 2}};
+    if (clockwise) std::reverse(p.polygon_xy.begin(), p.polygon_xy.end());
+    p.z_min_m = 0.0;
+    p.z_max_m = 1.0;
+    AddPrism(w, p);
+    for (const Isometry3& T : {CameraLooking(Vec3(3.5, 3.0, 0.4), -2.4, 0.05), CameraLooking(Vec3(3.5, 3.0, 1.8), -2.4, 0.5)}) {
+      std::mt19937_64 rng(1);
+      const DepthImage img = RenderDepth(w, 0, rays, T, kScale, DepthNoiseOptions::Exact(), rng);
+      int disagree = 0, valid = 0;
+      for (int v = 0; v < img.height; ++v)
+        for (int u = 0; u < img.width; ++u) {
+          const Vec3 d = T.linear() * rays.ray(u, v).cast<double>();
+          const RayHit hit = Raycast(w, 0, T.translation(), d, 100.0);
+          const double z = hit.hit() ? hit.range_m / d.norm() : 0.0;
+          valid += z > 0.0;
+          if (std::abs(img.DepthAt(u, v) - z) > kQuantTol) ++disagree;
+        }
+      EXPECT_GT(valid, 5000) << T.translation().transpose();
+      EXPECT_LE(disagree, 2) << T.translation().transpose();  // silhouette ties, as in the room test
+    }
   }
 }
 

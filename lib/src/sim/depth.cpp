@@ -366,6 +366,49 @@ void BoxFaces(const internal::Solid& b, const Mat3& R_cam_world, const Vec3& o, 
   }
 }
 
+// The side faces of a prism that face the camera, when its caps cannot be seen (the camera is
+// between its bottom and top): each side is a vertical planar quad, drawn like a box's face.
+// Side i, from vertex a = polygon[i] to b = polygon[i + 1], has corners 0: (a, z0), 1: (b, z0),
+// 2: (b, z1), 3: (a, z1); a vertical edge shared by two sides has the same lower corner index in
+// both (0 = a of side i, 1 = b of side i - 1), so both get bit-identical clip points.
+void PrismSideFaces(const internal::Solid& p, const Mat3& R_cam_world, const Vec3& o, const CameraModel& cam,
+                    double max_z, std::vector<FacePolygon>& faces) {
+  const std::vector<Vec2>& poly = *p.polygon;
+  const size_t m = poly.size();
+  double area2 = 0.0;  // twice the signed area: > 0 counter-clockwise
+  for (size_t i = 0; i < m; ++i) {
+    const Vec2& a = poly[i];
+    const Vec2& b = poly[(i + 1) % m];
+    area2 += a.x() * b.y() - b.x() * a.y();
+  }
+  const double outward = area2 > 0.0 ? 1.0 : -1.0;
+  static constexpr int kIdx[4] = {0, 1, 2, 3};
+  for (size_t i = 0; i < m; ++i) {
+    const Vec2& a = poly[i];
+    const Vec2& b = poly[(i + 1) % m];
+    const Vec2 e = b - a;
+    const double len = e.norm();
+    if (!(len > 0.0)) continue;
+    const Vec3 n_world(outward * e.y() / len, -outward * e.x() / len, 0.0);
+    if (n_world.x() * (o.x() - a.x()) + n_world.y() * (o.y() - a.y()) <= 0.0) continue;  // back or edge-on
+    Vec3 P[8];
+    const Vec3 corners[4] = {Vec3(a.x(), a.y(), p.z0), Vec3(b.x(), b.y(), p.z0), Vec3(b.x(), b.y(), p.z1),
+                             Vec3(a.x(), a.y(), p.z1)};
+    double z_max = -std::numeric_limits<double>::infinity(), z_min = -z_max;
+    for (int k = 0; k < 4; ++k) {
+      P[k] = R_cam_world * (corners[k] - o);
+      z_max = std::max(z_max, P[k].z());
+      z_min = std::min(z_min, P[k].z());
+    }
+    if (z_max < kNearZ || z_min > max_z) continue;
+    PixelVertex pix[8];
+    for (int k = 0; k < 4; ++k)
+      if (P[k].z() >= kNearZ) pix[k] = Project(cam, P[k]);
+    FacePolygon f;
+    if (MakeFace(cam, P, pix, kIdx, R_cam_world * n_world, max_z, f)) faces.push_back(f);
+  }
+}
+
 // A solid tested per pixel (cylinders, prisms): pixel rectangle and distance bound.
 struct PixelRect {
   int solid;
@@ -577,6 +620,10 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
     const internal::Solid& solid = scene.solids[i];
     if (pinhole && solid.kind == internal::Solid::kBox) {
       BoxFaces(solid, R_cam_world, o, cam, max_z, faces);
+      continue;
+    }
+    if (pinhole && solid.kind == internal::Solid::kPrism && o.z() >= solid.z0 && o.z() <= solid.z1) {
+      PrismSideFaces(solid, R_cam_world, o, cam, max_z, faces);
       continue;
     }
     Eigen::Vector4d b;
