@@ -186,6 +186,58 @@ BlindStart MakeBlindStart() {
   return b;
 }
 
+// A node with a large map gives the DWA a window around the robot and the global planner the
+// whole map, computed only when it re-plans (PlannerInput::global_grid).
+TEST(ClosedLoop, ALocalWindowForTheDwaAndTheWholeMapOnlyWhenReplanning) {
+  const PlanningGrid g = Corridor(17.0, 2.0);
+  const GridView whole = g.View();
+  constexpr int kHalfCells = 60;  // a 6 m window: the goal, 15 m away, lies outside it
+  std::vector<float> window;
+  const auto local_view = [&](const Pose2& pose) {
+    const Eigen::Vector2i c = whole.CellOf(pose.translation());
+    const int c0 = std::max(0, c.x() - kHalfCells), c1 = std::min(whole.width - 1, c.x() + kHalfCells);
+    const int r0 = std::max(0, c.y() - kHalfCells), r1 = std::min(whole.height - 1, c.y() + kHalfCells);
+    GridView v = whole;
+    v.width = c1 - c0 + 1;
+    v.height = r1 - r0 + 1;
+    v.origin_m = whole.origin_m + Vec2(c0, r0) * whole.resolution_m;
+    window.resize(static_cast<std::size_t>(v.width) * v.height);
+    for (int r = 0; r < v.height; ++r)
+      for (int col = 0; col < v.width; ++col)
+        window[static_cast<std::size_t>(r) * v.width + col] = whole.DistanceAtCell(c0 + col, r0 + r);
+    v.distance_m = window.data();
+    return v;
+  };
+  const auto run = [&](bool give_whole_map, int* global_calls, int* replans) {
+    Navigator nav(NavigatorOptions{}, {16.0, 1.0, 0.0});
+    Pose2 pose{1.0, 1.0, 0.0};
+    Velocity vel;
+    NavState state = NavState::kTracking;
+    for (int tick = 0; tick < 600 && state != NavState::kReached && state != NavState::kFailed; ++tick) {
+      PlannerInput in;
+      in.t_ns = SecondsToNs(tick * kTick);
+      in.pose_map = pose;
+      in.velocity = vel;
+      in.grid = local_view(pose);
+      if (give_whole_map) in.global_grid = [&] { ++*global_calls; return whole; };
+      const PlannerOutput out = nav.Plan(in);
+      *replans += out.replanned ? 1 : 0;
+      for (int k = 0; k < 10; ++k) pose = ArcPose(pose, out.command, kTick / 10);
+      vel = out.command;
+      state = out.state;
+    }
+    return state;
+  };
+  int calls = 0, replans = 0;
+  EXPECT_EQ(run(true, &calls, &replans), NavState::kReached);
+  EXPECT_GE(replans, 2);         // the first tick and every replan_period_s (2 s) of a ~35 s drive
+  EXPECT_EQ(calls, replans);     // the whole map is made exactly when the path is re-planned
+  // The window alone has no path to a goal outside it.
+  int no_calls = 0, no_replans = 0;
+  EXPECT_EQ(run(false, &no_calls, &no_replans), NavState::kFailed);
+  EXPECT_EQ(no_calls, 0);
+}
+
 TEST(ClosedLoop, StartsTowardsTheGoalWhenItCannotSeeBehindIt) {
   const BlindStart b = MakeBlindStart();
   NavigatorOptions o;

@@ -142,14 +142,24 @@ Velocity Navigator::Limit(const Velocity& desired, const Velocity& current) cons
 
 Velocity Navigator::Brake(const Velocity& current) const { return Limit({0.0, 0.0}, current); }
 
+const GridView& Navigator::GlobalGrid(const PlannerInput& in) {
+  if (!in.global_grid) return in.grid;
+  if (!global_view_) {
+    global_view_ = in.global_grid();
+    global_view_->Validate();
+  }
+  return *global_view_;
+}
+
 bool Navigator::Replan(const PlannerInput& in, PlannerOutput& out) {
   last_plan_t_ = in.t_ns;
   out.replanned = true;
-  path_ = PlanGlobalPath(in.grid, in.pose_map.translation(), goal_.translation(), options_.global, keepouts_);
+  const GridView& grid = GlobalGrid(in);
+  path_ = PlanGlobalPath(grid, in.pose_map.translation(), goal_.translation(), options_.global, keepouts_);
   if (!path_.found && !keepouts_.empty()) {
     // The places where the robot stalled may be the only way after all: try them again.
     keepouts_.clear();
-    path_ = PlanGlobalPath(in.grid, in.pose_map.translation(), goal_.translation(), options_.global);
+    path_ = PlanGlobalPath(grid, in.pose_map.translation(), goal_.translation(), options_.global);
   }
   path_index_ = 0;
   if (!path_.found) out.event = "no global path: " + path_.failure;
@@ -178,7 +188,7 @@ bool Navigator::ReplanAroundStall(const PlannerInput& in, PlannerOutput& out) {
   }
   if (!spot) return false;
   keepouts_.push_back({*spot, radius});
-  GlobalPath around = PlanGlobalPath(in.grid, pos, goal_.translation(), options_.global, keepouts_);
+  GlobalPath around = PlanGlobalPath(GlobalGrid(in), pos, goal_.translation(), options_.global, keepouts_);
   if (!around.found) {
     keepouts_.clear();  // no other way: recover, then try the old ones again
     return false;
@@ -290,6 +300,7 @@ void Navigator::EndRecovery(const PlannerInput& in, PlannerOutput& out, const st
 
 PlannerOutput Navigator::Plan(const PlannerInput& in) {
   in.grid.Validate();
+  global_view_.reset();
   PlannerOutput out;
   const FootprintModel& fp = Footprint(in.grid.resolution_m);
   const Vec2 pos = in.pose_map.translation();

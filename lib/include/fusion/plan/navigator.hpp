@@ -8,6 +8,7 @@
 // Navigator::Plan is a step function: a closed-loop simulator, a log replay and a ROS node call
 // it once per control tick with the current pose, velocity and map. Its explicit state is the
 // global path, the recovery phase and counters, and the oscillation guard.
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -93,6 +94,11 @@ struct PlannerInput {
   Pose2 pose_map;           ///< base_link in the map frame
   Velocity velocity;        ///< measured (or last commanded) velocity
   GridView grid;            ///< the map and its distance field at this instant
+  /// The map for the global planner, when it is not `grid`: a node with a map-sized costmap gives
+  /// `grid` as a window around the robot (the DWA, the path and recovery checks read only a few
+  /// metres) and the whole map's distance field only when the navigator re-plans. Called at most
+  /// once per Plan, and only to re-plan; the view must stay valid until Plan returns. Empty: `grid`.
+  std::function<GridView()> global_grid = nullptr;
   bool keep_samples = false;  ///< keep the DWA's samples in the output (plots)
 };
 
@@ -134,6 +140,8 @@ class Navigator {
   const NavigatorOptions& options() const { return options_; }
 
  private:
+  /// in.global_grid's view (made once per Plan), or in.grid.
+  const GridView& GlobalGrid(const PlannerInput& in);
   bool Replan(const PlannerInput& in, PlannerOutput& out);
   bool ReplanAroundStall(const PlannerInput& in, PlannerOutput& out);
   void StartRecovery(const PlannerInput& in, PlannerOutput& out);
@@ -164,6 +172,7 @@ class Navigator {
   Pose2 phase_start_pose_;
   double recovery_theta_ = 0.0;
   OscillationGuard oscillation_;
+  std::optional<GridView> global_view_;  // this Plan's in.global_grid()
 };
 
 }  // namespace fusion::plan
