@@ -17,6 +17,7 @@
 #include <geometry_msgs/TwistStamped.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
@@ -24,8 +25,11 @@
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 
+#include <algorithm>
+#include <chrono>
 #include <iostream>
 #include <memory>
+#include <mutex>
 #include <optional>
 
 #include "fusion/core/error.hpp"
@@ -72,19 +76,39 @@ class FusionNode {
       DepthInput& d = depth_[i];
       d.topic = options.depth_topics[i];
       d.info_topic = fr::CameraInfoTopic(d.topic);
-      d.image_sub = nh.subscribe<sensor_msgs::Image>(
+      // Depth images have their own callback thread: their projection and costmap insertion
+      // (about a millisecond each) never hold up a scan and the command it causes.
+      ros::SubscribeOptions so = ros::SubscribeOptions::create<sensor_msgs::Image>(
           d.topic, 2, [this, i](const sensor_msgs::Image::ConstPtr& m) { OnDepth(i, m); }, ros::VoidConstPtr(),
-          ros::TransportHints().tcpNoDelay());
+          &depth_queue_);
+      so.transport_hints = ros::TransportHints().tcpNoDelay();
+      d.image_sub = nh.subscribe(so);
       d.info_sub = nh.subscribe<sensor_msgs::CameraInfo>(
           d.info_topic, 1, [this, i](const sensor_msgs::CameraInfo::ConstPtr& m) {
             if (!depth_[i].info) depth_[i].info = m;
           });
     }
+    depth_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &depth_queue_);
+    depth_spinner_->start();
     watch_timer_ = nh.createTimer(ros::Duration(0.05), [this](const ros::TimerEvent&) { Watch(); });
     costmap_timer_ = nh.createTimer(ros::Duration(options.costmap_period_s), [this](const ros::TimerEvent&) { PublishCostmap(); });
     ROS_INFO("fusion_node: scan %s, %zu depth cameras, poses from %s; waiting for a goal on %s",
              scan_sub_.getTopic().c_str(), depth_.size(), options.pose_source.c_str(), goal_sub_.getTopic().c_str());
   }
+
+  // The depth thread stops before the members its callbacks use go.
+  ~FusionNode() {
+    if (depth_spinner_) depth_spinner_->stop();
+    for (DepthInput& d : depth_) d.image_sub.shutdown();
+    if (!tick_ms_.empty()) {  // what a control tick cost, for tuning (transport not included)
+      std::sort(tick_ms_.begin(), tick_ms_.end());
+      // (rosconsole is shut down by now)
+      std::cout << "fusion_node: " << tick_ms_.size() << " control ticks, scan callback to cmd_vel sent: median "
+                << tick_ms_[tick_ms_.size() / 2] << " ms, max " << tick_ms_.back() << " ms" << std::endl;
+    }
+  }
+  FusionNode(const FusionNode&) = delete;
+  FusionNode& operator=(const FusionNode&) = delete;
 
  private:
   static std::vector<std::string> DepthNames(const fr::NodeOptions& o) { return o.depth_topics; }
@@ -102,7 +126,11 @@ class FusionNode {
 
   // Checks the sensors; says once when they go stale (and stops the robot every time).
   bool Watch() {
-    const fr::SensorWatchdog::Status s = watchdog_.Check(fr::FromRosTime(ros::Time::now()));
+    fr::SensorWatchdog::Status s;
+    {
+      const std::lock_guard<std::mutex> lock(shared_mutex_);
+      s = watchdog_.Check(fr::FromRosTime(ros::Time::now()));
+    }
     if (s.changed && s.stale) ROS_WARN("fusion_node: stopping the robot: %s", s.reason.c_str());
     if (s.changed && !s.stale) ROS_INFO("fusion_node: sensors are back; resuming");
     if (s.stale) PublishCommand(fusion::plan::Velocity{}, ros::Time::now());
@@ -121,7 +149,10 @@ class FusionNode {
   }
 
   void OnOdom(const nav_msgs::Odometry::ConstPtr& m) {
-    odom_ = m;
+    {
+      const std::lock_guard<std::mutex> lock(shared_mutex_);
+      odom_ = m;
+    }
     if (odom_frame_.empty()) odom_frame_ = m->header.frame_id.empty() ? "odom" : m->header.frame_id;
     if (pending_goal_) {
       const geometry_msgs::PoseStamped::ConstPtr goal = pending_goal_;  // OnGoal resets pending_goal_
@@ -168,19 +199,35 @@ class FusionNode {
     }
   }
 
+  // On the depth thread.
   void OnDepth(std::size_t i, const sensor_msgs::Image::ConstPtr& m) {
-    watchdog_.SeenDepth(i, fr::FromRosTime(ros::Time::now()));
-    DepthInput& d = depth_[i];
-    if (!d.index) return;  // not set up yet (needs camera_info and TF)
+    std::optional<std::size_t> index;
+    fusion::CameraModel cam;
+    nav_msgs::Odometry::ConstPtr odom;
+    {
+      const std::lock_guard<std::mutex> lock(shared_mutex_);
+      watchdog_.SeenDepth(i, fr::FromRosTime(ros::Time::now()));
+      index = depth_[i].index;
+      if (index) cam = pipeline_model_[*index];
+      odom = odom_;
+    }
+    if (!index) return;  // not set up yet (needs camera_info and TF)
+    const std::string& topic = depth_[i].topic;  // constant after construction
     try {
-      fr::DepthConversion c = fr::DepthImageFromMsg(*m, fr::kRosDepthScale16U, d.topic);
-      const fusion::CameraModel& cam = pipeline_model_[*d.index];
+      fr::DepthConversion c = fr::DepthImageFromMsg(*m, fr::kRosDepthScale16U, topic);
       if (c.depth.cols != cam.width || c.depth.rows != cam.height) {
-        ROS_WARN_THROTTLE(2.0, "fusion_node: %s: %dx%d image, camera_info says %dx%d; dropped", d.topic.c_str(),
+        ROS_WARN_THROTTLE(2.0, "fusion_node: %s: %dx%d image, camera_info says %dx%d; dropped", topic.c_str(),
                           c.depth.cols, c.depth.rows, cam.width, cam.height);
         return;
       }
-      pipeline_.AddDepth(*d.index, fr::FromRosTime(m->header.stamp), c.depth);
+      // The robot's pose now (the frame has just arrived), so the frame goes into the costmap at once.
+      std::optional<fusion::Pose2> pose;
+      if (options_.pose_source == "odom") {
+        if (odom) pose = fr::OdometryFromMsg(*odom).pose;
+      } else if (const auto T = Lookup(options_.map_frame, options_.base_frame, ros::Time(0))) {
+        pose = fr::PlanarPose(*T);
+      }
+      pipeline_.AddDepth(*index, fr::FromRosTime(m->header.stamp), c.depth, pose);
     } catch (const fusion::Error& e) {
       ROS_WARN_THROTTLE(2.0, "fusion_node: %s", e.what());
     }
@@ -194,7 +241,9 @@ class FusionNode {
       if (!T_base_cam) continue;
       try {
         const fusion::CameraModel cam = fr::CameraModelFromMsg(*d.info, d.info_topic);
-        d.index = pipeline_.AddCamera(d.topic, cam, fr::kRosDepthScale16U, *T_base_cam, *T_base_laser_);
+        const std::size_t index = pipeline_.AddCamera(d.topic, cam, fr::kRosDepthScale16U, *T_base_cam, *T_base_laser_);
+        const std::lock_guard<std::mutex> lock(shared_mutex_);
+        d.index = index;
         pipeline_model_.push_back(cam);
         ROS_INFO("fusion_node: depth camera %s (%dx%d, frame %s) set up", d.topic.c_str(), cam.width, cam.height,
                  d.info->header.frame_id.c_str());
@@ -205,7 +254,11 @@ class FusionNode {
   }
 
   void OnScan(const sensor_msgs::LaserScan::ConstPtr& m) {
-    watchdog_.SeenScan(fr::FromRosTime(ros::Time::now()));
+    const auto start = std::chrono::steady_clock::now();
+    {
+      const std::lock_guard<std::mutex> lock(shared_mutex_);
+      watchdog_.SeenScan(fr::FromRosTime(ros::Time::now()));
+    }
     if (!T_base_laser_) {
       T_base_laser_ = Lookup(options_.base_frame, m->header.frame_id, ros::Time(0));
       if (!T_base_laser_) return;
@@ -242,14 +295,15 @@ class FusionNode {
       PublishCommand(fusion::plan::Velocity{}, m->header.stamp);
       return;
     }
-    camera_scan_pub_.publish(fr::ScanToMsg(tick.camera_scan, m->header.frame_id, "camera_scan"));
-    fused_scan_pub_.publish(fr::ScanToMsg(tick.fused_scan, m->header.frame_id, "fused_scan"));
-    if (tick.planned) {
+    if (tick.planned) {  // the command first: it is what the robot waits for
       last_plan_ns_ = scan.t_ns;
       PublishCommand(tick.plan.command, m->header.stamp);
-      if (!tick.plan.event.empty())
-        ROS_INFO("fusion_node: %s: %s", fusion::plan::ToString(tick.plan.state), tick.plan.event.c_str());
+      tick_ms_.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
     }
+    camera_scan_pub_.publish(fr::ScanToMsg(tick.camera_scan, m->header.frame_id, "camera_scan"));
+    fused_scan_pub_.publish(fr::ScanToMsg(tick.fused_scan, m->header.frame_id, "fused_scan"));
+    if (tick.planned && !tick.plan.event.empty())
+      ROS_INFO("fusion_node: %s: %s", fusion::plan::ToString(tick.plan.state), tick.plan.event.c_str());
   }
 
   void PublishCostmap() {
@@ -262,6 +316,11 @@ class FusionNode {
   std::vector<fusion::CameraModel> pipeline_model_;
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
+  ros::CallbackQueue depth_queue_;  // depth images, served by depth_spinner_
+  std::unique_ptr<ros::AsyncSpinner> depth_spinner_;
+  // Guards what the depth thread shares with the main one: watchdog_, depth_[i].index,
+  // pipeline_model_, odom_.
+  std::mutex shared_mutex_;
   fr::SensorWatchdog watchdog_;
   std::vector<DepthInput> depth_;
   ros::Publisher cmd_pub_, cmd_stamped_pub_, camera_scan_pub_, fused_scan_pub_, costmap_pub_;
@@ -273,6 +332,7 @@ class FusionNode {
   std::optional<fusion::Isometry3> T_base_laser_;
   std::optional<fusion::TimeNs> last_plan_ns_;
   fusion::plan::Velocity last_command_;
+  std::vector<double> tick_ms_;  // per control tick: the scan callback's time until cmd_vel went out
 };
 
 }  // namespace
@@ -287,7 +347,7 @@ int main(int argc, char** argv) {
                    "goal_topic, pose_source (odom|tf), map_frame, base_frame, map_topic (static map,\n"
                    "nav_msgs/OccupancyGrid), map_file (map_server YAML), scan_timeout, depth_timeout,\n"
                    "min_height, max_height, max_age, range_min, range_max, min_support, edge_jump, resolution,\n"
-                   "window, costmap_period, unknown_is_obstacle, and fusion-plan's plan.yaml sections dwa/,\n"
+                   "window, local_window, costmap_period, unknown_is_obstacle, and fusion-plan's plan.yaml sections dwa/,\n"
                    "global/, oscillation/, navigator/.\n"
                    "Example:\n"
                    "  fusion_node _depth_topics:='[cam_left/depth/image_rect_raw, cam_right/depth/image_rect_raw]' \\\n"

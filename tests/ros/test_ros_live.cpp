@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <thread>
 
 #include "fusion/core/error.hpp"
 #include "fusion/io/yaml.hpp"
@@ -18,6 +20,17 @@ constexpr double kWallX = 2.0;            // m: a wall across the robot's path, 
 constexpr double kLaserHeight = 0.3;      // m
 constexpr double kBeamTolM = 0.03;        // m: half a 1-degree beam at 40 degrees off-axis, 2 m away
 constexpr double kVelocityTol = 1e-9;     // m/s, rad/s
+
+// A laser scan's header: 240 degrees from -120 in steps of increment_deg, 0.05 .. 30 m, no beams.
+io::ScanRecord ScanHeader(TimeNs t_ns, double increment_deg) {
+  io::ScanRecord scan;
+  scan.t_ns = t_ns;
+  scan.angle_min_rad = -DegToRad(120.0);
+  scan.angle_increment_rad = DegToRad(increment_deg);
+  scan.range_min_m = 0.05;
+  scan.range_max_m = 30.0;
+  return scan;
+}
 }  // namespace
 
 TEST(LivePipeline, CameraScanFusedScanCostmapAndPlanOnAWall) {
@@ -36,12 +49,7 @@ TEST(LivePipeline, CameraScanFusedScanCostmapAndPlanOnAWall) {
   pipeline.AddDepth(c, 1000, depth);
   pipeline.SetGoal({4.0, 0.0, 0.0});
 
-  io::ScanRecord scan;
-  scan.t_ns = 1000 + SecondsToNs(0.02);
-  scan.angle_min_rad = -DegToRad(120.0);
-  scan.angle_increment_rad = DegToRad(1.0);
-  scan.range_min_m = 0.05;
-  scan.range_max_m = 30.0;
+  io::ScanRecord scan = ScanHeader(1000 + SecondsToNs(0.02), 1.0);
   scan.ranges_m.assign(241, 5.0f);  // the laser sees something behind: it is not the wall's height
   const fros::LiveTick tick = pipeline.OnScan(scan, T_base_laser, Pose2{}, plan::Velocity{}, true);
   EXPECT_EQ(tick.cameras_used, 1);
@@ -93,6 +101,97 @@ TEST(LivePipeline, CameraScanFusedScanCostmapAndPlanOnAWall) {
   // A depth frame older than max_age is not used.
   scan.t_ns += SecondsToNs(options.max_age_s + 0.05);
   EXPECT_EQ(pipeline.OnScan(scan, T_base_laser, Pose2{}, plan::Velocity{}, false).cameras_used, 0);
+}
+
+namespace {
+// The wall scene of the test above, for pipelines fed in different orders.
+struct WallRig {
+  CameraModel cam = CameraModel::FromHorizontalFov(424, 240, DegToRad(87.0));
+  Isometry3 T_base_laser = Isometry3::Identity(), T_base_cam = Isometry3::Identity();
+  cv::Mat depth;
+  WallRig() {
+    T_base_laser.translation() = Vec3(0.0, 0.0, kLaserHeight);
+    T_base_cam = T_base_laser;
+    T_base_cam.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+    depth = cv::Mat(cam.height, cam.width, CV_16UC1, cv::Scalar(static_cast<int>(kWallX * 1000)));
+  }
+  io::ScanRecord Scan(TimeNs t_ns) const {
+    io::ScanRecord scan = ScanHeader(t_ns, 1.0);
+    scan.ranges_m.assign(241, 5.0f);
+    return scan;
+  }
+};
+
+std::int16_t CameraLogOdds(const fros::LivePipeline& pipeline, const Vec2& p) {
+  const costmap::SensorLayer& layer = pipeline.costmap()->camera();
+  const Eigen::Vector2i c = layer.log_odds_centi.geometry.CellOf(p);
+  return layer.log_odds_centi.at(c.x(), c.y());
+}
+}  // namespace
+
+// A frame given with the robot's pose goes into the costmap as it arrives (so the scan that
+// follows has less to do), exactly once, with the same result as a frame inserted at the scan.
+TEST(LivePipeline, FrameWithAPoseGoesIntoTheCostmapOnArrivalOnce) {
+  fros::LiveOptions options;
+  options.costmap.window_m = 8.0;
+  const WallRig rig;
+  fros::LivePipeline at_scan(options), on_arrival(options);
+  for (fros::LivePipeline* p : {&at_scan, &on_arrival}) {
+    p->AddCamera("cam", rig.cam, 0.001, rig.T_base_cam, rig.T_base_laser);
+    p->OnScan(rig.Scan(1000), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);  // grid and costmap
+  }
+  const Vec2 wall_point(kWallX + 0.02, 0.0), free_point(1.0, 0.0);
+  const std::int16_t prior = CameraLogOdds(on_arrival, wall_point);
+  const std::int16_t free_prior = CameraLogOdds(on_arrival, free_point);
+  at_scan.AddDepth(0, 2000, rig.depth);
+  on_arrival.AddDepth(0, 2000, rig.depth, Pose2{});
+  EXPECT_EQ(CameraLogOdds(at_scan, wall_point), prior);   // waits for the scan
+  EXPECT_GT(CameraLogOdds(on_arrival, wall_point), prior);  // in at once
+  EXPECT_LT(CameraLogOdds(on_arrival, free_point), free_prior);
+  const std::int16_t after_arrival = CameraLogOdds(on_arrival, wall_point);
+  fros::LiveTick ticks[2];
+  for (TimeNs dt : {SecondsToNs(0.02), SecondsToNs(0.045)}) {
+    ticks[0] = at_scan.OnScan(rig.Scan(2000 + dt), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
+    ticks[1] = on_arrival.OnScan(rig.Scan(2000 + dt), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
+    EXPECT_EQ(ticks[0].cameras_used, 1);
+    EXPECT_EQ(ticks[1].cameras_used, 1);
+    EXPECT_EQ(ticks[0].camera_scan.ranges_m, ticks[1].camera_scan.ranges_m);
+    EXPECT_EQ(CameraLogOdds(on_arrival, wall_point), after_arrival);  // not a second time
+    EXPECT_EQ(CameraLogOdds(at_scan, wall_point), after_arrival);
+    EXPECT_EQ(CameraLogOdds(at_scan, free_point), CameraLogOdds(on_arrival, free_point));
+  }
+  EXPECT_EQ(ticks[0].camera_scan.ranges_m, ticks[1].camera_scan.ranges_m);
+}
+
+// AddDepth on a thread of its own (as fusion_node runs it) while scans go on: every frame is in
+// the costmap exactly once. Integer log-odds add, so away from the clamps the order does not
+// matter: the wall cell ends where a sequential run puts it.
+TEST(LivePipeline, DepthOnAnotherThreadThanTheScans) {
+  fros::LiveOptions options;
+  options.costmap.window_m = 8.0;
+  options.costmap.camera.update.hit_log_odds = 0.05;  // kFrames hits stay below the clamp
+  const WallRig rig;
+  constexpr int kFrames = 6, kScans = 40;
+  const Vec2 wall_point(kWallX + 0.02, 0.0);
+  const auto run = [&](bool threaded) {
+    auto p = std::make_unique<fros::LivePipeline>(options);
+    p->AddCamera("cam", rig.cam, 0.001, rig.T_base_cam, rig.T_base_laser);
+    p->OnScan(rig.Scan(1000), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
+    const std::int16_t prior = CameraLogOdds(*p, wall_point);
+    const auto frames = [&] {
+      for (int k = 0; k < kFrames; ++k) p->AddDepth(0, 2000 + SecondsToNs(0.033 * k), rig.depth, Pose2{});
+    };
+    std::thread depth_thread;
+    if (threaded) depth_thread = std::thread(frames);
+    else frames();
+    for (int k = 0; k < kScans; ++k)
+      p->OnScan(rig.Scan(2000 + SecondsToNs(0.025 * k)), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
+    if (threaded) depth_thread.join();
+    return CameraLogOdds(*p, wall_point) - prior;
+  };
+  const int sequential = run(false);
+  EXPECT_GT(sequential, 0);
+  for (int attempt = 0; attempt < 3; ++attempt) EXPECT_EQ(run(true), sequential) << "attempt " << attempt;
 }
 
 TEST(SensorWatchdog, StaleOnceWithTheReasonAndBackAgain) {
@@ -171,12 +270,7 @@ io::OccupancyGrid CorridorMap() {
 
 // What a level laser at (x, 2) sees of the corridor's walls (y = 0.05 and y = 3.95 faces).
 io::ScanRecord CorridorScan(TimeNs t_ns) {
-  io::ScanRecord scan;
-  scan.t_ns = t_ns;
-  scan.angle_min_rad = -DegToRad(120.0);
-  scan.angle_increment_rad = DegToRad(0.5);
-  scan.range_min_m = 0.05;
-  scan.range_max_m = 30.0;
+  io::ScanRecord scan = ScanHeader(t_ns, 0.5);
   for (int i = 0; i < 481; ++i) {
     const double s = std::sin(scan.Angle(i));
     scan.ranges_m.push_back(std::abs(s) < 1e-6 ? std::numeric_limits<float>::infinity()

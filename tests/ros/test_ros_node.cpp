@@ -439,8 +439,13 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
   ASSERT_FALSE(latency_ms.empty());
   std::sort(latency_ms.begin(), latency_ms.end());
   const double median = latency_ms[latency_ms.size() / 2], worst = latency_ms.back();
-  std::cout << "scan -> cmd_vel latency over " << latency_ms.size() << " commands (ms, stamps): median " << median
-            << ", max " << worst << "\n";
+  const double p90 = latency_ms[std::min(latency_ms.size() - 1, latency_ms.size() * 9 / 10)];
+  std::cout << "scan -> cmd_vel latency over " << latency_ms.size() << " commands (ms, stamps): min "
+            << latency_ms.front() << ", median " << median << ", 90 % " << p90 << ", max " << worst << "\n";
+  // The node's own account of its ticks (the compute part of the latency, without transport).
+  const std::size_t ticks_at = node_output.find("control ticks");
+  if (ticks_at != std::string::npos)
+    std::cout << node_output.substr(ticks_at, node_output.find('\n', ticks_at) - ticks_at) << "\n";
   RecordProperty("latency_median_ms", std::to_string(median));
   RecordProperty("latency_max_ms", std::to_string(worst));
 

@@ -104,6 +104,10 @@ DepthConversion DepthImageFromMsg(const sensor_msgs::Image& msg, double depth_sc
   if (msg.encoding == enc::TYPE_16UC1 || msg.encoding == enc::MONO16) {
     const cv::Mat src = MatOver(msg, CV_16UC1, 2, where);
     const bool same_scale = depth_scale_m == kRosDepthScale16U;
+    if (same_scale && !swap) {  // the usual case: millimetres in host order, a plain copy
+      src.copyTo(out.depth);
+      return out;
+    }
     const double factor = kRosDepthScale16U / depth_scale_m;
     for (int r = 0; r < src.rows; ++r) {
       const std::uint16_t* s = src.ptr<std::uint16_t>(r);

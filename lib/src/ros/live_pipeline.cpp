@@ -4,9 +4,12 @@
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <sstream>
 
 #include "fusion/core/error.hpp"
+#include "fusion/plan/costmap_map.hpp"
 #include "fusion/project/fusion.hpp"
 
 namespace fusion::ros {
@@ -24,6 +27,7 @@ std::string Seconds(double s) {
 }  // namespace
 
 struct LivePipeline::Camera {
+  // Set by AddCamera, then constant.
   std::string name;
   CameraModel model;
   double depth_scale = 0.001;
@@ -31,22 +35,60 @@ struct LivePipeline::Camera {
   project::CameraRays rays;
   double footprint_fov_rad = 0.0;  // planar field of view, for the camera layer's clearing
   double max_planar_range_m = 0.0;
+
+  // A frame with its projection onto a beam grid (a 30 Hz camera serves about 1.3 of the 40 Hz
+  // scans: projected once, merged into each scan's accumulator) and whether its depth points are
+  // in the costmap (each frame goes in once). The projection is immutable once made, so a scan
+  // holds it by pointer while AddDepth goes on.
   struct Frame {
-    TimeNs t_ns;
+    TimeNs t_ns = 0;
     cv::Mat depth;
+    std::shared_ptr<const project::ScanAccumulator> projection;  // null: not projected yet
+    std::shared_ptr<const Points3f> band_laser;                  // its band points, laser frame
+    bool in_costmap = false;
   };
-  std::deque<Frame> frames;  // oldest first
-  // A 30 Hz camera serves about 1.3 of the 40 Hz scans: its latest frame is projected once (onto
-  // the scan grid, then merged into each scan's accumulator) and inserted into the costmap once.
-  std::optional<TimeNs> projected_t_ns, in_costmap_t_ns;
-  project::ScanAccumulator frame_acc;
-  Points3f band_laser, band_map, evidence_map;
+  std::mutex state_mutex;     // frames
+  std::deque<Frame> frames;   // oldest first
+  std::mutex arrival_mutex;   // serialises AddDepth of this camera (its working memory below)
+  project::ProjectionScratch scratch;
+  Points3f band_map, evidence_map;  // AddDepth's costmap evidence
+  Points3f scan_band_map, scan_evidence_map;  // OnScan's, for frames inserted at a scan
 };
+
+namespace {
+
+DepthImageView ViewOf(const cv::Mat& depth16, double depth_scale) {
+  DepthImageView view;
+  view.data = depth16.ptr<std::uint16_t>();
+  view.width = depth16.cols;
+  view.height = depth16.rows;
+  view.stride = static_cast<int>(depth16.step1());
+  view.depth_scale = depth_scale;
+  return view;
+}
+
+// One frame projected onto `grid`: its accumulator and its band points in the laser frame.
+void ProjectFrame(const project::CameraRays& rays, const DepthImageView& view, const project::ProjectionOptions& o,
+                  const project::ScanGrid& grid, project::ProjectionScratch* scratch,
+                  std::shared_ptr<const project::ScanAccumulator>* projection,
+                  std::shared_ptr<const Points3f>* band_laser) {
+  auto acc = std::make_shared<project::ScanAccumulator>(grid, o.min_support_px);
+  auto band = std::make_shared<Points3f>();
+  project::ProjectionPoints points;
+  points.cloud_laser = band.get();
+  project::AccumulateDepthFrame(rays, view, o, acc.get(), scratch, points);
+  *projection = std::move(acc);
+  *band_laser = std::move(band);
+}
+
+}  // namespace
 
 void LiveOptions::Validate() const {
   projection.Validate();
   if (!(max_age_s >= 0.0)) throw InputError("max_age must be >= 0 s");
   if (cloud_stride_px < 1 || cloud_stride_px > 64) throw InputError("cloud_stride must lie in 1..64 pixels");
+  if (!(local_window_m >= 0.0) || !std::isfinite(local_window_m))
+    throw InputError("local_window must be a finite number of metres >= 0 (0: the whole costmap)");
   costmap.Validate();
   distance.Validate();
   navigator.Validate();
@@ -78,23 +120,119 @@ std::size_t LivePipeline::AddCamera(const std::string& name, const CameraModel& 
   for (double a : c->rays.BorderAnglesRad())
     c->footprint_fov_rad = std::max(c->footprint_fov_rad, 2.0 * std::abs(WrapAngle(a - heading)));
   c->max_planar_range_m = c->rays.MaxPlanarRange(options_.projection.range_max_m);
+  const std::lock_guard<std::mutex> lock(cameras_mutex_);
   cameras_.push_back(std::move(c));
   return cameras_.size() - 1;
 }
 
+std::size_t LivePipeline::cameras() const {
+  const std::lock_guard<std::mutex> lock(cameras_mutex_);
+  return cameras_.size();
+}
+
 std::optional<std::size_t> LivePipeline::CameraIndex(const std::string& name) const {
+  const std::lock_guard<std::mutex> lock(cameras_mutex_);
   for (std::size_t i = 0; i < cameras_.size(); ++i)
     if (cameras_[i]->name == name) return i;
   return std::nullopt;
 }
 
-void LivePipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16) {
+LivePipeline::Camera* LivePipeline::CameraAt(std::size_t camera) const {
+  const std::lock_guard<std::mutex> lock(cameras_mutex_);
   FUSION_CHECK(camera < cameras_.size(), "unknown camera index");
-  Camera& c = *cameras_[camera];
+  return cameras_[camera].get();
+}
+
+std::optional<project::ScanGrid> LivePipeline::Grid() const {
+  const std::lock_guard<std::mutex> lock(grid_mutex_);
+  return grid_;
+}
+
+bool LivePipeline::has_costmap() const {
+  const std::lock_guard<std::mutex> lock(costmap_mutex_);
+  return costmap_ != nullptr;
+}
+
+namespace {
+
+// The cells of `grid` within half_m (per axis) of `center`, clipped to the grid; the whole grid
+// when half_m is 0 or the square covers it.
+costmap::Grid<costmap::CellState> CropAround(const costmap::Grid<costmap::CellState>& grid, const Vec2& center,
+                                             double half_m) {
+  const costmap::GridGeometry& g = grid.geometry;
+  const Eigen::Vector2i lo = g.CellOf(center - Vec2::Constant(half_m)), hi = g.CellOf(center + Vec2::Constant(half_m));
+  const int c0 = std::max(0, lo.x()), c1 = std::min(g.width - 1, hi.x());
+  const int r0 = std::max(0, lo.y()), r1 = std::min(g.height - 1, hi.y());
+  if (half_m <= 0.0 || (c0 == 0 && r0 == 0 && c1 == g.width - 1 && r1 == g.height - 1) || c0 > c1 || r0 > r1)
+    return grid;
+  costmap::GridGeometry w = g;
+  w.width = c1 - c0 + 1;
+  w.height = r1 - r0 + 1;
+  w.origin_m = g.origin_m + Vec2(c0, r0) * g.resolution_m;
+  costmap::Grid<costmap::CellState> out(w, costmap::CellState::kUnknown);
+  for (int r = 0; r < w.height; ++r)
+    std::copy_n(grid.cells.begin() + static_cast<std::ptrdiff_t>(g.Index(c0, r0 + r)), w.width,
+                out.cells.begin() + static_cast<std::ptrdiff_t>(w.Index(0, r)));
+  return out;
+}
+
+// The camera layer's evidence of one frame in the pose frame: the filtered band marks; every
+// stride-th measured pixel, also beyond range_max (too far to mark, but its ray is free up to the
+// camera layer's range all the same), is free-space evidence only.
+costmap::CameraObservation CameraEvidence(const project::CameraRays& rays, const DepthImageView& view,
+                                          const Points3f& band_laser, const Isometry3& T_map_base,
+                                          const Isometry3& T_base_cam, double hfov_rad, int stride_px,
+                                          double range_min_m, Points3f* band_map, Points3f* evidence_map) {
+  const Eigen::Isometry3f T_map_laser = (T_map_base * rays.T_base_laser()).cast<float>();
+  band_map->resize(band_laser.size());
+  for (std::size_t i = 0; i < band_laser.size(); ++i) (*band_map)[i] = T_map_laser * band_laser[i];
+  evidence_map->clear();
+  project::SampleDepthPoints(rays, view, stride_px, range_min_m, std::numeric_limits<double>::infinity(), T_map_laser,
+                             evidence_map);
+  costmap::CameraObservation obs;
+  obs.T_map_cam = T_map_base * T_base_cam;
+  obs.hfov_rad = hfov_rad;
+  obs.points_map = band_map;
+  obs.free_space_points_map = evidence_map;
+  return obs;
+}
+
+}  // namespace
+
+void LivePipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
+                            const std::optional<Pose2>& pose_map_base) {
+  Camera& c = *CameraAt(camera);
   FUSION_CHECK(depth16.type() == CV_16UC1 && depth16.cols == c.model.width && depth16.rows == c.model.height,
                "depth frame of the wrong type or size for " + c.name);
-  if (!c.frames.empty() && t_ns <= c.frames.back().t_ns) return;  // out of order: keep the newest
-  c.frames.push_back({t_ns, depth16});
+  const std::lock_guard<std::mutex> arrival(c.arrival_mutex);
+  {
+    const std::lock_guard<std::mutex> lock(c.state_mutex);
+    if (!c.frames.empty() && t_ns <= c.frames.back().t_ns) return;  // out of order: keep the newest
+  }
+  Camera::Frame frame;
+  frame.t_ns = t_ns;
+  frame.depth = depth16;
+  const DepthImageView view = ViewOf(frame.depth, c.depth_scale);
+  if (const std::optional<project::ScanGrid> grid = Grid()) {
+    ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, &frame.projection, &frame.band_laser);
+    if (pose_map_base) {
+      // The evidence is made outside the costmap's lock; only the insertion holds it.
+      costmap::CostmapUpdateInput input;
+      input.pose_map_base = *pose_map_base;
+      input.cameras.push_back(CameraEvidence(c.rays, view, *frame.band_laser, pose_map_base->to3d(), c.T_base_cam,
+                                             c.footprint_fov_rad, options_.cloud_stride_px,
+                                             options_.projection.range_min_m, &c.band_map, &c.evidence_map));
+      const std::lock_guard<std::mutex> lock(costmap_mutex_);
+      if (costmap_) {
+        costmap_->Update(input);
+        frame.in_costmap = true;
+      }
+    }
+  }
+  // Published only now, whole: a scan sees a frame with its projection (or none) and knows
+  // whether it is in the costmap.
+  const std::lock_guard<std::mutex> lock(c.state_mutex);
+  c.frames.push_back(std::move(frame));
   while (c.frames.size() > kFramesKept) c.frames.pop_front();
 }
 
@@ -110,9 +248,14 @@ void LivePipeline::SetStaticMap(io::OccupancyGrid map_pose_frame) {
     throw InputError("static map holds " + std::to_string(map_pose_frame.data.size()) + " cells for " +
                      std::to_string(map_pose_frame.width) + " x " + std::to_string(map_pose_frame.height));
   if (!(map_pose_frame.resolution_m > 0.0)) throw InputError("static map resolution must be > 0 m");
+  const std::lock_guard<std::mutex> lock(costmap_mutex_);
   static_map_ = std::move(map_pose_frame);
   costmap_.reset();  // rebuilt on the map's extent at the next scan, with the current frames in it
-  for (auto& c : cameras_) c->in_costmap_t_ns.reset();
+  const std::lock_guard<std::mutex> cameras(cameras_mutex_);
+  for (auto& cp : cameras_) {
+    const std::lock_guard<std::mutex> state(cp->state_mutex);
+    for (Camera::Frame& f : cp->frames) f.in_costmap = false;
+  }
 }
 
 LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
@@ -124,6 +267,10 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
   grid.angle_min_rad = scan.angle_min_rad;
   grid.angle_increment_rad = scan.angle_increment_rad;
   grid.count = n;
+  {
+    const std::lock_guard<std::mutex> lock(grid_mutex_);
+    grid_ = grid;
+  }
   accumulator_.Reset(grid, options_.projection.min_support_px);
 
   const Isometry3 T_map_base = pose_map_base.to3d();
@@ -131,53 +278,47 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
   input.pose_map_base = pose_map_base;
   const TimeNs max_age_ns = SecondsToNs(options_.max_age_s);
   double camera_range_max = 0.0;
-  for (auto& cp : cameras_) {
+  std::vector<std::pair<Camera*, TimeNs>> inserted;  // frames that go into the costmap with this scan
+  std::vector<Camera*> cameras;
+  {
+    const std::lock_guard<std::mutex> lock(cameras_mutex_);
+    for (auto& cp : cameras_) cameras.push_back(cp.get());
+  }
+  for (Camera* cp : cameras) {
     Camera& c = *cp;
     FUSION_CHECK(c.rays.T_base_laser().isApprox(T_base_laser, 1e-9), "cameras were set up for another laser pose");
-    // The latest frame not newer than the scan and not older than max_age.
-    const Camera::Frame* frame = nullptr;
-    for (auto it = c.frames.rbegin(); it != c.frames.rend(); ++it)
-      if (it->t_ns <= scan.t_ns) {
-        if (scan.t_ns - it->t_ns <= max_age_ns) frame = &*it;
-        break;
-      }
-    if (!frame) continue;
-    DepthImageView view;
-    view.data = frame->depth.ptr<std::uint16_t>();
-    view.width = frame->depth.cols;
-    view.height = frame->depth.rows;
-    view.stride = static_cast<int>(frame->depth.step1());
-    view.depth_scale = c.depth_scale;
-    if (c.projected_t_ns != frame->t_ns || c.frame_acc.grid() != grid ||
-        c.frame_acc.support() != options_.projection.min_support_px) {
-      c.frame_acc.Reset(grid, options_.projection.min_support_px);
-      c.band_laser.clear();
-      project::ProjectionPoints points;
-      points.cloud_laser = &c.band_laser;
-      project::AccumulateDepthFrame(c.rays, view, options_.projection, &c.frame_acc, &scratch_, points);
-      c.projected_t_ns = frame->t_ns;
+    // The latest frame not newer than the scan and not older than max_age: copied out (its
+    // image and projection are shared, immutable), so AddDepth is not held up.
+    std::optional<Camera::Frame> frame;
+    {
+      const std::lock_guard<std::mutex> lock(c.state_mutex);
+      for (auto it = c.frames.rbegin(); it != c.frames.rend(); ++it)
+        if (it->t_ns <= scan.t_ns) {
+          if (scan.t_ns - it->t_ns <= max_age_ns) frame = *it;
+          break;
+        }
     }
-    accumulator_.Merge(c.frame_acc);
+    if (!frame) continue;
+    const DepthImageView view = ViewOf(frame->depth, c.depth_scale);
+    if (!frame->projection || frame->projection->grid() != grid ||
+        frame->projection->support() != options_.projection.min_support_px) {
+      // Not projected yet (before the first scan) or onto another grid: project it now, once.
+      ProjectFrame(c.rays, view, options_.projection, grid, &scratch_, &frame->projection, &frame->band_laser);
+      const std::lock_guard<std::mutex> lock(c.state_mutex);
+      for (Camera::Frame& f : c.frames)
+        if (f.t_ns == frame->t_ns) {
+          f.projection = frame->projection;
+          f.band_laser = frame->band_laser;
+        }
+    }
+    accumulator_.Merge(*frame->projection);
     ++tick.cameras_used;
     camera_range_max = std::max(camera_range_max, c.max_planar_range_m);
-    if (c.in_costmap_t_ns == frame->t_ns) continue;  // this frame's evidence is in the costmap already
-    c.in_costmap_t_ns = frame->t_ns;
-
-    // The costmap's camera evidence in the pose frame: the filtered band marks; every stride-th
-    // measured pixel, also beyond range_max (too far to mark, but its ray is free up to the
-    // camera layer's range all the same), is free-space evidence only.
-    const Eigen::Isometry3f T_map_laser = (T_map_base * c.rays.T_base_laser()).cast<float>();
-    c.band_map.resize(c.band_laser.size());
-    for (std::size_t i = 0; i < c.band_laser.size(); ++i) c.band_map[i] = T_map_laser * c.band_laser[i];
-    c.evidence_map.clear();
-    project::SampleDepthPoints(c.rays, view, options_.cloud_stride_px, options_.projection.range_min_m,
-                               std::numeric_limits<double>::infinity(), T_map_laser, &c.evidence_map);
-    costmap::CameraObservation obs;
-    obs.T_map_cam = T_map_base * c.T_base_cam;
-    obs.hfov_rad = c.footprint_fov_rad;
-    obs.points_map = &c.band_map;
-    obs.free_space_points_map = &c.evidence_map;
-    input.cameras.push_back(obs);
+    if (frame->in_costmap) continue;  // this frame's evidence is in the costmap already
+    input.cameras.push_back(CameraEvidence(c.rays, view, *frame->band_laser, T_map_base, c.T_base_cam,
+                                           c.footprint_fov_rad, options_.cloud_stride_px,
+                                           options_.projection.range_min_m, &c.scan_band_map, &c.scan_evidence_map));
+    inserted.emplace_back(&c, frame->t_ns);
   }
 
   // camera_scan and fused_scan on the laser's own grid and clock.
@@ -193,25 +334,48 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
   tick.fused_scan.ranges_m =
       project::FuseRanges(scan.ranges_m, scan.range_min_m, scan.range_max_m, tick.camera_scan.ranges_m);
 
-  if (!costmap_) {
-    costmap::LayeredCostmapOptions costmap_options = options_.costmap;
-    costmap_options.rolling = !static_map_;  // map-sized with a map, so any goal on it has a path
-    costmap_ = std::make_unique<costmap::LayeredCostmap>(costmap_options, static_map_, pose_map_base);
-  }
   input.scans.push_back({T_map_base * T_base_laser, &scan});
-  tick.costmap = costmap_->Update(input);
+  std::optional<plan::CostmapPlanningMap> local;  // the DWA's map: a window around the robot
+  bool local_is_whole = true;
+  {
+    const std::lock_guard<std::mutex> lock(costmap_mutex_);
+    if (!costmap_) {
+      costmap::LayeredCostmapOptions costmap_options = options_.costmap;
+      costmap_options.rolling = !static_map_;  // map-sized with a map, so any goal on it has a path
+      costmap_ = std::make_unique<costmap::LayeredCostmap>(costmap_options, static_map_, pose_map_base);
+    }
+    tick.costmap = costmap_->Update(input);
+    if (plan_now && navigator_) {
+      const costmap::Grid<costmap::CellState> cells =
+          CropAround(costmap_->fused(), pose_map_base.translation(), 0.5 * options_.local_window_m);
+      local_is_whole = cells.geometry.size() == costmap_->fused().geometry.size();
+      local.emplace();
+      local->field = costmap::ComputeDistanceField(cells, options_.distance);
+      local->unknown = plan::UnknownMask(cells);
+    }
+    // Marked while the costmap is locked, so a SetStaticMap cannot fall in between.
+    for (const auto& [c, t_ns] : inserted) {
+      const std::lock_guard<std::mutex> state(c->state_mutex);
+      for (Camera::Frame& f : c->frames)
+        if (f.t_ns == t_ns) f.in_costmap = true;
+    }
+  }
 
-  if (plan_now && navigator_) {
-    const costmap::DistanceField field = costmap::ComputeDistanceField(costmap_->fused(), options_.distance);
+  if (local) {
     plan::PlannerInput in;
     in.t_ns = scan.t_ns;
     in.pose_map = pose_map_base;
     in.velocity = velocity;
-    in.grid.width = field.geometry().width;
-    in.grid.height = field.geometry().height;
-    in.grid.resolution_m = field.geometry().resolution_m;
-    in.grid.origin_m = field.geometry().origin_m;
-    in.grid.distance_m = field.grid().cells.data();
+    in.grid = local->View();
+    // The whole costmap's field, made only if the navigator re-plans this tick.
+    std::optional<plan::CostmapPlanningMap> global;
+    if (!local_is_whole) {
+      in.global_grid = [this, &global] {
+        const std::lock_guard<std::mutex> lock(costmap_mutex_);
+        global = plan::MakePlanningMap(*costmap_, plan::PlanLayers::kFused, options_.distance);
+        return global->View();
+      };
+    }
     tick.plan = navigator_->Plan(in);
     tick.planned = true;
   }
@@ -220,6 +384,7 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
 
 io::OccupancyGrid LivePipeline::FusedGrid() const {
   io::OccupancyGrid g;
+  const std::lock_guard<std::mutex> lock(costmap_mutex_);
   if (!costmap_) return g;
   const costmap::Grid<costmap::CellState>& fused = costmap_->fused();
   g.width = fused.geometry.width;

@@ -2,19 +2,35 @@
 // The toolkit live, as fusion_node runs it on the robot, without ROS types: so the same code is
 // unit-tested offline and driven by the node's callbacks.
 //
+// Per depth frame (AddDepth), as it arrives: the frame is projected onto the laser's beam grid
+// (the last scan's; fusion::project, the height band in base_link) and, when the caller gives
+// the robot's pose, its depth points go into the costmap's camera layer at once. So a scan finds
+// its cameras' work done and its own path (the control latency) is short.
+//
 // Per laser scan (the control clock, as on the paper's robot):
 //   1. camera_scan: each depth camera's latest frame not newer than the scan and not older than
-//      max_age_s is projected onto the scan's own beam grid (fusion::project, the height band in
-//      base_link); fused_scan = per beam the nearer of laser and camera (project::FuseRanges);
-//   2. the multilayer costmap (fusion::costmap) is updated with the scan and the cameras' depth
-//      points (each depth frame once, with the first scan that uses it; the projection of a frame
-//      is also computed once and merged into every scan's camera_scan): a rolling window around the robot in the pose frame, or, once a static map is set
-//      (SetStaticMap: map_server file or nav_msgs/OccupancyGrid), the map's whole extent with the
-//      map as its static layer, so the global planner reaches goals anywhere on the map;
+//      max_age_s, merged from its projection (projected now if it was not yet: the first scan, a
+//      changed beam grid); fused_scan = per beam the nearer of laser and camera
+//      (project::FuseRanges);
+//   2. the multilayer costmap (fusion::costmap) is updated with the scan, and with the depth
+//      points of each frame that did not go in at its arrival (AddDepth without a pose, or
+//      before the first scan); every frame goes in exactly once. The costmap is a rolling window
+//      around the robot in the pose frame, or, once a static map is set (SetStaticMap:
+//      map_server file or nav_msgs/OccupancyGrid), the map's whole extent with the map as its
+//      static layer, so the global planner reaches goals anywhere on the map;
 //   3. when asked (a control tick) and a goal is set, the Navigator (fusion::plan: global path +
-//      the paper's DWA) plans on the fused map's distance field.
+//      the paper's DWA) plans on the fused map's distance field: of a window around the robot
+//      for the DWA (local_window_m), of the whole costmap when the global path is re-planned;
+//      never-observed cells cost more to plan through (plan::UnknownMask), as in fusion-sim.
+//
+// Threads: AddDepth may run on another thread than the other calls (fusion_node gives depth
+// images their own callback thread, so a scan never waits for a projection); calls for one
+// camera are serialised. Everything else is called from one thread. The costmap is guarded
+// internally: a scan waits at most for one camera's insertion into it.
+//
 // SensorWatchdog decides when sensors are stale (the node then stops the robot and says why).
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -41,6 +57,12 @@ struct LiveOptions {
   /// from that, not from here).
   costmap::LayeredCostmapOptions costmap;
   costmap::DistanceFieldOptions distance;  ///< the planner's distance field over the fused grid
+  /// Side of the square around the robot over which each control tick computes the distance
+  /// field for the DWA and the path checks, m; the global planner gets the whole costmap's field,
+  /// computed only when it re-plans. A value within r of the robot is exact up to
+  /// local_window_m / 2 - r (the DWA reads about 2 m, the path check 4 m, the recoveries' rays
+  /// 3 m; beyond the window a cell counts as an obstacle). 0: the whole costmap every tick.
+  double local_window_m = 10.0;
   plan::NavigatorOptions navigator;        ///< global path + DWA (plan.yaml of fusion-plan)
   /// Throws InputError naming the broken rule.
   void Validate() const;
@@ -67,13 +89,18 @@ class LivePipeline {
   /// base_link). The laser's extrinsics T_base_laser must be the scans' (one laser). Returns its index.
   std::size_t AddCamera(const std::string& name, const CameraModel& camera, double depth_scale,
                         const Isometry3& T_base_cam, const Isometry3& T_base_laser);
-  std::size_t cameras() const { return cameras_.size(); }
+  std::size_t cameras() const;
   /// Index of a camera by name, if registered.
   std::optional<std::size_t> CameraIndex(const std::string& name) const;
 
   /// A depth frame (CV_16UC1 of the camera's size; FUSION_CHECK) taken at t_ns. The last few
-  /// frames per camera are kept so that a scan finds the latest one not newer than itself.
-  void AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16);
+  /// frames per camera are kept so that a scan finds the latest one not newer than itself. Once a
+  /// scan has given the beam grid, the frame is projected here; with `pose_map_base` (base_link
+  /// in the pose frame when the frame was taken) and once the costmap exists, its points also go
+  /// into the costmap here, else at the first scan that uses it. A frame older than the newest
+  /// one of its camera is dropped. May run concurrently with the other calls (see above).
+  void AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
+                const std::optional<Pose2>& pose_map_base = std::nullopt);
 
   void SetGoal(const Pose2& goal_map);
   bool has_goal() const { return navigator_ != nullptr; }
@@ -91,22 +118,31 @@ class LivePipeline {
   LiveTick OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
                   const plan::Velocity& velocity, bool plan_now);
 
-  /// The costmap (nullptr before the first scan).
+  /// The costmap (nullptr before the first scan). Not synchronised: read it only while no
+  /// AddDepth runs (tests, single-threaded callers).
   const costmap::LayeredCostmap* costmap() const { return costmap_.get(); }
+  bool has_costmap() const;
   /// The fused grid as an occupancy grid in the pose frame: 100 occupied, 0 free, -1 unknown.
   io::OccupancyGrid FusedGrid() const;
   const LiveOptions& options() const { return options_; }
 
  private:
   struct Camera;
+  Camera* CameraAt(std::size_t camera) const;
+  std::optional<project::ScanGrid> Grid() const;
+
   LiveOptions options_;
+  mutable std::mutex cameras_mutex_;  // the cameras_ vector (AddCamera against AddDepth)
   std::vector<std::unique_ptr<Camera>> cameras_;
+  mutable std::mutex grid_mutex_;     // grid_
+  std::optional<project::ScanGrid> grid_;  // the last scan's beam grid: frames are projected onto it
   std::optional<io::OccupancyGrid> static_map_;
+  mutable std::mutex costmap_mutex_;  // costmap_ and its contents
   std::unique_ptr<costmap::LayeredCostmap> costmap_;
   std::unique_ptr<plan::Navigator> navigator_;
+  // Used by OnScan only.
   project::ScanAccumulator accumulator_;
   project::ProjectionScratch scratch_;
-  std::vector<Points3f> clouds_map_;
 };
 
 struct StaleOptions {
