@@ -339,6 +339,24 @@ TEST(PngReader, BrokenFilesAreErrorsNamingTheFileAndTheFault) {
     raw.insert(raw.end(), rows[v].begin(), rows[v].end());
   }
   expect_fault(Assemble(ihdr, Compress(raw, 6), {}), "filter.png", "row 5 has filter type 7");
+  // Stored (level-0) streams, read in place from the chunks: every fault still named.
+  raw.clear();
+  for (size_t v = 0; v < rows.size(); ++v) {
+    raw.push_back(0);
+    raw.insert(raw.end(), rows[v].begin(), rows[v].end());
+  }
+  const Bytes stored = Compress(raw, 0);
+  ASSERT_EQ(stored[2] & 0x06, 0) << "libdeflate level 0 must write stored blocks";
+  WriteBytes(dir / "stored.png", Assemble(ihdr, stored, {0, 0, 77, false}));
+  EXPECT_TRUE(Identical(ReadDepthImage(dir / "stored.png"), depth));
+  Bytes bad_adler = stored;
+  bad_adler.back() ^= 0x01;
+  expect_fault(Assemble(ihdr, bad_adler, {0, 0, 77, false}), "adler.png", "compressed image data");
+  Bytes bad_nlen = stored;
+  bad_nlen[5] ^= 0x01;  // NLEN of the first block no longer ~LEN
+  expect_fault(Assemble(ihdr, bad_nlen, {}), "nlen.png", "compressed image data");
+  expect_fault(Assemble(ihdr, Compress(Bytes(raw.begin(), raw.end() - 3 * (rows[0].size() + 1)), 0), {}),
+               "stored_short.png", "truncated image data");
   // No IDAT.
   expect_fault(Assemble(ihdr, {}, {}), "noidat.png", "no IDAT");
   // Missing file; not a PNG.

@@ -3,7 +3,9 @@
 // Why it exists: fusion-project spent 59 % of its time in zlib + libpng decoding the 16-bit depth
 // frames. libdeflate inflates the whole IDAT stream in one call into a buffer of the exact size
 // (it checks the Adler-32 as zlib does), the un-filtering is written for the byte widths the
-// contract uses (1, 2, 3 bytes per pixel), and the 16-bit byte swap is one vectorised pass.
+// contract uses (1, 2, 3 bytes per pixel), and the 16-bit byte swap is one vectorised pass. A
+// stored (zlib level 0) stream is not copied at all: its rows are un-filtered straight from the
+// IDAT chunks once the block structure and the Adler-32 check out (anything else: libdeflate).
 //
 // Equivalence with cv::imread(IMREAD_UNCHANGED) (libpng): the fast path takes only files whose
 // decoded pixels libpng delivers unchanged through OpenCV: non-interlaced, bit depth 8 or 16 gray,
@@ -77,27 +79,39 @@ void UnfilterUp(std::uint8_t* __restrict x, const std::uint8_t* __restrict prev,
   for (size_t i = 0; i < n; ++i) x[i] = static_cast<std::uint8_t>(x[i] + prev[i]);
 }
 
+// Average and Paeth depend on the pixel just un-filtered: it is kept in registers (a[]) instead
+// of being stored and loaded back (a store-to-load round trip on the critical path of each byte).
+// n is a multiple of kBpp (whole pixels).
 template <int kBpp>
 void UnfilterAverage(std::uint8_t* __restrict x, const std::uint8_t* __restrict prev, size_t n) {
-  for (size_t i = 0; i < kBpp && i < n; ++i) x[i] = static_cast<std::uint8_t>(x[i] + (prev[i] >> 1));
-  for (size_t i = kBpp; i < n; ++i)
-    x[i] = static_cast<std::uint8_t>(x[i] + ((unsigned{x[i - kBpp]} + unsigned{prev[i]}) >> 1));
-}
-
-inline std::uint8_t Paeth(int a, int b, int c) {
-  // Branch-free form of the spec's predictor (ties: a, then b, then c).
-  const int p = a + b - c;
-  const int pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
-  const int ab = pb < pa ? b : a;
-  const int pab = pb < pa ? pb : pa;
-  return static_cast<std::uint8_t>(pc < pab ? c : ab);
+  if (n < kBpp) return;
+  unsigned a[kBpp];
+  for (int j = 0; j < kBpp; ++j) a[j] = x[j] = static_cast<std::uint8_t>(x[j] + (prev[j] >> 1));
+  for (size_t i = kBpp; i < n; i += kBpp)
+    for (int j = 0; j < kBpp; ++j) a[j] = x[i + j] = static_cast<std::uint8_t>(x[i + j] + ((a[j] + prev[i + j]) >> 1));
 }
 
 template <int kBpp>
 void UnfilterPaeth(std::uint8_t* __restrict x, const std::uint8_t* __restrict prev, size_t n) {
-  for (size_t i = 0; i < kBpp && i < n; ++i) x[i] = static_cast<std::uint8_t>(x[i] + prev[i]);  // a = c = 0
-  for (size_t i = kBpp; i < n; ++i)
-    x[i] = static_cast<std::uint8_t>(x[i] + Paeth(x[i - kBpp], prev[i], prev[i - kBpp]));
+  if (n < kBpp) return;
+  int a[kBpp], c[kBpp];  // left and upper-left of the next pixel
+  for (int j = 0; j < kBpp; ++j) {
+    a[j] = x[j] = static_cast<std::uint8_t>(x[j] + prev[j]);  // first pixel: a = c = 0, predictor b
+    c[j] = prev[j];
+  }
+  for (size_t i = kBpp; i < n; i += kBpp)
+    for (int j = 0; j < kBpp; ++j) {
+      // The spec's predictor with p = a + b - c written out: |p - a| = |b - c|, |p - b| = |a - c|,
+      // |p - c| = |(a - c) + (b - c)|; ties go to a, then b, then c. Branch-free.
+      const int b = prev[i + j];
+      const int bc = b - c[j], ac = a[j] - c[j];
+      const int pa = std::abs(bc), pb = std::abs(ac), pc = std::abs(ac + bc);
+      const int ab = pb < pa ? b : a[j];
+      const int pab = pb < pa ? pb : pa;
+      const int predictor = pc < pab ? c[j] : ab;
+      a[j] = x[i + j] = static_cast<std::uint8_t>(x[i + j] + predictor);
+      c[j] = b;
+    }
 }
 
 template <int kBpp>
@@ -129,6 +143,80 @@ void RgbToBgr(const std::uint8_t* __restrict src, std::uint8_t* __restrict dst, 
   }
 }
 
+using Span = std::pair<const std::uint8_t*, size_t>;
+
+// Reads the zlib stream of a PNG across its IDAT chunks, byte by byte or in runs.
+class ChunkStream {
+ public:
+  explicit ChunkStream(const std::vector<Span>& parts) : parts_(parts) {}
+  bool Byte(std::uint8_t* b) {
+    Skip();
+    if (part_ == parts_.size()) return false;
+    *b = parts_[part_].first[offset_++];
+    return true;
+  }
+  // The next n bytes as runs within the chunks, appended to *out.
+  bool Take(size_t n, std::vector<Span>* out) {
+    while (n > 0) {
+      Skip();
+      if (part_ == parts_.size()) return false;
+      const size_t m = std::min(n, parts_[part_].second - offset_);
+      out->emplace_back(parts_[part_].first + offset_, m);
+      offset_ += m;
+      n -= m;
+    }
+    return true;
+  }
+  bool AtEnd() {
+    Skip();
+    return part_ == parts_.size();
+  }
+
+ private:
+  void Skip() {
+    while (part_ < parts_.size() && offset_ == parts_[part_].second) {
+      ++part_;
+      offset_ = 0;
+    }
+  }
+  const std::vector<Span>& parts_;
+  size_t part_ = 0, offset_ = 0;
+};
+
+// A zlib stream of stored (uncompressed) deflate blocks only, as zlib level 0 writes it: the
+// filtered rows are then the blocks' payload, read where it lies in the IDAT chunks (no inflate
+// copy, no concatenation of the chunks). True only for a well-formed stream: zlib header, every
+// block stored with LEN = ~NLEN, exactly `expected` bytes, the Adler-32 right, nothing after it.
+// Anything else (compressed blocks, or any fault) is left to libdeflate, which then decides
+// exactly as before (the image, or the error naming the fault).
+bool StoredPayload(const std::vector<Span>& parts, size_t expected, std::vector<Span>* payload) {
+  payload->clear();
+  ChunkStream in(parts);
+  std::uint8_t cmf = 0, flg = 0;
+  if (!in.Byte(&cmf) || !in.Byte(&flg)) return false;
+  if ((cmf & 0x0f) != 8 || (cmf >> 4) > 7 || (flg & 0x20) != 0 || ((unsigned{cmf} << 8) | flg) % 31 != 0)
+    return false;
+  size_t total = 0;
+  for (bool final_block = false; !final_block;) {
+    std::uint8_t h = 0, l[4];
+    if (!in.Byte(&h) || (h >> 1 & 3) != 0) return false;  // BTYPE 00: stored
+    final_block = (h & 1) != 0;
+    for (std::uint8_t& b : l)
+      if (!in.Byte(&b)) return false;
+    const unsigned len = l[0] | unsigned{l[1]} << 8, nlen = l[2] | unsigned{l[3]} << 8;
+    if (len != (~nlen & 0xffffu)) return false;
+    total += len;
+    if (total > expected || !in.Take(len, payload)) return false;
+  }
+  std::uint8_t a[4];
+  for (std::uint8_t& b : a)
+    if (!in.Byte(&b)) return false;
+  if (total != expected || !in.AtEnd()) return false;
+  std::uint32_t adler = 1;
+  for (const Span& p : *payload) adler = libdeflate_adler32(adler, p.first, p.second);
+  return adler == Be32(a);
+}
+
 }  // namespace
 
 struct PngReader::Impl {
@@ -137,6 +225,8 @@ struct PngReader::Impl {
   std::vector<std::uint8_t> idat;      // concatenated IDAT data (when split over chunks)
   std::vector<std::uint8_t> filtered;  // inflated rows: filter byte + row bytes each
   std::vector<std::uint8_t> zeros;     // the row before the first
+  std::vector<Span> stored;            // stored (level-0) streams: the payload's runs in the chunks
+  std::vector<std::uint8_t> rows[2];   // stored streams: this row and the previous one
 
   Impl() {
     inflater = libdeflate_alloc_decompressor();
@@ -160,7 +250,7 @@ bool PngReader::Impl::DecodeFast(const std::uint8_t* data, size_t size, const st
   std::uint32_t width = 0, height = 0;
   int bit_depth = 0, color_type = 0;
   bool have_header = false, have_end = false;
-  std::vector<std::pair<const std::uint8_t*, size_t>> idat_parts;
+  std::vector<Span> idat_parts;
   bool idat_done = false;  // a chunk came after the IDAT run
   while (!have_end) {
     if (size - pos < 12) throw corrupt("truncated PNG (chunk at byte " + std::to_string(pos) + " is cut off)");
@@ -213,34 +303,57 @@ bool PngReader::Impl::DecodeFast(const std::uint8_t* data, size_t size, const st
   const size_t row_bytes = bpp * width;
   const size_t expected = (row_bytes + 1) * height;
 
-  const std::uint8_t* zdata = idat_parts[0].first;
-  size_t zsize = idat_parts[0].second;
-  if (idat_parts.size() > 1) {
-    size_t total = 0;
-    for (const auto& p : idat_parts) total += p.second;
-    idat.resize(total);
-    size_t o = 0;
-    for (const auto& p : idat_parts) {
-      std::memcpy(idat.data() + o, p.first, p.second);
-      o += p.second;
+  // The filtered rows: read in place from a stored stream, else inflated into `filtered`.
+  const bool is_stored = StoredPayload(idat_parts, expected, &stored);
+  if (!is_stored) {
+    const std::uint8_t* zdata = idat_parts[0].first;
+    size_t zsize = idat_parts[0].second;
+    if (idat_parts.size() > 1) {
+      size_t total = 0;
+      for (const auto& p : idat_parts) total += p.second;
+      idat.resize(total);
+      size_t o = 0;
+      for (const auto& p : idat_parts) {
+        std::memcpy(idat.data() + o, p.first, p.second);
+        o += p.second;
+      }
+      zdata = idat.data();
+      zsize = total;
     }
-    zdata = idat.data();
-    zsize = total;
+    filtered.resize(expected);
+    const libdeflate_result r = libdeflate_zlib_decompress(inflater, zdata, zsize, filtered.data(), expected, nullptr);
+    if (r == LIBDEFLATE_INSUFFICIENT_SPACE) return false;  // more data than the image needs: libpng's call
+    if (r == LIBDEFLATE_SHORT_OUTPUT)
+      throw corrupt("truncated image data (less than the " + std::to_string(width) + "x" + std::to_string(height) +
+                    " pixels of IHDR)");
+    if (r != LIBDEFLATE_SUCCESS) throw corrupt("corrupt compressed image data (deflate/zlib stream)");
+  } else {
+    for (auto& r : rows) r.resize(row_bytes + 1);
   }
-  filtered.resize(expected);
-  const libdeflate_result r = libdeflate_zlib_decompress(inflater, zdata, zsize, filtered.data(), expected, nullptr);
-  if (r == LIBDEFLATE_INSUFFICIENT_SPACE) return false;  // more data than the image needs: libpng's call
-  if (r == LIBDEFLATE_SHORT_OUTPUT)
-    throw corrupt("truncated image data (less than the " + std::to_string(width) + "x" + std::to_string(height) +
-                  " pixels of IHDR)");
-  if (r != LIBDEFLATE_SUCCESS) throw corrupt("corrupt compressed image data (deflate/zlib stream)");
+  size_t run = 0, run_offset = 0;  // stored streams: where the next row starts
+  auto next_row = [&](size_t v) -> std::uint8_t* {
+    if (!is_stored) return filtered.data() + v * (row_bytes + 1);
+    std::uint8_t* row = rows[v & 1].data();
+    for (size_t got = 0; got < row_bytes + 1;) {
+      if (run_offset == stored[run].second) {
+        ++run;
+        run_offset = 0;
+        continue;
+      }
+      const size_t m = std::min(row_bytes + 1 - got, stored[run].second - run_offset);
+      std::memcpy(row + got, stored[run].first + run_offset, m);
+      got += m;
+      run_offset += m;
+    }
+    return row;
+  };
 
   const int cv_type = bit_depth == 16 ? CV_16UC1 : (channels == 3 ? CV_8UC3 : CV_8UC1);
   image->create(static_cast<int>(height), static_cast<int>(width), cv_type);
   zeros.assign(row_bytes, 0);
   const std::uint8_t* prev = zeros.data();
   for (size_t v = 0; v < height; ++v) {
-    std::uint8_t* row = filtered.data() + v * (row_bytes + 1);
+    std::uint8_t* row = next_row(v);
     const int filter = row[0];
     std::uint8_t* x = row + 1;
     bool ok = false;
