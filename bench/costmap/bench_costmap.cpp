@@ -6,8 +6,9 @@
 //
 //  BM_CostmapUpdate          LayeredCostmap::Update: one scan + both cameras' depth points
 //                            (arg = pixel stride: 1 = every pixel, 339k points per frame), 1 thread;
-//                            the camera points' loop in AVX2 where the CPU has it.
-//  BM_CostmapUpdatePortable  the same on the portable SSE2 loop (use_avx2 = false).
+//                            the camera points' loop in AVX-512 or AVX2 where the CPU has them.
+//  BM_CostmapUpdateAvx2      the same with the AVX2 loop at most (point_loop_isa = kAvx2).
+//  BM_CostmapUpdatePortable  the same on the portable SSE2 loop (kPortable), as on a CPU without AVX2.
 //  BM_CostmapUpdateTwoThreads the same with camera_threads = 2 (wall time; process CPU time).
 //  BM_CostmapUpdateBaseline  what costmap_2d's ObstacleLayer does and a user would write: float
 //                            log-odds, a ray traced to every point of the clearing cloud (camera
@@ -141,12 +142,14 @@ void RunUpdates(benchmark::State& state, const LayeredCostmapOptions& o) {
 void BM_CostmapUpdate(benchmark::State& state) { RunUpdates(state, LayeredCostmapOptions{}); }
 BENCHMARK(BM_CostmapUpdate)->Arg(1)->Arg(2)->Arg(4)->Unit(benchmark::kMillisecond);
 
-// The same update on the portable (SSE2) camera points' loop, as on a CPU without AVX2.
-void BM_CostmapUpdatePortable(benchmark::State& state) {
+void RunUpdatesWith(benchmark::State& state, PointLoopIsa isa) {
   LayeredCostmapOptions o;
-  o.use_avx2 = false;
+  o.point_loop_isa = isa;
   RunUpdates(state, o);
 }
+void BM_CostmapUpdateAvx2(benchmark::State& state) { RunUpdatesWith(state, PointLoopIsa::kAvx2); }
+BENCHMARK(BM_CostmapUpdateAvx2)->Arg(1)->Unit(benchmark::kMillisecond);
+void BM_CostmapUpdatePortable(benchmark::State& state) { RunUpdatesWith(state, PointLoopIsa::kPortable); }
 BENCHMARK(BM_CostmapUpdatePortable)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The same update with camera_threads = 2 (the two cameras' points gathered on 2 threads, as on the

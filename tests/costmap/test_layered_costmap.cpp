@@ -387,18 +387,21 @@ TEST(LayeredCostmap, CameraThreadsGiveTheSameLayersAsOneThread) {
   EXPECT_EQ(a.fused().cells, b.fused().cells);
 }
 
-// The camera points' AVX2 loop (picked at run time) and the portable one must give the same bits:
+// The camera points' AVX-512 and AVX2 loops (picked at run time) and the portable one must give
+// the same bits:
 // the same float operations in the same order, minima of the same integers. Points include NaN,
 // infinite, behind-the-camera and out-of-window ones, clouds whose length is no multiple of the
 // vector width, free-space-only points and an obstacle that leaves (something to clear).
-TEST(LayeredCostmap, Avx2AndPortablePointLoopsGiveTheSameLayers) {
+TEST(LayeredCostmap, EveryPointLoopIsaGivesTheSameLayers) {
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-  if (!__builtin_cpu_supports("avx2")) std::printf("note: this CPU has no AVX2, both maps run the portable loop\n");
+  if (!__builtin_cpu_supports("avx512f")) std::printf("note: this CPU has no AVX-512: kWidest runs the AVX2 or portable loop\n");
+  if (!__builtin_cpu_supports("avx2")) std::printf("note: this CPU has no AVX2: every map runs the portable loop\n");
 #endif
-  LayeredCostmapOptions fast, portable;
-  portable.use_avx2 = false;
-  fast.window_m = portable.window_m = 12.0;  // the room's far wall lies outside the window
-  LayeredCostmap a(fast, std::nullopt), b(portable, std::nullopt);
+  LayeredCostmapOptions widest, avx2, portable;
+  avx2.point_loop_isa = PointLoopIsa::kAvx2;
+  portable.point_loop_isa = PointLoopIsa::kPortable;
+  widest.window_m = avx2.window_m = portable.window_m = 12.0;  // the room's far wall lies outside the window
+  LayeredCostmap a(widest, std::nullopt), b(portable, std::nullopt), c(avx2, std::nullopt);
   PlanarScene scene = SquareRoom(7.0);
   scene.discs.push_back({{2.0, 0.5}, 0.25});
   scene.discs.push_back({{1.0, -2.0}, 0.2});
@@ -429,13 +432,17 @@ TEST(LayeredCostmap, Avx2AndPortablePointLoopsGiveTheSameLayers) {
     in.pose_map_base = Pose2{0.1 * i, 0.0, 0.05 * i};
     in.cameras.push_back({LevelCamera(left, 0.2), hfov, &pl});
     in.cameras.push_back({LevelCamera(right, 0.2), hfov, &pr, i % 2 == 0 ? &free_space : nullptr});
-    const CostmapUpdateSummary sa = a.Update(in), sb = b.Update(in);
+    const CostmapUpdateSummary sa = a.Update(in), sb = b.Update(in), sc = c.Update(in);
     EXPECT_EQ(sa.camera_hits, sb.camera_hits);
+    EXPECT_EQ(sc.camera_hits, sb.camera_hits);
     EXPECT_GT(sa.camera_hits, 0u);
     EXPECT_EQ(a.camera().log_odds_centi.cells, b.camera().log_odds_centi.cells) << "update " << i;
+    EXPECT_EQ(c.camera().log_odds_centi.cells, b.camera().log_odds_centi.cells) << "update " << i;
   }
-  EXPECT_EQ(a.camera().observed.cells, b.camera().observed.cells);
-  EXPECT_EQ(a.fused().cells, b.fused().cells);
+  for (const LayeredCostmap* m : {&a, &c}) {
+    EXPECT_EQ(m->camera().observed.cells, b.camera().observed.cells);
+    EXPECT_EQ(m->fused().cells, b.fused().cells);
+  }
 }
 
 TEST(LayeredCostmap, RollingWindowKeepsObstaclesAtTheirWorldPosition) {

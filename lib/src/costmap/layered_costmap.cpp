@@ -89,6 +89,8 @@ void LayeredCostmapOptions::Validate() const {
   const double box_cells = 2.0 * camera.max_mark_range_m / resolution_m + 3.0;
   if (box_cells * box_cells >= 16777216.0)
     throw InputError("costmap: camera max_mark_range_m / resolution must be < 2000 cells (the marking box is indexed in float)");
+  if (static_cast<int>(point_loop_isa) > static_cast<int>(PointLoopIsa::kPortable))
+    throw InputError("costmap: point_loop_isa must be kWidest, kAvx2 or kPortable");
   if (camera_threads < 1 || camera_threads > 64)
     throw InputError("costmap: camera_threads must lie in 1..64, got " + std::to_string(camera_threads));
   lidar.Validate();
@@ -282,8 +284,8 @@ namespace {
 // updated once per observation and a hit wins over misses of the same observation.
 class LayerWriter {
  public:
-  LayerWriter(SensorLayer& layer, const OccupancyUpdateOptions& opts, std::vector<std::uint32_t>& stamp,
-              std::uint32_t& stamp_id, const std::vector<std::uint8_t>& lut, int lut_offset)
+  LayerWriter(SensorLayer& layer, const OccupancyUpdateOptions& opts, std::vector<std::uint8_t>& stamp,
+              std::uint8_t& stamp_id, const std::vector<std::uint8_t>& lut, int lut_offset)
       : L_(layer.log_odds_centi.cells.data()),
         cost_(layer.cost.cells.data()),
         observed_(layer.observed.cells.data()),
@@ -292,8 +294,10 @@ class LayerWriter {
         lut_(lut.data()),
         lut_offset_(lut_offset),
         width_(layer.cost.geometry.width) {
-    if (stamp_id > std::numeric_limits<std::uint32_t>::max() - 4) {
-      std::fill(stamp.begin(), stamp.end(), 0u);
+    // Byte stamps (a quarter of the memory the rays walk through): every ~125 observations they
+    // start over from zero, so a stamp is always older than the current ids.
+    if (stamp_id > std::numeric_limits<std::uint8_t>::max() - 4) {
+      std::fill(stamp.begin(), stamp.end(), std::uint8_t{0});
       stamp_id = 0;
     }
     hit_id_ = ++stamp_id;
@@ -329,11 +333,11 @@ class LayerWriter {
   std::uint8_t* cost_;
   std::uint8_t* observed_;
   CentiUpdate u_;
-  std::uint32_t* stamp_;
+  std::uint8_t* stamp_;
   const std::uint8_t* lut_;
   int lut_offset_;
   std::size_t width_;
-  std::uint32_t hit_id_ = 0, miss_id_ = 0;
+  std::uint8_t hit_id_ = 0, miss_id_ = 0;
 };
 
 // What one beam contributes: a hit at its end (a return closer than range_max and max_mark_range),
@@ -513,7 +517,7 @@ void ScatterPointsDefault(const Points3f& points, const PointParams& P, int acc_
 }
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define FUSION_COSTMAP_AVX2 1
+#define FUSION_COSTMAP_AVX2 1  // the AVX2 and AVX-512 loops
 // std::min(a, b) and std::max(a, b) lane by lane, NaN cases included.
 __attribute__((target("avx2"))) inline __m256 Min8(__m256 a, __m256 b) { return _mm256_min_ps(b, a); }
 __attribute__((target("avx2"))) inline __m256 Max8(__m256 a, __m256 b) { return _mm256_max_ps(b, a); }
@@ -581,6 +585,25 @@ __attribute__((target("avx2"))) inline void ComputeEightAvx2(const float* q, con
   _mm256_storeu_si256(reinterpret_cast<__m256i*>(key + 8), _mm256_permute2x128_si256(lo, hi, 0x31));
 }
 
+// The rest of a block of m points whose first `done` went through a vector pass A: the others
+// through the portable one, then pass B for all, one two-lane min (pminsd) per point.
+template <bool kMarks>
+__attribute__((target("sse4.1"), always_inline)) inline void FinishBlock(const float* q, int done, int m,
+                                                                          const PointParams& P, int acc_stride,
+                                                                          PointBlock* blk, std::int32_t* __restrict acc,
+                                                                          std::uint8_t* __restrict hits) {
+  if (done < m)
+    ComputeBlock<kMarks>(q + 3 * done, m - done, P, acc_stride, blk->acc_index + done, blk->cell + done,
+                         blk->key + 2 * done);
+  for (int i = 0; i < m; ++i) {
+    std::int32_t* a = acc + blk->acc_index[i];
+    const __m128i k = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(blk->key + 2 * i));
+    const __m128i v = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(a));
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(a), _mm_min_epi32(v, k));
+    if constexpr (kMarks) hits[blk->cell[i]] = 1;
+  }
+}
+
 template <bool kMarks>
 __attribute__((target("avx2"))) void ScatterPointsAvx2(const Points3f& points, const PointParams& P, int acc_stride,
                                                        std::int32_t* __restrict acc, std::uint8_t* __restrict hits) {
@@ -596,25 +619,105 @@ __attribute__((target("avx2"))) void ScatterPointsAvx2(const Points3f& points, c
     const int m8 = m & ~7;
     for (int i = 0; i < m8; i += 8)
       ComputeEightAvx2(q + 3 * i, P, copy_base, kMarks, blk.acc_index + i, blk.cell + i, blk.key + 2 * i);
-    if (m8 < m) ComputeBlock<kMarks>(q + 3 * m8, m - m8, P, acc_stride, blk.acc_index + m8, blk.cell + m8, blk.key + 2 * m8);
-    for (int i = 0; i < m; ++i) {
-      std::int32_t* a = acc + blk.acc_index[i];
-      const __m128i k = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(blk.key + 2 * i));
-      const __m128i v = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(a));
-      _mm_storel_epi64(reinterpret_cast<__m128i*>(a), _mm_min_epi32(v, k));
-      if constexpr (kMarks) hits[blk.cell[i]] = 1;
-    }
+    FinishBlock<kMarks>(q, m8, m, P, acc_stride, &blk, acc, hits);
+  }
+}
+
+// The AVX-512 operations used below, through their zero-masked forms with every lane enabled (the
+// same instructions): GCC 12's plain forms read an undefined source that -Wmaybe-uninitialized flags.
+__attribute__((target("avx512f"))) inline __m512 Min16(__m512 a, __m512 b) { return _mm512_maskz_min_ps(0xFFFF, a, b); }
+__attribute__((target("avx512f"))) inline __m512 Max16(__m512 a, __m512 b) { return _mm512_maskz_max_ps(0xFFFF, a, b); }
+__attribute__((target("avx512f"))) inline __m512i Trunc16(__m512 a) { return _mm512_maskz_cvttps_epi32(0xFFFF, a); }
+__attribute__((target("avx512f"))) inline __m512 ToFloat16(__m512i a) { return _mm512_maskz_cvtepi32_ps(0xFFFF, a); }
+__attribute__((target("avx512f"))) inline __m512i Twice16(__m512i a) { return _mm512_maskz_add_epi32(0xFFFF, a, a); }
+
+// Pass A of 16 points with AVX-512 (F): the same operations as ComputeEightAvx2, in point order.
+__attribute__((target("avx512f"))) inline void ComputeSixteenAvx512(const float* q, const PointParams& P,
+                                                                    __m512i copy_base, bool marks, int* acc_index,
+                                                                    int* cell, std::int32_t* key) {
+  // AoS -> SoA of 16 points (48 floats): x = q[0, 3, .., 45], y = q[1, 4, .., 46], z = q[2, 5, .., 47].
+  const __m512 a = _mm512_loadu_ps(q), b = _mm512_loadu_ps(q + 16), c = _mm512_loadu_ps(q + 32);
+  const __m512i ix1 = _mm512_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21, 24, 27, 30, 0, 0, 0, 0, 0);
+  const __m512i ix2 = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 17, 20, 23, 26, 29);
+  const __m512i iy1 = _mm512_setr_epi32(1, 4, 7, 10, 13, 16, 19, 22, 25, 28, 31, 0, 0, 0, 0, 0);
+  const __m512i iy2 = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 18, 21, 24, 27, 30);
+  const __m512i iz1 = _mm512_setr_epi32(2, 5, 8, 11, 14, 17, 20, 23, 26, 29, 0, 0, 0, 0, 0, 0);
+  const __m512i iz2 = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 16, 19, 22, 25, 28, 31);
+  const __m512 x = _mm512_permutex2var_ps(_mm512_permutex2var_ps(a, ix1, b), ix2, c);
+  const __m512 y = _mm512_permutex2var_ps(_mm512_permutex2var_ps(a, iy1, b), iy2, c);
+  const __m512 z = _mm512_permutex2var_ps(_mm512_permutex2var_ps(a, iz1, b), iz2, c);
+
+  const __m512 dx = _mm512_sub_ps(x, _mm512_set1_ps(P.ox)), dy = _mm512_sub_ps(y, _mm512_set1_ps(P.oy));
+  const __m512 d_sq = _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy));
+  const __m512 f = _mm512_add_ps(_mm512_mul_ps(dx, _mm512_set1_ps(P.fx)), _mm512_mul_ps(dy, _mm512_set1_ps(P.fy)));
+  const __m512 l = _mm512_sub_ps(_mm512_mul_ps(dy, _mm512_set1_ps(P.fx)), _mm512_mul_ps(dx, _mm512_set1_ps(P.fy)));
+  const __m512 eps = _mm512_set1_ps(1e-3f);
+  const __m512 bf = _mm512_mul_ps(_mm512_add_ps(_mm512_div_ps(l, Max16(eps, f)), _mm512_set1_ps(P.tmf)),
+                                  _mm512_set1_ps(P.inv_dt));
+  const __mmask16 ok = _mm512_cmp_ps_mask(f, eps, _CMP_GT_OQ) & _mm512_cmp_ps_mask(bf, _mm512_setzero_ps(), _CMP_GE_OQ) &
+                       _mm512_cmp_ps_mask(bf, _mm512_set1_ps(P.nbins), _CMP_LT_OQ) &
+                       _mm512_cmp_ps_mask(d_sq, _mm512_set1_ps(1e12f), _CMP_LT_OQ) & _mm512_cmp_ps_mask(z, z, _CMP_EQ_OQ);
+  const __m512i bin = _mm512_mask_blend_epi32(ok, _mm512_set1_epi32(static_cast<int>(P.nbins)), Trunc16(bf));
+  _mm512_storeu_si512(acc_index, Twice16(_mm512_add_epi32(copy_base, bin)));
+  const __m512i neg_far = _mm512_sub_epi32(_mm512_setzero_si512(), _mm512_castps_si512(d_sq));
+  __m512i near_bits = _mm512_set1_epi32(std::numeric_limits<std::int32_t>::max());
+  if (marks) {
+    const __m512 zmin = _mm512_set1_ps(P.zmin), zmax = _mm512_set1_ps(P.zmax);
+    const __mmask16 band = _mm512_cmp_ps_mask(z, zmin, _CMP_GE_OQ) & _mm512_cmp_ps_mask(z, zmax, _CMP_LE_OQ);
+    near_bits = _mm512_castps_si512(_mm512_mask_blend_ps(band, _mm512_set1_ps(std::numeric_limits<float>::infinity()), d_sq));
+    const __m512 bw = _mm512_set1_ps(P.bw), bh = _mm512_set1_ps(P.bh), inv_res = _mm512_set1_ps(P.inv_res);
+    const __m512 lu = _mm512_sub_ps(_mm512_mul_ps(_mm512_sub_ps(x, _mm512_set1_ps(P.gx)), inv_res), _mm512_set1_ps(P.c0));
+    const __m512 lv = _mm512_sub_ps(_mm512_mul_ps(_mm512_sub_ps(y, _mm512_set1_ps(P.gy)), inv_res), _mm512_set1_ps(P.r0));
+    // std::min(a, b) = Min16(b, a), std::max(a, b) = Max16(b, a).
+    const __m512 m1 = Min16(lv, lu), m2 = Min16(_mm512_sub_ps(bh, lv), _mm512_sub_ps(bw, lu));
+    const __m512 m3 = Min16(_mm512_sub_ps(zmax, z), _mm512_sub_ps(z, zmin));
+    const __m512 m4 = Min16(m3, _mm512_sub_ps(_mm512_set1_ps(P.mark_sq), d_sq));
+    const __m512 margin = Min16(m4, Min16(m2, m1));
+    const __m512 luc = Max16(Min16(_mm512_set1_ps(P.bw - 1.0f), lu), _mm512_setzero_ps());
+    const __m512 lvc = Max16(Min16(_mm512_set1_ps(P.bh - 1.0f), lv), _mm512_setzero_ps());
+    const __m512 cf = _mm512_add_ps(_mm512_mul_ps(ToFloat16(Trunc16(lvc)), bw),
+                                    ToFloat16(Trunc16(luc)));
+    const __mmask16 marks_here = _mm512_cmp_ps_mask(margin, _mm512_setzero_ps(), _CMP_GE_OQ) & ok;
+    _mm512_storeu_si512(cell, _mm512_mask_blend_epi32(marks_here, _mm512_set1_epi32(P.dump_cell), Trunc16(cf)));
+  }
+  // Interleave (near, -far) per point.
+  const __m512i lo = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+  const __m512i hi = _mm512_setr_epi32(8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31);
+  _mm512_storeu_si512(key, _mm512_permutex2var_epi32(near_bits, lo, neg_far));
+  _mm512_storeu_si512(key + 16, _mm512_permutex2var_epi32(near_bits, hi, neg_far));
+}
+
+template <bool kMarks>
+__attribute__((target("avx512f"))) void ScatterPointsAvx512(const Points3f& points, const PointParams& P,
+                                                            int acc_stride, std::int32_t* __restrict acc,
+                                                            std::uint8_t* __restrict hits) {
+  alignas(64) PointBlock blk;
+  const float* xyz = points.empty() ? nullptr : points.data()->data();
+  const std::size_t n = points.size();
+  const int s = acc_stride;
+  const __m512i copy_base = _mm512_setr_epi32(0, s, 2 * s, 3 * s, 0, s, 2 * s, 3 * s, 0, s, 2 * s, 3 * s, 0, s, 2 * s, 3 * s);
+  static_assert(kCopies == 4 && kChunk % 16 == 0, "copy_base and the groups of 16 below");
+  for (std::size_t base = 0; base < n; base += kChunk) {
+    const int m = static_cast<int>(std::min<std::size_t>(kChunk, n - base));
+    const float* q = xyz + 3 * base;
+    const int m16 = m & ~15;
+    for (int i = 0; i < m16; i += 16)
+      ComputeSixteenAvx512(q + 3 * i, P, copy_base, kMarks, blk.acc_index + i, blk.cell + i, blk.key + 2 * i);
+    FinishBlock<kMarks>(q, m16, m, P, acc_stride, &blk, acc, hits);
   }
 }
 #endif
 
 template <bool kMarks>
-void ScatterPoints(const Points3f& points, const PointParams& P, int acc_stride, bool use_avx2, std::int32_t* acc,
+void ScatterPoints(const Points3f& points, const PointParams& P, int acc_stride, PointLoopIsa isa, std::int32_t* acc,
                    std::uint8_t* hits) {
 #ifdef FUSION_COSTMAP_AVX2
-  if (use_avx2 && __builtin_cpu_supports("avx2")) return ScatterPointsAvx2<kMarks>(points, P, acc_stride, acc, hits);
+  if (isa == PointLoopIsa::kWidest && __builtin_cpu_supports("avx512f"))
+    return ScatterPointsAvx512<kMarks>(points, P, acc_stride, acc, hits);
+  if (isa != PointLoopIsa::kPortable && __builtin_cpu_supports("avx2"))
+    return ScatterPointsAvx2<kMarks>(points, P, acc_stride, acc, hits);
 #else
-  (void)use_avx2;
+  (void)isa;
 #endif
   ScatterPointsDefault<kMarks>(points, P, acc_stride, acc, hits);
 }
@@ -622,7 +725,7 @@ void ScatterPoints(const Points3f& points, const PointParams& P, int acc_stride,
 }  // namespace
 
 void LayeredCostmap::GatherCameraEvidence(const CameraObservation& obs, const CameraLayerOptions& o,
-                                          const GridGeometry& g, bool use_avx2, CameraScratch* s) {
+                                          const GridGeometry& g, PointLoopIsa isa, CameraScratch* s) {
   const LayeredCostmap::CameraFrame& f = s->frame;
   const int bins = f.bins;
   const std::size_t stride = static_cast<std::size_t>(bins) + 1;  // + the dump bin
@@ -662,9 +765,9 @@ void LayeredCostmap::GatherCameraEvidence(const CameraObservation& obs, const Ca
   P.box_w = f.box_w;
   P.dump_cell = static_cast<int>(box);
   const int acc_stride = static_cast<int>(stride);
-  ScatterPoints<true>(*obs.points_map, P, acc_stride, use_avx2, s->acc.data(), s->hits.data());
+  ScatterPoints<true>(*obs.points_map, P, acc_stride, isa, s->acc.data(), s->hits.data());
   if (obs.free_space_points_map != nullptr)
-    ScatterPoints<false>(*obs.free_space_points_map, P, acc_stride, use_avx2, s->acc.data(), nullptr);
+    ScatterPoints<false>(*obs.free_space_points_map, P, acc_stride, isa, s->acc.data(), nullptr);
   for (int b = 0; b < bins; ++b) {
     for (int k = 0; k < kCopies; ++k) {
       const std::int32_t* a = s->acc.data() + (static_cast<std::size_t>(k) * stride + static_cast<std::size_t>(b)) * 2;
@@ -750,7 +853,7 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
   const std::size_t n_threads = std::min<std::size_t>(static_cast<std::size_t>(options_.camera_threads), n_cams);
   const auto gather = [&](std::size_t first) {
     for (std::size_t k = first; k < n_cams; k += std::max<std::size_t>(n_threads, 1))
-      GatherCameraEvidence(input.cameras[k], co, g, options_.use_avx2, &camera_scratch_[k]);
+      GatherCameraEvidence(input.cameras[k], co, g, options_.point_loop_isa, &camera_scratch_[k]);
   };
   if (n_threads > 1) {
     std::vector<std::thread> workers;

@@ -100,6 +100,9 @@ struct CameraLayerOptions {
   void Validate() const;
 };
 
+/// Instruction sets of the camera points' loop (LayeredCostmapOptions::point_loop_isa).
+enum class PointLoopIsa : std::uint8_t { kWidest = 0, kAvx2 = 1, kPortable = 2 };
+
 struct LayeredCostmapOptions {
   double resolution_m = 0.05;  ///< metres per cell
   int static_occupied_percent = 50;  ///< a map cell with occupancy >= this percent is a static obstacle
@@ -110,9 +113,10 @@ struct LayeredCostmapOptions {
   /// 2 runs the two cameras' point loops side by side; on a loaded machine it only adds the
   /// threads' start-up (bench/README.md). A std::thread per extra camera per update.
   int camera_threads = 1;
-  /// The camera points' loop in AVX2 where the CPU has it (x86-64 GCC builds; picked at run time),
-  /// else the portable SSE2 one. Both give bit-identical layers (tested); false forces the portable one.
-  bool use_avx2 = true;
+  /// Instruction set of the camera points' loop (x86-64 GCC builds; checked at run time): kWidest
+  /// uses AVX-512 or AVX2 where the CPU has them, kAvx2 at most AVX2, kPortable the SSE2 loop.
+  /// Every choice gives bit-identical layers (tested); the others exist for tests and benchmarks.
+  PointLoopIsa point_loop_isa = PointLoopIsa::kWidest;
   LidarLayerOptions lidar;
   CameraLayerOptions camera;
   void Validate() const;
@@ -198,8 +202,8 @@ class LayeredCostmap {
   SensorLayer lidar_, camera_;
   Grid<CellState> fused_;
   // Per-update stamps (a cell is updated once per scan / camera frame) and the cost look-up.
-  std::vector<std::uint32_t> stamp_;
-  std::uint32_t stamp_id_ = 0;
+  std::vector<std::uint8_t> stamp_;
+  std::uint8_t stamp_id_ = 0;
   std::vector<std::uint8_t> cost_lut_;
   int lut_offset_ = 0;
   std::vector<Vec2> beam_dir_;           // scan beam directions (scratch)
@@ -224,7 +228,7 @@ class LayeredCostmap {
   };
   static CameraFrame CameraFrameOf(const CameraObservation& obs, const CameraLayerOptions& o, const GridGeometry& g);
   static void GatherCameraEvidence(const CameraObservation& obs, const CameraLayerOptions& o, const GridGeometry& g,
-                                   bool use_avx2, CameraScratch* s);
+                                   PointLoopIsa isa, CameraScratch* s);
   std::vector<CameraScratch> camera_scratch_;
 };
 
