@@ -5,7 +5,9 @@
 // compression, 2: stored PNGs, zlib level 0). Each iteration is one whole run (it
 // ends at the goal or after 60 simulated seconds); the figures are simulated seconds per wall
 // second (`x_realtime`) and per CPU second of the whole process (`x_realtime_cpu`, the reliable
-// one on a loaded machine). Arguments: depth decimation (1 = full resolution), the log (0/1/2).
+// one on a loaded machine). Arguments: depth decimation (1 = full resolution), the log (0/1/2),
+// and whether each camera's frame is rendered ahead on a second thread while the previous one is
+// projected (ClosedLoopOptions::render_depth_ahead; 0 is the single-threaded baseline).
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -25,6 +27,7 @@ namespace fs = std::filesystem;
 void BM_ClosedLoopSecond(benchmark::State& state) {
   const int decimation = static_cast<int>(state.range(0));
   const bool write_log = state.range(1) != 0;
+  const bool render_ahead = state.range(2) != 0;
   RunLogOptions log_options;
   if (state.range(1) == 2) log_options.png_compression_level = 0;
   Scenario sc = LoadScenario(FUSION_SOURCE_DIR "/datasets/worlds/paper_room_10m.yaml", 1);
@@ -36,6 +39,7 @@ void BM_ClosedLoopSecond(benchmark::State& state) {
   o.robot_radius_m = sc.robot_radius_m.value_or(0.25);
   o.robot_height_m = sc.robot_height_m.value_or(1.0);
   o.depth_decimation = decimation;
+  o.render_depth_ahead = render_ahead;
   o.static_map = StaticMapOf(sc.world, {ObjectKind::kWall}, o.costmap.resolution_m);
   const fs::path dir = fs::temp_directory_path() / ("bench_closed_loop_" + std::to_string(::getpid()));
   double sim_s = 0.0, wall_s = 0.0, cpu_s = 0.0;
@@ -63,14 +67,16 @@ void BM_ClosedLoopSecond(benchmark::State& state) {
   state.counters["x_realtime_cpu"] = sim_s / cpu_s;
 }
 BENCHMARK(BM_ClosedLoopSecond)
-    ->ArgNames({"decimation", "log"})
-    ->Args({1, 1})
-    ->Args({1, 2})
-    ->Args({1, 0})
-    ->Args({2, 1})
-    ->Args({4, 1})
-    ->Args({4, 2})
-    ->Args({4, 0})
+    ->ArgNames({"decimation", "log", "ahead"})
+    ->Args({1, 1, 1})
+    ->Args({1, 2, 1})
+    ->Args({1, 0, 1})
+    ->Args({1, 0, 0})
+    ->Args({2, 1, 1})
+    ->Args({4, 1, 1})
+    ->Args({4, 2, 1})
+    ->Args({4, 0, 1})
+    ->Args({4, 0, 0})
     ->Unit(benchmark::kSecond)
     ->UseRealTime()
     ->Iterations(1);

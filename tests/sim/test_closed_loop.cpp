@@ -73,6 +73,45 @@ TEST(ClosedLoop, IsDeterministicForASeed) {
   EXPECT_EQ(a.outcome.time_s, b.outcome.time_s);
 }
 
+// Every depth frame and the trajectory, hashed (FNV-1a) in the order the observer sees them.
+class DepthHash : public ClosedLoopObserver {
+ public:
+  void OnDepth(const std::string& sensor, TimeNs t_ns, const DepthImage& image) override {
+    for (const char c : sensor) Add(static_cast<std::uint8_t>(c));
+    Add(static_cast<std::uint64_t>(t_ns));
+    for (const std::uint16_t v : image.data) Add(v);
+    ++frames;
+  }
+  std::uint64_t hash = 0xcbf29ce484222325ULL;
+  int frames = 0;
+
+ private:
+  void Add(std::uint64_t x) {
+    hash ^= x;
+    hash *= 0x100000001b3ULL;
+  }
+};
+
+TEST(ClosedLoop, DepthRenderedAheadOnASecondThreadIsBitIdentical) {
+  const World w = Corridor(4.0);
+  ClosedLoopOptions o = Options(PlannerMode::kFused, 3.0);
+  DepthHash ahead, inline_render;
+  o.render_depth_ahead = true;
+  const ClosedLoopResult a = RunClosedLoop(w, o, &ahead);
+  o.render_depth_ahead = false;
+  const ClosedLoopResult b = RunClosedLoop(w, o, &inline_render);
+  EXPECT_GE(a.depth_frames, 89u);  // 30 Hz over 3 s
+  EXPECT_EQ(ahead.frames, 2 * static_cast<int>(a.depth_frames));  // both cameras
+  EXPECT_EQ(ahead.frames, inline_render.frames);
+  EXPECT_EQ(ahead.hash, inline_render.hash);
+  ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
+  for (size_t i = 0; i < a.trajectory.size(); ++i) {
+    ASSERT_EQ(a.trajectory[i].pose.x, b.trajectory[i].pose.x) << i;
+    ASSERT_EQ(a.trajectory[i].pose.y, b.trajectory[i].pose.y) << i;
+    ASSERT_EQ(a.trajectory[i].pose.theta, b.trajectory[i].pose.theta) << i;
+  }
+}
+
 TEST(ClosedLoop, TurningInPlaceMarksNoFloorInTheCameraLayer) {
   // Spin on the spot for 8 s: the cameras sweep the whole corridor. Whatever the camera layer
   // marks must be an obstacle: here only the walls exist.

@@ -7,6 +7,8 @@
 #include <random>
 #include <set>
 
+#include <tbb/task_group.h>
+
 #include "fusion/core/error.hpp"
 #include "fusion/costmap/distance_field.hpp"
 #include "fusion/plan/costmap_map.hpp"
@@ -211,6 +213,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   // and v is dense enough for 5 cm cells at 6 m.
   constexpr int kFreeSpaceStridePx = 2;
   std::vector<Points3f> camera_free(cameras.size());
+  std::vector<DepthImage> depth_images(cameras.size());  // the frames of one depth instant
 
   // ---- Robot, costmap, planner ---------------------------------------------------------------
   costmap::LayeredCostmapOptions cm_options = options.costmap;
@@ -311,11 +314,29 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
       tm.motion_s += Since(tic);
       costmap::CostmapUpdateInput in;
       in.pose_map_base = pose;
+      // Every camera's frame of this instant, camera i + 1's rendered (render_depth_ahead) while
+      // camera i's is projected; each camera draws only from its own generator, so the images
+      // do not depend on which thread rendered them.
+      auto render = [&](size_t i) {
+        DepthSensor& cam = cameras[i];
+        depth_images[i] = RenderDepth(world, t, cam.render_rays, pose.to3d() * cam.T_base_cam, cam.depth_scale,
+                                      depth_noise, cam.rng);
+      };
+      tbb::task_group ahead;  // declared after what its task uses: destroyed (and waited for) first
+      if (!cameras.empty()) render(0);
       for (size_t i = 0; i < cameras.size(); ++i) {
         DepthSensor& cam = cameras[i];
         const Isometry3 T_world_cam = pose.to3d() * cam.T_base_cam;
-        const DepthImage image = RenderDepth(world, t, cam.render_rays, T_world_cam, cam.depth_scale, depth_noise, cam.rng);
+        if (i > 0) {
+          if (options.render_depth_ahead) {
+            ahead.wait();
+          } else {
+            render(i);
+          }
+        }
         tm.render_depth_s += Since(tic);
+        if (options.render_depth_ahead && i + 1 < cameras.size()) ahead.run([&render, i] { render(i + 1); });
+        const DepthImage& image = depth_images[i];
         obs.OnDepth(cam.name, t, image);
         tm.observers_s += Since(tic);
         if (options.planner != PlannerMode::kFused) continue;
