@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 
 
 #include "fusion/core/error.hpp"
@@ -220,7 +221,17 @@ void NormalRow(const NoiseKeys& keys, std::uint32_t first, int n, float* __restr
 // |w q| / |ray| with ray = (x, y, 1): for a plane, q is its distance from the camera centre
 // (n . ray = w * (n . p0) for unit n), for a curved surface (n . ray) / w at the hit.
 struct BandBuffers {
-  std::vector<double> w, q;
+  // w and q of the band's pixels, left uninitialised when allocated (for a pinhole camera with a
+  // floor or ceiling every pixel is written before it is read: clearing 16 bytes per pixel first
+  // was a quarter of a frame's instructions).
+  std::unique_ptr<double[]> w, q;
+  size_t capacity = 0;
+  void Reserve(size_t n) {
+    if (n <= capacity) return;
+    w.reset(new double[n]);
+    q.reset(new double[n]);
+    capacity = n;
+  }
   std::vector<double> ray2;  // one row: |ray|^2 per column (distorted cameras)
   std::vector<float> normal;  // one row: the pixels' standard normal draws (NaN: dropped out)
 };
@@ -330,7 +341,7 @@ void FillFace(const FacePolygon& f, int width, int r0, int r1, BandBuffers& band
     if (!(u_lo <= u_hi)) continue;
     const int u0 = static_cast<int>(u_lo), u1 = static_cast<int>(u_hi);
     const size_t row = static_cast<size_t>(v - r0) * width;
-    FaceSpan(f.a_v * vv + f.a_0, f.a_u, f.q, u0, u1, band.w.data() + row, band.q.data() + row);
+    FaceSpan(f.a_v * vv + f.a_0, f.a_u, f.q, u0, u1, band.w.get() + row, band.q.get() + row);
   }
 }
 
@@ -463,8 +474,8 @@ void FillSolid(const internal::Solid& solid, const PixelRect& rect, const Mat3& 
   const int v0 = std::max(r0, rect.v0), v1 = std::min(r1 - 1, rect.v1);
   const double min_range2 = rect.min_range * rect.min_range;
   for (int v = v0; v <= v1; ++v) {
-    double* wr = band.w.data() + static_cast<size_t>(v - r0) * width;
-    double* qr = band.q.data() + static_cast<size_t>(v - r0) * width;
+    double* wr = band.w.get() + static_cast<size_t>(v - r0) * width;
+    double* qr = band.q.get() + static_cast<size_t>(v - r0) * width;
     for (int u = rect.u0; u <= rect.u1; ++u) {
       Vec3 ray;
       if (!ray_of(u, v, ray)) continue;
@@ -576,7 +587,7 @@ void FillCylinder(const internal::Solid& c, const PixelRect& rect, const Mat3& R
       }
     }
     const size_t row = static_cast<size_t>(v - r0) * width;
-    CylinderRow(k, u0, u1, band.w.data() + row, band.q.data() + row);
+    CylinderRow(k, u0, u1, band.w.get() + row, band.q.get() + row);
   }
 }
 
@@ -696,12 +707,10 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
     const size_t n = static_cast<size_t>(r1 - r0) * W;
     // The floor and ceiling of a pinhole camera set every pixel: no need to clear first.
     const bool planes_cover = (floor || ceiling) && pinhole;
-    if (planes_cover) {
-      band.w.resize(n);
-      band.q.resize(n);
-    } else {
-      band.w.assign(n, 0.0);
-      band.q.assign(n, 0.0);
+    band.Reserve(n);
+    if (!planes_cover) {
+      std::fill_n(band.w.get(), n, 0.0);
+      std::fill_n(band.q.get(), n, 0.0);
     }
     // The floor (w = -dz / h) and the ceiling (w = dz / (ceiling - h)), dz = world z of the ray.
     if (planes_cover) {
@@ -713,12 +722,12 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
       for (int v = r0; v < r1; ++v) {
         const size_t row = static_cast<size_t>(v - r0) * W;
         const double dz_0 = Rz.y() * ((v - cam.cy) * inv_fy) + Rz.z() - Rz.x() * (cam.cx * inv_fx);
-        PlanesRow(dz_0, dz_u, inv_h, inv_c, q_floor, q_ceiling, W, band.w.data() + row, band.q.data() + row);
+        PlanesRow(dz_0, dz_u, inv_h, inv_c, q_floor, q_ceiling, W, band.w.get() + row, band.q.get() + row);
       }
     } else if (floor || ceiling) {
       for (int v = r0; v < r1; ++v) {
-        double* wr = band.w.data() + static_cast<size_t>(v - r0) * W;
-        double* qr = band.q.data() + static_cast<size_t>(v - r0) * W;
+        double* wr = band.w.get() + static_cast<size_t>(v - r0) * W;
+        double* qr = band.q.get() + static_cast<size_t>(v - r0) * W;
         for (int u = 0; u < W; ++u) {
           Vec3 ray;
           if (!ray_of(u, v, ray)) continue;
@@ -761,7 +770,7 @@ DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, con
         for (int u = 0; u < W; ++u) band.ray2[static_cast<size_t>(u)] = rays.valid(u, v) ? rays.ray(u, v).cast<double>().squaredNorm() : 1.0;
         r2 = band.ray2.data();
       }
-      QuantiseRow(qk, band.w.data() + row, band.q.data() + row, r2, y2_1, band.normal.data(), W,
+      QuantiseRow(qk, band.w.get() + row, band.q.get() + row, r2, y2_1, band.normal.data(), W,
                   image.data.data() + static_cast<size_t>(v) * W);
     }
   };
