@@ -1,12 +1,13 @@
 // Depth rendering, exact per pixel centre. For a pinhole camera (the D435 depth stream is
-// rectified) every box is drawn as the polygons of its faces that face the camera: the projection
-// of a planar polygon is the polygon of its projected corners, and over a plane 1 / z is affine
-// in the pixel coordinates, so a face's pixels are the spans between its edges on each row and
-// their depth one multiply-add each (kept in a buffer of 1 / z, nearest wins). The floor and the
-// ceiling are closed form per pixel; cylinders and prisms are intersected per pixel within the
-// pixel rectangle of their projected bounding box, skipping pixels where something nearer than
-// the box was found already. A distorted camera tests every solid per pixel (rays from the ray
-// table, rectangles from its tile bounds). Noise, dropout and grazing cut follow per pixel.
+// rectified) every box, and every prism seen from between its caps, is drawn as the polygons of
+// its faces that face the camera: the projection of a planar polygon is the polygon of its
+// projected corners, and over a plane 1 / z is affine in the pixel coordinates, so a face's pixels
+// are the spans between its edges on each row and their depth one multiply-add each (kept in a
+// buffer of 1 / z, nearest wins). The floor and the ceiling are closed form per pixel; cylinders
+// are intersected per pixel over the span of each row whose rays meet the infinite cylinder,
+// other prisms per pixel within the pixel rectangle of their projected bounding box. A distorted
+// camera tests every solid per pixel (rays from the ray table, rectangles from its tile bounds).
+// Noise, dropout and grazing cut follow per row, from counter-based draws (see Noise below).
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 

@@ -88,12 +88,13 @@ class CameraRays {
 /// Renders the depth image of a camera at pose T_world_cam at log time t: per pixel the z-depth
 /// of the first surface (exact ray casting against the world's primitives, floor and ceiling),
 /// noise and invalid pixels per `noise`, rounded to the nearest multiple of depth_scale (values
-/// that do not fit 16 bits are 0). Cost, pinhole camera: O(pixels + pixels covered by the boxes'
-/// faces seen (one multiply-add each) + pixels in the projected bounds of the cylinders and
-/// prisms (one exact ray test each)); a distorted camera tests every solid per pixel in its
-/// tiles. The noise is one counter-based Gaussian draw per pixel (inverse CDF, vectorised).
-/// Bands of rows run in parallel (TBB); about 1.5 ms of one core for an 848x480 frame of a
-/// furnished room (bench/README.md). Throws InputError when `noise` or depth_scale is invalid.
+/// that do not fit 16 bits are 0). Cost, pinhole camera: O(pixels + pixels covered by the faces
+/// seen of the boxes and of the prisms seen from between their caps (one multiply-add each) +
+/// pixels of the cylinders' silhouettes and of the other prisms' projected bounds (one exact ray
+/// test each)); a distorted camera tests every solid per pixel in its tiles. The noise is one
+/// counter-based Gaussian draw per pixel (inverse CDF, vectorised). Bands of rows run in
+/// parallel (TBB); about 1.4 ms of one core for an 848x480 frame of a furnished room
+/// (bench/README.md). Throws InputError when `noise` or depth_scale is invalid.
 DepthImage RenderDepth(const World& world, TimeNs t, const CameraRays& rays, const Isometry3& T_world_cam,
                        double depth_scale, const DepthNoiseOptions& noise, std::mt19937_64& rng);
 /// Same, building the CameraRays of `camera` first (prefer the overload above for streams).
