@@ -375,12 +375,29 @@ double FanStartRange(std::size_t i, double spacing_rad, double resolution_m, con
   return std::min({fan_m, clear_m[i - step], clear_m[i + step]});
 }
 
-// Expands bounds by the cell of p, clamped to the grid (a ray's bounding box is that of its two
-// ends' cells; the rays of one sensor share their start, added once).
-void ExpandClamped(const GridGeometry& g, const Vec2& p, CellBounds* bounds) {
-  const Eigen::Vector2i c = g.CellOf(p);
-  bounds->Expand(std::clamp(c.x(), 0, g.width - 1), std::clamp(c.y(), 0, g.height - 1));
-}
+// The box of the cells a sensor's rays cross: that of their ends' cells (clamped to the grid),
+// which is the box of the cells of the ends' coordinate-wise minimum and maximum, since the cell
+// index floor((x - origin) / resolution) and the clamp are monotonic: two CellOf per sensor, not
+// two per ray.
+class RayEndBox {
+ public:
+  void Add(const Vec2& p) {
+    lo_ = lo_.cwiseMin(p);
+    hi_ = hi_.cwiseMax(p);
+  }
+  /// With the rays' common start, when there was a ray.
+  void ExpandInto(const GridGeometry& g, const Vec2& start, CellBounds* bounds) const {
+    if (!(lo_.x() <= hi_.x())) return;  // no ray
+    for (const Vec2& p : {Vec2(lo_.cwiseMin(start)), Vec2(hi_.cwiseMax(start))}) {
+      const Eigen::Vector2i c = g.CellOf(p);
+      bounds->Expand(std::clamp(c.x(), 0, g.width - 1), std::clamp(c.y(), 0, g.height - 1));
+    }
+  }
+
+ private:
+  Vec2 lo_ = Vec2::Constant(std::numeric_limits<double>::infinity());
+  Vec2 hi_ = Vec2::Constant(-std::numeric_limits<double>::infinity());
+};
 
 }  // namespace
 
@@ -821,7 +838,7 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       dirty.Expand(c.x(), c.y());
     }
     // Pass 2: misses along every beam, up to (not including) the cell of its hit.
-    bool traced = false;
+    RayEndBox ray_box;
     for (std::size_t i = 0; i < n; ++i) {
       const BeamUse use = ClassifyBeam(scan, i, o);
       if (use.clear_m <= 0.0) continue;
@@ -830,11 +847,10 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       const Vec2 end = origin + beam_dir_[i] * use.clear_m;
       internal::TraceSegment(g, origin + beam_dir_[i] * start_m, end, !use.mark,
                              [&](int col, int row) { writer.Miss(col, row); });
-      ExpandClamped(g, end, &dirty);
+      ray_box.Add(end);
       ++summary.beams;
-      traced = true;
     }
-    if (traced) ExpandClamped(g, origin, &dirty);
+    ray_box.ExpandInto(g, origin, &dirty);
   }
 
   // Cameras: first each camera's evidence is gathered from its points without touching the layers
@@ -900,10 +916,18 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
     ray_clear_.assign(static_cast<std::size_t>(bins), 0.0);
     cs.bin_dir.resize(static_cast<std::size_t>(bins));
     cs.clear_end_cell.assign(static_cast<std::size_t>(bins), 0);
+    if (cs.bin_cos_sin.size() != static_cast<std::size_t>(bins) || cs.cos_sin_dt != cf.dt || cs.cos_sin_t_max != cf.t_max) {
+      cs.bin_cos_sin.resize(static_cast<std::size_t>(bins));
+      for (int b = 0; b < bins; ++b) {
+        const double bearing = std::atan((b + 0.5) * cf.dt - cf.t_max);
+        cs.bin_cos_sin[b] = Vec2(std::cos(bearing), std::sin(bearing));
+      }
+      cs.cos_sin_dt = cf.dt;
+      cs.cos_sin_t_max = cf.t_max;
+    }
     for (int b = 0; b < bins; ++b) {
       if (cs.far_sq[b] <= 0.0f) continue;  // nothing measured along this bearing: no evidence
-      const double bearing = std::atan((b + 0.5) * cf.dt - cf.t_max);
-      const Vec2 dir = cf.fwd * std::cos(bearing) + cf.left * std::sin(bearing);
+      const Vec2 dir = cf.fwd * cs.bin_cos_sin[b].x() + cf.left * cs.bin_cos_sin[b].y();
       cs.bin_dir[b] = dir;
       // The in-band points are among the measured ones, so near <= far whenever near is finite.
       const double seen_m =
@@ -915,7 +939,7 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
         ray_clear_[b] = seen_m;
       }
     }
-    bool traced = false;
+    RayEndBox ray_box;
     for (int b = 0; b < bins; ++b) {
       const double clear_m = ray_clear_[b];
       if (clear_m <= 0.0) continue;
@@ -925,10 +949,9 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       if (start_m >= clear_m) continue;
       internal::TraceSegment(g, cf.origin + dir * start_m, end, cs.clear_end_cell[b] != 0,
                              [&](int col, int row) { writer.Miss(col, row); });
-      ExpandClamped(g, end, &dirty);
-      traced = true;
+      ray_box.Add(end);
     }
-    if (traced) ExpandClamped(g, cf.origin, &dirty);
+    ray_box.ExpandInto(g, cf.origin, &dirty);
   }
 
   Fuse(dirty);

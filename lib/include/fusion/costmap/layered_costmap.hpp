@@ -220,9 +220,11 @@ class LayeredCostmap {
   // in parallel). Kept between updates to avoid reallocation.
   struct CameraScratch {
     CameraFrame frame;
-    std::vector<std::int32_t> acc;       // interleaved per-bin (nearest in-band, farthest) accumulators, float bits
+    std::vector<std::int32_t> acc;       // interleaved per-bin (nearest in-band, minus farthest) accumulators, float bits
     std::vector<float> near_sq, far_sq;  // per bin, squared horizontal metres
     std::vector<std::uint8_t> hits;      // marked cells of the box (+ a dump cell); all zero between updates
+    std::vector<Vec2> bin_cos_sin;       // (cos, sin) of each bin's bearing (they depend only on the bins)
+    double cos_sin_dt = 0.0, cos_sin_t_max = 0.0;  // the bins (dt, t_max) bin_cos_sin is for
     std::vector<Vec2> bin_dir;
     std::vector<std::uint8_t> clear_end_cell;
   };
