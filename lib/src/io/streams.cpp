@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -85,7 +86,15 @@ class CsvReader {
   }
 
   double Number(size_t i) const {
-    const std::string s(Trim(fields_[i]));
+    // std::from_chars is strtod in the C locale for finite decimal numbers (both correctly
+    // rounded), without the copy and the locale (~5x cheaper: fusion-project parses 2.3 M laser
+    // ranges before it can start); everything else (inf, nan, a '+', hex, out of range, not a
+    // number) goes to strtod, as before.
+    const std::string_view t = Trim(fields_[i]);
+    double parsed = 0.0;
+    const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), parsed);
+    if (!t.empty() && ec == std::errc() && ptr == t.data() + t.size() && std::isfinite(parsed)) return parsed;
+    const std::string s(t);
     char* end = nullptr;
     const double v = std::strtod(s.c_str(), &end);
     if (s.empty() || *end != '\0')
