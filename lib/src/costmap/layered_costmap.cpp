@@ -494,7 +494,7 @@ void ComputeBlock(const float* q, int m, const PointParams& P, int acc_stride, i
       const float luc = std::max(0.0f, std::min(lu, bw1)), lvc = std::max(0.0f, std::min(lv, bh1));
       // Exact: the box has fewer than 2^24 cells (LayeredCostmapOptions::Validate).
       const float cf = static_cast<float>(static_cast<int>(lvc)) * P.bw + static_cast<float>(static_cast<int>(luc));
-      cell[i] = static_cast<int>((margin >= 0.0f) & ok ? cf : dump_cell);
+      cell[i] = static_cast<int>(((margin >= 0.0f) & ok) ? cf : dump_cell);
     }
   }
   // Squared distances are >= 0 (or +inf), so their bit patterns order as int32 (NaN ones go to
