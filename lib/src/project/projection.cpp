@@ -6,7 +6,9 @@
 #include <limits>
 #include <sstream>
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// Not under ThreadSanitizer / AddressSanitizer: the load-time resolvers of GCC's clones run
+// before the sanitizer runtime is set up, and crash (instrumented code in the resolver).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 #include <immintrin.h>
 #endif
 
@@ -242,7 +244,7 @@ inline bool AnyNonZero(const std::int32_t* flags, int begin, int end) {
 // if-convert the selects; it changes no result). Cloned for AVX-512 / AVX2 / baseline x86-64
 // and picked at load time; -ffp-contract=off keeps every clone bit-identical (no FMA contraction).
 // zc/zu/zd: this row and the rows above and below, padded by one pixel each side.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
 void ProjectRow(const RowConstants& k, const CameraRays::RowRays& rays, int w, const float* __restrict zc,
@@ -318,7 +320,7 @@ void ProjectRow(const RowConstants& k, const CameraRays::RowRays& rays, int w, c
 }
 
 // A row of depth pixels to metres, padded by one pixel each side (cloned as ProjectRow).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
 void LoadDepthRow(const std::uint16_t* __restrict src, int w, float scale, float* __restrict dst) {
@@ -342,7 +344,7 @@ void CandidateMasksPortable(const float* r2, const int* beam, const float* kth_r
   }
 }
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 #define FUSION_PROJECT_HAVE_AVX2_CANDIDATES 1
 // The same with AVX2 gathers (GCC does not vectorise the indexed load); picked at run time.
 __attribute__((target("avx2"))) void CandidateMasksAvx2(const float* r2, const int* beam, const float* kth_r2,

@@ -135,7 +135,9 @@ struct NoiseKeys {
 // compiled with -fno-trapping-math so that GCC may if-convert them) and cloned for AVX-512 /
 // AVX2 / baseline x86-64, picked at load time; -ffp-contract=off keeps every clone bit-identical
 // (no FMA contraction).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// Not under ThreadSanitizer / AddressSanitizer: the load-time resolvers of GCC's clones run
+// before the sanitizer runtime is set up, and crash (instrumented code in the resolver).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 #define FUSION_SIM_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define FUSION_SIM_CLONES
