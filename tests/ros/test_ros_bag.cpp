@@ -21,9 +21,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-#include <sys/wait.h>
 
+#include "common/test_paths.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/log.hpp"
@@ -51,16 +50,9 @@ fs::path FreshDir(const std::string& name) {
   return p;
 }
 
-// Runs a shell command; returns its exit code, its stdout+stderr in *output.
-int RunCommand(const std::string& cmd, std::string* output) {
-  const fs::path log = fs::path(FUSION_BINARY_DIR) / "test_ros" / "last_command.txt";
-  const int status = std::system((cmd + " > " + log.string() + " 2>&1").c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  *output = ss.str();
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+// Each test is its own ctest process, and ctest runs them two at a time: the command's output
+// comes back through a pipe (fusion::test::RunCommand), never a shared file.
+using fusion::test::RunCommand;
 
 std::string Tool(const std::string& name) { return (fs::path(FUSION_BINARY_DIR) / "bin" / name).string(); }
 
