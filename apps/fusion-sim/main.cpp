@@ -244,7 +244,7 @@ int main(int argc, char** argv) {
   app.add_option("--depth-decimation", a.depth_decimation, "render the 848x480 depth cameras at 1/N resolution, same field of view "
                                                            "(default 4: 212x120; 1 = full resolution, ~8x slower with the log)");
   app.add_option("--depth-every", a.depth_every, "write every N-th depth frame to the log (default 1: all of them)");
-  app.add_option("--png-level", a.png_level, "zlib level of the depth PNGs written: 0 (stored: ~2x larger, almost free to "
+  app.add_option("--png-level", a.png_level, "zlib level of the depth PNGs written: 0 (stored, rows unfiltered: ~1.8x larger, the fastest to "
                                              "write and read) .. 9; default -1: OpenCV's (level 1)");
   app.add_flag("--no-depth-log", a.no_depth_log, "write no depth streams; with --planner lidar the cameras are not rendered at all (fast benchmarks)");
   app.add_option("--drive", a.drive, "test hook: ignore the planner and send the constant command V,OMEGA (m/s, rad/s)");

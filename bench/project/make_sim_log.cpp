@@ -15,10 +15,11 @@ using namespace fusion;
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::cerr << "usage: make_sim_log OUT_LOG [duration_s]\n";
+    std::cerr << "usage: make_sim_log OUT_LOG [duration_s] [png_level: -1 OpenCV's default, 0 stored .. 9]\n";
     return 2;
   }
   const double duration_s = argc > 2 ? std::atof(argv[2]) : 60.0;
+  const int png_level = argc > 3 ? std::atoi(argv[3]) : -1;
   return io::RunTool("make_sim_log", [&] {
     sim::World world;
     world.ceiling_z_m = 2.4;
@@ -61,6 +62,7 @@ int main(int argc, char** argv) {
     options.depth_rate_hz = 30.0;
     options.scan_rate_hz = 40.0;
     options.write_map = false;
+    options.png_compression_level = png_level;
     const sim::SimLogSummary s = sim::WriteSimulatedLog(argv[1], world, trajectory, options);
     std::cout << "make_sim_log: " << s.depth_frames << " depth frames per camera, " << s.scans << " scans\n";
     return 0;

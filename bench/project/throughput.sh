@@ -4,14 +4,17 @@
 # RUNS times (default 3) and prints wall and CPU seconds, the real-time factor of each run, their
 # median, and the load average before and after (the machine is shared: CPU time / cores is what
 # an idle machine would give at best).
-#   bench/project/throughput.sh BUILD_DIR [WORK_DIR] [RUNS]
+#   bench/project/throughput.sh BUILD_DIR [WORK_DIR] [RUNS] [PNG_LEVEL]
+# PNG_LEVEL (of the depth payloads, when the log is made): -1 (default) OpenCV's level 1, as
+# fusion-sim writes by default; 0 stored and unfiltered (fusion-sim --png-level 0).
 set -eu
-build=${1:?usage: throughput.sh BUILD_DIR [WORK_DIR] [RUNS]}
+build=${1:?usage: throughput.sh BUILD_DIR [WORK_DIR] [RUNS] [PNG_LEVEL]}
 work=${2:-/tmp/fusion_project_throughput}
 runs=${3:-3}
+png_level=${4:--1}
 mkdir -p "$work"
 if [ ! -f "$work/log/rig.yaml" ]; then
-  "$build/bin/make_sim_log" "$work/log" 60
+  "$build/bin/make_sim_log" "$work/log" 60 "$png_level"
 fi
 frames=$(($(wc -l < "$work/log/cam_left/data.csv") - 1))
 scans=$(($(wc -l < "$work/log/laser/data.csv") - 1))

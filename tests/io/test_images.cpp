@@ -390,5 +390,33 @@ TEST(PngWriter, EveryCompressionLevelRoundTripsAndBadLevelsAreErrors) {
   EXPECT_FALSE(fs::exists(dir / "bad.png"));
 }
 
+// Level 0 of a gray image: stored deflate blocks and every row filtered None, so the file is the
+// samples plus a fixed overhead; OpenCV (libpng), an independent reader, decodes it exactly.
+TEST(PngWriter, LevelZeroGrayIsStoredUnfilteredAndOpenCvReadsItBack) {
+  const fs::path dir = test::ScratchDir();
+  // 848 x 480 x 16 bit: more than one 65535-byte stored block, the last one short.
+  for (const cv::Mat& image : {NoisyDepth(848, 480, 21), Noise8(301, 77, 1, 22), NoisyDepth(1, 1, 23)}) {
+    const fs::path p = dir / "stored.png";
+    PngWriteOptions o;
+    o.compression_level = 0;
+    WritePng(p, image, o);
+    const std::size_t bytes_per_sample = image.elemSize1();
+    const std::size_t raw = static_cast<std::size_t>(image.rows) * (image.cols * bytes_per_sample + 1);
+    const std::size_t blocks = (raw + 65534) / 65535;
+    // signature + IHDR chunk + IDAT chunk (zlib header, 5 bytes per block, data, Adler-32) + IEND
+    EXPECT_EQ(fs::file_size(p), 8 + 25 + (12 + 2 + 5 * blocks + raw + 4) + 12) << image.cols << "x" << image.rows;
+    EXPECT_TRUE(Identical(cv::imread(p.string(), cv::IMREAD_UNCHANGED), image)) << "OpenCV's reading";
+    cv::Mat ours;
+    PngReader().Read(p, &ours);
+    EXPECT_TRUE(Identical(ours, image)) << "PngReader's reading";
+  }
+  // A colour image at level 0 still goes through OpenCV (and reads back).
+  const cv::Mat bgr = Noise8(40, 30, 3, 24);
+  PngWriteOptions o;
+  o.compression_level = 0;
+  WritePng(dir / "bgr.png", bgr, o);
+  EXPECT_TRUE(Identical(cv::imread((dir / "bgr.png").string(), cv::IMREAD_UNCHANGED), bgr));
+}
+
 }  // namespace
 }  // namespace fusion::io

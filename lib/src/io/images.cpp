@@ -4,10 +4,12 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <fstream>
 #include <system_error>
 #include <vector>
 
 #include "fusion/core/error.hpp"
+#include "png_stored.hpp"
 
 namespace fusion::io {
 namespace fs = std::filesystem;
@@ -40,17 +42,29 @@ void WritePng(const fs::path& path, const cv::Mat& image, const PngWriteOptions&
   if (options.compression_level < -1 || options.compression_level > 9)
     throw InputError(path.string() + ": PNG compression level " + std::to_string(options.compression_level) +
                      " is outside -1..9");
-  std::vector<int> params;
-  if (options.compression_level >= 0) params = {cv::IMWRITE_PNG_COMPRESSION, options.compression_level};
   std::error_code ec;
   if (!path.parent_path().empty()) fs::create_directories(path.parent_path(), ec);
   // Keep the extension so that OpenCV picks the encoder from the temporary name.
   const fs::path tmp = path.parent_path() / (".tmp-" + std::to_string(::getpid()) + "-" + path.filename().string());
   bool ok = false;
-  try {
-    ok = cv::imwrite(tmp.string(), image, params);
-  } catch (const cv::Exception&) {
-    ok = false;
+  const bool stored_gray = options.compression_level == 0 && path.extension() == ".png" &&
+                           (image.type() == CV_8UC1 || image.type() == CV_16UC1) && !image.empty();
+  if (stored_gray) {
+    // Level 0 of a gray image: rows unfiltered too (filtering buys nothing without compression
+    // and costs every reader).
+    const std::vector<std::uint8_t> png = internal::EncodeStoredPng(image);
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+    f.close();
+    ok = static_cast<bool>(f);
+  } else {
+    std::vector<int> params;
+    if (options.compression_level >= 0) params = {cv::IMWRITE_PNG_COMPRESSION, options.compression_level};
+    try {
+      ok = cv::imwrite(tmp.string(), image, params);
+    } catch (const cv::Exception&) {
+      ok = false;
+    }
   }
   if (!ok) {
     fs::remove(tmp, ec);

@@ -33,6 +33,7 @@
 
 #include "fusion/core/error.hpp"
 #include "fusion/io/images.hpp"
+#include "png_stored.hpp"
 
 namespace fusion::io {
 namespace fs = std::filesystem;
@@ -434,5 +435,73 @@ PngPath PngReader::ReadDepth(const fs::path& path, cv::Mat* depth) {
     throw InputError(path.string() + ": expected a 16-bit single-channel depth image");
   return p;
 }
+
+namespace internal {
+
+namespace {
+void PutBe32(std::vector<std::uint8_t>* b, std::uint32_t v) {
+  for (int shift = 24; shift >= 0; shift -= 8) b->push_back(static_cast<std::uint8_t>(v >> shift));
+}
+// A chunk: length, type, body, and the CRC-32 of type and body.
+void PutChunk(std::vector<std::uint8_t>* png, const char* type, const std::vector<std::uint8_t>& body) {
+  PutBe32(png, static_cast<std::uint32_t>(body.size()));
+  const std::size_t start = png->size();
+  png->insert(png->end(), type, type + 4);
+  png->insert(png->end(), body.begin(), body.end());
+  PutBe32(png, static_cast<std::uint32_t>(libdeflate_crc32(0, png->data() + start, png->size() - start)));
+}
+}  // namespace
+
+std::vector<std::uint8_t> EncodeStoredPng(const cv::Mat& gray) {
+  FUSION_CHECK(gray.type() == CV_8UC1 || gray.type() == CV_16UC1, "EncodeStoredPng: a gray 8- or 16-bit image");
+  const bool wide = gray.type() == CV_16UC1;
+  const std::size_t row_bytes = static_cast<std::size_t>(gray.cols) * (wide ? 2 : 1);
+  // The filtered image: per row the filter byte (0, None) and the samples, 16-bit big-endian.
+  std::vector<std::uint8_t> raw(static_cast<std::size_t>(gray.rows) * (row_bytes + 1));
+  for (int v = 0; v < gray.rows; ++v) {
+    std::uint8_t* out = raw.data() + static_cast<std::size_t>(v) * (row_bytes + 1);
+    *out++ = 0;
+    if (wide) {
+      const std::uint16_t* row = gray.ptr<std::uint16_t>(v);
+      for (int u = 0; u < gray.cols; ++u) {
+        out[2 * u] = static_cast<std::uint8_t>(row[u] >> 8);
+        out[2 * u + 1] = static_cast<std::uint8_t>(row[u] & 0xff);
+      }
+    } else {
+      std::memcpy(out, gray.ptr<std::uint8_t>(v), row_bytes);
+    }
+  }
+  // zlib: header (deflate, 32 K window, no dictionary, "fastest"), stored blocks of at most
+  // 65535 bytes, Adler-32 of the data.
+  constexpr std::size_t kBlock = 65535;
+  std::vector<std::uint8_t> z = {0x78, 0x01};
+  z.reserve(raw.size() + raw.size() / kBlock * 5 + 16);
+  std::size_t offset = 0;
+  do {
+    const std::size_t n = std::min(kBlock, raw.size() - offset);
+    z.push_back(offset + n == raw.size() ? 1 : 0);  // BFINAL on the last block, BTYPE 00 (stored)
+    z.push_back(static_cast<std::uint8_t>(n & 0xff));
+    z.push_back(static_cast<std::uint8_t>(n >> 8));
+    z.push_back(static_cast<std::uint8_t>(~n & 0xff));
+    z.push_back(static_cast<std::uint8_t>((~n >> 8) & 0xff));
+    z.insert(z.end(), raw.begin() + static_cast<std::ptrdiff_t>(offset),
+             raw.begin() + static_cast<std::ptrdiff_t>(offset + n));
+    offset += n;
+  } while (offset < raw.size());
+  PutBe32(&z, static_cast<std::uint32_t>(libdeflate_adler32(1, raw.data(), raw.size())));
+
+  std::vector<std::uint8_t> ihdr;
+  PutBe32(&ihdr, static_cast<std::uint32_t>(gray.cols));
+  PutBe32(&ihdr, static_cast<std::uint32_t>(gray.rows));
+  ihdr.insert(ihdr.end(), {static_cast<std::uint8_t>(wide ? 16 : 8), 0, 0, 0, 0});  // gray, no interlace
+  std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  png.reserve(z.size() + 64);
+  PutChunk(&png, "IHDR", ihdr);
+  PutChunk(&png, "IDAT", z);
+  PutChunk(&png, "IEND", {});
+  return png;
+}
+
+}  // namespace internal
 
 }  // namespace fusion::io

@@ -54,6 +54,8 @@ void SimLogOptions::Validate() const {
   odometry.Validate();
   pose.Validate();
   map.Validate();
+  if (png_compression_level < -1 || png_compression_level > 9)
+    throw InputError("sim log: png_compression_level must lie in -1..9 (is " + std::to_string(png_compression_level) + ")");
 }
 
 SimLogSummary WriteSimulatedLog(const fs::path& log_dir, const World& world,
@@ -87,7 +89,9 @@ SimLogSummary WriteSimulatedLog(const fs::path& log_dir, const World& world,
       DepthImage image = RenderDepth(world, t, rays, T_world_cam, spec.depth_scale, options.depth, rng);
       const cv::Mat mat(image.height, image.width, CV_16UC1, image.data.data());
       io::ImageRecord r{t, std::to_string(t) + ".png"};
-      io::WritePng(dir / "data" / r.filename, mat);
+      io::PngWriteOptions png;
+      png.compression_level = options.png_compression_level;
+      io::WritePng(dir / "data" / r.filename, mat, png);
       records.push_back(r);
     }
     io::WriteImageStream(dir, records);

@@ -62,7 +62,9 @@ class PngReader {
 /// filter): what every writer of the toolkit has always produced.
 struct PngWriteOptions {
   /// zlib level 0 (stored) .. 9 (smallest); -1 = OpenCV's default described above. Level 0
-  /// writes ~1.5-2x bigger 16-bit depth files but costs almost nothing to write or read.
+  /// writes ~1.5-2x bigger 16-bit depth files but costs almost nothing to write or read: a gray
+  /// (8- or 16-bit) image is then written by the toolkit itself with every row unfiltered
+  /// (libpng would still filter adaptively, which only costs the reader), any other through OpenCV.
   int compression_level = -1;
 };
 

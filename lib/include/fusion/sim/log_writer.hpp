@@ -23,6 +23,9 @@ struct SimLogOptions {
   PoseNoiseOptions pose;
   std::uint64_t seed = 1;           ///< seeds every random draw of the log
   bool write_map = true;            ///< write map/map.yaml + map.pgm rasterised from the world (static obstacles)
+  /// zlib level of the depth PNGs (io::PngWriteOptions): -1 OpenCV's (level 1); 0 stored and
+  /// unfiltered, ~1.8x larger and the fastest to replay.
+  int png_compression_level = -1;
   RasterizeOptions map;             ///< how the map is rasterised
   /// When not empty: a folder (not inside the log) receiving the ground truth: `truth/data.csv`
   /// (pose stream of the true base_link pose at every sensor instant) and `world_rig.yaml`.
