@@ -41,7 +41,7 @@ struct Args {
   double v_max_mps = 0.5;
   double success_radius_m = 0.3;
   bool known_map = false, no_depth_log = false, quiet = false;
-  int depth_decimation = 4, depth_every = 1, png_level = -1;
+  int depth_decimation = 4, depth_every = 1, png_level = 0;
 };
 
 std::vector<double> ParseNumbers(const std::string& text, size_t n, const std::string& option) {
@@ -244,8 +244,9 @@ int main(int argc, char** argv) {
   app.add_option("--depth-decimation", a.depth_decimation, "render the 848x480 depth cameras at 1/N resolution, same field of view "
                                                            "(default 4: 212x120; 1 = full resolution, ~8x slower with the log)");
   app.add_option("--depth-every", a.depth_every, "write every N-th depth frame to the log (default 1: all of them)");
-  app.add_option("--png-level", a.png_level, "zlib level of the depth PNGs written: 0 (stored, rows unfiltered: ~1.8x larger, the fastest to "
-                                             "write and read) .. 9; default -1: OpenCV's (level 1)");
+  app.add_option("--png-level", a.png_level, "zlib level of the depth PNGs written: 0 (default: stored, rows unfiltered, as large "
+                                             "as the raw frames and the fastest to write and replay) .. 9; -1: OpenCV's (level 1, "
+                                             "~1.8x smaller, 2.5x slower to replay)");
   app.add_flag("--no-depth-log", a.no_depth_log, "write no depth streams; with --planner lidar the cameras are not rendered at all (fast benchmarks)");
   app.add_option("--drive", a.drive, "test hook: ignore the planner and send the constant command V,OMEGA (m/s, rad/s)");
   app.add_flag("-q,--quiet", a.quiet, "no progress and no summary line");

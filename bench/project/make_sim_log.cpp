@@ -15,11 +15,11 @@ using namespace fusion;
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::cerr << "usage: make_sim_log OUT_LOG [duration_s] [png_level: -1 OpenCV's default, 0 stored .. 9]\n";
+    std::cerr << "usage: make_sim_log OUT_LOG [duration_s] [png_level: 0 stored (default), -1 OpenCV's level 1, .. 9]\n";
     return 2;
   }
   const double duration_s = argc > 2 ? std::atof(argv[2]) : 60.0;
-  const int png_level = argc > 3 ? std::atoi(argv[3]) : -1;
+  const int png_level = argc > 3 ? std::atoi(argv[3]) : 0;
   return io::RunTool("make_sim_log", [&] {
     sim::World world;
     world.ceiling_z_m = 2.4;

@@ -5,13 +5,13 @@
 # median, and the load average before and after (the machine is shared: CPU time / cores is what
 # an idle machine would give at best).
 #   bench/project/throughput.sh BUILD_DIR [WORK_DIR] [RUNS] [PNG_LEVEL]
-# PNG_LEVEL (of the depth payloads, when the log is made): -1 (default) OpenCV's level 1, as
-# fusion-sim writes by default; 0 stored and unfiltered (fusion-sim --png-level 0).
+# PNG_LEVEL (of the depth payloads, when the log is made): 0 (default) stored and unfiltered, as
+# fusion-sim and fusion-import write depth; -1 OpenCV's level 1 (fusion-sim --png-level -1).
 set -eu
 build=${1:?usage: throughput.sh BUILD_DIR [WORK_DIR] [RUNS] [PNG_LEVEL]}
 work=${2:-/tmp/fusion_project_throughput}
 runs=${3:-3}
-png_level=${4:--1}
+png_level=${4:-0}
 mkdir -p "$work"
 if [ ! -f "$work/log/rig.yaml" ]; then
   "$build/bin/make_sim_log" "$work/log" 60 "$png_level"

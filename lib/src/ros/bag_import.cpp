@@ -535,7 +535,11 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
             io::ImageRecord rec;
             rec.t_ns = t;
             rec.filename = std::to_string(t) + ".png";
-            io::WritePng(log_dir / spec.stream / "data" / rec.filename, image);
+            // Depth as the bag holds it, uncompressed (PNG level 0: the fastest to replay); colour
+            // at OpenCV's default level.
+            io::PngWriteOptions png;
+            if (spec.type == io::StreamType::kDepth) png.compression_level = 0;
+            io::WritePng(log_dir / spec.stream / "data" / rec.filename, image, png);
             st->images.push_back(rec);
             break;
           }

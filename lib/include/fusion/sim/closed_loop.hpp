@@ -156,9 +156,9 @@ io::OccupancyGrid StaticMapOf(const World& world, const std::vector<ObjectKind>&
 struct RunLogOptions {
   bool write_depth = true;  ///< write the depth streams (16-bit PNGs: the slow, large part of a log)
   int depth_every = 1;      ///< with write_depth: keep every N-th rendered depth frame (>= 1)
-  /// zlib level of the depth PNGs: 0 (stored: ~2x larger files, almost free to write and read)
-  /// .. 9; -1 = OpenCV's default (level 1 with Z_RLE), the toolkit's usual files.
-  int png_compression_level = -1;
+  /// zlib level of the depth PNGs: 0 (default; stored and unfiltered: ~1.8x larger files,
+  /// almost free to write and read, see SimLogOptions) .. 9; -1 = OpenCV's default (level 1).
+  int png_compression_level = 0;
   void Validate() const;
 };
 

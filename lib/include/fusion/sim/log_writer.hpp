@@ -23,9 +23,11 @@ struct SimLogOptions {
   PoseNoiseOptions pose;
   std::uint64_t seed = 1;           ///< seeds every random draw of the log
   bool write_map = true;            ///< write map/map.yaml + map.pgm rasterised from the world (static obstacles)
-  /// zlib level of the depth PNGs (io::PngWriteOptions): -1 OpenCV's (level 1); 0 stored and
-  /// unfiltered, ~1.8x larger and the fastest to replay.
-  int png_compression_level = -1;
+  /// zlib level of the depth PNGs (io::PngWriteOptions). Default 0: stored and unfiltered, as
+  /// large as the raw frames (what a rosbag of the D435 holds), and read at memory speed:
+  /// fusion-project replays such a log 2.5x faster than one at -1 (OpenCV's level 1, ~1.8x
+  /// smaller, decode-bound: inflating a noisy 848x480 frame costs ~1.8 ms).
+  int png_compression_level = 0;
   RasterizeOptions map;             ///< how the map is rasterised
   /// When not empty: a folder (not inside the log) receiving the ground truth: `truth/data.csv`
   /// (pose stream of the true base_link pose at every sensor instant) and `world_rig.yaml`.
