@@ -200,6 +200,9 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   project::ProjectionOptions proj = options.projection;
   proj.min_height_m = -kFarFloorM;
   proj.max_height_m = kFarFloorM;
+  // Only the points are used here, never the beams; they do not depend on the per-beam support
+  // (the speckle filter of the ranges), so the cheapest binning (one nearest per beam) serves.
+  proj.min_support_px = 1;
   project::ScanGrid full_circle;
   full_circle.count = 1440;
   full_circle.angle_increment_rad = 2.0 * kPi / full_circle.count;
