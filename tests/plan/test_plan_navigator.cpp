@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <vector>
 #include <algorithm>
 
@@ -340,6 +341,61 @@ TEST(ClosedLoop, ReplansWhenAnObstacleAppearsOnThePath) {
   for (const Vec2& p : nav.path().points_map) {
     EXPECT_GE(changed.View().ObstacleDistance(p), o.dwa.footprint.radius_m) << p.transpose();
   }
+}
+
+// With defer_periodic_replan (fusion_node runs the periodic re-plans on a worker thread), the
+// periodic re-plans are requested, not computed, and the newest answer is installed; a path that
+// becomes blocked is still re-planned in the tick.
+TEST(ClosedLoop, DeferredPeriodicReplansAreRequestedAndABlockedPathStillReplansInTheTick) {
+  PlanningGrid g = Corridor(12.0, 3.0);
+  PlanningGrid changed = g;
+  changed.AddBox({6.0, 0.8}, {6.6, 2.2});
+  changed.UpdateDistance();
+  NavigatorOptions o;
+  o.replan_period_s = 1.0;
+  Navigator nav(o, {11.0, 1.5, 0.0});
+  Pose2 pose{1.0, 1.5, 0.0};
+  Velocity vel;
+  int in_tick = 0, requests = 0, accepted = 0, blocked_in_tick = 0;
+  std::optional<GlobalPlanResult> answer;  // the caller's worker: answers at the next tick
+  for (int tick = 0; tick < 400; ++tick) {
+    const PlanningGrid& map = tick < 20 ? g : changed;  // the box shows up after 2 s
+    if (answer) {
+      accepted += nav.AcceptGlobalPath(*answer) ? 1 : 0;
+      EXPECT_FALSE(nav.AcceptGlobalPath(*answer)) << "answered twice";
+      answer.reset();
+    }
+    PlannerInput in;
+    in.t_ns = SecondsToNs(tick * kTick);
+    in.pose_map = pose;
+    in.velocity = vel;
+    in.grid = map.View();
+    in.defer_periodic_replan = true;
+    const PlannerOutput out = nav.Plan(in);
+    in_tick += out.replanned ? 1 : 0;
+    if (out.replanned && out.event.find("path blocked") != std::string::npos) ++blocked_in_tick;
+    if (out.replan_request) {
+      EXPECT_FALSE(out.replanned);
+      ++requests;
+      answer = PlanRequestedPath(map.View(), *out.replan_request);
+    }
+    for (int k = 0; k < 10; ++k) pose = ArcPose(pose, out.command, kTick / 10);
+    vel = out.command;
+    if (out.state == NavState::kReached) break;
+  }
+  EXPECT_EQ(nav.state(), NavState::kReached);
+  EXPECT_GE(blocked_in_tick, 1);            // the box: re-planned at once, not left to the worker
+  EXPECT_EQ(in_tick, 1 + blocked_in_tick);  // the first path and the blocked ones; no periodic one
+  EXPECT_GE(requests, 5);                   // ~1 s apart over a ~25 s drive
+  EXPECT_GE(accepted, requests - blocked_in_tick - 1);  // all but one overtaken by a blocked re-plan
+  for (const Vec2& p : nav.path().points_map)
+    EXPECT_GE(changed.View().ObstacleDistance(p), o.dwa.footprint.radius_m) << p.transpose();
+  // An answer to an older request (or of another goal) is not installed.
+  GlobalPlanResult stale;
+  stale.request.t_ns = 1;
+  stale.request.goal_map = Vec2(11.0, 1.5);
+  stale.path.found = true;
+  EXPECT_FALSE(nav.AcceptGlobalPath(stale));
 }
 
 TEST(Recovery, UnreachableGoalFailsAfterTheBoundedNumberOfTries) {

@@ -151,16 +151,43 @@ const GridView& Navigator::GlobalGrid(const PlannerInput& in) {
   return *global_view_;
 }
 
+GlobalPlanResult PlanRequestedPath(const GridView& grid, const GlobalPlanRequest& request) {
+  GlobalPlanResult r;
+  r.request = request;
+  r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options, request.keepouts);
+  if (!r.path.found && !request.keepouts.empty()) {
+    // The places where the robot stalled may be the only way after all: try them again.
+    r.keepouts_dropped = true;
+    r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options);
+  }
+  return r;
+}
+
+bool Navigator::AcceptGlobalPath(const GlobalPlanResult& result) {
+  if (!pending_request_t_ || result.request.t_ns != *pending_request_t_ ||
+      result.request.goal_map != goal_.translation())
+    return false;
+  pending_request_t_.reset();
+  if (!result.path.found || state_ != NavState::kTracking) return false;
+  path_ = result.path;
+  path_index_ = 0;
+  if (result.keepouts_dropped) keepouts_.clear();
+  return true;
+}
+
 bool Navigator::Replan(const PlannerInput& in, PlannerOutput& out) {
   last_plan_t_ = in.t_ns;
   out.replanned = true;
-  const GridView& grid = GlobalGrid(in);
-  path_ = PlanGlobalPath(grid, in.pose_map.translation(), goal_.translation(), options_.global, keepouts_);
-  if (!path_.found && !keepouts_.empty()) {
-    // The places where the robot stalled may be the only way after all: try them again.
-    keepouts_.clear();
-    path_ = PlanGlobalPath(grid, in.pose_map.translation(), goal_.translation(), options_.global);
-  }
+  pending_request_t_.reset();  // this re-plan overtakes any requested one (this tick's too)
+  out.replan_request.reset();
+  GlobalPlanRequest request;
+  request.start_map = in.pose_map.translation();
+  request.goal_map = goal_.translation();
+  request.keepouts = keepouts_;
+  request.options = options_.global;
+  GlobalPlanResult r = PlanRequestedPath(GlobalGrid(in), request);
+  path_ = std::move(r.path);
+  if (r.keepouts_dropped) keepouts_.clear();
   path_index_ = 0;
   if (!path_.found) out.event = "no global path: " + path_.failure;
   return path_.found;
@@ -196,6 +223,8 @@ bool Navigator::ReplanAroundStall(const PlannerInput& in, PlannerOutput& out) {
   path_ = std::move(around);
   path_index_ = 0;
   last_plan_t_ = in.t_ns;
+  pending_request_t_.reset();
+  out.replan_request.reset();
   out.replanned = true;
   stuck_since_.reset();
   progress_anchor_ = pos;
@@ -374,8 +403,21 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
 
   // Tracking: the global path, its look-ahead point, the DWA.
   const bool due = !last_plan_t_ || Seconds(*last_plan_t_, in.t_ns) >= options_.replan_period_s;
-  bool have_path = path_.found && !due;
-  if (path_.found && !due) {
+  // A periodic re-plan of a path in use can be left to the caller (off the control thread).
+  const bool deferred = due && in.defer_periodic_replan && path_.found && last_plan_t_.has_value();
+  if (deferred) {
+    GlobalPlanRequest request;
+    request.t_ns = in.t_ns;
+    request.start_map = pos;
+    request.goal_map = goal_.translation();
+    request.keepouts = keepouts_;
+    request.options = options_.global;
+    out.replan_request = std::move(request);
+    pending_request_t_ = in.t_ns;
+    last_plan_t_ = in.t_ns;
+  }
+  bool have_path = path_.found && (!due || deferred);
+  if (have_path) {
     path_index_ = NearestPathIndex(path_.points_map, pos, path_index_,
                                    static_cast<size_t>(4.0 * options_.lookahead_m / in.grid.resolution_m) + 8);
     // Skip the stretch next to the robot (it may be parked beside a wall), check the next few metres.

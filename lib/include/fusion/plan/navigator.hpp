@@ -100,6 +100,12 @@ struct PlannerInput {
   /// once per Plan, and only to re-plan; the view must stay valid until Plan returns. Empty: `grid`.
   std::function<GridView()> global_grid = nullptr;
   bool keep_samples = false;  ///< keep the DWA's samples in the output (plots)
+  /// A periodic re-plan (the path is still clear, replan_period_s has passed) is not computed in
+  /// this tick but requested (PlannerOutput::replan_request), for the caller to compute off the
+  /// control thread (PlanRequestedPath) and hand back with Navigator::AcceptGlobalPath; the path
+  /// is followed meanwhile. A blocked path, no path, the end of a recovery and a stall are still
+  /// re-planned in the tick. False: every re-plan in the tick (a simulator's determinism).
+  bool defer_periodic_replan = false;
 };
 
 enum class NavState {
@@ -112,6 +118,26 @@ enum class NavState {
 };
 const char* ToString(NavState state);
 
+/// A global re-plan for the caller to run (PlannerInput::defer_periodic_replan).
+struct GlobalPlanRequest {
+  TimeNs t_ns = 0;                 ///< the tick that asked (identifies the request)
+  Vec2 start_map = Vec2::Zero();
+  Vec2 goal_map = Vec2::Zero();
+  std::vector<Keepout> keepouts;   ///< where the robot stalled
+  GlobalPlannerOptions options;
+};
+
+/// What a request gave.
+struct GlobalPlanResult {
+  GlobalPlanRequest request;
+  GlobalPath path;
+  bool keepouts_dropped = false;   ///< no path avoided the keep-out discs: planned without them
+};
+
+/// Runs a request on `grid` (the whole map's view) as the navigator's own re-plan does: around
+/// the keep-out discs, and without them if no path avoids them all.
+GlobalPlanResult PlanRequestedPath(const GridView& grid, const GlobalPlanRequest& request);
+
 struct PlannerOutput {
   Velocity command;            ///< what to send now (always within the acceleration limits)
   NavState state = NavState::kFailed;
@@ -122,6 +148,8 @@ struct PlannerOutput {
   int recovery_attempts = 0;
   int oscillation_lock = 0;    ///< the lock applied to this tick's DWA
   std::string event;           ///< what changed this tick ("recovery 1: rotate", "no path: ...", ...)
+  /// With PlannerInput::defer_periodic_replan: the re-plan this tick asks the caller to run.
+  std::optional<GlobalPlanRequest> replan_request;
 };
 
 class Navigator {
@@ -134,6 +162,10 @@ class Navigator {
 
   NavState state() const { return state_; }
   const GlobalPath& path() const { return path_; }
+  /// Installs the result of the newest replan_request (an older one, one of another goal, or one
+  /// overtaken by a re-plan in a tick is ignored: returns false); a request that found no path
+  /// changes nothing (the path in use was clear when it was asked for).
+  bool AcceptGlobalPath(const GlobalPlanResult& result);
   /// Keep-out discs of the places where the robot stalled (the path avoids them).
   const std::vector<Keepout>& keepouts() const { return keepouts_; }
   const Pose2& goal() const { return goal_; }
@@ -173,6 +205,7 @@ class Navigator {
   double recovery_theta_ = 0.0;
   OscillationGuard oscillation_;
   std::optional<GridView> global_view_;  // this Plan's in.global_grid()
+  std::optional<TimeNs> pending_request_t_;  // the newest replan_request not yet answered
 };
 
 }  // namespace fusion::plan
