@@ -347,7 +347,7 @@ int main(int argc, char** argv) {
                    "goal_topic, pose_source (odom|tf), map_frame, base_frame, map_topic (static map,\n"
                    "nav_msgs/OccupancyGrid), map_file (map_server YAML), scan_timeout, depth_timeout,\n"
                    "min_height, max_height, max_age, range_min, range_max, min_support, edge_jump, resolution,\n"
-                   "window, local_window, costmap_period, unknown_is_obstacle, and fusion-plan's plan.yaml sections dwa/,\n"
+                   "window, local_window, background_replan, costmap_period, unknown_is_obstacle, and fusion-plan's plan.yaml sections dwa/,\n"
                    "global/, oscillation/, navigator/.\n"
                    "Example:\n"
                    "  fusion_node _depth_topics:='[cam_left/depth/image_rect_raw, cam_right/depth/image_rect_raw]' \\\n"

@@ -8,6 +8,9 @@
 //                            This is the compute part of fusion_node's scan -> cmd_vel latency.
 //  BM_LiveScanTickReplan     the same tick when the navigator (re)plans its global path (at the
 //                            first tick and every replan_period_s, 2 s).
+//  BM_LiveScanTickPeriodicReplan  a tick at which the periodic re-plan (every 2 s) is due: with
+//                            background_replan (default) it is requested and run on a worker
+//                            thread over a copy of the fused grid; wall time of the control thread.
 //  BM_LiveScanTickDeferred   the tick when the frames came without a pose (the previous
 //                            design, and what a single-threaded node would do): both frames
 //                            are projected and inserted into the costmap by the scan.
@@ -93,6 +96,27 @@ void BM_LiveScanTickReplan(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_LiveScanTickReplan)->Unit(benchmark::kMillisecond);
+
+void BM_LiveScanTickPeriodicReplan(benchmark::State& state) {
+  const Setup& s = TheSetup();
+  auto p = s.Pipeline();
+  for (std::size_t k = 0; k < s.depth.size(); ++k) p->AddDepth(k, s.t_depth, s.depth[k], s.world.start);
+  int requests = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    p->SetGoal(s.world.goal);  // a fresh navigator plans its first path in the tick (not timed)
+    p->OnScan(s.scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);
+    io::ScanRecord later = s.scan;
+    later.t_ns += SecondsToNs(2.05);  // the periodic re-plan is due (the depth frames are too old to be used)
+    state.ResumeTiming();
+    const LiveTick tick = p->OnScan(later, s.T_base_laser, s.world.start, plan::Velocity{}, true);
+    if (tick.plan.replanned || !tick.plan.replan_request) state.SkipWithError("not a deferred periodic re-plan");
+    requests += tick.plan.replan_request ? 1 : 0;
+    benchmark::DoNotOptimize(tick.plan.command);
+  }
+  state.counters["requests"] = requests;
+}
+BENCHMARK(BM_LiveScanTickPeriodicReplan)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_LiveScanTickDeferred(benchmark::State& state) {
   const Setup& s = TheSetup();

@@ -1,6 +1,7 @@
 #include "fusion/ros/live_pipeline.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <deque>
 #include <limits>
@@ -362,7 +363,12 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
   }
 
   if (local) {
+    // A background re-plan that has finished hands its path to the navigator (which ignores one
+    // it no longer waits for: another goal, or a re-plan in a tick since).
+    if (replan_.valid() && replan_.wait_for(std::chrono::seconds(0)) == std::future_status::ready)
+      navigator_->AcceptGlobalPath(replan_.get());
     plan::PlannerInput in;
+    in.defer_periodic_replan = options_.background_replan;
     in.t_ns = scan.t_ns;
     in.pose_map = pose_map_base;
     in.velocity = velocity;
@@ -378,6 +384,20 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
     }
     tick.plan = navigator_->Plan(in);
     tick.planned = true;
+    if (tick.plan.replan_request && !replan_.valid()) {
+      costmap::Grid<costmap::CellState> cells;
+      {
+        const std::lock_guard<std::mutex> lock(costmap_mutex_);
+        cells = costmap_->fused();  // a copy: the worker never touches the live costmap
+      }
+      replan_ = std::async(std::launch::async, [cells = std::move(cells), request = *tick.plan.replan_request,
+                                                distance = options_.distance] {
+        plan::CostmapPlanningMap map;
+        map.field = costmap::ComputeDistanceField(cells, distance);
+        map.unknown = plan::UnknownMask(cells);
+        return plan::PlanRequestedPath(map.View(), request);
+      });
+    }
   }
   return tick;
 }

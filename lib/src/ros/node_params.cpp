@@ -48,6 +48,7 @@ NodeOptions ReadNodeOptions(const YAML::Node& params, const std::string& origin)
   o.live.costmap.resolution_m = p.Get("resolution", o.live.costmap.resolution_m);
   o.live.costmap.window_m = p.Get("window", o.live.costmap.window_m);
   o.live.local_window_m = p.Get("local_window", o.live.local_window_m);
+  o.live.background_replan = p.Get("background_replan", o.live.background_replan);
   o.live.distance.unknown_is_obstacle = p.Get("unknown_is_obstacle", o.live.distance.unknown_is_obstacle);
   // The planner's sections go to its own strict reader, as one YAML document.
   YAML::Node plan_yaml(YAML::NodeType::Map);

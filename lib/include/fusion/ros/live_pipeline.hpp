@@ -29,6 +29,7 @@
 // internally: a scan waits at most for one camera's insertion into it.
 //
 // SensorWatchdog decides when sensors are stale (the node then stops the robot and says why).
+#include <future>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -63,6 +64,11 @@ struct LiveOptions {
   /// local_window_m / 2 - r (the DWA reads about 2 m, the path check 4 m, the recoveries' rays
   /// 3 m; beyond the window a cell counts as an obstacle). 0: the whole costmap every tick.
   double local_window_m = 10.0;
+  /// Periodic global re-plans (every navigator.replan_period_s) run on a worker thread over a copy
+  /// of the fused grid, and the path in use is followed until the new one is in
+  /// (PlannerInput::defer_periodic_replan), so a control tick never waits for the whole map's
+  /// distance field and A*. Re-plans for a blocked path, after a recovery or a stall stay in the tick.
+  bool background_replan = true;
   plan::NavigatorOptions navigator;        ///< global path + DWA (plan.yaml of fusion-plan)
   /// Throws InputError naming the broken rule.
   void Validate() const;
@@ -141,6 +147,7 @@ class LivePipeline {
   std::unique_ptr<costmap::LayeredCostmap> costmap_;
   std::unique_ptr<plan::Navigator> navigator_;
   // Used by OnScan only.
+  std::future<plan::GlobalPlanResult> replan_;  // the periodic re-plan running in the background
   project::ScanAccumulator accumulator_;
   project::ProjectionScratch scratch_;
 };
