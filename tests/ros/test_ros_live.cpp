@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <limits>
+#include <chrono>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "fusion/core/error.hpp"
@@ -339,3 +341,43 @@ TEST(LivePipeline, StaticMapLetsTheGoalLieBeyondTheRollingWindow) {
   EXPECT_TRUE(rejected(io::OccupancyGrid{}));
   EXPECT_TRUE(mapped.has_static_map());  // the good map stays
 }
+
+// The periodic re-plans (every 2 s) run on the pipeline's worker thread: the tick that asks does
+// not plan, and a later tick installs the new path, which starts where the robot was when asked.
+TEST(LivePipeline, PeriodicReplansRunOnAWorkerAndTheirPathIsInstalled) {
+  fros::LiveOptions options;
+  ASSERT_TRUE(options.background_replan);  // the default
+  Isometry3 T_base_laser = Isometry3::Identity();
+  T_base_laser.translation() = Vec3(0.0, 0.0, kLaserHeight);
+  fros::LivePipeline p(options);
+  p.SetStaticMap(CorridorMap());
+  p.SetGoal({35.0, 2.0, 0.0});
+  Pose2 pose{2.0, 2.0, 0.0};
+  plan::Velocity velocity;
+  int requests = 0, installed = 0, in_tick = 0;
+  std::optional<Vec2> asked_from;
+  for (int k = 0; k < 50; ++k) {
+    const fros::LiveTick tick = p.OnScan(CorridorScan(1000 + SecondsToNs(0.1 * k)), T_base_laser, pose, velocity, true);
+    ASSERT_TRUE(tick.planned);
+    ASSERT_EQ(tick.plan.state, plan::NavState::kTracking) << "tick " << k << ": " << tick.plan.event;
+    if (asked_from && (p.navigator()->path().points_map.front() - *asked_from).norm() < 1e-9) {
+      ++installed;  // the worker's path, installed at this tick
+      asked_from.reset();
+    }
+    in_tick += tick.plan.replanned ? 1 : 0;
+    if (tick.plan.replan_request) {
+      EXPECT_FALSE(tick.plan.replanned) << "tick " << k;
+      ++requests;
+      asked_from = tick.plan.replan_request->start_map;
+      EXPECT_NEAR(asked_from->x(), pose.x, 1e-9);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the worker: A* over 800 x 80 cells
+    }
+    velocity = tick.plan.command;
+    pose.x += velocity.v_mps * 0.1;  // along the corridor (the scan stays that of its middle)
+  }
+  EXPECT_EQ(in_tick, 1);     // only the first path was planned in a tick
+  EXPECT_GE(requests, 2);    // at 2 s and 4 s
+  EXPECT_EQ(installed, requests - (asked_from ? 1 : 0));
+  EXPECT_GT(pose.x, 3.0);    // and the robot drove on meanwhile
+}
+

@@ -110,6 +110,8 @@ class LivePipeline {
 
   void SetGoal(const Pose2& goal_map);
   bool has_goal() const { return navigator_ != nullptr; }
+  /// The navigator (nullptr without a goal), for inspection from the thread that calls OnScan.
+  const plan::Navigator* navigator() const { return navigator_.get(); }
 
   /// The static layer: a map in the pose frame (its origin and resolution say where; occupancy
   /// -1 unknown, 0..100 percent). The costmap is rebuilt on the map's extent at the next scan, so
