@@ -71,16 +71,19 @@ std::string CorridorWorld(double length_m, double goal_x, double goal_y, const s
 
 std::string Sim(const std::string& args) { return ToolPath("fusion-sim").string() + " --quiet --depth-decimation 8 " + args; }
 
+// fusion-sim ARGS --out OUT: true when it exited 0 (else the failure shows its output).
+bool RunSimTo(const std::string& args, const fs::path& out) {
+  std::string log;
+  const int code = RunCommand(Sim(args + " --out " + out.string()), &log);
+  EXPECT_EQ(code, 0) << log;
+  return code == 0;
+}
+
 TEST(FusionSimCli, WorldFormReachesTheGoalAndWritesTheContract) {
   const fs::path dir = ScratchDir();
   WriteFile(dir / "corridor.yaml", CorridorWorld(6.0, 3.5, 0.0));
   const fs::path out = dir / "run";
-  std::string log;
-  ASSERT_EQ(RunCommand(Sim("--world " + (dir / "corridor.yaml").string() + " --out " + out.string() +
-                           " --planner fused --seed 3"),
-                       &log),
-            0)
-      << log;
+  ASSERT_TRUE(RunSimTo("--world " + (dir / "corridor.yaml").string() + " --planner fused --seed 3", out));
   // result.json: exactly the contract's six keys, with their types.
   const auto r = ReadResult(out);
   const std::vector<std::string> keys = {"success", "collided", "timed_out", "time_s", "path_length_m", "min_clearance_m"};
@@ -127,12 +130,9 @@ TEST(FusionSimCli, MapFormReachesTheGoal) {
   WriteFile(dir / "room.yaml",
             "image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n");
   const fs::path out = dir / "run";
-  std::string log;
-  ASSERT_EQ(RunCommand(Sim("--map " + (dir / "room.yaml").string() + " --start 1,1.5,0 --goal 4,1.5 --out " +
-                           out.string() + " --planner lidar --robot-radius 0.25 --v-max 0.5 --timeout 30"),
-                       &log),
-            0)
-      << log;
+  ASSERT_TRUE(RunSimTo("--map " + (dir / "room.yaml").string() +
+                       " --start 1,1.5,0 --goal 4,1.5 --planner lidar --robot-radius 0.25 --v-max 0.5 --timeout 30",
+                       out));
   const auto r = ReadResult(out);
   EXPECT_EQ(r.at("success"), "true") << ReadFile(out / "result.json");
   EXPECT_EQ(r.at("collided"), "false");
@@ -146,12 +146,8 @@ TEST(FusionSimCli, DrivingIntoAWallReportsCollided) {
   const fs::path dir = ScratchDir();
   WriteFile(dir / "corridor.yaml", CorridorWorld(3.0, 2.5, 1.0));  // goal off the line driven
   const fs::path out = dir / "run";
-  std::string log;
-  ASSERT_EQ(RunCommand(Sim("--world " + (dir / "corridor.yaml").string() + " --out " + out.string() +
-                           " --planner lidar --no-depth-log --drive 0.5,0 --timeout 30"),
-                       &log),
-            0)
-      << log;
+  ASSERT_TRUE(RunSimTo("--world " + (dir / "corridor.yaml").string() +
+                       " --planner lidar --no-depth-log --drive 0.5,0 --timeout 30", out));
   const auto r = ReadResult(out);
   EXPECT_EQ(r.at("collided"), "true");
   EXPECT_EQ(r.at("success"), "false");
@@ -166,12 +162,7 @@ TEST(FusionSimCli, BlockedCorridorReportsTimedOut) {
   WriteFile(dir / "corridor.yaml",
             CorridorWorld(6.0, 5.0, 0.0, "boxes:\n  - {center: [3.0, 0.0], size: [0.4, 3.1], z: [0, 1.5], name: block}\n"));
   const fs::path out = dir / "run";
-  std::string log;
-  ASSERT_EQ(RunCommand(Sim("--world " + (dir / "corridor.yaml").string() + " --out " + out.string() +
-                           " --planner lidar --no-depth-log --timeout 8"),
-                       &log),
-            0)
-      << log;
+  ASSERT_TRUE(RunSimTo("--world " + (dir / "corridor.yaml").string() + " --planner lidar --no-depth-log --timeout 8", out));
   const auto r = ReadResult(out);
   EXPECT_EQ(r.at("timed_out"), "true");
   EXPECT_EQ(r.at("success"), "false");

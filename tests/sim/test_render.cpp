@@ -373,62 +373,59 @@ TEST(RenderDepth, DeterministicForASeedWhateverTheThreads) {
   EXPECT_EQ(a(), b());  // both generators advanced alike
 }
 
+// Pixels of an exact render of `w` that Raycast (the brute-force single-ray API, along each
+// pixel's ray) sees within 10 m, and how many of them disagree beyond the quantisation.
+struct RaycastAgreement {
+  int valid = 0, disagree = 0;
+};
+RaycastAgreement CompareWithRaycast(const World& w, const CameraRays& rays, const Isometry3& T) {
+  std::mt19937_64 rng(1);
+  const TimeNs t = SecondsToNs(3.2);
+  const DepthImage img = RenderDepth(w, t, rays, T, kScale, DepthNoiseOptions::Exact(), rng);
+  RaycastAgreement a;
+  for (int v = 0; v < img.height; ++v) {
+    for (int u = 0; u < img.width; ++u) {
+      EXPECT_TRUE(rays.valid(u, v)) << u << "," << v;
+      const Vec3 d = T.linear() * rays.ray(u, v).cast<double>();
+      const RayHit hit = Raycast(w, t, T.translation(), d, 100.0);
+      EXPECT_TRUE(hit.hit()) << u << "," << v;  // closed room with a ceiling
+      if (!hit.hit()) continue;
+      const double z = hit.range_m / d.norm();
+      if (z > 10.0) continue;
+      ++a.valid;
+      if (std::abs(img.DepthAt(u, v) - z) > kQuantTol) ++a.disagree;
+    }
+  }
+  return a;
+}
+
+// Silhouette pixels may flip between two surfaces when the renderer's ray (z = 1) and
+// Raycast's normalised copy of it round differently exactly at an edge.
+constexpr int kMaxEdgeTies = 2;
+
 TEST(RenderDepth, AgreesWithRaycastInAFurnishedRoom) {
   // The culled renderer against the brute-force single-ray API, over a whole frame.
-  World w = LoadWorld(FUSION_SOURCE_DIR "/datasets/worlds/furnished_room.yaml");
-  const CameraModel cam = D435DepthCamera(424, 240);
-  const CameraRays rays(cam);
-  // Silhouette pixels may flip between two surfaces when the renderer's ray (z = 1) and
-  // Raycast's normalised copy of it round differently exactly at an edge.
-  constexpr int kMaxEdgeTies = 2;
+  const World w = LoadWorld(FUSION_SOURCE_DIR "/datasets/worlds/furnished_room.yaml");
+  const CameraRays rays(D435DepthCamera(424, 240));
   for (const Isometry3& T : {CameraLooking(Vec3(1.0, 1.0, 0.25), 0.6, -0.26), CameraLooking(Vec3(6.0, 5.0, 1.2), -2.4, 0.3)}) {
-    std::mt19937_64 rng(1);
-    const TimeNs t = SecondsToNs(3.2);
-    const DepthImage img = RenderDepth(w, t, rays, T, kScale, DepthNoiseOptions::Exact(), rng);
-    int disagree = 0, valid = 0;
-    for (int v = 0; v < img.height; ++v) {
-      for (int u = 0; u < img.width; ++u) {
-        const Vec3 d = T.linear() * rays.ray(u, v).cast<double>();
-        const RayHit hit = Raycast(w, t, T.translation(), d, 100.0);
-        ASSERT_TRUE(hit.hit());  // closed room with a ceiling
-        const double z = hit.range_m / d.norm();
-        if (z > 10.0) continue;
-        ++valid;
-        if (std::abs(img.DepthAt(u, v) - z) > kQuantTol) ++disagree;
-      }
-    }
-    EXPECT_GT(valid, 90000);
-    EXPECT_LE(disagree, kMaxEdgeTies);
+    const RaycastAgreement a = CompareWithRaycast(w, rays, T);
+    EXPECT_GT(a.valid, 90000);
+    EXPECT_LE(a.disagree, kMaxEdgeTies);
   }
 }
 
 TEST(RenderDepth, DistortedCameraAgreesWithRaycastInAFurnishedRoom) {
   // A radtan-distorted camera takes the per-pixel path for every solid (no polygons, no row
   // spans): each pixel's depth is that of Raycast along the ray of its undistorted coordinates.
-  World w = LoadWorld(FUSION_SOURCE_DIR "/datasets/worlds/furnished_room.yaml");
+  const World w = LoadWorld(FUSION_SOURCE_DIR "/datasets/worlds/furnished_room.yaml");
   CameraModel cam = D435DepthCamera(212, 120);
   cam.distortion = DistortionModel::kRadTan;
   cam.coeffs = {-0.12, 0.03, 0.001, -0.0005, 0.0};
   const CameraRays rays(cam);
-  constexpr int kMaxEdgeTies = 2;  // as in the pinhole test above
-  const TimeNs t = SecondsToNs(3.2);
   for (const Isometry3& T : {CameraLooking(Vec3(1.0, 1.0, 0.25), 0.6, -0.26), CameraLooking(Vec3(6.0, 5.0, 1.2), -2.4, 0.3)}) {
-    std::mt19937_64 rng(1);
-    const DepthImage img = RenderDepth(w, t, rays, T, kScale, DepthNoiseOptions::Exact(), rng);
-    int disagree = 0, valid = 0;
-    for (int v = 0; v < img.height; ++v)
-      for (int u = 0; u < img.width; ++u) {
-        ASSERT_TRUE(rays.valid(u, v));
-        const Vec3 d = T.linear() * rays.ray(u, v).cast<double>();
-        const RayHit hit = Raycast(w, t, T.translation(), d, 100.0);
-        ASSERT_TRUE(hit.hit());  // closed room with a ceiling
-        const double z = hit.range_m / d.norm();
-        if (z > 10.0) continue;
-        ++valid;
-        if (std::abs(img.DepthAt(u, v) - z) > kQuantTol) ++disagree;
-      }
-    EXPECT_GT(valid, 20000);
-    EXPECT_LE(disagree, kMaxEdgeTies);
+    const RaycastAgreement a = CompareWithRaycast(w, rays, T);
+    EXPECT_GT(a.valid, 20000);
+    EXPECT_LE(a.disagree, kMaxEdgeTies);
   }
 }
 
