@@ -62,6 +62,13 @@ struct Setup {
     p->OnScan(first, T_base_laser, world.start, plan::Velocity{}, false);  // the beam grid and the costmap
     return p;
   }
+
+  /// The same, with both cameras' frames in, as they arrive on fusion_node's depth thread (with a pose).
+  std::unique_ptr<LivePipeline> PipelineWithFrames() const {
+    auto p = Pipeline();
+    for (std::size_t k = 0; k < depth.size(); ++k) p->AddDepth(k, t_depth, depth[k], world.start);
+    return p;
+  }
 };
 
 const Setup& TheSetup() {
@@ -71,8 +78,7 @@ const Setup& TheSetup() {
 
 void BM_LiveScanTick(benchmark::State& state) {
   const Setup& s = TheSetup();
-  auto p = s.Pipeline();
-  for (std::size_t k = 0; k < s.depth.size(); ++k) p->AddDepth(k, s.t_depth, s.depth[k], s.world.start);
+  auto p = s.PipelineWithFrames();
   p->OnScan(s.scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);  // the global path, once
   for (auto _ : state) {
     const LiveTick tick = p->OnScan(s.scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);
@@ -84,8 +90,7 @@ BENCHMARK(BM_LiveScanTick)->Unit(benchmark::kMillisecond);
 
 void BM_LiveScanTickReplan(benchmark::State& state) {
   const Setup& s = TheSetup();
-  auto p = s.Pipeline();
-  for (std::size_t k = 0; k < s.depth.size(); ++k) p->AddDepth(k, s.t_depth, s.depth[k], s.world.start);
+  auto p = s.PipelineWithFrames();
   for (auto _ : state) {
     state.PauseTiming();
     p->SetGoal(s.world.goal);  // a new navigator: its first tick plans the global path
@@ -99,8 +104,7 @@ BENCHMARK(BM_LiveScanTickReplan)->Unit(benchmark::kMillisecond);
 
 void BM_LiveScanTickPeriodicReplan(benchmark::State& state) {
   const Setup& s = TheSetup();
-  auto p = s.Pipeline();
-  for (std::size_t k = 0; k < s.depth.size(); ++k) p->AddDepth(k, s.t_depth, s.depth[k], s.world.start);
+  auto p = s.PipelineWithFrames();
   int requests = 0;
   for (auto _ : state) {
     state.PauseTiming();
