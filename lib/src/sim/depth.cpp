@@ -348,23 +348,34 @@ void FillFace(const FacePolygon& f, int width, int r0, int r1, BandBuffers& band
   }
 }
 
+// Corners of a face or a solid in the camera frame (P) and, those in front of the near plane, in
+// pixels (pix); false when they all lie behind the near plane or beyond max_z.
+bool CornersInView(const Vec3* corners_world, int n, const Mat3& R_cam_world, const Vec3& o, const CameraModel& cam,
+                   double max_z, Vec3* P, PixelVertex* pix) {
+  double z_max = -std::numeric_limits<double>::infinity(), z_min = -z_max;
+  for (int k = 0; k < n; ++k) {
+    P[k] = R_cam_world * (corners_world[k] - o);
+    z_max = std::max(z_max, P[k].z());
+    z_min = std::min(z_min, P[k].z());
+  }
+  if (z_max < kNearZ || z_min > max_z) return false;
+  for (int k = 0; k < n; ++k)
+    if (P[k].z() >= kNearZ) pix[k] = Project(cam, P[k]);
+  return true;
+}
+
 // The faces of a box that can be seen from the camera (all six from inside it).
 void BoxFaces(const internal::Solid& b, const Mat3& R_cam_world, const Vec3& o, const CameraModel& cam, double max_z,
               std::vector<FacePolygon>& faces) {
   // Corner k: bit 0 local x (-hx, +hx), bit 1 local y, bit 2 z (z0, z1).
-  Vec3 P[8];
-  double z_max = -std::numeric_limits<double>::infinity(), z_min = -z_max;
+  Vec3 corners[8];
   for (int k = 0; k < 8; ++k) {
     const double lx = (k & 1) ? b.hx : -b.hx, ly = (k & 2) ? b.hy : -b.hy;
-    const Vec3 p_world(b.cx + b.c * lx - b.s * ly, b.cy + b.s * lx + b.c * ly, (k & 4) ? b.z1 : b.z0);
-    P[k] = R_cam_world * (p_world - o);
-    z_max = std::max(z_max, P[k].z());
-    z_min = std::min(z_min, P[k].z());
+    corners[k] = Vec3(b.cx + b.c * lx - b.s * ly, b.cy + b.s * lx + b.c * ly, (k & 4) ? b.z1 : b.z0);
   }
-  if (z_max < kNearZ || z_min > max_z) return;
+  Vec3 P[8];
   PixelVertex pix[8];
-  for (int k = 0; k < 8; ++k)
-    if (P[k].z() >= kNearZ) pix[k] = Project(cam, P[k]);
+  if (!CornersInView(corners, 8, R_cam_world, o, cam, max_z, P, pix)) return;
   // The camera in the box frame decides which faces it can see.
   const double px = o.x() - b.cx, py = o.y() - b.cy;
   const double lx = b.c * px + b.s * py, ly = -b.s * px + b.c * py;
@@ -405,19 +416,11 @@ void PrismSideFaces(const internal::Solid& p, const Mat3& R_cam_world, const Vec
     if (!(len > 0.0)) continue;
     const Vec3 n_world(outward * e.y() / len, -outward * e.x() / len, 0.0);
     if (n_world.x() * (o.x() - a.x()) + n_world.y() * (o.y() - a.y()) <= 0.0) continue;  // back or edge-on
-    Vec3 P[8];
     const Vec3 corners[4] = {Vec3(a.x(), a.y(), p.z0), Vec3(b.x(), b.y(), p.z0), Vec3(b.x(), b.y(), p.z1),
                              Vec3(a.x(), a.y(), p.z1)};
-    double z_max = -std::numeric_limits<double>::infinity(), z_min = -z_max;
-    for (int k = 0; k < 4; ++k) {
-      P[k] = R_cam_world * (corners[k] - o);
-      z_max = std::max(z_max, P[k].z());
-      z_min = std::min(z_min, P[k].z());
-    }
-    if (z_max < kNearZ || z_min > max_z) continue;
+    Vec3 P[8];
     PixelVertex pix[8];
-    for (int k = 0; k < 4; ++k)
-      if (P[k].z() >= kNearZ) pix[k] = Project(cam, P[k]);
+    if (!CornersInView(corners, 4, R_cam_world, o, cam, max_z, P, pix)) continue;
     FacePolygon f;
     if (MakeFace(cam, P, pix, kIdx, R_cam_world * n_world, max_z, f)) faces.push_back(f);
   }
