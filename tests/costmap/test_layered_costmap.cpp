@@ -7,6 +7,7 @@
 #include <limits>
 #include <random>
 
+#include "common/expect_error.hpp"
 #include "costmap/analytic.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/costmap/layered_costmap.hpp"
@@ -513,13 +514,7 @@ TEST(LayeredCostmap, RollingWindowInsideAStaticMapRepaintsTheExposedCells) {
 TEST(LayeredCostmap, InvalidOptionsAreInputErrorsNamingTheRule) {
   LayeredCostmapOptions o;
   o.resolution_m = 0.0;
-  try {
-    LayeredCostmap map(o, std::nullopt);
-    FAIL() << "no error";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
-    EXPECT_NE(std::string(e.what()).find("resolution"), std::string::npos);
-  }
+  EXPECT_NE(testing::InputErrorOf([&] { LayeredCostmap map(o, std::nullopt); }).find("resolution"), std::string::npos);
   LayeredCostmapOptions p;
   p.lidar.update.min_log_odds = 0.5;
   EXPECT_THROW(LayeredCostmap(p, std::nullopt), Error);
@@ -531,13 +526,8 @@ TEST(LayeredCostmap, InvalidOptionsAreInputErrorsNamingTheRule) {
   LayeredCostmapOptions c;
   c.camera.max_clear_range_m = 4.0;
   c.camera.max_mark_range_m = 6.0;
-  try {
-    LayeredCostmap map(c, std::nullopt);
-    FAIL() << "no error";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
-    EXPECT_NE(std::string(e.what()).find("max_clear_range_m"), std::string::npos);
-  }
+  EXPECT_NE(testing::InputErrorOf([&] { LayeredCostmap map(c, std::nullopt); }).find("max_clear_range_m"),
+            std::string::npos);
 }
 
 }  // namespace
