@@ -156,16 +156,16 @@ bool LivePipeline::has_costmap() const {
 
 namespace {
 
-// The cells of `grid` within half_m (per axis) of `center`, clipped to the grid; the whole grid
-// when half_m is 0 or the square covers it.
-costmap::Grid<costmap::CellState> CropAround(const costmap::Grid<costmap::CellState>& grid, const Vec2& center,
-                                             double half_m) {
+// The cells of `grid` within half_m (per axis) of `center`, clipped to the grid; nothing (use the
+// grid itself) when half_m is 0 or the square covers the grid or misses it.
+std::optional<costmap::Grid<costmap::CellState>> CropAround(const costmap::Grid<costmap::CellState>& grid,
+                                                            const Vec2& center, double half_m) {
   const costmap::GridGeometry& g = grid.geometry;
   const Eigen::Vector2i lo = g.CellOf(center - Vec2::Constant(half_m)), hi = g.CellOf(center + Vec2::Constant(half_m));
   const int c0 = std::max(0, lo.x()), c1 = std::min(g.width - 1, hi.x());
   const int r0 = std::max(0, lo.y()), r1 = std::min(g.height - 1, hi.y());
   if (half_m <= 0.0 || (c0 == 0 && r0 == 0 && c1 == g.width - 1 && r1 == g.height - 1) || c0 > c1 || r0 > r1)
-    return grid;
+    return std::nullopt;
   costmap::GridGeometry w = g;
   w.width = c1 - c0 + 1;
   w.height = r1 - r0 + 1;
@@ -347,9 +347,10 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
     }
     tick.costmap = costmap_->Update(input);
     if (plan_now && navigator_) {
-      const costmap::Grid<costmap::CellState> cells =
+      const std::optional<costmap::Grid<costmap::CellState>> window =
           CropAround(costmap_->fused(), pose_map_base.translation(), 0.5 * options_.local_window_m);
-      local_is_whole = cells.geometry.size() == costmap_->fused().geometry.size();
+      const costmap::Grid<costmap::CellState>& cells = window ? *window : costmap_->fused();
+      local_is_whole = !window;
       local.emplace();
       local->field = costmap::ComputeDistanceField(cells, options_.distance);
       local->unknown = plan::UnknownMask(cells);
