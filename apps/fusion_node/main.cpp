@@ -101,10 +101,11 @@ class FusionNode {
     if (depth_spinner_) depth_spinner_->stop();
     for (DepthInput& d : depth_) d.image_sub.shutdown();
     if (!tick_ms_.empty()) {  // what a control tick cost, for tuning (transport not included)
-      std::sort(tick_ms_.begin(), tick_ms_.end());
+      std::sort(tick_ms_.begin(), tick_ms_.end());  // the last kTicksKept ticks (all of a short run)
       // (rosconsole is shut down by now)
-      std::cout << "fusion_node: " << tick_ms_.size() << " control ticks, scan callback to cmd_vel sent: median "
-                << tick_ms_[tick_ms_.size() / 2] << " ms, max " << tick_ms_.back() << " ms" << std::endl;
+      std::cout << "fusion_node: " << ticks_ << " control ticks, scan callback to cmd_vel sent: median "
+                << tick_ms_[tick_ms_.size() / 2] << " ms (last " << tick_ms_.size() << "), max " << max_tick_ms_
+                << " ms" << std::endl;
     }
   }
   FusionNode(const FusionNode&) = delete;
@@ -298,7 +299,11 @@ class FusionNode {
     if (tick.planned) {  // the command first: it is what the robot waits for
       last_plan_ns_ = scan.t_ns;
       PublishCommand(tick.plan.command, m->header.stamp);
-      tick_ms_.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+      if (tick_ms_.size() < kTicksKept) tick_ms_.push_back(ms);
+      else tick_ms_[ticks_ % kTicksKept] = ms;  // a ring: a node that runs for days keeps bounded memory
+      max_tick_ms_ = std::max(max_tick_ms_, ms);
+      ++ticks_;
     }
     camera_scan_pub_.publish(fr::ScanToMsg(tick.camera_scan, m->header.frame_id, "camera_scan"));
     fused_scan_pub_.publish(fr::ScanToMsg(tick.fused_scan, m->header.frame_id, "fused_scan"));
@@ -332,7 +337,10 @@ class FusionNode {
   std::optional<fusion::Isometry3> T_base_laser_;
   std::optional<fusion::TimeNs> last_plan_ns_;
   fusion::plan::Velocity last_command_;
+  static constexpr std::size_t kTicksKept = 36000;  // an hour at 10 Hz
   std::vector<double> tick_ms_;  // per control tick: the scan callback's time until cmd_vel went out
+  std::size_t ticks_ = 0;
+  double max_tick_ms_ = 0.0;
 };
 
 }  // namespace
