@@ -54,13 +54,13 @@ int main(int argc, char** argv) {
       "urdf_joints.xml and figures/. Exit codes: 0 done, 1 internal, 2 bad input, 3 unsolvable.");
   std::string log_path, reference, cameras_csv, out_path, rig_path, target_path, pnp = "ippe", loss = "huber";
   std::vector<std::string> intrinsics_files;
-  bool estimate_intrinsics = false, quiet = false, no_reject = false;
+  bool estimate_intrinsics = false, quiet = false, no_reject = false, overwrite = false;
   double sync_ms = 5.0;
   int figure_views = 3;
   app.add_option("--log", log_path, "calibration set: a log directory of camera streams")->check(CLI::ExistingDirectory);
   app.add_option("--reference", reference, "the reference camera (its frame is `ref` of T_ref_cam)");
   app.add_option("--cameras", cameras_csv, "cameras to calibrate, comma separated (pairs: consecutive ones)");
-  app.add_option("--out", out_path, "output directory (replaced atomically)");
+  app.add_option("--out", out_path, "output directory (written atomically; an existing one is replaced only when it is this tool's earlier output, see --overwrite)");
   app.add_option("--rig", rig_path, "rig.yaml (default: LOG/rig.yaml)")->check(CLI::ExistingFile);
   app.add_option("--target", target_path, "target.yaml (default: LOG/target.yaml)")->check(CLI::ExistingFile);
   app.add_option("--intrinsics", intrinsics_files, "Kalibr camchain.yaml or ROS camera_info YAML (repeatable)")
@@ -72,11 +72,12 @@ int main(int argc, char** argv) {
   app.add_option("--sync-tolerance-ms", sync_ms, "frames this close in time are one instant (ms)")->capture_default_str();
   app.add_option("--figure-views", figure_views, "images per camera drawn under figures/")->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress or summary");
+  app.add_flag("--overwrite", overwrite, "replace --out even when it is not an earlier fusion-calibrate output");
 
   CLI::App* lidar = app.add_subcommand("lidar", "camera-to-LiDAR extrinsics from a board crossed by the scan line");
   std::string l_log, l_camera, l_laser, l_out, l_rig, l_target;
   double l_border = 0.0, l_sigma = 0.01, l_gate = 0.10;
-  bool l_quiet = false;
+  bool l_quiet = false, l_overwrite = false;
   lidar->add_option("--log", l_log, "log directory with the camera and scan streams")->required()->check(CLI::ExistingDirectory);
   lidar->add_option("--camera", l_camera, "camera that sees the board")->required();
   lidar->add_option("--laser", l_laser, "scan stream (2D LiDAR)")->required();
@@ -88,6 +89,7 @@ int main(int argc, char** argv) {
   lidar->add_option("--range-sigma", l_sigma, "1-sigma LiDAR range noise (m)")->capture_default_str();
   lidar->add_option("--initial-gate", l_gate, "first assignment gate to the board plane (m)")->capture_default_str();
   lidar->add_flag("--quiet", l_quiet, "no summary");
+  lidar->add_flag("--overwrite", l_overwrite, "replace --out even when it is not an earlier fusion-calibrate output");
   lidar->footer("Example:\n  fusion-calibrate lidar --log board_set --camera cam_left --laser laser --out lidar_out");
 
   try {
@@ -101,6 +103,11 @@ int main(int argc, char** argv) {
       if (!(l_sigma > 0.0)) throw InputError("--range-sigma must be > 0 (metres)");
       if (!(l_gate > 0.0)) throw InputError("--initial-gate must be > 0 (metres)");
       if (!(l_border >= 0.0)) throw InputError("--board-border must be >= 0 (metres)");
+      io::OutputOptions out_options;
+      out_options.tool = "fusion-calibrate";
+      out_options.inputs = {{"--log", l_log}, {"--rig", l_rig}, {"--target", l_target}};
+      out_options.overwrite = l_overwrite;
+      io::CheckOutputPath(l_out, out_options);  // before the work: nothing is lost, no time is wasted
       const io::LogDir log = io::LogDir::Open(l_log, l_rig.empty() ? std::nullopt : std::optional<std::filesystem::path>(l_rig));
       const io::TargetSpec target = io::ReadTarget(l_target.empty() ? log.root / "target.yaml" : std::filesystem::path(l_target));
       const CameraModel model = ModelOf(log.rig, {}, l_camera, "rig.yaml");
@@ -118,7 +125,7 @@ int main(int argc, char** argv) {
       options.point_sigma_m = l_sigma;
       options.initial_gate_m = l_gate;
       const calib::LidarCalibResult result = calib::CalibrateCameraLidar(set.boards, *seed, options);
-      io::OutputDir out(l_out);
+      io::OutputDir out(l_out, out_options);
       io::WriteTextFile(out.path() / "lidar_calibration.yaml", calib::LidarCalibrationYaml(result, l_camera, l_laser));
       // The laser keeps its mounting; the camera is placed relative to it.
       io::WriteRig(out.path() / "rig.yaml",
@@ -133,6 +140,12 @@ int main(int argc, char** argv) {
     }
     if (log_path.empty() || reference.empty() || cameras_csv.empty() || out_path.empty())
       throw InputError("--log, --reference, --cameras and --out are required (see --help)");
+    io::OutputOptions out_options;
+    out_options.tool = "fusion-calibrate";
+    out_options.inputs = {{"--log", log_path}, {"--rig", rig_path}, {"--target", target_path}};
+    for (const auto& f : intrinsics_files) out_options.inputs.emplace_back("--intrinsics", f);
+    out_options.overwrite = overwrite;
+    io::CheckOutputPath(out_path, out_options);
     const io::LogDir log = io::LogDir::Open(log_path, rig_path.empty() ? std::nullopt : std::optional<std::filesystem::path>(rig_path));
     const std::filesystem::path target_file = target_path.empty() ? log.root / "target.yaml" : std::filesystem::path(target_path);
     const io::TargetSpec target = io::ReadTarget(target_file);
@@ -169,7 +182,7 @@ int main(int argc, char** argv) {
     summary << "pnp=" << pnp << " loss=" << loss << " estimate_intrinsics=" << (estimate_intrinsics ? 1 : 0)
             << " reject_outliers=" << (no_reject ? 0 : 1) << " sync_tolerance_ms=" << sync_ms
             << " target=" << io::ToString(target.type);
-    io::OutputDir out(out_path);
+    io::OutputDir out(out_path, out_options);
     calib::WriteCalibrationOutputs(out.path(), result, listed, &log.rig, summary.str(), figure_views);
     out.Commit();
     if (!quiet) {

@@ -5,6 +5,7 @@
 
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
+#include "fusion/io/atomic.hpp"
 #include "fusion/io/cli.hpp"
 #include "fusion/ros/bag_export.hpp"
 
@@ -14,7 +15,7 @@ int main(int argc, char** argv) {
                "map/ -> /map, costmap/final/*.yaml -> /costmap/<layer> (nav_msgs/OccupancyGrid)."};
   std::vector<std::string> logs;
   std::string out, compression = "lz4", map_frame = "map", odom_frame = "odom", base_frame = "base_link";
-  bool quiet = false;
+  bool quiet = false, overwrite = false;
   app.add_option("--log", logs, "log directory; repeat to merge logs (e.g. a recording and fusion-project's OUT)")
       ->required();
   app.add_option("--out", out, "output bag (written under a temporary name, renamed at the end)")->required();
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
   app.add_option("--odom-frame", odom_frame, "frame of odometry")->capture_default_str();
   app.add_option("--base-frame", base_frame, "the robot's frame")->capture_default_str();
   app.add_flag("--quiet", quiet, "print nothing but errors; no progress bar");
+  app.add_flag("--overwrite", overwrite, "replace an existing --out file");
   app.footer(
       "Example:\n"
       "  fusion-export --log logs/robot --log out/project --out robot_fused.bag\n"
@@ -34,6 +36,11 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   return fusion::io::RunTool("fusion-export", [&] {
+    fusion::io::OutputOptions out_options;
+    out_options.tool = "fusion-export";
+    for (const auto& l : logs) out_options.inputs.emplace_back("--log", l);
+    out_options.overwrite = overwrite;
+    fusion::io::CheckOutputFile(out, out_options);  // an input, or a file not asked to be replaced, is never lost
     fusion::ros::ExportOptions options;
     const auto c = fusion::ros::ParseBagCompression(compression);
     if (!c) throw fusion::InputError("--compression: '" + compression + "' is not none, lz4 or bz2");

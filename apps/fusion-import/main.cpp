@@ -14,12 +14,13 @@ int main(int argc, char** argv) {
                "(+ camera_info -> rig intrinsics), scans, odometry, poses (PoseStamped or TF map -> base_link), "
                "cmd_vel, /tf_static -> rig transforms, /map -> map/."};
   std::string bag, out, topics;
-  bool quiet = false;
+  bool quiet = false, overwrite = false;
   app.add_option("--bag", bag, "input bag")->required();
-  app.add_option("--out", out, "output log directory (replaced only when the import succeeds)")->required();
+  app.add_option("--out", out, "output log directory (written atomically; an existing one is replaced only when it is an earlier fusion-import output, see --overwrite)")->required();
   app.add_option("--topics", topics,
                  "YAML topic mapping that replaces auto-detection (the format printed by a run without it)");
   app.add_flag("--quiet", quiet, "print nothing but errors; no progress bar");
+  app.add_flag("--overwrite", overwrite, "replace --out even when it is not an earlier fusion-import output");
   app.footer(
       "Example:\n"
       "  fusion-import --bag robot.bag --out logs/robot\n"
@@ -32,6 +33,11 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   return fusion::io::RunTool("fusion-import", [&] {
+    fusion::io::OutputOptions out_options;
+    out_options.tool = "fusion-import";
+    out_options.inputs = {{"--bag", bag}, {"--topics", topics}};
+    out_options.overwrite = overwrite;
+    fusion::io::CheckOutputPath(out, out_options);  // before reading the bag: an input is never replaced
     const fusion::ros::BagInfo info = fusion::ros::InspectBag(bag);
     const fusion::ros::TopicMapping mapping =
         topics.empty() ? fusion::ros::AutoMapping(info) : fusion::ros::ReadTopicMapping(topics, info);
@@ -42,7 +48,7 @@ int main(int argc, char** argv) {
                 << ":\n"
                 << fusion::ros::MappingToYaml(mapping) << std::flush;
     }
-    fusion::io::OutputDir dir(out);
+    fusion::io::OutputDir dir(out, out_options);
     fusion::ros::ImportOptions options;
     options.show_progress = !quiet && fusion::Progress::StderrIsTerminal();
     const fusion::ros::ImportResult result = fusion::ros::ImportBag(bag, mapping, dir.path(), options);

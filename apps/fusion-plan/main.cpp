@@ -44,7 +44,7 @@ constexpr int kTrajectoryEvery = 5;  // ticks between chosen trajectories drawn 
 struct Args {
   std::string log, goal, out, config, layers = "fused";
   double rate_hz = 10.0;
-  bool quiet = false;
+  bool quiet = false, overwrite = false;
 };
 
 Pose2 ParseGoal(const std::string& text) {
@@ -119,7 +119,16 @@ cv::Mat RenderFigure(const plan::GridView& grid, const costmap::Grid<costmap::Ce
   return img;
 }
 
+io::OutputOptions OutputOptionsOf(const Args& a) {
+  io::OutputOptions o;
+  o.tool = kTool;
+  o.inputs = {{"--log", a.log}, {"--config", a.config}};
+  o.overwrite = a.overwrite;
+  return o;
+}
+
 int Run(const Args& a) {
+  io::CheckOutputPath(a.out, OutputOptionsOf(a));  // before the work: an input is never replaced
   if (!(a.rate_hz > 0.0) || !std::isfinite(a.rate_hz)) throw InputError("--rate must be > 0");
   if (a.layers != "fused" && a.layers != "lidar") throw InputError("--layers: '" + a.layers + "' is not fused or lidar");
   const Pose2 goal = ParseGoal(a.goal);
@@ -179,7 +188,7 @@ int Run(const Args& a) {
   }
   progress.Finish();
 
-  io::OutputDir out(a.out);
+  io::OutputDir out(a.out, OutputOptionsOf(a));
   {
     io::StreamCsvWriter w(out.path() / "cmd_vel", io::kCmdVelHeader);
     for (const Tick& t : ticks) w.Write(io::CmdVelRecord{t.t_ns, t.out.command.v_mps, t.out.command.omega_radps});
@@ -276,13 +285,14 @@ int main(int argc, char** argv) {
   Args a;
   app.add_option("--log", a.log, "log directory")->required();
   app.add_option("--goal", a.goal, "goal X,Y or X,Y,THETA in the pose frame (metres, radians)")->required();
-  app.add_option("--out", a.out, "output directory (replaced atomically)")->required();
+  app.add_option("--out", a.out, "output directory (written atomically; an existing one is replaced only when it is this tool's earlier output, see --overwrite)")->required();
   app.add_option("--config", a.config, "planner options YAML (sections dwa, global, oscillation, navigator)");
   app.add_option("--layers", a.layers, "map to plan on: fused (static+LiDAR+camera) or lidar (static+LiDAR)")
       ->capture_default_str();
   app.add_option("--rate", a.rate_hz, "control rate, Hz (sets dwa.control_period_s = 1 / rate)")
       ->capture_default_str();
   app.add_flag("--quiet", a.quiet, "no progress or summary on stderr");
+  app.add_flag("--overwrite", a.overwrite, "replace --out even when it is not an earlier fusion-plan output");
   app.footer("Example:\n  fusion-plan --log logs/corridor --goal 15,0 --out out/plan --config plan.yaml --layers lidar");
   try {
     app.parse(argc, argv);

@@ -54,7 +54,7 @@ struct Args {
   double range_min_m = 0.2, range_max_m = 6.0;
   int min_support_px = 3;
   double edge_jump_ratio = 0.1;
-  bool clouds = false, points = false, quiet = false;
+  bool clouds = false, points = false, quiet = false, overwrite = false;
   double voxel_m = 0.0;
   apps::CostmapArgs costmap;  // costmap (issue 6): --costmap, --resolution, --window, --costmap-every, --map
 };
@@ -204,8 +204,11 @@ void WritePointsCsv(const fs::path& path, const std::vector<Vec2f>& points) {
 
 int Run(const Args& args) {
   const project::ProjectionOptions options = OptionsFromArgs(args);
-  if (fs::weakly_canonical(args.out) == fs::weakly_canonical(args.log))
-    throw InputError("--out " + args.out + ": must differ from --log");
+  io::OutputOptions out_options;
+  out_options.tool = "fusion-project";
+  out_options.inputs = {{"--log", args.log}, {"--rig", args.rig}, {"--map", args.costmap.map}};
+  out_options.overwrite = args.overwrite;
+  io::CheckOutputPath(args.out, out_options);  // before the work: an input is never replaced
   const std::optional<fs::path> rig_override = args.rig.empty() ? std::nullopt : std::optional<fs::path>(args.rig);
   const io::LogDir log = io::LogDir::Open(args.log, rig_override);
   const std::string rig_origin = rig_override ? args.rig : (log.root / "rig.yaml").string();
@@ -254,7 +257,7 @@ int Run(const Args& args) {
   }
 
   // ---- output --------------------------------------------------------------------------------
-  io::OutputDir out(args.out);
+  io::OutputDir out(args.out, out_options);
   io::StreamCsvWriter camera_scan_csv(out.path() / kCameraScan, io::kScanHeader);
   io::StreamCsvWriter fused_scan_csv(out.path() / kFusedScan, io::kScanHeader);
   std::optional<io::StreamCsvWriter> cloud_index, points_index;
@@ -427,7 +430,7 @@ int main(int argc, char** argv) {
                "obstacle per beam within a height band above the floor) and fused_scan (min of laser and "
                "camera), written as a log directory."};
   app.add_option("--log", args.log, "input log directory")->required();
-  app.add_option("--out", args.out, "output log directory (replaced atomically)")->required();
+  app.add_option("--out", args.out, "output log directory (written atomically; an existing one is replaced only when it is this tool's earlier output, see --overwrite)")->required();
   app.add_option("--rig", args.rig, "rig.yaml to use instead of LOG/rig.yaml");
   app.add_option("--min-height", args.min_height_m, "lowest obstacle point, z above the floor in base_link [m]")
       ->capture_default_str();
@@ -448,6 +451,7 @@ int main(int argc, char** argv) {
   app.add_flag("--points", args.points, "write the projected 2D points per scan as CSV: OUT/camera_points/");
   app.add_option("--voxel", args.voxel_m, "voxel size for --clouds [m] (0 = no downsampling)")->capture_default_str();
   app.add_flag("--quiet", args.quiet, "no progress and no summary");
+  app.add_flag("--overwrite", args.overwrite, "replace --out even when it is not an earlier fusion-project output");
   apps::AddCostmapOptions(app, &args.costmap);  // costmap (issue 6)
   app.footer(
       "Example:\n  fusion-project --log run1 --out run1_projected --min-height 0.05 --max-height 1.2 --clouds "

@@ -23,6 +23,7 @@ void AddCalibrationCommands(CLI::App& app, CalibrationCommands& c) {
   c.set->add_option("--yaw-deg", c.yaw_deg, "cameras' outward yaw, degrees")->capture_default_str();
   c.set->add_option("--tilt-deg", c.tilt_deg, "cameras' upward tilt, degrees")->capture_default_str();
   c.set->add_flag("--quiet", c.quiet, "no summary line");
+  c.set->add_flag("--overwrite", c.overwrite, "replace --out / --truth even when they are not earlier fusion-sim outputs");
   c.set->footer("Example:\n  fusion-sim calibration-set --out /tmp/set --truth /tmp/truth --seed 1\n"
                 "  fusion-calibrate --log /tmp/set --reference ref --cameras cam_left,cam_right --out /tmp/calib");
 
@@ -47,6 +48,7 @@ void AddCalibrationCommands(CLI::App& app, CalibrationCommands& c) {
   c.lidar_set->add_option("--mounting-error-m", c.mounting_error_m, "... and translation, metres")->capture_default_str();
   c.lidar_set->add_option("--range-sigma", c.range_sigma_m, "1-sigma range noise of the scan, metres")->capture_default_str();
   c.lidar_set->add_flag("--quiet", c.quiet, "no summary line");
+  c.lidar_set->add_flag("--overwrite", c.overwrite, "replace --out / --truth even when they are not earlier fusion-sim outputs");
   c.lidar_set->footer(
       "Example:\n  fusion-sim lidar-calibration-set --out /tmp/lset --truth /tmp/ltruth --seed 1\n"
       "  fusion-calibrate lidar --log /tmp/lset --camera cam_left --laser laser --board-border 0.14 --out /tmp/lcal");
@@ -59,6 +61,8 @@ int RunLidarCalibrationSetCommand(const CalibrationCommands& c) {
   options.mounting_error_deg = c.mounting_error_deg;
   options.mounting_error_m = c.mounting_error_m;
   options.scan.range_sigma_m = c.range_sigma_m;
+  options.output = {"fusion-sim", "--out", {}, {}, c.overwrite};
+  options.truth_output = {"fusion-sim", "--truth", {}, {}, c.overwrite};
   const auto truth = sim::WriteLidarCalibrationSet(c.out, c.truth, options);
   if (!c.quiet) {
     int returns = 0;
@@ -75,6 +79,8 @@ int RunCalibrationSetCommand(const CalibrationCommands& c) {
   options.cameras = sim::PaperCalibrationRig(c.yaw_deg, c.tilt_deg);
   options.instants = c.instants;
   options.seed = c.seed;
+  options.output = {"fusion-sim", "--out", {}, {}, c.overwrite};
+  options.truth_output = {"fusion-sim", "--truth", {}, {}, c.overwrite};
   options.Validate();
   const auto truth = sim::WriteCalibrationSet(c.out, c.truth, options);
   if (!c.quiet)

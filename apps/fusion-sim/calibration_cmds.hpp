@@ -17,7 +17,7 @@ struct CalibrationCommands {
   std::uint64_t seed = 7;
   int instants = 24;
   double yaw_deg = 40.0, tilt_deg = 15.0;
-  bool quiet = false;
+  bool quiet = false, overwrite = false;
   int lidar_instants = 15;
   double mounting_error_deg = 2.0, mounting_error_m = 0.02, range_sigma_m = 0.01;
 };

@@ -40,7 +40,7 @@ struct Args {
   std::optional<double> robot_radius_m, robot_height_m, timeout_s;
   double v_max_mps = 0.5;
   double success_radius_m = 0.3;
-  bool known_map = false, no_depth_log = false, quiet = false;
+  bool known_map = false, no_depth_log = false, quiet = false, overwrite = false;
   int depth_decimation = 4, depth_every = 1, png_level = 0;
 };
 
@@ -89,6 +89,11 @@ class AppObserver : public sim::RunLogWriter {
 };
 
 int Run(const Args& a) {
+  io::OutputOptions out_options;
+  out_options.tool = kTool;
+  out_options.inputs = {{"--world", a.world}, {"--map", a.map}, {"--planner-config", a.planner_config}};
+  out_options.overwrite = a.overwrite;
+  io::CheckOutputPath(a.out, out_options);  // before the run: an input is never replaced
   const bool map_form = !a.map.empty();
   if (map_form && (a.start.empty() || a.goal.empty())) throw InputError("--map needs --start X,Y,THETA and --goal X,Y");
   if (!map_form && (!a.start.empty() || !a.goal.empty()))
@@ -175,7 +180,7 @@ int Run(const Args& a) {
   log_options.Validate();
 
   // ---- Run ----
-  io::OutputDir out(a.out);
+  io::OutputDir out(a.out, out_options);
   Progress progress(std::string(kTool) + ": simulated seconds", static_cast<size_t>(std::ceil(o.timeout_s)),
                     Progress::StderrIsTerminal() && !a.quiet);
   AppObserver observer(out.path(), sim::DecimateDepthSensors(world.rig, o.depth_decimation), log_options, &progress);
@@ -227,7 +232,7 @@ int main(int argc, char** argv) {
   world_opt->excludes(map_opt);
   app.add_option("--start", a.start, "--map form: start pose X,Y,THETA (metres, radians, map frame)");
   app.add_option("--goal", a.goal, "--map form: goal X,Y (metres, map frame)");
-  app.add_option("--out", a.out, "output log directory (written atomically; required)");
+  app.add_option("--out", a.out, "output log directory (written atomically; required; an existing one is replaced only when it is an earlier fusion-sim output, see --overwrite)");
   app.add_option("--planner", a.planner, "fused (static + LiDAR + camera layers; default with --world) or lidar "
                                          "(static + LiDAR; default with --map)");
   app.add_option("--seed", a.seed, "seed of the scenario's random placement and of every sensor's noise (default 1)");
@@ -250,6 +255,7 @@ int main(int argc, char** argv) {
   app.add_flag("--no-depth-log", a.no_depth_log, "write no depth streams; with --planner lidar the cameras are not rendered at all (fast benchmarks)");
   app.add_option("--drive", a.drive, "test hook: ignore the planner and send the constant command V,OMEGA (m/s, rad/s)");
   app.add_flag("-q,--quiet", a.quiet, "no progress and no summary line");
+  app.add_flag("--overwrite", a.overwrite, "replace --out even when it is not an earlier fusion-sim output");
   app.footer(
       "Examples:\n"
       "  fusion-sim --world datasets/worlds/paper_corridor_10m.yaml --out /tmp/run --planner fused --seed 3\n"

@@ -115,6 +115,78 @@ TEST(OutputDir, NothingHalfWrittenOnFailureAndReplaceOnCommit) {
   EXPECT_EQ(entries, 1u);  // no temporaries left beside it
 }
 
+TEST(OutputDir, NeverReplacesWhatItDidNotWrite) {
+  const fs::path root = test::ScratchDir();
+  const fs::path log = root / "log", out = root / "OUT";
+  fs::create_directories(log);
+  std::ofstream(log / "rig.yaml") << "sensors: {}\n";
+  OutputOptions o;
+  o.tool = "fusion-test";
+  o.inputs = {{"--log", log}};
+  // The input itself, inside it, around it, through another spelling or a link: refused.
+  fs::create_directory_symlink(log, root / "link");
+  for (const fs::path& bad : {log, log / "x", root, fs::path(log.string() + "/"), root / "link", root / "link" / "y"}) {
+    const std::string why = InputErrorOf([&] { OutputDir d(bad, o); });
+    EXPECT_NE(why.find("--out"), std::string::npos) << bad;
+    EXPECT_NE(why.find("input --log"), std::string::npos) << why;
+  }
+  o.overwrite = true;  // never overrides an input
+  EXPECT_NE(InputErrorOf([&] { OutputDir d(log, o); }).find("is the input"), std::string::npos);
+  o.overwrite = false;
+  EXPECT_EQ(ReadTextFile(log / "rig.yaml"), "sensors: {}\n");
+  // A user's folder is kept; --overwrite replaces it.
+  fs::create_directories(out);
+  std::ofstream(out / "thesis.txt") << "mine";
+  EXPECT_NE(InputErrorOf([&] { OutputDir d(out, o); }).find("thesis.txt"), std::string::npos);
+  EXPECT_TRUE(fs::exists(out / "thesis.txt"));
+  o.overwrite = true;
+  {
+    OutputDir d(out, o);
+    WriteTextFile(d.path() / "a.txt", "a");
+    d.Commit();
+  }
+  o.overwrite = false;
+  EXPECT_FALSE(fs::exists(out / "thesis.txt"));
+  EXPECT_TRUE(fs::exists(out / kOutputMarker));
+  {  // its own output: replaced
+    OutputDir d(out, o);
+    WriteTextFile(d.path() / "sub" / "b.txt", "b");
+    d.Commit();
+  }
+  EXPECT_FALSE(fs::exists(out / "a.txt"));
+  // Another tool's output is not this tool's.
+  OutputOptions other = o;
+  other.tool = "fusion-other";
+  EXPECT_NE(InputErrorOf([&] { OutputDir d(out, other); }).find("output of fusion-test"), std::string::npos);
+  // A file added to it, or a link, makes it foreign.
+  std::ofstream(out / "sub" / "notes.txt") << "x";
+  EXPECT_NE(InputErrorOf([&] { OutputDir d(out, o); }).find("sub/notes.txt"), std::string::npos);
+  fs::remove(out / "sub" / "notes.txt");
+  fs::create_symlink(log / "rig.yaml", out / "rig.yaml");
+  EXPECT_NE(InputErrorOf([&] { OutputDir d(out, o); }).find("rig.yaml"), std::string::npos);
+  fs::remove(out / "rig.yaml");
+  // A folder that appears while the tool runs is checked again at Commit().
+  const fs::path late = root / "late";
+  {
+    OutputDir d(late, o);
+    fs::create_directories(late);
+    std::ofstream(late / "x.txt") << "x";
+    EXPECT_NE(InputErrorOf([&] { d.Commit(); }).find("x.txt"), std::string::npos);
+  }
+  EXPECT_TRUE(fs::exists(late / "x.txt"));
+  // Sibling outputs stay apart; an existing file is no folder to write into.
+  o.siblings = {{"--truth", out / "truth"}};
+  EXPECT_NE(InputErrorOf([&] { OutputDir d(out, o); }).find("--truth"), std::string::npos);
+  o.siblings.clear();
+  EXPECT_NE(InputErrorOf([&] { OutputDir d(log / "rig.yaml", OutputOptions{}); }).find("not a folder"), std::string::npos);
+  // Output files: replaced only with overwrite.
+  std::ofstream(root / "result.bag") << "bag";
+  EXPECT_NE(InputErrorOf([&] { CheckOutputFile(root / "result.bag", o); }).find("--overwrite"), std::string::npos);
+  o.overwrite = true;
+  CheckOutputFile(root / "result.bag", o);
+  EXPECT_NE(InputErrorOf([&] { CheckOutputFile(log / "rig.yaml", o); }).find("inside the input"), std::string::npos);
+}
+
 TEST(LogDir, OpensAndListsStreamsOfAType) {
   const fs::path root = test::ScratchDir() / "log";
   fs::create_directories(root / "laser");

@@ -71,7 +71,9 @@ SimLogSummary WriteSimulatedLog(const fs::path& log_dir, const World& world,
   const TransformTree tree = rig.Tree();
   SimLogSummary summary;
 
-  io::OutputDir out(log_dir);
+  io::OutputOptions log_output = options.output;
+  if (!options.truth_dir.empty()) log_output.siblings.emplace_back(options.truth_output.flag, options.truth_dir);
+  io::OutputDir out(log_dir, log_output);
   io::WriteRig(out.path() / "rig.yaml", rig);
 
   const std::vector<TimeNs> depth_times = Instants(t0, t1, options.depth_rate_hz);
@@ -145,7 +147,9 @@ SimLogSummary WriteSimulatedLog(const fs::path& log_dir, const World& world,
     all.erase(std::unique(all.begin(), all.end()), all.end());
     std::vector<io::PoseRecord> truth;
     for (const TimeNs t : all) truth.push_back({t, InterpolatePose(trajectory, t)});
-    io::OutputDir truth_out(options.truth_dir);
+    io::OutputOptions truth_output = options.truth_output;
+    truth_output.siblings.emplace_back(log_output.flag, log_dir);
+    io::OutputDir truth_out(options.truth_dir, truth_output);
     io::WritePoseStream(truth_out.path() / "truth", truth);
     io::WriteRig(truth_out.path() / "world_rig.yaml", rig);
     truth_out.Commit();

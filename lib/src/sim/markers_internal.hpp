@@ -3,10 +3,11 @@
 // (markers_set.cpp: camera-camera, markers_lidar_set.cpp: camera-LiDAR).
 #include <cstdint>
 #include <filesystem>
-#include <random>
 #include <iomanip>
+#include <random>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "fusion/calib/detect.hpp"
@@ -46,15 +47,17 @@ inline std::string Matrix16(const Isometry3& T) {
   return s.str();
 }
 
-/// Whether `child` is `parent` or lies below it (both made canonical first).
-inline bool Inside(const std::filesystem::path& child, const std::filesystem::path& parent) {
-  const auto c = std::filesystem::weakly_canonical(child);
-  const auto p = std::filesystem::weakly_canonical(parent);
-  auto ci = c.begin();
-  for (auto pi = p.begin(); pi != p.end(); ++pi, ++ci)
-    if (ci == c.end() || *ci != *pi) return false;
-  return true;
-}
+/// A set's two outputs (the log and the truth beside it), each kept apart from the other; both
+/// checked at once (before any rendering) by Check().
+struct SetOutputs {
+  io::OutputOptions log, truth;
+  SetOutputs(io::OutputOptions log_options, const std::filesystem::path& log_dir, io::OutputOptions truth_options,
+             const std::filesystem::path& truth_dir)
+      : log(std::move(log_options)), truth(std::move(truth_options)) {
+    log.siblings.emplace_back(truth.flag, truth_dir);
+    truth.siblings.emplace_back(log.flag, log_dir);
+  }
+};
 
 /// Projected points of the whole target in a camera, or empty when one is behind it.
 inline std::vector<Vec2> ProjectAll(const CameraModel& cam, const Isometry3& T_cam_target,

@@ -101,9 +101,10 @@ LidarCalibrationSetTruth WriteLidarCalibrationSet(const std::filesystem::path& l
                                                   const std::filesystem::path& truth_dir,
                                                   const LidarCalibrationSetOptions& options) {
   options.Validate();
-  if (internal::Inside(truth_dir, log_dir))
-    throw InputError("WriteLidarCalibrationSet: the truth folder " + truth_dir.string() + " must be beside the log " +
-                     log_dir.string() + ", not inside it");
+  // Before rendering: neither folder may hold the other or replace what is not ours.
+  const internal::SetOutputs outputs(options.output, log_dir, options.truth_output, truth_dir);
+  io::CheckOutputPath(log_dir, outputs.log);
+  io::CheckOutputPath(truth_dir, outputs.truth);
   const io::TargetSpec& spec = options.target;
   const int marker_id = spec.type == io::TargetType::kArucoMarkers && !spec.ids.empty() ? spec.ids[0] : 0;
   const PrintedTarget target = MakePrintedTarget(spec, marker_id);
@@ -202,7 +203,8 @@ LidarCalibrationSetTruth WriteLidarCalibrationSet(const std::filesystem::path& l
   const Vec2 room[4] = {Vec2(-h, -h), Vec2(h, -h), Vec2(h, h), Vec2(-h, h)};
   for (int k = 0; k < 4; ++k) AddWall(world, room[k], room[(k + 1) % 4], 0.1, 2.5);
 
-  io::OutputDir out(log_dir);
+  io::OutputDir out(log_dir, outputs.log);
+  io::OutputDir truth_out(truth_dir, outputs.truth);
   io::Rig rig;
   {
     io::SensorSpec cam;
@@ -278,7 +280,6 @@ LidarCalibrationSetTruth WriteLidarCalibrationSet(const std::filesystem::path& l
   io::WriteImageStream(out.path() / options.camera_name, images);
   io::WriteScanStream(out.path() / options.laser_name, scans);
 
-  std::filesystem::create_directories(truth_dir);
   std::ostringstream y;
   y << std::setprecision(12);
   y << "# Ground truth of the rendered camera-LiDAR set " << log_dir.filename().string()
@@ -294,8 +295,9 @@ LidarCalibrationSetTruth WriteLidarCalibrationSet(const std::filesystem::path& l
   for (size_t i = 0; i < truth.t_ns.size(); ++i)
     y << "  - {t_ns: " << truth.t_ns[i] << ", T_cam_board: " << Matrix16(truth.T_cam_board[i])
       << ", board_returns: " << truth.board_returns[i] << "}\n";
-  io::WriteTextFile(truth_dir / "truth.yaml", y.str());
+  io::WriteTextFile(truth_out.path() / "truth.yaml", y.str());
   out.Commit();
+  truth_out.Commit();
   return truth;
 }
 

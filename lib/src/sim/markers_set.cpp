@@ -18,7 +18,6 @@
 namespace fusion::sim {
 namespace {
 
-using internal::Inside;
 using internal::MakePose;
 using internal::Matrix16;
 using internal::Outline;
@@ -148,9 +147,10 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
                                         const std::filesystem::path& truth_dir,
                                         const CalibrationSetOptions& options) {
   options.Validate();
-  if (Inside(truth_dir, log_dir))
-    throw InputError("WriteCalibrationSet: the truth folder " + truth_dir.string() +
-                     " must be beside the log " + log_dir.string() + ", not inside it");
+  // Before rendering: neither folder may hold the other or replace what is not ours.
+  const internal::SetOutputs outputs(options.output, log_dir, options.truth_output, truth_dir);
+  io::CheckOutputPath(log_dir, outputs.log);
+  io::CheckOutputPath(truth_dir, outputs.truth);
   io::TargetSpec spec = options.target;
   if (spec.marker_length_m <= 0.0) {  // the default target of the issue
     spec.type = io::TargetType::kArucoMarkers;
@@ -233,7 +233,8 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
   }
 
   // Render and write the log.
-  io::OutputDir out(log_dir);
+  io::OutputDir out(log_dir, outputs.log);
+  io::OutputDir truth_out(truth_dir, outputs.truth);
   io::Rig rig;
   for (const SimCamera& c : cams) {
     io::SensorSpec s;
@@ -275,7 +276,6 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
   }
 
   // Ground truth beside the log.
-  std::filesystem::create_directories(truth_dir);
   std::ostringstream y;
   y << "# Ground truth of the rendered calibration set " << log_dir.filename().string()
     << " (T_a_b: 16 numbers row-major, p_a = T_a_b p_b)\n";
@@ -293,9 +293,10 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
       y << (j ? ", " : "") << cams[truth.visible[i][j]].name;
     y << "]}\n";
   }
-  io::WriteTextFile(truth_dir / "truth.yaml", y.str());
-  io::WriteTextFile(truth_dir / "corners.csv", corners_csv.str());
+  io::WriteTextFile(truth_out.path() / "truth.yaml", y.str());
+  io::WriteTextFile(truth_out.path() / "corners.csv", corners_csv.str());
   out.Commit();
+  truth_out.Commit();
   return truth;
 }
 

@@ -1,7 +1,9 @@
 #pragma once
-// Nothing half-written: outputs are written under a temporary name and renamed into place.
+// Nothing half-written, nothing lost: outputs are written under a temporary name and renamed
+// into place, and a tool never replaces or deletes what it did not write.
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace fusion::io {
 
@@ -10,13 +12,43 @@ void WriteTextFile(const std::filesystem::path& path, const std::string& text);
 /// Reads a whole text file; Error (kInvalidInput) naming it when missing or unreadable.
 std::string ReadTextFile(const std::filesystem::path& path);
 
-/// An output directory built under a temporary sibling name (`OUT.partial-<pid>`) and moved to
-/// its final name by Commit(). Destroyed without Commit() (an error, an exception), it removes
-/// the temporary directory, so a failed run leaves no half-written OUT. An existing OUT is
-/// replaced only at Commit().
+/// The marker every OutputDir leaves in the folder it writes: the tool's name and the list of
+/// files it wrote. Only a folder whose marker names the same tool and which holds nothing but
+/// the files listed is replaced without --overwrite.
+inline constexpr const char* kOutputMarker = ".fusion-output";
+
+/// What an output may replace, and what it must never touch.
+struct OutputOptions {
+  std::string tool = "fusion";  ///< written into the marker; an existing OUT is replaced only when its marker names this tool
+  std::string flag = "--out";   ///< the flag or key the user named OUT with (messages)
+  /// Every file or directory the run reads, each with the flag that named it ("--log", "--rig",
+  /// ...). OUT may not be one of them, contain one or lie inside one: refused even with overwrite.
+  std::vector<std::pair<std::string, std::filesystem::path>> inputs;
+  /// Other outputs of the same run (e.g. fusion-sim's --truth beside --out): OUT may not be,
+  /// contain or lie inside one of them either.
+  std::vector<std::pair<std::string, std::filesystem::path>> siblings;
+  /// Replace an existing OUT even when it is not recognisably this tool's earlier output
+  /// (--overwrite). Never lets OUT replace an input.
+  bool overwrite = false;
+};
+
+/// Checks that `out` may be written under `options` without losing anything: InputError
+/// (exit 2) naming the flag and the path when OUT is, contains or lies inside an input or a
+/// sibling output, is an existing file (unless overwrite), or is an existing non-empty
+/// directory that is not this tool's own earlier output (unless overwrite).
+void CheckOutputPath(const std::filesystem::path& out, const OutputOptions& options);
+/// The same for an output file (a bag): an existing file is replaced only with overwrite, and a
+/// folder at that path is refused.
+void CheckOutputFile(const std::filesystem::path& out, const OutputOptions& options);
+
+/// An output directory built under a temporary sibling name (`OUT.partial-<pid>-<n>`) and moved
+/// to its final name by Commit(). Destroyed without Commit() (an error, an exception), it
+/// removes the temporary directory, so a failed run leaves no half-written OUT. The constructor
+/// runs CheckOutputPath (before any work is done); Commit() checks again (a folder may have
+/// appeared meanwhile), writes the marker, and replaces an existing OUT only then.
 class OutputDir {
  public:
-  explicit OutputDir(const std::filesystem::path& final_path);
+  explicit OutputDir(const std::filesystem::path& final_path, OutputOptions options = {});
   ~OutputDir();
   OutputDir(const OutputDir&) = delete;
   OutputDir& operator=(const OutputDir&) = delete;
@@ -28,6 +60,7 @@ class OutputDir {
 
  private:
   std::filesystem::path final_, tmp_;
+  OutputOptions options_;
   bool committed_ = false;
 };
 

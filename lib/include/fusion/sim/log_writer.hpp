@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "fusion/io/atomic.hpp"
 #include "fusion/io/streams.hpp"
 #include "fusion/sim/sensors.hpp"
 #include "fusion/sim/world.hpp"
@@ -32,6 +33,9 @@ struct SimLogOptions {
   /// When not empty: a folder (not inside the log) receiving the ground truth: `truth/data.csv`
   /// (pose stream of the true base_link pose at every sensor instant) and `world_rig.yaml`.
   std::filesystem::path truth_dir;
+  /// What log_dir and truth_dir may replace (io::OutputDir): the tool's name, --overwrite.
+  io::OutputOptions output;
+  io::OutputOptions truth_output{"fusion", "--truth", {}, {}, false};
   void Validate() const;            ///< Error (kInvalidInput) naming the broken rule
 };
 

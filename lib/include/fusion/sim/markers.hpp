@@ -25,6 +25,7 @@
 #include "fusion/core/camera.hpp"
 #include "fusion/core/time.hpp"
 #include "fusion/core/types.hpp"
+#include "fusion/io/atomic.hpp"
 #include "fusion/io/target.hpp"
 
 namespace fusion::sim {
@@ -110,6 +111,10 @@ struct SimCamera {
 std::vector<SimCamera> PaperCalibrationRig(double yaw_deg = 40.0, double tilt_deg = 15.0);
 
 struct CalibrationSetOptions {
+  /// What the log folder and the truth folder may replace (io::OutputDir): the tool's name,
+  /// --overwrite; each is also kept apart from the other.
+  io::OutputOptions output;
+  io::OutputOptions truth_output{"fusion", "--truth", {}, {}, false};
   std::vector<SimCamera> cameras = PaperCalibrationRig();  ///< [0] = reference
   io::TargetSpec target;        ///< default: one DICT_6X6_250 marker id 3 of 0.16 m
   int instants = 24;            ///< synchronised instants, >= 1

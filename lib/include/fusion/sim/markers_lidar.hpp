@@ -23,12 +23,17 @@
 #include "fusion/core/camera.hpp"
 #include "fusion/core/time.hpp"
 #include "fusion/core/types.hpp"
+#include "fusion/io/atomic.hpp"
 #include "fusion/io/target.hpp"
 #include "fusion/sim/sensors.hpp"
 
 namespace fusion::sim {
 
 struct LidarCalibrationSetOptions {
+  /// What the log folder and the truth folder may replace (io::OutputDir): the tool's name,
+  /// --overwrite; each is also kept apart from the other.
+  io::OutputOptions output;
+  io::OutputOptions truth_output{"fusion", "--truth", {}, {}, false};
   std::string camera_name = "cam_left";
   std::string laser_name = "laser";
   /// The colour camera (848x480, 87 deg HFOV, mild radtan: PaperCalibrationRig's cam_left).
