@@ -21,7 +21,6 @@
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
 #include "fusion/core/time.hpp"
-#include "fusion/costmap/replay.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/cli.hpp"
 #include "fusion/io/images.hpp"
@@ -29,6 +28,7 @@
 #include "fusion/io/streams.hpp"
 #include "fusion/plan/costmap_map.hpp"
 #include "fusion/plan/navigator.hpp"
+#include "fusion/pipeline/log_replay.hpp"
 #include "fusion/plan/options_yaml.hpp"
 
 namespace fs = std::filesystem;
@@ -140,7 +140,14 @@ int Run(const Args& a) {
   const plan::PlanLayers layers = a.layers == "fused" ? plan::PlanLayers::kFused : plan::PlanLayers::kLidar;
 
   const io::LogDir log = io::LogDir::Open(a.log);
-  costmap::CostmapReplay replay(log, costmap::CostmapReplayOptions{});
+  // The robot's own pipeline, fed by the log; planned on at each control tick (deterministic:
+  // re-plans in the tick). The LiDAR-only robot is the same pipeline without the cameras.
+  pipeline::PipelineOptions robot_options;
+  robot_options.navigator = options;
+  robot_options.background_replan = false;
+  pipeline::LogReplayOptions replay_options;
+  replay_options.depth = layers == plan::PlanLayers::kFused;
+  pipeline::LogReplay replay(log, robot_options, replay_options);
   std::vector<io::OdometryRecord> odometry;
   for (const auto& s : log.Streams(io::StreamType::kOdometry)) {
     odometry = io::ReadOdometryStream(log.StreamDir(s));
@@ -155,16 +162,14 @@ int Run(const Args& a) {
     throw UnsolvableError(a.log + ": the log's scans and depth frames span no time to plan over");
   }
   const std::size_t n_ticks = static_cast<std::size_t>((replay.end_time() - replay.start_time()) / period_ns) + 1;
-  plan::Navigator nav(options, goal);
+  replay.robot().SetGoal(goal);
   Progress progress(std::string(kTool) + ": planning", n_ticks, !a.quiet && Progress::StderrIsTerminal());
   std::vector<Tick> ticks;
   ticks.reserve(n_ticks);
-  plan::CostmapPlanningMap map;
   for (std::size_t i = 0; i < n_ticks; ++i) {
     Tick tick;
     tick.t_ns = replay.start_time() + static_cast<TimeNs>(i) * period_ns;
     replay.AdvanceTo(tick.t_ns);
-    map = plan::MakePlanningMap(replay.costmap(), layers);
     tick.pose = replay.PoseAt(tick.t_ns);
     // The logged velocity: odometry when there is one, else the pose's finite difference.
     if (const auto k = LatestNotNewer(odom_t, tick.t_ns, 5 * period_ns)) {
@@ -177,12 +182,9 @@ int Run(const Args& a) {
       tick.measured = {forward / dt, WrapAngle(tick.pose.theta - prev.theta) / dt};
     }
     if (const auto k = LatestNotNewer(cmd_t, tick.t_ns, 5 * period_ns)) tick.logged = logged_cmd[*k];
-    plan::PlannerInput in;
-    in.t_ns = tick.t_ns;
-    in.pose_map = tick.pose;
-    in.velocity = tick.measured;
-    in.grid = map.View();
-    tick.out = nav.Plan(in);
+    std::optional<plan::PlannerOutput> planned = replay.robot().Plan(tick.t_ns, tick.pose, tick.measured);
+    FUSION_CHECK(planned.has_value(), "the replay's pipeline has a goal and a costmap");
+    tick.out = std::move(*planned);
     ticks.push_back(std::move(tick));
     progress.Update(i + 1);
   }
@@ -245,7 +247,8 @@ int Run(const Args& a) {
 
   const costmap::Grid<costmap::CellState> cells =
       layers == plan::PlanLayers::kFused ? replay.costmap().fused() : plan::FuseStaticAndLidar(replay.costmap());
-  io::WritePng(out.path() / "plan.png", RenderFigure(map.View(), cells, ticks, nav.path(), goal));
+  const plan::CostmapPlanningMap map = plan::MakePlanningMap(replay.costmap(), layers);
+  io::WritePng(out.path() / "plan.png", RenderFigure(map.View(), cells, ticks, replay.robot().navigator()->path(), goal));
 
   std::ostringstream js;
   js << "{\n  \"log\": \"" << a.log << "\",\n  \"layers\": \"" << a.layers << "\",\n  \"rate_hz\": " << Num(a.rate_hz)

@@ -10,10 +10,10 @@
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
 #include "fusion/costmap/map_output.hpp"
-#include "fusion/costmap/replay.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/map.hpp"
+#include "fusion/pipeline/log_replay.hpp"
 
 namespace fs = std::filesystem;
 
@@ -27,7 +27,7 @@ std::string Num(double v) {
   return s.str();
 }
 
-std::string SummaryJson(const costmap::CostmapReplay& replay, TimeNs t, const std::string& static_source) {
+std::string SummaryJson(const pipeline::LogReplay& replay, TimeNs t, const std::string& static_source) {
   const costmap::LayeredCostmap& m = replay.costmap();
   const costmap::GridGeometry& g = m.geometry();
   std::size_t occ[4] = {0, 0, 0, 0}, free_cells = 0, unknown = 0;
@@ -59,7 +59,7 @@ std::string SummaryJson(const costmap::CostmapReplay& replay, TimeNs t, const st
   return j.str();
 }
 
-void WriteSnapshot(const costmap::CostmapReplay& replay, TimeNs t, const fs::path& dir, const std::string& static_source) {
+void WriteSnapshot(const pipeline::LogReplay& replay, TimeNs t, const fs::path& dir, const std::string& static_source) {
   costmap::WriteLayerMaps(replay.costmap(), dir);
   io::WritePng(dir / "costmap.png", costmap::RenderLayers(replay.costmap(), replay.PathSoFar()));
   io::WriteTextFile(dir / "summary.json", SummaryJson(replay, t, static_source));
@@ -90,17 +90,19 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const pr
   if (!(args.every_s >= 0.0) || !std::isfinite(args.every_s))
     throw InputError("--costmap-every (" + Num(args.every_s) + ") must be >= 0 seconds");
 
-  costmap::CostmapReplayOptions options;
+  // The robot's pipeline, fed by the log (its costmap only: no goal, no planning).
+  pipeline::PipelineOptions options;
   options.costmap.resolution_m = args.resolution_m;
   options.costmap.window_m = args.window_m;
   options.projection = projection;
+  options.background_replan = false;
   std::optional<io::OccupancyGrid> static_map;
   std::string static_source = "none";
   if (!args.map.empty()) {
     static_map = io::ReadMap(args.map);
     static_source = args.map;
   }
-  costmap::CostmapReplay replay(log, options, static_map);
+  pipeline::LogReplay replay(log, options, pipeline::LogReplayOptions{}, static_map);
   if (!static_map && replay.costmap().has_static_map()) static_source = log.MapYaml()->string();
 
   const fs::path root = out_dir / "costmap";

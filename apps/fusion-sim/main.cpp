@@ -23,8 +23,8 @@
 #include "fusion/io/images.hpp"
 #include "fusion/io/map.hpp"
 #include "fusion/plan/options_yaml.hpp"
-#include "fusion/sim/closed_loop.hpp"
-#include "fusion/sim/scenario.hpp"
+#include "fusion/experiments/closed_loop.hpp"
+#include "fusion/experiments/scenario.hpp"
 #include "fusion/sim/sensors.hpp"
 
 namespace fs = std::filesystem;

@@ -1,5 +1,5 @@
 // fusion_node: the toolkit live on the robot (ROS 1). The ROS glue only: callbacks convert
-// messages (fusion/ros/convert.hpp) and feed fusion::ros::LivePipeline, which projects the depth
+// messages (fusion/ros/convert.hpp) and feed fusion::pipeline::RobotPipeline, which projects the depth
 // cameras onto the scan, keeps the multilayer costmap and runs the planner.
 //
 // Subscribes: <scan_topic> (sensor_msgs/LaserScan), each of <depth_topics> (sensor_msgs/Image,
@@ -36,7 +36,7 @@
 #include "fusion/io/cli.hpp"
 #include "fusion/io/map.hpp"
 #include "fusion/ros/convert.hpp"
-#include "fusion/ros/live_pipeline.hpp"
+#include "fusion/pipeline/robot_pipeline.hpp"
 #include "fusion/ros/node_params.hpp"
 
 namespace fr = fusion::ros;
@@ -127,7 +127,7 @@ class FusionNode {
 
   // Checks the sensors; says once when they go stale (and stops the robot every time).
   bool Watch() {
-    fr::SensorWatchdog::Status s;
+    fusion::pipeline::SensorWatchdog::Status s;
     {
       const std::lock_guard<std::mutex> lock(shared_mutex_);
       s = watchdog_.Check(fr::FromRosTime(ros::Time::now()));
@@ -288,7 +288,7 @@ class FusionNode {
     // A control tick when a control period has passed (with a tenth of slack for jitter).
     const bool plan_now = pipeline_.has_goal() &&
                           (!last_plan_ns_ || fusion::NsToSeconds(scan.t_ns - *last_plan_ns_) >= 0.9 * period_s);
-    fr::LiveTick tick;
+    fusion::pipeline::ScanTick tick;
     try {
       tick = pipeline_.OnScan(scan, *T_base_laser_, pose, velocity, plan_now);
     } catch (const fusion::Error& e) {
@@ -317,7 +317,7 @@ class FusionNode {
   }
 
   fr::NodeOptions options_;
-  fr::LivePipeline pipeline_;
+  fusion::pipeline::RobotPipeline pipeline_;
   std::vector<fusion::CameraModel> pipeline_model_;
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
@@ -326,7 +326,7 @@ class FusionNode {
   // Guards what the depth thread shares with the main one: watchdog_, depth_[i].index,
   // pipeline_model_, odom_.
   std::mutex shared_mutex_;
-  fr::SensorWatchdog watchdog_;
+  fusion::pipeline::SensorWatchdog watchdog_;
   std::vector<DepthInput> depth_;
   ros::Publisher cmd_pub_, cmd_stamped_pub_, camera_scan_pub_, fused_scan_pub_, costmap_pub_;
   ros::Subscriber scan_sub_, odom_sub_, goal_sub_, map_sub_;

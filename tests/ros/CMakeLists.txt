@@ -7,9 +7,9 @@ fusion_add_test(NAME test_ros_bag
   DEPS fusion::ros fusion_rosbag_storage ${OpenCV_LIBS}
   TIMEOUT 120)
 add_dependencies(test_ros_bag fusion-import fusion-export)
-fusion_add_test(NAME test_ros_live
-  SOURCES test_ros_live.cpp
-  DEPS fusion::ros ${OpenCV_LIBS})
+fusion_add_test(NAME test_ros_params
+  SOURCES test_ros_params.cpp
+  DEPS fusion::ros)
 # End to end with a real rosmaster (ros-core) on a free loopback port and the real fusion_node.
 if(TARGET fusion_node)
   find_program(FUSION_ROSMASTER rosmaster)

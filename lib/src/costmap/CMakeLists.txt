@@ -1,5 +1,5 @@
 fusion_add_module(NAME costmap
-  SOURCES layered_costmap.cpp distance_field.cpp map_output.cpp replay.cpp
+  SOURCES layered_costmap.cpp distance_field.cpp map_output.cpp
   PUBLIC_DEPS fusion::io fusion::project
   PRIVATE_DEPS opencv_imgproc opencv_imgcodecs Threads::Threads)
 # The camera points' loop is branch-free with selects and min/max of floats; GCC vectorises it

@@ -136,7 +136,7 @@ LayeredCostmap::LayeredCostmap(const LayeredCostmapOptions& options, std::option
   static_known_ = Grid<std::uint8_t>(geometry_, 0);
   for (SensorLayer* layer : {&lidar_, &camera_}) {
     layer->log_odds_centi = Grid<std::int16_t>(geometry_, 0);
-    layer->cost = Grid<std::uint8_t>(geometry_, 127);
+    layer->cost = Grid<std::uint8_t>(geometry_, kCostPrior);
     layer->observed = Grid<std::uint8_t>(geometry_, 0);
   }
   fused_ = Grid<CellState>(geometry_, CellState::kUnknown);
@@ -250,7 +250,7 @@ void LayeredCostmap::MoveWindow(const Pose2& pose, CostmapUpdateSummary* summary
   ShiftGrid(static_known_, g, shift_col, shift_row, std::uint8_t{0});
   for (SensorLayer* layer : {&lidar_, &camera_}) {
     ShiftGrid(layer->log_odds_centi, g, shift_col, shift_row, std::int16_t{0});
-    ShiftGrid(layer->cost, g, shift_col, shift_row, std::uint8_t{127});
+    ShiftGrid(layer->cost, g, shift_col, shift_row, kCostPrior);
     ShiftGrid(layer->observed, g, shift_col, shift_row, std::uint8_t{0});
   }
   ShiftGrid(fused_, g, shift_col, shift_row, CellState::kUnknown);
@@ -276,6 +276,33 @@ void LayeredCostmap::MoveWindow(const Pose2& pose, CostmapUpdateSummary* summary
 CellState LayeredCostmap::FusedAt(const Vec2& p_map) const {
   const Eigen::Vector2i c = geometry_.CellOf(p_map);
   return geometry_.Contains(c.x(), c.y()) ? fused_.at(c.x(), c.y()) : CellState::kUnknown;
+}
+
+std::size_t LayeredCostmap::ClearSensorEvidence(const std::vector<Disc>& discs) {
+  std::size_t cleared = 0;
+  CellBounds touched;
+  for (const Disc& d : discs) {
+    if (!(d.radius_m > 0.0) || !d.center_m.allFinite()) continue;
+    const Eigen::Vector2i lo = geometry_.CellOf(d.center_m - Vec2::Constant(d.radius_m));
+    const Eigen::Vector2i hi = geometry_.CellOf(d.center_m + Vec2::Constant(d.radius_m));
+    const int c0 = std::max(0, lo.x()), c1 = std::min(geometry_.width - 1, hi.x());
+    const int r0 = std::max(0, lo.y()), r1 = std::min(geometry_.height - 1, hi.y());
+    const double r2 = d.radius_m * d.radius_m;
+    for (int r = r0; r <= r1; ++r)
+      for (int c = c0; c <= c1; ++c) {
+        if ((geometry_.CellCenter(c, r) - d.center_m).squaredNorm() > r2) continue;
+        const std::size_t i = geometry_.Index(c, r);
+        for (SensorLayer* layer : {&lidar_, &camera_}) {
+          if (layer->log_odds_centi.cells[i] <= 0) continue;
+          layer->log_odds_centi.cells[i] = 0;
+          layer->cost.cells[i] = kCostPrior;
+          ++cleared;
+        }
+        touched.Expand(c, r);
+      }
+  }
+  Fuse(touched);
+  return cleared;
 }
 
 namespace {

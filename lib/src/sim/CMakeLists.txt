@@ -1,6 +1,7 @@
 find_package(TBB REQUIRED)
 
-# Sensor rendering (sim): worlds, exact ray casting, depth / scan / odometry / pose, log writer.
+# fusion::sim, the rendering: worlds, exact ray casting, depth / scan / odometry / pose, log writer,
+# marker images. The experiments that drive a robot through these worlds are fusion::experiments.
 set(FUSION_SIM_SOURCES
   scene.cpp
   world.cpp
@@ -10,7 +11,7 @@ set(FUSION_SIM_SOURCES
   motion.cpp
   log_writer.cpp
 )
-# marker rendering sources (calib-detect):
+# Marker rendering (calibration sets): OpenCV's aruco dictionaries and calib's target layouts.
 list(APPEND FUSION_SIM_SOURCES markers.cpp markers_set.cpp markers_lidar_set.cpp)
 
 # depth.cpp's row kernels are written for the auto-vectoriser and cloned per ISA:
@@ -22,9 +23,4 @@ set_source_files_properties(depth.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-
 fusion_add_module(NAME sim
   SOURCES ${FUSION_SIM_SOURCES}
   PUBLIC_DEPS fusion::io
-  PRIVATE_DEPS TBB::tbb opencv_core)
-# marker rendering (calib-detect): OpenCV aruco dictionaries and the calib target layouts.
-target_link_libraries(fusion_sim PRIVATE fusion::calib opencv_aruco opencv_imgproc)
-# closed loop (simloop): closed-loop simulator, scenarios, evaluation and BARN-2D (issue 8).
-target_sources(fusion_sim PRIVATE closed_loop.cpp closed_loop_output.cpp evaluation.cpp scenario.cpp barn.cpp)
-target_link_libraries(fusion_sim PUBLIC fusion::project fusion::costmap fusion::plan PRIVATE opencv_imgproc)
+  PRIVATE_DEPS fusion::calib TBB::tbb opencv_core opencv_aruco opencv_imgproc)

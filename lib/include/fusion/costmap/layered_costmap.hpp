@@ -24,7 +24,7 @@
 //    point marks only inside the bearing bins, so every cell a camera marks is cleared as soon as
 //    that camera sees through it (a camera whose optical axis is vertical has no bearing bins:
 //    it neither marks nor clears). Free-space evidence should include pixels measured beyond the
-//    marking range (see CostmapReplay): they clear their ray up to max_clear_range_m.
+//    marking range (see pipeline::LogReplay): they clear their ray up to max_clear_range_m.
 //
 // Cost of a sensor cell: cost = floor(255 * p), p = 1 / (1 + exp(-L)); a never-observed cell has
 // L = 0 (cost 127) and is flagged unobserved. Log-odds are kept in integer hundredths, so updates
@@ -63,6 +63,8 @@ namespace fusion::costmap {
 constexpr std::uint8_t kCostOccupied = 255;
 /// The paper's threshold: a sensor cell with cost >= 128 is an obstacle.
 constexpr std::uint8_t kCostObstacleThreshold = 128;
+/// Cost of a sensor cell at the prior (log-odds 0, p = 0.5): floor(255 * 0.5).
+constexpr std::uint8_t kCostPrior = 127;
 
 /// State of a fused cell.
 enum class CellState : std::uint8_t { kFree = 0, kOccupied = 1, kUnknown = 2 };
@@ -189,6 +191,18 @@ class LayeredCostmap {
 
   /// Fused state at a point of the pose frame; kUnknown outside the grid.
   CellState FusedAt(const Vec2& p_map) const;
+
+  /// A disc of the pose frame (metres).
+  struct Disc {
+    Vec2 center_m = Vec2::Zero();
+    double radius_m = 0.0;
+  };
+  /// Forgets the sensor layers' obstacle evidence inside the discs (log-odds above the prior back
+  /// to the prior: no longer occupied, free once seen free again; free evidence is kept) and
+  /// re-fuses them: the robot's pipeline removes what its tracker follows as a moving person,
+  /// who then exists only as a predicted, time-indexed obstacle, not as a trail of cells. The
+  /// static layer is never touched. Returns the cells that held obstacle evidence.
+  std::size_t ClearSensorEvidence(const std::vector<Disc>& discs);
 
  private:
   void MoveWindow(const Pose2& pose_map_base, CostmapUpdateSummary* summary);

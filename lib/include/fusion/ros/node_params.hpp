@@ -25,7 +25,7 @@
 #include <xmlrpcpp/XmlRpcValue.h>
 #include <yaml-cpp/yaml.h>
 
-#include "fusion/ros/live_pipeline.hpp"
+#include "fusion/pipeline/robot_pipeline.hpp"
 
 namespace fusion::ros {
 
@@ -40,8 +40,8 @@ struct NodeOptions {
   std::string map_topic;             ///< nav_msgs/OccupancyGrid static map topic ("" = none)
   std::string map_file;              ///< map_server YAML loaded at start ("" = none)
   double costmap_period_s = 0.5;     ///< s between published fused costmaps
-  StaleOptions stale;
-  LiveOptions live;
+  pipeline::StaleOptions stale;
+  pipeline::PipelineOptions live;  ///< the robot pipeline's options (the tools' names)
   void Validate() const;
 };
 

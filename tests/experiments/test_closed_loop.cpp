@@ -8,9 +8,9 @@
 
 #include "common/test_paths.hpp"
 #include "fusion/costmap/layered_costmap.hpp"
-#include "fusion/sim/closed_loop.hpp"
-#include "fusion/sim/evaluation.hpp"
-#include "fusion/sim/scenario.hpp"
+#include "fusion/experiments/closed_loop.hpp"
+#include "fusion/experiments/evaluation.hpp"
+#include "fusion/experiments/scenario.hpp"
 #include "fusion/sim/sensors.hpp"
 
 namespace fusion::sim {

@@ -1,4 +1,4 @@
-// The on-robot pipeline (fusion::ros::LivePipeline, what fusion_node runs) on the furnished
+// The on-robot pipeline (fusion::pipeline::RobotPipeline, what fusion_node runs) on the furnished
 // room: the paper robot's two 848x480 D435 frames and a 961-beam Hokuyo scan rendered by the
 // sim module at the room's start pose, the goal across the room. Single thread, CPU time.
 //
@@ -22,11 +22,11 @@
 #include <opencv2/core.hpp>
 #include <random>
 
-#include "fusion/ros/live_pipeline.hpp"
+#include "fusion/pipeline/robot_pipeline.hpp"
 #include "fusion/sim/sensors.hpp"
 #include "fusion/sim/world.hpp"
 
-namespace fusion::ros {
+namespace fusion::pipeline {
 namespace {
 
 struct Setup {
@@ -53,8 +53,8 @@ struct Setup {
     scan = sim::RenderScan(world, t_depth + SecondsToNs(0.02), T_world_base * T_base_laser, sim::ScanOptions{}, rng);
   }
 
-  std::unique_ptr<LivePipeline> Pipeline() const {
-    auto p = std::make_unique<LivePipeline>(LiveOptions{});
+  std::unique_ptr<RobotPipeline> Pipeline() const {
+    auto p = std::make_unique<RobotPipeline>(PipelineOptions{});
     for (const auto& [name, T_base_cam] : cams) p->AddCamera(name, camera, 0.001, T_base_cam, T_base_laser);
     p->SetGoal(world.goal);
     io::ScanRecord first = scan;
@@ -64,7 +64,7 @@ struct Setup {
   }
 
   /// The same, with both cameras' frames in, as they arrive on fusion_node's depth thread (with a pose).
-  std::unique_ptr<LivePipeline> PipelineWithFrames() const {
+  std::unique_ptr<RobotPipeline> PipelineWithFrames() const {
     auto p = Pipeline();
     for (std::size_t k = 0; k < depth.size(); ++k) p->AddDepth(k, t_depth, depth[k], world.start);
     return p;
@@ -81,7 +81,7 @@ void BM_LiveScanTick(benchmark::State& state) {
   auto p = s.PipelineWithFrames();
   p->OnScan(s.scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);  // the global path, once
   for (auto _ : state) {
-    const LiveTick tick = p->OnScan(s.scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);
+    const ScanTick tick = p->OnScan(s.scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);
     if (tick.cameras_used != 2 || !tick.planned || tick.plan.replanned) state.SkipWithError("not a steady tick");
     benchmark::DoNotOptimize(tick.plan.command);
   }
@@ -95,7 +95,7 @@ void BM_LiveScanTickReplan(benchmark::State& state) {
     state.PauseTiming();
     p->SetGoal(s.world.goal);  // a new navigator: its first tick plans the global path
     state.ResumeTiming();
-    const LiveTick tick = p->OnScan(s.scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);
+    const ScanTick tick = p->OnScan(s.scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);
     if (!tick.plan.replanned) state.SkipWithError("did not re-plan");
     benchmark::DoNotOptimize(tick.plan.command);
   }
@@ -113,7 +113,7 @@ void BM_LiveScanTickPeriodicReplan(benchmark::State& state) {
     io::ScanRecord later = s.scan;
     later.t_ns += SecondsToNs(2.05);  // the periodic re-plan is due (the depth frames are too old to be used)
     state.ResumeTiming();
-    const LiveTick tick = p->OnScan(later, s.T_base_laser, s.world.start, plan::Velocity{}, true);
+    const ScanTick tick = p->OnScan(later, s.T_base_laser, s.world.start, plan::Velocity{}, true);
     if (tick.plan.replanned || !tick.plan.replan_request) state.SkipWithError("not a deferred periodic re-plan");
     requests += tick.plan.replan_request ? 1 : 0;
     benchmark::DoNotOptimize(tick.plan.command);
@@ -134,7 +134,7 @@ void BM_LiveScanTickDeferred(benchmark::State& state) {
     io::ScanRecord scan = s.scan;
     scan.t_ns = t + SecondsToNs(0.02);
     state.ResumeTiming();
-    const LiveTick tick = p->OnScan(scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);
+    const ScanTick tick = p->OnScan(scan, s.T_base_laser, s.world.start, plan::Velocity{}, true);
     if (tick.cameras_used != 2) state.SkipWithError("cameras not used");
     benchmark::DoNotOptimize(tick.plan.command);
   }
@@ -153,6 +153,6 @@ void BM_LiveDepthArrival(benchmark::State& state) {
 BENCHMARK(BM_LiveDepthArrival)->Unit(benchmark::kMillisecond);
 
 }  // namespace
-}  // namespace fusion::ros
+}  // namespace fusion::pipeline
 
 BENCHMARK_MAIN();

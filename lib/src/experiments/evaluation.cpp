@@ -1,4 +1,4 @@
-#include "fusion/sim/evaluation.hpp"
+#include "fusion/experiments/evaluation.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "common/test_paths.hpp"
-#include "fusion/sim/barn.hpp"
-#include "fusion/sim/closed_loop.hpp"
+#include "fusion/experiments/barn.hpp"
+#include "fusion/experiments/closed_loop.hpp"
 #include "fusion/sim/sensors.hpp"
 
 namespace fusion::sim {

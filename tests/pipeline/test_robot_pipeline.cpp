@@ -1,5 +1,5 @@
-// The node's ROS-free core: LivePipeline on a scene of known geometry, the stale-sensor
-// watchdog, and the strict parameter reading.
+// The robot's pipeline (fusion::pipeline::RobotPipeline, what fusion_node, the simulator and the
+// replays drive) on scenes of known geometry, and the stale-sensor watchdog.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,12 +10,10 @@
 #include <thread>
 
 #include "fusion/core/error.hpp"
-#include "fusion/io/yaml.hpp"
-#include "fusion/ros/live_pipeline.hpp"
-#include "fusion/ros/node_params.hpp"
+#include "fusion/pipeline/robot_pipeline.hpp"
 
 using namespace fusion;
-namespace fros = fusion::ros;
+namespace fp = fusion::pipeline;
 
 namespace {
 constexpr double kWallX = 2.0;            // m: a wall across the robot's path, in base_link x
@@ -35,10 +33,10 @@ io::ScanRecord ScanHeader(TimeNs t_ns, double increment_deg) {
 }
 }  // namespace
 
-TEST(LivePipeline, CameraScanFusedScanCostmapAndPlanOnAWall) {
-  fros::LiveOptions options;
+TEST(RobotPipeline, CameraScanFusedScanCostmapAndPlanOnAWall) {
+  fp::PipelineOptions options;
   options.costmap.window_m = 8.0;
-  fros::LivePipeline pipeline(options);
+  fp::RobotPipeline pipeline(options);
   // A level camera at the laser's origin looking along base_link x; the wall fills its view.
   const CameraModel cam = CameraModel::FromHorizontalFov(424, 240, DegToRad(87.0));  // 0.2 deg per column
   Isometry3 T_base_laser = Isometry3::Identity();
@@ -53,7 +51,7 @@ TEST(LivePipeline, CameraScanFusedScanCostmapAndPlanOnAWall) {
 
   io::ScanRecord scan = ScanHeader(1000 + SecondsToNs(0.02), 1.0);
   scan.ranges_m.assign(241, 5.0f);  // the laser sees something behind: it is not the wall's height
-  const fros::LiveTick tick = pipeline.OnScan(scan, T_base_laser, Pose2{}, plan::Velocity{}, true);
+  const fp::ScanTick tick = pipeline.OnScan(scan, T_base_laser, Pose2{}, plan::Velocity{}, true);
   EXPECT_EQ(tick.cameras_used, 1);
   ASSERT_EQ(tick.camera_scan.ranges_m.size(), scan.ranges_m.size());
   int wall_beams = 0;
@@ -95,7 +93,7 @@ TEST(LivePipeline, CameraScanFusedScanCostmapAndPlanOnAWall) {
   EXPECT_GT(wall_log_odds, 0);
   io::ScanRecord next = scan;
   next.t_ns += SecondsToNs(0.025);
-  const fros::LiveTick again = pipeline.OnScan(next, T_base_laser, Pose2{}, plan::Velocity{}, false);
+  const fp::ScanTick again = pipeline.OnScan(next, T_base_laser, Pose2{}, plan::Velocity{}, false);
   EXPECT_EQ(again.cameras_used, 1);
   EXPECT_EQ(again.camera_scan.ranges_m, tick.camera_scan.ranges_m);
   EXPECT_EQ(camera_log_odds(wall_point), wall_log_odds);
@@ -124,7 +122,7 @@ struct WallRig {
   }
 };
 
-std::int16_t CameraLogOdds(const fros::LivePipeline& pipeline, const Vec2& p) {
+std::int16_t CameraLogOdds(const fp::RobotPipeline& pipeline, const Vec2& p) {
   const costmap::SensorLayer& layer = pipeline.costmap()->camera();
   const Eigen::Vector2i c = layer.log_odds_centi.geometry.CellOf(p);
   return layer.log_odds_centi.at(c.x(), c.y());
@@ -133,12 +131,12 @@ std::int16_t CameraLogOdds(const fros::LivePipeline& pipeline, const Vec2& p) {
 
 // A frame given with the robot's pose goes into the costmap as it arrives (so the scan that
 // follows has less to do), exactly once, with the same result as a frame inserted at the scan.
-TEST(LivePipeline, FrameWithAPoseGoesIntoTheCostmapOnArrivalOnce) {
-  fros::LiveOptions options;
+TEST(RobotPipeline, FrameWithAPoseGoesIntoTheCostmapOnArrivalOnce) {
+  fp::PipelineOptions options;
   options.costmap.window_m = 8.0;
   const WallRig rig;
-  fros::LivePipeline at_scan(options), on_arrival(options);
-  for (fros::LivePipeline* p : {&at_scan, &on_arrival}) {
+  fp::RobotPipeline at_scan(options), on_arrival(options);
+  for (fp::RobotPipeline* p : {&at_scan, &on_arrival}) {
     p->AddCamera("cam", rig.cam, 0.001, rig.T_base_cam, rig.T_base_laser);
     p->OnScan(rig.Scan(1000), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);  // grid and costmap
   }
@@ -151,7 +149,7 @@ TEST(LivePipeline, FrameWithAPoseGoesIntoTheCostmapOnArrivalOnce) {
   EXPECT_GT(CameraLogOdds(on_arrival, wall_point), prior);  // in at once
   EXPECT_LT(CameraLogOdds(on_arrival, free_point), free_prior);
   const std::int16_t after_arrival = CameraLogOdds(on_arrival, wall_point);
-  fros::LiveTick ticks[2];
+  fp::ScanTick ticks[2];
   for (TimeNs dt : {SecondsToNs(0.02), SecondsToNs(0.045)}) {
     ticks[0] = at_scan.OnScan(rig.Scan(2000 + dt), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
     ticks[1] = on_arrival.OnScan(rig.Scan(2000 + dt), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
@@ -168,15 +166,15 @@ TEST(LivePipeline, FrameWithAPoseGoesIntoTheCostmapOnArrivalOnce) {
 // AddDepth on a thread of its own (as fusion_node runs it) while scans go on: every frame is in
 // the costmap exactly once. Integer log-odds add, so away from the clamps the order does not
 // matter: the wall cell ends where a sequential run puts it.
-TEST(LivePipeline, DepthOnAnotherThreadThanTheScans) {
-  fros::LiveOptions options;
+TEST(RobotPipeline, DepthOnAnotherThreadThanTheScans) {
+  fp::PipelineOptions options;
   options.costmap.window_m = 8.0;
   options.costmap.camera.update.hit_log_odds = 0.05;  // kFrames hits stay below the clamp
   const WallRig rig;
   constexpr int kFrames = 6, kScans = 40;
   const Vec2 wall_point(kWallX + 0.02, 0.0);
   const auto run = [&](bool threaded) {
-    auto p = std::make_unique<fros::LivePipeline>(options);
+    auto p = std::make_unique<fp::RobotPipeline>(options);
     p->AddCamera("cam", rig.cam, 0.001, rig.T_base_cam, rig.T_base_laser);
     p->OnScan(rig.Scan(1000), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
     const std::int16_t prior = CameraLogOdds(*p, wall_point);
@@ -197,8 +195,8 @@ TEST(LivePipeline, DepthOnAnotherThreadThanTheScans) {
 }
 
 TEST(SensorWatchdog, StaleOnceWithTheReasonAndBackAgain) {
-  fros::StaleOptions o;
-  fros::SensorWatchdog w(o, {"/cam_left/image", "/cam_right/image"}, 0);
+  fp::StaleOptions o;
+  fp::SensorWatchdog w(o, {"/cam_left/image", "/cam_right/image"}, 0);
   EXPECT_FALSE(w.Check(SecondsToNs(0.4)).stale);
   w.SeenScan(SecondsToNs(0.45));
   w.SeenDepth(0, SecondsToNs(0.45));
@@ -206,7 +204,7 @@ TEST(SensorWatchdog, StaleOnceWithTheReasonAndBackAgain) {
   EXPECT_FALSE(w.Check(SecondsToNs(0.9)).stale);
   w.SeenScan(SecondsToNs(0.9));
   w.SeenDepth(0, SecondsToNs(0.9));
-  fros::SensorWatchdog::Status s = w.Check(SecondsToNs(1.0));  // cam_right last seen 0.55 s ago
+  fp::SensorWatchdog::Status s = w.Check(SecondsToNs(1.0));  // cam_right last seen 0.55 s ago
   EXPECT_TRUE(s.stale);
   EXPECT_TRUE(s.changed);
   EXPECT_NE(s.reason.find("/cam_right/image"), std::string::npos) << s.reason;
@@ -220,38 +218,6 @@ TEST(SensorWatchdog, StaleOnceWithTheReasonAndBackAgain) {
   s = w.Check(SecondsToNs(2.0));
   EXPECT_TRUE(s.stale);
   EXPECT_NE(s.reason.find("no scan for"), std::string::npos) << s.reason;
-}
-
-TEST(NodeParams, SameNamesAsTheToolsAndStrict) {
-  const fros::NodeOptions defaults = fros::ReadNodeOptions(YAML::Node(), "params");
-  EXPECT_EQ(defaults.stale.scan_timeout_s, 0.5);
-  EXPECT_EQ(defaults.live.projection.min_height_m, project::ProjectionOptions{}.min_height_m);
-  EXPECT_EQ(defaults.live.navigator.dwa.v_max_mps, plan::NavigatorOptions{}.dwa.v_max_mps);
-  const fros::NodeOptions o = fros::ReadNodeOptions(
-      io::LoadYamlString("{scan_topic: /laser, depth_timeout: 0.3, max_height: 1.0, window: 10,"
-                         " dwa: {v_max_mps: 0.35}, navigator: {lookahead_m: 1.5}}", "t"),
-      "params");
-  EXPECT_EQ(o.scan_topic, "/laser");
-  EXPECT_EQ(o.stale.depth_timeout_s, 0.3);
-  EXPECT_EQ(o.live.projection.max_height_m, 1.0);
-  EXPECT_EQ(o.live.costmap.window_m, 10.0);
-  EXPECT_EQ(o.live.navigator.dwa.v_max_mps, 0.35);
-  EXPECT_EQ(o.live.navigator.lookahead_m, 1.5);
-  auto message = [](const std::string& yaml) {
-    try {
-      fros::ReadNodeOptions(io::LoadYamlString(yaml, "t"), "params");
-    } catch (const Error& e) {
-      EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
-  EXPECT_NE(message("{scan_timout: 0.5}").find("scan_timout"), std::string::npos);
-  EXPECT_NE(message("{dwa: {v_max: 0.5}}").find("v_max"), std::string::npos);
-  EXPECT_NE(message("{pose_source: gps}").find("pose_source"), std::string::npos);
-  EXPECT_NE(message("{scan_timeout: fast}").find("scan_timeout"), std::string::npos);
-  EXPECT_NE(message("{map_topic: map, map_file: m.yaml}").find("map_topic"), std::string::npos);
-  EXPECT_EQ(fros::ReadNodeOptions(io::LoadYamlString("{map_topic: /map}", "t"), "params").map_topic, "/map");
 }
 
 namespace {
@@ -282,30 +248,30 @@ io::ScanRecord CorridorScan(TimeNs t_ns) {
 }
 }  // namespace
 
-TEST(LivePipeline, StaticMapLetsTheGoalLieBeyondTheRollingWindow) {
-  fros::LiveOptions options;  // 20 m rolling window
+TEST(RobotPipeline, StaticMapLetsTheGoalLieBeyondTheRollingWindow) {
+  fp::PipelineOptions options;  // 20 m rolling window
   Isometry3 T_base_laser = Isometry3::Identity();
   T_base_laser.translation() = Vec3(0.0, 0.0, kLaserHeight);
   const Pose2 start{1.0, 2.0, 0.0};
   const Pose2 goal{35.0, 2.0, 0.0};  // 34 m ahead: outside a 20 m window around the start
 
   // Without a map: the window does not hold the goal, so there is no global path to it.
-  fros::LivePipeline rolling(options);
+  fp::RobotPipeline rolling(options);
   rolling.SetGoal(goal);
-  const fros::LiveTick no_map = rolling.OnScan(CorridorScan(1000), T_base_laser, start, plan::Velocity{}, true);
+  const fp::ScanTick no_map = rolling.OnScan(CorridorScan(1000), T_base_laser, start, plan::Velocity{}, true);
   ASSERT_TRUE(no_map.planned);
   EXPECT_NE(no_map.plan.event.find("no global path: goal is outside the map"), std::string::npos) << no_map.plan.event;
   EXPECT_FALSE(rolling.has_static_map());
 
   // With the map: map-sized costmap, the far walls are there from the static layer, and the
   // robot drives off along the corridor.
-  fros::LivePipeline mapped(options);
+  fp::RobotPipeline mapped(options);
   mapped.SetStaticMap(CorridorMap());
   EXPECT_TRUE(mapped.has_static_map());
   mapped.SetGoal(goal);
   Pose2 pose = start;
   plan::Velocity velocity;
-  fros::LiveTick tick;
+  fp::ScanTick tick;
   for (int k = 0; k < 10; ++k) {
     tick = mapped.OnScan(CorridorScan(1000 + SecondsToNs(0.1 * k)), T_base_laser, pose, velocity, true);
     ASSERT_TRUE(tick.planned);
@@ -344,12 +310,12 @@ TEST(LivePipeline, StaticMapLetsTheGoalLieBeyondTheRollingWindow) {
 
 // The periodic re-plans (every 2 s) run on the pipeline's worker thread: the tick that asks does
 // not plan, and a later tick installs the new path, which starts where the robot was when asked.
-TEST(LivePipeline, PeriodicReplansRunOnAWorkerAndTheirPathIsInstalled) {
-  fros::LiveOptions options;
+TEST(RobotPipeline, PeriodicReplansRunOnAWorkerAndTheirPathIsInstalled) {
+  fp::PipelineOptions options;
   ASSERT_TRUE(options.background_replan);  // the default
   Isometry3 T_base_laser = Isometry3::Identity();
   T_base_laser.translation() = Vec3(0.0, 0.0, kLaserHeight);
-  fros::LivePipeline p(options);
+  fp::RobotPipeline p(options);
   p.SetStaticMap(CorridorMap());
   p.SetGoal({35.0, 2.0, 0.0});
   Pose2 pose{2.0, 2.0, 0.0};
@@ -357,7 +323,7 @@ TEST(LivePipeline, PeriodicReplansRunOnAWorkerAndTheirPathIsInstalled) {
   int requests = 0, installed = 0, in_tick = 0;
   std::optional<Vec2> asked_from;
   for (int k = 0; k < 50; ++k) {
-    const fros::LiveTick tick = p.OnScan(CorridorScan(1000 + SecondsToNs(0.1 * k)), T_base_laser, pose, velocity, true);
+    const fp::ScanTick tick = p.OnScan(CorridorScan(1000 + SecondsToNs(0.1 * k)), T_base_laser, pose, velocity, true);
     ASSERT_TRUE(tick.planned);
     ASSERT_EQ(tick.plan.state, plan::NavState::kTracking) << "tick " << k << ": " << tick.plan.event;
     if (asked_from && (p.navigator()->path().points_map.front() - *asked_from).norm() < 1e-9) {

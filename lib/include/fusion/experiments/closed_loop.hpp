@@ -1,11 +1,11 @@
 #pragma once
 // The closed-loop simulator: a differential-drive robot in a World, its sensors rendered from the
-// world as it moves (depth from every depth camera of the rig, the 2D LiDAR scan, odometry), the
-// costmap built from those simulated measurements through the same library calls the robot makes
-// (project::AccumulateDepthFrame -> camera layer, the scan -> LiDAR layer, costmap::LayeredCostmap,
-// costmap::ComputeDistanceField), and the navigator (plan::Navigator: global path + DWA +
-// recoveries) run at its control rate on that costmap. Never on the ground truth: the truth is
-// only used to render the sensors, to move the people and to judge the run (evaluation.hpp).
+// world as it moves (depth from every depth camera of the rig, the 2D LiDAR scan, odometry) and
+// fed, message by message, to the robot's own pipeline (fusion::pipeline::RobotPipeline, the
+// object fusion_node drives: projection, multilayer costmap, distance field, navigator), whose
+// commands move the robot. Nothing of the pipeline is re-implemented here. Never on the ground
+// truth: the truth is only used to render the sensors, to move the people and to judge the run
+// (evaluation.hpp); the pose given to the pipeline is the true pose, standing in for localisation.
 //
 // Timing (log clock, nanoseconds, t = 0 at the start): every stream has its own rate; events at
 // the same instant run in the order pose, odometry, scan, depth, control, so a control tick sees
@@ -33,7 +33,7 @@
 #include "fusion/io/streams.hpp"
 #include "fusion/plan/navigator.hpp"
 #include "fusion/project/projection.hpp"
-#include "fusion/sim/evaluation.hpp"
+#include "fusion/experiments/evaluation.hpp"
 #include "fusion/sim/sensors.hpp"
 #include "fusion/sim/world.hpp"
 
@@ -87,6 +87,9 @@ struct ClosedLoopOptions {
   /// The robot's costmap. Without a static map the window rolls with the robot (window_m).
   costmap::LayeredCostmapOptions costmap;
   costmap::DistanceFieldOptions distance;
+  /// Side of the square around the robot whose distance field the DWA reads each control tick,
+  /// m (pipeline::PipelineOptions::local_window_m: the robot's own default; 0 = the whole costmap).
+  double local_window_m = 10.0;
   /// The robot's prior map (the static layer), or none (the robot knows nothing in advance).
   std::optional<io::OccupancyGrid> static_map;
   std::uint64_t seed = 1;            ///< seeds every random draw

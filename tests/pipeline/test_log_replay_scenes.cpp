@@ -1,5 +1,5 @@
 // The costmap of simulated logs (sim module: exact ray casting, the paper's rig, D435 depth noise,
-// Hokuyo scans), replayed through CostmapReplay exactly as fusion-project --costmap does.
+// Hokuyo scans), replayed through the robot pipeline (pipeline::LogReplay) exactly as fusion-project --costmap does.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,13 +7,14 @@
 
 #include "common/test_paths.hpp"
 #include "fusion/core/error.hpp"
-#include "fusion/costmap/replay.hpp"
+#include "fusion/pipeline/log_replay.hpp"
 #include "fusion/io/log.hpp"
 #include "fusion/sim/log_writer.hpp"
 #include "fusion/sim/sensors.hpp"
 #include "fusion/sim/world.hpp"
 
 namespace fusion::costmap {
+using pipeline::LogReplay;
 namespace {
 
 namespace fs = std::filesystem;
@@ -82,7 +83,7 @@ TEST(SimScenes, UnderAChairSeatLidarIsFreeCameraAndFusedAreOccupied) {
   const fs::path log_dir = fusion::test::ScratchDir() / "log";
   sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, 1.0), LogOptions(10.0, 20.0, false));
 
-  CostmapReplay replay(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  pipeline::LogReplay replay(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
   replay.AdvanceToEnd();
   EXPECT_GE(replay.stats().scans, 20u);
   EXPECT_GE(replay.stats().depth_frames, 20u);
@@ -142,7 +143,7 @@ TEST(SimScenes, PersonWhoCrossesAndLeavesIsGoneFromEveryLayerWithinOneSecond) {
   const fs::path log_dir = fusion::test::ScratchDir() / "log";
   sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, duration_s), LogOptions(10.0, 20.0, false));
 
-  CostmapReplay replay(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  pipeline::LogReplay replay(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
   // While crossing (at x = 1.8 - r, y = 0 at t = 0.5 + 2 / 1.6 s): seen in every layer.
   const double t_centre = 0.5 + 2.0 / person.speed_mps;
   replay.AdvanceTo(SecondsToNs(t_centre));
@@ -178,7 +179,7 @@ TEST(SimScenes, PersonWalkingAwayBetweenFourAndSixMetresLeavesNoTrail) {
   sim::AddPerson(w, person, "walker");
   const fs::path log_dir = fusion::test::ScratchDir() / "log";
   sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, 4.5), LogOptions(10.0, 20.0, false));
-  CostmapReplay replay(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  pipeline::LogReplay replay(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
   const CameraLayerOptions& o = replay.costmap().options().camera;
   const double cam_x = sim::PaperRigOptions{}.camera_x_m;
 
@@ -223,7 +224,7 @@ TEST(SimScenes, NothingIsClearedOutsideTheCameraFrustum) {
                                          {SecondsToNs(4.5), Pose2{0, 0, -DegToRad(90.0)}}};
   const fs::path log_dir = fusion::test::ScratchDir() / "log";
   sim::WriteSimulatedLog(log_dir, w, traj, LogOptions(10.0, 20.0, false));
-  CostmapReplay replay(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  pipeline::LogReplay replay(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
   replay.AdvanceTo(SecondsToNs(1.0));
   const Vec2 front = Vec2(1.5, 0.55) - Vec2(1.5, 0.55).normalized() * person.radius_m;
   ASSERT_GE(MaxCost(replay.costmap().camera().cost, front, 0.1), kCostObstacleThreshold);
@@ -245,7 +246,7 @@ TEST(SimScenes, TheLogsMapIsTheStaticLayerInThePoseFrame) {
   sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{0.5, 0.2, 0.3}, 0.5), LogOptions(4.0, 10.0, true));
   const io::LogDir log = io::LogDir::Open(log_dir);
   const io::OccupancyGrid map = io::ReadMap(*log.MapYaml());
-  CostmapReplay replay(log, CostmapReplayOptions{});
+  pipeline::LogReplay replay(log, pipeline::PipelineOptions{});
   replay.AdvanceToEnd();
   const LayeredCostmap& m = replay.costmap();
   ASSERT_TRUE(m.has_static_map());
@@ -262,7 +263,7 @@ TEST(SimScenes, TheLogsMapIsTheStaticLayerInThePoseFrame) {
   // Without the pose stream: odometry poses (odom frame), so the map's frame no longer applies and
   // the costmap is a rolling window of the sensors alone.
   fs::remove_all(log_dir / "pose");
-  CostmapReplay odom(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+  pipeline::LogReplay odom(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
   odom.AdvanceToEnd();
   EXPECT_EQ(odom.pose_stream(), "odom");
   EXPECT_FALSE(odom.map_poses());
@@ -272,7 +273,7 @@ TEST(SimScenes, TheLogsMapIsTheStaticLayerInThePoseFrame) {
   // Without poses at all: the costmap cannot be computed (exit code 3).
   fs::remove_all(log_dir / "odom");
   try {
-    CostmapReplay none(io::LogDir::Open(log_dir), CostmapReplayOptions{});
+    pipeline::LogReplay none(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
     FAIL() << "no error without poses";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ExitCode::kUnsolvable);
@@ -283,6 +284,7 @@ TEST(SimScenes, TheLogsMapIsTheStaticLayerInThePoseFrame) {
 }  // namespace fusion::costmap
 
 namespace fusion::costmap {
+using pipeline::LogReplay;
 namespace {
 
 // fusion-project --costmap end to end on a rendered log.

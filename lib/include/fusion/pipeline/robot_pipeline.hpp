@@ -1,6 +1,9 @@
 #pragma once
-// The toolkit live, as fusion_node runs it on the robot, without ROS types: so the same code is
-// unit-tested offline and driven by the node's callbacks.
+// The robot's pipeline, written once: depth frames -> projection onto the laser's beams -> the
+// multilayer costmap -> distance field -> navigator (global path + the paper's DWA). ROS-free, so
+// the same object is driven by fusion_node's callbacks (through the thin adapter in `ros`), by
+// the closed-loop simulator (fusion::experiments) and by the log replays of fusion-plan and
+// fusion-project (pipeline/log_replay.hpp). Nothing here knows where its inputs come from.
 //
 // Per depth frame (AddDepth), as it arrives: the frame is projected onto the laser's beam grid
 // (the last scan's; fusion::project, the height band in base_link) and, when the caller gives
@@ -18,7 +21,8 @@
 //      around the robot in the pose frame, or, once a static map is set (SetStaticMap:
 //      map_server file or nav_msgs/OccupancyGrid), the map's whole extent with the map as its
 //      static layer, so the global planner reaches goals anywhere on the map;
-//   3. when asked (a control tick) and a goal is set, the Navigator (fusion::plan: global path +
+//   3. when asked (a control tick: OnScan's plan_now, or Plan() on a control clock of its own)
+//      and a goal is set, the Navigator (fusion::plan: global path +
 //      the paper's DWA) plans on the fused map's distance field: of a window around the robot
 //      for the DWA (local_window_m), of the whole costmap when the global path is re-planned;
 //      never-observed cells cost more to plan through (plan::UnknownMask), as in fusion-sim.
@@ -26,7 +30,10 @@
 // Threads: AddDepth may run on another thread than the other calls (fusion_node gives depth
 // images their own callback thread, so a scan never waits for a projection); calls for one
 // camera are serialised. Everything else is called from one thread. The costmap is guarded
-// internally: a scan waits at most for one camera's insertion into it.
+// internally: a scan waits at most for one camera's insertion into it. With
+// background_replan the periodic global re-plans run on a worker thread (the node's mode); with
+// it off, and AddDepth called from the same thread, a run is a pure function of its inputs
+// (the deterministic mode of simulation and replay).
 //
 // SensorWatchdog decides when sensors are stale (the node then stops the robot and says why).
 #include <future>
@@ -47,9 +54,9 @@
 #include "fusion/plan/navigator.hpp"
 #include "fusion/project/projection.hpp"
 
-namespace fusion::ros {
+namespace fusion::pipeline {
 
-struct LiveOptions {
+struct PipelineOptions {
   project::ProjectionOptions projection;   ///< height band, depth range, speckle filters
   double max_age_s = 0.1;                  ///< oldest depth frame used for a scan, s (fusion-project --max-age)
   int cloud_stride_px = 4;                 ///< every n-th pixel in u and v feeds the costmap's camera layer (pixels, >= 1)
@@ -68,14 +75,22 @@ struct LiveOptions {
   /// of the fused grid, and the path in use is followed until the new one is in
   /// (PlannerInput::defer_periodic_replan), so a control tick never waits for the whole map's
   /// distance field and A*. Re-plans for a blocked path, after a recovery or a stall stay in the tick.
+  /// false: the re-plans run in the tick (deterministic: simulation and replay).
   bool background_replan = true;
   plan::NavigatorOptions navigator;        ///< global path + DWA (plan.yaml of fusion-plan)
   /// Throws InputError naming the broken rule.
   void Validate() const;
 };
 
+/// What one depth frame's arrival did.
+struct DepthArrival {
+  bool kept = false;             ///< false: older than the camera's newest frame, dropped
+  bool in_costmap = false;       ///< its points went into the costmap now (a pose was given)
+  std::size_t band_points = 0;   ///< its points in the height band
+};
+
 /// The output of one scan.
-struct LiveTick {
+struct ScanTick {
   io::ScanRecord camera_scan;  ///< the scan's grid; +inf where no camera saw an obstacle
   io::ScanRecord fused_scan;   ///< per beam min(laser return, camera)
   int cameras_used = 0;        ///< depth frames that went into camera_scan
@@ -84,12 +99,12 @@ struct LiveTick {
   plan::PlannerOutput plan;
 };
 
-class LivePipeline {
+class RobotPipeline {
  public:
-  explicit LivePipeline(const LiveOptions& options);
-  ~LivePipeline();
-  LivePipeline(const LivePipeline&) = delete;
-  LivePipeline& operator=(const LivePipeline&) = delete;
+  explicit RobotPipeline(const PipelineOptions& options);
+  ~RobotPipeline();
+  RobotPipeline(const RobotPipeline&) = delete;
+  RobotPipeline& operator=(const RobotPipeline&) = delete;
 
   /// Registers a depth camera (intrinsics of its 16-bit images at depth_scale, extrinsics in
   /// base_link). The laser's extrinsics T_base_laser must be the scans' (one laser). Returns its index.
@@ -99,14 +114,21 @@ class LivePipeline {
   /// Index of a camera by name, if registered.
   std::optional<std::size_t> CameraIndex(const std::string& name) const;
 
-  /// A depth frame (CV_16UC1 of the camera's size; FUSION_CHECK) taken at t_ns. The last few
+  /// A depth frame (CV_16UC1 of the camera's size; FUSION_CHECK) taken at t_ns. Before the
+  /// first scan (or without a laser at all) a frame with a pose is projected onto the camera's
+  /// own field of view for the costmap, which then starts at that pose. The last few
   /// frames per camera are kept so that a scan finds the latest one not newer than itself. Once a
   /// scan has given the beam grid, the frame is projected here; with `pose_map_base` (base_link
   /// in the pose frame when the frame was taken) and once the costmap exists, its points also go
   /// into the costmap here, else at the first scan that uses it. A frame older than the newest
   /// one of its camera is dropped. May run concurrently with the other calls (see above).
-  void AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
-                const std::optional<Pose2>& pose_map_base = std::nullopt);
+  DepthArrival AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
+                        const std::optional<Pose2>& pose_map_base = std::nullopt);
+
+  /// A scan of another laser than the control one (T_base_laser of its own): it updates the
+  /// LiDAR layer only (no camera_scan, no plan), so a robot with several lasers gets one costmap.
+  costmap::CostmapUpdateSummary AddScan(const io::ScanRecord& scan, const Isometry3& T_base_laser,
+                                        const Pose2& pose_map_base);
 
   void SetGoal(const Pose2& goal_map);
   bool has_goal() const { return navigator_ != nullptr; }
@@ -123,8 +145,17 @@ class LivePipeline {
   /// Processes a scan taken at scan.t_ns by the laser at T_base_laser (the one the cameras were
   /// added with), base_link at `pose_map_base` (the pose frame: map or odom) moving at
   /// `velocity`; plans when `plan_now` and a goal is set.
-  LiveTick OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
+  ScanTick OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
                   const plan::Velocity& velocity, bool plan_now);
+
+  /// One control tick on its own clock (the simulator's, a replay's): plans on the costmap as it
+  /// is now, base_link at `pose_map_base` moving at `velocity`. Nothing without a goal or before
+  /// the first scan. OnScan(..., plan_now = true) is this after the scan's update.
+  std::optional<plan::PlannerOutput> Plan(TimeNs t_ns, const Pose2& pose_map_base, const plan::Velocity& velocity);
+
+  /// Starts the costmap at a pose now (it otherwise starts with the first scan or posed frame):
+  /// a replay's costmap exists from the log's first instant. Does nothing once it exists.
+  void StartCostmap(const Pose2& pose_map_base);
 
   /// The costmap (nullptr before the first scan). Not synchronised: read it only while no
   /// AddDepth runs (tests, single-threaded callers).
@@ -132,14 +163,15 @@ class LivePipeline {
   bool has_costmap() const;
   /// The fused grid as an occupancy grid in the pose frame: 100 occupied, 0 free, -1 unknown.
   io::OccupancyGrid FusedGrid() const;
-  const LiveOptions& options() const { return options_; }
+  const PipelineOptions& options() const { return options_; }
 
  private:
   struct Camera;
   Camera* CameraAt(std::size_t camera) const;
   std::optional<project::ScanGrid> Grid() const;
+  void EnsureCostmapLocked(const Pose2& pose_map_base);  // costmap_mutex_ held
 
-  LiveOptions options_;
+  PipelineOptions options_;
   mutable std::mutex cameras_mutex_;  // the cameras_ vector (AddCamera against AddDepth)
   std::vector<std::unique_ptr<Camera>> cameras_;
   mutable std::mutex grid_mutex_;     // grid_
@@ -183,4 +215,4 @@ class SensorWatchdog {
   bool stale_ = false;
 };
 
-}  // namespace fusion::ros
+}  // namespace fusion::pipeline

@@ -1,24 +1,27 @@
-#include "fusion/sim/closed_loop.hpp"
+#include "fusion/experiments/closed_loop.hpp"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <random>
+#include <optional>
 #include <set>
+
+#include <opencv2/core/mat.hpp>
 
 #include <tbb/task_group.h>
 
 #include "fusion/core/error.hpp"
-#include "fusion/costmap/distance_field.hpp"
-#include "fusion/plan/costmap_map.hpp"
-#include "fusion/plan/grid_view.hpp"
+#include "fusion/pipeline/robot_pipeline.hpp"
 
 namespace fusion::sim {
 namespace {
 
 constexpr double kMovingSpeed = 1e-3;   // m/s and rad/s: below this the robot counts as standing
-constexpr double kFarFloorM = 1e3;      // a height band this wide keeps every projected point
+// The camera layer's free-space evidence at full resolution: every 4th pixel in u and v (the
+// robot's default, PipelineOptions::cloud_stride_px); a decimated camera keeps the same density.
+constexpr int kFullResolutionCloudStridePx = 4;
 
 void Require(bool ok, const std::string& rule) {
   if (!ok) throw InputError("closed loop: " + rule);
@@ -72,11 +75,15 @@ struct DepthSensor {
   std::string name;
   Isometry3 T_base_cam;
   double depth_scale = 0.001;
-  double hfov_rad = 0.0;
   CameraRays render_rays;
-  project::CameraRays project_rays;
   std::mt19937_64 rng;
+  std::optional<std::size_t> pipeline_index;  // registered with the robot's pipeline (fused planner)
 };
+
+// The rendered frame as the 16-bit image a driver delivers (a copy: the pipeline keeps frames).
+cv::Mat DepthMat(const DepthImage& image) {
+  return cv::Mat(image.height, image.width, CV_16UC1, const_cast<std::uint16_t*>(image.data.data())).clone();
+}
 
 }  // namespace
 
@@ -171,6 +178,28 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   const Isometry3 T_base_laser = InBase(tree, laser);
   std::mt19937_64 scan_rng = RngFor(options.seed, laser);
 
+  // ---- The robot: its pipeline (fusion::pipeline, exactly what fusion_node runs) -------------
+  pipeline::PipelineOptions po;
+  po.projection = options.projection;
+  po.projection.max_height_m = options.robot_height_m;  // what can hit the robot; the camera layer's band
+  po.costmap = options.costmap;
+  if (!options.static_map) {
+    // Rolling window: large enough to hold the goal from the start.
+    const double reach = (world.goal.translation() - world.start.translation()).norm();
+    po.costmap.window_m = std::max(po.costmap.window_m, 2.0 * reach + 4.0);
+  }
+  po.cloud_stride_px = std::max(1, kFullResolutionCloudStridePx / options.depth_decimation);
+  po.distance = options.distance;
+  po.local_window_m = options.local_window_m;
+  po.background_replan = false;  // deterministic: re-plans in the tick
+  po.navigator = options.navigator;
+  po.navigator.dwa.footprint = plan::Footprint{};
+  po.navigator.dwa.footprint.radius_m = options.robot_radius_m;
+  pipeline::RobotPipeline robot(po);
+  if (options.static_map) robot.SetStaticMap(*options.static_map);
+  robot.SetGoal(world.goal);
+  const plan::NavigatorOptions& nav_options = robot.options().navigator;
+
   std::vector<DepthSensor> cameras;
   if (options.render_depth) {
     for (const std::string& name : rig.SensorsOfType(io::StreamType::kDepth)) {
@@ -178,10 +207,11 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
       Require(spec.camera.has_value(), "depth sensor '" + name + "' has no intrinsics");
       const Isometry3 T_base_cam = InBase(tree, name);
       const CameraModel& cam = *spec.camera;
-      const double hfov = 2.0 * std::atan2(0.5 * cam.width, cam.fx);
-      cameras.push_back({name, T_base_cam, spec.depth_scale, hfov, CameraRays(cam),
-                         project::CameraRays(cam, T_base_laser.inverse() * T_base_cam, T_base_laser),
-                         RngFor(options.seed, name)});
+      DepthSensor d{name, T_base_cam, spec.depth_scale, CameraRays(cam), RngFor(options.seed, name), std::nullopt};
+      // The LiDAR-only planner never sees the cameras (they are rendered for the log only).
+      if (options.planner == PlannerMode::kFused)
+        d.pipeline_index = robot.AddCamera(name, cam, spec.depth_scale, T_base_cam, T_base_laser);
+      cameras.push_back(std::move(d));
     }
     Require(options.planner != PlannerMode::kFused || !cameras.empty(),
             "the fused planner needs at least one depth sensor in the rig");
@@ -194,45 +224,8 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
     odom_rngs.push_back(RngFor(options.seed, name));
     odom_sims.emplace_back(options.odometry);
   }
-
-  // The projection keeps every valid point (the floor is the camera layer's free-space evidence);
-  // the costmap applies its own obstacle height band.
-  project::ProjectionOptions proj = options.projection;
-  proj.min_height_m = -kFarFloorM;
-  proj.max_height_m = kFarFloorM;
-  // Only the points are used here, never the beams; they do not depend on the per-beam support
-  // (the speckle filter of the ranges), so the cheapest binning (one nearest per beam) serves.
-  proj.min_support_px = 1;
-  project::ScanGrid full_circle;
-  full_circle.count = 1440;
-  full_circle.angle_increment_rad = 2.0 * kPi / full_circle.count;
-  full_circle.angle_min_rad = -kPi + 0.5 * full_circle.angle_increment_rad;
-  project::ScanAccumulator accumulator(full_circle, proj.min_support_px);
-  project::ProjectionScratch scratch;
-  std::vector<Points3f> camera_points(cameras.size());
-  // Pixels measured beyond the projection's range_max: too far to mark, but their rays are free
-  // space up to the camera layer's range (without them a person walking away into open space,
-  // where nothing else is measured within range_max, would leave a trail). Every 2nd pixel in u
-  // and v is dense enough for 5 cm cells at 6 m.
-  constexpr int kFreeSpaceStridePx = 2;
-  std::vector<Points3f> camera_free(cameras.size());
   std::vector<DepthImage> depth_images(cameras.size());  // the frames of one depth instant
 
-  // ---- Robot, costmap, planner ---------------------------------------------------------------
-  costmap::LayeredCostmapOptions cm_options = options.costmap;
-  cm_options.camera.max_obstacle_height_m = options.robot_height_m;
-  if (!options.static_map) {
-    // Rolling window: large enough to hold the goal from the start.
-    const double reach = (world.goal.translation() - world.start.translation()).norm();
-    cm_options.window_m = std::max(cm_options.window_m, 2.0 * reach + 4.0);
-  }
-  cm_options.Validate();
-  costmap::LayeredCostmap cm(cm_options, options.static_map, world.start);
-
-  plan::NavigatorOptions nav_options = options.navigator;
-  nav_options.dwa.footprint = plan::Footprint{};
-  nav_options.dwa.footprint.radius_m = options.robot_radius_m;
-  plan::Navigator navigator(nav_options, world.goal);
   const double control_rate_hz = 1.0 / nav_options.dwa.control_period_s;
   const double a_v = nav_options.dwa.accel_v_mps2, a_w = nav_options.dwa.accel_omega_radps2;
 
@@ -305,21 +298,18 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
       tm.render_scan_s += Since(tic);
       obs.OnScan(laser, scan);
       tm.observers_s += Since(tic);
-      costmap::CostmapUpdateInput in;
-      in.pose_map_base = pose;
-      in.scans.push_back({T_world_laser, &scan});
-      cm.Update(in);
+      // The robot: camera_scan / fused_scan on the scan's beams, the LiDAR layer (pose: the
+      // truth, standing in for localisation). Control ticks run on their own clock below.
+      robot.OnScan(scan, T_base_laser, pose, velocity, /*plan_now=*/false);
       tm.costmap_s += Since(tic);
       ++result.scans;
       scan_s.Advance();
     }
     if (depth_s.Due(t)) {
       tm.motion_s += Since(tic);
-      costmap::CostmapUpdateInput in;
-      in.pose_map_base = pose;
       // Every camera's frame of this instant, camera i + 1's rendered (render_depth_ahead) while
-      // camera i's is projected; each camera draws only from its own generator, so the images
-      // do not depend on which thread rendered them.
+      // camera i's goes through the robot's pipeline; each camera draws only from its own
+      // generator, so the images do not depend on which thread rendered them.
       auto render = [&](size_t i) {
         DepthSensor& cam = cameras[i];
         depth_images[i] = RenderDepth(world, t, cam.render_rays, pose.to3d() * cam.T_base_cam, cam.depth_scale,
@@ -328,8 +318,6 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
       tbb::task_group ahead;  // declared after what its task uses: destroyed (and waited for) first
       if (!cameras.empty()) render(0);
       for (size_t i = 0; i < cameras.size(); ++i) {
-        DepthSensor& cam = cameras[i];
-        const Isometry3 T_world_cam = pose.to3d() * cam.T_base_cam;
         if (i > 0) {
           if (options.render_depth_ahead) {
             ahead.wait();
@@ -340,26 +328,12 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
         tm.render_depth_s += Since(tic);
         if (options.render_depth_ahead && i + 1 < cameras.size()) ahead.run([&render, i] { render(i + 1); });
         const DepthImage& image = depth_images[i];
-        obs.OnDepth(cam.name, t, image);
+        obs.OnDepth(cameras[i].name, t, image);
         tm.observers_s += Since(tic);
-        if (options.planner != PlannerMode::kFused) continue;
-        // The robot's own pipeline: depth -> points in the laser frame -> map frame.
-        Points3f& pts = camera_points[i];
-        pts.clear();
-        accumulator.Reset();
-        project::ProjectionPoints sink;
-        sink.cloud_laser = &pts;
-        project::AccumulateDepthFrame(cam.project_rays, image.view(), proj, &accumulator, &scratch, sink);
-        const Eigen::Isometry3f T_map_laser = (pose.to3d() * T_base_laser).cast<float>();
-        for (Vec3f& p : pts) p = T_map_laser * p;
-        camera_free[i].clear();
-        project::SampleDepthPoints(cam.project_rays, image.view(), kFreeSpaceStridePx, proj.range_max_m,
-                                   std::numeric_limits<double>::infinity(), T_map_laser, &camera_free[i]);
-        in.cameras.push_back({T_world_cam, cam.hfov_rad, &pts, &camera_free[i]});
+        // The robot's pipeline: the frame as it arrives, with the pose of its instant.
+        if (cameras[i].pipeline_index) robot.AddDepth(*cameras[i].pipeline_index, t, DepthMat(image), pose);
         tm.project_s += Since(tic);
       }
-      if (!in.cameras.empty()) cm.Update(in);
-      tm.costmap_s += Since(tic);
       ++result.depth_frames;
       depth_s.Advance();
     }
@@ -372,23 +346,8 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
       if (options.controller == Controller::kConstantCommand) {
         command = options.constant_command;
         tick.state = "open_loop";
-      } else {
-        const costmap::DistanceField field = costmap::ComputeDistanceField(cm.fused(), options.distance);
-        const costmap::GridGeometry& g = field.geometry();
-        plan::GridView view;
-        view.width = g.width;
-        view.height = g.height;
-        view.resolution_m = g.resolution_m;
-        view.origin_m = g.origin_m;
-        view.distance_m = field.grid().cells.data();
-        const std::vector<std::uint8_t> unknown = plan::UnknownMask(cm.fused());  // unseen space costs more to plan through
-        view.unknown = unknown.data();
-        plan::PlannerInput pin;
-        pin.t_ns = t;
-        pin.pose_map = pose;  // the pose stream (here: the truth, standing in for localisation)
-        pin.velocity = velocity;
-        pin.grid = view;
-        const plan::PlannerOutput po = navigator.Plan(pin);
+      } else if (const std::optional<plan::PlannerOutput> po_out = robot.Plan(t, pose, velocity)) {
+        const plan::PlannerOutput& po = *po_out;
         command = po.command;
         const bool recovering = po.state == plan::NavState::kRecoveryRotate || po.state == plan::NavState::kRecoveryBackoff;
         const bool was_recovering =
@@ -398,6 +357,9 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
         last_state = po.state;
         tick.state = plan::ToString(po.state);
         tick.event = po.event;
+      } else {
+        command = {};  // no costmap yet (before the first scan): stand
+        tick.state = "waiting";
       }
       tick.command = command;
       tm.plan_s += Since(tic);
@@ -429,9 +391,9 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   tm.motion_s += Since(tic);
   out.time_s = NsToSeconds(t);
   out.final_goal_distance_m = (world.goal.translation() - pose.translation()).norm();
-  out.planner_state = options.controller == Controller::kConstantCommand ? "open_loop" : plan::ToString(navigator.state());
-  result.global_path = navigator.path().points_map;
-  result.costmap.emplace(std::move(cm));
+  out.planner_state = options.controller == Controller::kConstantCommand ? "open_loop" : plan::ToString(robot.navigator()->state());
+  result.global_path = robot.navigator()->path().points_map;
+  if (robot.costmap()) result.costmap.emplace(*robot.costmap());
   out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   out.realtime_factor = out.wall_time_s > 0.0 ? out.time_s / out.wall_time_s : 0.0;
   return result;

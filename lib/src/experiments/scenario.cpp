@@ -1,4 +1,4 @@
-#include "fusion/sim/scenario.hpp"
+#include "fusion/experiments/scenario.hpp"
 
 #include <random>
 

@@ -16,8 +16,8 @@
 #include <string>
 #include <unistd.h>
 
-#include "fusion/sim/closed_loop.hpp"
-#include "fusion/sim/scenario.hpp"
+#include "fusion/experiments/closed_loop.hpp"
+#include "fusion/experiments/scenario.hpp"
 
 namespace fusion::sim {
 namespace {

@@ -1,4 +1,4 @@
-#include "fusion/sim/barn.hpp"
+#include "fusion/experiments/barn.hpp"
 
 #include <algorithm>
 #include <sstream>

@@ -1,4 +1,4 @@
-#include "fusion/ros/live_pipeline.hpp"
+#include "fusion/pipeline/robot_pipeline.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -13,11 +13,13 @@
 #include "fusion/plan/costmap_map.hpp"
 #include "fusion/project/fusion.hpp"
 
-namespace fusion::ros {
+namespace fusion::pipeline {
 
 namespace {
 // Frames kept per camera: a 30 Hz camera and a 40 Hz laser need two; three absorb jitter.
 constexpr std::size_t kFramesKept = 3;
+// Beam spacing of a camera's own grid (frames with no scan to project onto): 0.25 deg.
+constexpr double kOwnGridIncrementRad = 0.25 * kPi / 180.0;
 
 std::string Seconds(double s) {
   std::ostringstream o;
@@ -27,7 +29,7 @@ std::string Seconds(double s) {
 }
 }  // namespace
 
-struct LivePipeline::Camera {
+struct RobotPipeline::Camera {
   // Set by AddCamera, then constant.
   std::string name;
   CameraModel model;
@@ -36,6 +38,7 @@ struct LivePipeline::Camera {
   project::CameraRays rays;
   double footprint_fov_rad = 0.0;  // planar field of view, for the camera layer's clearing
   double max_planar_range_m = 0.0;
+  project::ScanGrid fov_grid;      // its own beams, for frames that come before any scan
 
   // A frame with its projection onto a beam grid (a 30 Hz camera serves about 1.3 of the 40 Hz
   // scans: projected once, merged into each scan's accumulator) and whether its depth points are
@@ -84,7 +87,7 @@ void ProjectFrame(const project::CameraRays& rays, const DepthImageView& view, c
 
 }  // namespace
 
-void LiveOptions::Validate() const {
+void PipelineOptions::Validate() const {
   projection.Validate();
   if (!(max_age_s >= 0.0)) throw InputError("max_age must be >= 0 s");
   if (cloud_stride_px < 1 || cloud_stride_px > 64) throw InputError("cloud_stride must lie in 1..64 pixels");
@@ -95,7 +98,7 @@ void LiveOptions::Validate() const {
   navigator.Validate();
 }
 
-LivePipeline::LivePipeline(const LiveOptions& options) : options_(options) {
+RobotPipeline::RobotPipeline(const PipelineOptions& options) : options_(options) {
   options_.costmap.rolling = true;
   // One height band for the projection and the costmap's camera layer.
   options_.costmap.camera.min_obstacle_height_m = options_.projection.min_height_m;
@@ -103,9 +106,9 @@ LivePipeline::LivePipeline(const LiveOptions& options) : options_(options) {
   options_.Validate();
 }
 
-LivePipeline::~LivePipeline() = default;
+RobotPipeline::~RobotPipeline() = default;
 
-std::size_t LivePipeline::AddCamera(const std::string& name, const CameraModel& camera, double depth_scale,
+std::size_t RobotPipeline::AddCamera(const std::string& name, const CameraModel& camera, double depth_scale,
                                     const Isometry3& T_base_cam, const Isometry3& T_base_laser) {
   FUSION_CHECK(!CameraIndex(name), "camera registered twice");
   FUSION_CHECK(depth_scale > 0.0, "depth_scale must be positive");
@@ -121,35 +124,36 @@ std::size_t LivePipeline::AddCamera(const std::string& name, const CameraModel& 
   for (double a : c->rays.BorderAnglesRad())
     c->footprint_fov_rad = std::max(c->footprint_fov_rad, 2.0 * std::abs(WrapAngle(a - heading)));
   c->max_planar_range_m = c->rays.MaxPlanarRange(options_.projection.range_max_m);
+  c->fov_grid = project::CombinedFovGrid({&c->rays}, kOwnGridIncrementRad);
   const std::lock_guard<std::mutex> lock(cameras_mutex_);
   cameras_.push_back(std::move(c));
   return cameras_.size() - 1;
 }
 
-std::size_t LivePipeline::cameras() const {
+std::size_t RobotPipeline::cameras() const {
   const std::lock_guard<std::mutex> lock(cameras_mutex_);
   return cameras_.size();
 }
 
-std::optional<std::size_t> LivePipeline::CameraIndex(const std::string& name) const {
+std::optional<std::size_t> RobotPipeline::CameraIndex(const std::string& name) const {
   const std::lock_guard<std::mutex> lock(cameras_mutex_);
   for (std::size_t i = 0; i < cameras_.size(); ++i)
     if (cameras_[i]->name == name) return i;
   return std::nullopt;
 }
 
-LivePipeline::Camera* LivePipeline::CameraAt(std::size_t camera) const {
+RobotPipeline::Camera* RobotPipeline::CameraAt(std::size_t camera) const {
   const std::lock_guard<std::mutex> lock(cameras_mutex_);
   FUSION_CHECK(camera < cameras_.size(), "unknown camera index");
   return cameras_[camera].get();
 }
 
-std::optional<project::ScanGrid> LivePipeline::Grid() const {
+std::optional<project::ScanGrid> RobotPipeline::Grid() const {
   const std::lock_guard<std::mutex> lock(grid_mutex_);
   return grid_;
 }
 
-bool LivePipeline::has_costmap() const {
+bool RobotPipeline::has_costmap() const {
   const std::lock_guard<std::mutex> lock(costmap_mutex_);
   return costmap_ != nullptr;
 }
@@ -200,22 +204,27 @@ costmap::CameraObservation CameraEvidence(const project::CameraRays& rays, const
 
 }  // namespace
 
-void LivePipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
-                            const std::optional<Pose2>& pose_map_base) {
+DepthArrival RobotPipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
+                                    const std::optional<Pose2>& pose_map_base) {
   Camera& c = *CameraAt(camera);
   FUSION_CHECK(depth16.type() == CV_16UC1 && depth16.cols == c.model.width && depth16.rows == c.model.height,
                "depth frame of the wrong type or size for " + c.name);
+  DepthArrival arrival_result;
   const std::lock_guard<std::mutex> arrival(c.arrival_mutex);
   {
     const std::lock_guard<std::mutex> lock(c.state_mutex);
-    if (!c.frames.empty() && t_ns <= c.frames.back().t_ns) return;  // out of order: keep the newest
+    if (!c.frames.empty() && t_ns <= c.frames.back().t_ns) return arrival_result;  // out of order: keep the newest
   }
+  arrival_result.kept = true;
   Camera::Frame frame;
   frame.t_ns = t_ns;
   frame.depth = depth16;
   const DepthImageView view = ViewOf(frame.depth, c.depth_scale);
-  if (const std::optional<project::ScanGrid> grid = Grid()) {
+  std::optional<project::ScanGrid> grid = Grid();
+  if (!grid && pose_map_base) grid = c.fov_grid;  // no scan yet: the camera's own beams
+  if (grid) {
     ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, &frame.projection, &frame.band_laser);
+    arrival_result.band_points = frame.band_laser->size();
     if (pose_map_base) {
       // The evidence is made outside the costmap's lock; only the insertion holds it.
       costmap::CostmapUpdateInput input;
@@ -224,10 +233,10 @@ void LivePipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& dept
                                              c.footprint_fov_rad, options_.cloud_stride_px,
                                              options_.projection.range_min_m, &c.band_map, &c.evidence_map));
       const std::lock_guard<std::mutex> lock(costmap_mutex_);
-      if (costmap_) {
-        costmap_->Update(input);
-        frame.in_costmap = true;
-      }
+      EnsureCostmapLocked(*pose_map_base);
+      costmap_->Update(input);
+      frame.in_costmap = true;
+      arrival_result.in_costmap = true;
     }
   }
   // Published only now, whole: a scan sees a frame with its projection (or none) and knows
@@ -235,13 +244,36 @@ void LivePipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& dept
   const std::lock_guard<std::mutex> lock(c.state_mutex);
   c.frames.push_back(std::move(frame));
   while (c.frames.size() > kFramesKept) c.frames.pop_front();
+  return arrival_result;
 }
 
-void LivePipeline::SetGoal(const Pose2& goal_map) {
+void RobotPipeline::EnsureCostmapLocked(const Pose2& pose_map_base) {
+  if (costmap_) return;
+  costmap::LayeredCostmapOptions costmap_options = options_.costmap;
+  costmap_options.rolling = !static_map_;  // map-sized with a map, so any goal on it has a path
+  costmap_ = std::make_unique<costmap::LayeredCostmap>(costmap_options, static_map_, pose_map_base);
+}
+
+void RobotPipeline::StartCostmap(const Pose2& pose_map_base) {
+  const std::lock_guard<std::mutex> lock(costmap_mutex_);
+  EnsureCostmapLocked(pose_map_base);
+}
+
+costmap::CostmapUpdateSummary RobotPipeline::AddScan(const io::ScanRecord& scan, const Isometry3& T_base_laser,
+                                                     const Pose2& pose_map_base) {
+  costmap::CostmapUpdateInput input;
+  input.pose_map_base = pose_map_base;
+  input.scans.push_back({pose_map_base.to3d() * T_base_laser, &scan});
+  const std::lock_guard<std::mutex> lock(costmap_mutex_);
+  EnsureCostmapLocked(pose_map_base);
+  return costmap_->Update(input);
+}
+
+void RobotPipeline::SetGoal(const Pose2& goal_map) {
   navigator_ = std::make_unique<plan::Navigator>(options_.navigator, goal_map);
 }
 
-void LivePipeline::SetStaticMap(io::OccupancyGrid map_pose_frame) {
+void RobotPipeline::SetStaticMap(io::OccupancyGrid map_pose_frame) {
   if (map_pose_frame.width <= 0 || map_pose_frame.height <= 0)
     throw InputError("static map is empty (" + std::to_string(map_pose_frame.width) + " x " +
                      std::to_string(map_pose_frame.height) + " cells)");
@@ -259,9 +291,9 @@ void LivePipeline::SetStaticMap(io::OccupancyGrid map_pose_frame) {
   }
 }
 
-LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
+ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
                               const plan::Velocity& velocity, bool plan_now) {
-  LiveTick tick;
+  ScanTick tick;
   const int n = static_cast<int>(scan.ranges_m.size());
   FUSION_CHECK(n > 0 && scan.angle_increment_rad > 0.0, "a scan needs beams and a positive increment");
   project::ScanGrid grid;
@@ -336,25 +368,10 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
       project::FuseRanges(scan.ranges_m, scan.range_min_m, scan.range_max_m, tick.camera_scan.ranges_m);
 
   input.scans.push_back({T_map_base * T_base_laser, &scan});
-  std::optional<plan::CostmapPlanningMap> local;  // the DWA's map: a window around the robot
-  bool local_is_whole = true;
   {
     const std::lock_guard<std::mutex> lock(costmap_mutex_);
-    if (!costmap_) {
-      costmap::LayeredCostmapOptions costmap_options = options_.costmap;
-      costmap_options.rolling = !static_map_;  // map-sized with a map, so any goal on it has a path
-      costmap_ = std::make_unique<costmap::LayeredCostmap>(costmap_options, static_map_, pose_map_base);
-    }
+    EnsureCostmapLocked(pose_map_base);
     tick.costmap = costmap_->Update(input);
-    if (plan_now && navigator_) {
-      const std::optional<costmap::Grid<costmap::CellState>> window =
-          CropAround(costmap_->fused(), pose_map_base.translation(), 0.5 * options_.local_window_m);
-      const costmap::Grid<costmap::CellState>& cells = window ? *window : costmap_->fused();
-      local_is_whole = !window;
-      local.emplace();
-      local->field = costmap::ComputeDistanceField(cells, options_.distance);
-      local->unknown = plan::UnknownMask(cells);
-    }
     // Marked while the costmap is locked, so a SetStaticMap cannot fall in between.
     for (const auto& [c, t_ns] : inserted) {
       const std::lock_guard<std::mutex> state(c->state_mutex);
@@ -362,48 +379,69 @@ LiveTick LivePipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_bas
         if (f.t_ns == t_ns) f.in_costmap = true;
     }
   }
-
-  if (local) {
-    // A background re-plan that has finished hands its path to the navigator (which ignores one
-    // it no longer waits for: another goal, or a re-plan in a tick since).
-    if (replan_.valid() && replan_.wait_for(std::chrono::seconds(0)) == std::future_status::ready)
-      navigator_->AcceptGlobalPath(replan_.get());
-    plan::PlannerInput in;
-    in.defer_periodic_replan = options_.background_replan;
-    in.t_ns = scan.t_ns;
-    in.pose_map = pose_map_base;
-    in.velocity = velocity;
-    in.grid = local->View();
-    // The whole costmap's field, made only if the navigator re-plans this tick.
-    std::optional<plan::CostmapPlanningMap> global;
-    if (!local_is_whole) {
-      in.global_grid = [this, &global] {
-        const std::lock_guard<std::mutex> lock(costmap_mutex_);
-        global = plan::MakePlanningMap(*costmap_, plan::PlanLayers::kFused, options_.distance);
-        return global->View();
-      };
-    }
-    tick.plan = navigator_->Plan(in);
-    tick.planned = true;
-    if (tick.plan.replan_request && !replan_.valid()) {
-      costmap::Grid<costmap::CellState> cells;
-      {
-        const std::lock_guard<std::mutex> lock(costmap_mutex_);
-        cells = costmap_->fused();  // a copy: the worker never touches the live costmap
-      }
-      replan_ = std::async(std::launch::async, [cells = std::move(cells), request = *tick.plan.replan_request,
-                                                distance = options_.distance] {
-        plan::CostmapPlanningMap map;
-        map.field = costmap::ComputeDistanceField(cells, distance);
-        map.unknown = plan::UnknownMask(cells);
-        return plan::PlanRequestedPath(map.View(), request);
-      });
+  if (plan_now) {
+    if (std::optional<plan::PlannerOutput> out = Plan(scan.t_ns, pose_map_base, velocity)) {
+      tick.plan = std::move(*out);
+      tick.planned = true;
     }
   }
   return tick;
 }
 
-io::OccupancyGrid LivePipeline::FusedGrid() const {
+std::optional<plan::PlannerOutput> RobotPipeline::Plan(TimeNs t_ns, const Pose2& pose_map_base,
+                                                       const plan::Velocity& velocity) {
+  if (!navigator_) return std::nullopt;
+  std::optional<plan::CostmapPlanningMap> local;  // the DWA's map: a window around the robot
+  bool local_is_whole = true;
+  {
+    const std::lock_guard<std::mutex> lock(costmap_mutex_);
+    if (!costmap_) return std::nullopt;
+    const std::optional<costmap::Grid<costmap::CellState>> window =
+        CropAround(costmap_->fused(), pose_map_base.translation(), 0.5 * options_.local_window_m);
+    const costmap::Grid<costmap::CellState>& cells = window ? *window : costmap_->fused();
+    local_is_whole = !window;
+    local.emplace();
+    local->field = costmap::ComputeDistanceField(cells, options_.distance);
+    local->unknown = plan::UnknownMask(cells);
+  }
+  // A background re-plan that has finished hands its path to the navigator (which ignores one
+  // it no longer waits for: another goal, or a re-plan in a tick since).
+  if (replan_.valid() && replan_.wait_for(std::chrono::seconds(0)) == std::future_status::ready)
+    navigator_->AcceptGlobalPath(replan_.get());
+  plan::PlannerInput in;
+  in.defer_periodic_replan = options_.background_replan;
+  in.t_ns = t_ns;
+  in.pose_map = pose_map_base;
+  in.velocity = velocity;
+  in.grid = local->View();
+  // The whole costmap's field, made only if the navigator re-plans this tick.
+  std::optional<plan::CostmapPlanningMap> global;
+  if (!local_is_whole) {
+    in.global_grid = [this, &global] {
+      const std::lock_guard<std::mutex> lock(costmap_mutex_);
+      global = plan::MakePlanningMap(*costmap_, plan::PlanLayers::kFused, options_.distance);
+      return global->View();
+    };
+  }
+  plan::PlannerOutput out = navigator_->Plan(in);
+  if (out.replan_request && !replan_.valid()) {
+    costmap::Grid<costmap::CellState> cells;
+    {
+      const std::lock_guard<std::mutex> lock(costmap_mutex_);
+      cells = costmap_->fused();  // a copy: the worker never touches the live costmap
+    }
+    replan_ = std::async(std::launch::async, [cells = std::move(cells), request = *out.replan_request,
+                                              distance = options_.distance] {
+      plan::CostmapPlanningMap map;
+      map.field = costmap::ComputeDistanceField(cells, distance);
+      map.unknown = plan::UnknownMask(cells);
+      return plan::PlanRequestedPath(map.View(), request);
+    });
+  }
+  return out;
+}
+
+io::OccupancyGrid RobotPipeline::FusedGrid() const {
   io::OccupancyGrid g;
   const std::lock_guard<std::mutex> lock(costmap_mutex_);
   if (!costmap_) return g;
@@ -463,4 +501,4 @@ SensorWatchdog::Status SensorWatchdog::Check(TimeNs now_ns) {
   return s;
 }
 
-}  // namespace fusion::ros
+}  // namespace fusion::pipeline

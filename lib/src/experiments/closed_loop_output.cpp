@@ -14,7 +14,7 @@
 #include "fusion/costmap/map_output.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/rig.hpp"
-#include "fusion/sim/closed_loop.hpp"
+#include "fusion/experiments/closed_loop.hpp"
 
 namespace fusion::sim {
 
