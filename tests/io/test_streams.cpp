@@ -2,6 +2,7 @@
 // error naming the file and line.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -153,6 +154,83 @@ TEST(Streams, WriterRejectsOutOfOrderRowsAsABug) {
   StreamCsvWriter w(test::ScratchDir() / "pose", kPoseHeader);
   w.Write(PoseRecord{5, {}});
   EXPECT_THROW(w.Write(PoseRecord{5, {}}), InternalError);
+}
+
+// ---- tracks ------------------------------------------------------------------------------------
+
+TrackRecord Track(TimeNs t, std::int64_t id, double x) {
+  TrackRecord r;
+  r.t_ns = t;
+  r.id = id;
+  r.x_m = x;
+  r.y_m = -2.5;
+  r.vx_mps = 0.7;
+  r.vy_mps = -0.1;
+  r.radius_m = 0.23;
+  r.moving = id % 2 == 1;
+  r.confirmed = true;
+  Eigen::Matrix4d A = Eigen::Matrix4d::Random();
+  r.covariance = A * A.transpose() + Eigen::Matrix4d::Identity() * 1e-3;
+  return r;
+}
+
+std::string TrackRow(const std::string& t, const std::string& id, const std::string& vx = "0.5") {
+  return t + "," + id + ",1,2," + vx + ",0,0.2,1,1,0.01,0,0,0,0.01,0,0,0.1,0,0.1\n";
+}
+
+TEST(Streams, TrackRoundTripIsExactAndRowsOfOneUpdateShareTheTimestamp) {
+  const fs::path dir = test::ScratchDir() / "tracks";
+  std::vector<TrackRecord> rows = {Track(100, 0, 1.0), Track(100, 3, 2.0), Track(140, 3, 2.1), Track(200, 1, 0.1)};
+  rows[1].confirmed = false;
+  WriteTrackStream(dir, rows);
+  const auto back = ReadTrackStream(dir);
+  ASSERT_EQ(back.size(), rows.size());
+  for (size_t k = 0; k < rows.size(); ++k) {
+    EXPECT_EQ(back[k].t_ns, rows[k].t_ns);
+    EXPECT_EQ(back[k].id, rows[k].id);
+    EXPECT_EQ(back[k].x_m, rows[k].x_m);
+    EXPECT_EQ(back[k].y_m, rows[k].y_m);
+    EXPECT_EQ(back[k].vx_mps, rows[k].vx_mps);
+    EXPECT_EQ(back[k].vy_mps, rows[k].vy_mps);
+    EXPECT_EQ(back[k].radius_m, rows[k].radius_m);
+    EXPECT_EQ(back[k].moving, rows[k].moving);
+    EXPECT_EQ(back[k].confirmed, rows[k].confirmed);
+    EXPECT_EQ(back[k].covariance, rows[k].covariance) << "all 16 entries, symmetric";
+  }
+  std::ifstream in(DataCsv(dir));
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header, kTrackHeader);
+  EXPECT_EQ(std::count(header.begin(), header.end(), ','), 18);
+}
+
+TEST(Streams, BadTrackRowsNameFileAndLine) {
+  const fs::path dir = test::ScratchDir() / "tracks";
+  const std::string h = std::string(kTrackHeader) + "\n";
+  WriteFile(DataCsv(dir), h + TrackRow("10", "0") + "20,1,1,2,0.5,0,0.2,1,1\n");
+  ExpectInputError([&] { ReadTrackStream(dir); }, {"tracks/data.csv:3", "expected 19 columns", "got 9"});
+  WriteFile(DataCsv(dir), h + TrackRow("10", "0") + TrackRow("20", "0", "nan"));
+  ExpectInputError([&] { ReadTrackStream(dir); }, {"tracks/data.csv:3", "column 5", "vx must be finite", "nan"});
+  WriteFile(DataCsv(dir), h + TrackRow("10", "0", "inf"));
+  ExpectInputError([&] { ReadTrackStream(dir); }, {"tracks/data.csv:2", "vx must be finite"});
+  WriteFile(DataCsv(dir), h + TrackRow("20", "0") + TrackRow("10", "1"));
+  ExpectInputError([&] { ReadTrackStream(dir); }, {"tracks/data.csv:3", "before the previous", "must not decrease"});
+  WriteFile(DataCsv(dir), h + TrackRow("20", "4") + TrackRow("20", "4"));
+  ExpectInputError([&] { ReadTrackStream(dir); }, {"tracks/data.csv:3", "ids must increase within an update"});
+  WriteFile(DataCsv(dir), h + TrackRow("20", "-1"));
+  ExpectInputError([&] { ReadTrackStream(dir); }, {"tracks/data.csv:2", "column 2", "non-negative integer"});
+  WriteFile(DataCsv(dir), h + "20,1,1,2,0.5,0,0.2,yes,1,0.01,0,0,0,0.01,0,0,0.1,0,0.1\n");
+  ExpectInputError([&] { ReadTrackStream(dir); }, {"tracks/data.csv:2", "column 8", "moving must be 0 or 1"});
+  WriteFile(DataCsv(dir), h + "20,1,1,2,0.5,0,0.2,1,1,-0.01,0,0,0,0.01,0,0,0.1,0,0.1\n");
+  ExpectInputError([&] { ReadTrackStream(dir); }, {"tracks/data.csv:2", "column 10", "variance"});
+}
+
+TEST(Streams, TrackWriterRejectsRowsOutOfUpdateOrderAsABug) {
+  StreamCsvWriter w(test::ScratchDir() / "tracks", kTrackHeader);
+  w.Write(Track(5, 2, 0.0));
+  w.Write(Track(5, 3, 0.0));
+  EXPECT_THROW(w.Write(Track(5, 3, 0.0)), InternalError);
+  EXPECT_THROW(w.Write(Track(4, 7, 0.0)), InternalError);
 }
 
 }  // namespace

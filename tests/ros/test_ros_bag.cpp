@@ -444,6 +444,7 @@ void ExpectSameLogs(const fs::path& a_root, const fs::path& b_root) {
         }
         break;
       }
+      case io::StreamType::kTracks: ADD_FAILURE() << "bags carry no tracks streams"; break;
     }
   }
   const TransformTree ta = a.rig.Tree(), tb = b.rig.Tree();

@@ -70,6 +70,7 @@ std::optional<StreamType> ParseStreamType(const std::string& name) {
   if (name == "pose") return StreamType::kPose;
   if (name == "odometry") return StreamType::kOdometry;
   if (name == "cmd_vel") return StreamType::kCmdVel;
+  if (name == "tracks") return StreamType::kTracks;
   return std::nullopt;
 }
 
@@ -81,6 +82,7 @@ std::string ToString(StreamType type) {
     case StreamType::kPose: return "pose";
     case StreamType::kOdometry: return "odometry";
     case StreamType::kCmdVel: return "cmd_vel";
+    case StreamType::kTracks: return "tracks";
   }
   return "camera";
 }

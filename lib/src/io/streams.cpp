@@ -23,6 +23,10 @@ const char* const kScanHeader =
 const char* const kPoseHeader = "#timestamp [ns],x [m],y [m],theta [rad]";
 const char* const kOdometryHeader = "#timestamp [ns],x [m],y [m],theta [rad],v [m/s],omega [rad/s]";
 const char* const kCmdVelHeader = "#timestamp [ns],v [m/s],omega [rad/s]";
+const char* const kTrackHeader =
+    "#timestamp [ns],id,x [m],y [m],vx [m/s],vy [m/s],radius [m],moving,confirmed,"
+    "cov_xx [m^2],cov_xy [m^2],cov_xvx [m^2/s],cov_xvy [m^2/s],cov_yy [m^2],cov_yvx [m^2/s],cov_yvy [m^2/s],"
+    "cov_vxvx [m^2/s^2],cov_vxvy [m^2/s^2],cov_vyvy [m^2/s^2]";
 
 fs::path DataCsv(const fs::path& stream_dir) { return stream_dir / "data.csv"; }
 
@@ -72,17 +76,54 @@ class CsvReader {
 
   TimeNs Timestamp(TimeNs* last, bool* any) const {
     const std::string s(Trim(fields_[0]));
-    char* end = nullptr;
-    errno = 0;
-    const long long v = std::strtoll(s.c_str(), &end, 10);
-    if (s.empty() || *end != '\0' || errno == ERANGE)
-      throw InputError(Where() + ": timestamp '" + s + "' is not an integer number of nanoseconds");
+    const long long v = ParseTimestamp();
     if (*any && v <= *last)
       throw InputError(Where() + ": timestamp " + s + " is not after the previous one (" +
                        std::to_string(*last) + "): timestamps must be strictly increasing");
     *last = v;
     *any = true;
     return v;
+  }
+
+  // A timestamp that may repeat the previous row's (rows of one tracker update) but not go back.
+  TimeNs TimestampNotBefore(TimeNs* last, bool* any) const {
+    const long long v = ParseTimestamp();
+    if (*any && v < *last)
+      throw InputError(Where() + ": timestamp " + std::string(Trim(fields_[0])) + " is before the previous one (" +
+                       std::to_string(*last) + "): timestamps must not decrease");
+    *last = v;
+    *any = true;
+    return v;
+  }
+
+  // A non-negative integer (an id).
+  std::int64_t Index(size_t i, const char* what) const {
+    const std::string s(Trim(fields_[i]));
+    char* end = nullptr;
+    errno = 0;
+    const long long v = std::strtoll(s.c_str(), &end, 10);
+    if (s.empty() || *end != '\0' || errno == ERANGE || v < 0)
+      throw InputError(Where() + ": column " + std::to_string(i + 1) + ": " + what + " '" + s +
+                       "' is not a non-negative integer");
+    return v;
+  }
+
+  // A number that must be finite (positions, velocities: nan or inf there is a broken writer).
+  double FiniteNumber(size_t i, const char* what) const {
+    const double v = Number(i);
+    if (!std::isfinite(v))
+      throw InputError(Where() + ": column " + std::to_string(i + 1) + ": " + what + " must be finite, got '" +
+                       std::string(Trim(fields_[i])) + "'");
+    return v;
+  }
+
+  // 0 or 1.
+  bool Flag(size_t i, const char* what) const {
+    const std::string_view t = Trim(fields_[i]);
+    if (t == "0") return false;
+    if (t == "1") return true;
+    throw InputError(Where() + ": column " + std::to_string(i + 1) + ": " + what + " must be 0 or 1, got '" +
+                     std::string(t) + "'");
   }
 
   double Number(size_t i) const {
@@ -105,6 +146,15 @@ class CsvReader {
   std::string Text(size_t i) const { return std::string(Trim(fields_[i])); }
 
  private:
+  long long ParseTimestamp() const {
+    const std::string s(Trim(fields_[0]));
+    char* end = nullptr;
+    errno = 0;
+    const long long v = std::strtoll(s.c_str(), &end, 10);
+    if (s.empty() || *end != '\0' || errno == ERANGE)
+      throw InputError(Where() + ": timestamp '" + s + "' is not an integer number of nanoseconds");
+    return v;
+  }
   static std::string_view Trim(std::string_view s) {
     while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
     while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
@@ -214,6 +264,46 @@ std::vector<CmdVelRecord> ReadCmdVelStream(const fs::path& stream_dir) {
     r.t_ns = csv.Timestamp(&last, &any);
     r.v_mps = csv.Number(1);
     r.omega_radps = csv.Number(2);
+    out.push_back(r);
+  }
+  return out;
+}
+
+namespace {
+// The upper triangle of the covariance, row by row, in the header's order.
+constexpr int kCovRow[10] = {0, 0, 0, 0, 1, 1, 1, 2, 2, 3};
+constexpr int kCovCol[10] = {0, 1, 2, 3, 1, 2, 3, 2, 3, 3};
+constexpr size_t kTrackColumns = 19;
+}  // namespace
+
+std::vector<TrackRecord> ReadTrackStream(const fs::path& stream_dir) {
+  CsvReader csv(stream_dir);
+  std::vector<TrackRecord> out;
+  TimeNs last = 0;
+  bool any = false;
+  while (csv.Next()) {
+    csv.RequireColumns(kTrackColumns, "timestamp, id, x, y, vx, vy, radius, moving, confirmed, 10 covariance terms");
+    TrackRecord r;
+    r.t_ns = csv.TimestampNotBefore(&last, &any);
+    r.id = csv.Index(1, "id");
+    if (!out.empty() && out.back().t_ns == r.t_ns && r.id <= out.back().id)
+      throw InputError(csv.Where() + ": id " + std::to_string(r.id) + " is not above the previous row's (" +
+                       std::to_string(out.back().id) + ") at the same timestamp: ids must increase within an update");
+    r.x_m = csv.FiniteNumber(2, "x");
+    r.y_m = csv.FiniteNumber(3, "y");
+    r.vx_mps = csv.FiniteNumber(4, "vx");
+    r.vy_mps = csv.FiniteNumber(5, "vy");
+    r.radius_m = csv.FiniteNumber(6, "radius");
+    if (r.radius_m < 0.0) throw InputError(csv.Where() + ": column 7: radius must be >= 0");
+    r.moving = csv.Flag(7, "moving");
+    r.confirmed = csv.Flag(8, "confirmed");
+    for (int k = 0; k < 10; ++k) {
+      const double v = csv.FiniteNumber(9 + static_cast<size_t>(k), "a covariance term");
+      if (kCovRow[k] == kCovCol[k] && v < 0.0)
+        throw InputError(csv.Where() + ": column " + std::to_string(10 + k) + ": a variance must be >= 0");
+      r.covariance(kCovRow[k], kCovCol[k]) = v;
+      r.covariance(kCovCol[k], kCovRow[k]) = v;
+    }
     out.push_back(r);
   }
   return out;
@@ -335,6 +425,27 @@ void StreamCsvWriter::Write(const CmdVelRecord& r) {
   out_ << '\n';
 }
 
+void StreamCsvWriter::Write(const TrackRecord& r) {
+  FUSION_CHECK(!closed_, "write after Close()");
+  FUSION_CHECK(!any_ || r.t_ns > last_t_ || (r.t_ns == last_t_ && r.id > last_id_),
+               "track rows must have non-decreasing timestamps and increasing ids within an update");
+  FUSION_CHECK(r.id >= 0, "track ids are non-negative");
+  last_t_ = r.t_ns;
+  last_id_ = r.id;
+  any_ = true;
+  out_ << r.t_ns << ',' << r.id;
+  for (double v : {r.x_m, r.y_m, r.vx_mps, r.vy_mps, r.radius_m}) {
+    out_ << ',';
+    PutNumber(out_, v, false);
+  }
+  out_ << ',' << (r.moving ? '1' : '0') << ',' << (r.confirmed ? '1' : '0');
+  for (int k = 0; k < 10; ++k) {
+    out_ << ',';
+    PutNumber(out_, r.covariance(kCovRow[k], kCovCol[k]), false);
+  }
+  out_ << '\n';
+}
+
 void StreamCsvWriter::Close() {
   if (closed_) return;
   out_.flush();
@@ -367,5 +478,6 @@ void WriteScanStream(const fs::path& d, const std::vector<ScanRecord>& r) { Writ
 void WritePoseStream(const fs::path& d, const std::vector<PoseRecord>& r) { WriteAll(d, kPoseHeader, r); }
 void WriteOdometryStream(const fs::path& d, const std::vector<OdometryRecord>& r) { WriteAll(d, kOdometryHeader, r); }
 void WriteCmdVelStream(const fs::path& d, const std::vector<CmdVelRecord>& r) { WriteAll(d, kCmdVelHeader, r); }
+void WriteTrackStream(const fs::path& d, const std::vector<TrackRecord>& r) { WriteAll(d, kTrackHeader, r); }
 
 }  // namespace fusion::io

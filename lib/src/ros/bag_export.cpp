@@ -185,6 +185,7 @@ ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& 
         case io::StreamType::kOdometry: s.odometry = io::ReadOdometryStream(dir); break;
         case io::StreamType::kPose: s.poses = io::ReadPoseStream(dir); break;
         case io::StreamType::kCmdVel: s.cmds = io::ReadCmdVelStream(dir); break;
+        case io::StreamType::kTracks: break;  // no ROS message type of the contract yet: not exported
       }
       if (s.size() > 0) sources.push_back(std::move(s));
     }
@@ -303,6 +304,7 @@ ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& 
           if (ev.t_ns < 0) throw InputError(where + ": timestamp " + std::to_string(ev.t_ns) + " ns is negative; a ROS time cannot hold it");
           writer.Write("/" + s.stream, ev.t_ns, CmdVelToMsg(s.cmds[ev.index]));
           break;
+        case io::StreamType::kTracks: FUSION_CHECK(false, "tracks streams are not exported");
       }
       if (++done % 64 == 0) progress.Update(done);
     }

@@ -119,6 +119,7 @@ bool Accepts(io::StreamType type, const std::string& datatype) {
     case io::StreamType::kOdometry: return datatype == kOdometry;
     case io::StreamType::kPose: return datatype == kPoseStamped;
     case io::StreamType::kCmdVel: return datatype == kTwist || datatype == kTwistStamped;
+    case io::StreamType::kTracks: return false;  // no ROS message type imports as tracks
   }
   return false;
 }
@@ -581,6 +582,7 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
             }
             break;
           }
+          case io::StreamType::kTracks: FUSION_CHECK(false, "no topic maps to a tracks stream (Accepts)");
         }
       }
     }
@@ -654,6 +656,7 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
         summary.written = st.cmds.size();
         if (!st.cmds.empty()) io::WriteCmdVelStream(dir, st.cmds);
         break;
+      case io::StreamType::kTracks: FUSION_CHECK(false, "no topic maps to a tracks stream (Accepts)");
     }
     if (summary.written == 0) {
       result.warnings.push_back(spec.stream + " (" + spec.topic + "): no messages; stream not written");

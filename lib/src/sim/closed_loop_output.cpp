@@ -124,6 +124,7 @@ RunLogWriter::RunLogWriter(const fs::path& dir, const io::Rig& rig, const RunLog
       case io::StreamType::kPose: Stream(name, io::kPoseHeader); break;
       case io::StreamType::kOdometry: Stream(name, io::kOdometryHeader); break;
       case io::StreamType::kCmdVel: Stream(name, io::kCmdVelHeader); break;
+      case io::StreamType::kTracks: Stream(name, io::kTrackHeader); break;
       case io::StreamType::kCamera: break;  // not rendered by the closed loop
     }
   }

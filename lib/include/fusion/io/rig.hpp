@@ -12,9 +12,9 @@
 
 namespace fusion::io {
 
-enum class StreamType { kCamera, kDepth, kScan, kPose, kOdometry, kCmdVel };
+enum class StreamType { kCamera, kDepth, kScan, kPose, kOdometry, kCmdVel, kTracks };
 
-/// "camera" | "depth" | "scan" | "pose" | "odometry" | "cmd_vel"; nullopt when unknown.
+/// "camera" | "depth" | "scan" | "pose" | "odometry" | "cmd_vel" | "tracks"; nullopt when unknown.
 std::optional<StreamType> ParseStreamType(const std::string& name);
 std::string ToString(StreamType type);
 

@@ -4,10 +4,13 @@
 // timestamp that is not strictly increasing is an Error (kInvalidInput) naming file and line.
 // Unknown extra trailing columns are ignored, as the contract says.
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "fusion/core/time.hpp"
 #include "fusion/core/types.hpp"
@@ -53,6 +56,23 @@ struct CmdVelRecord {
   double omega_radps = 0.0;
 };
 
+/// One tracked object at one tracker update (stream type `tracks`). A stream holds one row per
+/// track per update: the rows of one update share its timestamp and come in increasing id, so
+/// timestamps do not decrease and (t_ns, id) strictly increases. An update without tracks has no
+/// row. Positions and velocities are in the pose frame (the rig sensor's `frame_id`, e.g. map).
+struct TrackRecord {
+  TimeNs t_ns = 0;
+  std::int64_t id = 0;            ///< >= 0, the same object keeps its id across updates
+  double x_m = 0.0, y_m = 0.0;    ///< position, metres
+  double vx_mps = 0.0, vy_mps = 0.0;  ///< velocity, metres per second
+  double radius_m = 0.0;          ///< the object's radius, metres (>= 0)
+  bool moving = false;            ///< the tracker's moving decision
+  bool confirmed = false;         ///< confirmed (else tentative)
+  /// Covariance of (x, y, vx, vy), symmetric; the 10 numbers of its upper triangle, row by row:
+  /// xx, xy, xvx, xvy, yy, yvx, yvy, vxvx, vxvy, vyvy (m^2, m^2/s, m^2/s^2).
+  Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();
+};
+
 /// The data.csv of a stream: `stream_dir/data.csv`.
 std::filesystem::path DataCsv(const std::filesystem::path& stream_dir);
 
@@ -61,6 +81,10 @@ std::vector<ScanRecord> ReadScanStream(const std::filesystem::path& stream_dir);
 std::vector<PoseRecord> ReadPoseStream(const std::filesystem::path& stream_dir);
 std::vector<OdometryRecord> ReadOdometryStream(const std::filesystem::path& stream_dir);
 std::vector<CmdVelRecord> ReadCmdVelStream(const std::filesystem::path& stream_dir);
+/// Besides the common rules: (t_ns, id) must strictly increase (a timestamp may repeat within
+/// one update), id is a non-negative integer, position, velocity and radius are finite (radius
+/// >= 0), moving and confirmed are 0 or 1, the covariance is finite with a non-negative diagonal.
+std::vector<TrackRecord> ReadTrackStream(const std::filesystem::path& stream_dir);
 
 /// Timestamps of any record list (for time association).
 template <typename Record>
@@ -86,6 +110,9 @@ class StreamCsvWriter {
   void Write(const PoseRecord& r);
   void Write(const OdometryRecord& r);
   void Write(const CmdVelRecord& r);
+  /// Rows of one update share its timestamp, in increasing id ((t, id) strictly increasing:
+  /// InternalError otherwise, as the other rows' time order).
+  void Write(const TrackRecord& r);
   void Close();
 
  private:
@@ -93,6 +120,7 @@ class StreamCsvWriter {
   std::filesystem::path final_, tmp_;
   std::ofstream out_;
   TimeNs last_t_ = 0;
+  std::int64_t last_id_ = 0;
   bool any_ = false;
   bool closed_ = false;
 };
@@ -103,6 +131,7 @@ extern const char* const kScanHeader;      // "#timestamp [ns],angle_min [rad],.
 extern const char* const kPoseHeader;
 extern const char* const kOdometryHeader;
 extern const char* const kCmdVelHeader;
+extern const char* const kTrackHeader;     // "#timestamp [ns],id,x [m],y [m],vx [m/s],vy [m/s],radius [m],moving,confirmed,cov_xx [m^2],..."
 
 /// Whole-stream writers (a StreamCsvWriter over the list).
 void WriteImageStream(const std::filesystem::path& stream_dir, const std::vector<ImageRecord>& records);
@@ -110,5 +139,6 @@ void WriteScanStream(const std::filesystem::path& stream_dir, const std::vector<
 void WritePoseStream(const std::filesystem::path& stream_dir, const std::vector<PoseRecord>& records);
 void WriteOdometryStream(const std::filesystem::path& stream_dir, const std::vector<OdometryRecord>& records);
 void WriteCmdVelStream(const std::filesystem::path& stream_dir, const std::vector<CmdVelRecord>& records);
+void WriteTrackStream(const std::filesystem::path& stream_dir, const std::vector<TrackRecord>& records);
 
 }  // namespace fusion::io
