@@ -2,7 +2,8 @@
 // 0.05 s, on a 20 m x 20 m map at 5 cm. BM_DwaCycle reads clearances from the distance field;
 // BM_DwaCycleNaive is the textbook cycle a user would otherwise write (every trajectory pose
 // against every obstacle point, as PythonRobotics does). tests/plan checks both choose the same
-// (v, omega) on fixed inputs.
+// (v, omega) on fixed inputs. BM_DwaCycleWithPeople is BM_DwaCycle with five moving people
+// (predicted discs, time to collision).
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -73,6 +74,44 @@ void BM_DwaCycle(benchmark::State& state) {
   state.counters["omega"] = r.command.omega_radps;
 }
 BENCHMARK(BM_DwaCycle)->Unit(benchmark::kMillisecond);
+
+// Five people around the robot, 1-3.5 m away, walking at 0.3-1.1 m/s across, towards and along
+// its way (tracker-like covariances): every one of them is within reach of some trajectory.
+std::vector<MovingObstacle> People() {
+  std::vector<MovingObstacle> people;
+  auto add = [&](Vec2 p, Vec2 v) {
+    MovingObstacle ob;
+    ob.position_m = p;
+    ob.velocity_mps = v;
+    ob.covariance.diagonal() << 0.01, 0.01, 0.04, 0.04;
+    people.push_back(ob);
+  };
+  add({1.5, 1.5}, {0.0, -0.8});   // crossing from the left
+  add({2.5, -1.0}, {-0.2, 1.1});  // crossing from the right
+  add({3.5, 1.0}, {-1.0, -0.3});  // coming head-on
+  add({1.0, -1.2}, {0.5, 0.1});   // walking alongside
+  add({-1.0, 1.0}, {0.3, 0.0});   // behind, slow
+  return people;
+}
+
+void BM_DwaCycleWithPeople(benchmark::State& state) {
+  const PlanningGrid& g = World();
+  const DwaOptions o = Options();
+  const FootprintModel fp(o.footprint, g.resolution_m);
+  DwaInput in = Input(g);
+  in.moving_obstacles = People();
+  DwaResult r;
+  for (auto _ : state) {
+    r = RunDwa(o, fp, in);
+    benchmark::DoNotOptimize(r.command);
+  }
+  state.counters["people"] = r.moving_obstacles_used;
+  state.counters["admissible"] = r.admissible_count;
+  state.counters["rejected_by_people"] = r.moving_rejected_count;
+  state.counters["v"] = r.command.v_mps;
+  state.counters["omega"] = r.command.omega_radps;
+}
+BENCHMARK(BM_DwaCycleWithPeople)->Unit(benchmark::kMillisecond);
 
 void BM_DwaCyclePolygon(benchmark::State& state) {
   const PlanningGrid& g = World();

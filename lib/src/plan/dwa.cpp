@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "fusion/core/error.hpp"
+#include "prediction_internal.hpp"
 
 namespace fusion::plan {
 namespace {
@@ -52,6 +53,7 @@ void DwaOptions::Validate() const {
   Require(r_m > 0.0 && std::isfinite(r_m), "r_m must be > 0");
   Require(contact_margin_m >= 0.0 && std::isfinite(contact_margin_m), "contact_margin_m must be >= 0");
   footprint.Validate();
+  prediction.Validate();
 }
 
 VelocityWindow ComputeWindow(const DwaOptions& o, const Velocity& c, double v_cap_mps) {
@@ -88,8 +90,11 @@ std::vector<double> SampleAxis(double lo, double hi, int n) {
   return values;
 }
 
-TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintModel& fp, const DwaOptions& o,
-                                        const Pose2& start, const Velocity& u) {
+namespace {
+
+template <typename Record>
+TrajectoryEvaluation EvaluateTrajectoryImpl(const GridView& grid, const FootprintModel& fp, const DwaOptions& o,
+                                            const Pose2& start, const Velocity& u, Record&& record) {
   TrajectoryEvaluation e;
   const double exact_below = o.r_m;
   const double arc_per_step = std::abs(u.v_mps) * o.sim_step_s;
@@ -102,6 +107,7 @@ TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintMod
   bool contact = false;
   e.d_o_m = c0;
   e.final_pose = start;
+  record(0, start.x, start.y, std::cos(start.theta), std::sin(start.theta));
   RollOut(start, u, o.sim_step_s, o.Steps(), o.integration,
           [&](int k, double x, double y, double th, double c, double s) {
     if (!contact) {
@@ -117,9 +123,345 @@ TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintMod
       }
     }
     e.final_pose = {x, y, th};
+    record(k, x, y, c, s);
     return true;
   });
   return e;
+}
+
+// ---- moving obstacles -------------------------------------------------------------------------
+// One cycle's predicted discs: for obstacle j and step k (t = k sim_step_s), the disc's centre and
+// radius and the clearance of the robot's current footprint to it.
+struct Scene {
+  int steps = 0;
+  double dt = 0.0;
+  struct Track {
+    std::vector<double> cx, cy, r, start_clearance;  // per step k = 0..steps
+    std::vector<double> rr;  // circle footprint: (footprint radius + r)^2, contact when the squared distance is below
+    double lo_x = 0.0, lo_y = 0.0, hi_x = 0.0, hi_y = 0.0;  // bounding box of all its discs
+    double vx = 0.0, vy = 0.0, speed = 0.0;  // velocity and |v|, m/s
+    double max_growth = 0.0;  // largest radius increase in one step, m
+    double max_radius = 0.0;  // largest radius, m
+    // Slowest robot speed whose trajectory (or its braking) can reach a disc of this obstacle:
+    // a robot within rho of its start touches disc k only if rho >= |c_k - start| - reach - r_k.
+    double reach_speed = 0.0;  // m/s
+  };
+  std::vector<Track> tracks;
+  bool threatened = false;
+};
+
+Scene PrepareScene(const DwaOptions& o, const FootprintModel& fp, const DwaInput& in) {
+  Scene sc;
+  sc.steps = o.Steps();
+  sc.dt = o.sim_step_s;
+  const double c0 = std::cos(in.pose_map.theta), s0 = std::sin(in.pose_map.theta);
+  sc.tracks.reserve(in.moving_obstacles.size());
+  for (const MovingObstacle& ob : in.moving_obstacles) {
+    internal::CheckObstacle(ob);
+    Scene::Track tr;
+    const size_t n = static_cast<size_t>(sc.steps) + 1;
+    tr.cx.resize(n);
+    tr.cy.resize(n);
+    tr.r.resize(n);
+    tr.start_clearance.resize(n);
+    tr.rr.resize(n);
+    tr.lo_x = tr.lo_y = kInf;
+    tr.hi_x = tr.hi_y = -kInf;
+    tr.vx = ob.velocity_mps.x();
+    tr.vy = ob.velocity_mps.y();
+    tr.speed = ob.velocity_mps.norm();
+    for (size_t k = 0; k < n; ++k) {
+      const PredictedDisc d = PredictDisc(ob, static_cast<double>(k) * sc.dt, o.prediction);
+      tr.cx[k] = d.centre_m.x();
+      tr.cy[k] = d.centre_m.y();
+      tr.r[k] = d.radius_m;
+      tr.rr[k] = (fp.footprint().radius_m + d.radius_m) * (fp.footprint().radius_m + d.radius_m);
+      if (k > 0) tr.max_growth = std::max(tr.max_growth, tr.r[k] - tr.r[k - 1]);
+      tr.max_radius = std::max(tr.max_radius, tr.r[k]);
+      tr.lo_x = std::min(tr.lo_x, tr.cx[k] - tr.r[k]);
+      tr.lo_y = std::min(tr.lo_y, tr.cy[k] - tr.r[k]);
+      tr.hi_x = std::max(tr.hi_x, tr.cx[k] + tr.r[k]);
+      tr.hi_y = std::max(tr.hi_y, tr.cy[k] + tr.r[k]);
+      tr.start_clearance[k] = internal::DiscClearance(fp.footprint(), in.pose_map.x, in.pose_map.y, c0, s0,
+                                                      tr.cx[k], tr.cy[k], tr.r[k]);
+      const double gap = std::hypot(tr.cx[k] - in.pose_map.x, tr.cy[k] - in.pose_map.y) - fp.circumscribed_radius_m() - tr.r[k];
+      if (k == 0) {
+        tr.reach_speed = gap <= 0.0 ? 0.0 : kInf;
+      } else {
+        tr.reach_speed = std::min(tr.reach_speed, std::max(gap, 0.0) / (static_cast<double>(k) * sc.dt));
+      }
+      if (tr.start_clearance[k] <= 0.0) sc.threatened = true;
+    }
+    sc.tracks.push_back(std::move(tr));
+  }
+  return sc;
+}
+
+// The poses of one roll-out (k = 0..steps) and their bounding box.
+struct Poses {
+  std::vector<double> x, y, c, s;
+  double lo_x = 0.0, lo_y = 0.0, hi_x = 0.0, hi_y = 0.0;
+  void Reset(int steps) {
+    const size_t n = static_cast<size_t>(steps) + 1;
+    x.resize(n);
+    y.resize(n);
+    c.resize(n);
+    s.resize(n);
+    lo_x = lo_y = kInf;
+    hi_x = hi_y = -kInf;
+  }
+  void Record(int k, double px, double py, double pc, double ps) {
+    const size_t i = static_cast<size_t>(k);
+    x[i] = px;
+    y[i] = py;
+    c[i] = pc;
+    s[i] = ps;
+    lo_x = std::min(lo_x, px);
+    lo_y = std::min(lo_y, py);
+    hi_x = std::max(hi_x, px);
+    hi_y = std::max(hi_y, py);
+  }
+};
+
+struct MovingCheck {
+  double ttc_s = kInf;  // first overlap of the constant-velocity trajectory
+  bool contact = false; // the braking manoeuvre makes an overlap worse than standing (hard)
+};
+
+// Both checks step through time with the largest skip the clearance's rate of change allows: from
+// a step with clearance g > 0 it cannot reach 0 within floor(g / bound) steps (bound: the most the
+// robot and the disc's edge move in one step).
+
+// Steps [k_in, k_out] during which the obstacle's disc centre, moving at constant velocity, is
+// within the box [lo, hi] grown by its largest radius (the slab test of a ray against a box);
+// k_in > k_out: never.
+void ActiveSteps(const Scene::Track& tr, double lo_x, double lo_y, double hi_x, double hi_y, double dt, int K,
+                 int& k_in, int& k_out) {
+  double t0 = 0.0, t1 = K * dt;
+  auto slab = [&](double c, double v, double lo, double hi) {
+    lo -= tr.max_radius;
+    hi += tr.max_radius;
+    if (std::abs(v) < 1e-12) {
+      if (c < lo || c > hi) t1 = -1.0;
+      return;
+    }
+    double ta = (lo - c) / v, tb = (hi - c) / v;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  };
+  slab(tr.cx[0], tr.vx, lo_x, hi_x);
+  slab(tr.cy[0], tr.vy, lo_y, hi_y);
+  if (t1 < t0) {
+    k_in = 1;
+    k_out = 0;
+    return;
+  }
+  k_in = std::max(0, static_cast<int>(std::floor(t0 / dt)));
+  k_out = std::min(K, static_cast<int>(std::ceil(t1 / dt)));
+}
+
+// Distance from point q to the segment a-b.
+inline double PointSegment(double qx, double qy, double ax, double ay, double bx, double by) {
+  const double ex = bx - ax, ey = by - ay, len2 = ex * ex + ey * ey;
+  const double t = len2 > 0.0 ? std::clamp(((qx - ax) * ex + (qy - ay) * ey) / len2, 0.0, 1.0) : 0.0;
+  const double dx = qx - ax - t * ex, dy = qy - ay - t * ey;
+  return std::sqrt(dx * dx + dy * dy);
+}
+
+// The hard constraint first (its contact makes the sample inadmissible: then the time to
+// collision is only computed when ttc_after_contact), then the time to collision.
+MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Scene& sc, const Poses& p,
+                        const Velocity& u, bool ttc_after_contact) {
+  MovingCheck m;
+  const Footprint& f = fp.footprint();
+  const double reach = fp.circumscribed_radius_m();
+  const double dt = sc.dt, inv_dt = 1.0 / sc.dt;
+  const int K = sc.steps;
+  const double lo_x = p.lo_x - reach, lo_y = p.lo_y - reach, hi_x = p.hi_x + reach, hi_y = p.hi_y + reach;
+  const double robot_step = std::abs(u.v_mps) * dt + (f.IsCircle() ? 0.0 : std::abs(u.omega_radps) * reach * dt);
+  // The braking manoeuvre as a phase on the roll-out: tau(t) = t while the command is held, then
+  // decelerating to a stop after t_b (the slower of the two axes), then standing.
+  const double hold = o.control_period_s;
+  const double t_b = std::max(std::abs(u.v_mps) / o.brake_v_mps2, std::abs(u.omega_radps) / o.brake_omega_radps2);
+  const double half_inv_tb = t_b > 0.0 ? 0.5 / t_b : 0.0;
+  const int k_stop = std::min(K, static_cast<int>(std::ceil((hold + t_b) * inv_dt)));
+  const double f_stop = std::min((hold + 0.5 * t_b) * inv_dt, static_cast<double>(K));
+  // The braking path lies within a circle around the midpoint of its chord, of radius half its
+  // length (plus the footprint's reach).
+  const int k_end = std::min(K, static_cast<int>(std::ceil(f_stop)));
+  const double path_len = std::abs(u.v_mps) * k_end * dt;
+  const double mid_x = 0.5 * (p.x[0] + p.x[static_cast<size_t>(k_end)]);
+  const double mid_y = 0.5 * (p.y[0] + p.y[static_cast<size_t>(k_end)]);
+  const double brake_reach = 0.5 * path_len + reach;
+  const double speed = std::abs(u.v_mps);
+  const bool circle = f.IsCircle();
+  for (const Scene::Track& tr : sc.tracks) {
+    if (speed < tr.reach_speed) continue;  // too slow to reach any of its discs
+    if (tr.lo_x > hi_x || tr.hi_x < lo_x || tr.lo_y > hi_y || tr.hi_y < lo_y) continue;
+    int k_in = 0, k_out = 0;
+    ActiveSteps(tr, lo_x, lo_y, hi_x, hi_y, dt, K, k_in, k_out);
+    if (k_in > k_out) continue;  // its discs never come near the trajectory
+    const double obstacle_step = tr.speed * dt + tr.max_growth;
+    const double bound = robot_step + obstacle_step;
+    const double inv_bound = bound > 0.0 ? 1.0 / bound : 0.0, inv_obstacle_step = obstacle_step > 0.0 ? 1.0 / obstacle_step : 0.0;
+    auto skip = [](double g, double inv) { return inv > 0.0 ? std::max(1, static_cast<int>(g * inv)) : (1 << 30); };
+    // The braking manoeuvre: nothing to check when the obstacle's sweep never comes near its path.
+    const size_t last = static_cast<size_t>(K);
+    if (PointSegment(mid_x, mid_y, tr.cx[0], tr.cy[0], tr.cx[last], tr.cy[last]) > tr.max_radius + brake_reach) continue;
+    if (circle) {
+      // Every step, by squared distances (independent iterations pipeline better than stepping
+      // by the clearance bound, whose chain of square roots is latency-bound).
+      for (int k = std::max(k_in, 1); k <= k_out; ++k) {
+        const size_t i = static_cast<size_t>(k);
+        double fk = f_stop;
+        if (k < k_stop) {
+          const double a = std::max(k * dt - hold, 0.0);
+          fk = std::min((k * dt - a * a * half_inv_tb) * inv_dt, f_stop);
+        }
+        const int k0 = std::min(static_cast<int>(fk), std::max(K - 1, 0));
+        const double w = std::min(fk - k0, 1.0);
+        const size_t j0 = static_cast<size_t>(k0), j1 = std::min(j0 + 1, last);
+        const double dx = p.x[j0] + w * (p.x[j1] - p.x[j0]) - tr.cx[i], dy = p.y[j0] + w * (p.y[j1] - p.y[j0]) - tr.cy[i];
+        const double d2 = dx * dx + dy * dy;
+        if (d2 <= tr.rr[i] && std::sqrt(d2) - f.radius_m - tr.r[i] < tr.start_clearance[i] - 1e-9) {
+          m.contact = true;
+          break;
+        }
+      }
+      if (m.contact && !ttc_after_contact) return m;
+      continue;
+    }
+    // Never faster than the roll-out; once stopped only the disc moves.
+    for (int k = std::max(k_in, 1); k <= k_out;) {
+      const size_t i = static_cast<size_t>(k);
+      const double t = k * dt;
+      double fk = f_stop;
+      if (k < k_stop) {
+        const double a = std::max(t - hold, 0.0);
+        fk = std::min((t - a * a * half_inv_tb) * inv_dt, f_stop);
+      }
+      const int k0 = std::min(static_cast<int>(fk), std::max(K - 1, 0));
+      const double w = std::min(fk - k0, 1.0);
+      const size_t j0 = static_cast<size_t>(k0), j1 = std::min(j0 + 1, last);
+      const size_t jn = w < 0.5 ? j0 : j1;
+      const double g = internal::DiscClearance(f, p.x[j0] + w * (p.x[j1] - p.x[j0]), p.y[j0] + w * (p.y[j1] - p.y[j0]),
+                                               p.c[jn], p.s[jn], tr.cx[i], tr.cy[i], tr.r[i]);
+      if (g <= 0.0) {
+        if (g < tr.start_clearance[i] - 1e-9) {
+          m.contact = true;
+          break;
+        }
+        ++k;
+      } else if (k >= k_stop) {
+        // Standing from here on: done when the rest of the sweep passes the footprint by more
+        // than the largest radius.
+        const double qx = p.x[j0] + w * (p.x[j1] - p.x[j0]), qy = p.y[j0] + w * (p.y[j1] - p.y[j0]);
+        if (PointSegment(qx, qy, tr.cx[i], tr.cy[i], tr.cx[last], tr.cy[last]) > tr.max_radius + reach) break;
+        k += skip(g, inv_obstacle_step);
+      } else {
+        k += skip(g, inv_bound);
+      }
+    }
+    if (m.contact && !ttc_after_contact) return m;
+  }
+  // Time to collision along the constant-velocity trajectory (only while it can still lower t_c).
+  for (const Scene::Track& tr : sc.tracks) {
+    if (speed < tr.reach_speed) continue;
+    if (tr.lo_x > hi_x || tr.hi_x < lo_x || tr.lo_y > hi_y || tr.hi_y < lo_y) continue;
+    int k_in = 0, k_out = 0;
+    ActiveSteps(tr, lo_x, lo_y, hi_x, hi_y, dt, K, k_in, k_out);
+    const double bound = robot_step + tr.speed * dt + tr.max_growth;
+    const double inv_bound = bound > 0.0 ? 1.0 / bound : 0.0;
+    const int k_ttc_end = std::isfinite(m.ttc_s) ? std::min(k_out, static_cast<int>(m.ttc_s * inv_dt)) : k_out;
+    if (circle) {
+      for (int k = k_in; k <= k_ttc_end; ++k) {
+        const size_t i = static_cast<size_t>(k);
+        const double dx = p.x[i] - tr.cx[i], dy = p.y[i] - tr.cy[i];
+        if (dx * dx + dy * dy <= tr.rr[i]) {
+          m.ttc_s = std::min(m.ttc_s, k * dt);
+          break;
+        }
+      }
+      continue;
+    }
+    for (int k = k_in; k <= k_ttc_end;) {
+      const size_t i = static_cast<size_t>(k);
+      const double g = internal::DiscClearance(f, p.x[i], p.y[i], p.c[i], p.s[i], tr.cx[i], tr.cy[i], tr.r[i]);
+      if (g <= 0.0) {
+        m.ttc_s = std::min(m.ttc_s, k * dt);
+        break;
+      }
+      k += inv_bound > 0.0 ? std::max(1, static_cast<int>(g * inv_bound)) : (1 << 30);
+    }
+  }
+  return m;
+}
+
+// Reverse evasion: every pose of the roll-out on observed free cells (the rear half of the
+// footprint's outline, where it moves into, checked at least every half cell of travel).
+bool ReverseStaysOnObservedCells(const GridView& grid, const FootprintModel& fp, const Poses& p, int steps) {
+  const Footprint& f = fp.footprint();
+  std::vector<Vec2> rear;  // base_link points that lead when reversing
+  if (f.IsCircle()) {
+    for (double a : {-0.5 * kPi, -0.25 * kPi, 0.0, 0.25 * kPi, 0.5 * kPi}) {
+      rear.emplace_back(-f.radius_m * std::cos(a), f.radius_m * std::sin(a));
+    }
+  } else {
+    for (const Vec2& q : f.polygon_base)
+      if (q.x() <= 0.0) rear.push_back(q);
+    rear.emplace_back(-fp.inscribed_radius_m(), 0.0);
+  }
+  auto observed_free = [&](size_t i) {
+    for (const Vec2& q : rear) {
+      const Vec2 w(p.x[i] + p.c[i] * q.x() - p.s[i] * q.y(), p.y[i] + p.s[i] * q.x() + p.c[i] * q.y());
+      const Eigen::Vector2i cell = grid.CellOf(w);
+      if (!grid.Contains(cell.x(), cell.y()) || grid.UnknownAtCell(cell.x(), cell.y()) ||
+          grid.DistanceAtCell(cell.x(), cell.y()) <= 0.0f) {
+        return false;
+      }
+    }
+    return true;
+  };
+  double since = kInf;
+  for (int k = 1; k <= steps; ++k) {
+    const size_t i = static_cast<size_t>(k);
+    since += std::hypot(p.x[i] - p.x[i - 1], p.y[i] - p.y[i - 1]);
+    if (since < 0.5 * grid.resolution_m && k < steps) continue;
+    if (!observed_free(i)) return false;
+    since = 0.0;
+  }
+  return true;
+}
+
+}  // namespace
+
+TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintModel& fp, const DwaOptions& o,
+                                        const Pose2& start, const Velocity& u) {
+  return EvaluateTrajectoryImpl(grid, fp, o, start, u, [](int, double, double, double, double) {});
+}
+
+MovingEvaluation EvaluateAgainstMovingObstacles(const DwaOptions& o, const FootprintModel& fp, const Pose2& start,
+                                                const Velocity& u, const std::vector<MovingObstacle>& obstacles) {
+  MovingEvaluation r;
+  if (!o.prediction.enabled || obstacles.empty()) return r;
+  DwaInput in;
+  in.pose_map = start;
+  in.moving_obstacles = obstacles;
+  const Scene scene = PrepareScene(o, fp, in);
+  Poses poses;
+  poses.Reset(scene.steps);
+  poses.Record(0, start.x, start.y, std::cos(start.theta), std::sin(start.theta));
+  RollOut(start, u, o.sim_step_s, scene.steps, o.integration,
+          [&](int k, double x, double y, double, double c, double s) {
+            poses.Record(k, x, y, c, s);
+            return true;
+          });
+  const MovingCheck m = CheckMoving(o, fp, scene, poses, u, true);
+  r.ttc_s = m.ttc_s;
+  r.contact = m.contact;
+  r.threatened = scene.threatened;
+  return r;
 }
 
 double HeadingTerm(const Pose2& final_pose, const Vec2& target_map) {
@@ -137,7 +479,24 @@ DwaResult RunDwa(const DwaOptions& options, const DwaInput& input) {
 DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& in) {
   in.grid.Validate();
   DwaResult r;
-  r.window = ComputeWindow(o, in.current, in.v_cap_mps);
+  // Moving obstacles: none (or prediction off) runs the static DWA exactly.
+  const bool dynamic = o.prediction.enabled && !in.moving_obstacles.empty();
+  Scene scene;
+  if (dynamic) {
+    scene = PrepareScene(o, fp, in);
+    r.moving_obstacles_used = static_cast<int>(scene.tracks.size());
+    r.threatened = scene.threatened;
+  }
+  // Evasion lowers Vm's reverse limit while a person comes at the robot (and while it still reverses).
+  const bool evasion = dynamic && o.prediction.evasion_v_min_mps < o.v_min_mps &&
+                       (scene.threatened || in.current.v_mps < o.v_min_mps);
+  if (evasion) {
+    DwaOptions oe = o;
+    oe.v_min_mps = o.prediction.evasion_v_min_mps;
+    r.window = ComputeWindow(oe, in.current, in.v_cap_mps);
+  } else {
+    r.window = ComputeWindow(o, in.current, in.v_cap_mps);
+  }
   // Without a safe sample the command is the strongest braking Vd allows.
   const double dv = o.accel_v_mps2 * o.control_period_s, dw = o.accel_omega_radps2 * o.control_period_s;
   r.command.v_mps = in.current.v_mps > 0.0 ? std::max(0.0, in.current.v_mps - dv) : std::min(0.0, in.current.v_mps + dv);
@@ -150,16 +509,38 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
   std::vector<DwaSample> samples;
   samples.reserve(vs.size() * ws.size());
   double sum_heading = 0.0, sum_dist = 0.0, sum_vel = 0.0;
+  Poses poses;
+  const double horizon = o.Steps() * o.sim_step_s;
   for (double v : vs) {
     for (double w : ws) {
       DwaSample s;
       s.u = {v, w};
       const bool locked_out = (in.omega_sign_lock > 0 && w < 0.0) || (in.omega_sign_lock < 0 && w > 0.0);
       if (!locked_out) {
-        const TrajectoryEvaluation e = EvaluateTrajectory(in.grid, fp, o, in.pose_map, s.u);
+        TrajectoryEvaluation e;
+        if (!dynamic) {
+          e = EvaluateTrajectory(in.grid, fp, o, in.pose_map, s.u);
+        } else {
+          poses.Reset(o.Steps());
+          e = EvaluateTrajectoryImpl(in.grid, fp, o, in.pose_map, s.u,
+                                     [&](int k, double x, double y, double c, double sn) { poses.Record(k, x, y, c, sn); });
+        }
         s.dis_m = e.dis_m;
         s.d_o_m = e.d_o_m;
         s.admissible = IsAdmissible(o, s.u, e.dis_m, e.angle_to_contact_rad);
+        if (dynamic && s.admissible) {  // a sample the map already refuses needs no more checks
+          const MovingCheck m = CheckMoving(o, fp, scene, poses, s.u, false);
+          s.ttc_s = m.ttc_s;
+          s.ttc = std::min(m.ttc_s, horizon) / horizon;
+          // Evasion below v_min: only on cells observed free, clear of the map for the whole horizon.
+          const bool bad_reverse = v < o.v_min_mps &&
+                                   (e.collides() || !ReverseStaysOnObservedCells(in.grid, fp, poses, o.Steps()));
+          s.moving_contact = m.contact || bad_reverse;
+          if (s.admissible && s.moving_contact) {
+            s.admissible = false;
+            ++r.moving_rejected_count;
+          }
+        }
         s.heading = HeadingTerm(e.final_pose, in.target_map);
         s.dist = std::min(std::max(e.d_o_m, 0.0) / o.r_m, 1.0);
         s.vel = v / o.v_max_mps;
@@ -188,6 +569,7 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
       s.vel = scale(s.vel, sum_vel);
     }
     s.G = o.alpha * s.heading + o.beta * s.dist + o.gamma * s.vel;
+    if (dynamic) s.G += o.prediction.ttc_weight * s.ttc;
     if (best < 0 || s.G > samples[static_cast<size_t>(best)].G) best = static_cast<int>(i);
   }
   if (best >= 0) {

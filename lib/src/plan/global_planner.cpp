@@ -19,10 +19,13 @@ void GlobalPlannerOptions::Validate() const {
   require(wall_cost_decay_m > 0.0 && std::isfinite(wall_cost_decay_m), "wall_cost_decay_m must be > 0");
   require(escape_radius_m >= 0.0 && std::isfinite(escape_radius_m), "escape_radius_m must be >= 0");
   require(unknown_cost_weight >= 0.0 && std::isfinite(unknown_cost_weight), "unknown_cost_weight must be >= 0");
+  require(crossing_cost_weight >= 0.0 && std::isfinite(crossing_cost_weight), "crossing_cost_weight must be >= 0");
+  require(crossing_horizon_s >= 0.0 && std::isfinite(crossing_horizon_s), "crossing_horizon_s must be >= 0");
 }
 
 GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec2& goal_map,
-                          const GlobalPlannerOptions& o, const std::vector<Keepout>& keepouts) {
+                          const GlobalPlannerOptions& o, const std::vector<Keepout>& keepouts,
+                          const std::vector<CostZone>& cost_zones) {
   grid.Validate();
   o.Validate();
   GlobalPath out;
@@ -70,6 +73,29 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
     return out;
   }
 
+  // The crossing zones, rasterised once (only their bounding boxes are visited).
+  std::vector<std::uint8_t> crossing;
+  if (!cost_zones.empty() && o.crossing_cost_weight > 0.0) {
+    crossing.assign(n, 0);
+    for (const CostZone& z : cost_zones) {
+      FUSION_CHECK(z.from_m.allFinite() && z.to_m.allFinite() && std::isfinite(z.radius_m) && z.radius_m >= 0.0,
+                   "PlanGlobalPath: a cost zone must be finite");
+      const Vec2 lo = z.from_m.cwiseMin(z.to_m) - Vec2::Constant(z.radius_m);
+      const Vec2 hi = z.from_m.cwiseMax(z.to_m) + Vec2::Constant(z.radius_m);
+      const Eigen::Vector2i c0 = grid.CellOf(lo).cwiseMax(Eigen::Vector2i(0, 0));
+      const Eigen::Vector2i c1 = grid.CellOf(hi).cwiseMin(Eigen::Vector2i(W - 1, H - 1));
+      const Vec2 ab = z.to_m - z.from_m;
+      const double len2 = ab.squaredNorm();
+      for (int r = c0.y(); r <= c1.y(); ++r) {
+        for (int c = c0.x(); c <= c1.x(); ++c) {
+          const Vec2 p = grid.CellCenter(c, r);
+          const double t = len2 > 0.0 ? std::clamp((p - z.from_m).dot(ab) / len2, 0.0, 1.0) : 0.0;
+          if ((p - (z.from_m + t * ab)).norm() <= z.radius_m) crossing[index(c, r)] = 1;
+        }
+      }
+    }
+  }
+
   std::vector<float> cost_to(n, std::numeric_limits<float>::infinity());
   std::vector<std::int32_t> parent(n, -1);
   std::vector<std::uint8_t> closed(n, 0);
@@ -107,7 +133,8 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
       const double step = (k >= 4 ? std::sqrt(2.0) : 1.0) * res;
       const double d = std::max(0.0, obstacle_distance(ni) - d_block);
       const double w = 1.0 + o.wall_cost_weight * std::exp(-d / o.wall_cost_decay_m) +
-                       (grid.UnknownAtCell(nc, nr) ? o.unknown_cost_weight : 0.0);
+                       (grid.UnknownAtCell(nc, nr) ? o.unknown_cost_weight : 0.0) +
+                       (!crossing.empty() && crossing[ni] ? o.crossing_cost_weight : 0.0);
       const double cand = cost_to[i] + step * w;
       if (cand < cost_to[ni]) {
         cost_to[ni] = static_cast<float>(cand);

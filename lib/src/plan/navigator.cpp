@@ -154,11 +154,12 @@ const GridView& Navigator::GlobalGrid(const PlannerInput& in) {
 GlobalPlanResult PlanRequestedPath(const GridView& grid, const GlobalPlanRequest& request) {
   GlobalPlanResult r;
   r.request = request;
-  r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options, request.keepouts);
+  r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options, request.keepouts,
+                          request.crossing_zones);
   if (!r.path.found && !request.keepouts.empty()) {
     // The places where the robot stalled may be the only way after all: try them again.
     r.keepouts_dropped = true;
-    r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options);
+    r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options, {}, request.crossing_zones);
   }
   return r;
 }
@@ -185,6 +186,7 @@ bool Navigator::Replan(const PlannerInput& in, PlannerOutput& out) {
   request.goal_map = goal_.translation();
   request.keepouts = keepouts_;
   request.options = options_.global;
+  request.crossing_zones = Zones(in);
   GlobalPlanResult r = PlanRequestedPath(GlobalGrid(in), request);
   path_ = std::move(r.path);
   if (r.keepouts_dropped) keepouts_.clear();
@@ -215,7 +217,7 @@ bool Navigator::ReplanAroundStall(const PlannerInput& in, PlannerOutput& out) {
   }
   if (!spot) return false;
   keepouts_.push_back({*spot, radius});
-  GlobalPath around = PlanGlobalPath(GlobalGrid(in), pos, goal_.translation(), options_.global, keepouts_);
+  GlobalPath around = PlanGlobalPath(GlobalGrid(in), pos, goal_.translation(), options_.global, keepouts_, Zones(in));
   if (!around.found) {
     keepouts_.clear();  // no other way: recover, then try the old ones again
     return false;
@@ -267,9 +269,26 @@ double Navigator::FreeDirection(const PlannerInput& in, const Vec2& toward_map) 
   return WrapAngle(best_a);
 }
 
+std::vector<CostZone> Navigator::Zones(const PlannerInput& in) const {
+  if (!options_.dwa.prediction.enabled) return {};
+  return CrossingZones(in.moving_obstacles, options_.global.crossing_horizon_s, options_.global.robot_radius_m,
+                       options_.global.safety_margin_m);
+}
+
+bool Navigator::Threatened(const PlannerInput& in) const {
+  return EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map, {}, in.moving_obstacles).threatened;
+}
+
 bool Navigator::RotationIsFree(const PlannerInput& in, double to_theta) const {
-  if (options_.dwa.footprint.IsCircle()) return true;  // a circle sweeps nothing when it turns
   const double err = WrapAngle(to_theta - in.pose_map.theta);
+  // Turning, then braking, must not sweep into a predicted person (a circle sweeps nothing).
+  if (!options_.dwa.footprint.IsCircle() &&
+      EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map,
+                                     {0.0, std::copysign(options_.recovery_omega_radps, err)}, in.moving_obstacles)
+          .contact) {
+    return false;
+  }
+  if (options_.dwa.footprint.IsCircle()) return true;  // a circle sweeps nothing when it turns
   const int n = std::max(1, static_cast<int>(std::ceil(std::abs(err) / DegToRad(5.0))));
   for (int k = 1; k <= n; ++k) {
     Pose2 p = in.pose_map;
@@ -285,7 +304,11 @@ bool Navigator::BackoffIsFree(const PlannerInput& in) const {
   o.sim_step_s = std::min(o.sim_step_s, o.horizon_s);
   const TrajectoryEvaluation e =
       EvaluateTrajectory(in.grid, *footprint_, o, in.pose_map, {-options_.backoff_speed_mps, 0.0});
-  return !e.collides();
+  if (e.collides()) return false;
+  // Nor into a predicted person: backing off for a control period, then braking (re-checked each tick).
+  return !EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map, {-options_.backoff_speed_mps, 0.0},
+                                         in.moving_obstacles)
+              .contact;
 }
 
 void Navigator::StartRecovery(const PlannerInput& in, PlannerOutput& out) {
@@ -370,6 +393,10 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     recovery_attempts_ = 0;
   }
 
+  // A person coming at the robot ends a recovery: the DWA's evasion takes over.
+  if ((state_ == NavState::kRecoveryRotate || state_ == NavState::kRecoveryBackoff) && Threatened(in)) {
+    EndRecovery(in, out, "recovery: interrupted by a moving obstacle");
+  }
   if (state_ == NavState::kRecoveryRotate) {
     const double err = WrapAngle(recovery_theta_ - in.pose_map.theta);
     const bool timed_out = Seconds(phase_start_t_, in.t_ns) > options_.recovery_rotate_timeout_s;
@@ -380,6 +407,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     }
     // Facing free space: go on if the DWA finds a way, else back off.
     DwaInput di{in.pose_map, in.velocity, goal_.translation(), in.grid};
+    di.moving_obstacles = in.moving_obstacles;
     const DwaResult probe = RunDwa(options_.dwa, fp, di);
     if (probe.found && probe.command.v_mps > kMovingV) {
       EndRecovery(in, out, "recovery: free direction reached");
@@ -412,6 +440,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     request.goal_map = goal_.translation();
     request.keepouts = keepouts_;
     request.options = options_.global;
+    request.crossing_zones = Zones(in);
     out.replan_request = std::move(request);
     pending_request_t_ = in.t_ns;
     last_plan_t_ = in.t_ns;
@@ -461,6 +490,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
                              std::max(0.0, goal_dist - 0.5 * options_.xy_goal_tolerance_m));
     di.omega_sign_lock = oscillation_.Lock();
     di.keep_samples = in.keep_samples;
+    di.moving_obstacles = in.moving_obstacles;
     out.oscillation_lock = di.omega_sign_lock;
     out.dwa = RunDwa(options_.dwa, fp, di);
     out.dwa_ran = true;
@@ -469,8 +499,11 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
              (std::abs(cmd.v_mps) > kMovingV || std::abs(cmd.omega_radps) > kMovingOmega);
   }
 
+  // Waiting for a person to pass is neither being stuck nor a lack of progress.
+  out.yielding = !moving && out.dwa_ran && out.dwa.moving_rejected_count > 0;
+  if (out.yielding) progress_t_ = in.t_ns;
   // Stuck: nothing admissible (or only standing still) for stuck_timeout_s, or no progress.
-  if (!moving) {
+  if (!moving && !out.yielding) {
     if (!stuck_since_) stuck_since_ = in.t_ns;
   } else {
     stuck_since_.reset();

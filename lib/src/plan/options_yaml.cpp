@@ -38,6 +38,17 @@ void ReadFootprint(io::StrictMap m, Footprint& fp) {
   }
 }
 
+void ReadPrediction(io::StrictMap m, PredictionOptions& o) {
+  Read(m, "enabled", o.enabled);
+  Read(m, "k_sigma", o.k_sigma);
+  Read(m, "max_inflation_m", o.max_inflation_m);
+  Read(m, "process_noise_m2ps3", o.process_noise_m2ps3);
+  Read(m, "personal_space_m", o.personal_space_m);
+  Read(m, "ttc_weight", o.ttc_weight);
+  Read(m, "evasion_v_min_mps", o.evasion_v_min_mps);
+  m.Finish();
+}
+
 void ReadDwa(io::StrictMap m, DwaOptions& o) {
   Read(m, "v_min_mps", o.v_min_mps);
   Read(m, "v_max_mps", o.v_max_mps);
@@ -76,6 +87,7 @@ void ReadDwa(io::StrictMap m, DwaOptions& o) {
     }
   }
   if (m.Has("footprint")) ReadFootprint(m.Map("footprint"), o.footprint);
+  if (m.Has("prediction")) ReadPrediction(m.Map("prediction"), o.prediction);
   m.Finish();
 }
 
@@ -84,6 +96,8 @@ void ReadGlobal(io::StrictMap m, GlobalPlannerOptions& o) {
   Read(m, "wall_cost_decay_m", o.wall_cost_decay_m);
   Read(m, "escape_radius_m", o.escape_radius_m);
   Read(m, "unknown_cost_weight", o.unknown_cost_weight);
+  Read(m, "crossing_cost_weight", o.crossing_cost_weight);
+  Read(m, "crossing_horizon_s", o.crossing_horizon_s);
   m.Finish();
 }
 
@@ -172,9 +186,16 @@ std::string NavigatorOptionsToYaml(const NavigatorOptions& o) {
     }
     s << "]\n";
   }
+  const PredictionOptions& p = d.prediction;
+  s << "  prediction:\n    enabled: " << (p.enabled ? "true" : "false") << "\n    k_sigma: " << p.k_sigma
+    << "\n    max_inflation_m: " << p.max_inflation_m << "\n    process_noise_m2ps3: " << p.process_noise_m2ps3
+    << "\n    personal_space_m: " << p.personal_space_m << "\n    ttc_weight: " << p.ttc_weight
+    << "\n    evasion_v_min_mps: " << p.evasion_v_min_mps << "\n";
   s << "global:\n  wall_cost_weight: " << o.global.wall_cost_weight
     << "\n  wall_cost_decay_m: " << o.global.wall_cost_decay_m << "\n  escape_radius_m: " << o.global.escape_radius_m
     << "\n  unknown_cost_weight: " << o.global.unknown_cost_weight
+    << "\n  crossing_cost_weight: " << o.global.crossing_cost_weight
+    << "\n  crossing_horizon_s: " << o.global.crossing_horizon_s
     << "\n";
   s << "oscillation:\n  max_flips: " << o.oscillation.max_flips << "\n  min_omega_radps: " << o.oscillation.min_omega_radps
     << "\n  reset_distance_m: " << o.oscillation.reset_distance_m << "\n";

@@ -13,6 +13,29 @@
 // dis(v, w) is the arc length along the simulated trajectory to the first pose whose footprint
 // touches an obstacle (clearance <= contact_margin_m; infinite when none does within the horizon),
 // read from the distance field.
+//
+// Moving obstacles (DwaInput::moving_obstacles, DwaOptions::prediction; none: the above exactly,
+// bit for bit). Each sample is checked against every obstacle's predicted disc at the same future
+// time (prediction.hpp), in two ways:
+//  * Hard constraint, the dynamic form of Va. Va assumes the robot brakes along the sample's curve;
+//    for a static obstacle that is "dis covers the braking distance". A moving disc keeps moving
+//    while the robot brakes, so neither "the whole trajectory must miss every disc" (a person
+//    walking at a standing robot would make every sample inadmissible, standing still included)
+//    nor "cut dis at the first contact" (the braking robot arrives later, possibly just when a
+//    crossing person does) is right. The manoeuvre that is checked is the one Va promises: hold
+//    (v, omega) for control_period_s, brake along the same curve at brake_v / brake_omega, and stand
+//    until the horizon. It is inadmissible when at some step k its footprint overlaps disc k AND is
+//    deeper in it than the robot would be standing at its current pose: the robot must never make
+//    a contact worse than staying where it is, so standing still is always admissible (a person
+//    walking at the robot does not freeze it), and stopping in a person's way is not (it yields
+//    before the way instead).
+//  * Score: G += prediction.ttc_weight * min(t_c, horizon_s) / horizon_s, t_c the first time the
+//    sample's constant-velocity trajectory overlaps a predicted disc (evasion and yielding early).
+// Evasion: when a disc reaches the robot's current footprint within the horizon, the window may
+// reach down to prediction.evasion_v_min_mps (below v_min_mps), and such reverse samples must stay
+// on observed free cells (no unknown cell, no contact with the map) for the whole horizon.
+// Cost: obstacles whose predicted discs cannot reach the sample's bounding box are skipped, and
+// the others are stepped through time by the bound on how fast their clearance can change.
 #include <limits>
 #include <vector>
 
@@ -20,6 +43,7 @@
 #include "fusion/plan/footprint.hpp"
 #include "fusion/plan/grid_view.hpp"
 #include "fusion/plan/kinematics.hpp"
+#include "fusion/plan/prediction.hpp"
 
 namespace fusion::plan {
 
@@ -63,6 +87,8 @@ struct DwaOptions {
   /// Va with the reaction delay: the command is held for control_period_s before braking, so
   /// dis - |v| dt and angle - |omega| dt must cover the braking (false: the paper's Va exactly).
   bool brake_after_control_period = false;
+  /// Moving obstacles: the predicted discs, the time-to-collision term and evasion (see above).
+  PredictionOptions prediction;
 
   int Steps() const;  ///< simulated steps per trajectory: round(horizon / step)
   /// Throws fusion::InputError naming the broken rule ("dwa.v_max_mps must be > v_min_mps", ...).
@@ -107,6 +133,18 @@ struct TrajectoryEvaluation {
 TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintModel& footprint,
                                         const DwaOptions& options, const Pose2& start, const Velocity& u);
 
+/// One trajectory against the moving obstacles, as RunDwa checks each sample (see the top).
+struct MovingEvaluation {
+  double ttc_s = std::numeric_limits<double>::infinity();  ///< first overlap of the constant-(v, omega) trajectory, s
+  bool contact = false;     ///< the hard constraint fails: braking along it overlaps a disc deeper than standing
+  bool threatened = false;  ///< a predicted disc reaches the robot's footprint at `start` within the horizon
+};
+/// Rolls out (v, omega) from `start` over options.horizon_s and checks it against the predicted
+/// discs of `obstacles` (options.prediction; disabled or none: the default, nothing found).
+MovingEvaluation EvaluateAgainstMovingObstacles(const DwaOptions& options, const FootprintModel& footprint,
+                                                const Pose2& start, const Velocity& u,
+                                                const std::vector<MovingObstacle>& obstacles);
+
 /// heading = 1 - theta / pi for a final pose and a target (map frame).
 double HeadingTerm(const Pose2& final_pose, const Vec2& target_map);
 
@@ -120,12 +158,19 @@ struct DwaInput {
   /// 0: any omega; +1: only omega >= 0; -1: only omega <= 0 (the oscillation guard's lock).
   int omega_sign_lock = 0;
   bool keep_samples = false;       ///< fill DwaResult::samples (for plots and tests)
+  /// Moving obstacles in the map frame at this cycle's time (people from a tracker); empty: none.
+  std::vector<MovingObstacle> moving_obstacles{};
 };
 
 struct DwaSample {
   Velocity u;
   double dis_m = 0.0, d_o_m = 0.0;
   double heading = 0.0, dist = 0.0, vel = 0.0;  ///< the terms as weighted (after normalisation)
+  /// Moving obstacles: first time the constant-velocity trajectory overlaps a predicted disc, s
+  /// (infinity: none within the horizon), and its term min(t_c, horizon) / horizon (0 without them).
+  double ttc_s = std::numeric_limits<double>::infinity();
+  double ttc = 0.0;
+  bool moving_contact = false;  ///< inadmissible because of a moving obstacle (or, reversing, unseen space)
   double G = -std::numeric_limits<double>::infinity();
   bool admissible = false;
 };
@@ -138,6 +183,10 @@ struct DwaResult {
   int sample_count = 0;       ///< samples evaluated
   int admissible_count = 0;   ///< samples in Va (and passing the sign lock)
   double min_clearance_m = std::numeric_limits<double>::infinity();  ///< smallest d_o over admissible samples
+  int moving_obstacles_used = 0;  ///< moving obstacles considered this cycle (0: the static DWA ran)
+  int moving_rejected_count = 0;  ///< samples admissible by the map but not by the moving obstacles
+  /// A predicted disc reaches the robot's current footprint within the horizon (evasion allowed).
+  bool threatened = false;
   std::vector<Pose2> best_trajectory;  ///< the chosen trajectory's poses (start included)
   std::vector<DwaSample> samples;      ///< all samples when DwaInput::keep_samples
 };

@@ -4,7 +4,10 @@
 // DWA applies to each pose of its trajectories) are impassable (the costmap inflated by the
 // robot), and so are the cells of keep-out discs (where the robot stalled); the others cost their
 // step length times (1 + w exp(-(d - d_block) / decay) + u [cell unknown]), so the path keeps away
-// from walls, runs down the middle of corridors and prefers seen space. The octile distance is an
+// from walls, runs down the middle of corridors and prefers seen space. Cells in the floor that
+// moving obstacles are predicted to sweep (CostZone, from CrossingZones) cost
+// crossing_cost_weight more: costly, not blocked, so a path across a person's way stays possible
+// and does not flip between sides as the person moves. The octile distance is an
 // admissible heuristic (every step costs at least its length), so the path is optimal for the cost.
 #include <limits>
 #include <string>
@@ -13,6 +16,7 @@
 #include "fusion/core/types.hpp"
 #include "fusion/plan/footprint.hpp"
 #include "fusion/plan/grid_view.hpp"
+#include "fusion/plan/prediction.hpp"
 
 namespace fusion::plan {
 
@@ -39,6 +43,10 @@ struct GlobalPlannerOptions {
   /// a detour through space the sensors have not seen: without it, a robot whose LiDAR cannot see
   /// behind it plans through the unseen wall behind and first drives a loop (BARN starts).
   double unknown_cost_weight = 2.0;
+  /// Extra cost factor of a cell inside a moving obstacle's predicted sweep (CostZone), unitless.
+  double crossing_cost_weight = 3.0;
+  /// How far ahead a moving obstacle's sweep reaches (the navigator's CrossingZones), s.
+  double crossing_horizon_s = 3.0;
   /// Throws fusion::InputError naming the broken rule.
   void Validate() const;
 };
@@ -55,8 +63,10 @@ struct GlobalPath {
 
 /// Plans from start to goal (map frame), never through a keep-out disc (a disc that holds the
 /// start or the goal is ignored). Cost O(N log N) in the cells explored.
+/// Cells whose centre lies in a cost zone cost crossing_cost_weight more (never impassable).
 GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec2& goal_map,
-                          const GlobalPlannerOptions& options, const std::vector<Keepout>& keepouts = {});
+                          const GlobalPlannerOptions& options, const std::vector<Keepout>& keepouts = {},
+                          const std::vector<CostZone>& cost_zones = {});
 
 /// Index of the path point nearest to p among points [from, from + search_ahead] (progress along
 /// the path never goes backwards).

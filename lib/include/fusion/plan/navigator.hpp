@@ -5,6 +5,13 @@
 // followed by a bounded number of recoveries (rotate in place towards free space, then back off),
 // and a guard against oscillation.
 //
+// Moving obstacles (PlannerInput::moving_obstacles, dwa.prediction): the DWA checks them (dwa.hpp),
+// the global path pays global.crossing_cost_weight through their predicted sweeps over
+// global.crossing_horizon_s, waiting for a person to pass (the DWA stands still or finds nothing
+// admissible because of a predicted disc) counts neither as stuck nor as lack of progress, a
+// recovery never rotates or backs into a predicted disc, and a recovery ends when a person comes at
+// the robot, so that the DWA's evasion takes over.
+//
 // Navigator::Plan is a step function: a closed-loop simulator, a log replay and a ROS node call
 // it once per control tick with the current pose, velocity and map. Its explicit state is the
 // global path, the recovery phase and counters, and the oscillation guard.
@@ -106,6 +113,8 @@ struct PlannerInput {
   /// is followed meanwhile. A blocked path, no path, the end of a recovery and a stall are still
   /// re-planned in the tick. False: every re-plan in the tick (a simulator's determinism).
   bool defer_periodic_replan = false;
+  /// People and other moving obstacles in the map frame at t_ns (a tracker's output); empty: none.
+  std::vector<MovingObstacle> moving_obstacles{};
 };
 
 enum class NavState {
@@ -125,6 +134,7 @@ struct GlobalPlanRequest {
   Vec2 goal_map = Vec2::Zero();
   std::vector<Keepout> keepouts;   ///< where the robot stalled
   GlobalPlannerOptions options;
+  std::vector<CostZone> crossing_zones;  ///< moving obstacles' predicted sweeps (costly cells)
 };
 
 /// What a request gave.
@@ -148,6 +158,9 @@ struct PlannerOutput {
   int recovery_attempts = 0;
   int oscillation_lock = 0;    ///< the lock applied to this tick's DWA
   std::string event;           ///< what changed this tick ("recovery 1: rotate", "no path: ...", ...)
+  /// The robot waits for a moving obstacle: the DWA stood still or found nothing admissible, and
+  /// some samples were refused because of predicted discs (not counted as stuck).
+  bool yielding = false;
   /// With PlannerInput::defer_periodic_replan: the re-plan this tick asks the caller to run.
   std::optional<GlobalPlanRequest> replan_request;
 };
@@ -183,6 +196,10 @@ class Navigator {
   bool RotationIsFree(const PlannerInput& in, double to_theta) const;
   bool BackoffIsFree(const PlannerInput& in) const;
   void EndRecovery(const PlannerInput& in, PlannerOutput& out, const std::string& why);
+  /// The moving obstacles' predicted sweeps for the global path (none when prediction is off).
+  std::vector<CostZone> Zones(const PlannerInput& in) const;
+  /// A predicted disc reaches the robot's footprint within the DWA's horizon.
+  bool Threatened(const PlannerInput& in) const;
 
   NavigatorOptions options_;
   Pose2 goal_;

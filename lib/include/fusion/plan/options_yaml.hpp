@@ -8,8 +8,11 @@
 //                 horizon_s, sim_step_s, integration: euler|exact_arc, alpha, beta, gamma, r_m,
 //                 contact_margin_m, brake_after_control_period,
 //                 normalization: fixed|window,
-//                 footprint: {radius_m: 0.2} | {polygon: [[x, y], ...]}}
-//   global:      {wall_cost_weight, wall_cost_decay_m, escape_radius_m, unknown_cost_weight} (its radius and clearance
+//                 footprint: {radius_m: 0.2} | {polygon: [[x, y], ...]},
+//                 prediction: {enabled, k_sigma, max_inflation_m, process_noise_m2ps3,
+//                              personal_space_m, ttc_weight, evasion_v_min_mps}}
+//   global:      {wall_cost_weight, wall_cost_decay_m, escape_radius_m, unknown_cost_weight,
+//                 crossing_cost_weight, crossing_horizon_s} (its radius and clearance
 //                 margin are the DWA's footprint and contact_margin_m: one clearance rule)
 //   oscillation: {max_flips, min_omega_radps, reset_distance_m}
 //   navigator:   {lookahead_m, replan_period_s, xy_goal_tolerance_m, yaw_goal_tolerance_rad, ...
