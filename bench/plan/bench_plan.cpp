@@ -94,9 +94,12 @@ std::vector<MovingObstacle> People() {
   return people;
 }
 
+// Arg: the prediction horizon in seconds (4: the default; 2: the roll-outs' own horizon, where
+// fewer samples are refused early and more are checked to the end).
 void BM_DwaCycleWithPeople(benchmark::State& state) {
   const PlanningGrid& g = World();
-  const DwaOptions o = Options();
+  DwaOptions o = Options();
+  o.prediction.horizon_s = static_cast<double>(state.range(0));
   const FootprintModel fp(o.footprint, g.resolution_m);
   DwaInput in = Input(g);
   in.moving_obstacles = People();
@@ -111,7 +114,7 @@ void BM_DwaCycleWithPeople(benchmark::State& state) {
   state.counters["v"] = r.command.v_mps;
   state.counters["omega"] = r.command.omega_radps;
 }
-BENCHMARK(BM_DwaCycleWithPeople)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DwaCycleWithPeople)->Arg(4)->Arg(2)->Unit(benchmark::kMillisecond);
 
 void BM_DwaCyclePolygon(benchmark::State& state) {
   const PlanningGrid& g = World();

@@ -133,11 +133,13 @@ TrajectoryEvaluation EvaluateTrajectoryImpl(const GridView& grid, const Footprin
 // One cycle's predicted discs: for obstacle j and step k (t = k sim_step_s), the disc's centre and
 // radius and the clearance of the robot's current footprint to it.
 struct Scene {
-  int steps = 0;
+  int steps = 0;       // of the roll-outs (poses k = 0..steps)
+  int pred_steps = 0;  // of the prediction (>= steps): after its roll-out a sample stands
   double dt = 0.0;
   struct Track {
     std::vector<double> cx, cy, r, start_clearance;  // per step k = 0..steps
     std::vector<double> rr;  // circle footprint: (footprint radius + r)^2, contact when the squared distance is below
+    std::vector<double> rr_near;  // (footprint radius + r + near_m)^2
     double lo_x = 0.0, lo_y = 0.0, hi_x = 0.0, hi_y = 0.0;  // bounding box of all its discs
     double vx = 0.0, vy = 0.0, speed = 0.0;  // velocity and |v|, m/s
     double max_growth = 0.0;  // largest radius increase in one step, m
@@ -154,17 +156,19 @@ Scene PrepareScene(const DwaOptions& o, const FootprintModel& fp, const DwaInput
   Scene sc;
   sc.steps = o.Steps();
   sc.dt = o.sim_step_s;
+  sc.pred_steps = std::max(sc.steps, static_cast<int>(std::lround(o.prediction.horizon_s / o.sim_step_s)));
   const double c0 = std::cos(in.pose_map.theta), s0 = std::sin(in.pose_map.theta);
   sc.tracks.reserve(in.moving_obstacles.size());
   for (const MovingObstacle& ob : in.moving_obstacles) {
     internal::CheckObstacle(ob);
     Scene::Track tr;
-    const size_t n = static_cast<size_t>(sc.steps) + 1;
+    const size_t n = static_cast<size_t>(sc.pred_steps) + 1;
     tr.cx.resize(n);
     tr.cy.resize(n);
     tr.r.resize(n);
     tr.start_clearance.resize(n);
     tr.rr.resize(n);
+    tr.rr_near.resize(n);
     tr.lo_x = tr.lo_y = kInf;
     tr.hi_x = tr.hi_y = -kInf;
     tr.vx = ob.velocity_mps.x();
@@ -176,6 +180,8 @@ Scene PrepareScene(const DwaOptions& o, const FootprintModel& fp, const DwaInput
       tr.cy[k] = d.centre_m.y();
       tr.r[k] = d.radius_m;
       tr.rr[k] = (fp.footprint().radius_m + d.radius_m) * (fp.footprint().radius_m + d.radius_m);
+      const double rn = fp.footprint().radius_m + d.radius_m + o.prediction.near_m;
+      tr.rr_near[k] = rn * rn;
       if (k > 0) tr.max_growth = std::max(tr.max_growth, tr.r[k] - tr.r[k - 1]);
       tr.max_radius = std::max(tr.max_radius, tr.r[k]);
       tr.lo_x = std::min(tr.lo_x, tr.cx[k] - tr.r[k]);
@@ -225,6 +231,7 @@ struct Poses {
 
 struct MovingCheck {
   double ttc_s = kInf;  // first overlap of the constant-velocity trajectory
+  double clearance_m = kInf;  // its smallest clearance to a disc before that (below near_m)
   bool contact = false; // the braking manoeuvre makes an overlap worse than standing (hard)
 };
 
@@ -277,7 +284,8 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
   const Footprint& f = fp.footprint();
   const double reach = fp.circumscribed_radius_m();
   const double dt = sc.dt, inv_dt = 1.0 / sc.dt;
-  const int K = sc.steps;
+  const int K = sc.steps, Ke = sc.pred_steps;
+  const size_t last_pose = static_cast<size_t>(K), last = static_cast<size_t>(Ke);
   const double lo_x = p.lo_x - reach, lo_y = p.lo_y - reach, hi_x = p.hi_x + reach, hi_y = p.hi_y + reach;
   const double robot_step = std::abs(u.v_mps) * dt + (f.IsCircle() ? 0.0 : std::abs(u.omega_radps) * reach * dt);
   // The braking manoeuvre as a phase on the roll-out: tau(t) = t while the command is held, then
@@ -285,7 +293,7 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
   const double hold = o.control_period_s;
   const double t_b = std::max(std::abs(u.v_mps) / o.brake_v_mps2, std::abs(u.omega_radps) / o.brake_omega_radps2);
   const double half_inv_tb = t_b > 0.0 ? 0.5 / t_b : 0.0;
-  const int k_stop = std::min(K, static_cast<int>(std::ceil((hold + t_b) * inv_dt)));
+  const int k_stop = std::min(Ke, static_cast<int>(std::ceil((hold + t_b) * inv_dt)));
   const double f_stop = std::min((hold + 0.5 * t_b) * inv_dt, static_cast<double>(K));
   // The braking path lies within a circle around the midpoint of its chord, of radius half its
   // length (plus the footprint's reach).
@@ -300,19 +308,18 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
     if (speed < tr.reach_speed) continue;  // too slow to reach any of its discs
     if (tr.lo_x > hi_x || tr.hi_x < lo_x || tr.lo_y > hi_y || tr.hi_y < lo_y) continue;
     int k_in = 0, k_out = 0;
-    ActiveSteps(tr, lo_x, lo_y, hi_x, hi_y, dt, K, k_in, k_out);
+    ActiveSteps(tr, lo_x, lo_y, hi_x, hi_y, dt, Ke, k_in, k_out);
     if (k_in > k_out) continue;  // its discs never come near the trajectory
     const double obstacle_step = tr.speed * dt + tr.max_growth;
     const double bound = robot_step + obstacle_step;
     const double inv_bound = bound > 0.0 ? 1.0 / bound : 0.0, inv_obstacle_step = obstacle_step > 0.0 ? 1.0 / obstacle_step : 0.0;
     auto skip = [](double g, double inv) { return inv > 0.0 ? std::max(1, static_cast<int>(g * inv)) : (1 << 30); };
     // The braking manoeuvre: nothing to check when the obstacle's sweep never comes near its path.
-    const size_t last = static_cast<size_t>(K);
     if (PointSegment(mid_x, mid_y, tr.cx[0], tr.cy[0], tr.cx[last], tr.cy[last]) > tr.max_radius + brake_reach) continue;
     if (circle) {
       // Every step, by squared distances (independent iterations pipeline better than stepping
       // by the clearance bound, whose chain of square roots is latency-bound).
-      for (int k = std::max(k_in, 1); k <= k_out; ++k) {
+      for (int k = std::max(k_in, 1); k <= std::min(k_out, k_stop); ++k) {
         const size_t i = static_cast<size_t>(k);
         double fk = f_stop;
         if (k < k_stop) {
@@ -321,7 +328,7 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
         }
         const int k0 = std::min(static_cast<int>(fk), std::max(K - 1, 0));
         const double w = std::min(fk - k0, 1.0);
-        const size_t j0 = static_cast<size_t>(k0), j1 = std::min(j0 + 1, last);
+        const size_t j0 = static_cast<size_t>(k0), j1 = std::min(j0 + 1, last_pose);
         const double dx = p.x[j0] + w * (p.x[j1] - p.x[j0]) - tr.cx[i], dy = p.y[j0] + w * (p.y[j1] - p.y[j0]) - tr.cy[i];
         const double d2 = dx * dx + dy * dy;
         if (d2 <= tr.rr[i] && std::sqrt(d2) - f.radius_m - tr.r[i] < tr.start_clearance[i] - 1e-9) {
@@ -333,7 +340,7 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
       continue;
     }
     // Never faster than the roll-out; once stopped only the disc moves.
-    for (int k = std::max(k_in, 1); k <= k_out;) {
+    for (int k = std::max(k_in, 1); k <= std::min(k_out, k_stop);) {
       const size_t i = static_cast<size_t>(k);
       const double t = k * dt;
       double fk = f_stop;
@@ -343,7 +350,7 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
       }
       const int k0 = std::min(static_cast<int>(fk), std::max(K - 1, 0));
       const double w = std::min(fk - k0, 1.0);
-      const size_t j0 = static_cast<size_t>(k0), j1 = std::min(j0 + 1, last);
+      const size_t j0 = static_cast<size_t>(k0), j1 = std::min(j0 + 1, last_pose);
       const size_t jn = w < 0.5 ? j0 : j1;
       const double g = internal::DiscClearance(f, p.x[j0] + w * (p.x[j1] - p.x[j0]), p.y[j0] + w * (p.y[j1] - p.y[j0]),
                                                p.c[jn], p.s[jn], tr.cx[i], tr.cy[i], tr.r[i]);
@@ -365,34 +372,39 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
     }
     if (m.contact && !ttc_after_contact) return m;
   }
-  // Time to collision along the constant-velocity trajectory (only while it can still lower t_c).
+  // Time to collision along the constant-velocity trajectory then standing at its end (only while
+  // it can still lower t_c), and until one is found the smallest clearance, saturated at near.
+  const double near = o.prediction.near_m;
+  const double nlo_x = lo_x - near, nlo_y = lo_y - near, nhi_x = hi_x + near, nhi_y = hi_y + near;
   for (const Scene::Track& tr : sc.tracks) {
-    if (speed < tr.reach_speed) continue;
-    if (tr.lo_x > hi_x || tr.hi_x < lo_x || tr.lo_y > hi_y || tr.hi_y < lo_y) continue;
+    if (tr.lo_x > nhi_x || tr.hi_x < nlo_x || tr.lo_y > nhi_y || tr.hi_y < nlo_y) continue;
     int k_in = 0, k_out = 0;
-    ActiveSteps(tr, lo_x, lo_y, hi_x, hi_y, dt, K, k_in, k_out);
+    ActiveSteps(tr, nlo_x, nlo_y, nhi_x, nhi_y, dt, Ke, k_in, k_out);
     const double bound = robot_step + tr.speed * dt + tr.max_growth;
     const double inv_bound = bound > 0.0 ? 1.0 / bound : 0.0;
     const int k_ttc_end = std::isfinite(m.ttc_s) ? std::min(k_out, static_cast<int>(m.ttc_s * inv_dt)) : k_out;
     if (circle) {
       for (int k = k_in; k <= k_ttc_end; ++k) {
-        const size_t i = static_cast<size_t>(k);
-        const double dx = p.x[i] - tr.cx[i], dy = p.y[i] - tr.cy[i];
-        if (dx * dx + dy * dy <= tr.rr[i]) {
+        const size_t i = static_cast<size_t>(k), j = std::min(i, last_pose);
+        const double dx = p.x[j] - tr.cx[i], dy = p.y[j] - tr.cy[i];
+        const double d2 = dx * dx + dy * dy;
+        if (d2 <= tr.rr[i]) {
           m.ttc_s = std::min(m.ttc_s, k * dt);
           break;
         }
+        if (d2 < tr.rr_near[i]) m.clearance_m = std::min(m.clearance_m, std::sqrt(d2) - f.radius_m - tr.r[i]);
       }
       continue;
     }
     for (int k = k_in; k <= k_ttc_end;) {
-      const size_t i = static_cast<size_t>(k);
-      const double g = internal::DiscClearance(f, p.x[i], p.y[i], p.c[i], p.s[i], tr.cx[i], tr.cy[i], tr.r[i]);
+      const size_t i = static_cast<size_t>(k), j = std::min(i, last_pose);
+      const double g = internal::DiscClearance(f, p.x[j], p.y[j], p.c[j], p.s[j], tr.cx[i], tr.cy[i], tr.r[i]);
       if (g <= 0.0) {
         m.ttc_s = std::min(m.ttc_s, k * dt);
         break;
       }
-      k += inv_bound > 0.0 ? std::max(1, static_cast<int>(g * inv_bound)) : (1 << 30);
+      m.clearance_m = std::min(m.clearance_m, g);
+      k += inv_bound > 0.0 ? std::max(1, static_cast<int>(std::max(g - near, 0.0) * inv_bound)) : (1 << 30);
     }
   }
   return m;
@@ -441,6 +453,14 @@ TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintMod
   return EvaluateTrajectoryImpl(grid, fp, o, start, u, [](int, double, double, double, double) {});
 }
 
+namespace {
+// The people term: an overlap at t_c scores 0.5 t_c / H, none 0.5 + 0.5 min(clearance, near) / near.
+double PeopleTerm(const MovingCheck& m, double horizon_s, double near_m) {
+  if (std::isfinite(m.ttc_s)) return 0.5 * std::min(m.ttc_s, horizon_s) / horizon_s;
+  return 0.5 + 0.5 * std::min(m.clearance_m, near_m) / near_m;
+}
+}  // namespace
+
 MovingEvaluation EvaluateAgainstMovingObstacles(const DwaOptions& o, const FootprintModel& fp, const Pose2& start,
                                                 const Velocity& u, const std::vector<MovingObstacle>& obstacles) {
   MovingEvaluation r;
@@ -488,7 +508,7 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
     r.threatened = scene.threatened;
   }
   // Evasion lowers Vm's reverse limit while a person comes at the robot (and while it still reverses).
-  const bool evasion = dynamic && o.prediction.evasion_v_min_mps < o.v_min_mps &&
+  const bool evasion = dynamic && in.evasion_reverse && o.prediction.evasion_v_min_mps < o.v_min_mps &&
                        (scene.threatened || in.current.v_mps < o.v_min_mps);
   if (evasion) {
     DwaOptions oe = o;
@@ -510,7 +530,7 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
   samples.reserve(vs.size() * ws.size());
   double sum_heading = 0.0, sum_dist = 0.0, sum_vel = 0.0;
   Poses poses;
-  const double horizon = o.Steps() * o.sim_step_s;
+  const double horizon = std::max(o.Steps(), scene.pred_steps) * o.sim_step_s;  // of the time to collision
   for (double v : vs) {
     for (double w : ws) {
       DwaSample s;
@@ -531,7 +551,7 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
         if (dynamic && s.admissible) {  // a sample the map already refuses needs no more checks
           const MovingCheck m = CheckMoving(o, fp, scene, poses, s.u, false);
           s.ttc_s = m.ttc_s;
-          s.ttc = std::min(m.ttc_s, horizon) / horizon;
+          s.ttc = PeopleTerm(m, horizon, o.prediction.near_m);
           // Evasion below v_min: only on cells observed free, clear of the map for the whole horizon.
           const bool bad_reverse = v < o.v_min_mps &&
                                    (e.collides() || !ReverseStaysOnObservedCells(in.grid, fp, poses, o.Steps()));

@@ -279,6 +279,48 @@ bool Navigator::Threatened(const PlannerInput& in) const {
   return EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map, {}, in.moving_obstacles).threatened;
 }
 
+std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, bool& backwards) const {
+  backwards = false;
+  // The obstacle that reaches the robot first.
+  const plan::Footprint& f = options_.dwa.footprint;
+  const PredictionOptions& po = options_.dwa.prediction;
+  const Vec2 pos = in.pose_map.translation();
+  const double dt = options_.dwa.sim_step_s;
+  const int steps = static_cast<int>(std::lround(std::max(po.horizon_s, options_.dwa.horizon_s) / dt));
+  const MovingObstacle* first = nullptr;
+  for (int k = 0; k <= steps && !first; ++k) {
+    for (const MovingObstacle& ob : in.moving_obstacles) {
+      if (FootprintDiscClearance(f, in.pose_map, PredictDisc(ob, k * dt, po)) <= 0.0) {
+        first = &ob;
+        break;
+      }
+    }
+  }
+  if (!first) return std::nullopt;
+  // Sideways off its line, on the robot's side first, by enough to let it pass; else backwards.
+  const Vec2 rel = pos - first->position_m;
+  Vec2 n = first->velocity_mps.norm() > 0.05 ? Vec2(-first->velocity_mps.y(), first->velocity_mps.x()).normalized()
+                                             : Vec2(-rel.y(), rel.x()).normalized();
+  if (n.dot(rel) < 0.0) n = -n;
+  const double off = std::abs(n.dot(rel));
+  const double pass = first->radius_m + f.CircumscribedRadius() + po.personal_space_m + po.max_inflation_m;
+  const double radius = options_.global.robot_radius_m + options_.global.safety_margin_m;
+  auto usable = [&](const Vec2& e) {
+    const Eigen::Vector2i c = in.grid.CellOf(e);
+    return in.grid.Contains(c.x(), c.y()) && !in.grid.UnknownAtCell(c.x(), c.y()) &&
+           SegmentIsClear(in.grid, pos, e, radius);
+  };
+  for (const Vec2& side : {n, Vec2(-n)}) {
+    const double need = side.dot(rel) >= 0.0 ? pass - off : pass + off;
+    const Vec2 e = pos + side * std::max(need, 0.0) + side * 0.2;
+    if (usable(e)) return e;
+  }
+  const Vec2 back = pos - Vec2(std::cos(in.pose_map.theta), std::sin(in.pose_map.theta)) * pass;
+  if (!usable(back)) return std::nullopt;
+  backwards = true;
+  return back;
+}
+
 bool Navigator::RotationIsFree(const PlannerInput& in, double to_theta) const {
   const double err = WrapAngle(to_theta - in.pose_map.theta);
   // Turning, then braking, must not sweep into a predicted person (a circle sweeps nothing).
@@ -369,9 +411,17 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     return out;
   };
 
+  // A person coming at the robot (predicted to reach its footprint) makes a robot that has
+  // reached its goal, or is turning to its heading, make way: the DWA evades, then comes back.
+  const bool threatened = options_.dwa.prediction.enabled && !in.moving_obstacles.empty() && state_ != NavState::kFailed &&
+                          Threatened(in);
+  if (threatened && (state_ == NavState::kReached || state_ == NavState::kRotatingToGoal)) {
+    state_ = NavState::kTracking;
+    out.event = "making way for a moving obstacle";
+  }
   if (state_ == NavState::kReached || state_ == NavState::kFailed) return finish(Brake(in.velocity));
 
-  if (state_ == NavState::kTracking && goal_dist <= options_.xy_goal_tolerance_m) {
+  if (state_ == NavState::kTracking && goal_dist <= options_.xy_goal_tolerance_m && !threatened) {
     state_ = NavState::kRotatingToGoal;
     out.event = "in position";
   }
@@ -394,7 +444,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
   }
 
   // A person coming at the robot ends a recovery: the DWA's evasion takes over.
-  if ((state_ == NavState::kRecoveryRotate || state_ == NavState::kRecoveryBackoff) && Threatened(in)) {
+  if ((state_ == NavState::kRecoveryRotate || state_ == NavState::kRecoveryBackoff) && threatened) {
     EndRecovery(in, out, "recovery: interrupted by a moving obstacle");
   }
   if (state_ == NavState::kRecoveryRotate) {
@@ -480,17 +530,32 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
       out.target_map = LookAheadPoint(path_.points_map, path_index_, std::max(l, 0.0));
       if (l <= in.grid.resolution_m || SegmentIsClear(in.grid, pos, out.target_map, sight_clearance)) break;
     }
+    // A person coming at the robot: the heading target becomes a point out of the person's way
+    // (the DWA's roll-outs are too short to find a way out that starts by turning).
+    // Reversing only when there is no way out sideways.
+    bool reverse = true;
+    if (threatened) {
+      bool backwards = false;
+      if (const std::optional<Vec2> escape = EscapePoint(in, backwards)) {
+        out.target_map = *escape;
+        reverse = backwards;
+        if (out.event.empty()) out.event = backwards ? "making way backwards" : "making way sideways";
+      }
+    }
     DwaInput di;
     di.pose_map = in.pose_map;
     di.current = in.velocity;
     di.target_map = out.target_map;
     di.grid = in.grid;
     // Slow down so that braking at brake_v stops the robot inside the goal tolerance.
-    di.v_cap_mps = std::sqrt(2.0 * options_.dwa.brake_v_mps2 *
-                             std::max(0.0, goal_dist - 0.5 * options_.xy_goal_tolerance_m));
+    // (Not while making way for a person.)
+    di.v_cap_mps = threatened ? std::numeric_limits<double>::infinity()
+                              : std::sqrt(2.0 * options_.dwa.brake_v_mps2 *
+                                          std::max(0.0, goal_dist - 0.5 * options_.xy_goal_tolerance_m));
     di.omega_sign_lock = oscillation_.Lock();
     di.keep_samples = in.keep_samples;
     di.moving_obstacles = in.moving_obstacles;
+    di.evasion_reverse = reverse;
     out.oscillation_lock = di.omega_sign_lock;
     out.dwa = RunDwa(options_.dwa, fp, di);
     out.dwa_ran = true;

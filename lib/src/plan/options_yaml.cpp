@@ -44,7 +44,9 @@ void ReadPrediction(io::StrictMap m, PredictionOptions& o) {
   Read(m, "max_inflation_m", o.max_inflation_m);
   Read(m, "process_noise_m2ps3", o.process_noise_m2ps3);
   Read(m, "personal_space_m", o.personal_space_m);
+  Read(m, "horizon_s", o.horizon_s);
   Read(m, "ttc_weight", o.ttc_weight);
+  Read(m, "near_m", o.near_m);
   Read(m, "evasion_v_min_mps", o.evasion_v_min_mps);
   m.Finish();
 }
@@ -189,7 +191,7 @@ std::string NavigatorOptionsToYaml(const NavigatorOptions& o) {
   const PredictionOptions& p = d.prediction;
   s << "  prediction:\n    enabled: " << (p.enabled ? "true" : "false") << "\n    k_sigma: " << p.k_sigma
     << "\n    max_inflation_m: " << p.max_inflation_m << "\n    process_noise_m2ps3: " << p.process_noise_m2ps3
-    << "\n    personal_space_m: " << p.personal_space_m << "\n    ttc_weight: " << p.ttc_weight
+    << "\n    personal_space_m: " << p.personal_space_m << "\n    horizon_s: " << p.horizon_s << "\n    ttc_weight: " << p.ttc_weight << "\n    near_m: " << p.near_m
     << "\n    evasion_v_min_mps: " << p.evasion_v_min_mps << "\n";
   s << "global:\n  wall_cost_weight: " << o.global.wall_cost_weight
     << "\n  wall_cost_decay_m: " << o.global.wall_cost_decay_m << "\n  escape_radius_m: " << o.global.escape_radius_m

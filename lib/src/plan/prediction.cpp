@@ -23,6 +23,8 @@ void PredictionOptions::Validate() const {
   Require(finite_nonneg(process_noise_m2ps3), "process_noise_m2ps3 must be >= 0");
   Require(finite_nonneg(personal_space_m), "personal_space_m must be >= 0");
   Require(finite_nonneg(ttc_weight), "ttc_weight must be >= 0");
+  Require(near_m > 0.0 && std::isfinite(near_m), "near_m must be > 0");
+  Require(horizon_s >= 0.0 && horizon_s <= 60.0, "horizon_s must be in [0, 60]");
   Require(evasion_v_min_mps <= 0.0 && std::isfinite(evasion_v_min_mps), "evasion_v_min_mps must be <= 0");
 }
 

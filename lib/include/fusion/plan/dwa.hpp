@@ -160,6 +160,9 @@ struct DwaInput {
   bool keep_samples = false;       ///< fill DwaResult::samples (for plots and tests)
   /// Moving obstacles in the map frame at this cycle's time (people from a tracker); empty: none.
   std::vector<MovingObstacle> moving_obstacles{};
+  /// Evasion may reverse (below v_min_mps); false: it may only slow, turn or go forward (the
+  /// navigator allows reversing only when no sideways way out exists).
+  bool evasion_reverse = true;
 };
 
 struct DwaSample {

@@ -9,8 +9,10 @@
 // the global path pays global.crossing_cost_weight through their predicted sweeps over
 // global.crossing_horizon_s, waiting for a person to pass (the DWA stands still or finds nothing
 // admissible because of a predicted disc) counts neither as stuck nor as lack of progress, a
-// recovery never rotates or backs into a predicted disc, and a recovery ends when a person comes at
-// the robot, so that the DWA's evasion takes over.
+// recovery never rotates or backs into a predicted disc, and when a person comes at the robot (a
+// predicted disc reaches its footprint within dwa.prediction.horizon_s) a recovery ends and a
+// robot that has reached its goal (or turns to its heading there) goes back to tracking without
+// the goal's slow-down, so that the DWA's evasion moves it out of the way; it then returns.
 //
 // Navigator::Plan is a step function: a closed-loop simulator, a log replay and a ROS node call
 // it once per control tick with the current pose, velocity and map. Its explicit state is the
@@ -198,8 +200,13 @@ class Navigator {
   void EndRecovery(const PlannerInput& in, PlannerOutput& out, const std::string& why);
   /// The moving obstacles' predicted sweeps for the global path (none when prediction is off).
   std::vector<CostZone> Zones(const PlannerInput& in) const;
-  /// A predicted disc reaches the robot's footprint within the DWA's horizon.
+  /// A predicted disc reaches the robot's footprint within dwa.prediction.horizon_s.
   bool Threatened(const PlannerInput& in) const;
+  /// Where to go out of the way of the obstacle that reaches the robot first: sideways off its
+  /// line (the robot's side first) far enough for it to pass, else backwards, on observed cells
+  /// reachable in a straight line with the path's clearance (`backwards` says which); none: no
+  /// such point.
+  std::optional<Vec2> EscapePoint(const PlannerInput& in, bool& backwards) const;
 
   NavigatorOptions options_;
   Pose2 goal_;

@@ -10,7 +10,7 @@
 //                 normalization: fixed|window,
 //                 footprint: {radius_m: 0.2} | {polygon: [[x, y], ...]},
 //                 prediction: {enabled, k_sigma, max_inflation_m, process_noise_m2ps3,
-//                              personal_space_m, ttc_weight, evasion_v_min_mps}}
+//                              personal_space_m, horizon_s, ttc_weight, evasion_v_min_mps}}
 //   global:      {wall_cost_weight, wall_cost_decay_m, escape_radius_m, unknown_cost_weight,
 //                 crossing_cost_weight, crossing_horizon_s} (its radius and clearance
 //                 margin are the DWA's footprint and contact_margin_m: one clearance rule)

@@ -41,10 +41,19 @@ struct PredictionOptions {
   /// Extra clearance kept to a person beyond touching (the robot "touches" a predicted disc when
   /// its footprint comes within this of the obstacle's uncertain disc), m.
   double personal_space_m = 0.1;
-  /// delta: weight of the time-to-collision term added to G, ttc = min(t_c, horizon) / horizon
-  /// (t_c: first time the sample's constant-velocity trajectory touches a predicted disc), unitless.
-  double ttc_weight = 0.4;
-  /// Evasion: when a predicted disc reaches the robot's current footprint within the horizon (a
+  /// How far ahead obstacles are predicted, s (at least dwa.horizon_s): after its roll-out a sample
+  /// is taken to stand at its final pose up to here, for the hard constraint's standing phase, the
+  /// time to collision and the threat that allows evasion; longer than the roll-out so that a
+  /// robot sees a person walking at it early enough to get out of the way.
+  double horizon_s = 4.0;
+  /// delta: weight of the people term added to G. Its value, in [0, 1]: 0.5 t_c / H when the
+  /// sample's constant-velocity trajectory, then standing at its end, first overlaps a predicted
+  /// disc at t_c (the time to collision; H: the larger of horizon_s and dwa.horizon_s), and
+  /// 0.5 + 0.5 min(c, near_m) / near_m when it never does (c: its smallest clearance to the discs),
+  /// so that the robot gets out of a person's way before any sample would touch, unitless.
+  double ttc_weight = 1.0;
+  double near_m = 1.0;  ///< clearance to a predicted disc at which the people term saturates, m
+  /// Evasion: when a predicted disc reaches the robot's current footprint within horizon_s (a
   /// person coming at the robot) or the robot is already reversing, the window's lower speed is
   /// lowered to this (if below dwa.v_min_mps). Reverse samples are admissible only if every pose of
   /// their trajectory stays on observed free cells (GridView::unknown). 0: never reverse, m/s (<= 0).
