@@ -384,7 +384,11 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
     const double inv_bound = bound > 0.0 ? 1.0 / bound : 0.0;
     const int k_ttc_end = std::isfinite(m.ttc_s) ? std::min(k_out, static_cast<int>(m.ttc_s * inv_dt)) : k_out;
     if (circle) {
-      for (int k = k_in; k <= k_ttc_end; ++k) {
+      // Standing after the roll-out only the disc moves: every second step is enough for a score.
+      // The clearance's square root only where it improves on the best so far:
+      // sqrt(d2) - R < best  <=>  d2 < (best + R)^2.
+      double best = std::min(m.clearance_m, near);
+      for (int k = k_in; k <= k_ttc_end; k += k < K ? 1 : 2) {
         const size_t i = static_cast<size_t>(k), j = std::min(i, last_pose);
         const double dx = p.x[j] - tr.cx[i], dy = p.y[j] - tr.cy[i];
         const double d2 = dx * dx + dy * dy;
@@ -392,8 +396,10 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
           m.ttc_s = std::min(m.ttc_s, k * dt);
           break;
         }
-        if (d2 < tr.rr_near[i]) m.clearance_m = std::min(m.clearance_m, std::sqrt(d2) - f.radius_m - tr.r[i]);
+        const double reach_k = best + f.radius_m + tr.r[i];
+        if (d2 < reach_k * reach_k) best = std::sqrt(d2) - f.radius_m - tr.r[i];
       }
+      if (best < near) m.clearance_m = std::min(m.clearance_m, best);
       continue;
     }
     for (int k = k_in; k <= k_ttc_end;) {

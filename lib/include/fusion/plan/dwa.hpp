@@ -14,28 +14,32 @@
 // touches an obstacle (clearance <= contact_margin_m; infinite when none does within the horizon),
 // read from the distance field.
 //
-// Moving obstacles (DwaInput::moving_obstacles, DwaOptions::prediction; none: the above exactly,
-// bit for bit). Each sample is checked against every obstacle's predicted disc at the same future
-// time (prediction.hpp), in two ways:
+// Moving obstacles (DwaInput::moving_obstacles, DwaOptions::prediction; none, or prediction
+// disabled: the above exactly, bit for bit). Each sample is checked against every obstacle's
+// predicted disc at the same future time (prediction.hpp):
 //  * Hard constraint, the dynamic form of Va. Va assumes the robot brakes along the sample's curve;
 //    for a static obstacle that is "dis covers the braking distance". A moving disc keeps moving
 //    while the robot brakes, so neither "the whole trajectory must miss every disc" (a person
 //    walking at a standing robot would make every sample inadmissible, standing still included)
 //    nor "cut dis at the first contact" (the braking robot arrives later, possibly just when a
-//    crossing person does) is right. The manoeuvre that is checked is the one Va promises: hold
-//    (v, omega) for control_period_s, brake along the same curve at brake_v / brake_omega, and stand
-//    until the horizon. It is inadmissible when at some step k its footprint overlaps disc k AND is
-//    deeper in it than the robot would be standing at its current pose: the robot must never make
-//    a contact worse than staying where it is, so standing still is always admissible (a person
-//    walking at the robot does not freeze it), and stopping in a person's way is not (it yields
-//    before the way instead).
-//  * Score: G += prediction.ttc_weight * min(t_c, horizon_s) / horizon_s, t_c the first time the
-//    sample's constant-velocity trajectory overlaps a predicted disc (evasion and yielding early).
-// Evasion: when a disc reaches the robot's current footprint within the horizon, the window may
-// reach down to prediction.evasion_v_min_mps (below v_min_mps), and such reverse samples must stay
-// on observed free cells (no unknown cell, no contact with the map) for the whole horizon.
-// Cost: obstacles whose predicted discs cannot reach the sample's bounding box are skipped, and
-// the others are stepped through time by the bound on how fast their clearance can change.
+//    crossing person does) is right. What is checked is the manoeuvre Va promises: hold (v, omega)
+//    for control_period_s, then brake along the same curve at brake_v / brake_omega. It is
+//    inadmissible when, at a step before it has stopped, its footprint overlaps that step's disc
+//    AND is deeper in it than the robot would be standing at its current pose (passive safety:
+//    the robot is never moving into a person; standing still is always admissible, so a person
+//    walking at the robot does not freeze the DWA, and a robot already inside an uncertain disc may
+//    still move out of it).
+//  * Score: G += prediction.ttc_weight * people, people in [0, 1]: 0.5 t_c / H when the sample's
+//    trajectory, then standing at its end up to H = max(prediction.horizon_s, horizon_s), first
+//    overlaps a disc at t_c (time to collision), else 0.5 + 0.5 min(clearance, near_m) / near_m.
+//    So stopping in a person's way is allowed but scores low: the robot yields before the way.
+// Evasion: when a disc reaches the robot's current footprint within H (DwaResult::threatened) or
+// the robot reverses, the window may reach down to prediction.evasion_v_min_mps (below
+// v_min_mps, unless DwaInput::evasion_reverse is false), and those reverse samples must stay on
+// observed free cells (no unknown cell, no contact with the map) for the whole roll-out.
+// Cost: obstacles whose discs cannot reach a sample's bounding box (or are too far for its speed)
+// are skipped; the others are checked step by step by squared distances (circle footprint) or
+// stepped by the bound on how fast the clearance can change (polygon).
 #include <limits>
 #include <vector>
 
