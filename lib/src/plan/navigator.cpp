@@ -154,11 +154,12 @@ const GridView& Navigator::GlobalGrid(const PlannerInput& in) {
 GlobalPlanResult PlanRequestedPath(const GridView& grid, const GlobalPlanRequest& request) {
   GlobalPlanResult r;
   r.request = request;
-  r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options, request.keepouts);
+  r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options, request.keepouts,
+                          request.crossing_zones);
   if (!r.path.found && !request.keepouts.empty()) {
     // The places where the robot stalled may be the only way after all: try them again.
     r.keepouts_dropped = true;
-    r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options);
+    r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options, {}, request.crossing_zones);
   }
   return r;
 }
@@ -185,6 +186,7 @@ bool Navigator::Replan(const PlannerInput& in, PlannerOutput& out) {
   request.goal_map = goal_.translation();
   request.keepouts = keepouts_;
   request.options = options_.global;
+  request.crossing_zones = Zones(in);
   GlobalPlanResult r = PlanRequestedPath(GlobalGrid(in), request);
   path_ = std::move(r.path);
   if (r.keepouts_dropped) keepouts_.clear();
@@ -215,7 +217,7 @@ bool Navigator::ReplanAroundStall(const PlannerInput& in, PlannerOutput& out) {
   }
   if (!spot) return false;
   keepouts_.push_back({*spot, radius});
-  GlobalPath around = PlanGlobalPath(GlobalGrid(in), pos, goal_.translation(), options_.global, keepouts_);
+  GlobalPath around = PlanGlobalPath(GlobalGrid(in), pos, goal_.translation(), options_.global, keepouts_, Zones(in));
   if (!around.found) {
     keepouts_.clear();  // no other way: recover, then try the old ones again
     return false;
@@ -267,9 +269,68 @@ double Navigator::FreeDirection(const PlannerInput& in, const Vec2& toward_map) 
   return WrapAngle(best_a);
 }
 
+std::vector<CostZone> Navigator::Zones(const PlannerInput& in) const {
+  if (!options_.dwa.prediction.enabled) return {};
+  return CrossingZones(in.moving_obstacles, options_.global.crossing_horizon_s, options_.global.robot_radius_m,
+                       options_.global.safety_margin_m);
+}
+
+bool Navigator::Threatened(const PlannerInput& in) const {
+  return EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map, {}, in.moving_obstacles).threatened;
+}
+
+std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, bool& backwards) const {
+  backwards = false;
+  // The obstacle that reaches the robot first.
+  const plan::Footprint& f = options_.dwa.footprint;
+  const PredictionOptions& po = options_.dwa.prediction;
+  const Vec2 pos = in.pose_map.translation();
+  const double dt = options_.dwa.sim_step_s;
+  const int steps = static_cast<int>(std::lround(std::max(po.horizon_s, options_.dwa.horizon_s) / dt));
+  const MovingObstacle* first = nullptr;
+  for (int k = 0; k <= steps && !first; ++k) {
+    for (const MovingObstacle& ob : in.moving_obstacles) {
+      if (FootprintDiscClearance(f, in.pose_map, PredictDisc(ob, k * dt, po)) <= 0.0) {
+        first = &ob;
+        break;
+      }
+    }
+  }
+  if (!first) return std::nullopt;
+  // Sideways off its line, on the robot's side first, by enough to let it pass; else backwards.
+  const Vec2 rel = pos - first->position_m;
+  Vec2 n = first->velocity_mps.norm() > 0.05 ? Vec2(-first->velocity_mps.y(), first->velocity_mps.x()).normalized()
+                                             : Vec2(-rel.y(), rel.x()).normalized();
+  if (n.dot(rel) < 0.0) n = -n;
+  const double off = std::abs(n.dot(rel));
+  const double pass = first->radius_m + f.CircumscribedRadius() + po.personal_space_m + po.max_inflation_m;
+  const double radius = options_.global.robot_radius_m + options_.global.safety_margin_m;
+  auto usable = [&](const Vec2& e) {
+    const Eigen::Vector2i c = in.grid.CellOf(e);
+    return in.grid.Contains(c.x(), c.y()) && !in.grid.UnknownAtCell(c.x(), c.y()) &&
+           SegmentIsClear(in.grid, pos, e, radius);
+  };
+  for (const Vec2& side : {n, Vec2(-n)}) {
+    const double need = side.dot(rel) >= 0.0 ? pass - off : pass + off;
+    const Vec2 e = pos + side * std::max(need, 0.0) + side * 0.2;
+    if (usable(e)) return e;
+  }
+  const Vec2 back = pos - Vec2(std::cos(in.pose_map.theta), std::sin(in.pose_map.theta)) * pass;
+  if (!usable(back)) return std::nullopt;
+  backwards = true;
+  return back;
+}
+
 bool Navigator::RotationIsFree(const PlannerInput& in, double to_theta) const {
-  if (options_.dwa.footprint.IsCircle()) return true;  // a circle sweeps nothing when it turns
   const double err = WrapAngle(to_theta - in.pose_map.theta);
+  // Turning, then braking, must not sweep into a predicted person (a circle sweeps nothing).
+  if (!options_.dwa.footprint.IsCircle() &&
+      EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map,
+                                     {0.0, std::copysign(options_.recovery_omega_radps, err)}, in.moving_obstacles)
+          .contact) {
+    return false;
+  }
+  if (options_.dwa.footprint.IsCircle()) return true;  // a circle sweeps nothing when it turns
   const int n = std::max(1, static_cast<int>(std::ceil(std::abs(err) / DegToRad(5.0))));
   for (int k = 1; k <= n; ++k) {
     Pose2 p = in.pose_map;
@@ -285,7 +346,11 @@ bool Navigator::BackoffIsFree(const PlannerInput& in) const {
   o.sim_step_s = std::min(o.sim_step_s, o.horizon_s);
   const TrajectoryEvaluation e =
       EvaluateTrajectory(in.grid, *footprint_, o, in.pose_map, {-options_.backoff_speed_mps, 0.0});
-  return !e.collides();
+  if (e.collides()) return false;
+  // Nor into a predicted person: backing off for a control period, then braking (re-checked each tick).
+  return !EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map, {-options_.backoff_speed_mps, 0.0},
+                                         in.moving_obstacles)
+              .contact;
 }
 
 void Navigator::StartRecovery(const PlannerInput& in, PlannerOutput& out) {
@@ -346,9 +411,17 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     return out;
   };
 
+  // A person coming at the robot (predicted to reach its footprint) makes a robot that has
+  // reached its goal, or is turning to its heading, make way: the DWA evades, then comes back.
+  const bool threatened = options_.dwa.prediction.enabled && !in.moving_obstacles.empty() && state_ != NavState::kFailed &&
+                          Threatened(in);
+  if (threatened && (state_ == NavState::kReached || state_ == NavState::kRotatingToGoal)) {
+    state_ = NavState::kTracking;
+    out.event = "making way for a moving obstacle";
+  }
   if (state_ == NavState::kReached || state_ == NavState::kFailed) return finish(Brake(in.velocity));
 
-  if (state_ == NavState::kTracking && goal_dist <= options_.xy_goal_tolerance_m) {
+  if (state_ == NavState::kTracking && goal_dist <= options_.xy_goal_tolerance_m && !threatened) {
     state_ = NavState::kRotatingToGoal;
     out.event = "in position";
   }
@@ -370,6 +443,10 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     recovery_attempts_ = 0;
   }
 
+  // A person coming at the robot ends a recovery: the DWA's evasion takes over.
+  if ((state_ == NavState::kRecoveryRotate || state_ == NavState::kRecoveryBackoff) && threatened) {
+    EndRecovery(in, out, "recovery: interrupted by a moving obstacle");
+  }
   if (state_ == NavState::kRecoveryRotate) {
     const double err = WrapAngle(recovery_theta_ - in.pose_map.theta);
     const bool timed_out = Seconds(phase_start_t_, in.t_ns) > options_.recovery_rotate_timeout_s;
@@ -380,6 +457,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     }
     // Facing free space: go on if the DWA finds a way, else back off.
     DwaInput di{in.pose_map, in.velocity, goal_.translation(), in.grid};
+    di.moving_obstacles = in.moving_obstacles;
     const DwaResult probe = RunDwa(options_.dwa, fp, di);
     if (probe.found && probe.command.v_mps > kMovingV) {
       EndRecovery(in, out, "recovery: free direction reached");
@@ -412,6 +490,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     request.goal_map = goal_.translation();
     request.keepouts = keepouts_;
     request.options = options_.global;
+    request.crossing_zones = Zones(in);
     out.replan_request = std::move(request);
     pending_request_t_ = in.t_ns;
     last_plan_t_ = in.t_ns;
@@ -451,16 +530,32 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
       out.target_map = LookAheadPoint(path_.points_map, path_index_, std::max(l, 0.0));
       if (l <= in.grid.resolution_m || SegmentIsClear(in.grid, pos, out.target_map, sight_clearance)) break;
     }
+    // A person coming at the robot: the heading target becomes a point out of the person's way
+    // (the DWA's roll-outs are too short to find a way out that starts by turning).
+    // Reversing only when there is no way out sideways.
+    bool reverse = true;
+    if (threatened) {
+      bool backwards = false;
+      if (const std::optional<Vec2> escape = EscapePoint(in, backwards)) {
+        out.target_map = *escape;
+        reverse = backwards;
+        if (out.event.empty()) out.event = backwards ? "making way backwards" : "making way sideways";
+      }
+    }
     DwaInput di;
     di.pose_map = in.pose_map;
     di.current = in.velocity;
     di.target_map = out.target_map;
     di.grid = in.grid;
     // Slow down so that braking at brake_v stops the robot inside the goal tolerance.
-    di.v_cap_mps = std::sqrt(2.0 * options_.dwa.brake_v_mps2 *
-                             std::max(0.0, goal_dist - 0.5 * options_.xy_goal_tolerance_m));
+    // (Not while making way for a person.)
+    di.v_cap_mps = threatened ? std::numeric_limits<double>::infinity()
+                              : std::sqrt(2.0 * options_.dwa.brake_v_mps2 *
+                                          std::max(0.0, goal_dist - 0.5 * options_.xy_goal_tolerance_m));
     di.omega_sign_lock = oscillation_.Lock();
     di.keep_samples = in.keep_samples;
+    di.moving_obstacles = in.moving_obstacles;
+    di.evasion_reverse = reverse;
     out.oscillation_lock = di.omega_sign_lock;
     out.dwa = RunDwa(options_.dwa, fp, di);
     out.dwa_ran = true;
@@ -469,8 +564,11 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
              (std::abs(cmd.v_mps) > kMovingV || std::abs(cmd.omega_radps) > kMovingOmega);
   }
 
+  // Waiting for a person to pass is neither being stuck nor a lack of progress.
+  out.yielding = !moving && out.dwa_ran && out.dwa.moving_rejected_count > 0;
+  if (out.yielding) progress_t_ = in.t_ns;
   // Stuck: nothing admissible (or only standing still) for stuck_timeout_s, or no progress.
-  if (!moving) {
+  if (!moving && !out.yielding) {
     if (!stuck_since_) stuck_since_ = in.t_ns;
   } else {
     stuck_since_.reset();

@@ -5,6 +5,15 @@
 // followed by a bounded number of recoveries (rotate in place towards free space, then back off),
 // and a guard against oscillation.
 //
+// Moving obstacles (PlannerInput::moving_obstacles, dwa.prediction): the DWA checks them (dwa.hpp),
+// the global path pays global.crossing_cost_weight through their predicted sweeps over
+// global.crossing_horizon_s, waiting for a person to pass (the DWA stands still or finds nothing
+// admissible because of a predicted disc) counts neither as stuck nor as lack of progress, a
+// recovery never rotates or backs into a predicted disc, and when a person comes at the robot (a
+// predicted disc reaches its footprint within dwa.prediction.horizon_s) a recovery ends and a
+// robot that has reached its goal (or turns to its heading there) goes back to tracking without
+// the goal's slow-down, so that the DWA's evasion moves it out of the way; it then returns.
+//
 // Navigator::Plan is a step function: a closed-loop simulator, a log replay and a ROS node call
 // it once per control tick with the current pose, velocity and map. Its explicit state is the
 // global path, the recovery phase and counters, and the oscillation guard.
@@ -106,6 +115,8 @@ struct PlannerInput {
   /// is followed meanwhile. A blocked path, no path, the end of a recovery and a stall are still
   /// re-planned in the tick. False: every re-plan in the tick (a simulator's determinism).
   bool defer_periodic_replan = false;
+  /// People and other moving obstacles in the map frame at t_ns (a tracker's output); empty: none.
+  std::vector<MovingObstacle> moving_obstacles{};
 };
 
 enum class NavState {
@@ -125,6 +136,7 @@ struct GlobalPlanRequest {
   Vec2 goal_map = Vec2::Zero();
   std::vector<Keepout> keepouts;   ///< where the robot stalled
   GlobalPlannerOptions options;
+  std::vector<CostZone> crossing_zones;  ///< moving obstacles' predicted sweeps (costly cells)
 };
 
 /// What a request gave.
@@ -148,6 +160,9 @@ struct PlannerOutput {
   int recovery_attempts = 0;
   int oscillation_lock = 0;    ///< the lock applied to this tick's DWA
   std::string event;           ///< what changed this tick ("recovery 1: rotate", "no path: ...", ...)
+  /// The robot waits for a moving obstacle: the DWA stood still or found nothing admissible, and
+  /// some samples were refused because of predicted discs (not counted as stuck).
+  bool yielding = false;
   /// With PlannerInput::defer_periodic_replan: the re-plan this tick asks the caller to run.
   std::optional<GlobalPlanRequest> replan_request;
 };
@@ -183,6 +198,15 @@ class Navigator {
   bool RotationIsFree(const PlannerInput& in, double to_theta) const;
   bool BackoffIsFree(const PlannerInput& in) const;
   void EndRecovery(const PlannerInput& in, PlannerOutput& out, const std::string& why);
+  /// The moving obstacles' predicted sweeps for the global path (none when prediction is off).
+  std::vector<CostZone> Zones(const PlannerInput& in) const;
+  /// A predicted disc reaches the robot's footprint within dwa.prediction.horizon_s.
+  bool Threatened(const PlannerInput& in) const;
+  /// Where to go out of the way of the obstacle that reaches the robot first: sideways off its
+  /// line (the robot's side first) far enough for it to pass, else backwards, on observed cells
+  /// reachable in a straight line with the path's clearance (`backwards` says which); none: no
+  /// such point.
+  std::optional<Vec2> EscapePoint(const PlannerInput& in, bool& backwards) const;
 
   NavigatorOptions options_;
   Pose2 goal_;
