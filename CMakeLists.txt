@@ -8,8 +8,14 @@ project(fusion VERSION 0.1.0 LANGUAGES CXX)
 set(FUSION_MODULES core io calib project costmap track plan pipeline sim experiments ros)
 
 # Developers may build a subset while other modules are in progress, e.g.
-#   -DFUSION_ENABLED_MODULES="core;io" -DFUSION_BUILD_APPS=OFF
-set(FUSION_ENABLED_MODULES "${FUSION_MODULES}" CACHE STRING "modules to build (default: all)")
+#   -DFUSION_BUILD_MODULES="core;io" -DFUSION_BUILD_APPS=OFF
+# Empty (the default) means all: a build tree configured before a module was added gets it too.
+set(FUSION_BUILD_MODULES "" CACHE STRING "modules to build (default, empty: all)")
+if(FUSION_BUILD_MODULES)
+  set(FUSION_ENABLED_MODULES ${FUSION_BUILD_MODULES})
+else()
+  set(FUSION_ENABLED_MODULES ${FUSION_MODULES})
+endif()
 option(FUSION_BUILD_APPS "Build the command-line tools" ON)
 option(FUSION_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FUSION_BUILD_BENCH "Build the Google Benchmark binaries" ON)

@@ -5,6 +5,7 @@
 #include <iostream>
 #include <optional>
 #include <sstream>
+#include <set>
 #include <vector>
 
 #include "fusion/core/error.hpp"
@@ -14,6 +15,8 @@
 #include "fusion/io/images.hpp"
 #include "fusion/io/map.hpp"
 #include "fusion/pipeline/log_replay.hpp"
+#include "fusion/track/figure.hpp"
+#include "fusion/track/records.hpp"
 
 namespace fs = std::filesystem;
 
@@ -65,6 +68,29 @@ void WriteSnapshot(const pipeline::LogReplay& replay, TimeNs t, const fs::path& 
   io::WriteTextFile(dir / "summary.json", SummaryJson(replay, t, static_source));
 }
 
+// OUT/tracks/ (the contract's tracks stream), OUT/tracks.png and the `tracks` sensor in the rig.
+void WriteTracks(const fs::path& out_dir, const pipeline::LogReplay& replay, const std::vector<io::TrackRecord>& rows,
+                 const std::vector<Vec2>& points, io::Rig* rig, bool quiet) {
+  io::WriteTrackStream(out_dir / "tracks", rows);
+  track::TrackFigureOptions fo;
+  fo.title = "tracks (confirmed) over the fused scan's returns, " + std::string(replay.map_poses() ? "map" : "odom") +
+             " frame of '" + replay.pose_stream() + "'";
+  if (!rows.empty() || !points.empty()) track::WriteTracksFigure(out_dir / "tracks.png", points, rows, fo);
+  io::SensorSpec spec;
+  spec.name = "tracks";
+  spec.type = io::StreamType::kTracks;
+  rig->sensors["tracks"] = spec;
+  if (!quiet) {
+    std::set<std::int64_t> ids, moving;
+    for (const auto& r : rows) {
+      ids.insert(r.id);
+      if (r.moving) moving.insert(r.id);
+    }
+    std::cout << "fusion-project: " << ids.size() << " confirmed tracks (" << moving.size()
+              << " moving) in " << rows.size() << " rows; wrote tracks/ and tracks.png\n";
+  }
+}
+
 }  // namespace
 
 void AddCostmapOptions(CLI::App& app, CostmapArgs* args) {
@@ -78,11 +104,15 @@ void AddCostmapOptions(CLI::App& app, CostmapArgs* args) {
   app.add_option("--costmap-every", args->every_s, "also write the costmap every SECONDS of log time (0 = only the final)")
       ->capture_default_str()
       ->needs(on);
+  app.add_flag("--tracks", args->tracks,
+               "also track people with the robot pipeline's tracker: OUT/tracks/data.csv (the tracks stream) and "
+               "OUT/tracks.png");
   app.add_option("--map", args->map, "static map (map_server YAML) instead of LOG/map/map.yaml")->needs(on);
 }
 
 void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const project::ProjectionOptions& projection,
-                        const fs::path& out_dir, bool quiet) {
+                        const fs::path& out_dir, bool quiet, io::Rig* rig) {
+  if (!args.enabled && !args.tracks) return;
   if (!(args.resolution_m > 0.0) || !std::isfinite(args.resolution_m))
     throw InputError("--resolution (" + Num(args.resolution_m) + ") must be > 0 metres");
   if (!(args.window_m >= 2 * args.resolution_m) || !std::isfinite(args.window_m))
@@ -103,6 +133,25 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const pr
     static_source = args.map;
   }
   pipeline::LogReplay replay(log, options, pipeline::LogReplayOptions{}, static_map);
+  std::vector<io::TrackRecord> track_rows;
+  std::vector<Vec2> scan_points;  // the control laser's returns in the pose frame, for the figure
+  if (args.tracks) {
+    if (replay.scan_streams().empty()) throw UnsolvableError(log.root.string() + ": --tracks needs a laser scan stream");
+    const Isometry3 T_base_laser = log.rig.Tree().T("base_link", replay.scan_streams().front());
+    replay.on_scan = [&](const pipeline::ScanTick& tick) {
+      for (const track::Track& t : tick.tracks)
+        if (t.confirmed()) track_rows.push_back(track::ToRecord(t));
+      const Isometry3 T = replay.PoseAt(tick.fused_scan.t_ns).to3d() * T_base_laser;
+      const Pose2 laser{T.translation().x(), T.translation().y(), std::atan2(T.linear()(1, 0), T.linear()(0, 0))};
+      io::ScanRecord returns = tick.fused_scan;
+      for (const Vec2& p : track::ScanPoints(returns, laser)) scan_points.push_back(p);
+    };
+  }
+  if (!args.enabled) {
+    replay.AdvanceToEnd();
+    WriteTracks(out_dir, replay, track_rows, scan_points, rig, quiet);
+    return;
+  }
   if (!static_map && replay.costmap().has_static_map()) static_source = log.MapYaml()->string();
 
   const fs::path root = out_dir / "costmap";
@@ -124,6 +173,7 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const pr
   }
   replay.AdvanceToEnd();
   WriteSnapshot(replay, replay.end_time(), root / "final", static_source);
+  if (args.tracks) WriteTracks(out_dir, replay, track_rows, scan_points, rig, quiet);
   if (!quiet) {
     const auto& st = replay.stats();
     const auto& g = replay.costmap().geometry();

@@ -8,6 +8,10 @@
 //   OUT/costmap/final/summary.json                             grid, pose source, counts
 //   OUT/costmap/frames/<t_ns>/...                              the same every --costmap-every seconds
 //   OUT/costmap/frames/data.csv                                #timestamp [ns],folder
+// fusion-project --tracks: the people the robot pipeline's tracker follows in the same replay,
+//   OUT/tracks/data.csv   the `tracks` stream (docs/log-format.md): every confirmed track after
+//                         every scan of the control laser, pose frame
+//   OUT/tracks.png        their trajectories over the laser's returns (metric axes, legend)
 #include <filesystem>
 #include <string>
 
@@ -24,16 +28,20 @@ struct CostmapArgs {
   double window_m = 20.0;      ///< --window, metres (rolling window side, without a static map)
   double every_s = 0.0;        ///< --costmap-every, seconds (0: final only)
   std::string map;             ///< --map, a map_server YAML overriding the log's map/
+  bool tracks = false;         ///< --tracks
 };
 
-/// Adds --costmap, --resolution, --window, --costmap-every, --map to `app` (the last four need --costmap).
+/// Adds --costmap, --resolution, --window, --costmap-every, --map (the last four need --costmap)
+/// and --tracks to `app`.
 void AddCostmapOptions(CLI::App& app, CostmapArgs* args);
 
 /// Replays the log into the costmap and writes `out_dir`/costmap/ (out_dir: the tool's temporary
 /// output directory, committed by the caller). `projection`: the camera points' height band, range
 /// limits and filters (the tool's own, so scans and costmap agree). Errors: InputError for invalid
 /// options or unreadable input (naming the option or file), UnsolvableError without poses.
+/// With args.tracks, also writes OUT/tracks/ and OUT/tracks.png and adds the `tracks` sensor to
+/// *rig (the output's rig.yaml). Does nothing when neither --costmap nor --tracks was given.
 void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const project::ProjectionOptions& projection,
-                        const std::filesystem::path& out_dir, bool quiet);
+                        const std::filesystem::path& out_dir, bool quiet, io::Rig* rig);
 
 }  // namespace fusion::apps

@@ -407,8 +407,9 @@ int Run(const Args& args) {
     rig.sensors[name] = spec;
     rig.SetTransform(laser.frame, name, Isometry3::Identity());
   }
+  // --costmap / --tracks: the log replayed through the robot's pipeline.
+  apps::WriteCostmapOutput(args.costmap, log, options, out.path(), args.quiet, &rig);
   io::WriteRig(out.path() / "rig.yaml", rig);
-  if (args.costmap.enabled) apps::WriteCostmapOutput(args.costmap, log, options, out.path(), args.quiet);  // costmap (issue 6)
   out.Commit();
 
   if (!args.quiet) {

@@ -35,7 +35,7 @@ namespace {
 constexpr const char* kTool = "fusion-sim";
 
 struct Args {
-  std::string world, map, start, goal, out, planner, planner_config, drive, static_map;
+  std::string world, map, start, goal, out, planner, planner_config, drive, static_map, prediction = "on";
   std::uint64_t seed = 1;
   std::optional<double> robot_radius_m, robot_height_m, timeout_s;
   double v_max_mps = 0.5;
@@ -148,6 +148,9 @@ int Run(const Args& a) {
   } else {
     throw InputError("--planner must be fused or lidar, got '" + planner + "'");
   }
+  if (a.prediction != "on" && a.prediction != "off")
+    throw InputError("--prediction must be on or off, got '" + a.prediction + "'");
+  o.predict_people = a.prediction == "on";
   if (!a.drive.empty()) {
     const auto d = ParseNumbers(a.drive, 2, "--drive");
     o.controller = sim::Controller::kConstantCommand;
@@ -254,6 +257,10 @@ int main(int argc, char** argv) {
                                              "~1.8x smaller, 2.5x slower to replay)");
   app.add_flag("--no-depth-log", a.no_depth_log, "write no depth streams; with --planner lidar the cameras are not rendered at all (fast benchmarks)");
   app.add_option("--drive", a.drive, "test hook: ignore the planner and send the constant command V,OMEGA (m/s, rad/s)");
+  app.add_option("--prediction", a.prediction,
+                 "on: people are tracked from the sensors and predicted in the planner; off: the paper's DWA, "
+                 "every obstacle static")
+      ->capture_default_str();
   app.add_flag("-q,--quiet", a.quiet, "no progress and no summary line");
   app.add_flag("--overwrite", a.overwrite, "replace --out even when it is not an earlier fusion-sim output");
   app.footer(

@@ -5,3 +5,5 @@ fusion_add_test(NAME test_pipeline_scenes SOURCES test_log_replay_scenes.cpp DEP
 if(TARGET fusion-project)
   add_dependencies(test_pipeline_scenes fusion-project)
 endif()
+# People: a rendered person tracked, cleared from the layers, handed to the navigator.
+fusion_add_test(NAME test_pipeline_people SOURCES test_pipeline_people.cpp DEPS fusion::pipeline fusion::sim)

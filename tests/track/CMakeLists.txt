@@ -3,10 +3,10 @@ fusion_add_test(NAME test_track
   DEPS fusion::track)
 target_include_directories(test_track PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 # Rendered runs with walking people, scored against the world's truth.
-if(TARGET fusion_sim)
+if(TARGET fusion_experiments)
   fusion_add_test(NAME test_track_sim
     SOURCES test_track_sim.cpp
-    DEPS fusion::track fusion::sim)
+    DEPS fusion::track fusion::experiments)
 endif()
 # The real laser bag of people walking past (datasets/ros/), imported with fusion-import (ROS).
 if(TARGET fusion-import)

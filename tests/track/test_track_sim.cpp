@@ -15,7 +15,7 @@
 #include <set>
 
 #include "common/test_paths.hpp"
-#include "fusion/sim/closed_loop.hpp"
+#include "fusion/experiments/closed_loop.hpp"
 #include "fusion/sim/sensors.hpp"
 #include "fusion/sim/world.hpp"
 #include "fusion/track/figure.hpp"

@@ -195,6 +195,8 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   po.navigator = options.navigator;
   po.navigator.dwa.footprint = plan::Footprint{};
   po.navigator.dwa.footprint.radius_m = options.robot_radius_m;
+  po.track_people = options.predict_people;
+  po.navigator.dwa.prediction.enabled = options.predict_people;
   pipeline::RobotPipeline robot(po);
   if (options.static_map) robot.SetStaticMap(*options.static_map);
   robot.SetGoal(world.goal);
@@ -255,6 +257,10 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
     const WorldClearance::Query q = clearance.Nearest(pose.translation(), t, search_m);
     const double c = q.distance_m - options.robot_radius_m;
     if (std::isfinite(q.distance_m)) out.min_clearance_m = std::min(out.min_clearance_m, std::max(0.0, c));
+    for (const Person& person : world.people)
+      out.min_person_clearance_m = std::min(
+          out.min_person_clearance_m,
+          std::max(0.0, (person.PositionAt(t) - pose.translation()).norm() - person.radius_m - options.robot_radius_m));
     if (c <= 0.0) {
       out.collided = true;
       if (q.object >= 0) {

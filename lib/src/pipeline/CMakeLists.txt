@@ -3,5 +3,5 @@
 # (experiments) and the log replays of fusion-plan and fusion-project.
 fusion_add_module(NAME pipeline
   SOURCES robot_pipeline.cpp log_replay.cpp
-  PUBLIC_DEPS fusion::io fusion::project fusion::costmap fusion::plan opencv_core
+  PUBLIC_DEPS fusion::io fusion::project fusion::costmap fusion::track fusion::plan opencv_core
   PRIVATE_DEPS opencv_imgcodecs Threads::Threads)

@@ -12,6 +12,7 @@
 #include "fusion/core/error.hpp"
 #include "fusion/plan/costmap_map.hpp"
 #include "fusion/project/fusion.hpp"
+#include "fusion/track/records.hpp"
 
 namespace fusion::pipeline {
 
@@ -96,6 +97,9 @@ void PipelineOptions::Validate() const {
   costmap.Validate();
   distance.Validate();
   navigator.Validate();
+  tracking.Validate();
+  if (!(moving_clear_margin_m >= 0.0) || !std::isfinite(moving_clear_margin_m))
+    throw InputError("moving_clear_margin must be a finite number of metres >= 0");
 }
 
 RobotPipeline::RobotPipeline(const PipelineOptions& options) : options_(options) {
@@ -104,6 +108,7 @@ RobotPipeline::RobotPipeline(const PipelineOptions& options) : options_(options)
   options_.costmap.camera.min_obstacle_height_m = options_.projection.min_height_m;
   options_.costmap.camera.max_obstacle_height_m = options_.projection.max_height_m;
   options_.Validate();
+  if (options_.track_people) tracker_.emplace(options_.tracking);
 }
 
 RobotPipeline::~RobotPipeline() = default;
@@ -282,6 +287,7 @@ void RobotPipeline::SetStaticMap(io::OccupancyGrid map_pose_frame) {
                      std::to_string(map_pose_frame.width) + " x " + std::to_string(map_pose_frame.height));
   if (!(map_pose_frame.resolution_m > 0.0)) throw InputError("static map resolution must be > 0 m");
   const std::lock_guard<std::mutex> lock(costmap_mutex_);
+  static_query_ = track::StaticMapQuery(map_pose_frame);  // read by OnScan, on the same thread
   static_map_ = std::move(map_pose_frame);
   costmap_.reset();  // rebuilt on the map's extent at the next scan, with the current frames in it
   const std::lock_guard<std::mutex> cameras(cameras_mutex_);
@@ -368,10 +374,27 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
       project::FuseRanges(scan.ranges_m, scan.range_min_m, scan.range_max_m, tick.camera_scan.ranges_m);
 
   input.scans.push_back({T_map_base * T_base_laser, &scan});
+  if (tracker_) {
+    // The laser's returns and the cameras' beams on the floor plane of the pose frame; known
+    // static structure (the static map's occupied cells) is not a person.
+    const Isometry3 T_map_laser = T_map_base * T_base_laser;  // a level laser: its planar pose
+    const Pose2 T_pose_laser{T_map_laser.translation().x(), T_map_laser.translation().y(),
+                             std::atan2(T_map_laser.linear()(1, 0), T_map_laser.linear()(0, 0))};
+    track::TrackerInput tin;
+    tin.t_ns = scan.t_ns;
+    tin.robot_pose = pose_map_base;
+    tin.laser_points_m = track::ScanPoints(scan, T_pose_laser);
+    tin.camera_points_m = track::ScanPoints(tick.camera_scan, T_pose_laser);
+    tin.is_static = static_query_;
+    track::TrackerResult tracked = tracker_->Update(tin);
+    moving_ = tracked.Confirmed(/*moving_only=*/true);
+    tick.tracks = std::move(tracked.tracks);
+  }
   {
     const std::lock_guard<std::mutex> lock(costmap_mutex_);
     EnsureCostmapLocked(pose_map_base);
     tick.costmap = costmap_->Update(input);
+    if (!moving_.empty()) costmap_->ClearSensorEvidence(MovingDiscs(scan.t_ns));
     // Marked while the costmap is locked, so a SetStaticMap cannot fall in between.
     for (const auto& [c, t_ns] : inserted) {
       const std::lock_guard<std::mutex> state(c->state_mutex);
@@ -388,6 +411,15 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
   return tick;
 }
 
+std::vector<costmap::LayeredCostmap::Disc> RobotPipeline::MovingDiscs(TimeNs t_ns) const {
+  std::vector<costmap::LayeredCostmap::Disc> discs;
+  for (const track::Track& tr : moving_) {
+    const track::TrackPrediction at = tracker_->PredictAt(tr, std::max(t_ns, tr.t_ns));
+    discs.push_back({at.position_m, tr.radius_m + options_.moving_clear_margin_m});
+  }
+  return discs;
+}
+
 std::optional<plan::PlannerOutput> RobotPipeline::Plan(TimeNs t_ns, const Pose2& pose_map_base,
                                                        const plan::Velocity& velocity) {
   if (!navigator_) return std::nullopt;
@@ -396,6 +428,8 @@ std::optional<plan::PlannerOutput> RobotPipeline::Plan(TimeNs t_ns, const Pose2&
   {
     const std::lock_guard<std::mutex> lock(costmap_mutex_);
     if (!costmap_) return std::nullopt;
+    // Depth frames since the scan may have marked a tracked person again.
+    if (!moving_.empty()) costmap_->ClearSensorEvidence(MovingDiscs(t_ns));
     const std::optional<costmap::Grid<costmap::CellState>> window =
         CropAround(costmap_->fused(), pose_map_base.translation(), 0.5 * options_.local_window_m);
     const costmap::Grid<costmap::CellState>& cells = window ? *window : costmap_->fused();
@@ -411,6 +445,17 @@ std::optional<plan::PlannerOutput> RobotPipeline::Plan(TimeNs t_ns, const Pose2&
   plan::PlannerInput in;
   in.defer_periodic_replan = options_.background_replan;
   in.t_ns = t_ns;
+  // The people, predicted to now: position, velocity and their covariance (pose frame).
+  for (const track::Track& tr : moving_) {
+    plan::MovingObstacle m;
+    const track::TrackPrediction at = tracker_->PredictAt(tr, std::max(t_ns, tr.t_ns));
+    m.position_m = at.position_m;
+    m.velocity_mps = tr.velocity_mps;
+    m.covariance = tr.covariance;
+    m.covariance.topLeftCorner<2, 2>() = at.covariance_m2;
+    m.radius_m = tr.radius_m;
+    in.moving_obstacles.push_back(m);
+  }
   in.pose_map = pose_map_base;
   in.velocity = velocity;
   in.grid = local->View();

@@ -57,6 +57,10 @@ struct ClosedLoopOptions {
   /// The planner. dwa.footprint is replaced by a disc of robot_radius_m (the body that is judged),
   /// dwa.control_period_s sets the control rate.
   plan::NavigatorOptions navigator;
+  /// People tracked from the robot's sensors and predicted in the planner (the pipeline's
+  /// track_people and navigator.dwa.prediction.enabled); false: the paper's DWA, every obstacle
+  /// static.
+  bool predict_people = true;
   double robot_radius_m = 0.25;      ///< the robot's disc footprint, metres
   double robot_height_m = 1.0;       ///< obstacles starting below this height can be hit, metres; also the camera layer's top
   double success_radius_m = 0.3;     ///< success when the centre is this close to the goal, metres

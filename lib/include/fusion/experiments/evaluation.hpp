@@ -70,6 +70,8 @@ struct RunOutcome {
   double time_s = 0.0;         ///< simulated time until the run ended, seconds
   double path_length_m = 0.0;  ///< length of the true path driven, metres
   double min_clearance_m = std::numeric_limits<double>::infinity();  ///< smallest footprint-to-obstacle distance (>= 0), metres
+  /// Smallest footprint-to-person distance (>= 0) over the run, metres (infinity: no person in the world).
+  double min_person_clearance_m = std::numeric_limits<double>::infinity();
   // Extras.
   double first_motion_s = -1.0;   ///< time of the first non-zero motion, seconds (-1: never moved)
   std::string collision_object;   ///< name of the object touched ("" when none)

@@ -53,6 +53,7 @@
 #include "fusion/io/streams.hpp"
 #include "fusion/plan/navigator.hpp"
 #include "fusion/project/projection.hpp"
+#include "fusion/track/tracker.hpp"
 
 namespace fusion::pipeline {
 
@@ -78,6 +79,16 @@ struct PipelineOptions {
   /// false: the re-plans run in the tick (deterministic: simulation and replay).
   bool background_replan = true;
   plan::NavigatorOptions navigator;        ///< global path + DWA (plan.yaml of fusion-plan)
+  /// People (issue 15): every scan of the control laser, its returns and the cameras' beams
+  /// (camera_scan) in the pose frame go through the tracker (fusion::track). A confirmed moving
+  /// track is cleared from the LiDAR and camera layers (no trail: the corridor behind a person is
+  /// free once the person has left it) and handed to the navigator as a predicted obstacle
+  /// (navigator.dwa.prediction: disc growing with the track's uncertainty, a hard constraint,
+  /// time to collision). false: every obstacle is static (the paper's planner).
+  bool track_people = true;
+  track::TrackerOptions tracking;          ///< segmentation, association, the moving decision
+  /// Beyond a moving track's radius: the disc whose sensor evidence is cleared, m (>= 0).
+  double moving_clear_margin_m = 0.1;
   /// Throws InputError naming the broken rule.
   void Validate() const;
 };
@@ -95,6 +106,8 @@ struct ScanTick {
   io::ScanRecord fused_scan;   ///< per beam min(laser return, camera)
   int cameras_used = 0;        ///< depth frames that went into camera_scan
   costmap::CostmapUpdateSummary costmap;
+  /// Every live track after this scan (tentative and confirmed; empty without track_people).
+  std::vector<track::Track> tracks;
   bool planned = false;        ///< `plan` holds this tick's planner output
   plan::PlannerOutput plan;
 };
@@ -157,6 +170,9 @@ class RobotPipeline {
   /// a replay's costmap exists from the log's first instant. Does nothing once it exists.
   void StartCostmap(const Pose2& pose_map_base);
 
+  /// The confirmed moving tracks of the last scan (pose frame), as the navigator gets them.
+  const std::vector<track::Track>& moving_tracks() const { return moving_; }
+
   /// The costmap (nullptr before the first scan). Not synchronised: read it only while no
   /// AddDepth runs (tests, single-threaded callers).
   const costmap::LayeredCostmap* costmap() const { return costmap_.get(); }
@@ -180,7 +196,11 @@ class RobotPipeline {
   mutable std::mutex costmap_mutex_;  // costmap_ and its contents
   std::unique_ptr<costmap::LayeredCostmap> costmap_;
   std::unique_ptr<plan::Navigator> navigator_;
-  // Used by OnScan only.
+  // Used by OnScan and Plan only (the control thread).
+  std::optional<track::Tracker> tracker_;
+  track::StaticQuery static_query_;  // the static map's structure, for the tracker
+  std::vector<track::Track> moving_;  // the confirmed moving tracks of the last scan
+  std::vector<costmap::LayeredCostmap::Disc> MovingDiscs(TimeNs t_ns) const;
   std::future<plan::GlobalPlanResult> replan_;  // the periodic re-plan running in the background
   project::ScanAccumulator accumulator_;
   project::ProjectionScratch scratch_;
