@@ -1,0 +1,10 @@
+fusion_add_test(NAME test_track
+  SOURCES test_track.cpp
+  DEPS fusion::track)
+target_include_directories(test_track PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+# Rendered runs with walking people, scored against the world's truth.
+if(TARGET fusion_sim)
+  fusion_add_test(NAME test_track_sim
+    SOURCES test_track_sim.cpp
+    DEPS fusion::track fusion::sim)
+endif()
