@@ -78,6 +78,33 @@ TEST(Rig, WriteReadRoundTripKeepsEverything) {
     EXPECT_NEAR((back.transforms[i].T_parent_child.matrix() - rig.transforms[i].T_parent_child.matrix()).norm(), 0, 1e-9);
 }
 
+TEST(Rig, DriverDistortionModelsRoundTrip) {
+  // rational_polynomial (Azure Kinect, 8 coefficients) and inverse_brown_conrady (RealSense, 5)
+  // are read and written back whole; brown_conrady is radtan by another name.
+  const Rig rig = ParseRig(R"(
+sensors:
+  kinect_depth: {type: depth, camera_model: pinhole, intrinsics: [504.3, 504.4, 321.7, 330.2], resolution: [640, 576],
+                 distortion_model: rational_polynomial, depth_scale: 0.001,
+                 distortion_coeffs: [0.57161, -2.717, 0.00064, -0.00013, 1.4823, 0.45135, -2.5475, 1.4114]}
+  rs_color: {type: camera, camera_model: pinhole, intrinsics: [641.2, 640.4, 652.1, 359.8], resolution: [1280, 720],
+             distortion_model: inverse_brown_conrady, distortion_coeffs: [-0.0553, 0.0665, -0.0005, 0.0007, -0.0214]}
+  rs_depth: {type: depth, camera_model: pinhole, intrinsics: [425, 425, 424, 240], resolution: [848, 480],
+             distortion_model: brown_conrady, distortion_coeffs: [0.01, 0, 0, 0, 0.002], depth_scale: 0.001}
+)",
+                           "rig.yaml");
+  EXPECT_EQ(rig.Sensor("kinect_depth").camera->distortion, DistortionModel::kRationalPolynomial);
+  EXPECT_EQ(rig.Sensor("kinect_depth").camera->coeffs[7], 1.4114);
+  EXPECT_EQ(rig.Sensor("rs_color").camera->distortion, DistortionModel::kInverseBrownConrady);
+  EXPECT_EQ(rig.Sensor("rs_depth").camera->distortion, DistortionModel::kRadTan);
+  const auto path = test::ScratchDir() / "rig_models.yaml";
+  WriteRig(path, rig);
+  const Rig back = ReadRig(path);
+  for (const char* name : {"kinect_depth", "rs_color", "rs_depth"}) {
+    EXPECT_EQ(back.Sensor(name).camera->distortion, rig.Sensor(name).camera->distortion) << name;
+    EXPECT_EQ(back.Sensor(name).camera->coeffs, rig.Sensor(name).camera->coeffs) << name;
+  }
+}
+
 // Parses `yaml` expecting an input error that contains `fragment`.
 void ExpectRigError(const std::string& yaml, const std::string& fragment) {
   try {
@@ -95,6 +122,9 @@ TEST(Rig, ErrorsNameTheKey) {
   ExpectRigError("sensors:\n  cam: {type: camera, intrinsics: [1, 2, 3, 4], resolution: [10, 10], distorsion_model: radtan}\n",
                  "sensors.cam.distorsion_model (line 2): unknown key");
   ExpectRigError("sensors:\n  cam: {type: lidar}\n", "sensors.cam.type: unknown stream type 'lidar'");
+  ExpectRigError("sensors:\n  cam: {type: camera, intrinsics: [1, 2, 3, 4], resolution: [10, 10], distortion_model: rational_polynomial,"
+                 " distortion_coeffs: [1, 2, 3, 4, 5]}\n",
+                 "sensors.cam.distortion_coeffs: wrong number of coefficients for 'rational_polynomial'");
   ExpectRigError("sensors:\n  cam: {type: camera, resolution: [10, 10]}\n", "sensors.cam.intrinsics: required key is missing");
   ExpectRigError("transforms:\n  - {parent: a, child: b, T: [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 2, 0, 0, 0, 0, 1]}\n",
                  "transforms[0].T: the rotation part is not a rotation");

@@ -82,7 +82,11 @@ void DistortT(DistortionModel model, const T* d, const T& x, const T& y, T* xd, 
       *xd = x * thd / r, *yd = y * thd / r;
       return;
     }
+    case DistortionModel::kRationalPolynomial:
+    case DistortionModel::kInverseBrownConrady:
+      break;  // rejected by RunBundleAdjustment before any cost is built
   }
+  *xd = x, *yd = y;
 }
 
 struct ReprojectionCost {
@@ -193,6 +197,12 @@ BundleResult RunBundleAdjustment(const BundleProblem& problem, const BundleOptio
   FUSION_CHECK(static_cast<int>(problem.models.size()) == n_cam, "BundleProblem: one model per camera");
   FUSION_CHECK(static_cast<int>(problem.T_ref_cam.size()) == n_cam, "BundleProblem: one T_ref_cam per camera");
   FUSION_CHECK(problem.reference >= 0 && problem.reference < n_cam, "BundleProblem: reference out of range");
+  for (int c = 0; c < n_cam; ++c) {
+    const DistortionModel dm = problem.models[c].distortion;
+    if (dm != DistortionModel::kNone && dm != DistortionModel::kRadTan && dm != DistortionModel::kEquidistant)
+      throw InputError("calibration: camera " + problem.cameras[c] + " has distortion model " + ToString(dm) +
+                       "; the bundle adjustment refines none, radtan or equidistant (give it one of those)");
+  }
 
   // Parameter storage (kept across rounds: each round starts from the last solution).
   std::vector<Pose6> cam_pose(n_cam);

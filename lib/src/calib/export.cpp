@@ -52,8 +52,9 @@ std::vector<double> IntrinsicsVector(const CameraModel& m) { return {m.fx, m.fy,
 std::vector<double> CoeffsVector(const CameraModel& m) {
   if (m.distortion == DistortionModel::kNone) return {};
   if (m.distortion == DistortionModel::kEquidistant) return {m.coeffs[0], m.coeffs[1], m.coeffs[2], m.coeffs[3]};
-  if (m.coeffs[4] == 0.0) return {m.coeffs[0], m.coeffs[1], m.coeffs[2], m.coeffs[3]};
-  return {m.coeffs.begin(), m.coeffs.end()};
+  if (m.distortion == DistortionModel::kRationalPolynomial) return {m.coeffs.begin(), m.coeffs.end()};
+  if (m.distortion == DistortionModel::kRadTan && m.coeffs[4] == 0.0) return {m.coeffs[0], m.coeffs[1], m.coeffs[2], m.coeffs[3]};
+  return {m.coeffs.begin(), m.coeffs.begin() + 5};
 }
 
 }  // namespace
@@ -429,6 +430,14 @@ CameraModel ModelFrom(const std::vector<double>& k4, const std::string& distorti
   const auto model = ParseDistortionModel(distortion);
   if (!model) throw InputError(where + ": unknown distortion model '" + distortion + "'");
   m.distortion = *model;
+  // ROS's rational_polynomial with k4..k6 = 0 is plumb_bob with 8 numbers.
+  if (m.distortion == DistortionModel::kRationalPolynomial && coeffs.size() == 8 &&
+      std::all_of(coeffs.begin() + 5, coeffs.end(), [](double v) { return v == 0.0; }))
+    m.distortion = DistortionModel::kRadTan;
+  if ((m.distortion == DistortionModel::kRationalPolynomial || m.distortion == DistortionModel::kInverseBrownConrady) &&
+      !ValidCoefficientCount(m.distortion, coeffs.size()))
+    throw InputError(where + ": " + ToString(m.distortion) + " needs " +
+                     (m.distortion == DistortionModel::kRationalPolynomial ? "8" : "5") + " coefficients");
   const bool all_zero = std::all_of(coeffs.begin(), coeffs.end(), [](double v) { return v == 0.0; });
   if (m.distortion == DistortionModel::kRadTan && !(coeffs.size() == 4 || coeffs.size() == 5 || coeffs.size() == 8))
     throw InputError(where + ": radtan needs 4 or 5 coefficients (k1 k2 p1 p2 [k3])");
@@ -437,7 +446,8 @@ CameraModel ModelFrom(const std::vector<double>& k4, const std::string& distorti
   if (m.distortion == DistortionModel::kEquidistant && coeffs.size() != 4)
     throw InputError(where + ": equidistant needs 4 coefficients (k1 k2 k3 k4)");
   if (m.distortion == DistortionModel::kNone && !all_zero) throw InputError(where + ": model none with coefficients");
-  for (size_t i = 0; i < std::min<size_t>(5, coeffs.size()); ++i) m.coeffs[i] = coeffs[i];
+  const std::size_t used = m.distortion == DistortionModel::kRationalPolynomial ? 8 : 5;
+  for (size_t i = 0; i < std::min(used, coeffs.size()); ++i) m.coeffs[i] = coeffs[i];
   if (!(m.fx > 0 && m.fy > 0) || width <= 0 || height <= 0)
     throw InputError(where + ": focal lengths and resolution must be positive");
   return m;

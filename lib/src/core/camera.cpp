@@ -6,10 +6,23 @@ namespace fusion {
 
 std::optional<DistortionModel> ParseDistortionModel(const std::string& name) {
   if (name == "none" || name.empty()) return DistortionModel::kNone;
-  if (name == "radtan" || name == "plumb_bob" || name == "rational_polynomial_5")
+  if (name == "radtan" || name == "plumb_bob" || name == "rational_polynomial_5" || name == "brown_conrady")
     return DistortionModel::kRadTan;
   if (name == "equidistant" || name == "fisheye" || name == "equi") return DistortionModel::kEquidistant;
+  if (name == "rational_polynomial") return DistortionModel::kRationalPolynomial;
+  if (name == "inverse_brown_conrady") return DistortionModel::kInverseBrownConrady;
   return std::nullopt;
+}
+
+bool ValidCoefficientCount(DistortionModel model, std::size_t n) {
+  switch (model) {
+    case DistortionModel::kNone: return n == 0;
+    case DistortionModel::kRadTan: return n == 4 || n == 5;
+    case DistortionModel::kEquidistant: return n == 4;
+    case DistortionModel::kRationalPolynomial: return n == 8;
+    case DistortionModel::kInverseBrownConrady: return n == 5;
+  }
+  return false;
 }
 
 std::string ToString(DistortionModel model) {
@@ -17,6 +30,8 @@ std::string ToString(DistortionModel model) {
     case DistortionModel::kNone: return "none";
     case DistortionModel::kRadTan: return "radtan";
     case DistortionModel::kEquidistant: return "equidistant";
+    case DistortionModel::kRationalPolynomial: return "rational_polynomial";
+    case DistortionModel::kInverseBrownConrady: return "inverse_brown_conrady";
   }
   return "none";
 }
@@ -50,6 +65,22 @@ Vec2 CameraModel::Distort(const Vec2& xn) const {
       const double thd =
           th * (1.0 + th2 * (coeffs[0] + th2 * (coeffs[1] + th2 * (coeffs[2] + th2 * coeffs[3]))));
       return xn * (thd / r);
+    }
+    case DistortionModel::kRationalPolynomial: {
+      const double k1 = coeffs[0], k2 = coeffs[1], p1 = coeffs[2], p2 = coeffs[3], k3 = coeffs[4];
+      const double k4 = coeffs[5], k5 = coeffs[6], k6 = coeffs[7];
+      const double r2 = x * x + y * y;
+      const double radial = (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)));
+      return {x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+              y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y};
+    }
+    case DistortionModel::kInverseBrownConrady: {
+      const double k1 = coeffs[0], k2 = coeffs[1], p1 = coeffs[2], p2 = coeffs[3], k3 = coeffs[4];
+      const double r2 = x * x + y * y;
+      const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+      const double xr = x * radial, yr = y * radial;
+      return {xr + 2.0 * p1 * xr * yr + p2 * (r2 + 2.0 * xr * xr),
+              yr + 2.0 * p2 * xr * yr + p1 * (r2 + 2.0 * yr * yr)};
     }
   }
   return xn;

@@ -15,7 +15,7 @@ namespace {
 const std::set<std::string> kExtraSensorKeys = {
     "rostopic", "description", "frame_id", "rate_hz", "hfov_deg", "fov_deg", "angle_min",
     "angle_max", "angle_increment", "range_min", "range_max", "range_noise_m", "height_m",
-    "serial", "model", "source"};
+    "serial", "model", "source", "camera_info_topic"};
 
 CameraModel ParseCamera(StrictMap& s) {
   const auto model = s.Get<std::string>("camera_model", "pinhole");
@@ -31,13 +31,17 @@ CameraModel ParseCamera(StrictMap& s) {
   c.width = res[0]; c.height = res[1];
   const auto dm_name = s.Get<std::string>("distortion_model", "none");
   const auto dm = ParseDistortionModel(dm_name);
-  if (!dm) throw InputError(s.WhereKey("distortion_model") + ": unknown model '" + dm_name + "' (radtan | equidistant | none)");
+  if (!dm)
+    throw InputError(s.WhereKey("distortion_model") + ": unknown model '" + dm_name +
+                     "' (radtan | equidistant | rational_polynomial | inverse_brown_conrady | none)");
   c.distortion = *dm;
   const auto d = s.Get<std::vector<double>>("distortion_coeffs", {});
-  const bool ok = (c.distortion == DistortionModel::kNone && (d.empty() || d.size() <= 5)) ||
-                  (c.distortion == DistortionModel::kRadTan && (d.size() == 4 || d.size() == 5)) ||
-                  (c.distortion == DistortionModel::kEquidistant && d.size() == 4);
-  if (!ok) throw InputError(s.WhereKey("distortion_coeffs") + ": wrong number of coefficients for '" + dm_name + "'");
+  // none keeps accepting up to 5 (ignored) coefficients, as rigs written before it did.
+  const bool ok = (c.distortion == DistortionModel::kNone && d.size() <= 5) || ValidCoefficientCount(c.distortion, d.size());
+  if (!ok)
+    throw InputError(s.WhereKey("distortion_coeffs") + ": wrong number of coefficients for '" + dm_name +
+                     "' (radtan 4 or 5, equidistant 4, rational_polynomial 8, inverse_brown_conrady 5), got " +
+                     std::to_string(d.size()));
   if (c.distortion != DistortionModel::kNone)
     for (size_t i = 0; i < d.size(); ++i) c.coeffs[i] = d[i];
   return c;
@@ -193,10 +197,12 @@ std::string RigToYaml(const Rig& rig) {
       e << YAML::Key << "intrinsics" << YAML::Value << YAML::Flow << std::vector<double>{c.fx, c.fy, c.cx, c.cy};
       e << YAML::Key << "distortion_model" << YAML::Value << ToString(c.distortion);
       std::vector<double> d;
-      if (c.distortion == DistortionModel::kRadTan) {
-        d.assign(c.coeffs.begin(), c.coeffs.begin() + (c.coeffs[4] != 0.0 ? 5 : 4));
-      } else if (c.distortion == DistortionModel::kEquidistant) {
-        d.assign(c.coeffs.begin(), c.coeffs.begin() + 4);
+      switch (c.distortion) {
+        case DistortionModel::kNone: break;
+        case DistortionModel::kRadTan: d.assign(c.coeffs.begin(), c.coeffs.begin() + (c.coeffs[4] != 0.0 ? 5 : 4)); break;
+        case DistortionModel::kEquidistant: d.assign(c.coeffs.begin(), c.coeffs.begin() + 4); break;
+        case DistortionModel::kRationalPolynomial: d.assign(c.coeffs.begin(), c.coeffs.begin() + 8); break;
+        case DistortionModel::kInverseBrownConrady: d.assign(c.coeffs.begin(), c.coeffs.begin() + 5); break;
       }
       e << YAML::Key << "distortion_coeffs" << YAML::Value << YAML::Flow << d;
       e << YAML::Key << "resolution" << YAML::Value << YAML::Flow << std::vector<int>{c.width, c.height};

@@ -1,11 +1,21 @@
 #pragma once
-// Pinhole camera with the distortion models of the rig contract (Kalibr naming):
-//   radtan      k1 k2 p1 p2 [k3]   (OpenCV's plumb-bob; identical to cv::projectPoints)
-//   equidistant k1 k2 k3 k4        (OpenCV's fisheye / Kannala-Brandt)
+// Pinhole camera with the distortion models of the rig contract (Kalibr naming) and the ones
+// that depth-camera drivers publish:
+//   radtan                k1 k2 p1 p2 [k3]           OpenCV's plumb-bob (cv::projectPoints with 4 or
+//                                                    5 coefficients); RealSense's brown_conrady
+//   equidistant           k1 k2 k3 k4                OpenCV's fisheye / Kannala-Brandt
+//   rational_polynomial   k1 k2 p1 p2 k3 k4 k5 k6    OpenCV's 8-coefficient rational model (ROS's
+//                                                    rational_polynomial, Azure Kinect):
+//                         radial = (1 + k1 r2 + k2 r4 + k3 r6) / (1 + k4 r2 + k5 r4 + k6 r6)
+//   inverse_brown_conrady k1 k2 p1 p2 k3             librealsense's RS2_DISTORTION_INVERSE_BROWN_CONRADY
+//                         as rs2_project_point_to_pixel applies it: the radial factor first, then
+//                         the tangential terms on the radially distorted point (r2 of the
+//                         undistorted one); undistortion is iterative, as in librealsense
 //   none
 // Optical frame: z forward, x right, y down. Pixel (0,0) is the centre of the top-left pixel
 // (OpenCV's convention).
 #include <array>
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
@@ -14,10 +24,15 @@
 
 namespace fusion {
 
-enum class DistortionModel { kNone, kRadTan, kEquidistant };
+enum class DistortionModel { kNone, kRadTan, kEquidistant, kRationalPolynomial, kInverseBrownConrady };
 
-/// "none" | "radtan" | "equidistant" (also accepts "plumb_bob" for radtan, "fisheye" for
-/// equidistant, as ROS camera_info writes them). nullopt when unknown.
+/// Coefficients a model takes: none 0, radtan 4 or 5, equidistant 4, rational_polynomial 8,
+/// inverse_brown_conrady 5.
+bool ValidCoefficientCount(DistortionModel model, std::size_t n);
+
+/// "none" | "radtan" | "equidistant" | "rational_polynomial" | "inverse_brown_conrady" (also
+/// accepts "plumb_bob" and RealSense's "brown_conrady" for radtan, "fisheye" for equidistant, as
+/// ROS camera_info and librealsense write them). nullopt when unknown.
 std::optional<DistortionModel> ParseDistortionModel(const std::string& name);
 std::string ToString(DistortionModel model);
 
@@ -26,8 +41,10 @@ struct CameraModel {
   int height = 0;  ///< pixels
   double fx = 0, fy = 0, cx = 0, cy = 0;  ///< pixels
   DistortionModel distortion = DistortionModel::kNone;
-  /// radtan: k1 k2 p1 p2 k3 (k3 = 0 when 4 were given); equidistant: k1 k2 k3 k4 (5th unused).
-  std::array<double, 5> coeffs{0, 0, 0, 0, 0};
+  /// radtan and inverse_brown_conrady: k1 k2 p1 p2 k3 (k3 = 0 when 4 were given);
+  /// rational_polynomial: k1 k2 p1 p2 k3 k4 k5 k6 (OpenCV's order); equidistant: k1 k2 k3 k4.
+  /// Entries a model does not use are 0.
+  std::array<double, 8> coeffs{0, 0, 0, 0, 0, 0, 0, 0};
 
   /// A distortion-free camera of the given size and horizontal field of view, principal point
   /// at the image centre ((w-1)/2, (h-1)/2), square pixels.
