@@ -42,65 +42,127 @@ LayeredCostmap MixedCostmap() {
   return map;
 }
 
-TEST(MapOutput, LayersReadBackWithTheirMeaningAndMapServerKeys) {
+// ROS 1 map_server's rule (navigation/map_server/src/image_loader.cpp, loadMapFromFile),
+// re-derived here from its source, independent of io::ReadMap: the mean of the colour channels
+// (alpha averaged in too in trinary mode, left out in scale mode), occ = (255 - mean) / 255,
+// > occupied_thresh -> 100, < free_thresh -> 0, else trinary -> -1, scale -> -1 where alpha is 0
+// and otherwise (int)(1 + 98 (occ - free) / (occ_th - free)).
+struct MapServerYaml {
+  std::string image;
+  double occupied_thresh = 0, free_thresh = 0;
+  bool scale = false;
+};
+MapServerYaml ReadYamlAsMapServer(const std::filesystem::path& yaml) {
+  const YAML::Node y = YAML::LoadFile(yaml.string());
+  MapServerYaml m;
+  m.image = y["image"].as<std::string>();
+  m.occupied_thresh = y["occupied_thresh"].as<double>();
+  m.free_thresh = y["free_thresh"].as<double>();
+  m.scale = y["mode"] && y["mode"].as<std::string>() == "scale";
+  EXPECT_EQ(y["negate"].as<int>(), 0);
+  return m;
+}
+int MapServerValue(const cv::Mat& img, int image_row, int col, const MapServerYaml& m) {
+  const int n = img.channels();
+  const std::uint8_t* p = img.ptr<std::uint8_t>(image_row) + static_cast<std::size_t>(col) * n;
+  const bool alpha_channel = n == 2 || n == 4;
+  const int avg_channels = (!m.scale || !alpha_channel) ? n : n - 1;
+  int sum = 0;
+  for (int k = 0; k < avg_channels; ++k) sum += p[k];
+  const double color_avg = sum / static_cast<double>(avg_channels);
+  const int alpha = n == 1 ? 1 : p[n - 1];
+  const double occ = (255 - color_avg) / 255.0;
+  if (occ > m.occupied_thresh) return 100;
+  if (occ < m.free_thresh) return 0;
+  if (!m.scale || alpha < 1.0) return -1;
+  const double ratio = (occ - m.free_thresh) / (m.occupied_thresh - m.free_thresh);
+  const int value = static_cast<int>(1 + 98 * ratio);
+  return value;
+}
+
+TEST(MapOutput, MapServerReadsEachLayerExactlyAsItMeans) {
   const LayeredCostmap map = MixedCostmap();
   const auto dir = fusion::test::ScratchDir();
   WriteLayerMaps(map, dir);
   const GridGeometry& g = map.geometry();
-  int occupied_seen[4] = {0, 0, 0, 0};
+  int seen[4][3] = {};  // per layer: occupied, free, unknown
   for (Layer layer : {Layer::kStatic, Layer::kLidar, Layer::kCamera, Layer::kFused}) {
     const std::string stem = ToString(layer);
-    // Exactly map_server's keys.
     const YAML::Node y = YAML::LoadFile((dir / (stem + ".yaml")).string());
     std::set<std::string> keys;
     for (const auto& kv : y) keys.insert(kv.first.as<std::string>());
     const std::set<std::string> expected{"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh"};
     EXPECT_EQ(keys, expected) << stem;
-    EXPECT_EQ(y["image"].as<std::string>(), stem + ".pgm");
-    EXPECT_EQ(y["negate"].as<int>(), 0);
-
-    io::MapMetadata md;
-    const io::OccupancyGrid back = io::ReadMap(dir / (stem + ".yaml"), &md);
-    ASSERT_EQ(back.width, g.width);
-    ASSERT_EQ(back.height, g.height);
-    EXPECT_DOUBLE_EQ(back.resolution_m, g.resolution_m);
-    EXPECT_NEAR(back.origin.x, g.origin_m.x(), 1e-9);
-    EXPECT_NEAR(back.origin.y, g.origin_m.y(), 1e-9);
-    // The raw pixels (top row first in the file) are 255 - cost.
-    const cv::Mat pgm = cv::imread((dir / (stem + ".pgm")).string(), cv::IMREAD_UNCHANGED);
+    const MapServerYaml ms = ReadYamlAsMapServer(dir / (stem + ".yaml"));
+    EXPECT_EQ(ms.image, stem + ".pgm");
+    const cv::Mat pgm = cv::imread((dir / ms.image).string(), cv::IMREAD_UNCHANGED);
     ASSERT_EQ(pgm.type(), CV_8UC1);
+    ASSERT_EQ(pgm.cols, g.width);
+    ASSERT_EQ(pgm.rows, g.height);
+    const io::OccupancyGrid ours = io::ReadMap(dir / (stem + ".yaml"));
     for (int r = 0; r < g.height; ++r)
       for (int c = 0; c < g.width; ++c) {
-        const int px = pgm.at<std::uint8_t>(g.height - 1 - r, c);
-        const int v = back.at(c, r);
+        const int v = MapServerValue(pgm, g.height - 1 - r, c, ms);  // image row 0 is the top
+        int want = -1;
         switch (layer) {
           case Layer::kStatic:
-            ASSERT_EQ(px, map.static_known().at(c, r) ? 255 - map.static_cost().at(c, r) : kPixelUnknown);
-            ASSERT_EQ(v, !map.static_known().at(c, r) ? -1 : (map.static_cost().at(c, r) ? 100 : 0));
+            if (map.static_known().at(c, r))
+              want = map.static_cost().at(c, r) >= kCostObstacleThreshold ? 100 : (map.static_cost().at(c, r) == 0 ? 0 : -1);
             break;
           case Layer::kLidar:
           case Layer::kCamera: {
             const SensorLayer& s = layer == Layer::kLidar ? map.lidar() : map.camera();
-            if (!s.observed.at(c, r)) {
-              ASSERT_EQ(px, kPixelUnknown);
-            } else if (s.cost.at(c, r) != 50) {
-              ASSERT_EQ(px, 255 - s.cost.at(c, r));
-            }
-            // map_server (trinary, occupied_thresh 0.5) reads occupied exactly at cost >= 128.
-            ASSERT_EQ(v == 100, s.observed.at(c, r) && s.cost.at(c, r) >= kCostObstacleThreshold) << stem;
+            if (s.observed.at(c, r)) want = s.cost.at(c, r) >= kCostObstacleThreshold ? 100 : 0;
             break;
           }
           case Layer::kFused: {
             const CellState f = map.fused().at(c, r);
-            ASSERT_EQ(px, f == CellState::kOccupied ? 0 : (f == CellState::kFree ? 254 : 205));
-            ASSERT_EQ(v, f == CellState::kOccupied ? 100 : (f == CellState::kFree ? 0 : -1));
+            want = f == CellState::kOccupied ? 100 : (f == CellState::kFree ? 0 : -1);
             break;
           }
         }
-        occupied_seen[static_cast<int>(layer)] += v == 100;
+        ASSERT_EQ(v, want) << stem << " cell " << c << "," << r;
+        ASSERT_EQ(ours.at(c, r), v) << stem << ": io::ReadMap differs from map_server";
+        ++seen[static_cast<int>(layer)][v == 100 ? 0 : (v == 0 ? 1 : 2)];
       }
   }
-  for (int k = 0; k < 4; ++k) EXPECT_GT(occupied_seen[k], 0) << k;
+  // Every layer has occupied, free (observed) and unknown cells: none of the three is empty.
+  for (int k = 0; k < 4; ++k)
+    for (int kind = 0; kind < 3; ++kind) EXPECT_GT(seen[k][kind], 0) << "layer " << k << " kind " << kind;
+}
+
+TEST(MapOutput, ScaleFilesCarryTheCostsAsMapServerReadsThem) {
+  const LayeredCostmap map = MixedCostmap();
+  const auto dir = fusion::test::ScratchDir();
+  WriteLayerMaps(map, dir);
+  const GridGeometry& g = map.geometry();
+  EXPECT_FALSE(std::filesystem::exists(dir / "fused_cost.yaml"));
+  for (Layer layer : {Layer::kStatic, Layer::kLidar, Layer::kCamera}) {
+    const std::string stem = ToString(layer) + "_cost";
+    const MapServerYaml ms = ReadYamlAsMapServer(dir / (stem + ".yaml"));
+    ASSERT_TRUE(ms.scale) << stem;
+    EXPECT_EQ(ms.image, stem + ".png");
+    const cv::Mat png = cv::imread((dir / ms.image).string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(png.type(), CV_8UC4) << stem;  // SDL loads it as RGBA too
+    const io::OccupancyGrid ours = io::ReadMap(dir / (stem + ".yaml"));
+    std::set<int> intermediate;
+    for (int r = 0; r < g.height; ++r)
+      for (int c = 0; c < g.width; ++c) {
+        const bool known = layer == Layer::kStatic ? map.static_known().at(c, r)
+                                                   : (layer == Layer::kLidar ? map.lidar() : map.camera()).observed.at(c, r);
+        const int cost = layer == Layer::kStatic ? map.static_cost().at(c, r)
+                                                 : (layer == Layer::kLidar ? map.lidar() : map.camera()).cost.at(c, r);
+        const int v = MapServerValue(png, g.height - 1 - r, c, ms);
+        // The documented reading: unknown -1, cost 0 -> 0, 255 -> 100, else int(1 + 98 (c - 0.5) / 254).
+        const int want = !known ? -1 : (cost == 0 ? 0 : (cost == 255 ? 100 : static_cast<int>(1 + 98 * (cost - 0.5) / 254)));
+        ASSERT_EQ(v, want) << stem << " cell " << c << "," << r << " cost " << cost;
+        ASSERT_EQ(ours.at(c, r), v) << stem << ": io::ReadMap differs from map_server";
+        if (v > 0 && v < 100) intermediate.insert(v);
+      }
+    if (layer != Layer::kStatic) {
+      EXPECT_FALSE(intermediate.empty()) << stem << ": the sensor layers hold costs between 0 and 255";
+    }
+  }
 }
 
 TEST(MapOutput, RenderShowsLayersInThePapersColours) {

@@ -24,30 +24,28 @@ std::string ToString(Layer layer) {
 std::vector<std::uint8_t> LayerPixels(const LayeredCostmap& costmap, Layer layer) {
   const std::size_t n = costmap.geometry().size();
   std::vector<std::uint8_t> px(n);
+  auto trinary = [](bool known, bool occupied, bool free) {
+    return !known ? kPixelUnknown : (occupied ? kPixelOccupied : (free ? kPixelFree : kPixelUnknown));
+  };
   switch (layer) {
     case Layer::kStatic: {
       const auto& cost = costmap.static_cost().cells;
       const auto& known = costmap.static_known().cells;
-      for (std::size_t i = 0; i < n; ++i) px[i] = known[i] ? static_cast<std::uint8_t>(255 - cost[i]) : kPixelUnknown;
+      for (std::size_t i = 0; i < n; ++i)
+        px[i] = trinary(known[i], cost[i] >= kCostObstacleThreshold, cost[i] == 0);
       break;
     }
     case Layer::kLidar:
     case Layer::kCamera: {
       const SensorLayer& s = layer == Layer::kLidar ? costmap.lidar() : costmap.camera();
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!s.observed.cells[i]) {
-          px[i] = kPixelUnknown;
-        } else {
-          const std::uint8_t p = static_cast<std::uint8_t>(255 - s.cost.cells[i]);
-          px[i] = p == kPixelUnknown ? kPixelUnknown - 1 : p;  // cost 50 -> 51: keep 205 for unknown
-        }
-      }
+      for (std::size_t i = 0; i < n; ++i)
+        px[i] = trinary(s.observed.cells[i], s.cost.cells[i] >= kCostObstacleThreshold, true);
       break;
     }
     case Layer::kFused: {
       const auto& f = costmap.fused().cells;
       for (std::size_t i = 0; i < n; ++i)
-        px[i] = f[i] == CellState::kOccupied ? 0 : (f[i] == CellState::kFree ? 254 : kPixelUnknown);
+        px[i] = trinary(f[i] != CellState::kUnknown, f[i] == CellState::kOccupied, f[i] == CellState::kFree);
       break;
     }
   }
@@ -61,13 +59,34 @@ io::MapMetadata LayerMetadata(const GridGeometry& geometry, Layer layer) {
   md.origin = Pose2{geometry.origin_m.x(), geometry.origin_m.y(), 0.0};
   md.negate = false;
   md.mode = io::MapMode::kTrinary;
-  if (layer == Layer::kFused) {
-    md.occupied_thresh = 0.65;
-    md.free_thresh = 0.196;
-  } else {
-    md.occupied_thresh = kLayerOccupiedThresh;
-    md.free_thresh = kLayerFreeThresh;
+  md.occupied_thresh = kLayerOccupiedThresh;
+  md.free_thresh = kLayerFreeThresh;
+  return md;
+}
+
+LayerCosts LayerCostPixels(const LayeredCostmap& costmap, Layer layer) {
+  FUSION_CHECK(layer != Layer::kFused, "the fused layer has no costs");
+  const std::size_t n = costmap.geometry().size();
+  LayerCosts out;
+  out.pixels.resize(n);
+  out.known.resize(n);
+  const auto* cost = layer == Layer::kStatic ? &costmap.static_cost().cells
+                                             : &(layer == Layer::kLidar ? costmap.lidar() : costmap.camera()).cost.cells;
+  const auto* known = layer == Layer::kStatic ? &costmap.static_known().cells
+                                              : &(layer == Layer::kLidar ? costmap.lidar() : costmap.camera()).observed.cells;
+  for (std::size_t i = 0; i < n; ++i) {
+    out.pixels[i] = static_cast<std::uint8_t>(255 - (*cost)[i]);
+    out.known[i] = (*known)[i] ? 1 : 0;
   }
+  return out;
+}
+
+io::MapMetadata LayerCostMetadata(const GridGeometry& geometry, Layer layer) {
+  io::MapMetadata md = LayerMetadata(geometry, layer);
+  md.image = ToString(layer) + "_cost.png";
+  md.mode = io::MapMode::kScale;
+  md.occupied_thresh = kCostOccupiedThresh;
+  md.free_thresh = kCostFreeThresh;
   return md;
 }
 
@@ -79,6 +98,10 @@ void WriteLayerMaps(const LayeredCostmap& costmap, const fs::path& dir) {
   for (Layer layer : {Layer::kStatic, Layer::kLidar, Layer::kCamera, Layer::kFused}) {
     io::WriteMapImage(dir / (ToString(layer) + ".yaml"), g.width, g.height, LayerPixels(costmap, layer),
                       LayerMetadata(g, layer));
+    if (layer == Layer::kFused) continue;
+    const LayerCosts costs = LayerCostPixels(costmap, layer);
+    io::WriteScaleMapImage(dir / (ToString(layer) + "_cost.yaml"), g.width, g.height, costs.pixels, costs.known,
+                           LayerCostMetadata(g, layer));
   }
 }
 

@@ -53,39 +53,47 @@ OccupancyGrid ReadMap(const fs::path& yaml_path, MapMetadata* metadata) {
 
   fs::path image_path = md.image;
   if (image_path.is_relative()) image_path = yaml_path.parent_path() / image_path;
-  cv::Mat img = ReadImage(image_path);  // 8-bit, gray or BGR (alpha dropped)
-  cv::Mat gray;
-  if (img.channels() == 3) {
-    // map_server averages the colour channels.
-    gray.create(img.rows, img.cols, CV_8UC1);
-    for (int r = 0; r < img.rows; ++r)
-      for (int c = 0; c < img.cols; ++c) {
-        const cv::Vec3b p = img.at<cv::Vec3b>(r, c);
-        gray.at<uint8_t>(r, c) = static_cast<uint8_t>((p[0] + p[1] + p[2]) / 3);
-      }
-  } else {
-    gray = img;
+  // map_server (image_loader.cpp) on SDL's surface: the mean of the colour channels as a double;
+  // with an alpha channel, trinary mode averages alpha in too, while scale mode leaves it out and
+  // reads a fully transparent pixel (alpha 0) as unknown.
+  std::error_code exists_ec;
+  if (!fs::exists(image_path, exists_ec)) throw InputError(image_path.string() + ": file is missing");
+  cv::Mat img;
+  try {
+    img = cv::imread(image_path.string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw InputError(image_path.string() + ": cannot read image (" + e.what() + ")");
   }
+  if (img.empty()) throw InputError(image_path.string() + ": cannot read image");
+  if (img.depth() != CV_8U) throw InputError(image_path.string() + ": a map image must have 8-bit channels");
+  const int channels = img.channels();
+  const bool has_alpha = channels == 2 || channels == 4;
+  const int averaged = (has_alpha && md.mode != MapMode::kTrinary) ? channels - 1 : channels;
 
   OccupancyGrid g;
-  g.width = gray.cols;
-  g.height = gray.rows;
+  g.width = img.cols;
+  g.height = img.rows;
   g.resolution_m = md.resolution_m;
   g.origin = md.origin;
   g.data.resize(static_cast<size_t>(g.width) * g.height);
   for (int row = 0; row < g.height; ++row) {
-    const uint8_t* src = gray.ptr<uint8_t>(g.height - 1 - row);  // image top row = map's last row
+    const uint8_t* src = img.ptr<uint8_t>(g.height - 1 - row);  // image top row = map's last row
     for (int col = 0; col < g.width; ++col) {
-      int v = src[col];
-      if (md.negate) v = 255 - v;
+      const uint8_t* p = src + static_cast<size_t>(col) * channels;
+      int sum = 0;
+      for (int k = 0; k < averaged; ++k) sum += p[k];
+      double v = static_cast<double>(sum) / averaged;
+      const bool transparent = has_alpha && p[channels - 1] == 0;
+      if (md.negate) v = 255.0 - v;
       int8_t out;
       if (md.mode == MapMode::kRaw) {
-        out = static_cast<int8_t>(v > 100 ? -1 : v);  // raw: values above 100 are not occupancies
+        const int raw = static_cast<int>(v);
+        out = static_cast<int8_t>(raw > 100 ? -1 : raw);  // raw: values above 100 are not occupancies
       } else {
         const double occ = (255.0 - v) / 255.0;
         if (occ > md.occupied_thresh) out = 100;
         else if (occ < md.free_thresh) out = 0;
-        else if (md.mode == MapMode::kTrinary) out = -1;
+        else if (md.mode == MapMode::kTrinary || transparent) out = -1;
         else out = static_cast<int8_t>(1 + 98 * (occ - md.free_thresh) / (md.occupied_thresh - md.free_thresh));
       }
       g.data[static_cast<size_t>(row) * g.width + col] = out;
@@ -114,6 +122,37 @@ void WriteMapImage(const fs::path& yaml_path, int width, int height, const std::
     << "free_thresh: " << md.free_thresh << "\n";
   if (md.mode == MapMode::kScale) y << "mode: scale\n";
   if (md.mode == MapMode::kRaw) y << "mode: raw\n";
+  WriteTextFile(yaml_path, y.str());
+}
+
+void WriteScaleMapImage(const fs::path& yaml_path, int width, int height, const std::vector<uint8_t>& pixels,
+                        const std::vector<uint8_t>& known, const MapMetadata& md) {
+  FUSION_CHECK(pixels.size() == static_cast<size_t>(width) * height, "pixel count != width * height");
+  FUSION_CHECK(known.size() == pixels.size(), "known count != pixel count");
+  FUSION_CHECK(md.mode == MapMode::kScale, "WriteScaleMapImage writes mode: scale maps");
+  cv::Mat img(height, width, CV_8UC4);
+  for (int row = 0; row < height; ++row) {
+    cv::Vec4b* dst = img.ptr<cv::Vec4b>(height - 1 - row);
+    for (int col = 0; col < width; ++col) {
+      const size_t i = static_cast<size_t>(row) * width + col;
+      // map_server tests the thresholds before alpha: an unknown pixel needs a colour between
+      // them (mid-grey) for its alpha 0 to count.
+      const uint8_t v = known[i] ? pixels[i] : 127;
+      dst[col] = cv::Vec4b(v, v, v, known[i] ? 255 : 0);
+    }
+  }
+  fs::path png = yaml_path;
+  png.replace_extension(".png");
+  WritePng(png, img);
+  std::ostringstream y;
+  y.precision(10);
+  y << "image: " << png.filename().string() << "\n"
+    << "resolution: " << md.resolution_m << "\n"
+    << "origin: [" << md.origin.x << ", " << md.origin.y << ", " << md.origin.theta << "]\n"
+    << "negate: " << (md.negate ? 1 : 0) << "\n"
+    << "occupied_thresh: " << md.occupied_thresh << "\n"
+    << "free_thresh: " << md.free_thresh << "\n"
+    << "mode: scale\n";
   WriteTextFile(yaml_path, y.str());
 }
 

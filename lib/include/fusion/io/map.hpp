@@ -41,9 +41,12 @@ struct MapMetadata {
   MapMode mode = MapMode::kTrinary;
 };
 
-/// Reads map.yaml and its image the way map_server does (p = (255 - v) / 255, or v / 255 with
-/// negate; occupied above occupied_thresh, free below free_thresh, else unknown; scale and raw
-/// modes as in map_server). Errors (kInvalidInput) name the YAML file and key, or the image.
+/// Reads map.yaml and its image the way ROS 1 map_server does (p = (255 - v) / 255, or v / 255
+/// with negate, v the mean of the colour channels; occupied above occupied_thresh, free below
+/// free_thresh, else unknown; scale mode maps values between the thresholds to 1..99 and reads a
+/// transparent pixel (alpha 0) as unknown; in trinary mode an alpha channel is averaged in, as
+/// map_server does; raw mode as in map_server). Errors (kInvalidInput) name the YAML file and
+/// key, or the image.
 OccupancyGrid ReadMap(const std::filesystem::path& yaml_path, MapMetadata* metadata = nullptr);
 
 /// Writes `<stem>.yaml` + `<stem>.pgm` with exactly map_server's keys. The PGM pixel of a cell is
@@ -51,6 +54,13 @@ OccupancyGrid ReadMap(const std::filesystem::path& yaml_path, MapMetadata* metad
 /// layers can be written as 255 - cost. Atomic (temporary names, then rename).
 void WriteMapImage(const std::filesystem::path& yaml_path, int width, int height,
                    const std::vector<std::uint8_t>& pixels_bottom_up, const MapMetadata& metadata);
+/// Writes `<stem>.yaml` + `<stem>.png` in map_server's `mode: scale`: an RGBA PNG whose three
+/// colour channels are `pixels` where `known` is nonzero (alpha 255) and mid-grey 127 with alpha 0
+/// elsewhere: map_server's unknown in scale mode, which it tests only between the thresholds (a
+/// PGM cannot say it). `metadata.mode` must be kScale; the thresholds must bracket 127.
+void WriteScaleMapImage(const std::filesystem::path& yaml_path, int width, int height,
+                        const std::vector<std::uint8_t>& pixels_bottom_up,
+                        const std::vector<std::uint8_t>& known_bottom_up, const MapMetadata& metadata);
 /// Writes an OccupancyGrid in trinary form: 0 occupied (100), 254 free (0), 205 unknown (-1).
 void WriteMap(const std::filesystem::path& yaml_path, const OccupancyGrid& grid);
 
