@@ -1,7 +1,9 @@
 // fusion-export: log directories (a recording and the results of our tools) to one ROS 1 bag.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <iostream>
+#include <optional>
 
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
@@ -12,10 +14,13 @@
 int main(int argc, char** argv) {
   CLI::App app{"Exports log directories to a ROS 1 bag for rviz and rqt_bag: images + camera_info, scans "
                "(camera_scan, fused_scan too), odometry, poses, cmd_vel (geometry_msgs/Twist), rig -> /tf_static, "
-               "map/ -> /map, costmap/final/*.yaml -> /costmap/<layer> (nav_msgs/OccupancyGrid)."};
+               "map/ -> /map, costmap/final/*.yaml -> /costmap/<layer> (nav_msgs/OccupancyGrid), /tf for map, odom "
+               "and base_link. Imported logs keep the bag's topic names, frames and stamps; a log without rig.yaml "
+               "(fusion-plan's OUT) is published under its folder's name."};
   std::vector<std::string> logs;
   std::string out, compression = "lz4", map_frame = "map", odom_frame = "odom", base_frame = "base_link";
   bool quiet = false, overwrite = false;
+  std::optional<double> time_offset_s;
   app.add_option("--log", logs, "log directory; repeat to merge logs (e.g. a recording and fusion-project's OUT)")
       ->required();
   app.add_option("--out", out, "output bag (written under a temporary name, renamed at the end)")->required();
@@ -23,6 +28,9 @@ int main(int argc, char** argv) {
   app.add_option("--map-frame", map_frame, "frame of poses, maps and costmaps")->capture_default_str();
   app.add_option("--odom-frame", odom_frame, "frame of odometry")->capture_default_str();
   app.add_option("--base-frame", base_frame, "the robot's frame")->capture_default_str();
+  app.add_option("--time-offset", time_offset_s,
+                 "seconds added to every stamp (default: 0, or 1 when the logs' clock starts at 0, which tf reads as "
+                 "\"latest\")");
   app.add_flag("--quiet", quiet, "print nothing but errors; no progress bar");
   app.add_flag("--overwrite", overwrite, "replace an existing --out file");
   app.footer(
@@ -49,6 +57,11 @@ int main(int argc, char** argv) {
     options.odom_frame = odom_frame;
     options.base_frame = base_frame;
     options.show_progress = !quiet && fusion::Progress::StderrIsTerminal();
+    if (time_offset_s) {
+      if (!std::isfinite(*time_offset_s) || std::abs(*time_offset_s) > 1e9)
+        throw fusion::InputError("--time-offset: must be a finite number of seconds");
+      options.time_offset_ns = static_cast<std::int64_t>(std::llround(*time_offset_s * 1e9));
+    }
     std::vector<std::filesystem::path> paths(logs.begin(), logs.end());
     const fusion::ros::ExportResult result = fusion::ros::ExportLogs(paths, out, options);
     for (const auto& w : result.warnings) std::cerr << "fusion-export: warning: " << w << "\n";

@@ -142,7 +142,7 @@ struct CppBag {
       s.ranges[5] = std::numeric_limits<float>::infinity();
       s.ranges[6] = std::nanf("");
       s.ranges[7] = 45.0f;  // beyond range_max: kept as written, readers see no return
-      if (k < 4) s.intensities.assign(s.ranges.size(), 100.0f + k);  // dropped, with a warning
+      if (k < 4) s.intensities.assign(s.ranges.size(), 100.0f + k);  // kept in extra.csv, NaN in the others
       scans.push_back(s);
     }
     for (int k = 0; k < 10; ++k) {
@@ -486,7 +486,8 @@ TEST(RosBagImport, CppWrittenBagMessageByMessage) {
     EXPECT_EQ(*m.map, "/map");
     ExpectLogHoldsCppBag(ImportWithLibrary(bag, dir / (std::string(name) + "_log")), truth);
   }
-  // Intensities have no place in the log format: the import says how many scans lost them.
+  // Intensities are kept beside the scan stream (extra.csv): bit for bit where the bag had them,
+  // NaN in the scans that had none.
   const fs::path out = dir / "intensities_log";
   fs::create_directories(out);
   const fs::path bag = dir / "none.bag";
@@ -495,9 +496,16 @@ TEST(RosBagImport, CppWrittenBagMessageByMessage) {
                                  [](const fros::StreamSummary& s) { return s.stream == "scan"; });
   ASSERT_NE(scan, result.streams.end());
   EXPECT_EQ(scan->scans_with_intensities, 4u);
-  EXPECT_EQ(std::count_if(result.warnings.begin(), result.warnings.end(),
-                          [](const std::string& w) { return w.find("scan: intensities of 4 scans") == 0; }),
-            1);
+  const auto scans = io::ReadScanStream(out / "scan");
+  const auto extras = io::ReadScanExtras(out / "scan", scans);
+  ASSERT_EQ(extras.size(), truth.scans.size());
+  for (std::size_t k = 0; k < extras.size(); ++k) {
+    ASSERT_EQ(extras[k].intensities.size(), truth.scans[k].ranges.size());
+    for (std::size_t i = 0; i < extras[k].intensities.size(); ++i) {
+      if (k < 4) EXPECT_EQ(extras[k].intensities[i], truth.scans[k].intensities[i]);
+      else EXPECT_TRUE(std::isnan(extras[k].intensities[i]));
+    }
+  }
 }
 
 TEST(RosBagImport, PythonWrittenBagMessageByMessage) {
@@ -540,7 +548,7 @@ TEST(RosBagImport, PythonWrittenBagMessageByMessage) {
   const auto& cam = log.rig.Sensor("camera_depth");
   ASSERT_TRUE(cam.camera);
   EXPECT_EQ(cam.camera->distortion, DistortionModel::kRadTan);
-  EXPECT_EQ(cam.camera->coeffs, (std::array<double, 5>{0.1, -0.2, 0.001, 0.002, 0.05}));
+  EXPECT_EQ(cam.camera->coeffs, (std::array<double, 8>{0.1, -0.2, 0.001, 0.002, 0.05}));
   EXPECT_EQ(cam.camera->fy, 301.0);
   const auto cmds = io::ReadCmdVelStream(log.StreamDir("cmd_vel"));
   ASSERT_EQ(cmds.size(), 10u);
@@ -711,8 +719,16 @@ TEST(RosConvert, CameraInfoDistortionModels) {
   CameraModel cam = fros::CameraModelFromMsg(ci, "test");
   EXPECT_EQ(cam.distortion, DistortionModel::kRadTan);
   EXPECT_EQ(cam.coeffs[4], 0.3);
-  ci.D[6] = 0.5;  // k5: radtan cannot hold it
-  EXPECT_THROW(fros::CameraModelFromMsg(ci, "test"), Error);
+  ci.D[6] = 0.5;  // k5: the 8-coefficient rational model, kept whole
+  cam = fros::CameraModelFromMsg(ci, "test");
+  EXPECT_EQ(cam.distortion, DistortionModel::kRationalPolynomial);
+  EXPECT_EQ(cam.coeffs, (std::array<double, 8>{0.1, 0.2, 0.01, 0.02, 0.3, 0.0, 0.5, 0.0}));
+  ci.D.resize(5);
+  EXPECT_THROW(fros::CameraModelFromMsg(ci, "test"), Error);  // rational_polynomial needs 8
+  ci.distortion_model = "Inverse Brown Conrady";  // librealsense's recorder spells it out
+  EXPECT_EQ(fros::CameraModelFromMsg(ci, "test").distortion, DistortionModel::kInverseBrownConrady);
+  ci.distortion_model = "brown_conrady";
+  EXPECT_EQ(fros::CameraModelFromMsg(ci, "test").distortion, DistortionModel::kRadTan);
   ci.distortion_model = "unknown_model";
   EXPECT_THROW(fros::CameraModelFromMsg(ci, "test"), Error);
   ci.distortion_model = "plumb_bob";
@@ -721,7 +737,8 @@ TEST(RosConvert, CameraInfoDistortionModels) {
   ci.binning_x = 2;
   EXPECT_THROW(fros::CameraModelFromMsg(ci, "test"), Error);
   // Back and forth for each model.
-  for (DistortionModel model : {DistortionModel::kNone, DistortionModel::kRadTan, DistortionModel::kEquidistant}) {
+  for (DistortionModel model : {DistortionModel::kNone, DistortionModel::kRadTan, DistortionModel::kEquidistant,
+                                DistortionModel::kRationalPolynomial, DistortionModel::kInverseBrownConrady}) {
     CameraModel c;
     c.width = 848;
     c.height = 480;
@@ -730,7 +747,9 @@ TEST(RosConvert, CameraInfoDistortionModels) {
     c.cx = 423.1;
     c.cy = 239.7;
     c.distortion = model;
-    if (model != DistortionModel::kNone) c.coeffs = {0.1, -0.2, 0.003, -0.004, model == DistortionModel::kRadTan ? 0.05 : 0.0};
+    if (model != DistortionModel::kNone)
+      c.coeffs = {0.1, -0.2, 0.003, -0.004, model == DistortionModel::kEquidistant ? 0.0 : 0.05};
+    if (model == DistortionModel::kRationalPolynomial) c.coeffs[5] = 0.02, c.coeffs[6] = -0.01, c.coeffs[7] = 0.004;
     const CameraModel back = fros::CameraModelFromMsg(fros::CameraInfoToMsg(c, Stamp(1), "cam"), "test");
     EXPECT_EQ(back.distortion, model);
     EXPECT_EQ(back.coeffs, c.coeffs);

@@ -23,6 +23,7 @@ const char* const kScanHeader =
 const char* const kPoseHeader = "#timestamp [ns],x [m],y [m],theta [rad]";
 const char* const kOdometryHeader = "#timestamp [ns],x [m],y [m],theta [rad],v [m/s],omega [rad/s]";
 const char* const kCmdVelHeader = "#timestamp [ns],v [m/s],omega [rad/s]";
+const char* const kScanExtraHeader = "#timestamp [ns],scan_time [s],time_increment [s],i_0,...,i_{n-1}";
 
 fs::path DataCsv(const fs::path& stream_dir) { return stream_dir / "data.csv"; }
 
@@ -31,7 +32,7 @@ namespace {
 // Reads data.csv line by line, splitting on commas, with the file and line for messages.
 class CsvReader {
  public:
-  explicit CsvReader(const fs::path& stream_dir) : path_(DataCsv(stream_dir)) {
+  explicit CsvReader(const fs::path& stream_dir, const char* file = "data.csv") : path_(stream_dir / file) {
     file_ = std::fopen(path_.c_str(), "rb");
     if (!file_) throw InputError(path_.string() + ": cannot open file");
     if (!ReadLine() || line_.empty() || line_[0] != '#')
@@ -219,6 +220,42 @@ std::vector<CmdVelRecord> ReadCmdVelStream(const fs::path& stream_dir) {
   return out;
 }
 
+std::vector<ScanExtraRecord> ReadScanExtras(const fs::path& stream_dir, const std::vector<ScanRecord>& scans) {
+  std::vector<ScanExtraRecord> out;
+  std::error_code ec;
+  if (!fs::exists(stream_dir / "extra.csv", ec)) return out;
+  CsvReader csv(stream_dir, "extra.csv");
+  TimeNs last = 0;
+  bool any = false;
+  std::size_t intensities = 0;
+  while (csv.Next()) {
+    csv.RequireColumns(3, "timestamp, scan_time, time_increment");
+    const std::size_t i = out.size();
+    if (i >= scans.size())
+      throw InputError(csv.Where() + ": more rows than data.csv has scans (" + std::to_string(scans.size()) + ")");
+    ScanExtraRecord r;
+    r.t_ns = csv.Timestamp(&last, &any);
+    if (r.t_ns != scans[i].t_ns)
+      throw InputError(csv.Where() + ": timestamp " + std::to_string(r.t_ns) + " differs from data.csv's row " +
+                       std::to_string(i + 1) + " (" + std::to_string(scans[i].t_ns) + ")");
+    r.scan_time_s = static_cast<float>(csv.Number(1));
+    r.time_increment_s = static_cast<float>(csv.Number(2));
+    const std::size_t n = csv.size() - 3;
+    if (i == 0) intensities = n;
+    if (n != intensities || (n != 0 && n != scans[i].ranges_m.size()))
+      throw InputError(csv.Where() + ": " + std::to_string(n) + " intensities; expected " +
+                       (i == 0 ? "0 or " : "") + std::to_string(i == 0 ? scans[i].ranges_m.size() : intensities) +
+                       " (one per beam, the same in every row)");
+    r.intensities.resize(n);
+    for (std::size_t k = 0; k < n; ++k) r.intensities[k] = static_cast<float>(csv.Number(3 + k));
+    out.push_back(std::move(r));
+  }
+  if (out.size() != scans.size())
+    throw InputError((stream_dir / "extra.csv").string() + ": " + std::to_string(out.size()) + " rows, data.csv has " +
+                     std::to_string(scans.size()) + " scans");
+  return out;
+}
+
 // ---------------------------------------------------------------------------------------------
 
 namespace {
@@ -258,11 +295,11 @@ void PutNumber(std::ostream& out, double v, bool is_float) {
 }
 }  // namespace
 
-StreamCsvWriter::StreamCsvWriter(const fs::path& stream_dir, const std::string& header)
-    : final_(DataCsv(stream_dir)) {
+StreamCsvWriter::StreamCsvWriter(const fs::path& stream_dir, const std::string& header, const std::string& file)
+    : final_(stream_dir / file) {
   std::error_code ec;
   fs::create_directories(stream_dir, ec);
-  tmp_ = stream_dir / ("data.csv.tmp-" + std::to_string(::getpid()));
+  tmp_ = stream_dir / (file + ".tmp-" + std::to_string(::getpid()));
   out_.open(tmp_, std::ios::binary);
   if (!out_) throw InputError(final_.string() + ": cannot write file");
   out_ << header << '\n';
@@ -335,6 +372,19 @@ void StreamCsvWriter::Write(const CmdVelRecord& r) {
   out_ << '\n';
 }
 
+void StreamCsvWriter::Write(const ScanExtraRecord& r) {
+  CheckTime(r.t_ns);
+  out_ << r.t_ns << ',';
+  PutNumber(out_, r.scan_time_s, true);
+  out_ << ',';
+  PutNumber(out_, r.time_increment_s, true);
+  for (float v : r.intensities) {
+    out_ << ',';
+    PutNumber(out_, v, true);
+  }
+  out_ << '\n';
+}
+
 void StreamCsvWriter::Close() {
   if (closed_) return;
   out_.flush();
@@ -367,5 +417,10 @@ void WriteScanStream(const fs::path& d, const std::vector<ScanRecord>& r) { Writ
 void WritePoseStream(const fs::path& d, const std::vector<PoseRecord>& r) { WriteAll(d, kPoseHeader, r); }
 void WriteOdometryStream(const fs::path& d, const std::vector<OdometryRecord>& r) { WriteAll(d, kOdometryHeader, r); }
 void WriteCmdVelStream(const fs::path& d, const std::vector<CmdVelRecord>& r) { WriteAll(d, kCmdVelHeader, r); }
+void WriteScanExtras(const fs::path& d, const std::vector<ScanExtraRecord>& records) {
+  StreamCsvWriter w(d, kScanExtraHeader, "extra.csv");
+  for (const auto& r : records) w.Write(r);
+  w.Close();
+}
 
 }  // namespace fusion::io

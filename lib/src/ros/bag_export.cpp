@@ -6,9 +6,16 @@
 #include <tf2_msgs/TFMessage.h>
 #include <unistd.h>
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <fstream>
 #include <map>
+#include <regex>
 #include <set>
+#include <sstream>
 #include <variant>
 
 #include "fusion/core/error.hpp"
@@ -36,6 +43,10 @@ namespace {
 struct Source {
   const io::LogDir* log = nullptr;
   std::string stream;
+  std::string topic;        // the message topic (images: the Image topic)
+  std::string info_topic;   // camera and depth: the CameraInfo topic
+  std::string frame_id;     // header.frame_id of its messages
+  std::vector<io::ScanExtraRecord> scan_extras;  // empty, or one per scan
   io::StreamType type = io::StreamType::kScan;
   const io::SensorSpec* sensor = nullptr;
   std::vector<io::ImageRecord> images;
@@ -144,6 +155,90 @@ tf2_msgs::TFMessage TfOf(const std_msgs::Header& header, const std::string& chil
   return tf;
 }
 
+// A rig sensor's extra key as a string (rig extras are kept as YAML text); "" when absent.
+std::string ExtraString(const io::SensorSpec& sensor, const std::string& key) {
+  const auto it = sensor.extra.find(key);
+  if (it == sensor.extra.end()) return "";
+  try {
+    return YAML::Load(it->second).as<std::string>();
+  } catch (const YAML::Exception&) {
+    return "";
+  }
+}
+
+std::string ParentTopic(const std::string& topic) {
+  const auto slash = topic.find_last_of('/');
+  return slash == std::string::npos ? std::string() : topic.substr(0, slash);
+}
+
+// A log of our tools that has no rig.yaml (fusion-plan's OUT): its streams typed by the contract
+// header line of their data.csv. Image streams cannot be typed without intrinsics: warned.
+io::Rig RigFromStreamHeaders(const fs::path& root, std::vector<std::string>* warnings) {
+  io::Rig rig;
+  std::error_code ec;
+  std::vector<fs::path> dirs;
+  for (const auto& entry : fs::directory_iterator(root, ec))
+    if (entry.is_directory() && fs::is_regular_file(io::DataCsv(entry.path()))) dirs.push_back(entry.path());
+  std::sort(dirs.begin(), dirs.end());
+  const std::pair<const char*, io::StreamType> kHeaders[] = {{io::kScanHeader, io::StreamType::kScan},
+                                                             {io::kPoseHeader, io::StreamType::kPose},
+                                                             {io::kOdometryHeader, io::StreamType::kOdometry},
+                                                             {io::kCmdVelHeader, io::StreamType::kCmdVel}};
+  for (const fs::path& dir : dirs) {
+    std::ifstream f(io::DataCsv(dir));
+    std::string header;
+    std::getline(f, header);
+    if (!header.empty() && header.back() == '\r') header.pop_back();
+    bool typed = false;
+    for (const auto& [text, type] : kHeaders) {
+      if (header != text) continue;
+      io::SensorSpec sensor;
+      sensor.name = dir.filename().string();
+      sensor.type = type;
+      rig.sensors[sensor.name] = sensor;
+      typed = true;
+    }
+    if (!typed)
+      warnings->push_back(io::DataCsv(dir).string() + ": no rig.yaml says what this stream is and its header is not one of the "
+                          "contract's scan, pose, odometry or cmd_vel headers; not exported");
+  }
+  return rig;
+}
+
+// The frame of the costmaps in `dir` (costmap/final/summary.json's "frame": "map" or "odom", as
+// fusion-project writes it); nullopt when it does not say.
+std::optional<std::string> CostmapFrame(const fs::path& dir) {
+  std::ifstream f(dir / "summary.json");
+  if (!f) return std::nullopt;
+  std::stringstream text;
+  text << f.rdbuf();
+  static const std::regex kFrame("\"frame\"\\s*:\\s*\"([^\"]*)\"");
+  std::smatch m;
+  const std::string body = text.str();
+  if (!std::regex_search(body, m, kFrame)) return std::nullopt;
+  return m[1].str();
+}
+
+// Planar odometry at time t, linear between the two records around it (the shorter way round in
+// theta); nullopt outside the stream's time range.
+std::optional<Pose2> OdometryAt(const std::vector<io::OdometryRecord>& odom, TimeNs t) {
+  if (odom.empty() || t < odom.front().t_ns || t > odom.back().t_ns) return std::nullopt;
+  const auto it = std::lower_bound(odom.begin(), odom.end(), t, [](const io::OdometryRecord& r, TimeNs v) { return r.t_ns < v; });
+  if (it->t_ns == t) return it->pose;
+  const io::OdometryRecord& b = *it;
+  const io::OdometryRecord& a = *(it - 1);
+  const double f = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+  const double dtheta = std::remainder(b.pose.theta - a.pose.theta, 2.0 * M_PI);
+  return Pose2{a.pose.x + f * (b.pose.x - a.pose.x), a.pose.y + f * (b.pose.y - a.pose.y), a.pose.theta + f * dtheta};
+}
+
+Isometry3 Planar3(const Pose2& p) {
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = Eigen::AngleAxisd(p.theta, Vec3::UnitZ()).toRotationMatrix();
+  T.translation() = Vec3(p.x, p.y, 0.0);
+  return T;
+}
+
 std::string RowWhere(const Source& s, std::size_t i) {
   return (s.log->root / s.stream / "data.csv").string() + ": row " + std::to_string(i + 1);
 }
@@ -152,28 +247,72 @@ std::string RowWhere(const Source& s, std::size_t i) {
 
 ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& bag_path, const ExportOptions& options) {
   FUSION_CHECK(!log_paths.empty(), "ExportLogs needs at least one log");
-  std::vector<io::LogDir> logs;
-  logs.reserve(log_paths.size());
-  for (const auto& p : log_paths) logs.push_back(io::LogDir::Open(p));
-
   std::vector<std::string> warnings;
+  std::vector<io::LogDir> logs;
+  std::vector<bool> rigless;  // a tool's output without rig.yaml: streams typed by their headers
+  logs.reserve(log_paths.size());
+  for (const auto& p : log_paths) {
+    std::error_code ec;
+    if (fs::is_directory(p, ec) && !fs::exists(p / "rig.yaml", ec)) {
+      io::LogDir log;
+      log.root = p;
+      log.rig = RigFromStreamHeaders(p, &warnings);
+      if (log.rig.sensors.empty())
+        throw InputError((p / "rig.yaml").string() + ": rig file is missing, and no stream of " + p.string() +
+                         " has a contract header that says its type");
+      logs.push_back(std::move(log));
+      rigless.push_back(true);
+    } else {
+      logs.push_back(io::LogDir::Open(p));
+      rigless.push_back(false);
+    }
+  }
+
   std::vector<Source> sources;
   std::map<std::string, fs::path> owner;  // stream -> log that holds it
   // rig transforms merged by child; the first log that names a child wins.
   std::map<std::string, std::pair<std::string, Isometry3>> edges;
   std::vector<std::string> edge_order;
-  for (const io::LogDir& log : logs) {
+  std::map<std::string, std::string> topic_owner;  // topic -> "log/stream" that publishes it
+  for (std::size_t li = 0; li < logs.size(); ++li) {
+    const io::LogDir& log = logs[li];
+    // A rig-less tool output publishes under its folder's name (/plan/cmd_vel), beside the
+    // recording's own streams of the same name.
+    std::string prefix;
+    if (rigless[li]) {
+      for (char c : fs::absolute(log.root).lexically_normal().filename().string())
+        prefix += (std::isalnum(static_cast<unsigned char>(c)) || c == '_') ? c : '_';
+      prefix = "/" + (prefix.empty() ? std::string("log") : prefix);
+    }
     for (const auto& [name, sensor] : log.rig.sensors) {
       if (!log.HasStream(name)) continue;
-      if (owner.count(name))
-        throw InputError(log.root.string() + ": stream " + name + " is also in " + owner[name].string() +
+      const std::string key = prefix + "/" + name;
+      if (owner.count(key))
+        throw InputError(log.root.string() + ": stream " + name + " is also in " + owner[key].string() +
                          "; streams of merged logs must have different names");
-      owner[name] = log.root;
+      owner[key] = log.root;
       Source s;
       s.log = &log;
       s.stream = name;
       s.type = sensor.type;
       s.sensor = &sensor;
+      // The names it was recorded under (fusion-import keeps them in the rig), else our own.
+      const std::string rostopic = ExtraString(sensor, "rostopic");
+      const bool image = sensor.type == io::StreamType::kCamera || sensor.type == io::StreamType::kDepth;
+      s.topic = !rostopic.empty() ? rostopic : prefix + "/" + name + (image ? "/image" : "");
+      if (image) {
+        const std::string info = ExtraString(sensor, "camera_info_topic");
+        s.info_topic = !info.empty() ? info : ParentTopic(s.topic) + "/camera_info";
+      }
+      const std::string frame = ExtraString(sensor, "frame_id");
+      s.frame_id = !frame.empty() ? frame : name;
+      for (const std::string& t : {s.topic, s.info_topic}) {
+        if (t.empty()) continue;
+        auto [it, inserted] = topic_owner.emplace(t, (log.root / name).string());
+        if (!inserted)
+          throw InputError((log.root / name).string() + ": topic " + t + " is also published by " + it->second +
+                           "; rename one of the streams or its rig rostopic");
+      }
       const fs::path dir = log.StreamDir(name);
       switch (sensor.type) {
         case io::StreamType::kCamera:
@@ -181,7 +320,10 @@ ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& 
           if (!sensor.camera) throw InputError(log.root.string() + "/rig.yaml: sensor " + name + " has no intrinsics");
           s.images = io::ReadImageStream(dir);
           break;
-        case io::StreamType::kScan: s.scans = io::ReadScanStream(dir); break;
+        case io::StreamType::kScan:
+          s.scans = io::ReadScanStream(dir);
+          s.scan_extras = io::ReadScanExtras(dir, s.scans);
+          break;
         case io::StreamType::kOdometry: s.odometry = io::ReadOdometryStream(dir); break;
         case io::StreamType::kPose: s.poses = io::ReadPoseStream(dir); break;
         case io::StreamType::kCmdVel: s.cmds = io::ReadCmdVelStream(dir); break;
@@ -205,17 +347,36 @@ ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& 
   for (std::size_t si = 0; si < sources.size(); ++si)
     for (std::size_t i = 0; i < sources[si].size(); ++i) events.push_back({sources[si].TimeAt(i), si, i});
   std::stable_sort(events.begin(), events.end(), [](const Event& a, const Event& b) { return a.t_ns < b.t_ns; });
-  const TimeNs t_first = events.empty() ? 1 : events.front().t_ns;
-  const TimeNs t_last = events.empty() ? 1 : events.back().t_ns;
+  // Stamps are the logs' own (fusion-import keeps the bag's header stamps). A clock that starts
+  // at 0 (fusion-sim) would stamp the first messages 0, which tf reads as "the latest": such
+  // logs are shifted by kZeroClockOffsetNs unless options.time_offset_ns says otherwise.
+  TimeNs offset = 0;
+  if (options.time_offset_ns) {
+    offset = *options.time_offset_ns;
+  } else if (!events.empty() && events.front().t_ns == 0) {
+    offset = kZeroClockOffsetNs;
+    warnings.push_back("the logs' clock starts at 0 (tf reads a stamp of 0 as \"latest\"): every stamp is shifted by " +
+                       std::to_string(NsToSeconds(offset)) + " s (--time-offset 0 keeps them)");
+  }
+  for (Event& e : events) e.t_ns += offset;
+  const TimeNs t_first = events.empty() ? kZeroClockOffsetNs : events.front().t_ns;
+  const TimeNs t_last = events.empty() ? kZeroClockOffsetNs : events.back().t_ns;
 
-  // The streams that drive /tf for rviz.
+  // The streams that drive /tf for rviz: odom -> base_link from the first odometry stream; the
+  // first pose stream gives map -> base_link without odometry and map -> odom with it (the pose
+  // times, T_map_odom = T_map_base * T_odom_base^-1 with odometry interpolated there); with
+  // odometry alone the map frame is the odom frame (identity on /tf_static).
   constexpr std::size_t kNone = static_cast<std::size_t>(-1);
   std::size_t tf_odometry = kNone, tf_pose = kNone;
   for (std::size_t si = 0; si < sources.size(); ++si) {
     if (sources[si].type == io::StreamType::kOdometry && tf_odometry == kNone) tf_odometry = si;
     if (sources[si].type == io::StreamType::kPose && tf_pose == kNone) tf_pose = si;
   }
-  if (tf_odometry != kNone) tf_pose = kNone;
+  const bool map_is_odom = tf_odometry != kNone && tf_pose == kNone;
+  if (map_is_odom && !edges.count(options.odom_frame) && options.map_frame != options.odom_frame) {
+    edges[options.odom_frame] = {options.map_frame, Isometry3::Identity()};
+    edge_order.push_back(options.odom_frame);
+  }
 
   std::error_code ec;
   if (!bag_path.parent_path().empty()) fs::create_directories(bag_path.parent_path(), ec);
@@ -262,6 +423,7 @@ ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& 
 
     Progress progress("fusion-export: " + bag_path.filename().string(), events.size(), options.show_progress);
     std::size_t done = 0;
+    std::size_t map_odom_skipped = 0;
     for (const Event& ev : events) {
       const Source& s = sources[ev.source];
       const std::string where = RowWhere(s, ev.index);
@@ -273,47 +435,78 @@ ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& 
           const fs::path png = s.log->ImagePath(s.stream, rec.filename);
           sensor_msgs::Image img =
               s.type == io::StreamType::kDepth
-                  ? DepthImageToMsg(io::ReadDepthImage(png), s.sensor->depth_scale, stamp, s.stream)
-                  : CameraImageToMsg(io::ReadImage(png), stamp, s.stream);
+                  ? DepthImageToMsg(io::ReadDepthImage(png), s.sensor->depth_scale, stamp, s.frame_id)
+                  : CameraImageToMsg(io::ReadImage(png), stamp, s.frame_id);
           const CameraModel& cam = *s.sensor->camera;
           if (static_cast<int>(img.width) != cam.width || static_cast<int>(img.height) != cam.height)
             throw InputError(png.string() + ": image is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
                              " but rig.yaml gives " + s.stream + " a resolution of " + std::to_string(cam.width) + "x" +
                              std::to_string(cam.height));
-          writer.Write("/" + s.stream + "/image", ev.t_ns, img);
-          writer.Write("/" + s.stream + "/camera_info", ev.t_ns, CameraInfoToMsg(cam, stamp, s.stream));
+          writer.Write(s.topic, ev.t_ns, img);
+          writer.Write(s.info_topic, ev.t_ns, CameraInfoToMsg(cam, stamp, s.frame_id));
           break;
         }
-        case io::StreamType::kScan:
-          writer.Write("/" + s.stream, ev.t_ns, ScanToMsg(s.scans[ev.index], s.stream, where));
+        case io::StreamType::kScan: {
+          io::ScanRecord scan = s.scans[ev.index];
+          scan.t_ns = ev.t_ns;
+          writer.Write(s.topic, ev.t_ns,
+                       ScanToMsg(scan, s.frame_id, where, s.scan_extras.empty() ? nullptr : &s.scan_extras[ev.index]));
           break;
+        }
         case io::StreamType::kOdometry: {
-          const nav_msgs::Odometry odom = OdometryToMsg(s.odometry[ev.index], options.odom_frame, options.base_frame, where);
-          writer.Write("/" + s.stream, ev.t_ns, odom);
+          io::OdometryRecord rec = s.odometry[ev.index];
+          rec.t_ns = ev.t_ns;
+          const nav_msgs::Odometry odom = OdometryToMsg(rec, options.odom_frame, options.base_frame, where);
+          writer.Write(s.topic, ev.t_ns, odom);
           if (tf_odometry == ev.source) writer.Write("/tf", ev.t_ns, TfOf(odom.header, options.base_frame, odom.pose.pose));
           break;
         }
         case io::StreamType::kPose: {
-          const geometry_msgs::PoseStamped pose = PoseToMsg(s.poses[ev.index], options.map_frame, where);
-          writer.Write("/" + s.stream, ev.t_ns, pose);
-          if (tf_pose == ev.source) writer.Write("/tf", ev.t_ns, TfOf(pose.header, options.base_frame, pose.pose));
+          io::PoseRecord rec = s.poses[ev.index];
+          rec.t_ns = ev.t_ns;
+          const geometry_msgs::PoseStamped pose = PoseToMsg(rec, options.map_frame, where);
+          writer.Write(s.topic, ev.t_ns, pose);
+          if (tf_pose == ev.source && tf_odometry == kNone) {
+            writer.Write("/tf", ev.t_ns, TfOf(pose.header, options.base_frame, pose.pose));
+          } else if (tf_pose == ev.source) {
+            const auto odom = OdometryAt(sources[tf_odometry].odometry, ev.t_ns - offset);
+            if (!odom) {
+              ++map_odom_skipped;
+              break;
+            }
+            const Isometry3 T_map_odom = Planar3(rec.pose) * Planar3(*odom).inverse();
+            geometry_msgs::TransformStamped t;
+            t.header.stamp = stamp;
+            t.header.frame_id = options.map_frame;
+            t.child_frame_id = options.odom_frame;
+            t.transform = IsometryToMsg(T_map_odom);
+            tf2_msgs::TFMessage tf;
+            tf.transforms.push_back(t);
+            writer.Write("/tf", ev.t_ns, tf);
+          }
           break;
         }
         case io::StreamType::kCmdVel:
           if (ev.t_ns < 0) throw InputError(where + ": timestamp " + std::to_string(ev.t_ns) + " ns is negative; a ROS time cannot hold it");
-          writer.Write("/" + s.stream, ev.t_ns, CmdVelToMsg(s.cmds[ev.index]));
+          writer.Write(s.topic, ev.t_ns, CmdVelToMsg(s.cmds[ev.index]));
           break;
       }
       if (++done % 64 == 0) progress.Update(done);
     }
     progress.Update(done);
     progress.Finish();
+    if (map_odom_skipped > 0)
+      warnings.push_back(std::to_string(map_odom_skipped) + " poses outside the odometry's time range: no map -> " +
+                         options.odom_frame + " at their times");
 
-    // Costmap layers of the logs' results: the final maps, at the end of the recording.
+    // Costmap layers of the logs' results: the final maps, at the end of the recording, in the
+    // frame their summary.json names (odom when they were built from odometry).
     std::set<std::string> costmap_topics;
     for (const io::LogDir& log : logs) {
       const fs::path dir = log.root / "costmap" / "final";
       if (!fs::is_directory(dir, ec)) continue;
+      const std::optional<std::string> frame = CostmapFrame(dir);
+      const std::string& frame_id = frame && *frame == "odom" ? options.odom_frame : options.map_frame;
       std::vector<fs::path> yamls;
       for (const auto& entry : fs::directory_iterator(dir))
         if (entry.path().extension() == ".yaml") yamls.push_back(entry.path());
@@ -325,7 +518,7 @@ ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& 
           continue;
         }
         const io::OccupancyGrid grid = io::ReadMap(yaml);
-        writer.Write(topic, t_last, GridToMsg(grid, ToRosTime(t_last, yaml.string()), options.map_frame), true);
+        writer.Write(topic, t_last, GridToMsg(grid, ToRosTime(t_last, yaml.string()), frame_id), true);
       }
     }
     result = writer.Result();

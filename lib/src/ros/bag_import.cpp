@@ -9,6 +9,7 @@
 #include <rosbag/exceptions.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/LaserScan.h>
 #include <sensor_msgs/image_encodings.h>
@@ -16,9 +17,14 @@
 #include <tf2/exceptions.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <limits>
 #include <map>
+#include <tuple>
 #include <set>
 #include <sstream>
 
@@ -68,6 +74,7 @@ namespace {
 namespace enc = sensor_msgs::image_encodings;
 
 const char* const kImage = "sensor_msgs/Image";
+const char* const kCompressedImage = "sensor_msgs/CompressedImage";
 const char* const kCameraInfo = "sensor_msgs/CameraInfo";
 const char* const kLaserScan = "sensor_msgs/LaserScan";
 const char* const kOdometry = "nav_msgs/Odometry";
@@ -97,11 +104,34 @@ std::string Sanitise(const std::string& topic) {
   return s.empty() ? "stream" : s;
 }
 
+bool IsImageType(const std::string& datatype) { return datatype == kImage || datatype == kCompressedImage; }
+
+// image_transport's compressedDepth in PNG (the only compression its older versions have, and
+// the default of the newer ones, which write "compressedDepth png").
+bool IsCompressedDepthPng(const BagTopic& t) {
+  return t.datatype == kCompressedImage && (t.compression == "compressedDepth" || t.compression == "compressedDepth png") &&
+         (t.image_encoding == enc::TYPE_16UC1 || t.image_encoding == enc::MONO16 || t.image_encoding == enc::TYPE_32FC1);
+}
+
+// The Image topic an image_transport topic was published from: /cam/depth/image_rect_raw for
+// /cam/depth/image_rect_raw/compressedDepth; an Image topic is its own.
+std::string ImageTopicOf(const BagTopic& t) {
+  if (t.datatype == kCompressedImage) {
+    const auto slash = t.topic.find_last_of('/');
+    if (slash != std::string::npos && slash > 0) return t.topic.substr(0, slash);
+  }
+  return t.topic;
+}
+
 // Streams a ROS type can feed, given the first image's encoding.
 std::optional<io::StreamType> NaturalType(const BagTopic& t) {
   if (t.datatype == kImage) {
     if (IsDepthEncoding(t.image_encoding)) return io::StreamType::kDepth;
     if (IsCameraEncoding(t.image_encoding)) return io::StreamType::kCamera;
+    return std::nullopt;
+  }
+  if (t.datatype == kCompressedImage) {
+    if (IsCompressedDepthPng(t)) return io::StreamType::kDepth;
     return std::nullopt;
   }
   if (t.datatype == kLaserScan) return io::StreamType::kScan;
@@ -113,8 +143,8 @@ std::optional<io::StreamType> NaturalType(const BagTopic& t) {
 
 bool Accepts(io::StreamType type, const std::string& datatype) {
   switch (type) {
-    case io::StreamType::kCamera:
-    case io::StreamType::kDepth: return datatype == kImage;
+    case io::StreamType::kCamera: return datatype == kImage;
+    case io::StreamType::kDepth: return IsImageType(datatype);
     case io::StreamType::kScan: return datatype == kLaserScan;
     case io::StreamType::kOdometry: return datatype == kOdometry;
     case io::StreamType::kPose: return datatype == kPoseStamped;
@@ -140,6 +170,22 @@ std::size_t SortUnique(std::vector<Record>* records) {
                              [](const Record& a, const Record& b) { return a.t_ns == b.t_ns; }),
                  records->end());
   return before - records->size();
+}
+
+bool SameTransform(const geometry_msgs::Transform& a, const geometry_msgs::Transform& b) {
+  const double d[7] = {a.translation.x - b.translation.x, a.translation.y - b.translation.y,
+                       a.translation.z - b.translation.z, a.rotation.x - b.rotation.x,
+                       a.rotation.y - b.rotation.y,       a.rotation.z - b.rotation.z,
+                       a.rotation.w - b.rotation.w};
+  return std::all_of(std::begin(d), std::end(d), [](double v) { return std::abs(v) <= kTfStaticTolerance; });
+}
+
+// Frames above `frame` in a child -> parent map (its parent, the parent's parent, ...).
+std::set<std::string> Ancestors(const std::map<std::string, std::string>& parent_of, const std::string& frame) {
+  std::set<std::string> up;
+  for (auto it = parent_of.find(frame); it != parent_of.end() && up.insert(it->second).second; it = parent_of.find(it->second)) {
+  }
+  return up;
 }
 
 std::string Where(const fs::path& bag, const std::string& topic, std::size_t index) {
@@ -182,6 +228,42 @@ BagInfo InspectBag(const fs::path& path) {
         const auto image = one.begin()->instantiate<sensor_msgs::Image>();
         if (image) t.image_encoding = image->encoding;
       }
+      if (datatype == kCompressedImage && t.messages > 0) {
+        const auto image = one.begin()->instantiate<sensor_msgs::CompressedImage>();
+        if (image) {
+          // "16UC1; compressedDepth png": the encoding, then the compression after "; ".
+          const auto semi = image->format.find(';');
+          t.image_encoding = image->format.substr(0, semi);
+          if (semi != std::string::npos) {
+            std::string rest = image->format.substr(semi + 1);
+            while (!rest.empty() && rest.front() == ' ') rest.erase(rest.begin());
+            t.compression = rest;
+          }
+        }
+      }
+      if (datatype == kTfMessage && topic == "/tf") {
+        // Every edge of /tf, and whether it ever changes (a mount re-published on /tf does not).
+        std::map<std::pair<std::string, std::string>, std::pair<TfEdge, geometry_msgs::Transform>> edges;
+        for (const rosbag::MessageInstance& m : one) {
+          const auto tf = m.instantiate<tf2_msgs::TFMessage>();
+          if (!tf) continue;
+          for (const auto& e : tf->transforms) {
+            auto [it, inserted] = edges.try_emplace({e.header.frame_id, e.child_frame_id});
+            auto& [edge, first] = it->second;
+            if (inserted) {
+              edge.parent = e.header.frame_id;
+              edge.child = e.child_frame_id;
+              first = e.transform;
+            } else if (edge.constant && !SameTransform(first, e.transform)) {
+              edge.constant = false;
+            }
+            ++edge.messages;
+          }
+        }
+        for (auto& [key, value] : edges) info.tf_edges.push_back(value.first);
+        std::sort(info.tf_edges.begin(), info.tf_edges.end(),
+                  [](const TfEdge& a, const TfEdge& b) { return std::tie(a.child, a.parent) < std::tie(b.child, b.parent); });
+      }
       info.topics.push_back(std::move(t));
     }
   } catch (const rosbag::BagException& e) {
@@ -214,16 +296,56 @@ void TopicMapping::Validate(const std::string& where) const {
   }
 }
 
+namespace {
+
+// The physical camera of a depth topic: the namespace above the image's folder (/camera for
+// /camera/depth/image_rect_raw, /camera/aligned_depth_to_color/image_raw and
+// /camera/depth/image_rect_raw/compressedDepth).
+std::string CameraOf(const BagTopic& t) { return Namespace(Namespace(ImageTopicOf(t))); }
+
+// Depth registered to another sensor's image (realsense2_camera's aligned_depth_to_color,
+// openni's depth_registered): the same measurements resampled, so the camera's own is preferred.
+bool IsRegisteredDepth(const BagTopic& t) {
+  const std::string folder = Namespace(ImageTopicOf(t));
+  const std::string leaf = folder.substr(folder.find_last_of('/') + 1);
+  return leaf.rfind("aligned_depth_to_", 0) == 0 || leaf.find("registered") != std::string::npos;
+}
+
+// Lower is preferred: own depth, a raw Image, 16-bit, a *_raw topic; then the name.
+std::tuple<bool, bool, bool, bool, std::string> DepthPreference(const BagTopic& t) {
+  const std::string image = ImageTopicOf(t);
+  const bool raw_name = image.size() >= 4 && image.compare(image.size() - 4, 4, "_raw") == 0;
+  return {IsRegisteredDepth(t), t.datatype != kImage, t.image_encoding == enc::TYPE_32FC1, !raw_name, t.topic};
+}
+
+}  // namespace
+
 TopicMapping AutoMapping(const BagInfo& info) {
   TopicMapping m;
   auto ignore = [&](const BagTopic& t, const std::string& why) {
     m.ignored.push_back(t.topic + " (" + t.datatype + "): " + why);
   };
-  // Image streams are named by their namespace; namespaces that hold two image topics fall
-  // back to the full topic name for both.
+  // One depth stream per physical camera.
+  std::map<std::string, const BagTopic*> depth_of_camera;
+  for (const auto& t : info.topics) {
+    if (t.messages == 0 || NaturalType(t) != io::StreamType::kDepth) continue;
+    const BagTopic* ci = info.Find(Namespace(ImageTopicOf(t)) + "/camera_info");
+    if (!ci || ci->datatype != kCameraInfo || ci->messages == 0) continue;  // reported below
+    auto [it, inserted] = depth_of_camera.emplace(CameraOf(t), &t);
+    if (!inserted && DepthPreference(t) < DepthPreference(*it->second)) it->second = &t;
+  }
+  // Image streams are named by their namespace; namespaces that hold two mapped image topics
+  // fall back to the full topic name for both.
+  auto mapped_image = [&](const BagTopic& t) {
+    const auto type = NaturalType(t);
+    if (!type || !IsImageType(t.datatype)) return false;
+    if (*type != io::StreamType::kDepth) return true;
+    const auto it = depth_of_camera.find(CameraOf(t));
+    return it != depth_of_camera.end() && it->second == &t;
+  };
   std::map<std::string, int> image_namespaces;
   for (const auto& t : info.topics)
-    if (t.datatype == kImage && NaturalType(t)) ++image_namespaces[Namespace(t.topic)];
+    if (mapped_image(t)) ++image_namespaces[Namespace(ImageTopicOf(t))];
   std::set<std::string> used;
   auto unique_name = [&](std::string name) {
     if (name == "map") name = "map_stream";
@@ -242,8 +364,7 @@ TopicMapping AutoMapping(const BagInfo& info) {
     if (t.datatype == kCameraInfo) continue;  // consumed with its image topic (or reported below)
     if (t.datatype == kTfMessage) {
       if (t.topic == "/tf_static") m.tf_static = t.topic;
-      else if (t.topic == "/tf") m.pose_from_tf = TfPoseSource{};
-      else ignore(t, "TF messages are read from /tf and /tf_static only");
+      else if (t.topic != "/tf") ignore(t, "TF messages are read from /tf and /tf_static only");
       continue;
     }
     if (t.datatype == kOccupancyGrid) {
@@ -253,22 +374,31 @@ TopicMapping AutoMapping(const BagInfo& info) {
     const auto type = NaturalType(t);
     if (!type) {
       if (t.datatype == kImage) ignore(t, "image encoding '" + t.image_encoding + "' is not supported (16UC1, 32FC1, mono8, bgr8, rgb8)");
+      else if (t.datatype == kCompressedImage)
+        ignore(t, "format '" + t.image_encoding + (t.compression.empty() ? "" : "; " + t.compression) +
+                      "' is not supported (image_transport's compressedDepth PNG of 16UC1 or 32FC1 depth)");
       else ignore(t, "no stream type of the log contract holds this message type");
       continue;
     }
     TopicStream s;
     s.topic = t.topic;
     s.type = *type;
-    if (t.datatype == kImage) {
-      const std::string ns = Namespace(t.topic);
+    if (IsImageType(t.datatype)) {
+      const std::string ns = Namespace(ImageTopicOf(t));
       const std::string info_topic = ns + "/camera_info";
       const BagTopic* ci = info.Find(info_topic);
       if (!ci || ci->datatype != kCameraInfo || ci->messages == 0) {
         ignore(t, "no sensor_msgs/CameraInfo on " + info_topic + " (a topics file can name one)");
         continue;
       }
+      if (!mapped_image(t)) {
+        const BagTopic* chosen = depth_of_camera.at(CameraOf(t));
+        ignore(t, "camera " + (CameraOf(t).empty() ? std::string("/") : CameraOf(t)) + " is mapped once, from " +
+                      chosen->topic + " (its own depth, raw before compressed, 16UC1 before 32FC1); a topics file can choose this one");
+        continue;
+      }
       s.camera_info = info_topic;
-      s.stream = unique_name(Sanitise(!ns.empty() && image_namespaces[ns] == 1 ? ns : t.topic));
+      s.stream = unique_name(Sanitise(!ns.empty() && image_namespaces[ns] == 1 ? ns : ImageTopicOf(t)));
     } else {
       s.stream = unique_name(Sanitise(t.topic));
     }
@@ -281,10 +411,29 @@ TopicMapping AutoMapping(const BagInfo& info) {
                                        [&](const TopicStream& s) { return s.camera_info == t.topic; });
     if (!used_info) ignore(t, "no image topic beside it");
   }
-  if (any_pose_topic && m.pose_from_tf) {
-    m.pose_from_tf.reset();
-    for (const auto& t : info.topics)
-      if (t.topic == "/tf") ignore(t, "a geometry_msgs/PoseStamped topic gives the pose stream");
+  // /tf: the robot's pose (map -> base_link) and the mounts re-published on it.
+  if (const BagTopic* tf = info.Find("/tf"); tf && tf->datatype == kTfMessage && tf->messages > 0) {
+    std::map<std::string, std::string> parent_of;
+    for (const TfEdge& e : info.tf_edges) parent_of[e.child] = e.parent;
+    const TfPoseSource pose;
+    const std::set<std::string> above_base = Ancestors(parent_of, pose.child);
+    const bool has_pose_chain = above_base.count(pose.parent) > 0;
+    std::vector<std::string> uses;
+    if (any_pose_topic) {
+      ignore(*tf, "a geometry_msgs/PoseStamped topic gives the pose stream");
+    } else if (has_pose_chain) {
+      m.pose_from_tf = pose;
+      uses.push_back("the pose stream");
+    }
+    const bool mounts = std::any_of(info.tf_edges.begin(), info.tf_edges.end(), [&](const TfEdge& e) {
+      return e.constant && e.child != pose.child && !above_base.count(e.child);
+    });
+    if (mounts) {
+      m.tf_mounts = tf->topic;
+      uses.push_back("mounts");
+    }
+    if (!any_pose_topic && !has_pose_chain && !mounts)
+      ignore(*tf, "no " + pose.parent + " -> " + pose.child + " chain and no transform that stays the same");
   }
   if (m.pose_from_tf) m.pose_from_tf->stream = unique_name(m.pose_from_tf->stream);
   for (const BagTopic* g : grids) {
@@ -336,7 +485,7 @@ TopicMapping ReadTopicMapping(const fs::path& yaml, const BagInfo& info) {
     if (!Accepts(ts.type, t->datatype))
       throw InputError(s.WhereKey("topic") + ": a " + io::ToString(ts.type) + " stream cannot be read from " + t->datatype);
     if (ts.type == io::StreamType::kCamera || ts.type == io::StreamType::kDepth) {
-      ts.camera_info = s.Get<std::string>("camera_info", Namespace(ts.topic) + "/camera_info");
+      ts.camera_info = s.Get<std::string>("camera_info", Namespace(ImageTopicOf(*t)) + "/camera_info");
       require_topic(ts.camera_info, s.WhereKey("camera_info"), {kCameraInfo});
     }
     if (ts.type == io::StreamType::kDepth) ts.depth_scale = s.Get<double>("depth_scale", ts.depth_scale);
@@ -357,6 +506,10 @@ TopicMapping ReadTopicMapping(const fs::path& yaml, const BagInfo& info) {
   if (root.Has("tf_static")) {
     m.tf_static = root.Required<std::string>("tf_static");
     require_topic(*m.tf_static, root.WhereKey("tf_static"), {kTfMessage});
+  }
+  if (root.Has("tf_mounts")) {
+    m.tf_mounts = root.Required<std::string>("tf_mounts");
+    require_topic(*m.tf_mounts, root.WhereKey("tf_mounts"), {kTfMessage});
   }
   if (root.Has("map")) {
     m.map = root.Required<std::string>("map");
@@ -385,12 +538,20 @@ std::string MappingToYaml(const TopicMapping& m) {
       << ", stream: " << p.stream << "}\n";
   }
   if (m.tf_static) y << "tf_static: " << *m.tf_static << "\n";
+  if (m.tf_mounts) y << "tf_mounts: " << *m.tf_mounts << "\n";
   if (m.map) y << "map: " << *m.map << "\n";
   for (const auto& i : m.ignored) y << "# ignored: " << i << "\n";
   return y.str();
 }
 
 namespace {
+
+// A string as YAML text (quoted when it needs to be), the form rig extras are kept in.
+std::string YamlScalar(const std::string& value) {
+  YAML::Emitter e;
+  e << value;
+  return e.c_str();
+}
 
 // What the import collects for one stream while reading.
 struct StreamState {
@@ -399,7 +560,14 @@ struct StreamState {
   std::vector<io::ImageRecord> images;
   std::set<TimeNs> image_times;
   int image_width = 0, image_height = 0;
-  std::vector<io::ScanRecord> scans;
+  struct Scan {
+    TimeNs t_ns = 0;
+    io::ScanRecord scan;
+    io::ScanExtraRecord extra;
+  };
+  std::vector<Scan> scans;
+  bool scan_extras = false;  // any scan_time, time_increment or intensities
+  std::string compressed_from;  // a compressed topic's Image topic
   std::vector<io::OdometryRecord> odometry;
   std::vector<io::PoseRecord> poses;
   std::vector<io::CmdVelRecord> cmds;
@@ -411,6 +579,13 @@ struct StreamState {
 struct StaticEdge {
   std::string parent;
   Isometry3 T_parent_child;
+};
+
+// An edge of the tf_mounts topic while reading: its first transform and whether it changed.
+struct MountEdge {
+  std::string parent;
+  geometry_msgs::Transform first;
+  bool constant = true;
 };
 
 }  // namespace
@@ -437,11 +612,14 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
   }
   if (mapping.tf_static) topics.insert(*mapping.tf_static);
   if (mapping.pose_from_tf) topics.insert(mapping.pose_from_tf->topic);
+  if (mapping.tf_mounts) topics.insert(*mapping.tf_mounts);
   if (mapping.map) topics.insert(*mapping.map);
 
   ImportResult result;
   std::map<std::string, StaticEdge> static_edges;  // child -> edge
   std::vector<std::string> static_order;
+  std::map<std::string, MountEdge> mount_edges;     // child -> edge, of tf_mounts
+  std::vector<std::string> mount_order;
   nav_msgs::OccupancyGrid::ConstPtr last_grid;
   std::size_t grid_index = 0;
   std::vector<::ros::Time> tf_pose_times;
@@ -486,6 +664,22 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
           if (tf_buffer) tf_buffer->setTransform(t, "bag", true);
         }
       }
+      if (mapping.tf_mounts && topic == *mapping.tf_mounts) {
+        auto tf = m.instantiate<tf2_msgs::TFMessage>();
+        if (!tf) throw InputError(Where(bag_path, topic, index) + ": not a tf2_msgs/TFMessage");
+        for (const auto& t : tf->transforms) {
+          if (t.child_frame_id.empty() || t.header.frame_id.empty())
+            throw InputError(Where(bag_path, topic, index) + ": a transform without frame names");
+          auto [it, inserted] = mount_edges.try_emplace(t.child_frame_id);
+          if (inserted) {
+            it->second.parent = t.header.frame_id;
+            it->second.first = t.transform;
+            mount_order.push_back(t.child_frame_id);
+          } else if (it->second.parent != t.header.frame_id || !SameTransform(it->second.first, t.transform)) {
+            it->second.constant = false;
+          }
+        }
+      }
       if (mapping.pose_from_tf && topic == mapping.pose_from_tf->topic) {
         auto tf = m.instantiate<tf2_msgs::TFMessage>();
         if (!tf) throw InputError(Where(bag_path, topic, index) + ": not a tf2_msgs/TFMessage");
@@ -508,17 +702,29 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
         switch (spec.type) {
           case io::StreamType::kCamera:
           case io::StreamType::kDepth: {
-            auto img = m.instantiate<sensor_msgs::Image>();
-            if (!img) throw InputError(where + ": not a sensor_msgs/Image");
-            const TimeNs t = stamp(img->header);
-            if (st->frame_id.empty()) st->frame_id = img->header.frame_id;
+            sensor_msgs::Image::ConstPtr img;
+            sensor_msgs::CompressedImage::ConstPtr compressed;
+            if (m.getDataType() == kCompressedImage) {
+              compressed = m.instantiate<sensor_msgs::CompressedImage>();
+              BagTopic t;
+              t.topic = topic;
+              t.datatype = kCompressedImage;
+              st->compressed_from = ImageTopicOf(t);
+            } else {
+              img = m.instantiate<sensor_msgs::Image>();
+            }
+            if (!img && !compressed) throw InputError(where + ": not a sensor_msgs/Image or CompressedImage");
+            const std_msgs::Header& header = img ? img->header : compressed->header;
+            const TimeNs t = stamp(header);
+            if (st->frame_id.empty()) st->frame_id = header.frame_id;
             if (!st->image_times.insert(t).second) {
               ++st->duplicates;
               break;
             }
             cv::Mat image;
             if (spec.type == io::StreamType::kDepth) {
-              DepthConversion d = DepthImageFromMsg(*img, spec.depth_scale, where);
+              DepthConversion d = img ? DepthImageFromMsg(*img, spec.depth_scale, where)
+                                      : DepthImageFromCompressedMsg(*compressed, spec.depth_scale, where);
               st->depth_out_of_range += d.out_of_range;
               image = d.depth;
             } else {
@@ -548,8 +754,13 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
             if (!scan) throw InputError(where + ": not a sensor_msgs/LaserScan");
             if (st->frame_id.empty()) st->frame_id = scan->header.frame_id;
             if (!scan->intensities.empty()) ++st->scans_with_intensities;
-            io::ScanRecord rec = ScanFromMsg(*scan);
+            StreamState::Scan rec;
             rec.t_ns = stamp(scan->header);
+            rec.scan = ScanFromMsg(*scan);
+            rec.scan.t_ns = rec.t_ns;
+            rec.extra = ScanExtraFromMsg(*scan, where);
+            rec.extra.t_ns = rec.t_ns;
+            st->scan_extras |= rec.extra.scan_time_s != 0.0f || rec.extra.time_increment_s != 0.0f || !rec.extra.intensities.empty();
             st->scans.push_back(std::move(rec));
             break;
           }
@@ -593,6 +804,37 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
     throw InputError(internal::BagReadFailure(bag_path, e.what()));
   }
 
+  // Mounts re-published on /tf: the edges that never changed, except those from the pose frame
+  // down to the robot (motion, even when the robot stood still during the bag).
+  if (mapping.tf_mounts) {
+    std::map<std::string, std::string> parent_of;
+    for (const auto& [child, e] : mount_edges) parent_of[child] = e.parent;
+    for (const auto& [child, e] : static_edges) parent_of.emplace(child, e.parent);
+    const std::string base = mapping.pose_from_tf ? mapping.pose_from_tf->child : TfPoseSource{}.child;
+    std::set<std::string> motion = Ancestors(parent_of, base);
+    motion.insert(base);
+    std::size_t mounts = 0;
+    std::vector<std::string> moving;
+    for (const std::string& child : mount_order) {
+      const MountEdge& e = mount_edges[child];
+      if (motion.count(child)) continue;
+      if (!e.constant) {
+        moving.push_back(e.parent + " -> " + child);
+        continue;
+      }
+      if (static_edges.count(child)) continue;  // /tf_static gives it
+      static_order.push_back(child);
+      static_edges[child] = {e.parent, IsometryFromMsg(e.first)};
+      ++mounts;
+    }
+    result.tf_mounts = mounts;
+    if (!moving.empty()) {
+      std::string list;
+      for (const auto& e : moving) list += (list.empty() ? "" : ", ") + e;
+      result.warnings.push_back(*mapping.tf_mounts + ": transforms that move and are not the robot's pose are not in the rig: " + list);
+    }
+  }
+
   io::Rig rig;
   for (const std::string& child : static_order) rig.SetTransform(static_edges[child].parent, child, static_edges[child].T_parent_child);
   std::set<std::string> tf_frames;
@@ -613,6 +855,10 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
     io::SensorSpec sensor;
     sensor.name = spec.stream;
     sensor.type = spec.type;
+    // Where the stream came from, for fusion-export to publish it back under the same names.
+    sensor.extra["rostopic"] = YamlScalar(st.compressed_from.empty() ? spec.topic : st.compressed_from);
+    if (!st.frame_id.empty()) sensor.extra["frame_id"] = YamlScalar(st.frame_id);
+    if (!spec.camera_info.empty()) sensor.extra["camera_info_topic"] = YamlScalar(spec.camera_info);
     switch (spec.type) {
       case io::StreamType::kCamera:
       case io::StreamType::kDepth: {
@@ -634,11 +880,27 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
         if (!st.images.empty()) io::WriteImageStream(dir, st.images);
         break;
       }
-      case io::StreamType::kScan:
+      case io::StreamType::kScan: {
         summary.duplicate_times += SortUnique(&st.scans);
         summary.written = st.scans.size();
-        if (!st.scans.empty()) io::WriteScanStream(dir, st.scans);
+        if (st.scans.empty()) break;
+        std::vector<io::ScanRecord> scans;
+        std::vector<io::ScanExtraRecord> extras;
+        scans.reserve(st.scans.size());
+        for (auto& r : st.scans) {
+          scans.push_back(std::move(r.scan));
+          extras.push_back(std::move(r.extra));
+        }
+        // Every row of extra.csv has as many intensities as the scan has beams, or none: scans
+        // without intensities among ones with get NaN (no intensity) for each beam.
+        if (st.scans_with_intensities > 0)
+          for (std::size_t i = 0; i < extras.size(); ++i)
+            if (extras[i].intensities.empty())
+              extras[i].intensities.assign(scans[i].ranges_m.size(), std::numeric_limits<float>::quiet_NaN());
+        io::WriteScanStream(dir, scans);
+        if (st.scan_extras) io::WriteScanExtras(dir, extras);
         break;
+      }
       case io::StreamType::kOdometry:
         summary.duplicate_times += SortUnique(&st.odometry);
         summary.written = st.odometry.size();
@@ -665,9 +927,6 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
     if (summary.depth_out_of_range_px > 0)
       result.warnings.push_back(spec.stream + ": " + std::to_string(summary.depth_out_of_range_px) +
                                 " depth pixels beyond 65535 x depth_scale set to 0 (no measurement)");
-    if (summary.scans_with_intensities > 0)
-      result.warnings.push_back(spec.stream + ": intensities of " + std::to_string(summary.scans_with_intensities) +
-                                " scans not kept (the log format's scan stream holds ranges only)");
     rig.sensors[sensor.name] = sensor;
     // The sensor's frame is named as the sensor: hang it under the message's frame with an
     // identity, so the TF tree places it.

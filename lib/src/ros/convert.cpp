@@ -3,11 +3,13 @@
 #include <sensor_msgs/image_encodings.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "fusion/core/error.hpp"
@@ -162,6 +164,79 @@ DepthConversion DepthImageFromMsg(const sensor_msgs::Image& msg, double depth_sc
   throw InputError(where + ": image encoding '" + msg.encoding + "' is not supported for a depth stream (16UC1, 32FC1)");
 }
 
+DepthConversion DepthImageFromCompressedMsg(const sensor_msgs::CompressedImage& msg, double depth_scale_m,
+                                            const std::string& where) {
+  FUSION_CHECK(depth_scale_m > 0.0, "depth_scale must be positive");
+  const auto semi = msg.format.find(';');
+  const std::string encoding = msg.format.substr(0, semi);
+  std::string compression = semi == std::string::npos ? std::string() : msg.format.substr(semi + 1);
+  while (!compression.empty() && compression.front() == ' ') compression.erase(compression.begin());
+  if (compression != "compressedDepth" && compression != "compressedDepth png")
+    throw InputError(where + ": CompressedImage format '" + msg.format +
+                     "' is not image_transport's compressedDepth PNG (\"16UC1; compressedDepth png\" or \"32FC1; ...\")");
+  const bool is16 = encoding == enc::TYPE_16UC1 || encoding == enc::MONO16;
+  if (!is16 && encoding != enc::TYPE_32FC1)
+    throw InputError(where + ": compressedDepth of encoding '" + encoding + "' is not supported (16UC1, 32FC1)");
+  // PNG signature (8) + IHDR length and type (8) + width (4) + height (4), after the header.
+  constexpr std::size_t kPngSizeEnd = 24;
+  if (msg.data.size() < kCompressedDepthHeaderBytes + kPngSizeEnd)
+    throw InputError(where + ": compressedDepth payload of " + std::to_string(msg.data.size()) + " bytes is too short");
+  const std::uint8_t* png = msg.data.data() + kCompressedDepthHeaderBytes;
+  static const std::uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (std::memcmp(png, kSignature, 8) != 0 || std::memcmp(png + 12, "IHDR", 4) != 0)
+    throw InputError(where + ": compressedDepth payload is not a PNG after its 12-byte header");
+  auto be32 = [](const std::uint8_t* p) {
+    return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | std::uint32_t{p[3]};
+  };
+  const std::uint64_t w = be32(png + 16), h = be32(png + 20);
+  if (w == 0 || h == 0 || w * h > kMaxCompressedDepthPixels)
+    throw InputError(where + ": compressedDepth PNG claims " + std::to_string(w) + "x" + std::to_string(h) +
+                     " pixels (at most " + std::to_string(kMaxCompressedDepthPixels) + ")");
+  float quant[2];
+  std::memcpy(quant, msg.data.data() + 4, sizeof quant);
+  const cv::Mat bytes(1, static_cast<int>(msg.data.size() - kCompressedDepthHeaderBytes), CV_8UC1, const_cast<std::uint8_t*>(png));
+  cv::Mat decoded;
+  try {
+    decoded = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw InputError(where + ": compressedDepth PNG cannot be decoded (" + e.what() + ")");
+  }
+  if (decoded.empty() || decoded.type() != CV_16UC1)
+    throw InputError(where + ": compressedDepth PNG is not a readable 16-bit gray image");
+  DepthConversion out;
+  out.depth.create(decoded.rows, decoded.cols, CV_16UC1);
+  const double factor = kRosDepthScale16U / depth_scale_m;
+  for (int r = 0; r < decoded.rows; ++r) {
+    const std::uint16_t* q = decoded.ptr<std::uint16_t>(r);
+    std::uint16_t* d = out.depth.ptr<std::uint16_t>(r);
+    for (int c = 0; c < decoded.cols; ++c) {
+      if (q[c] == 0) {
+        d[c] = 0;
+        continue;
+      }
+      double units;
+      if (is16) {
+        units = depth_scale_m == kRosDepthScale16U ? q[c] : std::round(q[c] * factor);
+      } else {
+        // The plugin's decoder, in float as it computes: depthQuantA / (q - depthQuantB).
+        const float metres = quant[0] / (static_cast<float>(q[c]) - quant[1]);
+        if (!std::isfinite(metres) || metres <= 0.0f) {
+          d[c] = 0;
+          continue;
+        }
+        units = std::round(static_cast<double>(metres) / depth_scale_m);
+      }
+      if (units > 65535.0) {
+        d[c] = 0;
+        ++out.out_of_range;
+      } else {
+        d[c] = static_cast<std::uint16_t>(units);
+      }
+    }
+  }
+  return out;
+}
+
 sensor_msgs::Image CameraImageToMsg(const cv::Mat& image, const ::ros::Time& stamp, const std::string& frame_id) {
   FUSION_CHECK(image.type() == CV_8UC1 || image.type() == CV_8UC3, "camera images are 8-bit gray or BGR");
   sensor_msgs::Image msg;
@@ -209,28 +284,35 @@ CameraModel CameraModelFromMsg(const sensor_msgs::CameraInfo& msg, const std::st
   cam.cy = K[5];
   const auto& D = msg.D;
   const bool all_zero = std::all_of(D.begin(), D.end(), [](double d) { return d == 0.0; });
-  const std::string& model = msg.distortion_model;
-  if (all_zero && (model.empty() || model == "plumb_bob" || model == "rational_polynomial" || model == "equidistant")) {
+  // librealsense's own bag recorder writes its model names spelled out ("Inverse Brown Conrady");
+  // realsense2_camera and ROS write snake case: compare in snake case.
+  std::string model;
+  for (char c : msg.distortion_model) model += c == ' ' ? '_' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const bool known = model.empty() || model == "none" || model == "plumb_bob" || model == "rational_polynomial" ||
+                     model == "equidistant" || model == "brown_conrady" || model == "inverse_brown_conrady";
+  if (!known)
+    throw InputError(where + ": distortion model '" + msg.distortion_model +
+                     "' is not supported (plumb_bob, rational_polynomial, equidistant, brown_conrady, inverse_brown_conrady)");
+  if (all_zero) {
     cam.distortion = DistortionModel::kNone;
     return cam;
   }
-  if (model == "plumb_bob" || model == "rational_polynomial") {
-    const std::size_t n = model == "plumb_bob" ? 5 : 8;
-    if (D.size() != n && !(model == "plumb_bob" && D.size() == 4))
-      throw InputError(where + ": " + model + " distortion needs " + std::to_string(n) + " coefficients, got " + std::to_string(D.size()));
-    for (std::size_t i = 5; i < D.size(); ++i)
-      if (D[i] != 0.0) throw InputError(where + ": rational_polynomial distortion with nonzero k4..k6 is not supported (radtan holds k1 k2 p1 p2 k3)");
-    cam.distortion = DistortionModel::kRadTan;
-    for (std::size_t i = 0; i < std::min<std::size_t>(5, D.size()); ++i) cam.coeffs[i] = D[i];
-    return cam;
-  }
-  if (model == "equidistant") {
-    if (D.size() != 4) throw InputError(where + ": equidistant distortion needs 4 coefficients, got " + std::to_string(D.size()));
-    cam.distortion = DistortionModel::kEquidistant;
-    for (std::size_t i = 0; i < 4; ++i) cam.coeffs[i] = D[i];
-    return cam;
-  }
-  throw InputError(where + ": distortion model '" + model + "' is not supported (plumb_bob, rational_polynomial, equidistant)");
+  if (model.empty() || model == "none")
+    throw InputError(where + ": camera_info has distortion coefficients but no distortion_model");
+  DistortionModel dm = *ParseDistortionModel(model);
+  // rational_polynomial with k4..k6 = 0 is plumb_bob written with 8 numbers.
+  if (dm == DistortionModel::kRationalPolynomial && D.size() == 8 &&
+      std::all_of(D.begin() + 5, D.end(), [](double d) { return d == 0.0; }))
+    dm = DistortionModel::kRadTan;
+  // plumb_bob and brown_conrady: 4 or 5; realsense2_camera writes 5 for every model.
+  const std::size_t expected = dm == DistortionModel::kRationalPolynomial ? 8 : (dm == DistortionModel::kEquidistant ? 4 : 5);
+  const bool count_ok = D.size() == expected || (dm == DistortionModel::kRadTan && (D.size() == 4 || D.size() == 8));
+  if (!count_ok)
+    throw InputError(where + ": " + msg.distortion_model + " distortion needs " + std::to_string(expected) +
+                     " coefficients, got " + std::to_string(D.size()));
+  cam.distortion = dm;
+  for (std::size_t i = 0; i < std::min<std::size_t>(dm == DistortionModel::kRadTan ? 5 : expected, D.size()); ++i) cam.coeffs[i] = D[i];
+  return cam;
 }
 
 sensor_msgs::CameraInfo CameraInfoToMsg(const CameraModel& camera, const ::ros::Time& stamp, const std::string& frame_id) {
@@ -239,13 +321,27 @@ sensor_msgs::CameraInfo CameraInfoToMsg(const CameraModel& camera, const ::ros::
   msg.header.frame_id = frame_id;
   msg.width = static_cast<std::uint32_t>(camera.width);
   msg.height = static_cast<std::uint32_t>(camera.height);
-  if (camera.distortion == DistortionModel::kEquidistant) {
-    msg.distortion_model = "equidistant";
-    msg.D.assign(camera.coeffs.begin(), camera.coeffs.begin() + 4);
-  } else {
-    msg.distortion_model = "plumb_bob";
-    msg.D.assign(camera.coeffs.begin(), camera.coeffs.end());
-    if (camera.distortion == DistortionModel::kNone) std::fill(msg.D.begin(), msg.D.end(), 0.0);
+  switch (camera.distortion) {
+    case DistortionModel::kNone:
+      msg.distortion_model = "plumb_bob";
+      msg.D.assign(5, 0.0);
+      break;
+    case DistortionModel::kRadTan:
+      msg.distortion_model = "plumb_bob";
+      msg.D.assign(camera.coeffs.begin(), camera.coeffs.begin() + 5);
+      break;
+    case DistortionModel::kEquidistant:
+      msg.distortion_model = "equidistant";
+      msg.D.assign(camera.coeffs.begin(), camera.coeffs.begin() + 4);
+      break;
+    case DistortionModel::kRationalPolynomial:
+      msg.distortion_model = "rational_polynomial";
+      msg.D.assign(camera.coeffs.begin(), camera.coeffs.begin() + 8);
+      break;
+    case DistortionModel::kInverseBrownConrady:  // realsense2_camera's name; image_geometry has no such model
+      msg.distortion_model = "inverse_brown_conrady";
+      msg.D.assign(camera.coeffs.begin(), camera.coeffs.begin() + 5);
+      break;
   }
   msg.K = {camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0};
   msg.R = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
@@ -264,7 +360,20 @@ io::ScanRecord ScanFromMsg(const sensor_msgs::LaserScan& msg) {
   return scan;
 }
 
-sensor_msgs::LaserScan ScanToMsg(const io::ScanRecord& scan, const std::string& frame_id, const std::string& where) {
+io::ScanExtraRecord ScanExtraFromMsg(const sensor_msgs::LaserScan& msg, const std::string& where) {
+  if (!msg.intensities.empty() && msg.intensities.size() != msg.ranges.size())
+    throw InputError(where + ": " + std::to_string(msg.intensities.size()) + " intensities for " +
+                     std::to_string(msg.ranges.size()) + " ranges");
+  io::ScanExtraRecord extra;
+  extra.t_ns = FromRosTime(msg.header.stamp);
+  extra.scan_time_s = msg.scan_time;
+  extra.time_increment_s = msg.time_increment;
+  extra.intensities = msg.intensities;
+  return extra;
+}
+
+sensor_msgs::LaserScan ScanToMsg(const io::ScanRecord& scan, const std::string& frame_id, const std::string& where,
+                                 const io::ScanExtraRecord* extra) {
   sensor_msgs::LaserScan msg;
   msg.header.stamp = ToRosTime(scan.t_ns, where);
   msg.header.frame_id = frame_id;
@@ -274,9 +383,10 @@ sensor_msgs::LaserScan ScanToMsg(const io::ScanRecord& scan, const std::string& 
   msg.angle_max = static_cast<float>(scan.angle_min_rad + scan.angle_increment_rad * (n > 0 ? static_cast<double>(n - 1) : 0.0));
   msg.range_min = static_cast<float>(scan.range_min_m);
   msg.range_max = static_cast<float>(scan.range_max_m);
-  msg.time_increment = 0.0f;  // unknown: the contract keeps no per-beam timing
-  msg.scan_time = 0.0f;
+  msg.time_increment = extra ? extra->time_increment_s : 0.0f;  // 0: unknown, as ROS reads it
+  msg.scan_time = extra ? extra->scan_time_s : 0.0f;
   msg.ranges = scan.ranges_m;
+  if (extra) msg.intensities = extra->intensities;
   return msg;
 }
 

@@ -35,6 +35,16 @@ struct ScanRecord {
   double Angle(size_t i) const { return angle_min_rad + angle_increment_rad * static_cast<double>(i); }
 };
 
+/// What a sensor_msgs/LaserScan carries beyond the contract's scan row, kept beside the stream in
+/// `<stream>/extra.csv` (see ReadScanExtras). Readers of the contract never open that file, so a
+/// log that has it is still read by them exactly as before.
+struct ScanExtraRecord {
+  TimeNs t_ns = 0;
+  float scan_time_s = 0.0f;       ///< seconds between scans (0 = unknown, as in ROS)
+  float time_increment_s = 0.0f;  ///< seconds between beams (0 = unknown)
+  std::vector<float> intensities; ///< empty, or one per beam (device units)
+};
+
 struct PoseRecord {
   TimeNs t_ns = 0;
   Pose2 pose;  ///< base_link in the map frame
@@ -62,6 +72,17 @@ std::vector<PoseRecord> ReadPoseStream(const std::filesystem::path& stream_dir);
 std::vector<OdometryRecord> ReadOdometryStream(const std::filesystem::path& stream_dir);
 std::vector<CmdVelRecord> ReadCmdVelStream(const std::filesystem::path& stream_dir);
 
+/// `<stream>/extra.csv` of a scan stream: `#timestamp [ns],scan_time [s],time_increment [s],
+/// i_0,...,i_{n-1}`, one row per row of data.csv with the same timestamp, and either no
+/// intensity columns in every row or exactly as many as the scan has beams. Returns an empty
+/// list when the file is absent. Errors (kInvalidInput) name the file and line: a row count or a
+/// timestamp that differs from data.csv's, an intensity count that is neither 0 nor the beam
+/// count.
+std::vector<ScanExtraRecord> ReadScanExtras(const std::filesystem::path& stream_dir,
+                                            const std::vector<ScanRecord>& scans);
+/// Writes `<stream>/extra.csv` (atomic, like data.csv); one record per scan, same timestamps.
+void WriteScanExtras(const std::filesystem::path& stream_dir, const std::vector<ScanExtraRecord>& records);
+
 /// Timestamps of any record list (for time association).
 template <typename Record>
 std::vector<TimeNs> Timestamps(const std::vector<Record>& records) {
@@ -76,7 +97,9 @@ std::vector<TimeNs> Timestamps(const std::vector<Record>& records) {
 /// A writer destroyed without Close() removes its temporary file: nothing half-written.
 class StreamCsvWriter {
  public:
-  StreamCsvWriter(const std::filesystem::path& stream_dir, const std::string& header);
+  /// `file`: the CSV's name in the stream folder (data.csv; extra.csv for scan extras).
+  StreamCsvWriter(const std::filesystem::path& stream_dir, const std::string& header,
+                  const std::string& file = "data.csv");
   ~StreamCsvWriter();
   StreamCsvWriter(const StreamCsvWriter&) = delete;
   StreamCsvWriter& operator=(const StreamCsvWriter&) = delete;
@@ -86,6 +109,7 @@ class StreamCsvWriter {
   void Write(const PoseRecord& r);
   void Write(const OdometryRecord& r);
   void Write(const CmdVelRecord& r);
+  void Write(const ScanExtraRecord& r);
   void Close();
 
  private:
@@ -103,6 +127,7 @@ extern const char* const kScanHeader;      // "#timestamp [ns],angle_min [rad],.
 extern const char* const kPoseHeader;
 extern const char* const kOdometryHeader;
 extern const char* const kCmdVelHeader;
+extern const char* const kScanExtraHeader;  // "#timestamp [ns],scan_time [s],time_increment [s],i_0,...,i_{n-1}"
 
 /// Whole-stream writers (a StreamCsvWriter over the list).
 void WriteImageStream(const std::filesystem::path& stream_dir, const std::vector<ImageRecord>& records);

@@ -3,19 +3,29 @@
 // storage library. Several logs can be merged (a recording and the outputs of fusion-project
 // and fusion-plan, which are log directories too); their stream names must not collide.
 //
-// Topics (frame ids are the rig's sensor names, which are their frames):
+// Topics: a stream's sensor in rig.yaml names the topic and frame it was recorded under
+// (`rostopic`, `camera_info_topic`, `frame_id`, which fusion-import writes), so a bag imported and
+// exported again keeps its topic names, frames and stamps. Without them:
 //   camera/depth S -> /S/image (sensor_msgs/Image: mono8|bgr8; 16UC1 at depth_scale 0.001,
 //                     else 32FC1 metres) and /S/camera_info (one per image, same stamp)
-//   scan S         -> /S (sensor_msgs/LaserScan; camera_scan and fused_scan included)
+//   scan S         -> /S (sensor_msgs/LaserScan; camera_scan and fused_scan included; scan_time,
+//                     time_increment and intensities from the stream's extra.csv when it has one)
 //   odometry S     -> /S (nav_msgs/Odometry, odom -> base_link)
 //   pose S         -> /S (geometry_msgs/PoseStamped in map)
 //   cmd_vel S      -> /S (geometry_msgs/Twist; bag time = the row's timestamp)
+// with frame ids the sensor names. A log without rig.yaml (fusion-plan's OUT) has its streams
+// typed by the contract's header lines and published under its folder's name (/plan/cmd_vel).
 //   rig transforms -> /tf_static (latched), map/ -> /map (latched), costmap layers
 //                     (<log>/costmap/final/<layer>.yaml, map_server format) -> /costmap/<layer>
-//   /tf            -> odom -> base_link from the first odometry stream, or map -> base_link
-//                     from the first pose stream when there is no odometry (for rviz).
-// Messages are written in time order; a message's bag time is its timestamp (ROS bags cannot
-// hold time 0: such a message is recorded at 1 ns, its header keeps 0).
+//                     in the frame costmap/final/summary.json names (map, or odom)
+//   /tf            -> odom -> base_link from the first odometry stream; map -> base_link from the
+//                     first pose stream when there is no odometry, map -> odom at the pose times
+//                     when there is; with odometry alone map -> odom is the identity (/tf_static),
+//                     so that rviz's default fixed frame `map` shows everything.
+// Messages are written in time order; a message's bag time is its timestamp. Logs whose clock
+// starts at 0 (fusion-sim) are shifted by kZeroClockOffsetNs, as tf reads a stamp of 0 as
+// "latest" (ExportOptions::time_offset_ns overrides).
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -31,7 +41,13 @@ struct ExportOptions {
   std::string base_frame = "base_link";  ///< the robot's frame
   BagCompression compression = BagCompression::kLz4;  ///< chunk compression
   bool show_progress = false;            ///< progress bar on stderr (caller decides)
+  /// Nanoseconds added to every stamp; unset: 0, or kZeroClockOffsetNs when the logs' first
+  /// timestamp is 0. Negative values that make a stamp negative are an Error.
+  std::optional<std::int64_t> time_offset_ns;
 };
+
+/// The shift of a log whose clock starts at 0: 1 s.
+constexpr std::int64_t kZeroClockOffsetNs = 1'000'000'000;
 
 struct ExportTopic {
   std::string topic;

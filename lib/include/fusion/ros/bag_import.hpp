@@ -26,14 +26,34 @@ struct BagTopic {
   std::string topic;
   std::string datatype;       ///< ROS type, e.g. "sensor_msgs/Image"
   std::uint64_t messages = 0;
-  std::string image_encoding; ///< sensor_msgs/Image topics: the first message's encoding
+  /// sensor_msgs/Image: the first message's encoding; sensor_msgs/CompressedImage: the encoding
+  /// its format names ("16UC1; compressedDepth png" -> 16UC1).
+  std::string image_encoding;
+  /// sensor_msgs/CompressedImage: the format after the encoding ("compressedDepth png",
+  /// "compressedDepth rvl", "jpeg compressed bgr8", ...); empty for other types.
+  std::string compression;
 };
+
+/// One parent -> child edge of the /tf topic over the whole bag.
+struct TfEdge {
+  std::string parent, child;
+  std::uint64_t messages = 0;
+  /// Every message carried the same transform (within kTfStaticTolerance): a mount re-published
+  /// on /tf (tf's static_transform_publisher, bags recorded before tf2), not a motion.
+  bool constant = true;
+};
+
+/// Translation (m) and rotation (quaternion components) within which two /tf messages of an edge
+/// are the same transform. Re-published mounts repeat the same numbers exactly; this only
+/// absorbs a float -> double round trip of a publisher.
+constexpr double kTfStaticTolerance = 1e-9;
 
 struct BagInfo {
   std::filesystem::path path;
   std::vector<BagTopic> topics;  ///< sorted by topic name
   TimeNs begin_ns = 0, end_ns = 0;  ///< bag (receive) time range
   std::uint64_t messages = 0;
+  std::vector<TfEdge> tf_edges;  ///< edges of /tf, sorted by child
 
   const BagTopic* Find(const std::string& topic) const;
 };
@@ -70,6 +90,10 @@ struct TopicMapping {
   std::vector<TopicStream> streams;
   std::optional<TfPoseSource> pose_from_tf;
   std::optional<std::string> tf_static;  ///< tf2_msgs/TFMessage topic -> rig transforms
+  /// tf2_msgs/TFMessage topic (/tf) whose edges that never change are mounts -> rig transforms,
+  /// except the edges from the pose frame down to the robot (pose_from_tf's chain, or any edge
+  /// above `base_link`), which are motion even when the robot stood still.
+  std::optional<std::string> tf_mounts;
   std::optional<std::string> map;        ///< nav_msgs/OccupancyGrid topic -> map/ (its last message)
   /// Topics left out, each "topic (type): why" (printed only; not part of the YAML format).
   std::vector<std::string> ignored;
@@ -80,10 +104,18 @@ struct TopicMapping {
 };
 
 /// Auto-detection by type: Image (by the first message's encoding: 16UC1/32FC1 depth, mono8/
-/// bgr8/rgb8 camera) with its sibling `<namespace>/camera_info`; LaserScan -> scan; Odometry ->
-/// odometry; PoseStamped -> pose; Twist/TwistStamped -> cmd_vel; /tf_static -> rig; the
+/// bgr8/rgb8 camera) and CompressedImage in image_transport's compressedDepth PNG format (16UC1
+/// or 32FC1) with the sibling `<namespace>/camera_info` of the image (for
+/// /camera/depth/image_rect_raw/compressedDepth: /camera/depth/camera_info); LaserScan -> scan;
+/// Odometry -> odometry; PoseStamped -> pose; Twist/TwistStamped -> cmd_vel; /tf_static -> rig;
+/// /tf edges that never change and are not above base_link -> rig (tf_mounts); the
 /// OccupancyGrid on /map (or the only one) -> map/; the TF chain map -> base_link -> `pose`
-/// when /tf exists and no PoseStamped topic does. Stream names: an image topic's namespace
+/// when /tf has it and no PoseStamped topic exists.
+/// One depth stream per physical camera (the namespace above the image's folder: /camera for
+/// /camera/depth/image_rect_raw and /camera/aligned_depth_to_color/image_raw): the camera's own
+/// depth rather than one registered to another sensor (aligned_depth_to_*, depth_registered),
+/// then a raw Image rather than its compressed copy, then 16UC1 rather than 32FC1; the others
+/// are listed in `ignored` with the one chosen. Stream names: an image topic's namespace
 /// (/camera1/depth/image_rect_raw -> camera1_depth), other topics their name (/scan -> scan).
 TopicMapping AutoMapping(const BagInfo& info);
 
@@ -97,6 +129,7 @@ TopicMapping AutoMapping(const BagInfo& info);
 ///     scan: {topic: /scan, type: scan}
 ///   pose_from_tf: {topic: /tf, parent: map, child: base_link, stream: pose}
 ///   tf_static: /tf_static
+///   tf_mounts: /tf
 ///   map: /map
 TopicMapping ReadTopicMapping(const std::filesystem::path& yaml, const BagInfo& info);
 std::string MappingToYaml(const TopicMapping& mapping);
@@ -114,14 +147,15 @@ struct StreamSummary {
   /// contract needs strictly increasing times; out-of-order messages are sorted, not dropped).
   std::size_t duplicate_times = 0;
   std::size_t depth_out_of_range_px = 0;  ///< depth pixels too far for 16 bits at depth_scale
-  /// LaserScans that carried intensities: not kept, the log format's scan stream holds ranges
-  /// only (a warning says so).
+  /// LaserScans that carried intensities (kept, with scan_time and time_increment, in the
+  /// stream's extra.csv: io::ReadScanExtras).
   std::size_t scans_with_intensities = 0;
 };
 
 struct ImportResult {
   std::vector<StreamSummary> streams;
   std::size_t rig_transforms = 0;   ///< transforms written to rig.yaml
+  std::size_t tf_mounts = 0;        ///< of which mounts re-published on /tf (tf_mounts)
   bool map_written = false;
   std::size_t messages_read = 0;
   /// Things a user should know that do not stop the import (one line each).
@@ -130,6 +164,10 @@ struct ImportResult {
 
 /// Imports into `log_dir` (an existing, empty directory: the caller's io::OutputDir temporary,
 /// so that a failure leaves nothing half-written): one folder per stream, rig.yaml, map/.
+/// Every stream's sensor in rig.yaml records where it came from, so that fusion-export
+/// publishes it back under the same names: `rostopic` (the Image topic; for compressedDepth the
+/// image topic it was compressed from), `frame_id` (the messages' frame) and, for cameras,
+/// `camera_info_topic`. Scans with scan_time, time_increment or intensities also get extra.csv.
 /// Errors (kInvalidInput) name the bag, the topic and the message index.
 ImportResult ImportBag(const std::filesystem::path& bag, const TopicMapping& mapping,
                        const std::filesystem::path& log_dir, const ImportOptions& options = {});

@@ -19,6 +19,7 @@
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
 #include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/LaserScan.h>
 
@@ -55,6 +56,22 @@ struct DepthConversion {
 DepthConversion DepthImageFromMsg(const sensor_msgs::Image& msg, double depth_scale_m,
                                   const std::string& where);
 
+/// image_transport's compressedDepth (compressed_depth_image_transport, PNG): `data` is a
+/// 12-byte ConfigHeader (int32 format, float depthParam[2], host order) followed by a PNG.
+///  * "16UC1; compressedDepth[ png]": the PNG holds the 16-bit millimetres as they were;
+///  * "32FC1; compressedDepth[ png]": the PNG holds quantised inverse depth q (0 = none), and
+///    depth = depthParam[0] / (q - depthParam[1]) metres, exactly as the plugin decodes it.
+/// Either becomes 16-bit at `depth_scale_m`, as DepthImageFromMsg. The PNG's size is checked
+/// before it is decoded (at most kMaxCompressedDepthPixels). "compressedDepth rvl", another
+/// encoding, a short or corrupt payload are Errors naming `where`.
+DepthConversion DepthImageFromCompressedMsg(const sensor_msgs::CompressedImage& msg, double depth_scale_m,
+                                            const std::string& where);
+/// The largest compressedDepth image decoded (a PNG header claiming more is an Error, not an
+/// allocation): 4096 x 4096 pixels, 32 MiB at 16 bits.
+constexpr std::size_t kMaxCompressedDepthPixels = 4096u * 4096u;
+/// The size of compressed_depth_image_transport's ConfigHeader before the PNG.
+constexpr std::size_t kCompressedDepthHeaderBytes = 12;
+
 /// CV_8UC1 -> mono8, CV_8UC3 (BGR) -> bgr8.
 sensor_msgs::Image CameraImageToMsg(const cv::Mat& image, const ::ros::Time& stamp,
                                     const std::string& frame_id);
@@ -64,20 +81,28 @@ sensor_msgs::Image DepthImageToMsg(const cv::Mat& depth16, double depth_scale_m,
                                    const std::string& frame_id);
 
 // ---- camera intrinsics -----------------------------------------------------------------------
-/// K, D and distortion_model -> CameraModel: plumb_bob (5 coefficients) -> radtan,
-/// rational_polynomial whose k4..k6 are zero -> radtan, equidistant (4) -> equidistant, an empty
-/// model or all-zero coefficients -> none. Binning or a region of interest, a K with skew or an
-/// unknown model are Errors naming `where`.
+/// K, D and distortion_model -> CameraModel: plumb_bob (4 or 5 coefficients) and RealSense's
+/// brown_conrady (5) -> radtan, rational_polynomial (8) -> rational_polynomial (radtan when its
+/// k4..k6 are zero), equidistant (4) -> equidistant, inverse_brown_conrady (5) ->
+/// inverse_brown_conrady, all-zero coefficients -> none. Model names are compared in snake case,
+/// so librealsense's "Inverse Brown Conrady" is read too. Binning or a region of interest, a K
+/// with skew, an unknown model or a wrong coefficient count are Errors naming `where`.
 CameraModel CameraModelFromMsg(const sensor_msgs::CameraInfo& msg, const std::string& where);
-/// The inverse: none and radtan -> plumb_bob (5 coefficients), equidistant -> equidistant;
+/// The inverse: none and radtan -> plumb_bob (5 coefficients), equidistant -> equidistant,
+/// rational_polynomial (8), inverse_brown_conrady (5);
 /// R = I and P = [K | 0] (a monocular, unrectified camera).
 sensor_msgs::CameraInfo CameraInfoToMsg(const CameraModel& camera, const ::ros::Time& stamp,
                                         const std::string& frame_id);
 
 // ---- scans, poses, velocities ---------------------------------------------------------------
-/// Ranges are copied bit for bit (float); intensities are not part of the contract.
+/// Ranges are copied bit for bit (float).
 io::ScanRecord ScanFromMsg(const sensor_msgs::LaserScan& msg);
-sensor_msgs::LaserScan ScanToMsg(const io::ScanRecord& scan, const std::string& frame_id, const std::string& where);
+/// scan_time, time_increment and intensities (bit for bit), the scan stream's extra.csv row.
+/// Intensities whose count is neither 0 nor the beam count are an Error naming `where`.
+io::ScanExtraRecord ScanExtraFromMsg(const sensor_msgs::LaserScan& msg, const std::string& where);
+/// `extra`, when given, fills scan_time, time_increment and intensities (else 0 and none).
+sensor_msgs::LaserScan ScanToMsg(const io::ScanRecord& scan, const std::string& frame_id, const std::string& where,
+                                 const io::ScanExtraRecord* extra = nullptr);
 
 /// Planar pose (x, y, yaw of the orientation) and body velocities (twist.linear.x, angular.z:
 /// nav_msgs/Odometry's twist is in child_frame_id, i.e. base_link).
