@@ -50,6 +50,6 @@ Results under $out:
   camera-LiDAR  $out/lidar_calib/lidar_calibration.yaml  (truth: $out/lidar_truth/truth.yaml)
   closed loop   $out/run/result.json  run.png  (log: depth, scan, pose, odometry, cmd_vel)
   projection    $out/project/camera_scan/data.csv  fused_scan/data.csv
-  costmap       $out/project/costmap/final/{static,lidar,camera,fused}.yaml/.pgm  + colour PNG
+  costmap       $out/project/costmap/final/{static,lidar,camera,fused}.yaml/.pgm, *_cost.yaml/.png (mode: scale)  + colour PNG
   planning      $out/plan_fused/{plan.csv,plan.png,summary.json}  $out/plan_lidar/...
 EOT

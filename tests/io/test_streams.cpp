@@ -115,6 +115,40 @@ TEST(Streams, ScanRowsMustKeepTheirBeamCount) {
   ExpectInputError([&] { ReadScanStream(dir); }, {"laser/data.csv:3", "columns"});
 }
 
+TEST(Streams, ScanExtrasRoundTripBesideAnUnchangedDataCsv) {
+  const fs::path dir = test::ScratchDir() / "laser";
+  std::vector<ScanRecord> scans(2);
+  std::vector<ScanExtraRecord> extras(2);
+  for (int k = 0; k < 2; ++k) {
+    scans[k].t_ns = 100 + k;
+    scans[k].angle_min_rad = -1.5;
+    scans[k].angle_increment_rad = 0.01;
+    scans[k].range_min_m = 0.02f;
+    scans[k].range_max_m = 5.6f;
+    scans[k].ranges_m = {1.0f, std::numeric_limits<float>::infinity(), 2.5f};
+    extras[k] = {100 + k, 0.1f, 9.765625e-05f, {310.0f + k, std::numeric_limits<float>::quiet_NaN(), 0.125f}};
+  }
+  WriteScanStream(dir, scans);
+  WriteScanExtras(dir, extras);
+  // data.csv is the contract's row, whatever extra.csv holds: a contract reader sees 3 beams.
+  EXPECT_EQ(ReadScanStream(dir)[1].ranges_m.size(), 3u);
+  const auto back = ReadScanExtras(dir, ReadScanStream(dir));
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[1].scan_time_s, 0.1f);
+  EXPECT_EQ(back[1].time_increment_s, 9.765625e-05f);
+  EXPECT_EQ(back[1].intensities[0], 311.0f);
+  EXPECT_TRUE(std::isnan(back[1].intensities[1]));
+  EXPECT_EQ(back[0].intensities[2], 0.125f);
+  // Absent: no extras. Out of step with data.csv, or a wrong intensity count: named errors.
+  EXPECT_TRUE(ReadScanExtras(test::ScratchDir(), {}).empty());
+  WriteFile(dir / "extra.csv", std::string(kScanExtraHeader) + "\n100,0.1,0\n102,0.1,0\n");
+  ExpectInputError([&] { ReadScanExtras(dir, scans); }, {"laser/extra.csv:3", "differs from data.csv's row 2"});
+  WriteFile(dir / "extra.csv", std::string(kScanExtraHeader) + "\n100,0.1,0,1,2\n101,0.1,0,1,2\n");
+  ExpectInputError([&] { ReadScanExtras(dir, scans); }, {"laser/extra.csv:2", "2 intensities; expected 0 or 3"});
+  WriteFile(dir / "extra.csv", std::string(kScanExtraHeader) + "\n100,0.1,0\n");
+  ExpectInputError([&] { ReadScanExtras(dir, scans); }, {"extra.csv: 1 rows, data.csv has 2 scans"});
+}
+
 TEST(Streams, NonMonotonicTimestampNamesLine) {
   const fs::path dir = test::ScratchDir() / "cmd_vel";
   WriteFile(DataCsv(dir), std::string(kCmdVelHeader) + "\n10,0,0\n20,0,0\n20,0,0\n");

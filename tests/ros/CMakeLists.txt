@@ -7,6 +7,12 @@ fusion_add_test(NAME test_ros_bag
   DEPS fusion::ros fusion_rosbag_storage ${OpenCV_LIBS}
   TIMEOUT 120)
 add_dependencies(test_ros_bag fusion-import fusion-export)
+# Bags in drivers' layouts from real scans and frames, through import, project, plan, export.
+fusion_add_test(NAME test_ros_layouts
+  SOURCES test_ros_layouts.cpp
+  DEPS fusion::ros fusion_rosbag_storage ${OpenCV_LIBS} opencv_calib3d yaml-cpp
+  TIMEOUT 300)
+add_dependencies(test_ros_layouts fusion-import fusion-export fusion-project fusion-plan)
 fusion_add_test(NAME test_ros_live
   SOURCES test_ros_live.cpp
   DEPS fusion::ros ${OpenCV_LIBS})

@@ -103,6 +103,23 @@ OccupancyGrid ReadMap(const fs::path& yaml_path, MapMetadata* metadata) {
   return g;
 }
 
+namespace {
+// map_server's YAML keys, and mode when it is not trinary.
+std::string MapYamlText(const std::string& image, const MapMetadata& md) {
+  std::ostringstream y;
+  y.precision(10);
+  y << "image: " << image << "\n"
+    << "resolution: " << md.resolution_m << "\n"
+    << "origin: [" << md.origin.x << ", " << md.origin.y << ", " << md.origin.theta << "]\n"
+    << "negate: " << (md.negate ? 1 : 0) << "\n"
+    << "occupied_thresh: " << md.occupied_thresh << "\n"
+    << "free_thresh: " << md.free_thresh << "\n";
+  if (md.mode == MapMode::kScale) y << "mode: scale\n";
+  if (md.mode == MapMode::kRaw) y << "mode: raw\n";
+  return y.str();
+}
+}  // namespace
+
 void WriteMapImage(const fs::path& yaml_path, int width, int height, const std::vector<uint8_t>& pixels,
                    const MapMetadata& md) {
   FUSION_CHECK(pixels.size() == static_cast<size_t>(width) * height, "pixel count != width * height");
@@ -112,17 +129,7 @@ void WriteMapImage(const fs::path& yaml_path, int width, int height, const std::
   fs::path pgm = yaml_path;
   pgm.replace_extension(".pgm");
   WritePng(pgm, img);  // the encoder follows the extension: binary PGM (P5)
-  std::ostringstream y;
-  y.precision(10);
-  y << "image: " << pgm.filename().string() << "\n"
-    << "resolution: " << md.resolution_m << "\n"
-    << "origin: [" << md.origin.x << ", " << md.origin.y << ", " << md.origin.theta << "]\n"
-    << "negate: " << (md.negate ? 1 : 0) << "\n"
-    << "occupied_thresh: " << md.occupied_thresh << "\n"
-    << "free_thresh: " << md.free_thresh << "\n";
-  if (md.mode == MapMode::kScale) y << "mode: scale\n";
-  if (md.mode == MapMode::kRaw) y << "mode: raw\n";
-  WriteTextFile(yaml_path, y.str());
+  WriteTextFile(yaml_path, MapYamlText(pgm.filename().string(), md));
 }
 
 void WriteScaleMapImage(const fs::path& yaml_path, int width, int height, const std::vector<uint8_t>& pixels,
@@ -144,16 +151,7 @@ void WriteScaleMapImage(const fs::path& yaml_path, int width, int height, const 
   fs::path png = yaml_path;
   png.replace_extension(".png");
   WritePng(png, img);
-  std::ostringstream y;
-  y.precision(10);
-  y << "image: " << png.filename().string() << "\n"
-    << "resolution: " << md.resolution_m << "\n"
-    << "origin: [" << md.origin.x << ", " << md.origin.y << ", " << md.origin.theta << "]\n"
-    << "negate: " << (md.negate ? 1 : 0) << "\n"
-    << "occupied_thresh: " << md.occupied_thresh << "\n"
-    << "free_thresh: " << md.free_thresh << "\n"
-    << "mode: scale\n";
-  WriteTextFile(yaml_path, y.str());
+  WriteTextFile(yaml_path, MapYamlText(png.filename().string(), md));
 }
 
 void WriteMap(const fs::path& yaml_path, const OccupancyGrid& grid) {

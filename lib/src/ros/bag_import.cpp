@@ -304,11 +304,13 @@ namespace {
 std::string CameraOf(const BagTopic& t) { return Namespace(Namespace(ImageTopicOf(t))); }
 
 // Depth registered to another sensor's image (realsense2_camera's aligned_depth_to_color,
-// openni's depth_registered): the same measurements resampled, so the camera's own is preferred.
+// openni's depth_registered, Azure Kinect's depth_to_rgb): the same measurements resampled, so
+// the camera's own is preferred.
 bool IsRegisteredDepth(const BagTopic& t) {
   const std::string folder = Namespace(ImageTopicOf(t));
   const std::string leaf = folder.substr(folder.find_last_of('/') + 1);
-  return leaf.rfind("aligned_depth_to_", 0) == 0 || leaf.find("registered") != std::string::npos;
+  return leaf.rfind("aligned_depth_to_", 0) == 0 || leaf.rfind("depth_to_", 0) == 0 ||
+         leaf.find("registered") != std::string::npos;
 }
 
 // Lower is preferred: own depth, a raw Image, 16-bit, a *_raw topic; then the name.

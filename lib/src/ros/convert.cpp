@@ -55,6 +55,16 @@ void FillImageHeader(sensor_msgs::Image* msg, const cv::Mat& image, const std::s
     std::memcpy(msg->data.data() + static_cast<std::size_t>(r) * msg->step, image.ptr(r), msg->step);
 }
 
+// A depth in units of the written 16-bit image (already rounded): 0 and counted when it does
+// not fit in 16 bits.
+std::uint16_t DepthUnits(double units, std::size_t* out_of_range) {
+  if (units > 65535.0) {
+    ++*out_of_range;
+    return 0;
+  }
+  return static_cast<std::uint16_t>(units);
+}
+
 double YawOf(const Eigen::Quaterniond& q) {
   return std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()), 1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
 }
@@ -121,13 +131,7 @@ DepthConversion DepthImageFromMsg(const sensor_msgs::Image& msg, double depth_sc
           d[c] = v;
           continue;
         }
-        const double scaled = std::round(v * factor);
-        if (scaled > 65535.0) {
-          d[c] = 0;
-          ++out.out_of_range;
-        } else {
-          d[c] = static_cast<std::uint16_t>(scaled);
-        }
+        d[c] = DepthUnits(std::round(v * factor), &out.out_of_range);
       }
     }
     return out;
@@ -150,13 +154,7 @@ DepthConversion DepthImageFromMsg(const sensor_msgs::Image& msg, double depth_sc
           d[c] = 0;
           continue;
         }
-        const double units = std::round(static_cast<double>(m) / depth_scale_m);
-        if (units > 65535.0) {
-          d[c] = 0;
-          ++out.out_of_range;
-        } else {
-          d[c] = static_cast<std::uint16_t>(units);
-        }
+        d[c] = DepthUnits(std::round(static_cast<double>(m) / depth_scale_m), &out.out_of_range);
       }
     }
     return out;
@@ -226,12 +224,7 @@ DepthConversion DepthImageFromCompressedMsg(const sensor_msgs::CompressedImage& 
         }
         units = std::round(static_cast<double>(metres) / depth_scale_m);
       }
-      if (units > 65535.0) {
-        d[c] = 0;
-        ++out.out_of_range;
-      } else {
-        d[c] = static_cast<std::uint16_t>(units);
-      }
+      d[c] = DepthUnits(units, &out.out_of_range);
     }
   }
   return out;
