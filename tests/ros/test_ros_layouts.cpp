@@ -256,7 +256,10 @@ TEST(RosLayouts, MountsRepublishedOnTfBecomeTheRigAndTheMotionThePose) {
 
   const fros::BagInfo info = fros::InspectBag(dir / "tf_era.bag");
   std::map<std::string, bool> constant;
-  for (const fros::TfEdge& e : info.tf_edges) constant[e.parent + " -> " + e.child] = e.constant;
+  for (const fros::TfEdge& e : info.tf_edges) {
+    EXPECT_EQ(e.topic, "/tf");
+    constant[e.parent + " -> " + e.child] = e.constant;
+  }
   EXPECT_EQ(constant, (std::map<std::string, bool>{{"map -> odom", true},
                                                     {"odom -> base_link", false},
                                                     {"base_link -> laser", true},
@@ -423,6 +426,39 @@ TEST(RosLayouts, TfEraBagThroughProjectPlanAndExportAsRosToolsReadIt) {
   EXPECT_EQ(costmap_frame["/costmap/lidar"], "map");
   EXPECT_EQ(costmap_values["/costmap/lidar"], (std::set<int>{-1, 0, 100}));
   EXPECT_TRUE(costmap_values["/costmap/camera"].count(0));
+}
+
+TEST(RosLayouts, PoseChainSplitOverTfStaticAndTf) {
+  // map -> odom latched on /tf_static (a fixed localisation), odom -> base_link and the laser's
+  // mount on /tf: the pose chain is found across both, the mount still becomes the rig.
+  const fs::path dir = fusion::test::ScratchDir();
+  const auto scans = RealScans(5);
+  {
+    rosbag::Bag bag((dir / "split.bag").string(), rosbag::bagmode::Write);
+    tf2_msgs::TFMessage latched;
+    latched.transforms.push_back(Tf("map", "odom", kMapOdomXyz, Yaw(0.3), scans[0].header.stamp));
+    bag.write("/tf_static", scans[0].header.stamp, latched);
+    for (int k = 0; k < 5; ++k) {
+      bag.write("/scan", scans[k].header.stamp, scans[k]);
+      tf2_msgs::TFMessage tf;
+      tf.transforms.push_back(Tf("odom", "base_link", Vec3(0.01 * k, 0, 0), Yaw(0), scans[k].header.stamp));
+      tf.transforms.push_back(Tf("base_link", "laser", kLaserXyz, Yaw(0), scans[k].header.stamp));
+      bag.write("/tf", scans[k].header.stamp, tf);
+    }
+  }
+  fros::TopicMapping m;
+  fros::ImportResult result;
+  const fs::path log_dir = Import(dir / "split.bag", dir / "log", &result, &m);
+  ASSERT_TRUE(m.pose_from_tf);
+  ASSERT_TRUE(m.tf_mounts);
+  EXPECT_EQ(result.tf_mounts, 1u);
+  const auto poses = io::ReadPoseStream(log_dir / "pose");
+  ASSERT_EQ(poses.size(), 5u);
+  const Isometry3 T = Iso(kMapOdomXyz, Yaw(0.3)) * Iso(Vec3(0.04, 0, 0), Yaw(0));
+  EXPECT_NEAR(poses[4].pose.x, T.translation().x(), kPoseTolM);
+  EXPECT_NEAR(poses[4].pose.y, T.translation().y(), kPoseTolM);
+  EXPECT_NEAR(poses[4].pose.theta, 0.3, kPoseTolM);
+  EXPECT_TRUE(io::LogDir::Open(log_dir).rig.Tree().T("base_link", "laser").isApprox(Iso(kLaserXyz, Yaw(0)), kRigTol));
 }
 
 // ---- realsense2_camera: depth, aligned depth, its compressed copy, colour -------------------------

@@ -241,8 +241,8 @@ BagInfo InspectBag(const fs::path& path) {
           }
         }
       }
-      if (datatype == kTfMessage && topic == "/tf") {
-        // Every edge of /tf, and whether it ever changes (a mount re-published on /tf does not).
+      if (datatype == kTfMessage && (topic == "/tf" || topic == "/tf_static")) {
+        // Every edge, and whether it ever changes (a mount re-published on /tf does not).
         std::map<std::pair<std::string, std::string>, std::pair<TfEdge, geometry_msgs::Transform>> edges;
         for (const rosbag::MessageInstance& m : one) {
           const auto tf = m.instantiate<tf2_msgs::TFMessage>();
@@ -251,6 +251,7 @@ BagInfo InspectBag(const fs::path& path) {
             auto [it, inserted] = edges.try_emplace({e.header.frame_id, e.child_frame_id});
             auto& [edge, first] = it->second;
             if (inserted) {
+              edge.topic = topic;
               edge.parent = e.header.frame_id;
               edge.child = e.child_frame_id;
               first = e.transform;
@@ -261,8 +262,9 @@ BagInfo InspectBag(const fs::path& path) {
           }
         }
         for (auto& [key, value] : edges) info.tf_edges.push_back(value.first);
-        std::sort(info.tf_edges.begin(), info.tf_edges.end(),
-                  [](const TfEdge& a, const TfEdge& b) { return std::tie(a.child, a.parent) < std::tie(b.child, b.parent); });
+        std::sort(info.tf_edges.begin(), info.tf_edges.end(), [](const TfEdge& a, const TfEdge& b) {
+          return std::tie(a.child, a.parent, a.topic) < std::tie(b.child, b.parent, b.topic);
+        });
       }
       info.topics.push_back(std::move(t));
     }
@@ -428,7 +430,7 @@ TopicMapping AutoMapping(const BagInfo& info) {
       uses.push_back("the pose stream");
     }
     const bool mounts = std::any_of(info.tf_edges.begin(), info.tf_edges.end(), [&](const TfEdge& e) {
-      return e.constant && e.child != pose.child && !above_base.count(e.child);
+      return e.topic == tf->topic && e.constant && e.child != pose.child && !above_base.count(e.child);
     });
     if (mounts) {
       m.tf_mounts = tf->topic;

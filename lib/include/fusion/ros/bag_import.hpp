@@ -34,8 +34,9 @@ struct BagTopic {
   std::string compression;
 };
 
-/// One parent -> child edge of the /tf topic over the whole bag.
+/// One parent -> child edge of /tf or /tf_static over the whole bag.
 struct TfEdge {
+  std::string topic;  ///< "/tf" or "/tf_static"
   std::string parent, child;
   std::uint64_t messages = 0;
   /// Every message carried the same transform (within kTfStaticTolerance): a mount re-published
@@ -53,7 +54,7 @@ struct BagInfo {
   std::vector<BagTopic> topics;  ///< sorted by topic name
   TimeNs begin_ns = 0, end_ns = 0;  ///< bag (receive) time range
   std::uint64_t messages = 0;
-  std::vector<TfEdge> tf_edges;  ///< edges of /tf, sorted by child
+  std::vector<TfEdge> tf_edges;  ///< edges of /tf and /tf_static, sorted by child
 
   const BagTopic* Find(const std::string& topic) const;
 };
