@@ -7,6 +7,7 @@
 
 #include <set>
 
+#include "common/map_server_rule.hpp"
 #include "common/test_paths.hpp"
 #include "costmap/analytic.hpp"
 #include "fusion/costmap/layered_costmap.hpp"
@@ -42,65 +43,93 @@ LayeredCostmap MixedCostmap() {
   return map;
 }
 
-TEST(MapOutput, LayersReadBackWithTheirMeaningAndMapServerKeys) {
+using fusion::test::MapServerValue;
+using fusion::test::MapServerYaml;
+using fusion::test::ReadYamlAsMapServer;
+
+TEST(MapOutput, MapServerReadsEachLayerExactlyAsItMeans) {
   const LayeredCostmap map = MixedCostmap();
   const auto dir = fusion::test::ScratchDir();
   WriteLayerMaps(map, dir);
   const GridGeometry& g = map.geometry();
-  int occupied_seen[4] = {0, 0, 0, 0};
+  int seen[4][3] = {};  // per layer: occupied, free, unknown
   for (Layer layer : {Layer::kStatic, Layer::kLidar, Layer::kCamera, Layer::kFused}) {
     const std::string stem = ToString(layer);
-    // Exactly map_server's keys.
     const YAML::Node y = YAML::LoadFile((dir / (stem + ".yaml")).string());
     std::set<std::string> keys;
     for (const auto& kv : y) keys.insert(kv.first.as<std::string>());
     const std::set<std::string> expected{"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh"};
     EXPECT_EQ(keys, expected) << stem;
-    EXPECT_EQ(y["image"].as<std::string>(), stem + ".pgm");
-    EXPECT_EQ(y["negate"].as<int>(), 0);
-
-    io::MapMetadata md;
-    const io::OccupancyGrid back = io::ReadMap(dir / (stem + ".yaml"), &md);
-    ASSERT_EQ(back.width, g.width);
-    ASSERT_EQ(back.height, g.height);
-    EXPECT_DOUBLE_EQ(back.resolution_m, g.resolution_m);
-    EXPECT_NEAR(back.origin.x, g.origin_m.x(), 1e-9);
-    EXPECT_NEAR(back.origin.y, g.origin_m.y(), 1e-9);
-    // The raw pixels (top row first in the file) are 255 - cost.
-    const cv::Mat pgm = cv::imread((dir / (stem + ".pgm")).string(), cv::IMREAD_UNCHANGED);
+    const MapServerYaml ms = ReadYamlAsMapServer(dir / (stem + ".yaml"));
+    EXPECT_EQ(ms.image, stem + ".pgm");
+    const cv::Mat pgm = cv::imread((dir / ms.image).string(), cv::IMREAD_UNCHANGED);
     ASSERT_EQ(pgm.type(), CV_8UC1);
+    ASSERT_EQ(pgm.cols, g.width);
+    ASSERT_EQ(pgm.rows, g.height);
+    const io::OccupancyGrid ours = io::ReadMap(dir / (stem + ".yaml"));
     for (int r = 0; r < g.height; ++r)
       for (int c = 0; c < g.width; ++c) {
-        const int px = pgm.at<std::uint8_t>(g.height - 1 - r, c);
-        const int v = back.at(c, r);
+        const int v = MapServerValue(pgm, g.height - 1 - r, c, ms);  // image row 0 is the top
+        int want = -1;
         switch (layer) {
           case Layer::kStatic:
-            ASSERT_EQ(px, map.static_known().at(c, r) ? 255 - map.static_cost().at(c, r) : kPixelUnknown);
-            ASSERT_EQ(v, !map.static_known().at(c, r) ? -1 : (map.static_cost().at(c, r) ? 100 : 0));
+            if (map.static_known().at(c, r))
+              want = map.static_cost().at(c, r) >= kCostObstacleThreshold ? 100 : (map.static_cost().at(c, r) == 0 ? 0 : -1);
             break;
           case Layer::kLidar:
           case Layer::kCamera: {
             const SensorLayer& s = layer == Layer::kLidar ? map.lidar() : map.camera();
-            if (!s.observed.at(c, r)) {
-              ASSERT_EQ(px, kPixelUnknown);
-            } else if (s.cost.at(c, r) != 50) {
-              ASSERT_EQ(px, 255 - s.cost.at(c, r));
-            }
-            // map_server (trinary, occupied_thresh 0.5) reads occupied exactly at cost >= 128.
-            ASSERT_EQ(v == 100, s.observed.at(c, r) && s.cost.at(c, r) >= kCostObstacleThreshold) << stem;
+            if (s.observed.at(c, r)) want = s.cost.at(c, r) >= kCostObstacleThreshold ? 100 : 0;
             break;
           }
           case Layer::kFused: {
             const CellState f = map.fused().at(c, r);
-            ASSERT_EQ(px, f == CellState::kOccupied ? 0 : (f == CellState::kFree ? 254 : 205));
-            ASSERT_EQ(v, f == CellState::kOccupied ? 100 : (f == CellState::kFree ? 0 : -1));
+            want = f == CellState::kOccupied ? 100 : (f == CellState::kFree ? 0 : -1);
             break;
           }
         }
-        occupied_seen[static_cast<int>(layer)] += v == 100;
+        ASSERT_EQ(v, want) << stem << " cell " << c << "," << r;
+        ASSERT_EQ(ours.at(c, r), v) << stem << ": io::ReadMap differs from map_server";
+        ++seen[static_cast<int>(layer)][v == 100 ? 0 : (v == 0 ? 1 : 2)];
       }
   }
-  for (int k = 0; k < 4; ++k) EXPECT_GT(occupied_seen[k], 0) << k;
+  // Every layer has occupied, free (observed) and unknown cells: none of the three is empty.
+  for (int k = 0; k < 4; ++k)
+    for (int kind = 0; kind < 3; ++kind) EXPECT_GT(seen[k][kind], 0) << "layer " << k << " kind " << kind;
+}
+
+TEST(MapOutput, ScaleFilesCarryTheCostsAsMapServerReadsThem) {
+  const LayeredCostmap map = MixedCostmap();
+  const auto dir = fusion::test::ScratchDir();
+  WriteLayerMaps(map, dir);
+  const GridGeometry& g = map.geometry();
+  EXPECT_FALSE(std::filesystem::exists(dir / "fused_cost.yaml"));
+  for (Layer layer : {Layer::kStatic, Layer::kLidar, Layer::kCamera}) {
+    const std::string stem = ToString(layer) + "_cost";
+    const MapServerYaml ms = ReadYamlAsMapServer(dir / (stem + ".yaml"));
+    ASSERT_TRUE(ms.scale) << stem;
+    EXPECT_EQ(ms.image, stem + ".png");
+    const cv::Mat png = cv::imread((dir / ms.image).string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(png.type(), CV_8UC4) << stem;  // SDL loads it as RGBA too
+    const io::OccupancyGrid ours = io::ReadMap(dir / (stem + ".yaml"));
+    std::set<int> intermediate;
+    for (int r = 0; r < g.height; ++r)
+      for (int c = 0; c < g.width; ++c) {
+        const bool known = layer == Layer::kStatic ? map.static_known().at(c, r)
+                                                   : (layer == Layer::kLidar ? map.lidar() : map.camera()).observed.at(c, r);
+        const int cost = layer == Layer::kStatic ? map.static_cost().at(c, r)
+                                                 : (layer == Layer::kLidar ? map.lidar() : map.camera()).cost.at(c, r);
+        const int v = MapServerValue(png, g.height - 1 - r, c, ms);
+        // The documented reading: unknown -1, cost 0 -> 0, 255 -> 100, else int(1 + 98 (c - 0.5) / 254).
+        const int want = !known ? -1 : (cost == 0 ? 0 : (cost == 255 ? 100 : static_cast<int>(1 + 98 * (cost - 0.5) / 254)));
+        ASSERT_EQ(v, want) << stem << " cell " << c << "," << r << " cost " << cost;
+        ASSERT_EQ(ours.at(c, r), v) << stem << ": io::ReadMap differs from map_server";
+        if (v > 0 && v < 100) intermediate.insert(v);
+      }
+    if (layer != Layer::kStatic) {
+      EXPECT_FALSE(intermediate.empty()) << stem << ": the sensor layers hold costs between 0 and 255";
+    }
+  }
 }
 
 TEST(MapOutput, RenderShowsLayersInThePapersColours) {

@@ -10,6 +10,12 @@ add_dependencies(test_ros_bag fusion-import fusion-export)
 fusion_add_test(NAME test_ros_params
   SOURCES test_ros_params.cpp
   DEPS fusion::ros)
+# Bags in drivers' layouts from real scans and frames, through import, project, plan, export.
+fusion_add_test(NAME test_ros_layouts
+  SOURCES test_ros_layouts.cpp
+  DEPS fusion::ros fusion_rosbag_storage ${OpenCV_LIBS} opencv_calib3d yaml-cpp
+  TIMEOUT 300)
+add_dependencies(test_ros_layouts fusion-import fusion-export fusion-project fusion-plan)
 # End to end with a real rosmaster (ros-core) on a free loopback port and the real fusion_node.
 if(TARGET fusion_node)
   find_program(FUSION_ROSMASTER rosmaster)
