@@ -38,6 +38,7 @@ struct Args {
   std::string world, map, start, goal, out, planner, planner_config, drive, static_map;
   std::uint64_t seed = 1;
   std::optional<double> robot_radius_m, robot_height_m, timeout_s;
+  std::string robot;  // "" | "jackal"
   double v_max_mps = 0.5;
   double success_radius_m = 0.3;
   bool known_map = false, no_depth_log = false, quiet = false, overwrite = false;
@@ -155,6 +156,13 @@ int Run(const Args& a) {
   }
   o.navigator.dwa.v_max_mps = a.v_max_mps;
   o.robot_radius_m = radius.value_or(0.25);
+  if (a.robot == "jackal") {
+    if (a.robot_radius_m) throw InputError("--robot jackal and --robot-radius exclude each other");
+    o.robot_polygon_m = sim::JackalFootprint();
+    o.robot_radius_m = o.RobotFootprint().CircumscribedRadius();
+  } else if (!a.robot.empty() && a.robot != "disc") {
+    throw InputError("--robot must be disc or jackal, got '" + a.robot + "'");
+  }
   o.robot_height_m = height.value_or(1.0);
   o.timeout_s = timeout_s;
   o.success_radius_m = a.success_radius_m;
@@ -237,6 +245,8 @@ int main(int argc, char** argv) {
                                          "(static + LiDAR; default with --map)");
   app.add_option("--seed", a.seed, "seed of the scenario's random placement and of every sensor's noise (default 1)");
   app.add_option("--robot-radius", a.robot_radius_m, "robot disc radius, m (default: the scenario's, else 0.25)");
+  app.add_option("--robot", a.robot,
+                 "robot footprint: disc (default, --robot-radius) or jackal (0.508 x 0.430 m rectangle, planner and judge)");
   app.add_option("--robot-height", a.robot_height_m, "robot height, m: lower obstacles can be hit (default: the scenario's, else 1.0)");
   app.add_option("--v-max", a.v_max_mps, "the planner's top speed, m/s (default 0.5)");
   app.add_option("--timeout", a.timeout_s, "simulated seconds before the run counts as timed out (default: the scenario's, else 100)");

@@ -207,6 +207,57 @@ TEST(ClosedLoop, DrivingBlindIntoAWallCollidesWhenTheFootprintTouches) {
   EXPECT_NEAR(r.outcome.path_length_m, 10.75, kStepTravelM + 1e-9);
 }
 
+TEST(ClosedLoop, TheJackalRectangleCollidesWhereItsFrontCornersTouchNotItsDisc) {
+  // The same blind drive with the Jackal's 0.508 x 0.430 m outline: contact when the front edge
+  // (0.254 m ahead of the centre) reaches the wall, not the circumscribed disc (0.333 m) and not
+  // a disc of the half width.
+  World w = Corridor(11.0);
+  w.goal = {11.0, 1.0, 0.0};
+  ClosedLoopOptions o = Options(PlannerMode::kLidar, 60.0);
+  o.controller = Controller::kConstantCommand;
+  o.constant_command = {0.3, 0.0};
+  o.render_depth = false;
+  o.robot_polygon_m = JackalFootprint();
+  const ClosedLoopResult r = RunClosedLoop(w, o);
+  ASSERT_TRUE(r.outcome.collided);
+  EXPECT_EQ(r.outcome.collision_object, "wall_east");
+  constexpr double kStepTravelM = 0.3 * 0.01;
+  EXPECT_NEAR(r.trajectory.back().pose.x, 12.0 - 0.254, kStepTravelM + 1e-9);
+  EXPECT_EQ(r.outcome.min_clearance_m, 0.0);
+}
+
+TEST(Evaluation, PolygonToPrimitiveDistancesAreExact) {
+  const std::vector<Vec2> square = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  // Apart along x, diagonally (corner to corner), overlapping, one inside the other, crossing
+  // without any vertex inside the other (a plus sign), touching.
+  EXPECT_NEAR(PolygonDistance(square, {{3, 0}, {4, 0}, {4, 1}, {3, 1}}), 2.0, 1e-12);
+  EXPECT_NEAR(PolygonDistance(square, {{2, 2}, {3, 2}, {3, 3}, {2, 3}}), std::sqrt(2.0), 1e-12);
+  EXPECT_EQ(PolygonDistance(square, {{0.5, 0.5}, {2, 0.5}, {2, 2}, {0.5, 2}}), 0.0);
+  EXPECT_EQ(PolygonDistance(square, {{0.2, 0.2}, {0.8, 0.2}, {0.8, 0.8}, {0.2, 0.8}}), 0.0);
+  EXPECT_EQ(PolygonDistance({{0.2, 0.2}, {0.8, 0.2}, {0.8, 0.8}, {0.2, 0.8}}, square), 0.0);
+  EXPECT_EQ(PolygonDistance(square, {{-1, 0.4}, {2, 0.4}, {2, 0.6}, {-1, 0.6}}), 0.0);
+  EXPECT_EQ(PolygonDistance(square, {{1, 0}, {2, 0}, {2, 1}, {1, 1}}), 0.0);
+  // A rotated box's corners and a polygon robot near a cylinder, a box and a prism.
+  Box b;
+  b.center_xy = {5, 0};
+  b.size_xy = {2, 2};
+  b.yaw_rad = kPi / 4;  // a diamond with its left corner at x = 5 - sqrt(2)
+  EXPECT_NEAR(PolygonDistance(square, BoxCorners(b)), 5 - std::sqrt(2.0) - 1, 1e-12);
+  World w;
+  AddBox(w, b, "diamond");
+  Cylinder c;
+  c.center_xy = {0.5, -2};
+  c.radius_m = 0.5;
+  c.z_max_m = 1;
+  AddCylinder(w, c, "post");
+  const WorldClearance wc(w, 1.0);
+  const WorldClearance::Query q = wc.NearestToPolygon(square, 0, 10.0);
+  EXPECT_NEAR(q.distance_m, 1.5, 1e-12);  // the post: 2 - 0.5 below the square's bottom edge
+  EXPECT_EQ(w.objects[q.object].name, "post");
+  const WorldClearance::Query far = wc.NearestToPolygon(square, 0, 1.0);
+  EXPECT_FALSE(std::isfinite(far.distance_m));
+}
+
 TEST(Evaluation, ClearanceToPrimitivesIsExact) {
   Box b;
   b.center_xy = {1.0, 2.0};

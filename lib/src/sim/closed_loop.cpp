@@ -82,6 +82,18 @@ struct DepthSensor {
 
 std::string ToString(PlannerMode mode) { return mode == PlannerMode::kFused ? "fused" : "lidar"; }
 
+std::vector<Vec2> JackalFootprint() {
+  const double hx = 0.508 / 2, hy = 0.430 / 2;
+  return {Vec2(hx, hy), Vec2(-hx, hy), Vec2(-hx, -hy), Vec2(hx, -hy)};
+}
+
+plan::Footprint ClosedLoopOptions::RobotFootprint() const {
+  plan::Footprint fp;
+  fp.radius_m = robot_radius_m;
+  fp.polygon_base = robot_polygon_m;
+  return fp;
+}
+
 void ClosedLoopOptions::Validate() const {
   auto positive = [](double x) { return x > 0.0 && std::isfinite(x); };
   Require(positive(robot_radius_m), "robot_radius_m must be > 0");
@@ -104,8 +116,7 @@ void ClosedLoopOptions::Validate() const {
   costmap.Validate();
   distance.Validate();
   plan::NavigatorOptions nav = navigator;
-  nav.dwa.footprint = plan::Footprint{};
-  nav.dwa.footprint.radius_m = robot_radius_m;
+  nav.dwa.footprint = RobotFootprint();
   nav.Validate();
 }
 
@@ -230,14 +241,15 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   costmap::LayeredCostmap cm(cm_options, options.static_map, world.start);
 
   plan::NavigatorOptions nav_options = options.navigator;
-  nav_options.dwa.footprint = plan::Footprint{};
-  nav_options.dwa.footprint.radius_m = options.robot_radius_m;
+  nav_options.dwa.footprint = options.RobotFootprint();
   plan::Navigator navigator(nav_options, world.goal);
   const double control_rate_hz = 1.0 / nav_options.dwa.control_period_s;
   const double a_v = nav_options.dwa.accel_v_mps2, a_w = nav_options.dwa.accel_omega_radps2;
 
   const WorldClearance clearance(world, options.robot_height_m);
-  const double search_m = options.clearance_range_m + options.robot_radius_m;
+  const bool polygon_robot = !options.robot_polygon_m.empty();
+  const double search_m = options.clearance_range_m + (polygon_robot ? 0.0 : options.robot_radius_m);
+  std::vector<Vec2> polygon_world(options.robot_polygon_m.size());
 
   Schedule pose_s{options.pose_rate_hz}, odom_s{options.odometry_rate_hz}, scan_s{options.scan_rate_hz},
       depth_s{options.depth_rate_hz}, control_s{control_rate_hz};
@@ -259,8 +271,16 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
 
   // Judges the pose at time t; returns true when the run ends.
   auto judge = [&]() {
-    const WorldClearance::Query q = clearance.Nearest(pose.translation(), t, search_m);
-    const double c = q.distance_m - options.robot_radius_m;
+    WorldClearance::Query q;
+    double c;
+    if (polygon_robot) {
+      for (size_t i = 0; i < polygon_world.size(); ++i) polygon_world[i] = pose.transform(options.robot_polygon_m[i]);
+      q = clearance.NearestToPolygon(polygon_world, t, search_m);
+      c = q.distance_m;
+    } else {
+      q = clearance.Nearest(pose.translation(), t, search_m);
+      c = q.distance_m - options.robot_radius_m;
+    }
     if (std::isfinite(q.distance_m)) out.min_clearance_m = std::min(out.min_clearance_m, std::max(0.0, c));
     if (c <= 0.0) {
       out.collided = true;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "fusion/core/error.hpp"
@@ -28,6 +29,23 @@ bool InsidePolygon(const std::vector<Vec2>& poly, const Vec2& p) {
       inside = !inside;
   }
   return inside;
+}
+
+// Do segments ab and cd cross at a point interior to both? (Touching and collinear overlaps
+// are found by the endpoint-to-segment distances, which are then 0.)
+bool SegmentsCross(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d) {
+  const auto cross = [](const Vec2& o, const Vec2& p, const Vec2& q) {
+    return (p.x() - o.x()) * (q.y() - o.y()) - (p.y() - o.y()) * (q.x() - o.x());
+  };
+  const double d1 = cross(c, d, a), d2 = cross(c, d, b), d3 = cross(a, b, c), d4 = cross(a, b, d);
+  return ((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0));
+}
+
+double PointToPolygon(const std::vector<Vec2>& poly, const Vec2& p) {
+  if (InsidePolygon(poly, p)) return 0.0;
+  double d = std::numeric_limits<double>::infinity();
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) d = std::min(d, SegmentDistance(poly[j], poly[i], p));
+  return d;
 }
 
 std::string Num(double x) {
@@ -65,10 +83,30 @@ double DistanceToCylinder(const Cylinder& cylinder, const Vec2& p_world) {
 double DistanceToPrism(const Prism& prism, const Vec2& p_world) {
   const auto& poly = prism.polygon_xy;
   if (poly.size() < 3) return std::numeric_limits<double>::infinity();
-  if (InsidePolygon(poly, p_world)) return 0.0;
+  return PointToPolygon(poly, p_world);
+}
+
+double PolygonDistance(const std::vector<Vec2>& a, const std::vector<Vec2>& b) {
+  FUSION_CHECK(a.size() >= 3 && b.size() >= 3, "PolygonDistance: polygons need >= 3 vertices");
+  // One inside the other (no edges cross) or overlapping (some edges cross): distance 0.
+  if (InsidePolygon(b, a.front()) || InsidePolygon(a, b.front())) return 0.0;
   double d = std::numeric_limits<double>::infinity();
-  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) d = std::min(d, SegmentDistance(poly[j], poly[i], p_world));
+  for (size_t i = 0, j = a.size() - 1; i < a.size(); j = i++)
+    for (size_t k = 0, l = b.size() - 1; k < b.size(); l = k++) {
+      if (SegmentsCross(a[j], a[i], b[l], b[k])) return 0.0;
+      // Two disjoint segments: the nearest pair has an endpoint of one of them.
+      d = std::min({d, SegmentDistance(b[l], b[k], a[i]), SegmentDistance(a[j], a[i], b[k])});
+    }
   return d;
+}
+
+std::vector<Vec2> BoxCorners(const Box& box) {
+  const double c = std::cos(box.yaw_rad), s = std::sin(box.yaw_rad);
+  const Vec2 h = 0.5 * box.size_xy;
+  std::vector<Vec2> out;
+  for (const Vec2& l : {Vec2(h.x(), h.y()), Vec2(-h.x(), h.y()), Vec2(-h.x(), -h.y()), Vec2(h.x(), -h.y())})
+    out.push_back(box.center_xy + Vec2(c * l.x() - s * l.y(), s * l.x() + c * l.y()));
+  return out;
 }
 
 WorldClearance::WorldClearance(const World& world, double robot_height_m, double bucket_m)
@@ -151,6 +189,37 @@ WorldClearance::Query WorldClearance::Nearest(const Vec2& p, TimeNs t, double ma
                }
              });
   for (const Person* person : people_) consider(DistanceToCylinder(person->BodyAt(t), p), person->object);
+  return q;
+}
+
+WorldClearance::Query WorldClearance::NearestToPolygon(const std::vector<Vec2>& poly, TimeNs t, double max_range_m) const {
+  FUSION_CHECK(poly.size() >= 3, "WorldClearance::NearestToPolygon: the polygon needs >= 3 vertices");
+  Query q;
+  const auto consider = [&](double d, int object) {
+    if (d < q.distance_m && d <= max_range_m) {
+      q.distance_m = d;
+      q.object = object;
+    }
+  };
+  Vec2 lo = poly.front(), hi = lo;
+  for (const Vec2& v : poly) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const auto to_cylinder = [&](const Cylinder& c) { return std::max(0.0, PointToPolygon(poly, c.center_xy) - c.radius_m); };
+  const size_t nb = boxes_.size(), nc = cylinders_.size();
+  ForBuckets(lo - Vec2(max_range_m, max_range_m), hi + Vec2(max_range_m, max_range_m), [&](size_t bucket) {
+    for (const std::uint32_t id : buckets_[bucket]) {
+      if (id < nb) {
+        consider(PolygonDistance(poly, BoxCorners(boxes_[id])), boxes_[id].object);
+      } else if (id < nb + nc) {
+        consider(to_cylinder(cylinders_[id - nb]), cylinders_[id - nb].object);
+      } else {
+        consider(PolygonDistance(poly, prisms_[id - nb - nc].polygon_xy), prisms_[id - nb - nc].object);
+      }
+    }
+  });
+  for (const Person* person : people_) consider(to_cylinder(person->BodyAt(t)), person->object);
   return q;
 }
 

@@ -47,6 +47,10 @@ enum class PlannerMode {
 /// "fused" | "lidar".
 std::string ToString(PlannerMode mode);
 
+/// Clearpath Jackal's outline, 0.508 m long x 0.430 m wide, centred on base_link (circumscribed
+/// radius 0.333 m).
+std::vector<Vec2> JackalFootprint();
+
 /// Who drives: the navigator, or a constant command (a test hook: drive blind into a wall).
 enum class Controller { kNavigator, kConstantCommand };
 
@@ -54,10 +58,16 @@ struct ClosedLoopOptions {
   PlannerMode planner = PlannerMode::kFused;
   Controller controller = Controller::kNavigator;
   plan::Velocity constant_command;   ///< kConstantCommand: the command sent at every control tick
-  /// The planner. dwa.footprint is replaced by a disc of robot_radius_m (the body that is judged),
-  /// dwa.control_period_s sets the control rate.
+  /// The planner. dwa.footprint is replaced by the body that is judged (a disc of robot_radius_m,
+  /// or robot_polygon_m), dwa.control_period_s sets the control rate.
   plan::NavigatorOptions navigator;
-  double robot_radius_m = 0.25;      ///< the robot's disc footprint, metres
+  double robot_radius_m = 0.25;      ///< the robot's disc footprint, metres (when robot_polygon_m is empty)
+  /// The robot's polygonal footprint in base_link (x forward, y left), metres, >= 3 vertices in
+  /// order, base_link's origin inside; empty = the disc. Used by the planner and by the judge
+  /// (exact polygon-to-obstacle distance). E.g. the Jackal: JackalFootprint().
+  std::vector<Vec2> robot_polygon_m;
+  /// The footprint this body gives the planner (the disc or the polygon).
+  plan::Footprint RobotFootprint() const;
   double robot_height_m = 1.0;       ///< obstacles starting below this height can be hit, metres; also the camera layer's top
   double success_radius_m = 0.3;     ///< success when the centre is this close to the goal, metres
   double timeout_s = 100.0;          ///< the run ends (timed out) at this simulated time, seconds

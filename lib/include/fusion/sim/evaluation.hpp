@@ -1,5 +1,6 @@
 #pragma once
-// Ground-truth evaluation of a robot run: the clearance of the robot's disc footprint to the true
+// Ground-truth evaluation of a robot run: the clearance of the robot's footprint (a disc or a
+// polygon) to the true
 // 3D shape of every obstacle it can touch, and the outcome record (result.json) of a run.
 //
 // Collision model: the robot is a vertical cylinder of radius R from the floor to height H. It
@@ -7,6 +8,8 @@
 // height range [z_min, z_max] overlaps (0, H) and its 2D footprint comes within R of the robot's
 // centre. So a chair seat at 0.41..0.45 m or a table top at 0.71..0.75 m is an obstacle for a
 // 1 m tall robot even though a LiDAR at 0.3 m sees only the legs; a shelf above H is not.
+// A polygonal robot (e.g. the Jackal's 0.508 x 0.430 m rectangle) is the vertical prism over its
+// polygon instead, judged by the exact polygon-to-footprint distance.
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -22,6 +25,11 @@ namespace fusion::sim {
 double DistanceToBox(const Box& box, const Vec2& p_world);
 double DistanceToCylinder(const Cylinder& cylinder, const Vec2& p_world);
 double DistanceToPrism(const Prism& prism, const Vec2& p_world);
+/// The exact 2D distance between two simple polygons (>= 3 vertices each, in order; 0 when they
+/// overlap or one contains the other), metres.
+double PolygonDistance(const std::vector<Vec2>& a, const std::vector<Vec2>& b);
+/// The corners of a box's footprint, counter-clockwise, world frame.
+std::vector<Vec2> BoxCorners(const Box& box);
 
 /// The obstacles of a world a robot of a given height can touch, indexed for fast clearance
 /// queries (a uniform bucket grid over the static primitives; people are checked at query time).
@@ -39,6 +47,10 @@ class WorldClearance {
   /// Distance from p_world to the nearest touchable obstacle at time t, searched up to
   /// `max_range_m` (farther obstacles are reported as +infinity).
   Query Nearest(const Vec2& p_world, TimeNs t, double max_range_m) const;
+  /// The same for a polygonal robot: the exact 2D distance from the polygon (world frame, >= 3
+  /// vertices in order, simple) to the nearest touchable obstacle footprint (0 when they overlap),
+  /// searched up to `max_range_m` from the polygon.
+  Query NearestToPolygon(const std::vector<Vec2>& polygon_world, TimeNs t, double max_range_m) const;
 
   size_t static_primitives() const { return boxes_.size() + cylinders_.size() + prisms_.size(); }
 
