@@ -2,8 +2,10 @@
 // simulated log (fusion::sim: the paper's robot before a box) played as ROS messages in real
 // time, with a static map on a latched /map (as map_server publishes it) and a goal beyond the
 // rolling window that only the map makes reachable. Checks the published topics, their rates,
-// the costmap's extent (the map's), the first cmd_vel and the stale-sensor stop;
-// reports the scan -> cmd_vel latency measured from message stamps (not asserted: timing).
+// the costmap's extent (the map's), the first cmd_vel and the stale-sensor stop, and the scan ->
+// cmd_vel latency measured from message stamps: its median is asserted below a bound that holds
+// on the shared, loaded 2-core machine (kLatencyMedianBoundMs); the compute figure the README
+// cites is bench_ros_live's BM_LiveScanTick.
 // Everything started here is shut down by RAII guards, also when an assertion fails.
 #include <gtest/gtest.h>
 #include <geometry_msgs/PoseStamped.h>
@@ -57,6 +59,7 @@ constexpr double kScanRateHz = 40.0;        // the Hokuyo's rate
 constexpr double kDepthRateHz = 30.0;       // the D435's rate
 constexpr double kRateTolerance = 0.25;     // relative: loaded CI machines jitter
 constexpr double kVelocityTol = 1e-9;       // m/s, rad/s: bounds of the dynamic window
+constexpr double kLatencyMedianBoundMs = 20.0;  // ms, median scan -> cmd_vel: 4x the 5 ms goal, for load
 
 // A loopback TCP port nobody listens on now.
 int FreePort() {
@@ -449,6 +452,11 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
   RecordProperty("latency_median_ms", std::to_string(median));
   RecordProperty("latency_max_ms", std::to_string(worst));
 
+  // The bound: the command must reach its subscriber well within one control period (0.1 s), also
+  // with the machine's two cores shared (idle medians 1.4-2.7 ms; see kLatencyMedianBoundMs).
+  EXPECT_LT(median, kLatencyMedianBoundMs) << "scan -> cmd_vel median latency";
+  EXPECT_LT(median, 1e3 * dwa.control_period_s);
+
   ros::shutdown();
-  EXPECT_GE(master.Stop(), -1);
+  EXPECT_NE(master.Stop(), -1) << "rosmaster did not exit within 5 s of SIGINT";
 }
