@@ -1,8 +1,11 @@
 // One DWA control cycle of the paper's planner: 21 x 41 velocity samples, a 2 s horizon at
 // 0.05 s, on a 20 m x 20 m map at 5 cm. BM_DwaCycle reads clearances from the distance field;
 // BM_DwaCycleNaive is the textbook cycle a user would otherwise write (every trajectory pose
-// against every obstacle point, as PythonRobotics does). tests/plan checks both choose the same
-// (v, omega) on fixed inputs.
+// against every obstacle point, as PythonRobotics does), fed the obstacle cells within reach of
+// the cycle (naive::ReachM), as any local window would. BM_DwaTick / BM_DwaTickNaive are the whole
+// control tick: ours computes the distance field of the window within reach, then the cycle; the
+// textbook one gathers the obstacle points of the same window, then its cycle. tests/plan checks
+// both choose the same (v, omega) on fixed inputs, also from the cropped window.
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -92,8 +95,9 @@ BENCHMARK(BM_DwaCyclePolygon)->Unit(benchmark::kMillisecond);
 void BM_DwaCycleNaive(benchmark::State& state) {
   const PlanningGrid& g = World();
   const DwaOptions o = Options();
-  const std::vector<Vec2> obstacles = naive::ObstaclePoints(g);
   const DwaInput in = Input(g);
+  std::vector<Vec2> obstacles;
+  naive::ObstaclePointsNear(g, in.pose_map.translation(), naive::ReachM(o, g.resolution_m), &obstacles);
   DwaResult r;
   for (auto _ : state) {
     r = naive::NaiveDwa(o, obstacles, g.View(), in);
@@ -104,7 +108,49 @@ void BM_DwaCycleNaive(benchmark::State& state) {
   state.counters["v"] = r.command.v_mps;
   state.counters["omega"] = r.command.omega_radps;
 }
-BENCHMARK(BM_DwaCycleNaive)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_DwaCycleNaive)->Unit(benchmark::kMillisecond);
+
+// The whole tick, ours: the distance field of the window the cycle can reach (crop of the
+// obstacle grid + cv::distanceTransform), then the cycle on it.
+void BM_DwaTick(benchmark::State& state) {
+  const PlanningGrid& g = World();
+  const DwaOptions o = Options();
+  const FootprintModel fp(o.footprint, g.resolution_m);
+  const double reach = naive::ReachM(o, g.resolution_m);
+  DwaInput in = Input(g);
+  DwaResult r;
+  int cells = 0;
+  for (auto _ : state) {
+    const PlanningGrid window = naive::CropWindow(g, in.pose_map.translation(), reach);
+    in.grid = window.View();
+    r = RunDwa(o, fp, in);
+    benchmark::DoNotOptimize(r.command);
+    cells = window.width * window.height;
+  }
+  state.counters["window_cells"] = cells;
+  state.counters["v"] = r.command.v_mps;
+  state.counters["omega"] = r.command.omega_radps;
+}
+BENCHMARK(BM_DwaTick)->Unit(benchmark::kMillisecond);
+
+// The whole tick, textbook: the obstacle points of the same window (buffer reused), then its cycle.
+void BM_DwaTickNaive(benchmark::State& state) {
+  const PlanningGrid& g = World();
+  const DwaOptions o = Options();
+  const double reach = naive::ReachM(o, g.resolution_m);
+  const DwaInput in = Input(g);
+  std::vector<Vec2> obstacles;
+  DwaResult r;
+  for (auto _ : state) {
+    naive::ObstaclePointsNear(g, in.pose_map.translation(), reach, &obstacles);
+    r = naive::NaiveDwa(o, obstacles, g.View(), in);
+    benchmark::DoNotOptimize(r.command);
+  }
+  state.counters["obstacle_points"] = static_cast<double>(obstacles.size());
+  state.counters["v"] = r.command.v_mps;
+  state.counters["omega"] = r.command.omega_radps;
+}
+BENCHMARK(BM_DwaTickNaive)->Unit(benchmark::kMillisecond);
 
 void BM_GlobalPlan(benchmark::State& state) {
   const PlanningGrid& g = World();

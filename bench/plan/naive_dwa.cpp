@@ -21,6 +21,48 @@ std::vector<Vec2> ObstaclePoints(const PlanningGrid& grid) {
   return points;
 }
 
+double ReachM(const DwaOptions& o, double resolution_m) {
+  return std::max(std::abs(o.v_max_mps), std::abs(o.v_min_mps)) * o.horizon_s + o.footprint.CircumscribedRadius() + o.r_m +
+         o.contact_margin_m + 2.0 * resolution_m;
+}
+
+namespace {
+// The cell range [c0, c1] x [r0, r1] of `grid` covering the square of half side half_m.
+struct CellBox {
+  int c0, r0, c1, r1;
+};
+CellBox BoxOf(const PlanningGrid& g, const Vec2& centre, double half_m) {
+  const auto cell = [&](double m, double origin) { return static_cast<int>(std::floor((m - origin) / g.resolution_m)); };
+  return {cell(centre.x() - half_m, g.origin_m.x()), cell(centre.y() - half_m, g.origin_m.y()),
+          cell(centre.x() + half_m, g.origin_m.x()), cell(centre.y() + half_m, g.origin_m.y())};
+}
+}  // namespace
+
+PlanningGrid CropWindow(const PlanningGrid& g, const Vec2& centre_m, double half_m) {
+  const CellBox b = BoxOf(g, centre_m, half_m);
+  PlanningGrid w;
+  w.width = b.c1 - b.c0 + 1;
+  w.height = b.r1 - b.r0 + 1;
+  w.resolution_m = g.resolution_m;
+  w.origin_m = g.origin_m + g.resolution_m * Vec2(b.c0, b.r0);
+  w.obstacle.assign(static_cast<size_t>(w.width) * w.height, 0);
+  for (int row = std::max(0, b.r0); row <= std::min(g.height - 1, b.r1); ++row)
+    for (int col = std::max(0, b.c0); col <= std::min(g.width - 1, b.c1); ++col)
+      w.obstacle[static_cast<size_t>(row - b.r0) * w.width + (col - b.c0)] =
+          g.obstacle[static_cast<size_t>(row) * g.width + col];
+  w.UpdateDistance();
+  return w;
+}
+
+void ObstaclePointsNear(const PlanningGrid& g, const Vec2& centre_m, double half_m, std::vector<Vec2>* points) {
+  const CellBox b = BoxOf(g, centre_m, half_m);
+  points->clear();
+  for (int row = std::max(0, b.r0); row <= std::min(g.height - 1, b.r1); ++row)
+    for (int col = std::max(0, b.c0); col <= std::min(g.width - 1, b.c1); ++col)
+      if (g.obstacle[static_cast<size_t>(row) * g.width + col])
+        points->emplace_back(g.origin_m.x() + (col + 0.5) * g.resolution_m, g.origin_m.y() + (row + 0.5) * g.resolution_m);
+}
+
 DwaResult NaiveDwa(const DwaOptions& o, const std::vector<Vec2>& obstacles, const GridView& grid,
                    const DwaInput& in) {
   FUSION_CHECK(o.footprint.IsCircle() && o.normalization == Normalization::kFixed,

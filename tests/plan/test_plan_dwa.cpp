@@ -476,6 +476,29 @@ TEST(Naive, DistanceFieldDwaChoosesTheSameVelocityAsThePerObstacleDwa) {
         EXPECT_NEAR(ours.best.G, ref.best.G, 1e-6);
         EXPECT_NEAR(ours.best.d_o_m, ref.best.d_o_m, 1e-6);
       }
+      // The benchmarks' tick: the textbook DWA fed only the obstacles within reach, ours on the
+      // distance field of that window alone. Both still choose what the whole map gives.
+      const double reach = naive::ReachM(o, kRes);
+      std::vector<Vec2> near;
+      naive::ObstaclePointsNear(g, in.pose_map.translation(), reach, &near);
+      EXPECT_LE(near.size(), obstacles.size());
+      const PlanningGrid window = naive::CropWindow(g, in.pose_map.translation(), reach);
+      DwaInput win_in = in;
+      win_in.grid = window.View();
+      const DwaResult ours_win = RunDwa(o, win_in);
+      const DwaResult ref_near = naive::NaiveDwa(o, near, g.View(), in);
+      ASSERT_EQ(ours_win.found, ours.found);
+      ASSERT_EQ(ref_near.found, ours.found);
+      EXPECT_EQ(ours_win.admissible_count, ours.admissible_count);
+      EXPECT_EQ(ref_near.admissible_count, ours.admissible_count);
+      if (ours.found) {
+        EXPECT_DOUBLE_EQ(ours_win.command.v_mps, ours.command.v_mps) << "scene " << scene << " trial " << trial;
+        EXPECT_DOUBLE_EQ(ours_win.command.omega_radps, ours.command.omega_radps);
+        EXPECT_DOUBLE_EQ(ref_near.command.v_mps, ours.command.v_mps);
+        EXPECT_DOUBLE_EQ(ref_near.command.omega_radps, ours.command.omega_radps);
+        EXPECT_NEAR(ours_win.best.G, ours.best.G, 1e-6);
+        EXPECT_NEAR(ref_near.best.G, ours.best.G, 1e-6);
+      }
       ++compared;
     }
   }

@@ -88,38 +88,121 @@ std::vector<double> SampleAxis(double lo, double hi, int n) {
   return values;
 }
 
-TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintModel& fp, const DwaOptions& o,
-                                        const Pose2& start, const Velocity& u) {
+namespace {
+
+// What every sample of a cycle shares: the start's heading and clearance.
+struct StartState {
+  double cos_theta = 1.0, sin_theta = 0.0;
+  double clearance_m = 0.0;
+};
+
+StartState StartOf(const GridView& grid, const FootprintModel& fp, const DwaOptions& o, const Pose2& start) {
+  StartState st;
+  st.cos_theta = std::cos(start.theta);
+  st.sin_theta = std::sin(start.theta);
+  st.clearance_m = ClearanceAt(grid, fp, start.x, start.y, st.cos_theta, st.sin_theta, o.r_m);
+  return st;
+}
+
+TrajectoryEvaluation Evaluate(const GridView& grid, const FootprintModel& fp, const DwaOptions& o, const Pose2& start,
+                              const StartState& st, const Velocity& u, double cos_turn, double sin_turn) {
   TrajectoryEvaluation e;
   const double exact_below = o.r_m;
   const double arc_per_step = std::abs(u.v_mps) * o.sim_step_s;
-  const double c0 = ClearanceAt(grid, fp, start.x, start.y, std::cos(start.theta), std::sin(start.theta), exact_below);
+  const double c0 = st.clearance_m;
   // A robot already inside the margin, or even in contact by the map's estimate (a thin obstacle
   // seen better from close by), may still move away: there a pose touches when it comes closer
   // than the robot already is. Otherwise nothing but standing still would be admissible, for ever.
   const bool inside_margin = c0 <= o.contact_margin_m;
-  auto touches = [&](double cl) { return inside_margin ? cl < c0 - 1e-9 : cl <= o.contact_margin_m; };
-  bool contact = false;
+  const double touch_below = inside_margin ? c0 - 1e-9 : o.contact_margin_m;  // touches: cl < c0 - 1e-9 | cl <= margin
+  auto touches = [&](double cl) { return inside_margin ? cl < touch_below : cl <= touch_below; };
   e.d_o_m = c0;
   e.final_pose = start;
-  RollOut(start, u, o.sim_step_s, o.Steps(), o.integration,
-          [&](int k, double x, double y, double th, double c, double s) {
-    if (!contact) {
-      // A polygon's clearance is needed exactly only where it could lower the running minimum.
-      const double cl = ClearanceAt(grid, fp, x, y, c, s, std::min(exact_below, e.d_o_m));
-      if (touches(cl)) {
-        contact = true;
-        e.dis_m = k * arc_per_step;
-        e.d_o_m = 0.0;
-        e.angle_to_contact_rad = k * std::abs(u.omega_radps) * o.sim_step_s;
-      } else if (cl < e.d_o_m) {
-        e.d_o_m = cl;
-      }
+  int contact_k = 0;
+  double fx = start.x, fy = start.y, fth = start.theta;
+  if (fp.footprint().IsCircle()) {
+    // The hot case, written out: the grid's geometry in locals (stores to the running values
+    // could otherwise alias it), the same arithmetic as RollOutWith and ClearanceAt, bit for bit.
+    const double ox = grid.origin_m.x(), oy = grid.origin_m.y(), res = grid.resolution_m;
+    const double half = 0.5 * res, radius = fp.footprint().radius_m;
+    const double gw = grid.width, gh = grid.height;
+    const float* dist = grid.distance_m;
+    const size_t stride = static_cast<size_t>(grid.width);
+    const double dth = u.omega_radps * o.sim_step_s;
+    const double cd = cos_turn, sd = sin_turn;
+    double ax = u.v_mps * o.sim_step_s, ay = 0.0;
+    if (o.integration == Integration::kExactArc && std::abs(dth) > 1e-12) {
+      const double rad = u.v_mps / u.omega_radps;
+      ax = rad * sd;
+      ay = rad * (1.0 - cd);
     }
-    e.final_pose = {x, y, th};
-    return true;
-  });
+    double c = st.cos_theta, sn = st.sin_theta, x = start.x, y = start.y, th = start.theta, d_o = c0;
+    const int n = o.Steps();
+    int k = 1;
+    for (; k <= n; ++k) {
+      x += c * ax - sn * ay;
+      y += sn * ax + c * ay;
+      th += dth;
+      const double c2 = c * cd - sn * sd;
+      sn = sn * cd + c * sd;
+      c = c2;
+      const double gx = (x - ox) / res, gy = (y - oy) / res;
+      double cl = -radius;  // outside the grid is unknown space: contact
+      if (gx >= 0.0 && gy >= 0.0 && gx < gw && gy < gh)
+        cl = static_cast<double>(dist[static_cast<size_t>(static_cast<int>(gy)) * stride + static_cast<size_t>(static_cast<int>(gx))]) -
+             half - radius;
+      if (touches(cl)) {
+        contact_k = k;
+        ++k;
+        break;
+      }
+      d_o = std::min(d_o, cl);
+    }
+    for (; k <= n; ++k) {  // after the contact: only the final pose is needed
+      x += c * ax - sn * ay;
+      y += sn * ax + c * ay;
+      th += dth;
+      const double c2 = c * cd - sn * sd;
+      sn = sn * cd + c * sd;
+      c = c2;
+    }
+    e.d_o_m = d_o;
+    fx = x;
+    fy = y;
+    fth = th;
+  } else {
+  RollOutWith(start, st.cos_theta, st.sin_theta, u, o.sim_step_s, cos_turn, sin_turn, o.Steps(), o.integration,
+              [&](int k, double x, double y, double th, double c, double s) {
+                fx = x;
+                fy = y;
+                fth = th;
+                if (contact_k == 0) {
+                  // A polygon's clearance is needed exactly only where it could lower the running minimum.
+                  const double cl = ClearanceAt(grid, fp, x, y, c, s, std::min(exact_below, e.d_o_m));
+                  if (touches(cl)) {
+                    contact_k = k;
+                  } else if (cl < e.d_o_m) {
+                    e.d_o_m = cl;
+                  }
+                }
+                return true;
+              });
+  }
+  if (contact_k > 0) {
+    e.dis_m = contact_k * arc_per_step;
+    e.d_o_m = 0.0;
+    e.angle_to_contact_rad = contact_k * std::abs(u.omega_radps) * o.sim_step_s;
+  }
+  e.final_pose = {fx, fy, fth};
   return e;
+}
+
+}  // namespace
+
+TrajectoryEvaluation EvaluateTrajectory(const GridView& grid, const FootprintModel& fp, const DwaOptions& o,
+                                        const Pose2& start, const Velocity& u) {
+  const double dth = u.omega_radps * o.sim_step_s;
+  return Evaluate(grid, fp, o, start, StartOf(grid, fp, o, start), u, std::cos(dth), std::sin(dth));
 }
 
 double HeadingTerm(const Pose2& final_pose, const Vec2& target_map) {
@@ -147,16 +230,23 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
 
   const std::vector<double> vs = SampleAxis(r.window.v_lo, r.window.v_hi, o.v_samples);
   const std::vector<double> ws = SampleAxis(r.window.omega_lo, r.window.omega_hi, o.omega_samples);
+  const StartState start = StartOf(in.grid, fp, o, in.pose_map);
+  std::vector<double> cos_turn(ws.size()), sin_turn(ws.size());
+  for (size_t j = 0; j < ws.size(); ++j) {
+    cos_turn[j] = std::cos(ws[j] * o.sim_step_s);
+    sin_turn[j] = std::sin(ws[j] * o.sim_step_s);
+  }
   std::vector<DwaSample> samples;
   samples.reserve(vs.size() * ws.size());
   double sum_heading = 0.0, sum_dist = 0.0, sum_vel = 0.0;
   for (double v : vs) {
-    for (double w : ws) {
+    for (size_t j = 0; j < ws.size(); ++j) {
+      const double w = ws[j];
       DwaSample s;
       s.u = {v, w};
       const bool locked_out = (in.omega_sign_lock > 0 && w < 0.0) || (in.omega_sign_lock < 0 && w > 0.0);
       if (!locked_out) {
-        const TrajectoryEvaluation e = EvaluateTrajectory(in.grid, fp, o, in.pose_map, s.u);
+        const TrajectoryEvaluation e = Evaluate(in.grid, fp, o, in.pose_map, start, s.u, cos_turn[j], sin_turn[j]);
         s.dis_m = e.dis_m;
         s.d_o_m = e.d_o_m;
         s.admissible = IsAdmissible(o, s.u, e.dis_m, e.angle_to_contact_rad);

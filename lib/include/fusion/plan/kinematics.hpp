@@ -3,6 +3,7 @@
 //   x' = v cos(theta), y' = v sin(theta), theta' = omega,
 // rolled out for constant (v, omega) over a horizon at a fixed step.
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include "fusion/core/types.hpp"
@@ -31,12 +32,14 @@ Pose2 ArcPose(const Pose2& start, const Velocity& u, double t_s);
 /// for k = 1..n_steps (k = 0 is `start` and is not visited); visit returns false to stop early.
 /// theta is not wrapped.
 /// Uses a rotation recurrence instead of sin/cos per step (this is the planner's hot loop).
+/// The same with cos/sin of the start heading and of the step's turn (omega dt_s) given: the DWA
+/// evaluates many samples from one start and one turn per omega sample.
 template <typename Visit>
-void RollOut(const Pose2& start, const Velocity& u, double dt_s, int n_steps, Integration integration,
-             Visit&& visit) {
+void RollOutWith(const Pose2& start, double cos_start, double sin_start, const Velocity& u, double dt_s,
+                 double cos_turn, double sin_turn, int n_steps, Integration integration, Visit&& visit) {
   const double dth = u.omega_radps * dt_s;
-  const double cd = std::cos(dth), sd = std::sin(dth);
-  double c = std::cos(start.theta), s = std::sin(start.theta);
+  const double cd = cos_turn, sd = sin_turn;
+  double c = cos_start, s = sin_start;
   double x = start.x, y = start.y, th = start.theta;
   // Exact arc: displacement over one step in the frame of the step's start heading.
   double ax = u.v_mps * dt_s, ay = 0.0;
@@ -54,6 +57,14 @@ void RollOut(const Pose2& start, const Velocity& u, double dt_s, int n_steps, In
     c = c2;
     if (!visit(k, x, y, th, c, s)) return;
   }
+}
+
+template <typename Visit>
+void RollOut(const Pose2& start, const Velocity& u, double dt_s, int n_steps, Integration integration,
+             Visit&& visit) {
+  const double dth = u.omega_radps * dt_s;
+  RollOutWith(start, std::cos(start.theta), std::sin(start.theta), u, dt_s, std::cos(dth), std::sin(dth), n_steps,
+              integration, std::forward<Visit>(visit));
 }
 
 /// The n_steps + 1 poses (start included) of a roll-out; theta wrapped to (-pi, pi].
