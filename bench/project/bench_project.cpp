@@ -80,8 +80,9 @@ BENCHMARK(BM_ProjectDepthFrameDistorted)->Unit(benchmark::kMicrosecond);
 
 void BM_ProjectDepthFramePcl(benchmark::State& state) {
   const Frame& f = TheFrame();
+  bench::PclDepthToScan pcl;  // a node's member: its clouds are reused from frame to frame
   for (auto _ : state) {
-    auto ranges = bench::ProjectDepthFramePcl(f.view(), f.cam.camera, f.T_base_cam, f.T_base_laser, f.grid, {});
+    const std::vector<float>& ranges = pcl.Project(f.view(), f.cam.camera, f.T_base_cam, f.T_base_laser, f.grid);
     benchmark::DoNotOptimize(ranges.data());
   }
   state.SetItemsProcessed(state.iterations() * f.cam.camera.width * f.cam.camera.height);

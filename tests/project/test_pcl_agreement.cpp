@@ -1,6 +1,8 @@
-// Our projection against the independent PCL pipeline (bench/project/pcl_baseline: organized
-// cloud, pcl::transformPointCloud, pcl::PassThrough, atan2 binning) on the same frames, with our
-// speckle and flying-pixel filters off (PCL's pipeline has none): every beam agrees to 1 mm.
+// Our projection against the independent PCL pipeline (bench/project/pcl_baseline: cloud of the
+// valid pixels, pcl::transformPointCloud, pcl::PassThrough, atan2 binning) on the same frames, with
+// our speckle and flying-pixel filters off (PCL's pipeline has none): every beam agrees to 1 mm.
+// One PclDepthToScan serves every frame, as BM_ProjectDepthFramePcl runs it (buffers reused):
+// nothing of a previous frame may leak into the next.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -15,7 +17,8 @@ namespace {
 
 constexpr double kAgreeM = 0.001;  // issue 5: identical beams to 1 mm
 
-void ExpectAgreement(const io::Rig& rig, const std::string& cam_name, const test::AnalyticScene& scene) {
+void ExpectAgreement(bench::PclDepthToScan& pcl_pipeline, const io::Rig& rig, const std::string& cam_name,
+                     const test::AnalyticScene& scene) {
   const TransformTree tree = rig.Tree();
   const auto dc = project::MakeDepthCamera(rig, cam_name, "laser", "test rig");
   const auto img = test::RenderDepth(scene, dc.camera, tree.T("base_link", cam_name), 0.001);
@@ -25,8 +28,8 @@ void ExpectAgreement(const io::Rig& rig, const std::string& cam_name, const test
   o.min_support_px = 1;
   o.edge_jump_ratio = 0.0;
   const auto ours = project::ProjectDepthFrame(dc.rays, view, grid, o);
-  const auto pcl = bench::ProjectDepthFramePcl(view, dc.camera, tree.T("base_link", cam_name),
-                                               tree.T("base_link", "laser"), grid, {});
+  const std::vector<float>& pcl =
+      pcl_pipeline.Project(view, dc.camera, tree.T("base_link", cam_name), tree.T("base_link", "laser"), grid);
   int returns = 0;
   for (int i = 0; i < grid.count; ++i) {
     SCOPED_TRACE("beam " + std::to_string(i));
@@ -40,11 +43,12 @@ void ExpectAgreement(const io::Rig& rig, const std::string& cam_name, const test
 }
 
 TEST(PclAgreement, RoomFromBothCamerasAndTilts) {
+  bench::PclDepthToScan pcl_pipeline;
   for (double tilt : {15.0, 0.0}) {
     SCOPED_TRACE("tilt " + std::to_string(tilt));
     const io::Rig rig = test::PaperRig(40.0, tilt);
-    ExpectAgreement(rig, "cam_left", test::TestRoom());
-    ExpectAgreement(rig, "cam_right", test::TestRoom());
+    ExpectAgreement(pcl_pipeline, rig, "cam_left", test::TestRoom());
+    ExpectAgreement(pcl_pipeline, rig, "cam_right", test::TestRoom());
   }
 }
 
