@@ -10,3 +10,8 @@ endif()
 if(TARGET fusion_sim AND TARGET fusion-project)
   add_dependencies(test_costmap_sim fusion-project)
 endif()
+# Ours against the costmap_2d baseline of bench_costmap (same scene, same inputs).
+fusion_add_test(NAME test_costmap2d_agreement
+  SOURCES test_costmap2d_agreement.cpp ${PROJECT_SOURCE_DIR}/bench/costmap/costmap2d_baseline.cpp
+  DEPS fusion::costmap PkgConfig::PCL)
+target_include_directories(test_costmap2d_agreement PRIVATE ${PROJECT_SOURCE_DIR}/bench/costmap)
