@@ -177,6 +177,7 @@ int main(int argc, char** argv) {
     PrintWarnings(set.warnings);
     calib::CalibrationResult result = calib::CalibrateRig(all, models, set.observations, options);
     result.warnings = set.warnings;
+    for (const auto& w : result.model_warnings) std::cerr << "fusion-calibrate: warning: camera " << w.camera << ": " << w.what << "\n";
 
     std::ostringstream summary;
     summary << "pnp=" << pnp << " loss=" << loss << " estimate_intrinsics=" << (estimate_intrinsics ? 1 : 0)

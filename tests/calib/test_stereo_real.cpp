@@ -91,11 +91,8 @@ CvStereo OpenCvStereo(const std::vector<PairCorners>& pairs, cv::Mat K1, cv::Mat
   return out;
 }
 
-TEST(StereoReal, MatchesOpenCvStereoCalibrateAndRejectsPair02) {
-  const std::vector<PairCorners> pairs = DetectPairs();
-  ASSERT_EQ(pairs.size(), 13u);
-  // Intrinsics of each camera from cv::calibrateCamera (the start of both adjustments).
-  cv::Mat K[2], D[2];
+// Intrinsics of each camera from cv::calibrateCamera on its own corners.
+void OwnIntrinsics(const std::vector<PairCorners>& pairs, cv::Mat K[2], cv::Mat D[2]) {
   for (int side = 0; side < 2; ++side) {
     std::vector<std::vector<cv::Point3f>> obj(pairs.size(), BoardPoints());
     std::vector<std::vector<cv::Point2f>> img;
@@ -103,9 +100,9 @@ TEST(StereoReal, MatchesOpenCvStereoCalibrateAndRejectsPair02) {
     std::vector<cv::Mat> rv, tv;
     cv::calibrateCamera(obj, img, cv::Size(640, 480), K[side], D[side], rv, tv);
   }
-  const CvStereo cv_all = OpenCvStereo(pairs, K[0].clone(), D[0].clone(), K[1].clone(), D[1].clone());
+}
 
-  // Ours: the same corners as observations, both cameras, intrinsics estimated.
+std::vector<ImageObservation> Observations(const std::vector<PairCorners>& pairs) {
   std::vector<ImageObservation> obs;
   const auto board = BoardPoints();
   for (size_t k = 0; k < pairs.size(); ++k) {
@@ -127,6 +124,19 @@ TEST(StereoReal, MatchesOpenCvStereoCalibrateAndRejectsPair02) {
       obs.push_back(o);
     }
   }
+  return obs;
+}
+
+TEST(StereoReal, MatchesOpenCvStereoCalibrateAndRejectsPair02) {
+  const std::vector<PairCorners> pairs = DetectPairs();
+  ASSERT_EQ(pairs.size(), 13u);
+  // Intrinsics of each camera from cv::calibrateCamera (the start of both adjustments).
+  cv::Mat K[2], D[2];
+  OwnIntrinsics(pairs, K, D);
+  const CvStereo cv_all = OpenCvStereo(pairs, K[0].clone(), D[0].clone(), K[1].clone(), D[1].clone());
+
+  // Ours: the same corners as observations, both cameras, intrinsics estimated.
+  const std::vector<ImageObservation> obs = Observations(pairs);
   CalibrateOptions options;
   options.bundle.estimate_intrinsics = true;
   options.bundle.loss = RobustLoss::kNone;  // plain least squares, as stereoCalibrate
@@ -161,6 +171,35 @@ TEST(StereoReal, MatchesOpenCvStereoCalibrateAndRejectsPair02) {
   EXPECT_LT(1e3 * (T.translation() - cv_kept.T_right_left.translation()).norm(), kTranslationAgreementMm);
   EXPECT_NEAR(r.bundle.final_rms_px, cv_kept.rms, kRmsAgreementPx);
   EXPECT_LT(r.bundle.final_rms_px, cv_all.rms) << "without the outlier the fit is better than OpenCV's with it";
+  EXPECT_TRUE(r.model_warnings.empty()) << r.model_warnings.front().camera << ": " << r.model_warnings.front().what;
+}
+
+// Fixed intrinsics: each camera's own (from cv::calibrateCamera) fit, no model warning; the right
+// camera seeded with the left's (a plausible mistake: two "identical" cameras) gives a rotation
+// error far beyond its reported sigma, and the summary must say so.
+TEST(StereoReal, WarnsWhenTheGivenIntrinsicsDoNotFitTheImages) {
+  const std::vector<PairCorners> pairs = DetectPairs();
+  ASSERT_EQ(pairs.size(), 13u);
+  cv::Mat K[2], D[2];
+  OwnIntrinsics(pairs, K, D);
+  const std::vector<ImageObservation> obs = Observations(pairs);
+  CalibrateOptions options;
+  options.bundle.estimate_intrinsics = false;
+  const CalibrationResult own = CalibrateRig({"left", "right"}, {ToModel(K[0], D[0]), ToModel(K[1], D[1])}, obs, options);
+  const CalibrationResult seeded = CalibrateRig({"left", "right"}, {ToModel(K[0], D[0]), ToModel(K[0], D[0])}, obs, options);
+  const double err_deg = RadToDeg(RotationAngle(seeded.T_cam_cam("right", "left").linear().transpose() *
+                                                own.T_cam_cam("right", "left").linear()));
+  Vec3 sigma_rot, sigma_t;
+  ASSERT_TRUE(seeded.bundle.PairSigmas(1, 0, &sigma_rot, &sigma_t));
+  std::printf("own intrinsics: rms %.3f / %.3f px; the left's for the right: rms %.3f / %.3f px, rotation %.3f deg "
+              "from the own-intrinsics answer, reported sigma %.4f deg\n",
+              own.bundle.cameras[0].rms_px, own.bundle.cameras[1].rms_px, seeded.bundle.cameras[0].rms_px,
+              seeded.bundle.cameras[1].rms_px, err_deg, sigma_rot.norm());
+  for (const auto& w : seeded.model_warnings) std::printf("warning: %s: %s\n", w.camera.c_str(), w.what.c_str());
+  EXPECT_TRUE(own.model_warnings.empty()) << own.model_warnings.front().camera << ": " << own.model_warnings.front().what;
+  ASSERT_EQ(seeded.model_warnings.size(), 1u);
+  EXPECT_EQ(seeded.model_warnings.front().camera, "right");
+  EXPECT_GT(err_deg, 10.0 * sigma_rot.norm()) << "the case the warning is for: an error far beyond the sigma";
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <set>
+#include <sstream>
 
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
@@ -21,6 +22,7 @@ void CalibrateOptions::Validate() const {
   graph.Validate();
   bundle.Validate();
   if (sync_tolerance_ns < 0) throw InputError("CalibrateOptions.sync_tolerance_ns must be >= 0");
+  if (!(model_warning_ratio > 1.0)) throw InputError("CalibrateOptions.model_warning_ratio must be > 1");
 }
 
 void DetectSetOptions::Validate() const {
@@ -111,6 +113,35 @@ CalibrationResult CalibrateRig(const std::vector<std::string>& cameras, const st
   result.bundle = RunBundleAdjustment(problem, options.bundle);
   result.ok = result.bundle.converged;
   if (!result.ok) throw UnsolvableError("bundle adjustment did not converge: " + result.bundle.solver_report);
+  // Does each camera's model explain its images? Compare its RMS with the RMS of the sigmas its
+  // corners were weighted with (the noise the adjustment and its covariance assume).
+  std::vector<bool> rejected(result.views.size(), false);
+  for (const ViewResidual& vr : result.bundle.views)
+    if (vr.rejected && vr.view >= 0 && vr.view < static_cast<int>(rejected.size())) rejected[vr.view] = true;
+  for (const CameraResult& cr : result.bundle.cameras) {
+    const int c = index[cr.name];
+    double sum_sigma2 = 0.0;
+    int n = 0;
+    for (size_t v = 0; v < result.views.size(); ++v) {
+      if (result.views[v].camera != c || rejected[v]) continue;
+      for (const TargetObservation& t : result.views[v].image.targets) {
+        sum_sigma2 += t.sigma_px * t.sigma_px * static_cast<double>(t.pixels.size());
+        n += static_cast<int>(t.pixels.size());
+      }
+    }
+    if (n == 0) continue;
+    const double sigma = std::sqrt(sum_sigma2 / n);
+    if (cr.rms_px > options.model_warning_ratio * sigma) {
+      std::ostringstream what;
+      what.setf(std::ios::fixed);
+      what.precision(2);
+      what << "reprojection RMS " << cr.rms_px << " px is " << cr.rms_px / sigma << "x the corner noise (" << sigma
+           << " px): the camera's " << (options.bundle.estimate_intrinsics ? "model" : "given intrinsics")
+           << " do not fit its images, so its extrinsics and their sigmas are not reliable"
+           << (options.bundle.estimate_intrinsics ? "" : " (estimate the intrinsics, or give the right ones)");
+      result.model_warnings.push_back({cr.name, "", what.str()});
+    }
+  }
   return result;
 }
 

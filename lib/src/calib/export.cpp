@@ -165,6 +165,12 @@ std::string ReportJson(const CalibrationResult& result, const std::vector<std::s
     j << "    {\"camera\": " << JsonString(w.camera) << ", \"path\": " << JsonString(w.path)
       << ", \"what\": " << JsonString(w.what) << "}" << (k + 1 < result.warnings.size() ? "," : "") << "\n";
   }
+  j << "  ],\n  \"model_warnings\": [\n";
+  for (size_t k = 0; k < result.model_warnings.size(); ++k) {
+    const InputWarning& w = result.model_warnings[k];
+    j << "    {\"camera\": " << JsonString(w.camera) << ", \"what\": " << JsonString(w.what) << "}"
+      << (k + 1 < result.model_warnings.size() ? "," : "") << "\n";
+  }
   j << "  ]\n}\n";
   return j.str();
 }

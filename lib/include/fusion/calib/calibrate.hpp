@@ -32,6 +32,11 @@ struct CalibrateOptions {
   BundleOptions bundle;  ///< the adjustment
   /// Frames of different cameras within this time of each other are one instant (ns, >= 0).
   TimeNs sync_tolerance_ns = kDefaultSyncToleranceNs;
+  /// A camera whose reprojection RMS after the adjustment exceeds this many times the RMS of its
+  /// corners' sigmas gets a model warning (CalibrationResult::model_warnings): its intrinsics (or
+  /// distortion model) do not explain its images, and its reported sigmas, which assume they
+  /// do, are too small. > 1.
+  double model_warning_ratio = 3.0;
   void Validate() const;
 };
 
@@ -45,6 +50,9 @@ struct CalibrationResult {
   GraphResult graph;
   BundleResult bundle;
   std::vector<InputWarning> warnings;  ///< copied from detection by the caller, for reports
+  /// Cameras whose model does not fit their images (CalibrateOptions::model_warning_ratio):
+  /// path is empty, `what` says the RMS, the corner noise and what to do.
+  std::vector<InputWarning> model_warnings;
 
   int CameraIndex(const std::string& name) const;
   /// T_to_from after adjustment.
