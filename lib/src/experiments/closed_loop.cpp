@@ -89,6 +89,18 @@ cv::Mat DepthMat(const DepthImage& image) {
 
 std::string ToString(PlannerMode mode) { return mode == PlannerMode::kFused ? "fused" : "lidar"; }
 
+std::vector<Vec2> JackalFootprint() {
+  const double hx = 0.508 / 2, hy = 0.430 / 2;
+  return {Vec2(hx, hy), Vec2(-hx, hy), Vec2(-hx, -hy), Vec2(hx, -hy)};
+}
+
+plan::Footprint ClosedLoopOptions::RobotFootprint() const {
+  plan::Footprint fp;
+  fp.radius_m = robot_radius_m;
+  fp.polygon_base = robot_polygon_m;
+  return fp;
+}
+
 void ClosedLoopOptions::Validate() const {
   auto positive = [](double x) { return x > 0.0 && std::isfinite(x); };
   Require(positive(robot_radius_m), "robot_radius_m must be > 0");
@@ -111,8 +123,7 @@ void ClosedLoopOptions::Validate() const {
   costmap.Validate();
   distance.Validate();
   plan::NavigatorOptions nav = navigator;
-  nav.dwa.footprint = plan::Footprint{};
-  nav.dwa.footprint.radius_m = robot_radius_m;
+  nav.dwa.footprint = RobotFootprint();
   nav.Validate();
 }
 
@@ -193,8 +204,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   po.local_window_m = options.local_window_m;
   po.background_replan = false;  // deterministic: re-plans in the tick
   po.navigator = options.navigator;
-  po.navigator.dwa.footprint = plan::Footprint{};
-  po.navigator.dwa.footprint.radius_m = options.robot_radius_m;
+  po.navigator.dwa.footprint = options.RobotFootprint();
   po.track_people = options.predict_people;
   po.navigator.dwa.prediction.enabled = options.predict_people;
   pipeline::RobotPipeline robot(po);
@@ -232,7 +242,9 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   const double a_v = nav_options.dwa.accel_v_mps2, a_w = nav_options.dwa.accel_omega_radps2;
 
   const WorldClearance clearance(world, options.robot_height_m);
-  const double search_m = options.clearance_range_m + options.robot_radius_m;
+  const bool polygon_robot = !options.robot_polygon_m.empty();
+  const double search_m = options.clearance_range_m + (polygon_robot ? 0.0 : options.robot_radius_m);
+  std::vector<Vec2> polygon_world(options.robot_polygon_m.size());
 
   Schedule pose_s{options.pose_rate_hz}, odom_s{options.odometry_rate_hz}, scan_s{options.scan_rate_hz},
       depth_s{options.depth_rate_hz}, control_s{control_rate_hz};
@@ -254,8 +266,16 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
 
   // Judges the pose at time t; returns true when the run ends.
   auto judge = [&]() {
-    const WorldClearance::Query q = clearance.Nearest(pose.translation(), t, search_m);
-    const double c = q.distance_m - options.robot_radius_m;
+    WorldClearance::Query q;
+    double c;
+    if (polygon_robot) {
+      for (size_t i = 0; i < polygon_world.size(); ++i) polygon_world[i] = pose.transform(options.robot_polygon_m[i]);
+      q = clearance.NearestToPolygon(polygon_world, t, search_m);
+      c = q.distance_m;
+    } else {
+      q = clearance.Nearest(pose.translation(), t, search_m);
+      c = q.distance_m - options.robot_radius_m;
+    }
     if (std::isfinite(q.distance_m)) out.min_clearance_m = std::min(out.min_clearance_m, std::max(0.0, c));
     for (const Person& person : world.people)
       out.min_person_clearance_m = std::min(
