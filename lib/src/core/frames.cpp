@@ -22,7 +22,18 @@ void TransformTree::Add(const std::string& parent, const std::string& child,
   edges_.push_back({parent, child, T_parent_child});
 }
 
-bool TransformTree::HasFrame(const std::string& frame) const {
+void TransformTree::Alias(const std::string& name, const std::string& frame) {
+  if (name == frame) return;
+  alias_[name] = frame;
+}
+
+const std::string& TransformTree::Resolve(const std::string& frame) const {
+  const auto it = alias_.find(frame);
+  return it == alias_.end() ? frame : it->second;
+}
+
+bool TransformTree::HasFrame(const std::string& asked) const {
+  const std::string& frame = Resolve(asked);
   if (parent_edge_.count(frame)) return true;
   for (const auto& e : edges_)
     if (e.parent == frame) return true;
@@ -39,7 +50,10 @@ std::vector<std::string> TransformTree::Frames() const {
 }
 
 std::optional<std::pair<std::string, Isometry3>> TransformTree::ToRoot(const std::string& frame) const {
-  if (!HasFrame(frame)) return std::nullopt;
+  // `frame` is already resolved (an alias is not followed twice).
+  bool known = parent_edge_.count(frame) > 0;
+  for (const auto& e : edges_) known = known || e.parent == frame;
+  if (!known) return std::nullopt;
   Isometry3 T_root_frame = Isometry3::Identity();
   std::string f = frame;
   while (parent_edge_.count(f)) {
@@ -50,7 +64,9 @@ std::optional<std::pair<std::string, Isometry3>> TransformTree::ToRoot(const std
   return std::make_pair(f, T_root_frame);
 }
 
-std::optional<Isometry3> TransformTree::Find(const std::string& a, const std::string& b) const {
+std::optional<Isometry3> TransformTree::Find(const std::string& asked_a, const std::string& asked_b) const {
+  const std::string& a = Resolve(asked_a);
+  const std::string& b = Resolve(asked_b);
   if (a == b) return Isometry3::Identity();
   const auto ra = ToRoot(a), rb = ToRoot(b);
   if (!ra || !rb || ra->first != rb->first) return std::nullopt;

@@ -1,5 +1,5 @@
 fusion_add_module(NAME io
-  SOURCES yaml.cpp atomic.cpp cli.cpp rig.cpp streams.cpp images.cpp images_png.cpp map.cpp target.cpp log.cpp calibration.cpp
+  SOURCES yaml.cpp atomic.cpp cli.cpp rig.cpp streams.cpp images.cpp images_png.cpp map.cpp target.cpp log.cpp log_check.cpp rig_check.cpp plot.cpp calibration.cpp
   PUBLIC_DEPS fusion::core yaml-cpp opencv_core
   PRIVATE_DEPS opencv_imgcodecs opencv_imgproc)
 # libdeflate (Debian 12: libdeflate-dev) inflates the PNG payloads on images_png.cpp's fast path.

@@ -2,8 +2,10 @@
 
 #include <yaml-cpp/exceptions.h>
 
+#include <algorithm>
 #include <exception>
 #include <iostream>
+#include <sstream>
 #include <opencv2/core.hpp>
 
 #include "fusion/core/error.hpp"
@@ -26,6 +28,27 @@ int RunTool(const std::string& tool, const std::function<int()>& body) {
     std::cerr << tool << ": internal error: " << e.what() << std::endl;
     return static_cast<int>(ExitCode::kInternal);
   }
+}
+
+std::vector<double> ParseNumberList(const std::string& text, const std::vector<size_t>& counts, const std::string& flag) {
+  std::vector<double> v;
+  std::stringstream s(text);
+  std::string item;
+  while (std::getline(s, item, ',')) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw InputError(flag + " '" + text + "': '" + item + "' is not a number");
+    }
+  }
+  if (std::find(counts.begin(), counts.end(), v.size()) == counts.end()) {
+    std::string n;
+    for (size_t i = 0; i < counts.size(); ++i) n += (i ? " or " : "") + std::to_string(counts[i]);
+    throw InputError(flag + " '" + text + "': expected " + n + " comma-separated numbers");
+  }
+  return v;
 }
 
 }  // namespace fusion::io

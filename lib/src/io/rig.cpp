@@ -88,12 +88,18 @@ std::string ToString(StreamType type) {
 TransformTree Rig::Tree() const {
   TransformTree tree;
   for (const auto& t : transforms) tree.Add(t.parent, t.child, t.T_parent_child);
+  tree.Alias(kBaseFrame, base_frame);
   return tree;
 }
 
 const SensorSpec& Rig::Sensor(const std::string& name) const {
   auto it = sensors.find(name);
-  if (it == sensors.end()) throw InputError("rig.yaml: sensors." + name + ": no such sensor");
+  if (it == sensors.end()) {
+    std::vector<std::string> names;
+    for (const auto& kv : sensors) names.push_back(kv.first);
+    throw InputError("rig.yaml: sensors." + name + ": no such sensor" + DidYouMean(name, names) + " (the rig has " +
+                     (names.empty() ? std::string("no sensors") : JoinNames(names, ", ")) + ")");
+  }
   return it->second;
 }
 
@@ -127,7 +133,11 @@ Rig ParseRig(const std::string& yaml_text, const std::string& origin) {
       StrictMap s(kv.second, origin + ": sensors." + spec.name);
       const auto type_name = s.Required<std::string>("type");
       const auto type = ParseStreamType(type_name);
-      if (!type) throw InputError(s.WhereKey("type") + ": unknown stream type '" + type_name + "'");
+      if (!type) {
+        const std::vector<std::string> types = {"camera", "depth", "scan", "pose", "odometry", "cmd_vel"};
+        throw InputError(s.WhereKey("type") + ": unknown stream type '" + type_name + "'" + DidYouMean(type_name, types) +
+                         " (" + JoinNames(types) + ")");
+      }
       spec.type = *type;
       if (spec.type == StreamType::kCamera || spec.type == StreamType::kDepth) spec.camera = ParseCamera(s);
       if (spec.type == StreamType::kDepth) {
@@ -164,6 +174,7 @@ Rig ParseRig(const std::string& yaml_text, const std::string& origin) {
         if (!t.Has("xyz") && !t.Has("rpy")) throw InputError(t.where() + ": needs T or xyz + rpy");
         rt.T_parent_child = IsometryFromXyzRpy({xyz[0], xyz[1], xyz[2]}, {rpy[0], rpy[1], rpy[2]});
         rt.spelling = TransformSpelling::kXyzRpy;
+        rt.rpy_written = Vec3(rpy[0], rpy[1], rpy[2]);
       }
       t.Finish();
       rig.transforms.push_back(rt);
@@ -172,6 +183,16 @@ Rig ParseRig(const std::string& yaml_text, const std::string& origin) {
       (void)rig.Tree();
     } catch (const Error& e) {
       throw InputError(origin + ": transforms: " + e.what());
+    }
+  }
+  if (top.Has("base_frame")) {
+    rig.base_frame = top.Required<std::string>("base_frame");
+    TransformTree tree;
+    for (const auto& t : rig.transforms) tree.Add(t.parent, t.child, t.T_parent_child);
+    if (rig.base_frame.empty() || (!rig.transforms.empty() && !tree.HasFrame(rig.base_frame))) {
+      const std::vector<std::string> frames = tree.Frames();
+      throw InputError(top.WhereKey("base_frame") + ": '" + rig.base_frame + "' is no frame of the transforms" +
+                       DidYouMean(rig.base_frame, frames) + " (frames: " + JoinNames(frames, ", ") + ")");
     }
   }
   top.Finish();
@@ -183,7 +204,9 @@ Rig ReadRig(const std::filesystem::path& path) { return ParseRig(ReadTextFile(pa
 std::string RigToYaml(const Rig& rig) {
   YAML::Emitter e;
   e.SetDoublePrecision(12);
-  e << YAML::BeginMap << YAML::Key << "sensors" << YAML::Value << YAML::BeginMap;
+  e << YAML::BeginMap;
+  if (rig.base_frame != kBaseFrame) e << YAML::Key << "base_frame" << YAML::Value << rig.base_frame;
+  e << YAML::Key << "sensors" << YAML::Value << YAML::BeginMap;
   for (const auto& [name, s] : rig.sensors) {
     e << YAML::Key << name << YAML::Value << YAML::BeginMap;
     e << YAML::Key << "type" << YAML::Value << ToString(s.type);

@@ -203,6 +203,15 @@ std::vector<OdometryRecord> ReadOdometryStream(const fs::path& stream_dir) {
   return out;
 }
 
+std::vector<TimeNs> ReadStreamTimestamps(const fs::path& stream_dir) {
+  CsvReader csv(stream_dir);
+  std::vector<TimeNs> out;
+  TimeNs last = 0;
+  bool any = false;
+  while (csv.Next()) out.push_back(csv.Timestamp(&last, &any));
+  return out;
+}
+
 std::vector<CmdVelRecord> ReadCmdVelStream(const fs::path& stream_dir) {
   CsvReader csv(stream_dir);
   std::vector<CmdVelRecord> out;

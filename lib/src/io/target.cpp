@@ -1,5 +1,7 @@
 #include "fusion/io/target.hpp"
 
+#include <cstdio>
+
 #include "fusion/core/error.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/yaml.hpp"
@@ -18,9 +20,24 @@ std::string ToString(TargetType type) {
 }
 
 namespace {
+// Printed targets are centimetres to a metre or so; a length above this was written in
+// millimetres (or centimetres), the commonest mistake with target files.
+constexpr double kMaxTargetLength_m = 2.0;
+
 double Positive(StrictMap& y, const std::string& key) {
   const double v = y.Required<double>(key);
   if (!(v > 0)) throw InputError(y.WhereKey(key) + ": must be positive");
+  return v;
+}
+// A length of the target (metres): positive and at most kMaxTargetLength_m.
+double Length(StrictMap& y, const std::string& key) {
+  const double v = Positive(y, key);
+  if (v > kMaxTargetLength_m) {
+    char text[200];
+    std::snprintf(text, sizeof(text), ": %g m is not a printable target; lengths are metres (%g mm is %g)", v, v,
+                  v / 1000.0);
+    throw InputError(y.WhereKey(key) + text);
+  }
   return v;
 }
 int PositiveInt(StrictMap& y, const std::string& key) {
@@ -37,23 +54,23 @@ TargetSpec ParseTarget(const std::string& yaml_text, const std::string& origin) 
   if (type == "aruco_markers") {
     t.type = TargetType::kArucoMarkers;
     t.dictionary = y.Required<std::string>("dictionary");
-    t.marker_length_m = Positive(y, "marker_length");
+    t.marker_length_m = Length(y, "marker_length");
     t.ids = y.Get<std::vector<int>>("ids", {});
   } else if (type == "aruco_grid") {
     t.type = TargetType::kArucoGrid;
     t.dictionary = y.Required<std::string>("dictionary");
     t.rows = PositiveInt(y, "rows");
     t.cols = PositiveInt(y, "cols");
-    t.marker_length_m = Positive(y, "marker_length");
-    t.marker_separation_m = Positive(y, "marker_separation");
+    t.marker_length_m = Length(y, "marker_length");
+    t.marker_separation_m = Length(y, "marker_separation");
     t.first_id = y.Get<int>("first_id", 0);
   } else if (type == "charuco") {
     t.type = TargetType::kCharuco;
     t.dictionary = y.Required<std::string>("dictionary");
     t.rows = PositiveInt(y, "rows");
     t.cols = PositiveInt(y, "cols");
-    t.square_length_m = Positive(y, "square_length");
-    t.marker_length_m = Positive(y, "marker_length");
+    t.square_length_m = Length(y, "square_length");
+    t.marker_length_m = Length(y, "marker_length");
     if (t.marker_length_m >= t.square_length_m)
       throw InputError(y.WhereKey("marker_length") + ": must be smaller than square_length");
     t.first_id = y.Get<int>("first_id", 0);
@@ -62,26 +79,27 @@ TargetSpec ParseTarget(const std::string& yaml_text, const std::string& origin) 
     if (y.Has("targetCols")) {  // Kalibr's checkerboard file
       t.cols = PositiveInt(y, "targetCols");
       t.rows = PositiveInt(y, "targetRows");
-      t.square_length_m = Positive(y, "rowSpacingMeters");
+      t.square_length_m = Length(y, "rowSpacingMeters");
       const double col_spacing = y.Get<double>("colSpacingMeters", t.square_length_m);
       if (std::abs(col_spacing - t.square_length_m) > 1e-9)
         throw InputError(y.WhereKey("colSpacingMeters") + ": only square checkerboards are supported");
     } else {
       t.rows = PositiveInt(y, "rows");
       t.cols = PositiveInt(y, "cols");
-      t.square_length_m = Positive(y, "square_length");
+      t.square_length_m = Length(y, "square_length");
     }
   } else if (type == "aprilgrid") {  // Kalibr's aprilgrid file
     t.type = TargetType::kAprilGrid;
     t.dictionary = "DICT_APRILTAG_36h11";
     t.cols = PositiveInt(y, "tagCols");
     t.rows = PositiveInt(y, "tagRows");
-    t.marker_length_m = Positive(y, "tagSize");
+    t.marker_length_m = Length(y, "tagSize");
     t.marker_separation_m = t.marker_length_m * Positive(y, "tagSpacing");
     t.first_id = y.Get<int>("codeOffset", 0);
   } else {
-    throw InputError(y.WhereKey("target_type") + ": unknown target type '" + type +
-                     "' (aruco_markers | aruco_grid | charuco | checkerboard | aprilgrid)");
+    const std::vector<std::string> types = {"aruco_markers", "aruco_grid", "charuco", "checkerboard", "aprilgrid"};
+    throw InputError(y.WhereKey("target_type") + ": unknown target type '" + type + "'" + DidYouMean(type, types) +
+                     " (" + JoinNames(types) + ")");
   }
   y.Finish();
   return t;

@@ -16,6 +16,10 @@ class TransformTree {
   /// a second parent or a cycle is an Error (kInvalidInput) naming the frames.
   void Add(const std::string& parent, const std::string& child, const Isometry3& T_parent_child);
 
+  /// Queries (HasFrame, Find, T) for `name` answer for `frame` from now on: how a rig whose
+  /// floor frame is called base_footprint (REP-105) answers the project's `base_link`. A frame
+  /// really called `name` stays in the tree as a link of chains but is no longer asked for by it.
+  void Alias(const std::string& name, const std::string& frame);
   bool HasFrame(const std::string& frame) const;
   std::vector<std::string> Frames() const;
 
@@ -34,7 +38,9 @@ class TransformTree {
  private:
   // T_root_frame for each frame, and the root it hangs from.
   std::optional<std::pair<std::string, Isometry3>> ToRoot(const std::string& frame) const;
+  const std::string& Resolve(const std::string& frame) const;
   std::map<std::string, size_t> parent_edge_;  // child -> index in edges_
+  std::map<std::string, std::string> alias_;   // name asked for -> frame in the tree
   std::vector<Edge> edges_;
 };
 

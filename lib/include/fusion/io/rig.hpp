@@ -37,15 +37,26 @@ struct RigTransform {
   std::string parent, child;
   Isometry3 T_parent_child = Isometry3::Identity();
   TransformSpelling spelling = TransformSpelling::kMatrix;
+  /// kXyzRpy: the rpy as written (radians as read, before any normalisation), for checks
+  /// such as degrees written as radians (CheckRig).
+  Vec3 rpy_written = Vec3::Zero();
 };
+
+/// The project's name of the robot frame on the floor (x forward, y left, z up).
+inline const std::string kBaseFrame = "base_link";
 
 struct Rig {
   std::map<std::string, SensorSpec> sensors;  ///< by name
   std::vector<RigTransform> transforms;       ///< in file order
+  /// rig.yaml's optional `base_frame`: the name this rig gives the floor frame that the project
+  /// calls base_link, e.g. `base_footprint` for a REP-105 tree whose base_link is the body above
+  /// the floor. Tree() answers for it when asked for kBaseFrame.
+  std::string base_frame = kBaseFrame;
 
-  /// The transform tree of `transforms`.
+  /// The transform tree of `transforms`, with kBaseFrame an alias of base_frame.
   TransformTree Tree() const;
-  /// The sensor called `name`, or an Error (kInvalidInput) naming the rig and the sensor.
+  /// The sensor called `name`, or an Error (kInvalidInput) naming the rig, the sensor, the
+  /// sensors it has and the closest name.
   const SensorSpec& Sensor(const std::string& name) const;
   /// Names of the sensors of one type, sorted.
   std::vector<std::string> SensorsOfType(StreamType type) const;

@@ -61,6 +61,8 @@ std::vector<ScanRecord> ReadScanStream(const std::filesystem::path& stream_dir);
 std::vector<PoseRecord> ReadPoseStream(const std::filesystem::path& stream_dir);
 std::vector<OdometryRecord> ReadOdometryStream(const std::filesystem::path& stream_dir);
 std::vector<CmdVelRecord> ReadCmdVelStream(const std::filesystem::path& stream_dir);
+/// Only the timestamps (first column) of any stream's data.csv, checked as above.
+std::vector<TimeNs> ReadStreamTimestamps(const std::filesystem::path& stream_dir);
 
 /// Timestamps of any record list (for time association).
 template <typename Record>

@@ -23,6 +23,8 @@ class StrictMap {
  public:
   StrictMap(const YAML::Node& node, std::string where);
 
+  /// Whether the key is present. Every key asked about (present or not) is a key this mapping
+  /// knows, which Finish() offers as "did you mean" for a misspelt one.
   bool Has(const std::string& key) const;
   /// The value of a required key, converted to T; Error when missing or of the wrong type.
   template <typename T>
@@ -36,7 +38,8 @@ class StrictMap {
   StrictMap Map(const std::string& key);
   /// The raw node (marked as read).
   YAML::Node Node(const std::string& key);
-  /// Every key of the mapping that was never read is an Error naming it.
+  /// Every key of the mapping that was never read is an Error naming it, its line and, when a
+  /// key asked about is a likely spelling of it (ClosestName), "did you mean 'that'?".
   void Finish() const;
   const std::string& where() const { return where_; }
   std::string WhereKey(const std::string& key) const;
@@ -45,7 +48,19 @@ class StrictMap {
   YAML::Node node_;
   std::string where_;
   std::set<std::string> read_;
+  mutable std::set<std::string> asked_;
 };
+
+/// The name of `candidates` closest to `name` by edit distance (case-insensitive), when it is a
+/// likely misspelling: at most 1 edit for names up to 4 characters, 2 up to 8, else 3. Empty
+/// otherwise.
+std::string ClosestName(const std::string& name, const std::vector<std::string>& candidates);
+
+/// " (did you mean 'x'?)" for ClosestName, or "", for appending to messages.
+std::string DidYouMean(const std::string& name, const std::vector<std::string>& candidates);
+
+/// The candidates as "a | b | c", for messages that list the valid names.
+std::string JoinNames(const std::vector<std::string>& names, const std::string& separator = " | ");
 
 /// Converts a node to T or throws an Error naming `where`.
 template <typename T>

@@ -1,0 +1,1 @@
+fusion_add_app(NAME fusion-rig SOURCES main.cpp DEPS fusion::io)

@@ -1,0 +1,95 @@
+#include "fusion/io/log_check.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <limits>
+
+#include "fusion/core/error.hpp"
+#include "fusion/io/streams.hpp"
+
+namespace fusion::io {
+namespace {
+
+std::string Seconds(TimeNs t_ns) {
+  char text[64];
+  std::snprintf(text, sizeof(text), "%.3f s", static_cast<double>(t_ns) * 1e-9);
+  return text;
+}
+
+std::string Format(const char* fmt, double a, double b = 0.0, double c = 0.0) {
+  char text[200];
+  std::snprintf(text, sizeof(text), fmt, a, b, c);
+  return text;
+}
+
+}  // namespace
+
+void LogTimeCheckOptions::Validate() const {
+  if (min_median_step_ns < 0) throw InputError("LogTimeCheckOptions.min_median_step_ns must be >= 0");
+  if (min_overlap_ns < 0) throw InputError("LogTimeCheckOptions.min_overlap_ns must be >= 0");
+}
+
+LogTimeCheck CheckStreamTimes(const LogDir& log, const std::vector<std::string>& streams,
+                              const LogTimeCheckOptions& options) {
+  options.Validate();
+  LogTimeCheck check;
+  for (const auto& name : streams) {
+    if (!log.HasStream(name))
+      throw InputError(DataCsv(log.StreamDir(name)).string() + ": stream '" + name + "' is missing (no data.csv)");
+    const std::vector<TimeNs> t = ReadStreamTimestamps(log.StreamDir(name));
+    StreamTimeSpan span;
+    span.stream = name;
+    span.records = t.size();
+    if (!t.empty()) span.first_ns = t.front(), span.last_ns = t.back();
+    if (t.size() >= 2) {
+      std::vector<TimeNs> steps(t.size() - 1);
+      for (size_t i = 1; i < t.size(); ++i) steps[i - 1] = t[i] - t[i - 1];
+      std::nth_element(steps.begin(), steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2), steps.end());
+      span.median_step_ns = steps[steps.size() / 2];
+      if (span.median_step_ns < options.min_median_step_ns) {
+        const double step = static_cast<double>(span.median_step_ns);
+        check.unit_problems.push_back(
+            name + ": the median step between records is " + Format("%.0f ns (%.3g Hz)", step, 1e9 / step) +
+            ": timestamps are not nanoseconds (" + Format("%g ms apart if they are milliseconds, %g us if microseconds", step, step) +
+            "; the log format wants integer ns)");
+      }
+    }
+    check.spans.push_back(span);
+  }
+  // The common time of every stream with records.
+  TimeNs lo = std::numeric_limits<TimeNs>::min(), hi = std::numeric_limits<TimeNs>::max();
+  const StreamTimeSpan *latest_start = nullptr, *earliest_end = nullptr;
+  int with_records = 0;
+  for (const auto& s : check.spans) {
+    if (s.records == 0) continue;
+    ++with_records;
+    if (s.first_ns > lo || !latest_start) lo = std::max(lo, s.first_ns), latest_start = &s;
+    if (s.last_ns < hi || !earliest_end) hi = std::min(hi, s.last_ns), earliest_end = &s;
+  }
+  if (with_records >= 1) {
+    check.overlap = hi - lo >= options.min_overlap_ns && lo <= hi;
+    if (check.overlap) check.overlap_first_ns = lo, check.overlap_last_ns = hi;
+  }
+  if (with_records >= 2 && !check.overlap) {
+    check.overlap_problem = "the streams share no time: " + latest_start->stream + " starts at " +
+                            Seconds(latest_start->first_ns) + ", after " + earliest_end->stream + " ended at " +
+                            Seconds(earliest_end->last_ns) +
+                            " (different clocks, or recorded apart; streams recorded together carry one clock)";
+    if (lo <= hi)
+      check.overlap_problem = "the streams share only " + Seconds(hi - lo) + " (" + latest_start->stream + " from " +
+                              Seconds(lo) + " to " + earliest_end->stream + "'s end at " + Seconds(hi) +
+                              "), less than the " + Seconds(options.min_overlap_ns) + " asked for";
+  }
+  return check;
+}
+
+void RequireStreamTimes(const LogDir& log, const LogTimeCheck& check) {
+  if (!check.unit_problems.empty()) {
+    const std::string& p = check.unit_problems.front();
+    const std::string stream = p.substr(0, p.find(':'));
+    throw InputError(DataCsv(log.StreamDir(stream)).string() + ": " + p.substr(p.find(':') + 2));
+  }
+  if (!check.overlap_problem.empty()) throw UnsolvableError(log.root.string() + ": " + check.overlap_problem);
+}
+
+}  // namespace fusion::io

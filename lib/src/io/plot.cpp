@@ -1,0 +1,201 @@
+#include "fusion/io/plot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/imgproc.hpp>
+
+#include "fusion/core/error.hpp"
+
+namespace fusion::io {
+namespace {
+constexpr int kLeft = 70, kRight = 20, kTop = 34, kBottom = 52;
+const cv::Scalar kBlack(0, 0, 0), kGrid(225, 225, 225);
+
+std::string TickText(double v, double step) {
+  char text[32];
+  const int decimals = std::max(0, static_cast<int>(std::ceil(-std::log10(step) - 1e-9)));
+  std::snprintf(text, sizeof(text), "%.*f", std::min(decimals, 6), std::abs(v) < 1e-12 ? 0.0 : v);
+  return text;
+}
+}  // namespace
+
+double NiceStep(double span, int ticks) {
+  FUSION_CHECK(span > 0 && ticks > 0 && std::isfinite(span), "NiceStep: span and ticks must be positive");
+  const double raw = span / ticks;
+  const double p = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0})
+    if (m * p >= raw) return m * p;
+  return 10.0 * p;
+}
+
+Plot::Plot(int width, int height, double x_lo, double x_hi, double y_lo, double y_hi, bool equal_aspect)
+    : image_(height, width, CV_8UC3, cv::Scalar(255, 255, 255)),
+      area_(kLeft, kTop, width - kLeft - kRight, height - kTop - kBottom),
+      x_lo_(x_lo), x_hi_(x_hi), y_lo_(y_lo), y_hi_(y_hi) {
+  FUSION_CHECK(area_.width > 20 && area_.height > 20, "Plot: image too small");
+  FUSION_CHECK(x_hi > x_lo && y_hi > y_lo && std::isfinite(x_hi - x_lo) && std::isfinite(y_hi - y_lo),
+               "Plot: empty or infinite data range");
+  if (equal_aspect) {
+    const double sx = area_.width / (x_hi_ - x_lo_), sy = area_.height / (y_hi_ - y_lo_);
+    if (sx > sy) {
+      const double grow = (area_.width / sy - (x_hi_ - x_lo_)) / 2;
+      x_lo_ -= grow, x_hi_ += grow;
+    } else {
+      const double grow = (area_.height / sx - (y_hi_ - y_lo_)) / 2;
+      y_lo_ -= grow, y_hi_ += grow;
+    }
+  }
+}
+
+cv::Point2d Plot::Px(double x, double y) const {
+  return {area_.x + (x - x_lo_) / (x_hi_ - x_lo_) * area_.width, area_.y + (y_hi_ - y) / (y_hi_ - y_lo_) * area_.height};
+}
+
+void Plot::Axes(const std::string& x_label, const std::string& y_label, const std::string& title) {
+  const double sx = NiceStep(x_hi_ - x_lo_, 8), sy = NiceStep(y_hi_ - y_lo_, 6);
+  for (double x = std::ceil(x_lo_ / sx) * sx; x <= x_hi_ + 1e-9 * sx; x += sx) {
+    const cv::Point2d a = Px(x, y_lo_), b = Px(x, y_hi_);
+    cv::line(image_, a, b, kGrid, 1);
+    cv::line(image_, a, a + cv::Point2d(0, 5), kBlack, 1);
+    const std::string t = TickText(x, sx);
+    int base = 0;
+    const cv::Size size = cv::getTextSize(t, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base);
+    cv::putText(image_, t, a + cv::Point2d(-size.width / 2.0, 18), cv::FONT_HERSHEY_SIMPLEX, 0.4, kBlack, 1, cv::LINE_AA);
+  }
+  for (double y = std::ceil(y_lo_ / sy) * sy; y <= y_hi_ + 1e-9 * sy; y += sy) {
+    const cv::Point2d a = Px(x_lo_, y), b = Px(x_hi_, y);
+    cv::line(image_, a, b, kGrid, 1);
+    cv::line(image_, a, a - cv::Point2d(5, 0), kBlack, 1);
+    const std::string t = TickText(y, sy);
+    int base = 0;
+    const cv::Size size = cv::getTextSize(t, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base);
+    cv::putText(image_, t, a + cv::Point2d(-size.width - 8, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, kBlack, 1, cv::LINE_AA);
+  }
+  cv::rectangle(image_, area_, kBlack, 1);
+  int base = 0;
+  const cv::Size xs = cv::getTextSize(x_label, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
+  cv::putText(image_, x_label, cv::Point(area_.x + (area_.width - xs.width) / 2, image_.rows - 10),
+              cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1, cv::LINE_AA);
+  // The y label, rotated: drawn on its own image and turned.
+  const cv::Size ys = cv::getTextSize(y_label, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
+  cv::Mat label(ys.height + base + 4, ys.width + 4, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::putText(label, y_label, cv::Point(2, ys.height + 1), cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1, cv::LINE_AA);
+  cv::rotate(label, label, cv::ROTATE_90_COUNTERCLOCKWISE);
+  const int ly = std::max(0, area_.y + (area_.height - label.rows) / 2);
+  if (label.cols <= 20 && ly + label.rows <= image_.rows) label.copyTo(image_(cv::Rect(2, ly, label.cols, label.rows)));
+  cv::putText(image_, title, cv::Point(area_.x, 22), cv::FONT_HERSHEY_SIMPLEX, 0.5, kBlack, 1, cv::LINE_AA);
+}
+
+void Plot::Line(double x0, double y0, double x1, double y1, const cv::Scalar& colour, int thickness) {
+  cv::line(image_, Px(x0, y0), Px(x1, y1), colour, thickness, cv::LINE_AA);
+}
+
+void Plot::Polyline(const std::vector<cv::Point2d>& points, bool closed, const cv::Scalar& colour, int thickness) {
+  std::vector<cv::Point> px;
+  for (const auto& p : points) px.push_back(Px(p.x, p.y));
+  cv::polylines(image_, px, closed, colour, thickness, cv::LINE_AA);
+}
+
+void Plot::Fill(const std::vector<cv::Point2d>& points, const cv::Scalar& colour, double alpha) {
+  std::vector<cv::Point> px;
+  for (const auto& p : points) px.push_back(Px(p.x, p.y));
+  cv::Mat layer = image_.clone();
+  cv::fillPoly(layer, std::vector<std::vector<cv::Point>>{px}, colour, cv::LINE_AA);
+  cv::addWeighted(layer, alpha, image_, 1.0 - alpha, 0.0, image_);
+}
+
+void Plot::BandY(double y0, double y1, const cv::Scalar& colour, double alpha) {
+  Fill({{x_lo_, y0}, {x_hi_, y0}, {x_hi_, y1}, {x_lo_, y1}}, colour, alpha);
+}
+
+void Plot::Dot(double x, double y, const cv::Scalar& colour, int radius_px) {
+  cv::circle(image_, Px(x, y), radius_px, colour, cv::FILLED, cv::LINE_AA);
+}
+
+void Plot::Cross(double x, double y, const cv::Scalar& colour, int h) {
+  const cv::Point2d p = Px(x, y);
+  cv::line(image_, p - cv::Point2d(h, h), p + cv::Point2d(h, h), colour, 1, cv::LINE_AA);
+  cv::line(image_, p - cv::Point2d(h, -h), p + cv::Point2d(h, -h), colour, 1, cv::LINE_AA);
+}
+
+void Plot::Text(double x, double y, const std::string& text, const cv::Scalar& colour, double scale) {
+  cv::putText(image_, text, Px(x, y) + cv::Point2d(4, -4), cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
+}
+
+void Plot::Label(double x, double y, const std::string& text, const cv::Scalar& colour) {
+  const cv::Point2d p = Px(x, y) + cv::Point2d(6, -6);
+  Text(static_cast<int>(p.x), static_cast<int>(p.y), text, colour, true);
+}
+
+void Plot::Note(int px, int py, const std::string& text, const cv::Scalar& colour) {
+  cv::putText(image_, text, cv::Point(area_.x + px, area_.y + py), cv::FONT_HERSHEY_SIMPLEX, 0.42, colour, 1, cv::LINE_AA);
+}
+
+void Plot::Text(int px, int py, const std::string& text, const cv::Scalar& colour, bool avoid_overlap) {
+  int base = 0;
+  const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
+  cv::Rect box(px, py - size.height, size.width, size.height + base);
+  // Labels of sensors a few centimetres apart would print over each other: move down a row.
+  for (int tries = 0; avoid_overlap && tries < 12; ++tries) {
+    const bool clash = std::any_of(labels_.begin(), labels_.end(), [&](const cv::Rect& r) { return (r & box).area() > 0; });
+    if (!clash) break;
+    box.y += size.height + 4;
+  }
+  labels_.push_back(box);
+  cv::putText(image_, text, cv::Point(box.x, box.y + size.height), cv::FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv::LINE_AA);
+}
+
+void Plot::Legend(const std::vector<LegendEntry>& entries, int corner) {
+  if (entries.empty()) return;
+  int width = 0, base = 0;
+  for (const auto& e : entries)
+    width = std::max(width, cv::getTextSize(e.label, cv::FONT_HERSHEY_SIMPLEX, 0.42, 1, &base).width);
+  const int row = 18, w = std::min(width + 44, area_.width - 12), h = std::min(row * static_cast<int>(entries.size()) + 8, area_.height - 12);
+  auto place = [&](int c) {
+    return cv::Rect((c % 2 == 0) ? area_.x + 6 : area_.x + area_.width - w - 6,
+                    (c < 2) ? area_.y + 6 : area_.y + area_.height - h - 6, w, h);
+  };
+  if (corner < 0) {  // the corner that hides the least of what is drawn
+    size_t best = 0;
+    for (int c = 0; c < 4; ++c) {
+      cv::Mat region;
+      cv::inRange(image_(place(c)), cv::Scalar(250, 250, 250), cv::Scalar(255, 255, 255), region);
+      const size_t white = static_cast<size_t>(cv::countNonZero(region));
+      if (corner < 0 || white > best) best = white, corner = c;
+    }
+  }
+  const int x = place(corner).x, y = place(corner).y;
+  cv::rectangle(image_, cv::Rect(x, y, w, h), cv::Scalar(255, 255, 255), cv::FILLED);
+  cv::rectangle(image_, cv::Rect(x, y, w, h), cv::Scalar(120, 120, 120), 1);
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const auto& e = entries[i];
+    const int cy = y + 4 + row * static_cast<int>(i) + row / 2;
+    switch (e.mark) {
+      case Mark::kLine: cv::line(image_, {x + 6, cy}, {x + 30, cy}, e.colour, 2, cv::LINE_AA); break;
+      case Mark::kDot: cv::circle(image_, {x + 18, cy}, 3, e.colour, cv::FILLED, cv::LINE_AA); break;
+      case Mark::kCross:
+        cv::line(image_, {x + 14, cy - 4}, {x + 22, cy + 4}, e.colour, 1, cv::LINE_AA);
+        cv::line(image_, {x + 14, cy + 4}, {x + 22, cy - 4}, e.colour, 1, cv::LINE_AA);
+        break;
+      case Mark::kPatch: cv::rectangle(image_, cv::Rect(x + 6, cy - 6, 24, 12), e.colour, cv::FILLED); break;
+    }
+    cv::putText(image_, e.label, {x + 38, cy + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.42, kBlack, 1, cv::LINE_AA);
+  }
+}
+
+cv::Mat SideBySide(const std::vector<cv::Mat>& panels) {
+  FUSION_CHECK(!panels.empty(), "SideBySide: no panels");
+  int width = 0, height = 0;
+  for (const auto& p : panels) width += p.cols, height = std::max(height, p.rows);
+  cv::Mat out(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  int x = 0;
+  for (const auto& p : panels) {
+    p.copyTo(out(cv::Rect(x, 0, p.cols, p.rows)));
+    x += p.cols;
+  }
+  return out;
+}
+
+}  // namespace fusion::io
