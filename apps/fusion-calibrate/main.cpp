@@ -2,6 +2,8 @@
 // Ceres bundle adjustment) and, with the `lidar` subcommand, camera-to-LiDAR extrinsics.
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
+#include <cstdio>
 #include <iostream>
 #include <sstream>
 
@@ -10,6 +12,7 @@
 #include "fusion/calib/lidar.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/io/atomic.hpp"
+#include "fusion/io/images.hpp"
 #include "fusion/io/cli.hpp"
 #include "fusion/io/log.hpp"
 #include "fusion/io/rig.hpp"
@@ -36,8 +39,32 @@ CameraModel ModelOf(const io::Rig& rig, const std::map<std::string, CameraModel>
   return *s.camera;
 }
 
-void PrintWarnings(const std::vector<calib::InputWarning>& warnings) {
-  for (const auto& w : warnings) std::cerr << "fusion-calibrate: warning: " << w.path << ": " << w.what << ", skipped\n";
+// Images without the target are normal in a calibration set: counted in one line per camera
+// (each is in report.json). Broken images (missing, not decoding, black, no scan) are named
+// one by one, --quiet or not, and then the camera's line too.
+void PrintDetections(const calib::CameraDetectionSummary& c, const std::vector<calib::InputWarning>& warnings,
+                     bool quiet) {
+  bool unusual = false;
+  for (const auto& w : warnings)
+    if (w.camera == c.camera && w.what != "no target detected") {
+      std::cerr << "fusion-calibrate: warning: " << w.path << ": " << w.what << ", skipped\n";
+      unusual = true;
+    }
+  if (!quiet || unusual) std::cerr << "fusion-calibrate: " << c.OneLine() << "\n";
+}
+
+std::string Pose(const Isometry3& T) {
+  const Vec3 t = T.translation(), r = RpyFromRotation(T.linear());
+  char text[160];
+  std::snprintf(text, sizeof(text), "xyz [%.4f, %.4f, %.4f] m, rpy [%.3f, %.3f, %.3f] deg", t.x(), t.y(), t.z(),
+                RadToDeg(r.x()), RadToDeg(r.y()), RadToDeg(r.z()));
+  return text;
+}
+
+std::string Fixed(double v, int decimals) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.*f", decimals, v);
+  return text;
 }
 
 }  // namespace
@@ -120,21 +147,28 @@ int main(int argc, char** argv) {
       set_options.board_border_m = l_border;
       set_options.detect.show_progress = !l_quiet;
       const calib::BoardScanSet set = calib::CollectBoardScans(log, l_camera, l_laser, target, model, set_options);
-      PrintWarnings(set.warnings);
+      PrintDetections(set.detection, set.warnings, l_quiet);
+      if (set.detection.with_target == 0) throw UnsolvableError(set.detection.WhyNoTarget(target) + ": no extrinsics");
       calib::LidarCalibOptions options;
       options.point_sigma_m = l_sigma;
       options.initial_gate_m = l_gate;
       const calib::LidarCalibResult result = calib::CalibrateCameraLidar(set.boards, *seed, options);
       io::OutputDir out(l_out, out_options);
       io::WriteTextFile(out.path() / "lidar_calibration.yaml", calib::LidarCalibrationYaml(result, l_camera, l_laser));
+      std::filesystem::create_directories(out.path() / "figures");
+      io::WritePng(out.path() / "figures" / "lidar_residuals.png",
+                   calib::LidarResultPlot(set.boards, result, l_camera, l_laser));
       // The laser keeps its mounting; the camera is placed relative to it.
       io::WriteRig(out.path() / "rig.yaml",
                    calib::RigWithRelativeTransform(log.rig, l_laser, l_camera, result.T_laser_cam));
       out.Commit();
       if (!l_quiet) {
-        std::cout << "T_laser_cam rms " << result.rms_m * 1e3 << " mm over " << result.points_used << " points on "
-                  << result.boards_used << " boards; sigma rot " << result.sigma_rotation_deg.norm() << " deg, trans "
-                  << result.sigma_translation_mm.norm() << " mm\n";
+        std::cout << "T_" << l_laser << "_" << l_camera << ": " << Pose(result.T_laser_cam) << "\n  rms "
+                  << Fixed(result.rms_m * 1e3, 2) << " mm over " << result.points_used << " points on "
+                  << result.boards_used << " boards; sigma rot " << Fixed(result.sigma_rotation_deg.norm(), 3)
+                  << " deg, trans " << Fixed(result.sigma_translation_mm.norm(), 2) << " mm\n"
+                  << "outputs: " << l_out << "/lidar_calibration.yaml, rig.yaml; figure: " << l_out
+                  << "/figures/lidar_residuals.png\n";
       }
       return 0;
     }
@@ -174,7 +208,8 @@ int main(int argc, char** argv) {
     detect_options.show_progress = !quiet;
 
     const calib::DetectedSet set = calib::DetectCalibrationSet(log, all, target, detect_options);
-    PrintWarnings(set.warnings);
+    for (const auto& c : set.cameras) PrintDetections(c, set.warnings, quiet);
+    calib::RequireTargetSeen(set, target);
     calib::CalibrationResult result = calib::CalibrateRig(all, models, set.observations, options);
     result.warnings = set.warnings;
 
@@ -186,19 +221,28 @@ int main(int argc, char** argv) {
     calib::WriteCalibrationOutputs(out.path(), result, listed, &log.rig, summary.str(), figure_views);
     out.Commit();
     if (!quiet) {
-      for (const auto& c : result.bundle.cameras)
-        std::cout << c.name << ": rms " << c.rms_px << " px, " << c.views << " views (" << c.rejected_views
-                  << " rejected), sigma rot " << c.sigma_rotation_norm_deg() << " deg, trans "
-                  << c.sigma_translation_norm_mm() << " mm\n";
+      const io::Rig calibrated = calib::RigWithCalibration(log.rig, result, listed);
+      const TransformTree tree = calibrated.Tree();
+      for (const auto& c : result.bundle.cameras) {
+        std::cout << c.name << ": rms " << Fixed(c.rms_px, 3) << " px, " << c.views << " views (" << c.rejected_views
+                  << " rejected), sigma rot " << Fixed(c.sigma_rotation_norm_deg(), 3) << " deg, trans "
+                  << Fixed(c.sigma_translation_norm_mm(), 2) << " mm\n";
+        if (c.name == reference) continue;
+        std::cout << "  T_" << reference << "_" << c.name << ": " << Pose(c.T_ref_cam) << "\n";
+        if (const auto T = tree.Find(io::kBaseFrame, c.name); T && log.rig.Tree().HasFrame(io::kBaseFrame))
+          std::cout << "  T_" << io::kBaseFrame << "_" << c.name << ": " << Pose(*T) << "\n";
+      }
       for (size_t i = 0; i + 1 < listed.size(); ++i) {
         const Isometry3 T = result.T_cam_cam(listed[i + 1], listed[i]);
-        std::cout << "T_" << listed[i + 1] << "_" << listed[i] << ": rotation " << RadToDeg(RotationAngle(T.linear()))
-                  << " deg, baseline " << T.translation().norm() * 1e3 << " mm";
+        std::cout << "T_" << listed[i + 1] << "_" << listed[i] << ": rotation " << Fixed(RadToDeg(RotationAngle(T.linear())), 3)
+                  << " deg, baseline " << Fixed(T.translation().norm() * 1e3, 1) << " mm";
         Vec3 sr, st;
         if (result.bundle.PairSigmas(result.CameraIndex(listed[i + 1]), result.CameraIndex(listed[i]), &sr, &st))
-          std::cout << ", sigma rot " << sr.norm() << " deg, trans " << st.norm() << " mm";
-        std::cout << "\n";
+          std::cout << ", sigma rot " << Fixed(sr.norm(), 3) << " deg, trans " << Fixed(st.norm(), 2) << " mm";
+        std::cout << "\n  " << Pose(T) << "\n";
       }
+      std::cout << "outputs: " << out_path << "/{calibration.yaml, report.json, camchain.yaml, rig.yaml, urdf_joints.xml}\n"
+                << "figures: " << out_path << "/figures/{residuals.png, rig_top.png, rig_side.png} and views drawn per camera\n";
     }
     return 0;
   });

@@ -122,10 +122,20 @@ TEST_F(CalibrateE2e, RenderedPaperSetMeetsTheIssueAccuracyDespiteBadFrames) {
                               out.string() + " --quiet",
                           root_);
   ASSERT_EQ(run.exit_code, 0) << run.stderr_text;
-  // Every bad frame warned about exactly once.
-  for (const char* what : {"corrupt.png: does not decode", "missing.png: missing file", "black.png: black frame",
-                           "nomarker.png: no target detected"})
+  // Every broken frame warned about exactly once, even with --quiet; a frame without the marker
+  // is normal in a calibration set: counted in the camera's one line, listed in report.json.
+  for (const char* what : {"corrupt.png: does not decode", "missing.png: missing file", "black.png: black frame"})
     EXPECT_EQ(Count(run.stderr_text, what), 1) << what << "\n" << run.stderr_text;
+  EXPECT_EQ(Count(run.stderr_text, "nomarker.png"), 0) << run.stderr_text;
+  EXPECT_EQ(Count(run.stderr_text, "cam_left: target in 12 of 28 images (skipped: 1 black frame, 1 does not decode, "
+                                   "1 missing file, 13 no target detected)"),
+            1)
+      << run.stderr_text;
+  {
+    std::ifstream report(out / "report.json");
+    const std::string json((std::istreambuf_iterator<char>(report)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(Count(json, "nomarker.png"), 1) << "report.json lists every skipped image";
+  }
 
   const YAML::Node y = YAML::LoadFile((out / "calibration.yaml").string());
   ASSERT_EQ(y["reference"].as<std::string>(), "ref");

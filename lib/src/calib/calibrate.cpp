@@ -3,6 +3,7 @@
 #include <opencv2/core.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 #include <numeric>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include "fusion/core/progress.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/streams.hpp"
+#include "fusion/io/yaml.hpp"
 
 namespace fusion::calib {
 
@@ -52,6 +54,67 @@ std::vector<int> AssignInstants(const std::vector<TimeNs>& t_ns, TimeNs toleranc
   if (count) *count = n;
   return instant;
 }
+
+namespace {
+
+// The dictionary family of a predefined name ("DICT_6X6_250" -> "DICT_6X6"), or the name.
+std::string Family(const std::string& dictionary) {
+  const size_t last = dictionary.rfind('_');
+  if (dictionary.rfind("DICT_APRILTAG", 0) == 0 || dictionary == "DICT_ARUCO_ORIGINAL" || last == std::string::npos)
+    return dictionary;
+  return dictionary.substr(0, last);
+}
+
+std::string Ms(double t_ns) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.1f ms", t_ns * 1e-6);
+  return text;
+}
+
+// A camera none of whose views shares an instant with another camera's can never be chained to
+// the reference. The usual cause is a clock offset between unsynchronised cameras (the reference
+// and a D435i are not hardware-synchronised): say how far apart the frames are.
+void RequireSharedInstants(const std::vector<std::string>& cameras, const std::vector<CalibView>& views,
+                           TimeNs tolerance_ns) {
+  if (cameras.size() < 2) return;
+  std::map<int, std::set<int>> cameras_of_instant;
+  for (const auto& v : views) cameras_of_instant[v.instant].insert(v.camera);
+  for (int c = 0; c < static_cast<int>(cameras.size()); ++c) {
+    bool shared = false;
+    for (const auto& v : views)
+      if (v.camera == c && cameras_of_instant[v.instant].size() > 1) shared = true;
+    if (shared) continue;
+    std::vector<TimeNs> others;
+    for (const auto& v : views)
+      if (v.camera != c) others.push_back(v.image.t_ns);
+    std::sort(others.begin(), others.end());
+    std::vector<TimeNs> offsets;
+    for (const auto& v : views) {
+      if (v.camera != c || others.empty()) continue;
+      const auto it = std::lower_bound(others.begin(), others.end(), v.image.t_ns);
+      TimeNs best = std::numeric_limits<TimeNs>::max();
+      if (it != others.end()) best = std::min(best, *it - v.image.t_ns);
+      if (it != others.begin()) best = std::min(best, v.image.t_ns - *std::prev(it));
+      offsets.push_back(best);
+    }
+    std::string why;
+    if (!offsets.empty()) {
+      std::nth_element(offsets.begin(), offsets.begin() + static_cast<std::ptrdiff_t>(offsets.size() / 2), offsets.end());
+      const TimeNs median = offsets[offsets.size() / 2];
+      why = ": its frames with the target are " + Ms(static_cast<double>(median)) +
+            " (median) from the nearest frame of another camera with the target, beyond the sync tolerance of " +
+            Ms(static_cast<double>(tolerance_ns)) +
+            (median < 200'000'000 ? " (a clock offset between unsynchronised cameras: with the target held still, "
+                                    "raise the tolerance: fusion-calibrate --sync-tolerance-ms " +
+                                        std::to_string(static_cast<long long>(std::ceil(median * 1e-6 * 1.5))) + ")"
+                                  : " (were they recorded together, on one clock?)");
+    }
+    throw UnsolvableError("camera " + cameras[c] + " is never seen at the same instant as another camera" + why +
+                          ": no extrinsics");
+  }
+}
+
+}  // namespace
 
 CalibrationResult CalibrateRig(const std::vector<std::string>& cameras, const std::vector<CameraModel>& models,
                                const std::vector<ImageObservation>& observations, const CalibrateOptions& options) {
@@ -98,6 +161,7 @@ CalibrationResult CalibrateRig(const std::vector<std::string>& cameras, const st
                                   [&](const CalibView& v) { return v.camera == static_cast<int>(c); });
     if (!seen) throw UnsolvableError("camera " + cameras[c] + " never sees the calibration target: no extrinsics");
   }
+  RequireSharedInstants(cameras, result.views, options.sync_tolerance_ns);
 
   result.graph = InitializeGraph(cameras, models, 0, result.views, options.graph);
 
@@ -113,6 +177,53 @@ CalibrationResult CalibrateRig(const std::vector<std::string>& cameras, const st
   if (!result.ok) throw UnsolvableError("bundle adjustment did not converge: " + result.bundle.solver_report);
   return result;
 }
+
+namespace {
+
+// Searches a few images without the target for markers of other dictionaries; the one that finds
+// the most markers (with their ids) goes into the summary, named by the smallest predefined
+// dictionary of its family that holds every id seen.
+void ProbeOtherDictionaries(const std::vector<std::filesystem::path>& images, const std::string& dictionary,
+                            const DetectOptions& detect, CameraDetectionSummary* summary) {
+  static const char* const kCandidates[] = {"DICT_4X4_1000", "DICT_5X5_1000", "DICT_6X6_1000", "DICT_7X7_1000",
+                                            "DICT_ARUCO_ORIGINAL", "DICT_APRILTAG_36h11", "DICT_APRILTAG_25h9",
+                                            "DICT_APRILTAG_16h5"};
+  constexpr size_t kProbeImages = 3;
+  std::vector<cv::Mat> gray;
+  for (size_t k = 0; k < kProbeImages && k < images.size(); ++k) {
+    try {
+      gray.push_back(io::ReadGrayImage(images[images.size() * k / kProbeImages]));
+    } catch (const Error&) {
+    }
+  }
+  // ArUco families first: the small AprilTag families (16h5 above all) decode texture as tags,
+  // so they are asked only when no ArUco family finds anything, and then without bit errors.
+  DetectOptions exact = detect;
+  exact.max_hamming = 0;
+  size_t best = 0;
+  for (const char* candidate : kCandidates) {
+    if (Family(candidate) == Family(dictionary)) continue;
+    const bool apriltag = std::string(candidate).rfind("DICT_APRILTAG", 0) == 0;
+    if (apriltag && best > 0) break;
+    std::set<int> ids;
+    size_t found = 0;
+    for (const auto& g : gray)
+      for (const auto& m : DetectMarkers(g, candidate, apriltag ? exact : detect)) ids.insert(m.id), ++found;
+    if (found <= best) continue;
+    best = found;
+    summary->other_ids = ids;
+    summary->other_dictionary = candidate;
+    const std::string family = Family(candidate);
+    if (family != candidate)
+      for (const int size : {50, 100, 250, 1000})
+        if (*ids.rbegin() < size) {
+          summary->other_dictionary = family + "_" + std::to_string(size);
+          break;
+        }
+  }
+}
+
+}  // namespace
 
 DetectedSet DetectCalibrationSet(const io::LogDir& log, const std::vector<std::string>& cameras,
                                  const io::TargetSpec& target, const DetectSetOptions& options) {
@@ -130,11 +241,19 @@ DetectedSet DetectCalibrationSet(const io::LogDir& log, const std::vector<std::s
   size_t done = 0;
   // One detector for the whole set: an AprilTag decoder costs ~150 ms to build.
   const TargetDetector detector(target, options.detect);
+  const std::set<int> listed_ids(target.ids.begin(), target.ids.end());
   for (const auto& [cam, records] : streams) {
+    CameraDetectionSummary summary;
+    summary.camera = cam;
+    summary.images = static_cast<int>(records.size());
+    std::vector<std::filesystem::path> probe;  // non-blank images without the target
     for (const auto& rec : records) {
       progress.Update(++done);
       const std::filesystem::path path = log.ImagePath(cam, rec.filename);
-      auto warn = [&](const std::string& what) { set.warnings.push_back({cam, path.string(), what}); };
+      auto warn = [&](const std::string& what) {
+        set.warnings.push_back({cam, path.string(), what});
+        ++summary.skipped[what];
+      };
       if (!std::filesystem::exists(path)) {
         warn("missing file");
         continue;
@@ -153,10 +272,15 @@ DetectedSet DetectCalibrationSet(const io::LogDir& log, const std::vector<std::s
         continue;
       }
       DetectionResult det = detector.Detect(gray);
+      if (target.type == io::TargetType::kArucoMarkers && !listed_ids.empty())
+        for (const auto& m : det.markers)
+          if (!listed_ids.count(m.id)) summary.ignored_ids.insert(m.id);
       if (det.targets.empty()) {
         warn("no target detected");
+        probe.push_back(path);
         continue;
       }
+      ++summary.with_target;
       ImageObservation obs;
       obs.camera = cam;
       obs.t_ns = rec.t_ns;
@@ -164,9 +288,54 @@ DetectedSet DetectCalibrationSet(const io::LogDir& log, const std::vector<std::s
       obs.targets = std::move(det.targets);
       set.observations.push_back(std::move(obs));
     }
+    if (summary.with_target == 0 && !target.dictionary.empty() && !probe.empty())
+      ProbeOtherDictionaries(probe, target.dictionary, options.detect, &summary);
+    set.cameras.push_back(std::move(summary));
   }
   progress.Finish();
   return set;
+}
+
+std::string CameraDetectionSummary::OneLine() const {
+  std::string line = camera + ": target in " + std::to_string(with_target) + " of " + std::to_string(images) + " images";
+  std::string rest;
+  for (const auto& [what, n] : skipped) rest += (rest.empty() ? "" : ", ") + std::to_string(n) + " " + what;
+  if (!rest.empty()) line += " (skipped: " + rest + ")";
+  return line;
+}
+
+std::string CameraDetectionSummary::WhyNoTarget(const io::TargetSpec& target) const {
+  auto ids = [](const std::set<int>& s) {
+    std::string out;
+    int n = 0;
+    for (int id : s) {
+      if (++n > 12) return out + ", ...";
+      out += (out.empty() ? "" : ", ") + std::to_string(id);
+    }
+    return out;
+  };
+  std::string why = "camera " + camera + " never sees the calibration target (" + io::ToString(target.type) +
+                    (target.dictionary.empty() ? "" : " of " + target.dictionary) + ") in its " +
+                    std::to_string(images) + " images";
+  if (!other_dictionary.empty()) {
+    const std::string family = Family(other_dictionary);
+    why += ": its images hold markers of " + other_dictionary + " (ids " + ids(other_ids) +
+           (family != other_dictionary ? "; any larger " + family + " dictionary holds them too" : std::string()) +
+           "), not of " + target.dictionary + ": is target.yaml's dictionary wrong?";
+  }
+  else if (!ignored_ids.empty())
+    why += ": it sees markers " + ids(ignored_ids) + " of " + target.dictionary +
+           ", which target.yaml's ids do not list: are its ids wrong?";
+  else if (!skipped.empty() && skipped.count("no target detected") == 0)
+    why += ": every image was skipped (" + OneLine().substr(camera.size() + 2) + ")";
+  else
+    why += ": no marker of any dictionary in the images searched (out of view, too small, or blurred?)";
+  return why;
+}
+
+void RequireTargetSeen(const DetectedSet& set, const io::TargetSpec& target) {
+  for (const auto& c : set.cameras)
+    if (c.with_target == 0) throw UnsolvableError(c.WhyNoTarget(target) + ": no extrinsics");
 }
 
 void BoardScanSetOptions::Validate() const {
@@ -188,6 +357,7 @@ BoardScanSet CollectBoardScans(const io::LogDir& log, const std::string& camera,
   DetectedSet detected = DetectCalibrationSet(log, {camera}, target, options.detect);
   BoardScanSet set;
   set.warnings = detected.warnings;
+  set.detection = detected.cameras.front();
 
   const TargetPoints layout = TargetLayout(target);
   Vec2 lo(std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());

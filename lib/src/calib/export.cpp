@@ -10,6 +10,8 @@
 #include "fusion/core/error.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/images.hpp"
+#include "fusion/io/plot.hpp"
+#include "fusion/io/rig_check.hpp"
 #include "fusion/io/yaml.hpp"
 
 namespace fusion::calib {
@@ -300,65 +302,174 @@ cv::Mat DrawView(const cv::Mat& image, const CalibView& view, const ViewResidual
   return out;
 }
 
+namespace {
+const cv::Scalar kViewGreen(0, 150, 0), kViewRed(0, 0, 220);
+cv::Scalar CameraColour(int c) {
+  static const cv::Scalar colours[] = {{200, 90, 0}, {0, 140, 230}, {160, 0, 160}, {0, 160, 80}, {90, 90, 200}};
+  return colours[c % 5];
+}
+std::string Fmt(const char* fmt, double a, double b = 0.0, double c = 0.0) {
+  char text[200];
+  std::snprintf(text, sizeof(text), fmt, a, b, c);
+  return text;
+}
+}  // namespace
+
 cv::Mat ResidualPlot(const CalibrationResult& result) {
   const BundleResult& b = result.bundle;
   const int n_cam = static_cast<int>(b.cameras.size());
-  const int panel = 320, margin = 40;
-  const int n_views = static_cast<int>(b.views.size());
-  const int bar_w = std::max(2, std::min(12, 900 / std::max(1, n_views)));
-  const int bars_width = std::max(panel * n_cam, margin * 2 + bar_w * n_views);
-  const int width = std::max(panel * n_cam, bars_width);
-  const int bars_height = 260;
-  cv::Mat img(panel + margin + bars_height, width, CV_8UC3, cv::Scalar(255, 255, 255));
-  const cv::Scalar black(0, 0, 0), green(0, 150, 0), red(0, 0, 220), gray(160, 160, 160);
-  // Scatter: du, dv per camera, limits from the 99th percentile of active residuals.
+  std::vector<cv::Mat> panels;
+  // Scatter per camera: du, dv; limits from the 99th percentile of this camera's active
+  // residuals (a 0.02 px cloud fills its panel as a 2 px one does).
   for (int c = 0; c < n_cam; ++c) {
     std::vector<double> mags;
+    int active = 0, rejected = 0;
     for (const auto& r : b.views)
-      if (r.camera == c && !r.rejected)
-        for (const auto& e : r.residuals_px) mags.push_back(std::max(std::abs(e.x()), std::abs(e.y())));
+      if (r.camera == c)
+        for (const auto& e : r.residuals_px) {
+          if (!r.rejected) mags.push_back(std::max(std::abs(e.x()), std::abs(e.y())));
+          ++(r.rejected ? rejected : active);
+        }
     std::sort(mags.begin(), mags.end());
-    const double lim = std::max(0.5, mags.empty() ? 1.0 : 1.2 * mags[static_cast<size_t>(0.99 * (mags.size() - 1))]);
-    const cv::Point origin(c * panel + panel / 2, panel / 2 + 10);
-    const double s = (panel / 2 - margin / 2) / lim;
-    cv::rectangle(img, cv::Rect(c * panel + margin / 2, 10 + margin / 4, panel - margin, panel - margin), gray);
-    cv::line(img, origin - cv::Point(panel / 2 - margin / 2, 0), origin + cv::Point(panel / 2 - margin / 2, 0), gray);
-    cv::line(img, origin - cv::Point(0, panel / 2 - margin / 2), origin + cv::Point(0, panel / 2 - margin / 2), gray);
-    for (const auto& r : b.views) {
-      if (r.camera != c) continue;
-      for (const auto& e : r.residuals_px) {
-        const cv::Point p(origin.x + static_cast<int>(std::lround(std::clamp(e.x(), -lim, lim) * s)),
-                          origin.y + static_cast<int>(std::lround(std::clamp(e.y(), -lim, lim) * s)));
-        cv::circle(img, p, 1, r.rejected ? red : green, cv::FILLED);
+    const double lim = std::max(1e-3, mags.empty() ? 1.0 : 1.25 * mags[static_cast<size_t>(0.99 * (mags.size() - 1))]);
+    io::Plot plot(420, 440, -lim, lim, -lim, lim, true);
+    plot.Axes("du = projected - measured (px)", "dv (px)",
+              b.cameras[c].name + Fmt(": rms %.3f px", b.cameras[c].rms_px));
+    plot.Line(-lim, 0, lim, 0, cv::Scalar(150, 150, 150));
+    plot.Line(0, -lim, 0, lim, cv::Scalar(150, 150, 150));
+    int clipped = 0;
+    for (const bool draw_rejected : {false, true})
+      for (const auto& r : b.views) {
+        if (r.camera != c || r.rejected != draw_rejected) continue;
+        for (const auto& e : r.residuals_px) {
+          // Image y grows down: dv is drawn downwards as in the image.
+          const double x = std::clamp(e.x(), -lim, lim), y = std::clamp(-e.y(), -lim, lim);
+          clipped += (x != e.x() || y != -e.y());
+          plot.Dot(x, y, r.rejected ? kViewRed : kViewGreen, 1);
+        }
       }
-    }
-    char text[128];
-    std::snprintf(text, sizeof(text), "%s rms %.3f px (+-%.2f px)", b.cameras[c].name.c_str(), b.cameras[c].rms_px, lim);
-    cv::putText(img, text, cv::Point(c * panel + 10, panel + 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
+    std::vector<io::Plot::LegendEntry> legend = {{"active views (" + std::to_string(active) + " points)", kViewGreen, io::Plot::Mark::kDot}};
+    if (rejected) legend.push_back({"rejected views (" + std::to_string(rejected) + ")", kViewRed, io::Plot::Mark::kDot});
+    if (clipped) legend.push_back({std::to_string(clipped) + " beyond the frame, drawn on its edge", cv::Scalar(90, 90, 90), io::Plot::Mark::kDot});
+    plot.Legend(legend, 1);
+    panels.push_back(plot.image());
   }
-  // Bars: per-view RMS in view order, coloured by camera, rejected views red, threshold line.
-  const int top = panel + margin, base = top + bars_height - 30;
-  double max_rms = b.rejection_threshold_px;
+  cv::Mat top = io::SideBySide(panels);
+  // Bars: per-view RMS in view order, coloured by camera, rejected views red, the threshold.
+  const int n_views = static_cast<int>(b.views.size());
+  // Scaled to the bars; a threshold far above them is written instead of squashing them.
+  double max_rms = 0.0;
   for (const auto& r : b.views) max_rms = std::max(max_rms, r.rms_px);
-  max_rms = std::max(max_rms, 1e-3) * 1.1;
-  const double sy = (bars_height - 60) / max_rms;
+  if (b.rejection_threshold_px > 0 && b.rejection_threshold_px < 2.0 * max_rms) max_rms = b.rejection_threshold_px;
+  max_rms = std::max(max_rms, 1e-3) * 1.15;
+  io::Plot bars(std::max(top.cols, 600), 320, -0.5, std::max(1, n_views) - 0.5, 0.0, max_rms, false);
+  bars.Axes("view (in the order of report.json's views)", "RMS (px)", "per-view reprojection RMS");
   for (int v = 0; v < n_views; ++v) {
     const auto& r = b.views[v];
-    const int x = margin + v * bar_w;
-    const int h = static_cast<int>(std::lround(r.rms_px * sy));
-    const cv::Scalar colour = r.rejected ? red : cv::Scalar(200 - 60 * (r.camera % 3), 120 + 40 * (r.camera % 3), 60);
-    cv::rectangle(img, cv::Rect(x, base - h, std::max(1, bar_w - 1), std::max(1, h)), colour, cv::FILLED);
+    const cv::Scalar colour = r.rejected ? kViewRed : CameraColour(r.camera);
+    bars.Fill({{v - 0.4, 0.0}, {v + 0.4, 0.0}, {v + 0.4, r.rms_px}, {v - 0.4, r.rms_px}}, colour, 1.0);
   }
-  cv::line(img, cv::Point(margin, base), cv::Point(margin + n_views * bar_w, base), black);
-  if (b.rejection_threshold_px > 0) {
-    const int y = base - static_cast<int>(std::lround(b.rejection_threshold_px * sy));
-    cv::line(img, cv::Point(margin, y), cv::Point(margin + n_views * bar_w, y), red, 1, cv::LINE_AA);
+  std::vector<io::Plot::LegendEntry> legend;
+  for (int c = 0; c < n_cam; ++c) legend.push_back({b.cameras[c].name, CameraColour(c), io::Plot::Mark::kPatch});
+  if (std::any_of(b.views.begin(), b.views.end(), [](const ViewResidual& r) { return r.rejected; }))
+    legend.push_back({"rejected view", kViewRed, io::Plot::Mark::kPatch});
+  if (b.rejection_threshold_px > 0 && b.rejection_threshold_px <= max_rms) {
+    bars.Line(-0.5, b.rejection_threshold_px, n_views - 0.5, b.rejection_threshold_px, kViewRed, 1);
+    legend.push_back({Fmt("rejection threshold %.3f px", b.rejection_threshold_px), kViewRed, io::Plot::Mark::kLine});
+  } else if (b.rejection_threshold_px > 0) {
+    legend.push_back({Fmt("rejection threshold %.3f px (above the frame)", b.rejection_threshold_px), kViewRed,
+                      io::Plot::Mark::kLine});
   }
-  char text[160];
-  std::snprintf(text, sizeof(text), "per-view RMS (px), max %.2f; red line: rejection threshold %.2f px; red bars: rejected",
-                max_rms / 1.1, b.rejection_threshold_px);
-  cv::putText(img, text, cv::Point(margin, top + 15), cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
-  return img;
+  bars.Legend(legend, 1);
+  cv::Mat out(top.rows + bars.image().rows, std::max(top.cols, bars.image().cols), CV_8UC3, cv::Scalar(255, 255, 255));
+  top.copyTo(out(cv::Rect(0, 0, top.cols, top.rows)));
+  bars.image().copyTo(out(cv::Rect(0, top.rows, bars.image().cols, bars.image().rows)));
+  return out;
+}
+
+cv::Mat LidarResultPlot(const std::vector<BoardScan>& boards, const LidarCalibResult& result, const std::string& camera,
+                        const std::string& laser) {
+  FUSION_CHECK(result.T_cam_board.size() == boards.size() && result.boards.size() == boards.size(),
+               "LidarResultPlot: result does not belong to these boards");
+  // Each board's cut by the scan plane (z = 0 of the laser) under the calibrated transform.
+  std::vector<std::pair<Vec2, Vec2>> cuts(boards.size());
+  std::vector<bool> has_cut(boards.size(), false);
+  Vec2 lo(0, 0), hi(0, 0);
+  const Vec3 cam_laser = result.T_laser_cam.translation();
+  lo = lo.cwiseMin(cam_laser.head<2>()), hi = hi.cwiseMax(cam_laser.head<2>());
+  for (size_t k = 0; k < boards.size(); ++k) {
+    const Isometry3 T_laser_board = result.T_laser_cam * result.T_cam_board[k];
+    const Vec2 a = boards[k].board_min_m, c = boards[k].board_max_m;
+    const Vec3 corners[4] = {T_laser_board * Vec3(a.x(), a.y(), 0), T_laser_board * Vec3(c.x(), a.y(), 0),
+                             T_laser_board * Vec3(c.x(), c.y(), 0), T_laser_board * Vec3(a.x(), c.y(), 0)};
+    std::vector<Vec2> hits;
+    for (int e = 0; e < 4; ++e) {
+      const Vec3 &p = corners[e], &q = corners[(e + 1) % 4];
+      if ((p.z() > 0) == (q.z() > 0)) continue;
+      const double t = p.z() / (p.z() - q.z());
+      hits.push_back((p + t * (q - p)).head<2>());
+    }
+    if (hits.size() < 2) continue;
+    cuts[k] = {hits[0], hits[1]};
+    has_cut[k] = true;
+    for (const auto& h : hits) lo = lo.cwiseMin(h), hi = hi.cwiseMax(h);
+  }
+  const double pad = 0.15 * std::max(0.5, (hi - lo).maxCoeff());
+  lo.array() -= pad, hi.array() += pad;
+  io::Plot top(760, 640, lo.x(), hi.x(), lo.y(), hi.y(), true);
+  top.Axes("x in " + laser + " (m)", "y (m)", "scan points on the board planes, " + laser + " frame");
+  const double gate = std::max(3.0 * result.rms_m, 0.02);
+  const cv::Scalar gray(170, 170, 170);
+  for (size_t k = 0; k < boards.size(); ++k)
+    for (const auto& p : boards[k].scan_points_laser_m)
+      if (p.x() > lo.x() && p.x() < hi.x() && p.y() > lo.y() && p.y() < hi.y()) top.Dot(p.x(), p.y(), gray, 1);
+  for (size_t k = 0; k < boards.size(); ++k) {
+    const cv::Scalar colour = CameraColour(static_cast<int>(k));
+    BoardScan adjusted = boards[k];
+    adjusted.T_cam_board = result.T_cam_board[k];
+    for (const auto& p : PointsOnBoard(adjusted, result.T_laser_cam, gate, 0.0, 0.0)) top.Dot(p.x(), p.y(), colour, 2);
+  }
+  // The cuts over the points, thin and dark, so that both stay visible.
+  for (size_t k = 0; k < boards.size(); ++k)
+    if (has_cut[k]) {  // a white halo keeps the line visible over dark points
+      top.Line(cuts[k].first.x(), cuts[k].first.y(), cuts[k].second.x(), cuts[k].second.y(), cv::Scalar(255, 255, 255), 3);
+      top.Line(cuts[k].first.x(), cuts[k].first.y(), cuts[k].second.x(), cuts[k].second.y(), cv::Scalar(40, 40, 40), 1);
+    }
+  top.Dot(0, 0, cv::Scalar(0, 0, 0), 4);
+  top.Label(0, 0, laser, cv::Scalar(0, 0, 0));
+  top.Cross(cam_laser.x(), cam_laser.y(), cv::Scalar(0, 0, 0), 6);
+  top.Label(cam_laser.x(), cam_laser.y(), camera, cv::Scalar(0, 0, 0));
+  top.Legend({{"scan points (every board's scan)", gray, io::Plot::Mark::kDot},
+              {"points on a board (one colour per board)", CameraColour(0), io::Plot::Mark::kDot},
+              {"board cut by the scan plane (calibrated)", cv::Scalar(40, 40, 40), io::Plot::Mark::kLine},
+              {laser + " origin", cv::Scalar(0, 0, 0), io::Plot::Mark::kDot},
+              {camera + " (calibrated)", cv::Scalar(0, 0, 0), io::Plot::Mark::kCross}},
+             1);
+  // Residuals: signed point-to-plane distances per board.
+  double lim = 1e-3;
+  for (const auto& b : result.boards)
+    for (double r : b.residuals_m) lim = std::max(lim, std::abs(r) * 1e3);
+  lim *= 1.15;
+  io::Plot res(640, 640, -0.5, std::max<double>(1, boards.size()) - 0.5, -lim, lim, false);
+  res.Axes("board (in time order)", "point-to-plane distance (mm)",
+           "residuals: rms " + Fmt("%.2f mm over %g points", result.rms_m * 1e3, result.points_used));
+  res.Line(-0.5, 0, boards.size() - 0.5, 0, gray);
+  const double sigma_mm = result.point_sigma_m * 1e3;
+  res.BandY(-sigma_mm, sigma_mm, cv::Scalar(120, 200, 120), 0.3);
+  for (size_t k = 0; k < result.boards.size(); ++k) {
+    const auto& b = result.boards[k];
+    const size_t n = b.residuals_m.size();
+    for (size_t i = 0; i < n; ++i) {
+      const double x = static_cast<double>(k) + 0.6 * ((n > 1 ? static_cast<double>(i) / (n - 1) : 0.5) - 0.5);
+      res.Dot(x, b.residuals_m[i] * 1e3, b.used ? CameraColour(static_cast<int>(k)) : kViewRed, 1);
+    }
+  }
+  std::vector<io::Plot::LegendEntry> res_legend = {{"residual of a point (colour: board)", CameraColour(0), io::Plot::Mark::kDot}};
+  if (std::any_of(result.boards.begin(), result.boards.end(), [](const BoardResidual& b) { return !b.used; }))
+    res_legend.push_back({"board not used (too few points)", kViewRed, io::Plot::Mark::kDot});
+  res_legend.push_back({Fmt("+-1 sigma range noise (%.1f mm)", sigma_mm), cv::Scalar(120, 200, 120), io::Plot::Mark::kPatch});
+  res.Legend(res_legend, 1);
+  return io::SideBySide({top.image(), res.image()});
 }
 
 void WriteCalibrationOutputs(const std::filesystem::path& dir, const CalibrationResult& result,
@@ -371,6 +482,26 @@ void WriteCalibrationOutputs(const std::filesystem::path& dir, const Calibration
   if (rig) io::WriteRig(dir / "rig.yaml", RigWithCalibration(*rig, result, listed));
   std::filesystem::create_directories(dir / "figures");
   io::WritePng(dir / "figures" / "residuals.png", ResidualPlot(result));
+  if (rig) {
+    // The calibrated rig as the robot carries it (with the reference hung from the first camera).
+    io::Rig drawn = RigWithCalibration(*rig, result, listed);
+    io::RigCheckOptions view;
+    view.figure_range_m = 1.0;
+    std::string frame = "in " + drawn.base_frame;
+    if (!drawn.Tree().Find(io::kBaseFrame, listed.front())) {
+      // No floor frame (a calibration set's rig): the first camera's body frame instead (x its
+      // viewing axis, z up in its image), so that the views still show the rig from above.
+      Isometry3 T_body_optical = Isometry3::Identity();
+      T_body_optical.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+      const std::string body = listed.front() + "_body";
+      drawn.transforms.push_back({listed.front(), body, T_body_optical.inverse(), io::TransformSpelling::kMatrix});
+      drawn.base_frame = body;
+      view.draw_floor = false;
+      frame = "in " + body + " (x " + listed.front() + "'s axis, z up in its image)";
+    }
+    io::WritePng(dir / "figures" / "rig_top.png", io::DrawRigTopView(drawn, view, "calibrated rig from above, " + frame));
+    io::WritePng(dir / "figures" / "rig_side.png", io::DrawRigSideView(drawn, view, "calibrated rig from the side, " + frame));
+  }
   const BundleResult& b = result.bundle;
   for (size_t c = 0; c < result.cameras.size(); ++c) {
     // A few views spread over the set, plus every rejected one (people look at those).
@@ -443,6 +574,17 @@ CameraModel ModelFrom(const std::vector<double>& k4, const std::string& distorti
   return m;
 }
 
+// A file of intrinsics for a camera that is not calibrated would be silently ignored.
+void RequireKnownCameras(const std::map<std::string, CameraModel>& read, const std::vector<std::string>& cameras,
+                         const std::string& where) {
+  if (cameras.empty()) return;
+  for (const auto& [name, model] : read)
+    if (std::find(cameras.begin(), cameras.end(), name) == cameras.end())
+      throw InputError(where + ": camera '" + name + "' is none of the cameras calibrated (" +
+                       io::JoinNames(cameras, ", ") + ")" + io::DidYouMean(name, cameras) +
+                       ": its intrinsics would be ignored");
+}
+
 }  // namespace
 
 std::map<std::string, CameraModel> ReadIntrinsicsFile(const std::filesystem::path& path,
@@ -473,6 +615,7 @@ std::map<std::string, CameraModel> ReadIntrinsicsFile(const std::filesystem::pat
       if (m.Has(key)) m.Node(key);
     m.Finish();
     out[name] = ModelFrom({k[0], k[4], k[2], k[5]}, dist, coeffs, width, height, file);
+    RequireKnownCameras(out, camera_order, file + ": camera_name");
     return out;
   }
   // Kalibr camchain: cam0, cam1, ...
@@ -501,6 +644,7 @@ std::map<std::string, CameraModel> ReadIntrinsicsFile(const std::filesystem::pat
     if (name.empty()) throw InputError(c.WhereKey("rostopic") + ": cannot tell which camera this entry is");
     out[name] = ModelFrom(k, dist, coeffs, res[0], res[1], c.where());
   }
+  RequireKnownCameras(out, camera_order, file + ": cam*.rostopic");
   return out;
 }
 

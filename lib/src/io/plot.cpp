@@ -88,22 +88,29 @@ void Plot::Axes(const std::string& x_label, const std::string& y_label, const st
   cv::putText(image_, title, cv::Point(area_.x, 22), cv::FONT_HERSHEY_SIMPLEX, 0.5, kBlack, 1, cv::LINE_AA);
 }
 
+// Data are drawn into the plot area only (clipped at its frame).
+cv::Mat Plot::Area() { return image_(area_); }
+cv::Point2d Plot::InArea(double x, double y) const { return Px(x, y) - cv::Point2d(area_.x, area_.y); }
+
 void Plot::Line(double x0, double y0, double x1, double y1, const cv::Scalar& colour, int thickness) {
-  cv::line(image_, Px(x0, y0), Px(x1, y1), colour, thickness, cv::LINE_AA);
+  cv::Mat a = Area();
+  cv::line(a, InArea(x0, y0), InArea(x1, y1), colour, thickness, cv::LINE_AA);
 }
 
 void Plot::Polyline(const std::vector<cv::Point2d>& points, bool closed, const cv::Scalar& colour, int thickness) {
   std::vector<cv::Point> px;
-  for (const auto& p : points) px.push_back(Px(p.x, p.y));
-  cv::polylines(image_, px, closed, colour, thickness, cv::LINE_AA);
+  for (const auto& p : points) px.push_back(InArea(p.x, p.y));
+  cv::Mat a = Area();
+  cv::polylines(a, px, closed, colour, thickness, cv::LINE_AA);
 }
 
 void Plot::Fill(const std::vector<cv::Point2d>& points, const cv::Scalar& colour, double alpha) {
   std::vector<cv::Point> px;
-  for (const auto& p : points) px.push_back(Px(p.x, p.y));
-  cv::Mat layer = image_.clone();
+  for (const auto& p : points) px.push_back(InArea(p.x, p.y));
+  cv::Mat a = Area();
+  cv::Mat layer = a.clone();
   cv::fillPoly(layer, std::vector<std::vector<cv::Point>>{px}, colour, cv::LINE_AA);
-  cv::addWeighted(layer, alpha, image_, 1.0 - alpha, 0.0, image_);
+  cv::addWeighted(layer, alpha, a, 1.0 - alpha, 0.0, a);
 }
 
 void Plot::BandY(double y0, double y1, const cv::Scalar& colour, double alpha) {
@@ -111,13 +118,15 @@ void Plot::BandY(double y0, double y1, const cv::Scalar& colour, double alpha) {
 }
 
 void Plot::Dot(double x, double y, const cv::Scalar& colour, int radius_px) {
-  cv::circle(image_, Px(x, y), radius_px, colour, cv::FILLED, cv::LINE_AA);
+  cv::Mat a = Area();
+  cv::circle(a, InArea(x, y), radius_px, colour, cv::FILLED, cv::LINE_AA);
 }
 
 void Plot::Cross(double x, double y, const cv::Scalar& colour, int h) {
-  const cv::Point2d p = Px(x, y);
-  cv::line(image_, p - cv::Point2d(h, h), p + cv::Point2d(h, h), colour, 1, cv::LINE_AA);
-  cv::line(image_, p - cv::Point2d(h, -h), p + cv::Point2d(h, -h), colour, 1, cv::LINE_AA);
+  const cv::Point2d p = InArea(x, y);
+  cv::Mat a = Area();
+  cv::line(a, p - cv::Point2d(h, h), p + cv::Point2d(h, h), colour, 1, cv::LINE_AA);
+  cv::line(a, p - cv::Point2d(h, -h), p + cv::Point2d(h, -h), colour, 1, cv::LINE_AA);
 }
 
 void Plot::Text(double x, double y, const std::string& text, const cv::Scalar& colour, double scale) {
@@ -157,6 +166,14 @@ void Plot::Legend(const std::vector<LegendEntry>& entries, int corner) {
     return cv::Rect((c % 2 == 0) ? area_.x + 6 : area_.x + area_.width - w - 6,
                     (c < 2) ? area_.y + 6 : area_.y + area_.height - h - 6, w, h);
   };
+  if (corner == kOutsideRight) {  // beside the plot: the image grows to the right
+    cv::Mat wider(image_.rows, image_.cols + w + 12, CV_8UC3, cv::Scalar(255, 255, 255));
+    image_.copyTo(wider(cv::Rect(0, 0, image_.cols, image_.rows)));
+    image_ = wider;
+    const int x = area_.x + area_.width + kRight, y = area_.y;
+    DrawLegend(entries, cv::Rect(x, y, w, h));
+    return;
+  }
   if (corner < 0) {  // the corner that hides the least of what is drawn
     size_t best = 0;
     for (int c = 0; c < 4; ++c) {
@@ -166,7 +183,11 @@ void Plot::Legend(const std::vector<LegendEntry>& entries, int corner) {
       if (corner < 0 || white > best) best = white, corner = c;
     }
   }
-  const int x = place(corner).x, y = place(corner).y;
+  DrawLegend(entries, place(corner));
+}
+
+void Plot::DrawLegend(const std::vector<LegendEntry>& entries, const cv::Rect& box) {
+  const int row = 18, x = box.x, y = box.y, w = box.width, h = box.height;
   cv::rectangle(image_, cv::Rect(x, y, w, h), cv::Scalar(255, 255, 255), cv::FILLED);
   cv::rectangle(image_, cv::Rect(x, y, w, h), cv::Scalar(120, 120, 120), 1);
   for (size_t i = 0; i < entries.size(); ++i) {

@@ -249,15 +249,15 @@ cv::Mat DrawRig(const Rig& rig, const RigCheckOptions& options, const std::strin
     if (s.type == StreamType::kScan) grow(s.T_base_sensor * Vec3(R, 0, 0)), grow(s.T_base_sensor * Vec3(-R, 0, 0)),
         grow(s.T_base_sensor * Vec3(0, R, 0)), grow(s.T_base_sensor * Vec3(0, -R, 0));
   }
-  if (side) lo_v = std::max(lo_v, -0.3);
+  if (side && options.draw_floor) lo_v = std::max(lo_v, -0.3);  // below the floor: only frustum ends
   const double pad = 0.05 * std::max(hi_h - lo_h, hi_v - lo_v);
-  Plot plot(1000, 760, lo_h - pad, hi_h + pad, lo_v - pad, hi_v + pad, true);
+  Plot plot(860, 700, lo_h - pad, hi_h + pad, lo_v - pad, hi_v + pad, true);
   static const char* names[] = {"x", "y", "z"};
   plot.Axes(std::string(names[ax_h]) + " in " + rig.base_frame + " (m)", std::string(names[ax_v]) + " (m)", title);
   std::vector<Plot::LegendEntry> legend;
   auto P = [&](const Vec3& p) { return cv::Point2d(p[ax_h], p[ax_v]); };
 
-  if (side) {
+  if (side && options.draw_floor) {
     plot.BandY(options.band_min_m, options.band_max_m, kBand, 0.25);
     plot.BandY(plot.y_lo(), 0.0, cv::Scalar(150, 150, 150), 0.35);
     plot.Line(plot.x_lo(), 0.0, plot.x_hi(), 0.0, cv::Scalar(60, 60, 60), 2);
@@ -336,10 +336,15 @@ cv::Mat DrawRig(const Rig& rig, const RigCheckOptions& options, const std::strin
   legend.push_back({"y", kGreen, Plot::Mark::kLine});
   legend.push_back({"z (optical frames: z = viewing axis)", kBlue, Plot::Mark::kLine});
   legend.push_back({"frame origin", cv::Scalar(0, 0, 0), Plot::Mark::kDot});
-  plot.Legend(legend);
-  int row = 0;
-  for (const auto& w : check.warnings)
-    plot.Note(8, 18 + 16 * row++, "warning: " + w.key + ": " + w.what.substr(0, 110), kRed);
+  // Warnings along the bottom of the plot, then the legend where it hides the least.
+  const int notes = static_cast<int>(std::min<size_t>(check.warnings.size(), 6));
+  for (int row = 0; row < notes; ++row) {
+    const RigWarning& w = check.warnings[static_cast<size_t>(row)];
+    std::string text = "warning: " + w.key + ": " + w.what;
+    if (text.size() > 118) text = text.substr(0, 115) + "...";
+    plot.Note(8, static_cast<int>(plot.Px(0, plot.y_lo()).y) - 34 - 8 - 16 * (notes - 1 - row), text, kRed);
+  }
+  plot.Legend(legend, Plot::kOutsideRight);
   return plot.image();
 }
 

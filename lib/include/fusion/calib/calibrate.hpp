@@ -3,7 +3,9 @@
 // directory of synchronised camera streams) -> instants -> PnP -> camera graph -> bundle
 // adjustment. No state between the steps other than their explicit inputs and outputs.
 #include <filesystem>
+#include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -60,15 +62,42 @@ std::vector<int> AssignInstants(const std::vector<TimeNs>& t_ns, TimeNs toleranc
 
 /// Calibrates `cameras` (reference first) from detections. Observations of cameras not listed
 /// are ignored; a camera with two images in one instant keeps the first (InternalError is not
-/// raised: it is valid input). Throws UnsolvableError when a camera cannot be reached.
+/// raised: it is valid input). Throws UnsolvableError when a camera cannot be reached; for a
+/// camera whose views share no instant with any other camera's, it gives the median offset of
+/// its frames to the nearest frame of another camera and the sync tolerance.
 CalibrationResult CalibrateRig(const std::vector<std::string>& cameras, const std::vector<CameraModel>& models,
                                const std::vector<ImageObservation>& observations, const CalibrateOptions& options = {});
+
+/// One camera's detections over a set, for a one-line summary and for saying why a camera
+/// never sees the target.
+struct CameraDetectionSummary {
+  std::string camera;
+  int images = 0;       ///< listed in its data.csv
+  int with_target = 0;  ///< images with at least one usable target
+  std::map<std::string, int> skipped;  ///< InputWarning::what -> images
+  /// Decoded markers of the target's dictionary whose ids target.yaml does not list.
+  std::set<int> ignored_ids;
+  /// When no image has the target and the target is made of markers: another dictionary that
+  /// finds markers in a few of its images ("" when none does), and the ids it finds.
+  std::string other_dictionary;
+  std::set<int> other_ids;
+
+  /// "cam_left: target in 12 of 24 images (12 without the target)".
+  std::string OneLine() const;
+  /// Why no image has the target, as far as the set tells (wrong dictionary, ids, blank frames).
+  std::string WhyNoTarget(const io::TargetSpec& target) const;
+};
 
 struct DetectedSet {
   std::vector<ImageObservation> observations;  ///< images with at least one target
   std::vector<InputWarning> warnings;
   int images = 0;  ///< images listed in the streams' data.csv
+  std::vector<CameraDetectionSummary> cameras;  ///< in the order of the cameras asked for
 };
+
+/// Throws UnsolvableError (exit 3) naming the first camera of `set` without any image of the
+/// target, with CameraDetectionSummary::WhyNoTarget.
+void RequireTargetSeen(const DetectedSet& set, const io::TargetSpec& target);
 
 struct DetectSetOptions {
   DetectOptions detect;  ///< target detection
@@ -80,7 +109,9 @@ struct DetectSetOptions {
 
 /// Detects the target in every image of the cameras' streams. A missing file, an image that
 /// does not decode, a black frame and a frame without target are warnings (one per image), not
-/// errors; a missing stream or a malformed data.csv is an InputError naming it.
+/// errors; a missing stream or a malformed data.csv is an InputError naming it. For a camera
+/// that never sees a marker target, up to 3 of its images are searched with the other
+/// dictionaries (CameraDetectionSummary::other_dictionary).
 DetectedSet DetectCalibrationSet(const io::LogDir& log, const std::vector<std::string>& cameras,
                                  const io::TargetSpec& target, const DetectSetOptions& options = {});
 
@@ -98,6 +129,7 @@ struct BoardScanSetOptions {
 
 struct BoardScanSet {
   std::vector<BoardScan> boards;
+  CameraDetectionSummary detection;  ///< the camera's detections
   std::vector<InputWarning> warnings;  ///< bad images, images without a scan, poor poses
 };
 

@@ -50,12 +50,21 @@ std::string UrdfJoints(const CalibrationResult& result, const std::vector<std::s
 cv::Mat DrawView(const cv::Mat& image, const CalibView& view, const ViewResidual& residual,
                  const CameraModel& model, const Isometry3& T_cam_ref, const BundleResult& bundle);
 
-/// A residual scatter plot per camera (du, dv in pixels, active views green, rejected red) and
-/// a bar chart of per-view RMS with the rejection threshold: a BGR image.
+/// A residual scatter plot per camera (du, dv in pixels, axes scaled to the camera's residuals,
+/// active views green, rejected red) and a bar chart of per-view RMS by camera with the
+/// rejection threshold, with axes and legends: a BGR image.
 cv::Mat ResidualPlot(const CalibrationResult& result);
 
+/// The camera-to-LiDAR result in the laser frame: the scan points, those on each board, each
+/// board's cut by the scan plane under the calibrated transform, the camera's place; and every
+/// point's signed distance to its board plane per board (mm) with the range sigma. `result`
+/// must come from CalibrateCameraLidar(boards, ...).
+cv::Mat LidarResultPlot(const std::vector<BoardScan>& boards, const LidarCalibResult& result, const std::string& camera,
+                        const std::string& laser);
+
 /// Writes every output of a calibration into `dir` (an io::OutputDir's path): calibration.yaml,
-/// report.json, camchain.yaml, rig.yaml (when `rig` is given), urdf_joints.xml, figures/.
+/// report.json, camchain.yaml, rig.yaml (when `rig` is given), urdf_joints.xml, figures/
+/// (residuals.png; rig_top.png and rig_side.png of the calibrated rig when `rig` is given).
 /// `figure_views_per_camera` images per camera are drawn (re-read from their paths; an image
 /// that cannot be read again is skipped).
 void WriteCalibrationOutputs(const std::filesystem::path& dir, const CalibrationResult& result,
@@ -70,7 +79,8 @@ std::string LidarCalibrationYaml(const LidarCalibResult& result, const std::stri
 /// (image_width, image_height, camera_name, camera_matrix, distortion_model,
 /// distortion_coefficients, ...). Kalibr entries are named by a rostopic that contains
 /// "/<camera>/", else by their position in `camera_order`; camera_info by camera_name.
-/// Errors (kInvalidInput) name the file and key.
+/// Errors (kInvalidInput) name the file and key; with a non-empty `camera_order`, so is a
+/// camera that is none of them (its intrinsics would otherwise be silently ignored).
 std::map<std::string, CameraModel> ReadIntrinsicsFile(const std::filesystem::path& path,
                                                       const std::vector<std::string>& camera_order);
 

@@ -25,6 +25,7 @@ class Plot {
   /// `equal_aspect` one data unit has the same length on both axes (the ranges grow to fit).
   Plot(int width, int height, double x_lo, double x_hi, double y_lo, double y_hi, bool equal_aspect);
 
+  /// The image pixel of a data point. Lines, fills and marks are clipped at the plot area.
   cv::Point2d Px(double x, double y) const;
   double x_lo() const { return x_lo_; }
   double x_hi() const { return x_hi_; }
@@ -48,7 +49,9 @@ class Plot {
   /// Text at a pixel position inside the plot area (from its top-left corner).
   void Note(int px, int py, const std::string& text, const cv::Scalar& colour = cv::Scalar(0, 0, 0));
   /// The legend in a corner of the plot area: 0 top-left, 1 top-right, 2 bottom-left,
-  /// 3 bottom-right, -1 the corner where it hides the least of what is drawn (call last).
+  /// 3 bottom-right, -1 the corner where it hides the least of what is drawn, kOutsideRight
+  /// beside the plot area (the image grows to the right). Call it last.
+  static constexpr int kOutsideRight = 4;
   void Legend(const std::vector<LegendEntry>& entries, int corner = -1);
 
   cv::Mat& image() { return image_; }
@@ -56,6 +59,9 @@ class Plot {
 
  private:
   void Text(int px, int py, const std::string& text, const cv::Scalar& colour, bool avoid_overlap);
+  void DrawLegend(const std::vector<LegendEntry>& entries, const cv::Rect& box);
+  cv::Mat Area();
+  cv::Point2d InArea(double x, double y) const;
   cv::Mat image_;
   cv::Rect area_;
   std::vector<cv::Rect> labels_;

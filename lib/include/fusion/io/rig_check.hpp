@@ -29,6 +29,9 @@ struct RigCheckOptions {
   double max_optical_elevation_deg = 60.0;
   /// Depth to which the figures draw frustums and the laser's field of view (metres, > 0).
   double figure_range_m = 1.0;
+  /// The figures draw the floor and the height band (false for a rig without a floor frame,
+  /// e.g. a calibration set's, drawn in the first camera's body frame).
+  bool draw_floor = true;
   void Validate() const;
 };
 
