@@ -75,8 +75,9 @@ int main(int argc, char** argv) {
                "(subcommand lidar)."};
   app.footer(
       "Example:\n"
-      "  fusion-calibrate --log calib_set --reference ref --cameras cam_left,cam_right --out calib_out\n"
-      "  fusion-calibrate lidar --log board_set --camera cam_left --laser laser --out lidar_out\n"
+      "  fusion-calibrate --log out/demo/calib_set --reference ref --cameras cam_left,cam_right --out out/calib\n"
+      "  fusion-calibrate lidar --log out/demo/lidar_set --camera cam_left --laser laser --board-border 0.14 --out out/lidar_calib\n"
+      "(out/demo/: the outputs of scripts/demo.sh; docs/your-robot.md records a set of your own.)\n"
       "Writes OUT/calibration.yaml (log-format contract), report.json, camchain.yaml (Kalibr), rig.yaml,\n"
       "urdf_joints.xml and figures/. Exit codes: 0 done, 1 internal, 2 bad input, 3 unsolvable.");
   std::string log_path, reference, cameras_csv, out_path, rig_path, target_path, pnp = "ippe", loss = "huber";
@@ -117,7 +118,10 @@ int main(int argc, char** argv) {
   lidar->add_option("--initial-gate", l_gate, "first assignment gate to the board plane (m)")->capture_default_str();
   lidar->add_flag("--quiet", l_quiet, "no summary");
   lidar->add_flag("--overwrite", l_overwrite, "replace --out even when it is not an earlier fusion-calibrate output");
-  lidar->footer("Example:\n  fusion-calibrate lidar --log board_set --camera cam_left --laser laser --out lidar_out");
+  lidar->footer(
+      "Example:\n"
+      "  fusion-calibrate lidar --log out/demo/lidar_set --camera cam_left --laser laser --board-border 0.14 --out out/lidar_calib\n"
+      "Writes OUT/lidar_calibration.yaml, OUT/rig.yaml and OUT/figures/lidar_residuals.png.");
 
   try {
     app.parse(argc, argv);

@@ -27,8 +27,8 @@ int main(int argc, char** argv) {
   app.add_flag("--overwrite", overwrite, "replace an existing --out file");
   app.footer(
       "Example:\n"
-      "  fusion-export --log logs/robot --log out/project --out robot_fused.bag\n"
-      "  rqt_bag robot_fused.bag\n"
+      "  fusion-export --log out/demo/run --log out/demo/project --out out/robot_fused.bag\n"
+      "  rqt_bag out/robot_fused.bag\n"
       "Exit codes: 0 done, 2 bad usage or unreadable log, 1 internal error.");
   try {
     app.parse(argc, argv);

@@ -23,8 +23,8 @@ int main(int argc, char** argv) {
   app.add_flag("--overwrite", overwrite, "replace --out even when it is not an earlier fusion-import output");
   app.footer(
       "Example:\n"
-      "  fusion-import --bag robot.bag --out logs/robot\n"
-      "  fusion-import --bag robot.bag --out logs/robot --topics topics.yaml\n"
+      "  fusion-import --bag out/robot_fused.bag --out out/imported > out/topics.yaml\n"
+      "  fusion-import --bag out/robot_fused.bag --out out/imported --topics out/topics.yaml\n"
       "The detected mapping is printed as YAML; save it, edit it, pass it with --topics.\n"
       "Exit codes: 0 done, 2 bad usage or unreadable bag (unindexed, truncated), 1 internal error.");
   try {

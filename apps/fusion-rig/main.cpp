@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
                "and draws a top and a side view of the rig."};
   app.footer(
       "Examples:\n"
-      "  fusion-rig --rig datasets/rigs/paper_robot.yaml --out out/rig_check\n"
+      "  fusion-rig --rig docs/examples/my_robot_rig.yaml --out out/rig_check\n"
       "  fusion-rig optical-rpy --tilt-up-deg 15 --yaw-left-deg 30\n"
       "Writes OUT/rig_top.png, OUT/rig_side.png and OUT/rig_check.json. Exit codes: 0 done (warnings are printed),\n"
       "1 internal, 2 bad input, 3 warnings found with --strict.");

@@ -12,3 +12,17 @@ if(TARGET fusion-import AND TARGET fusion-export)
 endif()
 fusion_add_test(NAME test_e2e_calibrate_mistakes SOURCES test_calibrate_mistakes.cpp DEPS fusion::io TIMEOUT 300)
 add_dependencies(test_e2e_calibrate_mistakes fusion-sim fusion-calibrate)
+# Every command line of README.md and docs/your-robot.md, and every --help example, run as a
+# reader pastes them after scripts/demo.sh (which it runs first): tests/e2e/doc_commands.py.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME DocCommands
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/doc_commands.py
+      --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR}
+      --work ${PROJECT_BINARY_DIR}/test-scratch/DocCommands
+      "--help-skip=fusion-plan=its examples belong to the pipeline rewrite (issue 18 report: lead)"
+      "--help-skip=fusion-project=its examples belong to the pipeline rewrite (issue 18 report: lead)"
+      "--help-skip=fusion-sim=its examples belong to the pipeline rewrite (issue 18 report: lead)"
+      README.md docs/your-robot.md)
+  set_tests_properties(DocCommands PROPERTIES TIMEOUT 3600 LABELS docs)
+endif()

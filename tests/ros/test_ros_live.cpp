@@ -237,6 +237,12 @@ TEST(NodeParams, SameNamesAsTheToolsAndStrict) {
   EXPECT_EQ(o.live.costmap.window_m, 10.0);
   EXPECT_EQ(o.live.navigator.dwa.v_max_mps, 0.35);
   EXPECT_EQ(o.live.navigator.lookahead_m, 1.5);
+  // roscpp passes `_depth_topics:='[a, b]'` from the command line as the string "[a, b]".
+  for (const char* given : {"{depth_topics: '[/a/image, /b/image]'}", "{depth_topics: '/a/image,/b/image'}",
+                            "{depth_topics: [/a/image, /b/image]}"}) {
+    const fros::NodeOptions t = fros::ReadNodeOptions(io::LoadYamlString(given, "t"), "params");
+    EXPECT_EQ(t.depth_topics, (std::vector<std::string>{"/a/image", "/b/image"})) << given;
+  }
   auto message = [](const std::string& yaml) {
     try {
       fros::ReadNodeOptions(io::LoadYamlString(yaml, "t"), "params");

@@ -26,7 +26,29 @@ NodeOptions ReadNodeOptions(const YAML::Node& params, const std::string& origin)
   }
   io::StrictMap p(params, origin);
   o.scan_topic = p.Get("scan_topic", o.scan_topic);
-  o.depth_topics = p.Get("depth_topics", o.depth_topics);
+  if (p.Has("depth_topics")) {
+    // roscpp sets a command-line `_depth_topics:='[a, b]'` as the string "[a, b]" (it does not
+    // parse YAML as rosparam does): a string is read as a YAML list or "a,b".
+    const YAML::Node n = p.Node("depth_topics");
+    if (n.IsScalar()) {
+      const std::string text = n.as<std::string>();
+      const YAML::Node list = io::LoadYamlString(text, p.WhereKey("depth_topics"));
+      if (list.IsSequence()) {
+        o.depth_topics = io::As<std::vector<std::string>>(list, p.WhereKey("depth_topics"));
+      } else {
+        o.depth_topics.clear();
+        size_t start = 0;
+        for (size_t comma = text.find(','); start <= text.size(); comma = text.find(',', start)) {
+          const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+          if (!item.empty()) o.depth_topics.push_back(item);
+          if (comma == std::string::npos) break;
+          start = comma + 1;
+        }
+      }
+    } else {
+      o.depth_topics = io::As<std::vector<std::string>>(n, p.WhereKey("depth_topics"));
+    }
+  }
   o.odom_topic = p.Get("odom_topic", o.odom_topic);
   o.goal_topic = p.Get("goal_topic", o.goal_topic);
   o.pose_source = p.Get("pose_source", o.pose_source);
