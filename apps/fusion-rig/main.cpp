@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
       "1 internal, 2 bad input, 3 warnings found with --strict.");
   std::string rig_path, log_path, out_path;
   io::RigCheckOptions options;
-  bool strict = false, quiet = false;
+  bool strict = false, quiet = false, overwrite = false;
   app.add_option("--rig", rig_path, "rig.yaml to check")->check(CLI::ExistingFile);
   app.add_option("--log", log_path, "or a log directory (its rig.yaml)")->check(CLI::ExistingDirectory);
   app.add_option("--out", out_path, "write the figures and rig_check.json here (replaced atomically)");
@@ -64,6 +64,7 @@ int main(int argc, char** argv) {
   app.add_option("--camera-range", options.camera_range_m, "range of cameras without range_max (m)")->capture_default_str();
   app.add_option("--figure-range", options.figure_range_m, "frustums and laser field of view drawn to (m)")->capture_default_str();
   app.add_flag("--strict", strict, "exit 3 when there is any warning");
+  app.add_flag("--overwrite", overwrite, "replace --out even when it is not an earlier fusion-rig output");
   app.add_flag("--quiet", quiet, "print only the warnings");
 
   CLI::App* optical = app.add_subcommand(
@@ -106,7 +107,11 @@ int main(int argc, char** argv) {
     if (!quiet) std::cout << io::TransformTreeText(rig);
     for (const auto& w : check.warnings) std::cerr << "fusion-rig: warning: " << path.string() << ": " << w.key << ": " << w.what << "\n";
     if (!out_path.empty()) {
-      io::OutputDir out(out_path);
+      io::OutputOptions out_options;
+      out_options.tool = "fusion-rig";
+      out_options.inputs = {{"--rig", rig_path}, {"--log", log_path}};
+      out_options.overwrite = overwrite;
+      io::OutputDir out(out_path, out_options);
       io::WritePng(out.path() / "rig_top.png", io::DrawRigTopView(rig, options, "top view of " + path.filename().string()));
       io::WritePng(out.path() / "rig_side.png", io::DrawRigSideView(rig, options, "side view of " + path.filename().string()));
       io::WriteTextFile(out.path() / "rig_check.json", Json(check, path.string()));

@@ -10,6 +10,8 @@
 #include <regex>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "common/test_paths.hpp"
 
 namespace fusion {
@@ -32,7 +34,8 @@ void Write(const fs::path& p, const std::string& text) { std::ofstream(p) << tex
 class CalibrateMistakes : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new fs::path(fs::path(FUSION_BINARY_DIR) / "test-scratch" / "CalibrateMistakes");
+    // One folder per process: ctest runs each test in its own process, maybe in parallel.
+    dir_ = new fs::path(fs::path(FUSION_BINARY_DIR) / "test-scratch" / ("CalibrateMistakes-" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
     fs::create_directories(*dir_);
     std::string out;
@@ -42,7 +45,10 @@ class CalibrateMistakes : public ::testing::Test {
               0)
         << out;
   }
-  static void TearDownTestSuite() { delete dir_; }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
   static fs::path Set() { return *dir_ / "set"; }
   static fs::path Dir() { return *dir_; }
   static int Calibrate(const std::string& args, std::string* out) {
