@@ -3,8 +3,8 @@ project(fusion VERSION 0.1.0 LANGUAGES CXX)
 
 # Multisensor fusion toolkit: calibration, depth-to-scan projection, multilayer costmap, DWA.
 # Modules, in dependency order (a module may depend only on those before it):
-#   core -> io -> calib -> project -> costmap -> plan -> sim -> ros (ros: only when roscpp is found)
-set(FUSION_MODULES core io calib project costmap plan sim ros)
+#   core -> io -> rosbag2 -> calib -> project -> costmap -> plan -> sim -> ros (ros: only when roscpp is found)
+set(FUSION_MODULES core io rosbag2 calib project costmap plan sim ros)
 
 # Developers may build a subset while other modules are in progress, e.g.
 #   -DFUSION_ENABLED_MODULES="core;io" -DFUSION_BUILD_APPS=OFF

@@ -10,6 +10,7 @@ packages=(
   build-essential cmake pkg-config git ccache
   libeigen3-dev libopencv-dev libopencv-contrib-dev libceres-dev libpcl-dev
   libapriltag-dev libyaml-cpp-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev libdeflate-dev
+  libzstd-dev liblz4-dev libsqlite3-dev
   librosbag-storage-dev libroscpp-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
   libtf2-ros-dev libtf2-msgs-dev libstd-msgs-dev ros-core python3-rosbag
   python3-sensor-msgs python3-nav-msgs python3-geometry-msgs python3-tf2-msgs
