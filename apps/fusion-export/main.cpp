@@ -1,4 +1,5 @@
-// fusion-export: log directories (a recording and the results of our tools) to one ROS 1 bag.
+// fusion-export: log directories (a recording and the results of our tools) to one ROS 1 bag,
+// one ROS 2 MCAP file, or one MCAP file of Foxglove's schemas.
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -10,16 +11,20 @@
 #include "fusion/ros/bag_export.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"Exports log directories to a ROS 1 bag for rviz and rqt_bag: images + camera_info, scans "
-               "(camera_scan, fused_scan too), odometry, poses, cmd_vel (geometry_msgs/Twist), rig -> /tf_static, "
-               "map/ -> /map, costmap/final/*.yaml -> /costmap/<layer> (nav_msgs/OccupancyGrid)."};
+  CLI::App app{"Exports log directories to a ROS 1 bag for rviz and rqt_bag, or (--out *.mcap) to an MCAP file in "
+               "ROS 2 CDR with the message definitions (ros2 bag play, Foxglove, any MCAP reader): images + camera_info, "
+               "scans (camera_scan, fused_scan too), odometry, poses, cmd_vel (geometry_msgs/Twist), rig -> /tf_static, "
+               "map/ -> /map, costmap/final/*.yaml -> /costmap/<layer> (nav_msgs/OccupancyGrid). --foxglove writes "
+               "Foxglove's own schemas instead (RawImage, CameraCalibration, LaserScan, Grid, FrameTransforms, "
+               "PoseInFrame, the trajectory on /path, the footprint on /footprint)."};
   std::vector<std::string> logs;
-  std::string out, compression = "lz4", map_frame = "map", odom_frame = "odom", base_frame = "base_link";
-  bool quiet = false, overwrite = false;
+  std::string out, compression, map_frame = "map", odom_frame = "odom", base_frame = "base_link";
+  bool quiet = false, overwrite = false, foxglove = false;
   app.add_option("--log", logs, "log directory; repeat to merge logs (e.g. a recording and fusion-project's OUT)")
       ->required();
-  app.add_option("--out", out, "output bag (written under a temporary name, renamed at the end)")->required();
-  app.add_option("--compression", compression, "chunk compression: none, lz4, bz2")->capture_default_str();
+  app.add_option("--out", out, "output bag, or *.mcap (written under a temporary name, renamed at the end)")->required();
+  app.add_option("--compression", compression, "chunk compression: none, lz4, bz2 (bag; default lz4); none, zstd, lz4 (MCAP; default zstd)");
+  app.add_flag("--foxglove", foxglove, "with --out *.mcap: Foxglove's well-known schemas (JSON) instead of ROS 2 CDR");
   app.add_option("--map-frame", map_frame, "frame of poses, maps and costmaps")->capture_default_str();
   app.add_option("--odom-frame", odom_frame, "frame of odometry")->capture_default_str();
   app.add_option("--base-frame", base_frame, "the robot's frame")->capture_default_str();
@@ -29,6 +34,8 @@ int main(int argc, char** argv) {
       "Example:\n"
       "  fusion-export --log logs/robot --log out/project --out robot_fused.bag\n"
       "  rqt_bag robot_fused.bag\n"
+      "  fusion-export --log logs/robot --log out/project --out robot_fused.mcap            (ROS 2)\n"
+      "  fusion-export --log logs/robot --log out/project --out robot_fused.mcap --foxglove (Foxglove)\n"
       "Exit codes: 0 done, 2 bad usage or unreadable log, 1 internal error.");
   try {
     app.parse(argc, argv);
@@ -42,9 +49,18 @@ int main(int argc, char** argv) {
     out_options.overwrite = overwrite;
     fusion::io::CheckOutputFile(out, out_options);  // an input, or a file not asked to be replaced, is never lost
     fusion::ros::ExportOptions options;
-    const auto c = fusion::ros::ParseBagCompression(compression);
-    if (!c) throw fusion::InputError("--compression: '" + compression + "' is not none, lz4 or bz2");
-    options.compression = *c;
+    const auto format = fusion::ros::ExportFormatOf(out, foxglove);
+    if (!format) throw fusion::InputError("--foxglove: needs --out *.mcap (got " + out + ")");
+    options.format = *format;
+    if (options.format == fusion::ros::ExportFormat::kRosbag1) {
+      const auto c = fusion::ros::ParseBagCompression(compression.empty() ? "lz4" : compression);
+      if (!c) throw fusion::InputError("--compression: '" + compression + "' is not none, lz4 or bz2 (a ROS 1 bag)");
+      options.compression = *c;
+    } else {
+      const auto c = fusion::rosbag2::ParseMcapCompression(compression.empty() ? "zstd" : compression);
+      if (!c) throw fusion::InputError("--compression: '" + compression + "' is not none, zstd or lz4 (an MCAP file)");
+      options.mcap_compression = *c;
+    }
     options.map_frame = map_frame;
     options.odom_frame = odom_frame;
     options.base_frame = base_frame;

@@ -1,4 +1,4 @@
-// fusion-import: a ROS 1 bag to a log directory (contract: ../shared/contracts/log-format.md).
+// fusion-import: a ROS 1 or ROS 2 bag to a log directory (contract: ../shared/contracts/log-format.md).
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -10,12 +10,13 @@
 #include "fusion/ros/bag_import.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"Imports a ROS 1 bag (uncompressed, bz2 or lz4) into a log directory: depth and colour images "
+  CLI::App app{"Imports a ROS 1 bag (uncompressed, bz2 or lz4) or a ROS 2 bag (a rosbag2 directory with metadata.yaml "
+               "and .mcap or .db3 files, or a bare .mcap / .db3; MCAP chunks none, zstd, lz4) into a log directory: depth and colour images "
                "(+ camera_info -> rig intrinsics), scans, odometry, poses (PoseStamped or TF map -> base_link), "
                "cmd_vel, /tf_static -> rig transforms, /map -> map/."};
   std::string bag, out, topics;
   bool quiet = false, overwrite = false;
-  app.add_option("--bag", bag, "input bag")->required();
+  app.add_option("--bag", bag, "input bag: ROS 1 .bag, rosbag2 directory, .mcap or .db3")->required();
   app.add_option("--out", out, "output log directory (written atomically; an existing one is replaced only when it is an earlier fusion-import output, see --overwrite)")->required();
   app.add_option("--topics", topics,
                  "YAML topic mapping that replaces auto-detection (the format printed by a run without it)");
@@ -25,8 +26,10 @@ int main(int argc, char** argv) {
       "Example:\n"
       "  fusion-import --bag robot.bag --out logs/robot\n"
       "  fusion-import --bag robot.bag --out logs/robot --topics topics.yaml\n"
+      "  fusion-import --bag rosbag2_2025_01_01-12_00_00 --out logs/robot     (ROS 2: MCAP or SQLite)\n"
       "The detected mapping is printed as YAML; save it, edit it, pass it with --topics.\n"
-      "Exit codes: 0 done, 2 bad usage or unreadable bag (unindexed, truncated), 1 internal error.");
+      "A truncated MCAP file is read up to the damage, with a warning.\n"
+      "Exit codes: 0 done, 2 bad usage or unreadable bag (unindexed, truncated ROS 1 bag; damaged chunk, undecodable schema), 1 internal error.");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <set>
 #include <variant>
@@ -17,7 +18,9 @@
 #include "fusion/io/log.hpp"
 #include "fusion/io/map.hpp"
 #include "fusion/io/streams.hpp"
+#include "fusion/plan/options_yaml.hpp"
 #include "fusion/ros/convert.hpp"
+#include "ros/mcap_export.hpp"
 
 namespace fs = std::filesystem;
 
@@ -90,11 +93,11 @@ class TempFile {
   bool committed_ = false;
 };
 
-// Writes messages and counts them per topic; latched topics get a connection header that says
-// so, so that `rosbag play` latches them like the original publisher.
-class Writer {
+// Writes messages to a ROS 1 bag and counts them per topic; latched topics get a connection
+// header that says so, so that `rosbag play` latches them like the original publisher.
+class Ros1Sink {
  public:
-  explicit Writer(rosbag::Bag* bag) : bag_(bag) {}
+  explicit Ros1Sink(rosbag::Bag* bag) : bag_(bag) {}
 
   template <typename Msg>
   void Write(const std::string& topic, TimeNs t_ns, const Msg& msg, bool latched = false) {
@@ -111,23 +114,13 @@ class Writer {
     } else {
       bag_->write(topic, t, msg);
     }
-    auto& c = counts_[topic];
-    c.topic = topic;
-    c.datatype = ::ros::message_traits::datatype(msg);
-    ++c.messages;
-    ++total_;
+    counter_.Count(topic, ::ros::message_traits::datatype(msg));
   }
-  ExportResult Result() const {
-    ExportResult r;
-    for (const auto& [topic, c] : counts_) r.topics.push_back(c);
-    r.messages = total_;
-    return r;
-  }
+  ExportResult Result() const { return counter_.Result(); }
 
  private:
   rosbag::Bag* bag_;
-  std::map<std::string, ExportTopic> counts_;
-  std::size_t total_ = 0;
+  internal::TopicCounter counter_;
 };
 
 // The TF message of one pose: header.frame_id -> child.
@@ -150,18 +143,34 @@ std::string RowWhere(const Source& s, std::size_t i) {
 
 }  // namespace
 
-ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& bag_path, const ExportOptions& options) {
-  FUSION_CHECK(!log_paths.empty(), "ExportLogs needs at least one log");
+namespace {
+
+// Everything the export writes, loaded and ordered before anything is written.
+struct ExportPlan {
   std::vector<io::LogDir> logs;
+  std::vector<std::string> warnings;
+  std::vector<Source> sources;
+  std::map<std::string, std::pair<std::string, Isometry3>> edges;  // child -> (parent, T)
+  std::vector<std::string> edge_order;
+  std::vector<Event> events;
+  TimeNs t_first = 1, t_last = 1;
+  static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  std::size_t tf_odometry = kNone, tf_pose = kNone;  // the streams that drive /tf for rviz
+};
+
+ExportPlan LoadExport(const std::vector<fs::path>& log_paths) {
+  FUSION_CHECK(!log_paths.empty(), "ExportLogs needs at least one log");
+  ExportPlan ep;
+  std::vector<io::LogDir>& logs = ep.logs;
   logs.reserve(log_paths.size());
   for (const auto& p : log_paths) logs.push_back(io::LogDir::Open(p));
 
-  std::vector<std::string> warnings;
-  std::vector<Source> sources;
+  std::vector<std::string>& warnings = ep.warnings;
+  std::vector<Source>& sources = ep.sources;
   std::map<std::string, fs::path> owner;  // stream -> log that holds it
   // rig transforms merged by child; the first log that names a child wins.
-  std::map<std::string, std::pair<std::string, Isometry3>> edges;
-  std::vector<std::string> edge_order;
+  auto& edges = ep.edges;
+  auto& edge_order = ep.edge_order;
   for (const io::LogDir& log : logs) {
     for (const auto& [name, sensor] : log.rig.sensors) {
       if (!log.HasStream(name)) continue;
@@ -201,140 +210,224 @@ ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& 
     }
   }
 
-  std::vector<Event> events;
+  std::vector<Event>& events = ep.events;
   for (std::size_t si = 0; si < sources.size(); ++si)
     for (std::size_t i = 0; i < sources[si].size(); ++i) events.push_back({sources[si].TimeAt(i), si, i});
   std::stable_sort(events.begin(), events.end(), [](const Event& a, const Event& b) { return a.t_ns < b.t_ns; });
-  const TimeNs t_first = events.empty() ? 1 : events.front().t_ns;
-  const TimeNs t_last = events.empty() ? 1 : events.back().t_ns;
+  ep.t_first = events.empty() ? 1 : events.front().t_ns;
+  ep.t_last = events.empty() ? 1 : events.back().t_ns;
 
-  // The streams that drive /tf for rviz.
-  constexpr std::size_t kNone = static_cast<std::size_t>(-1);
-  std::size_t tf_odometry = kNone, tf_pose = kNone;
+  constexpr std::size_t kNone = ExportPlan::kNone;
+  std::size_t& tf_odometry = ep.tf_odometry;
+  std::size_t& tf_pose = ep.tf_pose;
   for (std::size_t si = 0; si < sources.size(); ++si) {
     if (sources[si].type == io::StreamType::kOdometry && tf_odometry == kNone) tf_odometry = si;
     if (sources[si].type == io::StreamType::kPose && tf_pose == kNone) tf_pose = si;
   }
   if (tf_odometry != kNone) tf_pose = kNone;
 
+  return ep;
+}
+
+// The trajectory (the stream that drives /tf) and the robot's outline, for the Foxglove file.
+internal::FoxgloveExtras FoxgloveExtrasOf(const ExportPlan& ep, const ExportOptions& options) {
+  internal::FoxgloveExtras e;
+  e.base_frame = options.base_frame;
+  if (ep.tf_odometry != ExportPlan::kNone) {
+    e.path_frame = options.odom_frame;
+    for (const auto& o : ep.sources[ep.tf_odometry].odometry) e.path.push_back(o.pose);
+  } else if (ep.tf_pose != ExportPlan::kNone) {
+    e.path_frame = options.map_frame;
+    for (const auto& p : ep.sources[ep.tf_pose].poses) e.path.push_back(p.pose);
+  }
+  // The footprint fusion-plan used (its OUT/plan.yaml) when a log is one, else the default robot's.
+  plan::NavigatorOptions nav;
+  for (const io::LogDir& log : ep.logs) {
+    std::error_code ec;
+    if (fs::is_regular_file(log.root / "plan.yaml", ec)) {
+      nav = plan::ReadNavigatorOptions(log.root / "plan.yaml");
+      break;
+    }
+  }
+  const plan::Footprint& f = nav.dwa.footprint;
+  if (f.IsCircle()) {
+    constexpr int kCircleVertices = 32;
+    for (int i = 0; i < kCircleVertices; ++i) {
+      const double a = 2.0 * M_PI * i / kCircleVertices;
+      e.footprint_base.emplace_back(f.radius_m * std::cos(a), f.radius_m * std::sin(a));
+    }
+  } else {
+    e.footprint_base = f.polygon_base;
+  }
+  return e;
+}
+
+// Writes the plan's messages, in time order, to a sink (Ros1Sink, Ros2McapSink, FoxgloveSink).
+template <class Sink>
+void WriteAll(ExportPlan& ep, Sink& sink, const fs::path& bag_path, const ExportOptions& options) {
+  const std::vector<io::LogDir>& logs = ep.logs;
+  std::vector<std::string>& warnings = ep.warnings;
+  const std::vector<Source>& sources = ep.sources;
+  auto& edges = ep.edges;
+  const auto& edge_order = ep.edge_order;
+  const TimeNs t_first = ep.t_first, t_last = ep.t_last;
+  const std::size_t tf_odometry = ep.tf_odometry, tf_pose = ep.tf_pose;
+  const std::vector<Event>& events = ep.events;
+  std::error_code ec;
+  if constexpr (std::is_same_v<Sink, internal::FoxgloveSink>) sink.WriteExtras(t_first, FoxgloveExtrasOf(ep, options));
+  // Latched, once, at the start: the rig and the static map.
+  if (!edges.empty()) {
+    tf2_msgs::TFMessage tf;
+    for (const std::string& child : edge_order) {
+      geometry_msgs::TransformStamped t;
+      t.header.stamp = ToRosTime(t_first, "rig transforms");
+      t.header.frame_id = edges[child].first;
+      t.child_frame_id = child;
+      t.transform = IsometryToMsg(edges[child].second);
+      tf.transforms.push_back(t);
+    }
+    sink.Write("/tf_static", t_first, tf, true);
+  }
+  bool map_written = false;
+  for (const io::LogDir& log : logs) {
+    const auto map_yaml = log.MapYaml();
+    if (!map_yaml) continue;
+    if (map_written) {
+      warnings.push_back(map_yaml->string() + ": a second static map; only the first log's is exported");
+      continue;
+    }
+    const io::OccupancyGrid grid = io::ReadMap(*map_yaml);
+    sink.Write("/map", t_first, GridToMsg(grid, ToRosTime(t_first, map_yaml->string()), options.map_frame), true);
+    map_written = true;
+  }
+
+  Progress progress("fusion-export: " + bag_path.filename().string(), events.size(), options.show_progress);
+  std::size_t done = 0;
+  for (const Event& ev : events) {
+    const Source& s = sources[ev.source];
+    const std::string where = RowWhere(s, ev.index);
+    const ::ros::Time stamp = ToRosTime(ev.t_ns, where);
+    switch (s.type) {
+      case io::StreamType::kCamera:
+      case io::StreamType::kDepth: {
+        const io::ImageRecord& rec = s.images[ev.index];
+        const fs::path png = s.log->ImagePath(s.stream, rec.filename);
+        sensor_msgs::Image img =
+            s.type == io::StreamType::kDepth
+                ? DepthImageToMsg(io::ReadDepthImage(png), s.sensor->depth_scale, stamp, s.stream)
+                : CameraImageToMsg(io::ReadImage(png), stamp, s.stream);
+        const CameraModel& cam = *s.sensor->camera;
+        if (static_cast<int>(img.width) != cam.width || static_cast<int>(img.height) != cam.height)
+          throw InputError(png.string() + ": image is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
+                           " but rig.yaml gives " + s.stream + " a resolution of " + std::to_string(cam.width) + "x" +
+                           std::to_string(cam.height));
+        sink.Write("/" + s.stream + "/image", ev.t_ns, img);
+        sink.Write("/" + s.stream + "/camera_info", ev.t_ns, CameraInfoToMsg(cam, stamp, s.stream));
+        break;
+      }
+      case io::StreamType::kScan:
+        sink.Write("/" + s.stream, ev.t_ns, ScanToMsg(s.scans[ev.index], s.stream, where));
+        break;
+      case io::StreamType::kOdometry: {
+        const nav_msgs::Odometry odom = OdometryToMsg(s.odometry[ev.index], options.odom_frame, options.base_frame, where);
+        sink.Write("/" + s.stream, ev.t_ns, odom);
+        if (tf_odometry == ev.source) sink.Write("/tf", ev.t_ns, TfOf(odom.header, options.base_frame, odom.pose.pose));
+        break;
+      }
+      case io::StreamType::kPose: {
+        const geometry_msgs::PoseStamped pose = PoseToMsg(s.poses[ev.index], options.map_frame, where);
+        sink.Write("/" + s.stream, ev.t_ns, pose);
+        if (tf_pose == ev.source) sink.Write("/tf", ev.t_ns, TfOf(pose.header, options.base_frame, pose.pose));
+        break;
+      }
+      case io::StreamType::kCmdVel:
+        if (ev.t_ns < 0) throw InputError(where + ": timestamp " + std::to_string(ev.t_ns) + " ns is negative; a ROS time cannot hold it");
+        sink.Write("/" + s.stream, ev.t_ns, CmdVelToMsg(s.cmds[ev.index]));
+        break;
+    }
+    if (++done % 64 == 0) progress.Update(done);
+  }
+  progress.Update(done);
+  progress.Finish();
+
+  // Costmap layers of the logs' results: the final maps, at the end of the recording.
+  std::set<std::string> costmap_topics;
+  for (const io::LogDir& log : logs) {
+    const fs::path dir = log.root / "costmap" / "final";
+    if (!fs::is_directory(dir, ec)) continue;
+    std::vector<fs::path> yamls;
+    for (const auto& entry : fs::directory_iterator(dir))
+      if (entry.path().extension() == ".yaml") yamls.push_back(entry.path());
+    std::sort(yamls.begin(), yamls.end());
+    for (const fs::path& yaml : yamls) {
+      const std::string topic = "/costmap/" + yaml.stem().string();
+      if (!costmap_topics.insert(topic).second) {
+        warnings.push_back(yaml.string() + ": " + topic + " already exported from an earlier log; skipped");
+        continue;
+      }
+      const io::OccupancyGrid grid = io::ReadMap(yaml);
+      sink.Write(topic, t_last, GridToMsg(grid, ToRosTime(t_last, yaml.string()), options.map_frame), true);
+    }
+  }
+}
+
+}  // namespace
+
+std::optional<ExportFormat> ExportFormatOf(const fs::path& out, bool foxglove) {
+  if (out.extension() == ".mcap") return foxglove ? ExportFormat::kMcapFoxglove : ExportFormat::kMcapRos2;
+  if (foxglove) return std::nullopt;
+  return ExportFormat::kRosbag1;
+}
+
+ExportResult ExportLogs(const std::vector<fs::path>& log_paths, const fs::path& bag_path, const ExportOptions& options) {
+  ExportPlan ep = LoadExport(log_paths);
   std::error_code ec;
   if (!bag_path.parent_path().empty()) fs::create_directories(bag_path.parent_path(), ec);
   TempFile tmp(bag_path);
-  rosbag::Bag bag;
   ExportResult result;
-  try {
-    bag.open(tmp.path().string(), rosbag::bagmode::Write);
-  } catch (const rosbag::BagException& e) {
-    throw InputError(bag_path.string() + ": cannot write the bag (" + e.what() + ")");
-  }
-  switch (options.compression) {
-    case BagCompression::kNone: bag.setCompression(rosbag::compression::Uncompressed); break;
-    case BagCompression::kLz4: bag.setCompression(rosbag::compression::LZ4); break;
-    case BagCompression::kBz2: bag.setCompression(rosbag::compression::BZ2); break;
-  }
-  Writer writer(&bag);
-  try {
-    // Latched, once, at the start: the rig and the static map.
-    if (!edges.empty()) {
-      tf2_msgs::TFMessage tf;
-      for (const std::string& child : edge_order) {
-        geometry_msgs::TransformStamped t;
-        t.header.stamp = ToRosTime(t_first, "rig transforms");
-        t.header.frame_id = edges[child].first;
-        t.child_frame_id = child;
-        t.transform = IsometryToMsg(edges[child].second);
-        tf.transforms.push_back(t);
+  rosbag2::McapWriterOptions mcap;
+  mcap.compression = options.mcap_compression;
+  switch (options.format) {
+    case ExportFormat::kRosbag1: {
+      rosbag::Bag bag;
+      try {
+        bag.open(tmp.path().string(), rosbag::bagmode::Write);
+      } catch (const rosbag::BagException& e) {
+        throw InputError(bag_path.string() + ": cannot write the bag (" + e.what() + ")");
       }
-      writer.Write("/tf_static", t_first, tf, true);
-    }
-    bool map_written = false;
-    for (const io::LogDir& log : logs) {
-      const auto map_yaml = log.MapYaml();
-      if (!map_yaml) continue;
-      if (map_written) {
-        warnings.push_back(map_yaml->string() + ": a second static map; only the first log's is exported");
-        continue;
+      switch (options.compression) {
+        case BagCompression::kNone: bag.setCompression(rosbag::compression::Uncompressed); break;
+        case BagCompression::kLz4: bag.setCompression(rosbag::compression::LZ4); break;
+        case BagCompression::kBz2: bag.setCompression(rosbag::compression::BZ2); break;
       }
-      const io::OccupancyGrid grid = io::ReadMap(*map_yaml);
-      writer.Write("/map", t_first, GridToMsg(grid, ToRosTime(t_first, map_yaml->string()), options.map_frame), true);
-      map_written = true;
-    }
-
-    Progress progress("fusion-export: " + bag_path.filename().string(), events.size(), options.show_progress);
-    std::size_t done = 0;
-    for (const Event& ev : events) {
-      const Source& s = sources[ev.source];
-      const std::string where = RowWhere(s, ev.index);
-      const ::ros::Time stamp = ToRosTime(ev.t_ns, where);
-      switch (s.type) {
-        case io::StreamType::kCamera:
-        case io::StreamType::kDepth: {
-          const io::ImageRecord& rec = s.images[ev.index];
-          const fs::path png = s.log->ImagePath(s.stream, rec.filename);
-          sensor_msgs::Image img =
-              s.type == io::StreamType::kDepth
-                  ? DepthImageToMsg(io::ReadDepthImage(png), s.sensor->depth_scale, stamp, s.stream)
-                  : CameraImageToMsg(io::ReadImage(png), stamp, s.stream);
-          const CameraModel& cam = *s.sensor->camera;
-          if (static_cast<int>(img.width) != cam.width || static_cast<int>(img.height) != cam.height)
-            throw InputError(png.string() + ": image is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
-                             " but rig.yaml gives " + s.stream + " a resolution of " + std::to_string(cam.width) + "x" +
-                             std::to_string(cam.height));
-          writer.Write("/" + s.stream + "/image", ev.t_ns, img);
-          writer.Write("/" + s.stream + "/camera_info", ev.t_ns, CameraInfoToMsg(cam, stamp, s.stream));
-          break;
-        }
-        case io::StreamType::kScan:
-          writer.Write("/" + s.stream, ev.t_ns, ScanToMsg(s.scans[ev.index], s.stream, where));
-          break;
-        case io::StreamType::kOdometry: {
-          const nav_msgs::Odometry odom = OdometryToMsg(s.odometry[ev.index], options.odom_frame, options.base_frame, where);
-          writer.Write("/" + s.stream, ev.t_ns, odom);
-          if (tf_odometry == ev.source) writer.Write("/tf", ev.t_ns, TfOf(odom.header, options.base_frame, odom.pose.pose));
-          break;
-        }
-        case io::StreamType::kPose: {
-          const geometry_msgs::PoseStamped pose = PoseToMsg(s.poses[ev.index], options.map_frame, where);
-          writer.Write("/" + s.stream, ev.t_ns, pose);
-          if (tf_pose == ev.source) writer.Write("/tf", ev.t_ns, TfOf(pose.header, options.base_frame, pose.pose));
-          break;
-        }
-        case io::StreamType::kCmdVel:
-          if (ev.t_ns < 0) throw InputError(where + ": timestamp " + std::to_string(ev.t_ns) + " ns is negative; a ROS time cannot hold it");
-          writer.Write("/" + s.stream, ev.t_ns, CmdVelToMsg(s.cmds[ev.index]));
-          break;
+      Ros1Sink sink(&bag);
+      try {
+        WriteAll(ep, sink, bag_path, options);
+        result = sink.Result();
+        bag.close();
+      } catch (const rosbag::BagException& e) {
+        throw InputError(bag_path.string() + ": writing the bag failed (" + e.what() + ")");
       }
-      if (++done % 64 == 0) progress.Update(done);
+      break;
     }
-    progress.Update(done);
-    progress.Finish();
-
-    // Costmap layers of the logs' results: the final maps, at the end of the recording.
-    std::set<std::string> costmap_topics;
-    for (const io::LogDir& log : logs) {
-      const fs::path dir = log.root / "costmap" / "final";
-      if (!fs::is_directory(dir, ec)) continue;
-      std::vector<fs::path> yamls;
-      for (const auto& entry : fs::directory_iterator(dir))
-        if (entry.path().extension() == ".yaml") yamls.push_back(entry.path());
-      std::sort(yamls.begin(), yamls.end());
-      for (const fs::path& yaml : yamls) {
-        const std::string topic = "/costmap/" + yaml.stem().string();
-        if (!costmap_topics.insert(topic).second) {
-          warnings.push_back(yaml.string() + ": " + topic + " already exported from an earlier log; skipped");
-          continue;
-        }
-        const io::OccupancyGrid grid = io::ReadMap(yaml);
-        writer.Write(topic, t_last, GridToMsg(grid, ToRosTime(t_last, yaml.string()), options.map_frame), true);
-      }
+    case ExportFormat::kMcapRos2: {
+      internal::Ros2McapSink sink(tmp.path(), mcap);
+      WriteAll(ep, sink, bag_path, options);
+      sink.Close();
+      result = sink.Result();
+      break;
     }
-    result = writer.Result();
-    bag.close();
-  } catch (const rosbag::BagException& e) {
-    throw InputError(bag_path.string() + ": writing the bag failed (" + e.what() + ")");
+    case ExportFormat::kMcapFoxglove: {
+      mcap.profile = "";  // not a rosbag2 file: Foxglove's schemas, JSON messages
+      internal::FoxgloveSink sink(tmp.path(), mcap);
+      WriteAll(ep, sink, bag_path, options);
+      sink.Close();
+      result = sink.Result();
+      break;
+    }
   }
   tmp.Commit();
-  result.warnings = std::move(warnings);
+  result.warnings = std::move(ep.warnings);
   return result;
 }
 

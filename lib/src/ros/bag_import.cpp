@@ -30,6 +30,7 @@
 #include "fusion/io/yaml.hpp"
 #include "fusion/ros/convert.hpp"
 #include "ros/bag_internal.hpp"
+#include "ros/bag_source.hpp"
 
 namespace fs = std::filesystem;
 
@@ -155,32 +156,23 @@ const BagTopic* BagInfo::Find(const std::string& topic) const {
 }
 
 BagInfo InspectBag(const fs::path& path) {
-  rosbag::Bag bag;
-  internal::OpenBagForReading(path, &bag);
+  const auto source = internal::OpenBagSource(path);
   BagInfo info;
   info.path = path;
   try {
-    rosbag::View all(bag);
-    std::map<std::string, std::string> types;
-    for (const rosbag::ConnectionInfo* c : all.getConnections()) {
-      auto [it, inserted] = types.emplace(c->topic, c->datatype);
-      if (!inserted && it->second != c->datatype)
-        throw InputError(path.string() + ": topic " + c->topic + " carries two types (" + it->second + ", " + c->datatype + ")");
-    }
+    internal::MessageView all = source->View({});
     info.messages = all.size();
     if (info.messages > 0) {
       info.begin_ns = FromRosTime(all.getBeginTime());
       info.end_ns = FromRosTime(all.getEndTime());
     }
-    for (const auto& [topic, datatype] : types) {
-      BagTopic t;
-      t.topic = topic;
-      t.datatype = datatype;
-      rosbag::View one(bag, rosbag::TopicQuery(topic));
-      t.messages = one.size();
-      if (datatype == kImage && t.messages > 0) {
-        const auto image = one.begin()->instantiate<sensor_msgs::Image>();
-        if (image) t.image_encoding = image->encoding;
+    for (BagTopic& t : source->Topics()) {
+      if (t.datatype == kImage && t.messages > 0) {
+        for (const internal::BagMessage& m : source->View({t.topic})) {
+          const auto image = m.instantiate<sensor_msgs::Image>();
+          if (image) t.image_encoding = image->encoding;
+          break;
+        }
       }
       info.topics.push_back(std::move(t));
     }
@@ -418,8 +410,7 @@ struct StaticEdge {
 ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, const fs::path& log_dir,
                        const ImportOptions& options) {
   mapping.Validate(bag_path.string());
-  rosbag::Bag bag;
-  internal::OpenBagForReading(bag_path, &bag);
+  const auto source = internal::OpenBagSource(bag_path);
 
   std::map<std::string, std::vector<StreamState*>> by_topic;  // a topic may feed two streams
   std::vector<StreamState> states(mapping.streams.size());
@@ -440,6 +431,7 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
   if (mapping.map) topics.insert(*mapping.map);
 
   ImportResult result;
+  result.warnings = source->warnings();
   std::map<std::string, StaticEdge> static_edges;  // child -> edge
   std::vector<std::string> static_order;
   nav_msgs::OccupancyGrid::ConstPtr last_grid;
@@ -448,7 +440,7 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
   std::unique_ptr<tf2::BufferCore> tf_buffer;
 
   try {
-    rosbag::View view(bag, rosbag::TopicQuery(std::vector<std::string>(topics.begin(), topics.end())));
+    internal::MessageView view = source->View(std::vector<std::string>(topics.begin(), topics.end()));
     if (mapping.pose_from_tf) {
       // Keep the whole bag in the TF cache: poses are looked up after reading.
       const double span_s = view.size() > 0 ? (view.getEndTime() - view.getBeginTime()).toSec() : 0.0;
@@ -457,7 +449,7 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
     Progress progress("fusion-import: " + bag_path.filename().string(), view.size(), options.show_progress);
     std::map<std::string, std::size_t> index_of_topic;
     std::size_t done = 0;
-    for (const rosbag::MessageInstance& m : view) {
+    for (const internal::BagMessage& m : view) {
       const std::string& topic = m.getTopic();
       const std::size_t index = index_of_topic[topic]++;
       const TimeNs bag_t = FromRosTime(m.getTime());

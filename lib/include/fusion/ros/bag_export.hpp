@@ -1,6 +1,10 @@
 #pragma once
 // Log directories -> one ROS 1 bag that rviz and rqt_bag open, written through the rosbag
-// storage library. Several logs can be merged (a recording and the outputs of fusion-project
+// storage library; or one MCAP file with the same topics in ROS 2 CDR (ros2msg schemas: `ros2 bag
+// play`, Foxglove and any MCAP reader decode it); or, with ExportFormat::kMcapFoxglove, an MCAP
+// file of Foxglove's well-known schemas in JSON that Foxglove shows without ROS (images, camera
+// calibrations, laser / camera / fused scans, the map and the costmap layers as grids, the
+// transform tree, poses, the trajectory on /path and the footprint on /footprint). Several logs can be merged (a recording and the outputs of fusion-project
 // and fusion-plan, which are log directories too); their stream names must not collide.
 //
 // Topics (frame ids are the rig's sensor names, which are their frames):
@@ -21,15 +25,20 @@
 #include <string>
 #include <vector>
 
+#include "fusion/rosbag2/mcap.hpp"
+
 namespace fusion::ros {
 
 enum class BagCompression { kNone, kLz4, kBz2 };
+enum class ExportFormat { kRosbag1, kMcapRos2, kMcapFoxglove };
 
 struct ExportOptions {
   std::string map_frame = "map";         ///< frame of pose streams, maps and costmaps
   std::string odom_frame = "odom";       ///< frame of odometry streams
   std::string base_frame = "base_link";  ///< the robot's frame
-  BagCompression compression = BagCompression::kLz4;  ///< chunk compression
+  ExportFormat format = ExportFormat::kRosbag1;
+  BagCompression compression = BagCompression::kLz4;  ///< chunk compression of a ROS 1 bag
+  rosbag2::McapCompression mcap_compression = rosbag2::McapCompression::kZstd;  ///< of an MCAP file
   bool show_progress = false;            ///< progress bar on stderr (caller decides)
 };
 
@@ -51,6 +60,10 @@ struct ExportResult {
 /// an unreadable log, stream names that collide between logs, a negative timestamp.
 ExportResult ExportLogs(const std::vector<std::filesystem::path>& logs, const std::filesystem::path& bag_path,
                         const ExportOptions& options = {});
+
+/// *.mcap -> kMcapRos2 (kMcapFoxglove with `foxglove`), else kRosbag1; nullopt for `foxglove`
+/// with a file that is not *.mcap.
+std::optional<ExportFormat> ExportFormatOf(const std::filesystem::path& out, bool foxglove);
 
 /// "none" | "lz4" | "bz2"; nullopt otherwise.
 std::optional<BagCompression> ParseBagCompression(const std::string& name);
