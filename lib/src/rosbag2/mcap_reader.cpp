@@ -276,7 +276,11 @@ void McapReader::ScanDataSection() {
     Cursor body(data_ + pos + kRecordPrefix, static_cast<std::size_t>(len), what);
     switch (op) {
       case kOpFooter: return;
-      case kOpDataEnd: return;  // the summary that follows repeats what was read
+      case kOpDataEnd:  // the summary that follows repeats what was read
+        if (size_ < 2 * kMcapMagicSize || std::memcmp(data_ + size_ - kMcapMagicSize, kMcapMagic, kMcapMagicSize) != 0)
+          warnings_.push_back(p + ": the file ends without a footer after its data section (offset " +
+                              std::to_string(pos) + "); every message of the data section was read");
+        return;
       case kOpSchema: {
         McapSchema s = ParseSchema(body, pos);
         schemas_[s.id] = std::move(s);

@@ -99,6 +99,8 @@ class McapReader {
     std::uint32_t uncompressed_crc = 0;
     std::uint64_t records_offset = 0, records_size = 0;  ///< compressed records in the file
   };
+  /// The chunks in file order (McapMessageRef::chunk indexes them).
+  const std::vector<Chunk>& chunks() const { return chunks_; }
 
  private:
   McapReader() = default;
