@@ -5,7 +5,8 @@
 //    SQLite bag are imported and compared with the formulas they were written from (NodeTruth
 //    here = truth.js there);
 //  * the MCAPs fusion-export writes (ROS 2 CDR, and --foxglove) are read message by message by
-//    @mcap/core and rosmsg2-serialization and compared with the same formulas (check_export.js);
+//    @mcap/core and rosmsg2-serialization and compared with the same formulas (check_export.js),
+//    the Foxglove messages validated against @foxglove/schemas' official JSON schemas (ajv);
 //  * ROS 1 bag -> log -> MCAP -> log and rosbag2 SQLite -> log -> MCAP -> log are lossless;
 //  * a file that is not MCAP, a chunk with a wrong CRC, a schema we cannot decode: exit 2, one
 //    line naming the file, the record offset and the topic, no output written.

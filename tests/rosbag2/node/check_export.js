@@ -1,7 +1,8 @@
 // Reads an MCAP file that fusion-export wrote from a log that fusion-import made of the interop
 // bag (write_bags.js), with independent readers: @mcap/core (container, CRCs checked),
 // @foxglove/rosmsg + @foxglove/rosmsg2-serialization (CDR, from the file's own schemas) or
-// JSON.parse (Foxglove's schemas), and compares every message with truth.js.
+// JSON.parse (Foxglove's schemas, each message validated with ajv against the official JSON
+// schema of @foxglove/schemas), and compares every message with truth.js.
 // Prints "checked N messages" and one line per topic; exits 1 naming the first mismatch.
 //
 // usage: node check_export.js FILE ros2|foxglove
@@ -13,6 +14,8 @@ const { parse } = require("@foxglove/rosmsg");
 const { MessageReader } = require("@foxglove/rosmsg2-serialization");
 const zstd = require("@foxglove/wasm-zstd");
 const lz4 = require("@foxglove/wasm-lz4");
+const Ajv = require("ajv");
+const foxgloveSchemas = require("@foxglove/schemas/jsonschema");
 const truth = require("./truth");
 
 const TOL = 1e-9;  // doubles through our text formats and quaternions
@@ -34,6 +37,19 @@ function ns(t) {  // {sec, nanosec|nsec} -> BigInt ns
 function yawOf(q) { return Math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z)); }
 function bytesOf(data) {  // CDR: Uint8Array; JSON: base64 string
   return typeof data === "string" ? Buffer.from(data, "base64") : Buffer.from(data.buffer, data.byteOffset, data.byteLength);
+}
+
+const ajv = new Ajv({ strict: false, allErrors: true });
+const validators = new Map();
+function validateFoxglove(name, msg, topic) {
+  if (!name.startsWith("foxglove.")) return;  // fusion.Twist: a plain object of our own
+  const official = foxgloveSchemas[name.slice("foxglove.".length)];
+  if (!official) fail(`${topic}: ${name} is not one of @foxglove/schemas' schemas`);
+  if (!validators.has(name)) validators.set(name, ajv.compile(official));
+  // The one documented deviation: a beam without a return is null (JSON has no infinity); the
+  // schema wants a number there.
+  const m = name === "foxglove.LaserScan" ? { ...msg, ranges: msg.ranges.map((r) => (r === null ? NaN : r)) } : msg;
+  if (!validators.get(name)(m)) fail(`${topic}: not a valid ${name}: ${ajv.errorsText(validators.get(name).errors)}`);
 }
 
 async function main() {
@@ -67,6 +83,7 @@ async function main() {
       eq(schema.encoding, "jsonschema", `${ch.topic}: schema encoding`);
       JSON.parse(new TextDecoder().decode(schema.data));  // the schema is JSON
       msg = JSON.parse(new TextDecoder().decode(r.data));
+      validateFoxglove(schema.name, msg, ch.topic);
     }
     if (!byTopic.has(ch.topic)) byTopic.set(ch.topic, { schema: schema.name, messages: [] });
     byTopic.get(ch.topic).messages.push({ t: r.logTime, msg });
