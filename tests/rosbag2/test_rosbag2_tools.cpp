@@ -281,15 +281,23 @@ TEST(Rosbag2Export, IndependentReadersDecodeEveryMessageOfOurMcaps) {
   WriteNodeBags(dir / "bags");
   std::string out;
   ASSERT_EQ(Import(dir / "bags" / "zstd.mcap", dir / "log", &out), 0) << out;
+  // A costmap layer beside the log, as fusion-project writes it (check_export.js: /costmap/fused).
+  io::OccupancyGrid layer;
+  layer.width = 3;
+  layer.height = 2;
+  layer.resolution_m = 0.1;
+  layer.origin = {0.5, -0.5, 0.0};
+  layer.data = {0, 100, -1, 100, 0, 0};
+  io::WriteMap(dir / "log" / "costmap" / "final" / "fused.yaml", layer);
   struct Case {
     std::string file, flags, mode;
     int messages;
   };
-  // ROS 2: 5 x (image, camera_info, scan, odom, /tf, cmd_vel) + /tf_static + /map = 32; Foxglove:
-  // the same + /path + /footprint.
-  for (const Case& c : {Case{"ros2_zstd.mcap", "", "ros2", 32}, Case{"ros2_lz4.mcap", " --compression lz4", "ros2", 32},
-                        Case{"ros2_none.mcap", " --compression none", "ros2", 32},
-                        Case{"foxglove.mcap", " --foxglove", "foxglove", 34}}) {
+  // ROS 2: 5 x (image, camera_info, scan, odom, /tf, cmd_vel) + /tf_static + /map +
+  // /costmap/fused = 33; Foxglove: the same + /path + /footprint.
+  for (const Case& c : {Case{"ros2_zstd.mcap", "", "ros2", 33}, Case{"ros2_lz4.mcap", " --compression lz4", "ros2", 33},
+                        Case{"ros2_none.mcap", " --compression none", "ros2", 33},
+                        Case{"foxglove.mcap", " --foxglove", "foxglove", 35}}) {
     ASSERT_EQ(Export(dir / "log", dir / c.file, &out, c.flags), 0) << c.file << ": " << out;
     ASSERT_EQ(RunNode("check_export.js " + (dir / c.file).string() + " " + c.mode, &out), 0) << c.file << ": " << out;
     EXPECT_NE(out.find("checked " + std::to_string(c.messages) + " messages"), std::string::npos) << c.file << ": " << out;

@@ -171,6 +171,13 @@ async function main() {
   near(fox ? grid.cell_size.x : grid.info.resolution, 0.5, "/map resolution", 1e-6);
   near((fox ? grid.pose : grid.info.origin).position.x, -1, "/map origin x");
   near((fox ? grid.pose : grid.info.origin).position.y, -0.5, "/map origin y");
+  // The costmap layer the test put beside the log (3 x 2 cells, 0.1 m, origin (0.5, -0.5)).
+  const layer = topic("/costmap/fused", fox ? "foxglove.Grid" : "nav_msgs/msg/OccupancyGrid", 1)[0].msg;
+  const layerCells = fox ? Array.from(new Int8Array(bytesOf(layer.data))) : Array.from(layer.data);
+  eq(JSON.stringify(layerCells), JSON.stringify([0, 100, -1, 100, 0, 0]), "/costmap/fused cells");
+  eq(fox ? layer.column_count : layer.info.width, 3, "/costmap/fused width");
+  eq(fox ? layer.frame_id : layer.header.frame_id, "map", "/costmap/fused frame");
+  near((fox ? layer.pose : layer.info.origin).position.x, 0.5, "/costmap/fused origin x");
   if (fox) {
     eq(grid.column_count, truth.MAP_W, "/map columns");
     const path = topic("/path", "foxglove.PosesInFrame", 1)[0].msg;
