@@ -104,7 +104,12 @@ TEST_P(McapRoundTrip, WithoutSummaryTheDataSectionIsScanned) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Compressions, McapRoundTrip,
-                         ::testing::Values(McapCompression::kNone, McapCompression::kZstd, McapCompression::kLz4));
+                         ::testing::Values(McapCompression::kNone, McapCompression::kZstd, McapCompression::kLz4),
+                         [](const ::testing::TestParamInfo<McapCompression>& info) {
+                           return std::string(info.param == McapCompression::kNone   ? "none"
+                                              : info.param == McapCompression::kZstd ? "zstd"
+                                                                                     : "lz4");
+                         });
 
 TEST(McapReader, TruncatedFileIsReadUpToTheLastCompleteChunk) {
   const fs::path dir = fusion::test::ScratchDir();
