@@ -12,7 +12,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"Exports log directories to a ROS 1 bag for rviz and rqt_bag, or (--out *.mcap) to an MCAP file in "
-               "ROS 2 CDR with the message definitions (ros2 bag play, Foxglove, any MCAP reader): images + camera_info, "
+               "ROS 2 CDR with the message definitions (Foxglove, any MCAP reader; profile ros2): images + camera_info, "
                "scans (camera_scan, fused_scan too), odometry, poses, cmd_vel (geometry_msgs/Twist), rig -> /tf_static, "
                "map/ -> /map, costmap/final/*.yaml -> /costmap/<layer> (nav_msgs/OccupancyGrid). --foxglove writes "
                "Foxglove's own schemas instead (RawImage, CameraCalibration, LaserScan, Grid, FrameTransforms, "

@@ -1,9 +1,8 @@
 #pragma once
 // The MCAP sinks of ExportLogs (bag_export.cpp writes the same messages to each sink):
 //  * Ros2McapSink: ROS 2 CDR, one channel per topic, the ros2msg definitions in the schema
-//    records (any MCAP reader, `ros2 bag play`, Foxglove decode them); latched topics carry
-//    rosbag2's transient-local QoS in the channel metadata, so `ros2 bag play` republishes them
-//    as a latched publisher would.
+//    records (any MCAP reader and Foxglove decode them); latched topics carry rosbag2's
+//    transient-local QoS in the channel metadata, as rosbag2 records a latched publisher.
 //  * FoxgloveSink: Foxglove's well-known schemas (jsonschema + json messages): images ->
 //    foxglove.RawImage, camera_info -> foxglove.CameraCalibration, scans -> foxglove.LaserScan,
 //    maps and costmap layers -> foxglove.Grid, /tf and /tf_static -> foxglove.FrameTransforms,
