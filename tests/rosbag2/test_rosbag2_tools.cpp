@@ -351,8 +351,8 @@ void WriteRos1Bag(const fs::path& path) {
   bag.write("/map", Stamp(t0), grid);
   for (int k = 0; k < 4; ++k) {
     const TimeNs tk = t0 + k * 40000000LL;
-    for (const char* ns : {"/cam", "/cam2"}) {
-      const bool metres = std::string(ns) == "/cam2";
+    for (const char* ns : {"/cam/depth", "/cam2/depth"}) {
+      const bool metres = std::string(ns) == "/cam2/depth";
       sensor_msgs::Image img;
       img.header.stamp = Stamp(tk);
       img.header.frame_id = "cam_optical";
@@ -416,7 +416,7 @@ TEST(Rosbag2RoundTrip, Ros1BagToLogToMcapToLogIsLossless) {
   WriteRos1Bag(dir / "in.bag");
   std::string out;
   ASSERT_EQ(Import(dir / "in.bag", dir / "log1", &out), 0) << out;
-  for (const char* streams : {"cam", "cam2", "scan", "odom", "cmd_vel"})
+  for (const char* streams : {"cam_depth", "cam2_depth", "scan", "odom", "cmd_vel"})
     ASSERT_TRUE(fs::is_regular_file(dir / "log1" / streams / "data.csv")) << streams;
   for (const char* compression : {"zstd", "lz4", "none"}) {
     const fs::path mcap = dir / (std::string(compression) + ".mcap");

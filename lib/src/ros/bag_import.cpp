@@ -252,6 +252,9 @@ BagInfo InspectBag(const fs::path& path) {
               edge.parent = e.header.frame_id;
               edge.child = e.child_frame_id;
               first = e.transform;
+              geometry_msgs::Transform identity;
+              identity.rotation.w = 1.0;
+              edge.identity = SameTransform(e.transform, identity);
             } else if (edge.constant && !SameTransform(first, e.transform)) {
               edge.constant = false;
             }
@@ -420,8 +423,18 @@ TopicMapping AutoMapping(const BagInfo& info) {
     const std::set<std::string> above_base = Ancestors(parent_of, pose.child);
     const bool has_pose_chain = above_base.count(pose.parent) > 0;
     std::vector<std::string> uses;
+    // map -> odom as an identity on /tf_static beside an odometry topic (what fusion-export writes
+    // for a log with odometry and no pose): map -> base_link would only repeat the odometry.
+    const bool odometry_mapped = std::any_of(m.streams.begin(), m.streams.end(),
+                                             [](const TopicStream& s) { return s.type == io::StreamType::kOdometry; });
+    const bool map_is_odom = std::any_of(info.tf_edges.begin(), info.tf_edges.end(), [&](const TfEdge& e) {
+      return e.topic == "/tf_static" && e.parent == pose.parent && e.constant && e.identity && above_base.count(e.child);
+    });
     if (any_pose_topic) {
       ignore(*tf, "a geometry_msgs/PoseStamped topic gives the pose stream");
+    } else if (has_pose_chain && odometry_mapped && map_is_odom) {
+      ignore(*tf, pose.parent + " -> " + pose.child + " is the odometry (an identity " + pose.parent +
+                      " -> odom on /tf_static): no pose stream");
     } else if (has_pose_chain) {
       m.pose_from_tf = pose;
       uses.push_back("the pose stream");
@@ -837,6 +850,28 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
     }
   }
 
+  // fusion-export's identity map -> odom for a log with odometry and no pose (AutoMapping derives
+  // no pose from it): not a mount, and the export writes it again; kept out of the rig so that
+  // export -> import gives back the log it started from.
+  const bool odometry_mapped = std::any_of(mapping.streams.begin(), mapping.streams.end(),
+                                           [](const TopicStream& s) { return s.type == io::StreamType::kOdometry; });
+  if (!mapping.pose_from_tf && odometry_mapped) {
+    // The edge map -> X whose X holds no static child: only the moving odom -> base_link hangs
+    // below it (mounts hang below base_link).
+    std::set<std::string> static_parents;
+    for (const auto& [child, e] : static_edges) static_parents.insert(e.parent);
+    const TfPoseSource pose;
+    for (auto it = static_order.begin(); it != static_order.end();) {
+      const StaticEdge& e = static_edges[*it];
+      if (e.parent == pose.parent && !static_parents.count(*it) &&
+          e.T_parent_child.isApprox(Isometry3::Identity(), kTfStaticTolerance)) {
+        static_edges.erase(*it);
+        it = static_order.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
   io::Rig rig;
   for (const std::string& child : static_order) rig.SetTransform(static_edges[child].parent, child, static_edges[child].T_parent_child);
   std::set<std::string> tf_frames;

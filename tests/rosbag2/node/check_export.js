@@ -99,10 +99,10 @@ async function main() {
   };
   const F = truth.FRAMES;
 
-  topic("/camera_depth/image", fox ? "foxglove.RawImage" : "sensor_msgs/msg/Image", F).forEach(({ t, msg }, k) => {
+  topic("/camera/depth/image_rect_raw", fox ? "foxglove.RawImage" : "sensor_msgs/msg/Image", F).forEach(({ t, msg }, k) => {
     eq(t, truth.frameTime(k), `image ${k} log time`);
     eq(ns(fox ? msg.timestamp : msg.header.stamp), truth.frameTime(k), `image ${k} stamp`);
-    eq(fox ? msg.frame_id : msg.header.frame_id, "camera_depth", `image ${k} frame`);
+    eq(fox ? msg.frame_id : msg.header.frame_id, "camera_depth_optical_frame", `image ${k} frame`);
     eq(msg.encoding, "16UC1", `image ${k} encoding`);
     eq(msg.width, truth.W, `image ${k} width`);
     eq(msg.height, truth.H, `image ${k} height`);
@@ -110,7 +110,7 @@ async function main() {
     eq(b.length, truth.W * truth.H * 2, `image ${k} bytes`);
     for (let p = 0; p < truth.W * truth.H; ++p) eq(b.readUInt16LE(2 * p), truth.depthValue(k, p), `image ${k} pixel ${p}`);
   });
-  topic("/camera_depth/camera_info", fox ? "foxglove.CameraCalibration" : "sensor_msgs/msg/CameraInfo", F).forEach(({ msg }, k) => {
+  topic("/camera/depth/camera_info", fox ? "foxglove.CameraCalibration" : "sensor_msgs/msg/CameraInfo", F).forEach(({ msg }, k) => {
     const Kx = fox ? msg.K : msg.k, Dx = fox ? msg.D : msg.d;
     truth.K.forEach((v, i) => near(Kx[i], v, `camera_info ${k} K[${i}]`));
     eq(Dx.length, truth.D.length, `camera_info ${k} D length`);
@@ -132,7 +132,7 @@ async function main() {
     } else {
       eq(msg.angle_min, -1.0, `scan ${k} angle_min`);
       eq(msg.angle_increment, 0.25, `scan ${k} angle_increment`);
-      eq(msg.header.frame_id, "scan", `scan ${k} frame`);
+      eq(msg.header.frame_id, "laser", `scan ${k} frame`);
     }
   });
   topic("/odom", fox ? "foxglove.PoseInFrame" : "nav_msgs/msg/Odometry", F).forEach(({ msg }, k) => {

@@ -42,6 +42,8 @@ struct TfEdge {
   /// Every message carried the same transform (within kTfStaticTolerance): a mount re-published
   /// on /tf (tf's static_transform_publisher, bags recorded before tf2), not a motion.
   bool constant = true;
+  /// Its first transform is the identity (within kTfStaticTolerance).
+  bool identity = false;
 };
 
 /// Translation (m) and rotation (quaternion components) within which two /tf messages of an edge
