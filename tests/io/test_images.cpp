@@ -206,6 +206,11 @@ TEST(PngReader, RealDepthPngsOfTheDatasetsDecodeLikeOpenCv) {
   for (const auto& e : fs::directory_iterator(test::DatasetsDir() / "depth")) {
     if (e.path().extension() != ".png") continue;
     EXPECT_EQ(ExpectSameAsOpenCv(e.path()), PngPath::kFast) << e.path();
+    if (e.path().filename().string().find("_color") != std::string::npos) {
+      // The colour frame beside TUM's depth frame (tests/ros bags carry it): no depth image.
+      EXPECT_THROW(ReadDepthImage(e.path()), Error) << e.path();
+      continue;
+    }
     cv::Mat d = ReadDepthImage(e.path());
     EXPECT_EQ(d.type(), CV_16UC1);
     ++n;

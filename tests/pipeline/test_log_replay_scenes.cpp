@@ -143,7 +143,12 @@ TEST(SimScenes, PersonWhoCrossesAndLeavesIsGoneFromEveryLayerWithinOneSecond) {
   const fs::path log_dir = fusion::test::ScratchDir() / "log";
   sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, duration_s), LogOptions(10.0, 20.0, false));
 
-  pipeline::LogReplay replay(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
+  // The layers' own marking and ray-traced clearing: the pipeline's people tracking (which
+  // would take the walker out of the layers while it moves: tests/pipeline/test_pipeline_people)
+  // is off here.
+  pipeline::PipelineOptions no_tracking;
+  no_tracking.track_people = false;
+  pipeline::LogReplay replay(io::LogDir::Open(log_dir), no_tracking);
   // While crossing (at x = 1.8 - r, y = 0 at t = 0.5 + 2 / 1.6 s): seen in every layer.
   const double t_centre = 0.5 + 2.0 / person.speed_mps;
   replay.AdvanceTo(SecondsToNs(t_centre));
@@ -179,7 +184,9 @@ TEST(SimScenes, PersonWalkingAwayBetweenFourAndSixMetresLeavesNoTrail) {
   sim::AddPerson(w, person, "walker");
   const fs::path log_dir = fusion::test::ScratchDir() / "log";
   sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, 4.5), LogOptions(10.0, 20.0, false));
-  pipeline::LogReplay replay(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
+  pipeline::PipelineOptions no_tracking;  // the camera layer's own clearing (see above)
+  no_tracking.track_people = false;
+  pipeline::LogReplay replay(io::LogDir::Open(log_dir), no_tracking);
   const CameraLayerOptions& o = replay.costmap().options().camera;
   const double cam_x = sim::PaperRigOptions{}.camera_x_m;
 
