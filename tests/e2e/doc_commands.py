@@ -40,6 +40,8 @@ SKIPS = [
     ("scripts/setup.sh", "installs Debian packages (sudo) and rebuilds build/"),
     ("scripts/paper-experiments.sh", "hours: 4 scenarios x 2 planners x 10 seeds (results/paper-experiments.md)"),
     ("scripts/barn.sh", "hours: 300 BARN worlds (results/barn-2d.md)"),
+    ("scripts/people-experiments.sh", "hours: 4 families x 2 planners x 2 predictions x 10 seeds (results/people-experiments.md)"),
+    ("scripts/experiments.sh", "hours: the closed-loop experiment families (results/)"),
     ("ctest", "a test of this suite, which ctest runs itself"),
     ("build/bin/bench_", "a benchmark (minutes of timing runs; bench/README.md)"),
     ("bench/", "a benchmark (minutes of timing runs; bench/README.md)"),
