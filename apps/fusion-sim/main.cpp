@@ -45,20 +45,9 @@ struct Args {
   int depth_decimation = 4, depth_every = 1, png_level = 0;
 };
 
+// io::ParseNumberList with exactly n numbers, all finite (poses and commands).
 std::vector<double> ParseNumbers(const std::string& text, size_t n, const std::string& option) {
-  std::vector<double> v;
-  std::stringstream s(text);
-  std::string item;
-  while (std::getline(s, item, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw InputError(option + " '" + text + "': '" + item + "' is not a number");
-    }
-  }
-  if (v.size() != n) throw InputError(option + " '" + text + "': expected " + std::to_string(n) + " comma-separated numbers");
+  const std::vector<double> v = io::ParseNumberList(text, {n}, option);
   for (const double x : v)
     if (!std::isfinite(x)) throw InputError(option + " '" + text + "': numbers must be finite");
   return v;
