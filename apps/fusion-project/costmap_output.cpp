@@ -143,8 +143,8 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const pr
         if (t.confirmed()) track_rows.push_back(track::ToRecord(t));
       const Isometry3 T = replay.PoseAt(tick.fused_scan.t_ns).to3d() * T_base_laser;
       const Pose2 laser{T.translation().x(), T.translation().y(), std::atan2(T.linear()(1, 0), T.linear()(0, 0))};
-      io::ScanRecord returns = tick.fused_scan;
-      for (const Vec2& p : track::ScanPoints(returns, laser)) scan_points.push_back(p);
+      const std::vector<Vec2> returns = track::ScanPoints(tick.fused_scan, laser);
+      scan_points.insert(scan_points.end(), returns.begin(), returns.end());
     };
   }
   if (!args.enabled) {
