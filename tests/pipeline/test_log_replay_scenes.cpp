@@ -352,3 +352,45 @@ TEST(CostmapTool, WritesTheFourLayersAsMapServerMapsAndFigures) {
 
 }  // namespace
 }  // namespace fusion::costmap
+
+namespace fusion::costmap {
+namespace {
+
+// fusion-project --tracks end to end: a rendered walker is a confirmed moving track of the tracks
+// stream (read back by the contract's reader) on the walker's true path; the rig lists the stream
+// and the figure is written.
+TEST(TracksTool, AWalkerIsAConfirmedMovingTrackOfTheTracksStream) {
+  constexpr double kOnPathM = 0.4;  // a track row within this of the walker's true position
+  sim::World w = Room();
+  sim::Person person;
+  person.waypoints_xy = {{1.8, -2.0}, {1.8, 4.5}};
+  person.speed_mps = 0.8;
+  person.mode = sim::WalkMode::kOnce;
+  person.start_time_s = 0.5;
+  sim::AddPerson(w, person, "walker");
+  const fs::path dir = fusion::test::ScratchDir();
+  const fs::path log_dir = dir / "log", out = dir / "out";
+  sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, 7.0), LogOptions(10.0, 20.0, false));
+  std::string output;
+  ASSERT_EQ(fusion::test::RunCommand(fusion::test::ToolPath("fusion-project").string() + " --quiet --tracks --log " +
+                                         log_dir.string() + " --out " + out.string(),
+                                     &output),
+            0)
+      << output;
+  const std::vector<io::TrackRecord> rows = io::ReadTrackStream(out / "tracks");
+  const sim::Person& walker = w.people.back();
+  int on_path = 0, moving_on_path = 0;
+  for (const io::TrackRecord& r : rows) {
+    EXPECT_TRUE(r.confirmed);  // the tool writes confirmed tracks only
+    if ((walker.PositionAt(r.t_ns) - Vec2(r.x_m, r.y_m)).norm() > kOnPathM) continue;
+    ++on_path;
+    moving_on_path += r.moving;
+  }
+  EXPECT_GT(on_path, 20);
+  EXPECT_GT(moving_on_path, 10);
+  EXPECT_TRUE(fs::exists(out / "tracks.png"));
+  EXPECT_EQ(io::LogDir::Open(out).rig.Sensor("tracks").type, io::StreamType::kTracks);
+}
+
+}  // namespace
+}  // namespace fusion::costmap
