@@ -78,7 +78,8 @@ TEST(RobotPipelinePeople, TracksACrossingPersonKeepsNoTrailAndPlansAroundThePred
     without.OnScan(scan, T_base_laser, robot, plan::Velocity{}, false);
     const Vec2 truth = world.people[0].PositionAt(t);
     const Vec2 truth_v = world.people[0].VelocityAt(t);
-    if (NsToSeconds(t) < 2.0 || NsToSeconds(t) > 4.0) continue;  // confirmed and moving; still in the corridor
+    if (NsToSeconds(t) < 2.0 || NsToSeconds(t) > 4.0)
+      continue;  // confirmed and moving; still in the corridor
     // The person is tracked, as one confirmed moving track, with its velocity.
     int on_person = 0;
     for (const track::Track& tr : with.moving_tracks()) {
@@ -106,7 +107,8 @@ TEST(RobotPipelinePeople, TracksACrossingPersonKeepsNoTrailAndPlansAroundThePred
   // The walls stay: nothing static was cleared (the wall in front of the person's path).
   for (const double x : {2.0, 3.0, 4.0})
     for (const double y : {-2.0, 2.0})
-      EXPECT_GE(MaxLidarCost(*with.costmap(), {x, y}, 0.1), costmap::kCostObstacleThreshold) << x << ", " << y;
+      EXPECT_GE(MaxLidarCost(*with.costmap(), {x, y}, 0.1), costmap::kCostObstacleThreshold)
+          << x << ", " << y;
 }
 
 }  // namespace

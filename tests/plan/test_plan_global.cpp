@@ -37,7 +37,8 @@ double DijkstraCost(const PlanningGrid& g, const Vec2& s, const Vec2& t, const G
         if ((dc == 0 && dr == 0) || !ok(c + dc, r + dr)) continue;
         if (dc != 0 && dr != 0 && (!ok(c + dc, r) || !ok(c, r + dr))) continue;
         const double clear = std::max(0.0, v.DistanceAtCell(c + dc, r + dr) - 0.5 * kRes - d_block);
-        const double step = std::hypot(dc, dr) * kRes * (1.0 + o.wall_cost_weight * std::exp(-clear / o.wall_cost_decay_m));
+        const double step =
+            std::hypot(dc, dr) * kRes * (1.0 + o.wall_cost_weight * std::exp(-clear / o.wall_cost_decay_m));
         const int j = (r + dr) * g.width + (c + dc);
         if (d + step < dist[j]) {
           dist[j] = d + step;
@@ -53,9 +54,9 @@ PlanningGrid Office() {
   PlanningGrid g = MakeEmptyGrid(10.0, 8.0, kRes, Vec2(-1.0, -1.0));
   g.AddBox({-1.0, -1.0}, {9.0, -0.9});
   g.AddBox({-1.0, 6.9}, {9.0, 7.0});
-  g.AddBox({3.0, -1.0}, {3.3, 4.5});   // a wall with a passage at the top
-  g.AddBox({5.5, 2.0}, {9.0, 2.3});    // another from the right
-  g.AddDisc({6.5, 4.5}, 0.4);          // a pillar
+  g.AddBox({3.0, -1.0}, {3.3, 4.5});  // a wall with a passage at the top
+  g.AddBox({5.5, 2.0}, {9.0, 2.3});   // another from the right
+  g.AddDisc({6.5, 4.5}, 0.4);         // a pillar
   g.UpdateDistance();
   return g;
 }
@@ -72,7 +73,8 @@ TEST(GlobalPath, AvoidsObstaclesKeepsClearanceAndIsOptimalForItsCost) {
     EXPECT_LE((p.points_map[k] - p.points_map[k - 1]).norm(), std::sqrt(2.0) * kRes + 1e-9);
   }
   // Every cell keeps the robot's radius + margin.
-  for (const Vec2& q : p.points_map) EXPECT_GE(g.View().ObstacleDistance(q), o.robot_radius_m + o.safety_margin_m - 1e-9);
+  for (const Vec2& q : p.points_map)
+    EXPECT_GE(g.View().ObstacleDistance(q), o.robot_radius_m + o.safety_margin_m - 1e-9);
   EXPECT_GE(p.min_clearance_m, o.robot_radius_m + o.safety_margin_m - 1e-9);
   // It goes over the first wall's top (y > 4.5) to get round it.
   double max_y = -1e9;

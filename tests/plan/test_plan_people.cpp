@@ -37,8 +37,8 @@ struct Person {
 
 struct PeopleRun {
   bool reached = false;
-  int contact_ticks = 0;               // ticks with a true contact
-  double min_clearance_m = 1e9;        // smallest robot-to-person edge distance
+  int contact_ticks = 0;         // ticks with a true contact
+  double min_clearance_m = 1e9;  // smallest robot-to-person edge distance
   double time_s = 0.0;
   double min_v_mps = 0.0;              // most negative speed commanded (< 0: reversed)
   bool reversed_into_unknown = false;  // reversing, the robot's centre or rear over an unknown cell
@@ -48,14 +48,15 @@ struct PeopleRun {
 
 void Trace(int tick, const Pose2& pose, const PlannerOutput& out) {
   if (!std::getenv("FUSION_PLAN_TRACE")) return;
-  std::printf("%4d %7.3f %7.3f %7.3f  v=%6.3f w=%6.3f %-16s adm=%3d rej=%3d thr=%d %s\n", tick, pose.x, pose.y,
-              pose.theta, out.command.v_mps, out.command.omega_radps, ToString(out.state), out.dwa.admissible_count,
-              out.dwa.moving_rejected_count, out.dwa.threatened ? 1 : 0, out.event.c_str());
+  std::printf("%4d %7.3f %7.3f %7.3f  v=%6.3f w=%6.3f %-16s adm=%3d rej=%3d thr=%d %s\n", tick, pose.x,
+              pose.y, pose.theta, out.command.v_mps, out.command.omega_radps, ToString(out.state),
+              out.dwa.admissible_count, out.dwa.moving_rejected_count, out.dwa.threatened ? 1 : 0,
+              out.event.c_str());
 }
 
 struct Scenario {
-  PlanningGrid grid;                 // static world (the truth and, with prediction, the map)
-  std::vector<std::uint8_t> unknown; // optional unknown mask for the planner
+  PlanningGrid grid;                  // static world (the truth and, with prediction, the map)
+  std::vector<std::uint8_t> unknown;  // optional unknown mask for the planner
   Pose2 start, goal;
   std::vector<Person> people;
   double max_time_s = 60.0;
@@ -109,7 +110,8 @@ PeopleRun Drive(const Scenario& sc, bool prediction) {
       if (!sc.unknown.empty() && out.command.v_mps < 0.0) {
         for (const Vec2& q : {Vec2(0.0, 0.0), Vec2(-kRobotRadius, 0.0)}) {
           const Eigen::Vector2i c = sc.grid.View().CellOf(pose.transform(q));
-          if (sc.grid.View().Contains(c.x(), c.y()) && sc.unknown[static_cast<size_t>(c.y()) * sc.grid.width + c.x()])
+          if (sc.grid.View().Contains(c.x(), c.y()) &&
+              sc.unknown[static_cast<size_t>(c.y()) * sc.grid.width + c.x()])
             run.reversed_into_unknown = true;
         }
       }
@@ -118,7 +120,8 @@ PeopleRun Drive(const Scenario& sc, bool prediction) {
     vel = out.command;
     run.time_s = t;
     run.reached = out.state == NavState::kReached;
-    if (sc.stop_when_reached && run.reached && std::abs(vel.v_mps) < 1e-9 && std::abs(vel.omega_radps) < 1e-9) break;
+    if (sc.stop_when_reached && run.reached && std::abs(vel.v_mps) < 1e-9 && std::abs(vel.omega_radps) < 1e-9)
+      break;
     if (out.state == NavState::kFailed && std::abs(vel.v_mps) < 1e-9) break;
   }
   return run;
@@ -139,8 +142,9 @@ constexpr double kSpeeds[] = {0.3, 0.7, 1.1};  // m/s: the issue's walking speed
 
 std::string Describe(const std::string& family, double speed, double offset, const PeopleRun& r) {
   char buf[160];
-  std::snprintf(buf, sizeof buf, "%s speed %.1f offset %+.2f: contacts %d, min clearance %.3f m, reached %d in %.1f s",
-                family.c_str(), speed, offset, r.contact_ticks, r.min_clearance_m, r.reached ? 1 : 0, r.time_s);
+  std::snprintf(
+      buf, sizeof buf, "%s speed %.1f offset %+.2f: contacts %d, min clearance %.3f m, reached %d in %.1f s",
+      family.c_str(), speed, offset, r.contact_ticks, r.min_clearance_m, r.reached ? 1 : 0, r.time_s);
   return buf;
 }
 
@@ -216,7 +220,8 @@ TEST(People, CrossingInFrontTheRobotYieldsAndIsNeverHit) {
         // Yielded: the robot reached the person's line after the person had cleared it, i.e.
         // it did not cut in front of the person.
         const Person& p = sc.people[0];
-        const double t_person_clear = (4.0 - p.start_m.y()) / p.velocity_mps.y();  // person centre on the robot's line
+        const double t_person_clear =
+            (4.0 - p.start_m.y()) / p.velocity_mps.y();  // person centre on the robot's line
         for (size_t k = 0; k < r.poses.size(); ++k) {
           if (r.poses[k].x >= p.start_m.x()) {
             if ((k + 1) * kTick > t_person_clear) ++yielded;
@@ -227,7 +232,8 @@ TEST(People, CrossingInFrontTheRobotYieldsAndIsNeverHit) {
       }
     }
   }
-  std::printf("crossing: %d runs, yielded in %d; the static DWA collided in %d\n", runs, yielded, static_collisions);
+  std::printf("crossing: %d runs, yielded in %d; the static DWA collided in %d\n", runs, yielded,
+              static_collisions);
   EXPECT_GT(yielded, 0);
   EXPECT_GT(static_collisions, 0) << "prediction should buy something here";
 }
@@ -278,8 +284,8 @@ TEST(People, InAPassageTheRobotBacksAwayWhenItsRearIsClear) {
       if (Drive(sc, false).collided()) ++static_collisions;
     }
   }
-  std::printf("passage: reversed in %d of 9, contacts in %d; the static DWA collided in %d\n", reversed, contacts,
-              static_collisions);
+  std::printf("passage: reversed in %d of 9, contacts in %d; the static DWA collided in %d\n", reversed,
+              contacts, static_collisions);
   EXPECT_GT(reversed, 0);
 }
 

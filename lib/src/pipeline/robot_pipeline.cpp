@@ -39,7 +39,7 @@ struct RobotPipeline::Camera {
   project::CameraRays rays;
   double footprint_fov_rad = 0.0;  // planar field of view, for the camera layer's clearing
   double max_planar_range_m = 0.0;
-  project::ScanGrid fov_grid;      // its own beams, for frames that come before any scan
+  project::ScanGrid fov_grid;  // its own beams, for frames that come before any scan
 
   // A frame with its projection onto a beam grid (a 30 Hz camera serves about 1.3 of the 40 Hz
   // scans: projected once, merged into each scan's accumulator) and whether its depth points are
@@ -52,11 +52,11 @@ struct RobotPipeline::Camera {
     std::shared_ptr<const Points3f> band_laser;                  // its band points, laser frame
     bool in_costmap = false;
   };
-  std::mutex state_mutex;     // frames
-  std::deque<Frame> frames;   // oldest first
-  std::mutex arrival_mutex;   // serialises AddDepth of this camera (its working memory below)
+  std::mutex state_mutex;    // frames
+  std::deque<Frame> frames;  // oldest first
+  std::mutex arrival_mutex;  // serialises AddDepth of this camera (its working memory below)
   project::ProjectionScratch scratch;
-  Points3f band_map, evidence_map;  // AddDepth's costmap evidence
+  Points3f band_map, evidence_map;            // AddDepth's costmap evidence
   Points3f scan_band_map, scan_evidence_map;  // OnScan's, for frames inserted at a scan
 };
 
@@ -73,8 +73,9 @@ DepthImageView ViewOf(const cv::Mat& depth16, double depth_scale) {
 }
 
 // One frame projected onto `grid`: its accumulator and its band points in the laser frame.
-void ProjectFrame(const project::CameraRays& rays, const DepthImageView& view, const project::ProjectionOptions& o,
-                  const project::ScanGrid& grid, project::ProjectionScratch* scratch,
+void ProjectFrame(const project::CameraRays& rays, const DepthImageView& view,
+                  const project::ProjectionOptions& o, const project::ScanGrid& grid,
+                  project::ProjectionScratch* scratch,
                   std::shared_ptr<const project::ScanAccumulator>* projection,
                   std::shared_ptr<const Points3f>* band_laser) {
   auto acc = std::make_shared<project::ScanAccumulator>(grid, o.min_support_px);
@@ -114,7 +115,7 @@ RobotPipeline::RobotPipeline(const PipelineOptions& options) : options_(options)
 RobotPipeline::~RobotPipeline() = default;
 
 std::size_t RobotPipeline::AddCamera(const std::string& name, const CameraModel& camera, double depth_scale,
-                                    const Isometry3& T_base_cam, const Isometry3& T_base_laser) {
+                                     const Isometry3& T_base_cam, const Isometry3& T_base_laser) {
   FUSION_CHECK(!CameraIndex(name), "camera registered twice");
   FUSION_CHECK(depth_scale > 0.0, "depth_scale must be positive");
   auto c = std::make_unique<Camera>();
@@ -170,7 +171,8 @@ namespace {
 std::optional<costmap::Grid<costmap::CellState>> CropAround(const costmap::Grid<costmap::CellState>& grid,
                                                             const Vec2& center, double half_m) {
   const costmap::GridGeometry& g = grid.geometry;
-  const Eigen::Vector2i lo = g.CellOf(center - Vec2::Constant(half_m)), hi = g.CellOf(center + Vec2::Constant(half_m));
+  const Eigen::Vector2i lo = g.CellOf(center - Vec2::Constant(half_m)),
+                        hi = g.CellOf(center + Vec2::Constant(half_m));
   const int c0 = std::max(0, lo.x()), c1 = std::min(g.width - 1, hi.x());
   const int r0 = std::max(0, lo.y()), r1 = std::min(g.height - 1, hi.y());
   if (half_m <= 0.0 || (c0 == 0 && r0 == 0 && c1 == g.width - 1 && r1 == g.height - 1) || c0 > c1 || r0 > r1)
@@ -197,8 +199,8 @@ costmap::CameraObservation CameraEvidence(const project::CameraRays& rays, const
   band_map->resize(band_laser.size());
   for (std::size_t i = 0; i < band_laser.size(); ++i) (*band_map)[i] = T_map_laser * band_laser[i];
   evidence_map->clear();
-  project::SampleDepthPoints(rays, view, stride_px, range_min_m, std::numeric_limits<double>::infinity(), T_map_laser,
-                             evidence_map);
+  project::SampleDepthPoints(rays, view, stride_px, range_min_m, std::numeric_limits<double>::infinity(),
+                             T_map_laser, evidence_map);
   costmap::CameraObservation obs;
   obs.T_map_cam = T_map_base * T_base_cam;
   obs.hfov_rad = hfov_rad;
@@ -210,7 +212,7 @@ costmap::CameraObservation CameraEvidence(const project::CameraRays& rays, const
 }  // namespace
 
 DepthArrival RobotPipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
-                                    const std::optional<Pose2>& pose_map_base) {
+                                     const std::optional<Pose2>& pose_map_base) {
   Camera& c = *CameraAt(camera);
   FUSION_CHECK(depth16.type() == CV_16UC1 && depth16.cols == c.model.width && depth16.rows == c.model.height,
                "depth frame of the wrong type or size for " + c.name);
@@ -218,7 +220,8 @@ DepthArrival RobotPipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::
   const std::lock_guard<std::mutex> arrival(c.arrival_mutex);
   {
     const std::lock_guard<std::mutex> lock(c.state_mutex);
-    if (!c.frames.empty() && t_ns <= c.frames.back().t_ns) return arrival_result;  // out of order: keep the newest
+    if (!c.frames.empty() && t_ns <= c.frames.back().t_ns)
+      return arrival_result;  // out of order: keep the newest
   }
   arrival_result.kept = true;
   Camera::Frame frame;
@@ -234,8 +237,8 @@ DepthArrival RobotPipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::
       // The evidence is made outside the costmap's lock; only the insertion holds it.
       costmap::CostmapUpdateInput input;
       input.pose_map_base = *pose_map_base;
-      input.cameras.push_back(CameraEvidence(c.rays, view, *frame.band_laser, pose_map_base->to3d(), c.T_base_cam,
-                                             c.footprint_fov_rad, options_.cloud_stride_px,
+      input.cameras.push_back(CameraEvidence(c.rays, view, *frame.band_laser, pose_map_base->to3d(),
+                                             c.T_base_cam, c.footprint_fov_rad, options_.cloud_stride_px,
                                              options_.projection.range_min_m, &c.band_map, &c.evidence_map));
       const std::lock_guard<std::mutex> lock(costmap_mutex_);
       EnsureCostmapLocked(*pose_map_base);
@@ -264,7 +267,8 @@ void RobotPipeline::StartCostmap(const Pose2& pose_map_base) {
   EnsureCostmapLocked(pose_map_base);
 }
 
-costmap::CostmapUpdateSummary RobotPipeline::AddScan(const io::ScanRecord& scan, const Isometry3& T_base_laser,
+costmap::CostmapUpdateSummary RobotPipeline::AddScan(const io::ScanRecord& scan,
+                                                     const Isometry3& T_base_laser,
                                                      const Pose2& pose_map_base) {
   costmap::CostmapUpdateInput input;
   input.pose_map_base = pose_map_base;
@@ -297,8 +301,8 @@ void RobotPipeline::SetStaticMap(io::OccupancyGrid map_pose_frame) {
   }
 }
 
-ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser, const Pose2& pose_map_base,
-                              const plan::Velocity& velocity, bool plan_now) {
+ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_base_laser,
+                               const Pose2& pose_map_base, const plan::Velocity& velocity, bool plan_now) {
   ScanTick tick;
   const int n = static_cast<int>(scan.ranges_m.size());
   FUSION_CHECK(n > 0 && scan.angle_increment_rad > 0.0, "a scan needs beams and a positive increment");
@@ -325,7 +329,8 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
   }
   for (Camera* cp : cameras) {
     Camera& c = *cp;
-    FUSION_CHECK(c.rays.T_base_laser().isApprox(T_base_laser, 1e-9), "cameras were set up for another laser pose");
+    FUSION_CHECK(c.rays.T_base_laser().isApprox(T_base_laser, 1e-9),
+                 "cameras were set up for another laser pose");
     // The latest frame not newer than the scan and not older than max_age: copied out (its
     // image and projection are shared, immutable), so AddDepth is not held up.
     std::optional<Camera::Frame> frame;
@@ -342,7 +347,8 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     if (!frame->projection || frame->projection->grid() != grid ||
         frame->projection->support() != options_.projection.min_support_px) {
       // Not projected yet (before the first scan) or onto another grid: project it now, once.
-      ProjectFrame(c.rays, view, options_.projection, grid, &scratch_, &frame->projection, &frame->band_laser);
+      ProjectFrame(c.rays, view, options_.projection, grid, &scratch_, &frame->projection,
+                   &frame->band_laser);
       const std::lock_guard<std::mutex> lock(c.state_mutex);
       for (Camera::Frame& f : c.frames)
         if (f.t_ns == frame->t_ns) {
@@ -354,9 +360,9 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     ++tick.cameras_used;
     camera_range_max = std::max(camera_range_max, c.max_planar_range_m);
     if (frame->in_costmap) continue;  // this frame's evidence is in the costmap already
-    input.cameras.push_back(CameraEvidence(c.rays, view, *frame->band_laser, T_map_base, c.T_base_cam,
-                                           c.footprint_fov_rad, options_.cloud_stride_px,
-                                           options_.projection.range_min_m, &c.scan_band_map, &c.scan_evidence_map));
+    input.cameras.push_back(CameraEvidence(
+        c.rays, view, *frame->band_laser, T_map_base, c.T_base_cam, c.footprint_fov_rad,
+        options_.cloud_stride_px, options_.projection.range_min_m, &c.scan_band_map, &c.scan_evidence_map));
     inserted.emplace_back(&c, frame->t_ns);
   }
 
@@ -498,9 +504,15 @@ io::OccupancyGrid RobotPipeline::FusedGrid() const {
   g.data.resize(fused.cells.size());
   for (std::size_t i = 0; i < fused.cells.size(); ++i) {
     switch (fused.cells[i]) {
-      case costmap::CellState::kFree: g.data[i] = 0; break;
-      case costmap::CellState::kOccupied: g.data[i] = 100; break;
-      case costmap::CellState::kUnknown: g.data[i] = -1; break;
+      case costmap::CellState::kFree:
+        g.data[i] = 0;
+        break;
+      case costmap::CellState::kOccupied:
+        g.data[i] = 100;
+        break;
+      case costmap::CellState::kUnknown:
+        g.data[i] = -1;
+        break;
     }
   }
   return g;
@@ -511,7 +523,8 @@ void StaleOptions::Validate() const {
   if (!(depth_timeout_s > 0.0)) throw InputError("depth_timeout must be > 0 s");
 }
 
-SensorWatchdog::SensorWatchdog(const StaleOptions& options, std::vector<std::string> depth_cameras, TimeNs start_ns)
+SensorWatchdog::SensorWatchdog(const StaleOptions& options, std::vector<std::string> depth_cameras,
+                               TimeNs start_ns)
     : options_(options),
       depth_names_(std::move(depth_cameras)),
       last_scan_ns_(start_ns),
@@ -531,7 +544,8 @@ SensorWatchdog::Status SensorWatchdog::Check(TimeNs now_ns) {
   const double scan_age = NsToSeconds(now_ns - last_scan_ns_);
   if (scan_age > options_.scan_timeout_s) {
     s.stale = true;
-    s.reason = "no scan for " + Seconds(scan_age) + " s (scan_timeout " + Seconds(options_.scan_timeout_s) + " s)";
+    s.reason =
+        "no scan for " + Seconds(scan_age) + " s (scan_timeout " + Seconds(options_.scan_timeout_s) + " s)";
   }
   for (std::size_t i = 0; i < depth_names_.size() && !s.stale; ++i) {
     const double age = NsToSeconds(now_ns - last_depth_ns_[i]);

@@ -18,8 +18,10 @@ void GlobalPlannerOptions::Validate() const {
   require(wall_cost_weight >= 0.0 && std::isfinite(wall_cost_weight), "wall_cost_weight must be >= 0");
   require(wall_cost_decay_m > 0.0 && std::isfinite(wall_cost_decay_m), "wall_cost_decay_m must be > 0");
   require(escape_radius_m >= 0.0 && std::isfinite(escape_radius_m), "escape_radius_m must be >= 0");
-  require(unknown_cost_weight >= 0.0 && std::isfinite(unknown_cost_weight), "unknown_cost_weight must be >= 0");
-  require(crossing_cost_weight >= 0.0 && std::isfinite(crossing_cost_weight), "crossing_cost_weight must be >= 0");
+  require(unknown_cost_weight >= 0.0 && std::isfinite(unknown_cost_weight),
+          "unknown_cost_weight must be >= 0");
+  require(crossing_cost_weight >= 0.0 && std::isfinite(crossing_cost_weight),
+          "crossing_cost_weight must be >= 0");
   require(crossing_horizon_s >= 0.0 && std::isfinite(crossing_horizon_s), "crossing_horizon_s must be >= 0");
 }
 
@@ -50,7 +52,8 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
   };
   std::vector<Keepout> keep;  // those that hold neither the start nor the goal
   for (const Keepout& k : keepouts) {
-    if ((k.centre_m - start_map).norm() > k.radius_m && (k.centre_m - goal_map).norm() > k.radius_m) keep.push_back(k);
+    if ((k.centre_m - start_map).norm() > k.radius_m && (k.centre_m - goal_map).norm() > k.radius_m)
+      keep.push_back(k);
   }
   auto kept_out = [&](int c, int r) {
     const Vec2 p = grid.CellCenter(c, r);
@@ -78,8 +81,9 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
   if (!cost_zones.empty() && o.crossing_cost_weight > 0.0) {
     crossing.assign(n, 0);
     for (const CostZone& z : cost_zones) {
-      FUSION_CHECK(z.from_m.allFinite() && z.to_m.allFinite() && std::isfinite(z.radius_m) && z.radius_m >= 0.0,
-                   "PlanGlobalPath: a cost zone must be finite");
+      FUSION_CHECK(
+          z.from_m.allFinite() && z.to_m.allFinite() && std::isfinite(z.radius_m) && z.radius_m >= 0.0,
+          "PlanGlobalPath: a cost zone must be finite");
       const Vec2 lo = z.from_m.cwiseMin(z.to_m) - Vec2::Constant(z.radius_m);
       const Vec2 hi = z.from_m.cwiseMax(z.to_m) + Vec2::Constant(z.radius_m);
       const Eigen::Vector2i c0 = grid.CellOf(lo).cwiseMax(Eigen::Vector2i(0, 0));
@@ -151,13 +155,15 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
   for (std::int32_t i = static_cast<std::int32_t>(gi); i >= 0; i = parent[static_cast<size_t>(i)]) {
     const int c = i % W, r = i / W;
     cells.push_back(grid.CellCenter(c, r));
-    if (!in_escape(c, r)) out.min_clearance_m = std::min(out.min_clearance_m, obstacle_distance(static_cast<size_t>(i)));
+    if (!in_escape(c, r))
+      out.min_clearance_m = std::min(out.min_clearance_m, obstacle_distance(static_cast<size_t>(i)));
   }
   std::reverse(cells.begin(), cells.end());
   out.points_map.push_back(start_map);
   for (size_t k = 1; k + 1 < cells.size(); ++k) out.points_map.push_back(cells[k]);
   out.points_map.push_back(goal_map);
-  for (size_t k = 1; k < out.points_map.size(); ++k) out.length_m += (out.points_map[k] - out.points_map[k - 1]).norm();
+  for (size_t k = 1; k < out.points_map.size(); ++k)
+    out.length_m += (out.points_map[k] - out.points_map[k - 1]).norm();
   out.cost = cost_to[gi];
   out.found = true;
   return out;

@@ -39,12 +39,18 @@ bool SegmentIsClear(const GridView& grid, const Vec2& a, const Vec2& b, double c
 
 const char* ToString(NavState s) {
   switch (s) {
-    case NavState::kTracking: return "tracking";
-    case NavState::kRotatingToGoal: return "rotating_to_goal";
-    case NavState::kRecoveryRotate: return "recovery_rotate";
-    case NavState::kRecoveryBackoff: return "recovery_backoff";
-    case NavState::kReached: return "reached";
-    case NavState::kFailed: return "failed";
+    case NavState::kTracking:
+      return "tracking";
+    case NavState::kRotatingToGoal:
+      return "rotating_to_goal";
+    case NavState::kRecoveryRotate:
+      return "recovery_rotate";
+    case NavState::kRecoveryBackoff:
+      return "recovery_backoff";
+    case NavState::kReached:
+      return "reached";
+    case NavState::kFailed:
+      return "failed";
   }
   return "?";
 }
@@ -52,11 +58,15 @@ const char* ToString(NavState s) {
 // ---------------------------------------------------------------------------------------------
 void OscillationOptions::Validate() const {
   Require(max_flips >= 0, "oscillation.max_flips must be >= 0");
-  Require(min_omega_radps >= 0.0 && std::isfinite(min_omega_radps), "oscillation.min_omega_radps must be >= 0");
-  Require(reset_distance_m > 0.0 && std::isfinite(reset_distance_m), "oscillation.reset_distance_m must be > 0");
+  Require(min_omega_radps >= 0.0 && std::isfinite(min_omega_radps),
+          "oscillation.min_omega_radps must be >= 0");
+  Require(reset_distance_m > 0.0 && std::isfinite(reset_distance_m),
+          "oscillation.reset_distance_m must be > 0");
 }
 
-OscillationGuard::OscillationGuard(const OscillationOptions& options) : options_(options) { options_.Validate(); }
+OscillationGuard::OscillationGuard(const OscillationOptions& options) : options_(options) {
+  options_.Validate();
+}
 
 void OscillationGuard::Reset() {
   anchor_.reset();
@@ -95,7 +105,8 @@ void NavigatorOptions::Validate() const {
   Require(positive(goal_rotate_gain), "navigator.goal_rotate_gain must be > 0");
   Require(positive(stuck_timeout_s), "navigator.stuck_timeout_s must be > 0");
   Require(positive(progress_timeout_s), "navigator.progress_timeout_s must be > 0");
-  Require(progress_distance_m >= 0.0 && std::isfinite(progress_distance_m), "navigator.progress_distance_m must be >= 0");
+  Require(progress_distance_m >= 0.0 && std::isfinite(progress_distance_m),
+          "navigator.progress_distance_m must be >= 0");
   Require(positive(stall_keepout_radius_m), "navigator.stall_keepout_radius_m must be > 0");
   Require(max_keepouts >= 0, "navigator.max_keepouts must be >= 0");
   Require(max_recovery_attempts >= 0, "navigator.max_recovery_attempts must be >= 0");
@@ -159,7 +170,8 @@ GlobalPlanResult PlanRequestedPath(const GridView& grid, const GlobalPlanRequest
   if (!r.path.found && !request.keepouts.empty()) {
     // The places where the robot stalled may be the only way after all: try them again.
     r.keepouts_dropped = true;
-    r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options, {}, request.crossing_zones);
+    r.path = PlanGlobalPath(grid, request.start_map, request.goal_map, request.options, {},
+                            request.crossing_zones);
   }
   return r;
 }
@@ -208,7 +220,8 @@ bool Navigator::ReplanAroundStall(const PlannerInput& in, PlannerOutput& out) {
     if (k > path_index_) length += (path_.points_map[k] - path_.points_map[k - 1]).norm();
     if (length > reach) break;
     const Vec2& p = path_.points_map[k];
-    if ((p - pos).norm() <= radius + in.grid.resolution_m || (p - goal_.translation()).norm() <= radius) continue;
+    if ((p - pos).norm() <= radius + in.grid.resolution_m || (p - goal_.translation()).norm() <= radius)
+      continue;
     const double d = in.grid.ObstacleDistance(p);
     if (d < narrowest) {
       narrowest = d;
@@ -217,7 +230,8 @@ bool Navigator::ReplanAroundStall(const PlannerInput& in, PlannerOutput& out) {
   }
   if (!spot) return false;
   keepouts_.push_back({*spot, radius});
-  GlobalPath around = PlanGlobalPath(GlobalGrid(in), pos, goal_.translation(), options_.global, keepouts_, Zones(in));
+  GlobalPath around =
+      PlanGlobalPath(GlobalGrid(in), pos, goal_.translation(), options_.global, keepouts_, Zones(in));
   if (!around.found) {
     keepouts_.clear();  // no other way: recover, then try the old ones again
     return false;
@@ -271,12 +285,13 @@ double Navigator::FreeDirection(const PlannerInput& in, const Vec2& toward_map) 
 
 std::vector<CostZone> Navigator::Zones(const PlannerInput& in) const {
   if (!options_.dwa.prediction.enabled) return {};
-  return CrossingZones(in.moving_obstacles, options_.global.crossing_horizon_s, options_.global.robot_radius_m,
-                       options_.global.safety_margin_m);
+  return CrossingZones(in.moving_obstacles, options_.global.crossing_horizon_s,
+                       options_.global.robot_radius_m, options_.global.safety_margin_m);
 }
 
 bool Navigator::Threatened(const PlannerInput& in) const {
-  return EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map, {}, in.moving_obstacles).threatened;
+  return EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map, {}, in.moving_obstacles)
+      .threatened;
 }
 
 std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, bool& backwards) const {
@@ -299,8 +314,9 @@ std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, bool& backwar
   if (!first) return std::nullopt;
   // Sideways off its line, on the robot's side first, by enough to let it pass; else backwards.
   const Vec2 rel = pos - first->position_m;
-  Vec2 n = first->velocity_mps.norm() > 0.05 ? Vec2(-first->velocity_mps.y(), first->velocity_mps.x()).normalized()
-                                             : Vec2(-rel.y(), rel.x()).normalized();
+  Vec2 n = first->velocity_mps.norm() > 0.05
+               ? Vec2(-first->velocity_mps.y(), first->velocity_mps.x()).normalized()
+               : Vec2(-rel.y(), rel.x()).normalized();
   if (n.dot(rel) < 0.0) n = -n;
   const double off = std::abs(n.dot(rel));
   const double pass = first->radius_m + f.CircumscribedRadius() + po.personal_space_m + po.max_inflation_m;
@@ -326,7 +342,8 @@ bool Navigator::RotationIsFree(const PlannerInput& in, double to_theta) const {
   // Turning, then braking, must not sweep into a predicted person (a circle sweeps nothing).
   if (!options_.dwa.footprint.IsCircle() &&
       EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map,
-                                     {0.0, std::copysign(options_.recovery_omega_radps, err)}, in.moving_obstacles)
+                                     {0.0, std::copysign(options_.recovery_omega_radps, err)},
+                                     in.moving_obstacles)
           .contact) {
     return false;
   }
@@ -348,8 +365,8 @@ bool Navigator::BackoffIsFree(const PlannerInput& in) const {
       EvaluateTrajectory(in.grid, *footprint_, o, in.pose_map, {-options_.backoff_speed_mps, 0.0});
   if (e.collides()) return false;
   // Nor into a predicted person: backing off for a control period, then braking (re-checked each tick).
-  return !EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map, {-options_.backoff_speed_mps, 0.0},
-                                         in.moving_obstacles)
+  return !EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map,
+                                         {-options_.backoff_speed_mps, 0.0}, in.moving_obstacles)
               .contact;
 }
 
@@ -361,13 +378,14 @@ void Navigator::StartRecovery(const PlannerInput& in, PlannerOutput& out) {
   ++recovery_attempts_;
   if (recovery_attempts_ > options_.max_recovery_attempts) {
     state_ = NavState::kFailed;
-    out.event = "failed: still blocked after " + std::to_string(options_.max_recovery_attempts) + " recoveries";
+    out.event =
+        "failed: still blocked after " + std::to_string(options_.max_recovery_attempts) + " recoveries";
     return;
   }
   phase_start_t_ = in.t_ns;
   phase_start_pose_ = in.pose_map;
-  const Vec2 toward = path_.found ? LookAheadPoint(path_.points_map, path_index_, options_.lookahead_m)
-                                  : goal_.translation();
+  const Vec2 toward =
+      path_.found ? LookAheadPoint(path_.points_map, path_index_, options_.lookahead_m) : goal_.translation();
   recovery_theta_ = FreeDirection(in, toward);
   const std::string n = "recovery " + std::to_string(recovery_attempts_) + ": ";
   if (RotationIsFree(in, recovery_theta_)) {
@@ -413,8 +431,8 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
 
   // A person coming at the robot (predicted to reach its footprint) makes a robot that has
   // reached its goal, or is turning to its heading, make way: the DWA evades, then comes back.
-  const bool threatened = options_.dwa.prediction.enabled && !in.moving_obstacles.empty() && state_ != NavState::kFailed &&
-                          Threatened(in);
+  const bool threatened = options_.dwa.prediction.enabled && !in.moving_obstacles.empty() &&
+                          state_ != NavState::kFailed && Threatened(in);
   if (threatened && (state_ == NavState::kReached || state_ == NavState::kRotatingToGoal)) {
     state_ = NavState::kTracking;
     out.event = "making way for a moving obstacle";
@@ -497,8 +515,9 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
   }
   bool have_path = path_.found && (!due || deferred);
   if (have_path) {
-    path_index_ = NearestPathIndex(path_.points_map, pos, path_index_,
-                                   static_cast<size_t>(4.0 * options_.lookahead_m / in.grid.resolution_m) + 8);
+    path_index_ =
+        NearestPathIndex(path_.points_map, pos, path_index_,
+                         static_cast<size_t>(4.0 * options_.lookahead_m / in.grid.resolution_m) + 8);
     // Skip the stretch next to the robot (it may be parked beside a wall), check the next few metres.
     size_t from = path_index_;
     while (from + 1 < path_.points_map.size() &&
@@ -520,8 +539,9 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
   bool moving = false;
   Velocity cmd = Brake(in.velocity);
   if (have_path) {
-    path_index_ = NearestPathIndex(path_.points_map, pos, path_index_,
-                                   static_cast<size_t>(4.0 * options_.lookahead_m / in.grid.resolution_m) + 8);
+    path_index_ =
+        NearestPathIndex(path_.points_map, pos, path_index_,
+                         static_cast<size_t>(4.0 * options_.lookahead_m / in.grid.resolution_m) + 8);
     // The look-ahead point, pulled back along the path until the robot can see it (the straight
     // line to it keeps the path's clearance), so that the heading term never aims across a corner.
     const double lookahead = options_.lookahead_m + std::abs(in.velocity.v_mps) * options_.dwa.horizon_s;
@@ -560,8 +580,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     out.dwa = RunDwa(options_.dwa, fp, di);
     out.dwa_ran = true;
     cmd = out.dwa.command;
-    moving = out.dwa.found &&
-             (std::abs(cmd.v_mps) > kMovingV || std::abs(cmd.omega_radps) > kMovingOmega);
+    moving = out.dwa.found && (std::abs(cmd.v_mps) > kMovingV || std::abs(cmd.omega_radps) > kMovingOmega);
   }
 
   // Waiting for a person to pass is neither being stuck nor a lack of progress.

@@ -15,7 +15,8 @@ void Read(io::StrictMap& m, const std::string& key, T& field) {
 
 void ReadFootprint(io::StrictMap m, Footprint& fp) {
   const bool has_radius = m.Has("radius_m"), has_polygon = m.Has("polygon");
-  if (has_radius && has_polygon) throw InputError(m.WhereKey("polygon") + ": give radius_m or polygon, not both");
+  if (has_radius && has_polygon)
+    throw InputError(m.WhereKey("polygon") + ": give radius_m or polygon, not both");
   if (has_radius) {
     fp.radius_m = m.Required<double>("radius_m");
     fp.polygon_base.clear();
@@ -133,7 +134,8 @@ void ReadNavigator(io::StrictMap m, NavigatorOptions& o) {
   m.Finish();
 }
 
-NavigatorOptions FromNode(const YAML::Node& root, const std::string& origin, const NavigatorOptions& defaults) {
+NavigatorOptions FromNode(const YAML::Node& root, const std::string& origin,
+                          const NavigatorOptions& defaults) {
   NavigatorOptions o = defaults;
   if (root.IsNull()) return o;  // an empty file keeps every default
   if (!root.IsMap()) throw InputError(origin + ": the planner options must be a YAML mapping");
@@ -184,27 +186,33 @@ std::string NavigatorOptionsToYaml(const NavigatorOptions& o) {
   } else {
     s << "    polygon: [";
     for (size_t i = 0; i < d.footprint.polygon_base.size(); ++i) {
-      s << (i ? ", " : "") << "[" << d.footprint.polygon_base[i].x() << ", " << d.footprint.polygon_base[i].y() << "]";
+      s << (i ? ", " : "") << "[" << d.footprint.polygon_base[i].x() << ", "
+        << d.footprint.polygon_base[i].y() << "]";
     }
     s << "]\n";
   }
   const PredictionOptions& p = d.prediction;
   s << "  prediction:\n    enabled: " << (p.enabled ? "true" : "false") << "\n    k_sigma: " << p.k_sigma
-    << "\n    max_inflation_m: " << p.max_inflation_m << "\n    process_noise_m2ps3: " << p.process_noise_m2ps3
-    << "\n    personal_space_m: " << p.personal_space_m << "\n    horizon_s: " << p.horizon_s << "\n    ttc_weight: " << p.ttc_weight << "\n    near_m: " << p.near_m
+    << "\n    max_inflation_m: " << p.max_inflation_m
+    << "\n    process_noise_m2ps3: " << p.process_noise_m2ps3
+    << "\n    personal_space_m: " << p.personal_space_m << "\n    horizon_s: " << p.horizon_s
+    << "\n    ttc_weight: " << p.ttc_weight << "\n    near_m: " << p.near_m
     << "\n    evasion_v_min_mps: " << p.evasion_v_min_mps << "\n";
   s << "global:\n  wall_cost_weight: " << o.global.wall_cost_weight
-    << "\n  wall_cost_decay_m: " << o.global.wall_cost_decay_m << "\n  escape_radius_m: " << o.global.escape_radius_m
+    << "\n  wall_cost_decay_m: " << o.global.wall_cost_decay_m
+    << "\n  escape_radius_m: " << o.global.escape_radius_m
     << "\n  unknown_cost_weight: " << o.global.unknown_cost_weight
     << "\n  crossing_cost_weight: " << o.global.crossing_cost_weight
-    << "\n  crossing_horizon_s: " << o.global.crossing_horizon_s
-    << "\n";
-  s << "oscillation:\n  max_flips: " << o.oscillation.max_flips << "\n  min_omega_radps: " << o.oscillation.min_omega_radps
+    << "\n  crossing_horizon_s: " << o.global.crossing_horizon_s << "\n";
+  s << "oscillation:\n  max_flips: " << o.oscillation.max_flips
+    << "\n  min_omega_radps: " << o.oscillation.min_omega_radps
     << "\n  reset_distance_m: " << o.oscillation.reset_distance_m << "\n";
   s << "navigator:\n  lookahead_m: " << o.lookahead_m << "\n  replan_period_s: " << o.replan_period_s
-    << "\n  xy_goal_tolerance_m: " << o.xy_goal_tolerance_m << "\n  yaw_goal_tolerance_rad: " << o.yaw_goal_tolerance_rad
+    << "\n  xy_goal_tolerance_m: " << o.xy_goal_tolerance_m
+    << "\n  yaw_goal_tolerance_rad: " << o.yaw_goal_tolerance_rad
     << "\n  goal_rotate_gain: " << o.goal_rotate_gain << "\n  stuck_timeout_s: " << o.stuck_timeout_s
-    << "\n  progress_timeout_s: " << o.progress_timeout_s << "\n  progress_distance_m: " << o.progress_distance_m
+    << "\n  progress_timeout_s: " << o.progress_timeout_s
+    << "\n  progress_distance_m: " << o.progress_distance_m
     << "\n  stall_keepout_radius_m: " << o.stall_keepout_radius_m << "\n  max_keepouts: " << o.max_keepouts
     << "\n  max_recovery_attempts: " << o.max_recovery_attempts
     << "\n  recovery_reset_distance_m: " << o.recovery_reset_distance_m
@@ -212,7 +220,8 @@ std::string NavigatorOptionsToYaml(const NavigatorOptions& o) {
     << "\n  recovery_yaw_tolerance_rad: " << o.recovery_yaw_tolerance_rad
     << "\n  recovery_rotate_timeout_s: " << o.recovery_rotate_timeout_s
     << "\n  free_space_range_m: " << o.free_space_range_m << "\n  backoff_speed_mps: " << o.backoff_speed_mps
-    << "\n  backoff_distance_m: " << o.backoff_distance_m << "\n  backoff_timeout_s: " << o.backoff_timeout_s << "\n";
+    << "\n  backoff_distance_m: " << o.backoff_distance_m << "\n  backoff_timeout_s: " << o.backoff_timeout_s
+    << "\n";
   return s.str();
 }
 

@@ -30,8 +30,9 @@ void PredictionOptions::Validate() const {
 
 double PredictedPositionVariance(const MovingObstacle& ob, double t, double q) {
   const Eigen::Matrix4d& C = ob.covariance;
-  const Eigen::Matrix2d P = C.topLeftCorner<2, 2>() + t * (C.topRightCorner<2, 2>() + C.bottomLeftCorner<2, 2>()) +
-                            t * t * C.bottomRightCorner<2, 2>() + (q * t * t * t / 3.0) * Eigen::Matrix2d::Identity();
+  const Eigen::Matrix2d P =
+      C.topLeftCorner<2, 2>() + t * (C.topRightCorner<2, 2>() + C.bottomLeftCorner<2, 2>()) +
+      t * t * C.bottomRightCorner<2, 2>() + (q * t * t * t / 3.0) * Eigen::Matrix2d::Identity();
   // Largest eigenvalue of the symmetric part, in closed form.
   const double a = P(0, 0), d = P(1, 1), b = 0.5 * (P(0, 1) + P(1, 0));
   const double mean = 0.5 * (a + d), half = std::sqrt(0.25 * (a - d) * (a - d) + b * b);
@@ -45,8 +46,8 @@ PredictedDisc PredictDisc(const MovingObstacle& ob, double t, const PredictionOp
 }
 
 double FootprintDiscClearance(const Footprint& fp, const Pose2& pose, const PredictedDisc& disc) {
-  return internal::DiscClearance(fp, pose.x, pose.y, std::cos(pose.theta), std::sin(pose.theta), disc.centre_m.x(),
-                                 disc.centre_m.y(), disc.radius_m);
+  return internal::DiscClearance(fp, pose.x, pose.y, std::cos(pose.theta), std::sin(pose.theta),
+                                 disc.centre_m.x(), disc.centre_m.y(), disc.radius_m);
 }
 
 std::vector<CostZone> CrossingZones(const std::vector<MovingObstacle>& obstacles, double horizon_s,
@@ -54,7 +55,8 @@ std::vector<CostZone> CrossingZones(const std::vector<MovingObstacle>& obstacles
   std::vector<CostZone> zones;
   zones.reserve(obstacles.size());
   for (const MovingObstacle& ob : obstacles) {
-    zones.push_back({ob.position_m, ob.position_m + horizon_s * ob.velocity_mps, ob.radius_m + robot_radius_m + margin_m});
+    zones.push_back({ob.position_m, ob.position_m + horizon_s * ob.velocity_mps,
+                     ob.radius_m + robot_radius_m + margin_m});
   }
   return zones;
 }

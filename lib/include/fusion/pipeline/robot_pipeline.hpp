@@ -39,11 +39,10 @@
 #include <future>
 #include <memory>
 #include <mutex>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #include "fusion/core/camera.hpp"
 #include "fusion/core/time.hpp"
@@ -58,9 +57,9 @@
 namespace fusion::pipeline {
 
 struct PipelineOptions {
-  project::ProjectionOptions projection;   ///< height band, depth range, speckle filters
-  double max_age_s = 0.1;                  ///< oldest depth frame used for a scan, s (fusion-project --max-age)
-  int cloud_stride_px = 4;                 ///< every n-th pixel in u and v feeds the costmap's camera layer (pixels, >= 1)
+  project::ProjectionOptions projection;  ///< height band, depth range, speckle filters
+  double max_age_s = 0.1;   ///< oldest depth frame used for a scan, s (fusion-project --max-age)
+  int cloud_stride_px = 4;  ///< every n-th pixel in u and v feeds the costmap's camera layer (pixels, >= 1)
   /// The costmap: resolution_m and window_m are fusion-project's --resolution and --window. It is
   /// a rolling window of window_m until a static map is set, then map-sized (`rolling` is set
   /// from that, not from here).
@@ -78,7 +77,7 @@ struct PipelineOptions {
   /// distance field and A*. Re-plans for a blocked path, after a recovery or a stall stay in the tick.
   /// false: the re-plans run in the tick (deterministic: simulation and replay).
   bool background_replan = true;
-  plan::NavigatorOptions navigator;        ///< global path + DWA (plan.yaml of fusion-plan)
+  plan::NavigatorOptions navigator;  ///< global path + DWA (plan.yaml of fusion-plan)
   /// People (issue 15): every scan of the control laser, its returns and the cameras' beams
   /// (camera_scan) in the pose frame go through the tracker (fusion::track). A confirmed moving
   /// track is cleared from the LiDAR and camera layers (no trail: the corridor behind a person is
@@ -86,7 +85,7 @@ struct PipelineOptions {
   /// (navigator.dwa.prediction: disc growing with the track's uncertainty, a hard constraint,
   /// time to collision). false: every obstacle is static (the paper's planner).
   bool track_people = true;
-  track::TrackerOptions tracking;          ///< segmentation, association, the moving decision
+  track::TrackerOptions tracking;  ///< segmentation, association, the moving decision
   /// Beyond a moving track's radius: the disc whose sensor evidence is cleared, m (>= 0).
   double moving_clear_margin_m = 0.1;
   /// Throws InputError naming the broken rule.
@@ -95,9 +94,9 @@ struct PipelineOptions {
 
 /// What one depth frame's arrival did.
 struct DepthArrival {
-  bool kept = false;             ///< false: older than the camera's newest frame, dropped
-  bool in_costmap = false;       ///< its points went into the costmap now (a pose was given)
-  std::size_t band_points = 0;   ///< its points in the height band
+  bool kept = false;            ///< false: older than the camera's newest frame, dropped
+  bool in_costmap = false;      ///< its points went into the costmap now (a pose was given)
+  std::size_t band_points = 0;  ///< its points in the height band
 };
 
 /// The output of one scan.
@@ -108,7 +107,7 @@ struct ScanTick {
   costmap::CostmapUpdateSummary costmap;
   /// Every live track after this scan (tentative and confirmed; empty without track_people).
   std::vector<track::Track> tracks;
-  bool planned = false;        ///< `plan` holds this tick's planner output
+  bool planned = false;  ///< `plan` holds this tick's planner output
   plan::PlannerOutput plan;
 };
 
@@ -164,7 +163,8 @@ class RobotPipeline {
   /// One control tick on its own clock (the simulator's, a replay's): plans on the costmap as it
   /// is now, base_link at `pose_map_base` moving at `velocity`. Nothing without a goal or before
   /// the first scan. OnScan(..., plan_now = true) is this after the scan's update.
-  std::optional<plan::PlannerOutput> Plan(TimeNs t_ns, const Pose2& pose_map_base, const plan::Velocity& velocity);
+  std::optional<plan::PlannerOutput> Plan(TimeNs t_ns, const Pose2& pose_map_base,
+                                          const plan::Velocity& velocity);
 
   /// Starts the costmap at a pose now (it otherwise starts with the first scan or posed frame):
   /// a replay's costmap exists from the log's first instant. Does nothing once it exists.
@@ -190,7 +190,7 @@ class RobotPipeline {
   PipelineOptions options_;
   mutable std::mutex cameras_mutex_;  // the cameras_ vector (AddCamera against AddDepth)
   std::vector<std::unique_ptr<Camera>> cameras_;
-  mutable std::mutex grid_mutex_;     // grid_
+  mutable std::mutex grid_mutex_;          // grid_
   std::optional<project::ScanGrid> grid_;  // the last scan's beam grid: frames are projected onto it
   std::optional<io::OccupancyGrid> static_map_;
   mutable std::mutex costmap_mutex_;  // costmap_ and its contents
@@ -198,7 +198,7 @@ class RobotPipeline {
   std::unique_ptr<plan::Navigator> navigator_;
   // Used by OnScan and Plan only (the control thread).
   std::optional<track::Tracker> tracker_;
-  track::StaticQuery static_query_;  // the static map's structure, for the tracker
+  track::StaticQuery static_query_;   // the static map's structure, for the tracker
   std::vector<track::Track> moving_;  // the confirmed moving tracks of the last scan
   std::vector<costmap::LayeredCostmap::Disc> MovingDiscs(TimeNs t_ns) const;
   std::future<plan::GlobalPlanResult> replan_;  // the periodic re-plan running in the background

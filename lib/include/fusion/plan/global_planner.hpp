@@ -32,8 +32,9 @@ struct GlobalPlannerOptions {
   double robot_radius_m = 0.2;
   /// Clearance margin of IsClear, m (the navigator sets dwa.contact_margin_m, the DWA's margin).
   double safety_margin_m = 0.05;
-  double wall_cost_weight = 10.0;  ///< w: extra cost factor at the impassable boundary, unitless (0: shortest path)
-  double wall_cost_decay_m = 0.25; ///< decay length of the wall cost, m
+  double wall_cost_weight =
+      10.0;  ///< w: extra cost factor at the impassable boundary, unitless (0: shortest path)
+  double wall_cost_decay_m = 0.25;  ///< decay length of the wall cost, m
   /// Within this distance of the start or the goal, impassable cells that are not obstacles may
   /// be crossed (a robot parked beside a wall can still leave), m.
   double escape_radius_m = 0.4;
@@ -52,13 +53,14 @@ struct GlobalPlannerOptions {
 };
 
 struct GlobalPath {
-  bool found = false;                 ///< false: no path (see failure)
-  std::vector<Vec2> points_map;       ///< start, cell centres, goal (map frame, metres)
-  double length_m = 0.0;              ///< polyline length
-  double cost = 0.0;                  ///< A* cost (metres weighted by the wall cost)
-  double min_clearance_m = std::numeric_limits<double>::infinity();  ///< smallest obstacle distance of its cells (outside the escape zones)
-  int expansions = 0;                 ///< cells expanded by A*
-  std::string failure;                ///< why nothing was found
+  bool found = false;            ///< false: no path (see failure)
+  std::vector<Vec2> points_map;  ///< start, cell centres, goal (map frame, metres)
+  double length_m = 0.0;         ///< polyline length
+  double cost = 0.0;             ///< A* cost (metres weighted by the wall cost)
+  double min_clearance_m = std::numeric_limits<double>::infinity();  ///< smallest obstacle distance of its
+                                                                     ///< cells (outside the escape zones)
+  int expansions = 0;                                                ///< cells expanded by A*
+  std::string failure;                                               ///< why nothing was found
 };
 
 /// Plans from start to goal (map frame), never through a keep-out disc (a disc that holds the

@@ -59,7 +59,7 @@ class OscillationGuard {
 };
 
 struct NavigatorOptions {
-  DwaOptions dwa;                        ///< the local planner (its footprint is the robot's)
+  DwaOptions dwa;  ///< the local planner (its footprint is the robot's)
   /// robot_radius_m and safety_margin_m are overwritten by the footprint's inscribed radius and
   /// dwa.contact_margin_m: the path and the DWA share one clearance rule (IsClear).
   GlobalPlannerOptions global;
@@ -68,41 +68,41 @@ struct NavigatorOptions {
   /// point: always beyond where the simulated trajectories end (the heading term is read at their
   /// final pose), and close enough not to cut corners at low speed, m.
   double lookahead_m = 0.6;
-  double replan_period_s = 2.0;          ///< re-plan the global path at least this often, s (also when blocked)
-  double xy_goal_tolerance_m = 0.15;     ///< goal reached in position within this distance, m
+  double replan_period_s = 2.0;       ///< re-plan the global path at least this often, s (also when blocked)
+  double xy_goal_tolerance_m = 0.15;  ///< goal reached in position within this distance, m
   double yaw_goal_tolerance_rad = 0.15;  ///< and in heading within this angle, rad (>= pi: heading ignored)
-  double goal_rotate_gain = 2.0;         ///< yaw rate per rad of heading error when turning to the goal heading, 1/s
+  double goal_rotate_gain = 2.0;  ///< yaw rate per rad of heading error when turning to the goal heading, 1/s
   /// Consecutive time without admissible motion (nothing admissible, or only standing still) that
   /// starts a recovery, s.
   double stuck_timeout_s = 1.0;
   /// Or: moving less than progress_distance_m within progress_timeout_s starts a recovery.
-  double progress_timeout_s = 8.0;       ///< s
-  double progress_distance_m = 0.15;     ///< m
+  double progress_timeout_s = 8.0;    ///< s
+  double progress_distance_m = 0.15;  ///< m
   /// When the robot stalls on its path (stuck or no progress), the path's narrowest point ahead
   /// becomes a keep-out disc of this radius and the path is re-planned around it before any
   /// recovery; the discs are kept (so the robot does not come back to a gap it cannot pass) until
   /// no path avoids them all, m.
   double stall_keepout_radius_m = 0.2;
-  int max_keepouts = 8;                  ///< at most this many keep-out discs at once (0: never re-plan around a stall)
-  int max_recovery_attempts = 3;         ///< recoveries without progress before reporting failure
-  double recovery_reset_distance_m = 1.0;  ///< travel after a recovery that resets the attempt count, m
-  double recovery_omega_radps = 0.8;     ///< yaw rate of the in-place rotation, rad/s
+  int max_keepouts = 8;  ///< at most this many keep-out discs at once (0: never re-plan around a stall)
+  int max_recovery_attempts = 3;            ///< recoveries without progress before reporting failure
+  double recovery_reset_distance_m = 1.0;   ///< travel after a recovery that resets the attempt count, m
+  double recovery_omega_radps = 0.8;        ///< yaw rate of the in-place rotation, rad/s
   double recovery_yaw_tolerance_rad = 0.1;  ///< the rotation ends this close to the free direction, rad
   double recovery_rotate_timeout_s = 6.0;   ///< s
-  double free_space_range_m = 3.0;       ///< how far rays look for free space, m
-  double backoff_speed_mps = 0.1;        ///< speed of backing off (driven as -backoff_speed_mps), m/s
-  double backoff_distance_m = 0.3;       ///< m
-  double backoff_timeout_s = 5.0;        ///< s
+  double free_space_range_m = 3.0;          ///< how far rays look for free space, m
+  double backoff_speed_mps = 0.1;           ///< speed of backing off (driven as -backoff_speed_mps), m/s
+  double backoff_distance_m = 0.3;          ///< m
+  double backoff_timeout_s = 5.0;           ///< s
   /// Throws fusion::InputError naming the broken rule.
   void Validate() const;
 };
 
 /// One control tick's input.
 struct PlannerInput {
-  TimeNs t_ns = 0;          ///< the tick's time (monotonic)
-  Pose2 pose_map;           ///< base_link in the map frame
-  Velocity velocity;        ///< measured (or last commanded) velocity
-  GridView grid;            ///< the map and its distance field at this instant
+  TimeNs t_ns = 0;    ///< the tick's time (monotonic)
+  Pose2 pose_map;     ///< base_link in the map frame
+  Velocity velocity;  ///< measured (or last commanded) velocity
+  GridView grid;      ///< the map and its distance field at this instant
   /// The map for the global planner, when it is not `grid`: a node with a map-sized costmap gives
   /// `grid` as a window around the robot (the DWA, the path and recovery checks read only a few
   /// metres) and the whole map's distance field only when the navigator re-plans. Called at most
@@ -131,10 +131,10 @@ const char* ToString(NavState state);
 
 /// A global re-plan for the caller to run (PlannerInput::defer_periodic_replan).
 struct GlobalPlanRequest {
-  TimeNs t_ns = 0;                 ///< the tick that asked (identifies the request)
+  TimeNs t_ns = 0;  ///< the tick that asked (identifies the request)
   Vec2 start_map = Vec2::Zero();
   Vec2 goal_map = Vec2::Zero();
-  std::vector<Keepout> keepouts;   ///< where the robot stalled
+  std::vector<Keepout> keepouts;  ///< where the robot stalled
   GlobalPlannerOptions options;
   std::vector<CostZone> crossing_zones;  ///< moving obstacles' predicted sweeps (costly cells)
 };
@@ -143,7 +143,7 @@ struct GlobalPlanRequest {
 struct GlobalPlanResult {
   GlobalPlanRequest request;
   GlobalPath path;
-  bool keepouts_dropped = false;   ///< no path avoided the keep-out discs: planned without them
+  bool keepouts_dropped = false;  ///< no path avoided the keep-out discs: planned without them
 };
 
 /// Runs a request on `grid` (the whole map's view) as the navigator's own re-plan does: around
@@ -151,15 +151,15 @@ struct GlobalPlanResult {
 GlobalPlanResult PlanRequestedPath(const GridView& grid, const GlobalPlanRequest& request);
 
 struct PlannerOutput {
-  Velocity command;            ///< what to send now (always within the acceleration limits)
+  Velocity command;  ///< what to send now (always within the acceleration limits)
   NavState state = NavState::kFailed;
-  bool dwa_ran = false;        ///< dwa holds this tick's DWA cycle
+  bool dwa_ran = false;  ///< dwa holds this tick's DWA cycle
   DwaResult dwa;
-  bool replanned = false;      ///< the global path was re-planned this tick
+  bool replanned = false;          ///< the global path was re-planned this tick
   Vec2 target_map = Vec2::Zero();  ///< the heading target (look-ahead point)
   int recovery_attempts = 0;
-  int oscillation_lock = 0;    ///< the lock applied to this tick's DWA
-  std::string event;           ///< what changed this tick ("recovery 1: rotate", "no path: ...", ...)
+  int oscillation_lock = 0;  ///< the lock applied to this tick's DWA
+  std::string event;         ///< what changed this tick ("recovery 1: rotate", "no path: ...", ...)
   /// The robot waits for a moving obstacle: the DWA stood still or found nothing admissible, and
   /// some samples were refused because of predicted discs (not counted as stuck).
   bool yielding = false;
@@ -228,7 +228,7 @@ class Navigator {
   Pose2 phase_start_pose_;
   double recovery_theta_ = 0.0;
   OscillationGuard oscillation_;
-  std::optional<GridView> global_view_;  // this Plan's in.global_grid()
+  std::optional<GridView> global_view_;      // this Plan's in.global_grid()
   std::optional<TimeNs> pending_request_t_;  // the newest replan_request not yet answered
 };
 

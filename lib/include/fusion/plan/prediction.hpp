@@ -13,9 +13,8 @@
 //
 // The planner never depends on the tracker: the caller (a node, the simulator, a test) fills
 // std::vector<MovingObstacle> in the map frame at the planning instant.
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "fusion/core/types.hpp"
 #include "fusion/plan/footprint.hpp"
@@ -28,16 +27,16 @@ struct MovingObstacle {
   Vec2 velocity_mps = Vec2::Zero();  ///< map frame, m/s
   /// Covariance of [x, y, vx, vy] (m^2, m^2/s, m^2/s^2 blocks); zero: known exactly.
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();
-  double radius_m = 0.3;             ///< radius of the obstacle's disc (a person: ~0.3), m
+  double radius_m = 0.3;  ///< radius of the obstacle's disc (a person: ~0.3), m
 };
 
 /// How moving obstacles are predicted and how the DWA treats them (DwaOptions::prediction).
 struct PredictionOptions {
   /// false: moving obstacles are ignored (the static DWA, bit-identical to a cycle without them).
   bool enabled = true;
-  double k_sigma = 2.0;              ///< disc inflation in standard deviations of the predicted position, unitless
-  double max_inflation_m = 0.5;      ///< cap of k_sigma * sigma(t), m
-  double process_noise_m2ps3 = 0.05; ///< q: white-acceleration spectral density of the prediction, m^2/s^3
+  double k_sigma = 2.0;  ///< disc inflation in standard deviations of the predicted position, unitless
+  double max_inflation_m = 0.5;       ///< cap of k_sigma * sigma(t), m
+  double process_noise_m2ps3 = 0.05;  ///< q: white-acceleration spectral density of the prediction, m^2/s^3
   /// Extra clearance kept to a person beyond touching (the robot "touches" a predicted disc when
   /// its footprint comes within this of the obstacle's uncertain disc), m.
   double personal_space_m = 0.1;
