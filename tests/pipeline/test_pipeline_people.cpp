@@ -111,5 +111,53 @@ TEST(RobotPipelinePeople, TracksACrossingPersonKeepsNoTrailAndPlansAroundThePred
           << x << ", " << y;
 }
 
+// A person walking straight at a standing robot: every cell behind the person lies in the
+// person's own shadow, where no beam clears it, so what the scans marked before the track became
+// moving (about a second of walking) stays unless the track's trail is cleared. The reference
+// pipeline without tracking keeps it.
+TEST(RobotPipelinePeople, APersonWalkingAtTheRobotLeavesNoTrailInTheirShadow) {
+  sim::World world;
+  sim::AddWall(world, {-2, -2.05}, {12, -2.05}, 0.1, 2.5, "wall_south");
+  sim::AddWall(world, {-2, 2.05}, {12, 2.05}, 0.1, 2.5, "wall_north");
+  sim::Person walker;
+  walker.waypoints_xy = {Vec2(8.0, 0.0), Vec2(1.5, 0.0)};
+  walker.speed_mps = 1.0;
+  walker.start_time_s = 0.0;
+  walker.mode = sim::WalkMode::kOnce;
+  walker.radius_m = 0.22;
+  sim::AddPerson(world, walker, "person");
+  PipelineOptions with_options, without_options;
+  without_options.track_people = false;
+  RobotPipeline with(with_options), without(without_options);
+  const Pose2 robot{0.0, 0.0, 0.0};
+  Isometry3 T_base_laser = Isometry3::Identity();
+  T_base_laser.translation().z() = kLaserHeightM;
+  std::mt19937_64 rng(11);
+  const sim::ScanOptions laser = Hokuyo();
+  const Vec2 first_seen = world.people[0].PositionAt(SecondsToNs(0.2));
+  int probes = 0;
+  for (TimeNs t = 0; t <= SecondsToNs(4.0); t += kScanPeriodNs) {
+    const io::ScanRecord scan = sim::RenderScan(world, t, robot.to3d() * T_base_laser, laser, rng);
+    with.OnScan(scan, T_base_laser, robot, plan::Velocity{}, false);
+    without.OnScan(scan, T_base_laser, robot, plan::Velocity{}, false);
+    if (NsToSeconds(t) < 2.5) continue;  // the track is moving by now
+    ASSERT_FALSE(with.moving_tracks().empty()) << "t = " << NsToSeconds(t);
+    // Where the person was first seen, and every half metre up to a metre behind them now.
+    const Vec2 now = world.people[0].PositionAt(t);
+    for (double x = first_seen.x(); x > now.x() + 1.0; x -= 0.5) {
+      EXPECT_LT(MaxLidarCost(*with.costmap(), {x, 0.0}, kProbeRadiusM), costmap::kCostObstacleThreshold)
+          << "x = " << x << ", t = " << NsToSeconds(t);
+      ++probes;
+    }
+  }
+  EXPECT_GT(probes, 0);
+  // Without tracking the first sighting is still an obstacle: the trail is real, and in shadow.
+  EXPECT_GE(MaxLidarCost(*without.costmap(), first_seen, kProbeRadiusM), costmap::kCostObstacleThreshold);
+  for (const double x : {2.0, 4.0, 6.0})
+    for (const double y : {-2.0, 2.0})
+      EXPECT_GE(MaxLidarCost(*with.costmap(), {x, y}, 0.1), costmap::kCostObstacleThreshold)
+          << x << ", " << y;
+}
+
 }  // namespace
 }  // namespace fusion::pipeline

@@ -118,7 +118,24 @@ TEST(GlobalPath, ReportsWhyNothingWasFound) {
   const GlobalPath cut = PlanGlobalPath(g.View(), {1.0, 1.5}, {5.0, 1.5}, o);
   EXPECT_FALSE(cut.found);
   EXPECT_NE(cut.failure.find("not reachable"), std::string::npos);
-  EXPECT_FALSE(PlanGlobalPath(g.View(), {1.0, 1.5}, {3.1, 1.5}, o).found);   // goal on the wall
+  // A goal on the wall: the path ends at the passable cell nearest to it, within goal_tolerance_m,
+  // on this side of the wall (the other side is not reachable); with no tolerance, no path.
+  const GlobalPath near = PlanGlobalPath(g.View(), {1.0, 1.5}, {3.1, 1.5}, o);
+  ASSERT_TRUE(near.found);
+  EXPECT_TRUE(near.goal_moved);
+  EXPECT_FALSE(cut.goal_moved);
+  const Vec2 end = near.points_map.back();
+  EXPECT_LE((end - Vec2(3.1, 1.5)).norm(), o.goal_tolerance_m + 1e-9);
+  EXPECT_LT(end.x(), 3.0 - o.robot_radius_m - o.safety_margin_m + kRes);  // outside the inflated wall
+  EXPECT_NEAR(end.y(), 1.5, kRes);
+  GlobalPlannerOptions strict = o;
+  strict.goal_tolerance_m = 0.0;
+  const GlobalPath on_wall = PlanGlobalPath(g.View(), {1.0, 1.5}, {3.1, 1.5}, strict);
+  EXPECT_FALSE(on_wall.found);
+  EXPECT_NE(on_wall.failure.find("goal lies on an obstacle"), std::string::npos);
+  // Beyond the tolerance of every passable cell: no path either.
+  strict.goal_tolerance_m = 0.2;
+  EXPECT_FALSE(PlanGlobalPath(g.View(), {1.0, 1.5}, {3.1, 1.5}, strict).found);
   EXPECT_FALSE(PlanGlobalPath(g.View(), {1.0, 1.5}, {50.0, 1.5}, o).found);  // goal off the map
   // A narrow gap (0.3 m) does not let a 0.2 m radius robot through.
   PlanningGrid gap = MakeEmptyGrid(6.0, 3.0, kRes, Vec2(0.0, 0.0));

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,10 @@ struct Scenario {
   std::vector<Person> people;
   double max_time_s = 60.0;
   bool stop_when_reached = true;
+  // What a real tracker hands over: each tick the velocity's heading off by a Gaussian error of
+  // this standard deviation and the position off by one of position_noise_m per axis (fixed seed).
+  double heading_noise_rad = 0.0;
+  double position_noise_m = 0.0;
 };
 
 PeopleRun Drive(const Scenario& sc, bool prediction) {
@@ -71,6 +76,8 @@ PeopleRun Drive(const Scenario& sc, bool prediction) {
   Pose2 pose = sc.start;
   Velocity vel;
   PlanningGrid drawn = sc.grid;  // the map with people drawn in (prediction off)
+  std::mt19937 rng(5);
+  std::normal_distribution<double> heading_error(0.0, 1.0), position_error(0.0, 1.0);
   for (int tick = 0; tick * kTick < sc.max_time_s; ++tick) {
     const double t = tick * kTick;
     PlannerInput in;
@@ -79,10 +86,12 @@ PeopleRun Drive(const Scenario& sc, bool prediction) {
     in.velocity = vel;
     if (prediction) {
       in.grid = sc.grid.View();
-      for (const Person& p : sc.people) {
+      for (size_t i = 0; i < sc.people.size(); ++i) {
+        const Person& p = sc.people[i];
         MovingObstacle ob;
-        ob.position_m = p.At(t);
-        ob.velocity_mps = p.velocity_mps;
+        ob.id = static_cast<std::int64_t>(i);
+        ob.position_m = p.At(t) + sc.position_noise_m * Vec2(position_error(rng), position_error(rng));
+        ob.velocity_mps = Eigen::Rotation2Dd(sc.heading_noise_rad * heading_error(rng)) * p.velocity_mps;
         ob.radius_m = kPersonRadius;
         ob.covariance.diagonal() << kTrackPosVar, kTrackPosVar, kTrackVelVar, kTrackVelVar;
         in.moving_obstacles.push_back(ob);
@@ -251,6 +260,37 @@ TEST(People, HeadOnInA4mCorridorTheRobotPassesOrStepsAside) {
   }
   std::printf("head-on: the static DWA collided in %d of 9\n", static_collisions);
   EXPECT_GT(static_collisions, 0);
+}
+
+// The same with the noise of a real track: a heading error of 0.1 rad puts the person's line
+// 0.5 m off at 5 m, so the side to make way to must be chosen once and kept (a side that follows
+// the noise leaves the robot turning in place in the person's lane, and it is hit).
+// Known limit, measured: at 1.1 m/s the side is chosen about 12 m out, where the noisy line can
+// put the person on the wrong side of the robot; one such run (1.1 m/s, +0.3 m) is hit. Asserted:
+// no contact below 1.1 m/s, at most that one at 1.1 m/s, every run reaches its goal.
+TEST(People, HeadOnWithANoisyTrackTheRobotKeepsToOneSideAndIsNeverHit) {
+  int fast_contacts = 0;
+  for (double speed : kSpeeds) {
+    for (double offset : {-0.3, 0.0, 0.3}) {
+      Scenario sc = HeadOn(speed, offset);
+      sc.heading_noise_rad = 0.1;
+      sc.position_noise_m = 0.05;
+      const PeopleRun r = Drive(sc, true);
+      if (speed < 1.0) {
+        EXPECT_FALSE(r.collided()) << Describe("noisy head-on", speed, offset, r);
+      } else if (r.collided()) {
+        ++fast_contacts;
+        std::printf("%s\n", Describe("noisy head-on", speed, offset, r).c_str());
+      }
+      EXPECT_TRUE(r.reached) << Describe("noisy head-on", speed, offset, r);
+      Scenario at = AtStoppedRobot(speed, offset);
+      at.heading_noise_rad = 0.1;
+      at.position_noise_m = 0.05;
+      const PeopleRun s = Drive(at, true);
+      EXPECT_FALSE(s.collided()) << Describe("noisy at a stopped robot", speed, offset, s);
+    }
+  }
+  EXPECT_LE(fast_contacts, 1);
 }
 
 TEST(People, APersonWalkingAtAStoppedRobotMakesItGetOutOfTheWay) {

@@ -396,11 +396,16 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     moving_ = tracked.Confirmed(/*moving_only=*/true);
     tick.tracks = std::move(tracked.tracks);
   }
+  std::vector<costmap::LayeredCostmap::Disc> clear = TrailDiscs(tick.tracks);
   {
     const std::lock_guard<std::mutex> lock(costmap_mutex_);
     EnsureCostmapLocked(pose_map_base);
     tick.costmap = costmap_->Update(input);
-    if (!moving_.empty()) costmap_->ClearSensorEvidence(MovingDiscs(scan.t_ns));
+    if (!moving_.empty()) {
+      const std::vector<costmap::LayeredCostmap::Disc> now = MovingDiscs(scan.t_ns);
+      clear.insert(clear.end(), now.begin(), now.end());
+    }
+    if (!clear.empty()) costmap_->ClearSensorEvidence(clear);
     // Marked while the costmap is locked, so a SetStaticMap cannot fall in between.
     for (const auto& [c, t_ns] : inserted) {
       const std::lock_guard<std::mutex> state(c->state_mutex);
@@ -415,6 +420,29 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     }
   }
   return tick;
+}
+
+std::vector<costmap::LayeredCostmap::Disc> RobotPipeline::TrailDiscs(
+    const std::vector<track::Track>& tracks) {
+  // A person is marked in the sensor layers from the first scan that sees them, but becomes a
+  // moving track only a second or so later: the trail left meanwhile (in a person's own shadow
+  // when they walk at the robot, where no ray clears it) is cleared once the track is moving.
+  constexpr size_t kMaxTrail = 64;  // positions kept per track (6.4 s at 10 Hz)
+  std::vector<costmap::LayeredCostmap::Disc> discs;
+  std::unordered_map<std::int64_t, std::vector<Vec2>> next;
+  for (const track::Track& tr : tracks) {
+    std::vector<Vec2> trail;
+    if (auto it = trails_.find(tr.id); it != trails_.end()) trail = std::move(it->second);
+    if (trail.size() >= kMaxTrail) trail.erase(trail.begin());
+    trail.push_back(tr.position_m);
+    if (tr.confirmed() && tr.moving) {
+      for (const Vec2& p : trail) discs.push_back({p, tr.radius_m + options_.moving_clear_margin_m});
+      trail.erase(trail.begin(), trail.end() - 1);
+    }
+    next.emplace(tr.id, std::move(trail));
+  }
+  trails_ = std::move(next);
+  return discs;
 }
 
 std::vector<costmap::LayeredCostmap::Disc> RobotPipeline::MovingDiscs(TimeNs t_ns) const {
@@ -460,6 +488,7 @@ std::optional<plan::PlannerOutput> RobotPipeline::Plan(TimeNs t_ns, const Pose2&
     m.covariance = tr.covariance;
     m.covariance.topLeftCorner<2, 2>() = at.covariance_m2;
     m.radius_m = tr.radius_m;
+    m.id = tr.id;
     in.moving_obstacles.push_back(m);
   }
   in.pose_map = pose_map_base;

@@ -23,6 +23,7 @@ void GlobalPlannerOptions::Validate() const {
   require(crossing_cost_weight >= 0.0 && std::isfinite(crossing_cost_weight),
           "crossing_cost_weight must be >= 0");
   require(crossing_horizon_s >= 0.0 && std::isfinite(crossing_horizon_s), "crossing_horizon_s must be >= 0");
+  require(goal_tolerance_m >= 0.0 && goal_tolerance_m <= 10.0, "goal_tolerance_m must be in [0, 10]");
 }
 
 GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec2& goal_map,
@@ -31,7 +32,8 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
   grid.Validate();
   o.Validate();
   GlobalPath out;
-  const Eigen::Vector2i s = grid.CellOf(start_map), g = grid.CellOf(goal_map);
+  const Eigen::Vector2i s = grid.CellOf(start_map);
+  Eigen::Vector2i g = grid.CellOf(goal_map);
   if (!grid.Contains(s.x(), s.y())) {
     out.failure = "start is outside the map";
     return out;
@@ -71,9 +73,32 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
     out.failure = "start lies on an obstacle";
     return out;
   }
+  Vec2 path_end = goal_map;
   if (!passable(g.x(), g.y())) {
-    out.failure = "goal lies on an obstacle or closer to one than the robot's radius";
-    return out;
+    // The clear cell nearest to the goal within goal_tolerance_m.
+    const int reach = static_cast<int>(std::ceil(o.goal_tolerance_m / res));
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Vector2i found(-1, -1);
+    for (int r = std::max(0, g.y() - reach); r <= std::min(H - 1, g.y() + reach); ++r) {
+      for (int c = std::max(0, g.x() - reach); c <= std::min(W - 1, g.x() + reach); ++c) {
+        const double d = (grid.CellCenter(c, r) - goal_map).norm();
+        // Clear by the robot's clearance rule itself (the goal's escape zone would let a cell at
+        // the obstacle's edge pass).
+        if (d <= o.goal_tolerance_m && d < best &&
+            IsClear(obstacle_distance(index(c, r)), o.robot_radius_m, o.safety_margin_m) &&
+            (keep.empty() || !kept_out(c, r))) {
+          best = d;
+          found = {c, r};
+        }
+      }
+    }
+    if (found.x() < 0) {
+      out.failure = "goal lies on an obstacle or closer to one than the robot's radius";
+      return out;
+    }
+    g = found;
+    path_end = grid.CellCenter(g.x(), g.y());
+    out.goal_moved = true;
   }
 
   // The crossing zones, rasterised once (only their bounding boxes are visited).
@@ -161,7 +186,7 @@ GlobalPath PlanGlobalPath(const GridView& grid, const Vec2& start_map, const Vec
   std::reverse(cells.begin(), cells.end());
   out.points_map.push_back(start_map);
   for (size_t k = 1; k + 1 < cells.size(); ++k) out.points_map.push_back(cells[k]);
-  out.points_map.push_back(goal_map);
+  out.points_map.push_back(path_end);
   for (size_t k = 1; k < out.points_map.size(); ++k)
     out.length_m += (out.points_map[k] - out.points_map[k - 1]).norm();
   out.cost = cost_to[gi];

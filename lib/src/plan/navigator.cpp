@@ -15,6 +15,14 @@ constexpr double kMovingOmega = 1e-3;  // rad/s: below this it is not turning
 
 double Seconds(TimeNs a, TimeNs b) { return NsToSeconds(b - a); }
 
+// A person walking at the robot: its velocity within oncoming_angle_rad of the line to the robot.
+bool Oncoming(const MovingObstacle& ob, const Vec2& robot_map, const PredictionOptions& po) {
+  const Vec2 rel = robot_map - ob.position_m;
+  const double speed = ob.velocity_mps.norm();
+  return po.oncoming_angle_rad > 0.0 && speed > 0.05 &&
+         ob.velocity_mps.dot(rel) >= speed * rel.norm() * std::cos(po.oncoming_angle_rad);
+}
+
 void Require(bool ok, const std::string& rule) {
   if (!ok) throw InputError(rule);
 }
@@ -285,39 +293,78 @@ double Navigator::FreeDirection(const PlannerInput& in, const Vec2& toward_map) 
 
 std::vector<CostZone> Navigator::Zones(const PlannerInput& in) const {
   if (!options_.dwa.prediction.enabled) return {};
-  return CrossingZones(in.moving_obstacles, options_.global.crossing_horizon_s,
-                       options_.global.robot_radius_m, options_.global.safety_margin_m);
+  // A person walking at the robot sweeps its way over the oncoming horizon: the path leaves the
+  // person's lane early rather than meeting the person in it.
+  const PredictionOptions& po = options_.dwa.prediction;
+  std::vector<CostZone> zones;
+  for (const MovingObstacle& ob : in.moving_obstacles) {
+    const double h = Oncoming(ob, in.pose_map.translation(), po)
+                         ? std::max(options_.global.crossing_horizon_s, po.oncoming_horizon_s)
+                         : options_.global.crossing_horizon_s;
+    const std::vector<CostZone> z =
+        CrossingZones({ob}, h, options_.global.robot_radius_m, options_.global.safety_margin_m);
+    zones.insert(zones.end(), z.begin(), z.end());
+  }
+  return zones;
 }
 
-bool Navigator::Threatened(const PlannerInput& in) const {
-  return EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, in.pose_map, {}, in.moving_obstacles)
-      .threatened;
-}
-
-std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, bool& backwards) const {
-  backwards = false;
-  // The obstacle that reaches the robot first.
+const MovingObstacle* Navigator::FirstThreat(const PlannerInput& in) const {
   const plan::Footprint& f = options_.dwa.footprint;
   const PredictionOptions& po = options_.dwa.prediction;
   const Vec2 pos = in.pose_map.translation();
   const double dt = options_.dwa.sim_step_s;
-  const int steps = static_cast<int>(std::lround(std::max(po.horizon_s, options_.dwa.horizon_s) / dt));
+  const double horizon = std::max(po.horizon_s, options_.dwa.horizon_s);
   const MovingObstacle* first = nullptr;
-  for (int k = 0; k <= steps && !first; ++k) {
-    for (const MovingObstacle& ob : in.moving_obstacles) {
+  double t_first = std::numeric_limits<double>::infinity();
+  for (const MovingObstacle& ob : in.moving_obstacles) {
+    const double h = Oncoming(ob, pos, po) ? std::max(horizon, po.oncoming_horizon_s) : horizon;
+    const int steps = static_cast<int>(std::lround(h / dt));
+    for (int k = 0; k <= steps && k * dt < t_first; ++k) {
       if (FootprintDiscClearance(f, in.pose_map, PredictDisc(ob, k * dt, po)) <= 0.0) {
         first = &ob;
+        t_first = k * dt;
         break;
       }
     }
   }
-  if (!first) return std::nullopt;
-  // Sideways off its line, on the robot's side first, by enough to let it pass; else backwards.
+  return first;
+}
+
+const MovingObstacle* Navigator::Threat(const PlannerInput& in) const {
+  if (const MovingObstacle* first = FirstThreat(in)) return first;
+  constexpr double kWayKeep_s = 1.5;
+  if (way_id_ < 0 || Seconds(escape_t_, in.t_ns) > kWayKeep_s) return nullptr;
+  const PredictionOptions& po = options_.dwa.prediction;
+  for (const MovingObstacle& ob : in.moving_obstacles) {
+    if (ob.id != way_id_) continue;
+    // Still coming (not yet level with the robot), within the oncoming horizon's reach, and the
+    // robot not yet out of their lane (EscapePoint's passing distance).
+    const Vec2 rel = in.pose_map.translation() - ob.position_m;
+    const double speed = ob.velocity_mps.norm();
+    const double reach =
+        speed * po.oncoming_horizon_s + ob.radius_m + options_.dwa.footprint.CircumscribedRadius();
+    if (speed <= 0.05 || ob.velocity_mps.dot(rel) <= 0.0 || rel.norm() > reach) continue;
+    const double off = std::abs(Vec2(-ob.velocity_mps.y(), ob.velocity_mps.x()).dot(rel)) / speed;
+    const double pass =
+        ob.radius_m + options_.dwa.footprint.CircumscribedRadius() + po.personal_space_m + po.max_inflation_m;
+    if (off < pass) return &ob;
+  }
+  return nullptr;
+}
+
+std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, const MovingObstacle& threat,
+                                           bool& backwards) {
+  backwards = false;
+  const plan::Footprint& f = options_.dwa.footprint;
+  const PredictionOptions& po = options_.dwa.prediction;
+  const Vec2 pos = in.pose_map.translation();
+  const MovingObstacle* first = &threat;
+  // Sideways off its line, by enough to let it pass; else backwards.
   const Vec2 rel = pos - first->position_m;
   Vec2 n = first->velocity_mps.norm() > 0.05
                ? Vec2(-first->velocity_mps.y(), first->velocity_mps.x()).normalized()
                : Vec2(-rel.y(), rel.x()).normalized();
-  if (n.dot(rel) < 0.0) n = -n;
+  if (n.dot(rel) < 0.0) n = -n;  // n: towards the robot's side of the line
   const double off = std::abs(n.dot(rel));
   const double pass = first->radius_m + f.CircumscribedRadius() + po.personal_space_m + po.max_inflation_m;
   const double radius = options_.global.robot_radius_m + options_.global.safety_margin_m;
@@ -326,11 +373,63 @@ std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, bool& backwar
     return in.grid.Contains(c.x(), c.y()) && !in.grid.UnknownAtCell(c.x(), c.y()) &&
            SegmentIsClear(in.grid, pos, e, radius);
   };
-  for (const Vec2& side : {n, Vec2(-n)}) {
-    const double need = side.dot(rel) >= 0.0 ? pass - off : pass + off;
-    const Vec2 e = pos + side * std::max(need, 0.0) + side * 0.2;
-    if (usable(e)) return e;
+  auto need_on = [&](const Vec2& side) {
+    return std::max(side.dot(rel) >= 0.0 ? pass - off : pass + off, 0.0);
+  };
+  auto point = [&](const Vec2& side) { return Vec2(pos + side * (need_on(side) + 0.2)); };
+  // The farthest usable point towards `side`, up to point(side), stepping by half a cell; none
+  // when it falls short of what the person needs by more than kShort_m (a side that passes or
+  // fails by a cell from one tick to the next, against a wall, must not flip the choice).
+  constexpr double kShort_m = 0.15;
+  auto reachable = [&](const Vec2& side) -> std::optional<Vec2> {
+    const double need = need_on(side), full = need + 0.2, step = 0.5 * in.grid.resolution_m;
+    if (usable(pos + side * full)) return Vec2(pos + side * full);
+    for (double d = full - step; d >= std::min(need, pass) - kShort_m && d > 0.0; d -= step)
+      if (usable(pos + side * d)) return Vec2(pos + side * d);
+    return std::nullopt;
+  };
+  constexpr double kSideKeep_s = 1.5, kClearlyOff_m = 0.15, kSwitchOff_m = 0.4, kRoomTie_m = 0.1,
+                   kClearlyHeading = 0.2, kOffPerMetre = 0.1;
+  // Kept for the same person (or when ids are unknown) while making way for them lasts, across a
+  // tick or two where the noisy prediction misses the robot.
+  const bool kept = escape_side_.squaredNorm() > 0.0 && Seconds(escape_t_, in.t_ns) <= kSideKeep_s &&
+                    (threat.id < 0 || way_id_ < 0 || threat.id == way_id_);
+  const Vec2 heading(std::cos(in.pose_map.theta), std::sin(in.pose_map.theta));
+  Vec2 first_side = n;
+  // The offset from the person's line is known only to |rel| times the error of their heading
+  // (0.1 rad at 5 m: 0.5 m): it decides a side only when it clearly exceeds that.
+  const double off_noise = kOffPerMetre * rel.norm();
+  if (kept) {
+    if (n.dot(escape_side_) < 0.0 && off < kSwitchOff_m + off_noise) first_side = -n;
+  } else if (off >= kClearlyOff_m + off_noise) {
+    first_side = n;
+  } else if (std::abs(heading.dot(n)) >= kClearlyHeading) {
+    if (heading.dot(n) < 0.0) first_side = -n;
+  } else {
+    const double room_n = in.grid.ObstacleDistance(point(n)), room_m = in.grid.ObstacleDistance(point(-n));
+    const Vec2 right(heading.y(), -heading.x());
+    if (room_m > room_n + kRoomTie_m ||
+        (std::abs(room_m - room_n) <= kRoomTie_m && (-n).dot(right) > n.dot(right)))
+      first_side = -n;
   }
+  // Towards where the person comes from, when the robot faces that way and the person is far
+  // enough: the robot steps aside while it goes on (a target straight sideways makes a
+  // differential-drive robot turn a quarter circle in the person's lane first).
+  const double speed = first->velocity_mps.norm();
+  const Vec2 along = speed > 0.05 ? Vec2(-first->velocity_mps / speed) : Vec2::Zero();
+  const double ahead = heading.dot(along) > 0.0 ? std::clamp(0.25 * (rel.norm() - pass), 0.0, 1.0) : 0.0;
+  for (const Vec2& side : {first_side, Vec2(-first_side)}) {
+    if (const std::optional<Vec2> e = reachable(side)) {
+      escape_side_ = side;
+      escape_t_ = in.t_ns;
+      way_id_ = threat.id;
+      const Vec2 forward = *e + along * ahead;
+      return ahead > 0.0 && usable(forward) ? forward : *e;
+    }
+  }
+  escape_side_ = Vec2::Zero();
+  way_id_ = threat.id;
+  escape_t_ = in.t_ns;
   const Vec2 back = pos - Vec2(std::cos(in.pose_map.theta), std::sin(in.pose_map.theta)) * pass;
   if (!usable(back)) return std::nullopt;
   backwards = true;
@@ -410,6 +509,41 @@ void Navigator::EndRecovery(const PlannerInput& in, PlannerOutput& out, const st
   out.event = why;
 }
 
+Velocity Navigator::RunLocalPlanner(const PlannerInput& in, PlannerOutput& out, const FootprintModel& fp,
+                                    bool making_way, bool reverse, double goal_dist) {
+  DwaInput di;
+  di.pose_map = in.pose_map;
+  di.current = in.velocity;
+  di.target_map = out.target_map;
+  di.grid = in.grid;
+  // Slow down so that braking at brake_v stops the robot inside the goal tolerance.
+  // (Not while making way for a person.)
+  di.v_cap_mps = making_way ? std::numeric_limits<double>::infinity()
+                            : std::sqrt(2.0 * options_.dwa.brake_v_mps2 *
+                                        std::max(0.0, goal_dist - 0.5 * options_.xy_goal_tolerance_m));
+  // Making way turns whichever way the escape lies (a lock from dithering before must not keep
+  // the robot from turning out of the person's way).
+  di.omega_sign_lock = making_way ? 0 : oscillation_.Lock();
+  di.keep_samples = in.keep_samples;
+  di.moving_obstacles = in.moving_obstacles;
+  di.evasion_reverse = reverse;
+  out.oscillation_lock = di.omega_sign_lock;
+  out.dwa = RunDwa(options_.dwa, fp, di);
+  out.dwa_ran = true;
+  return out.dwa.command;
+}
+
+std::optional<Velocity> Navigator::MakeWay(const PlannerInput& in, const MovingObstacle& threat,
+                                           PlannerOutput& out, const FootprintModel& fp) {
+  bool backwards = false;
+  const std::optional<Vec2> escape = EscapePoint(in, threat, backwards);
+  if (!escape) return std::nullopt;
+  out.target_map = *escape;
+  if (out.event.empty()) out.event = backwards ? "making way backwards" : "making way sideways";
+  // Reversing only when there is no way out sideways.
+  return RunLocalPlanner(in, out, fp, true, backwards, 0.0);
+}
+
 PlannerOutput Navigator::Plan(const PlannerInput& in) {
   in.grid.Validate();
   global_view_.reset();
@@ -431,11 +565,16 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
 
   // A person coming at the robot (predicted to reach its footprint) makes a robot that has
   // reached its goal, or is turning to its heading, make way: the DWA evades, then comes back.
-  const bool threatened = options_.dwa.prediction.enabled && !in.moving_obstacles.empty() &&
-                          state_ != NavState::kFailed && Threatened(in);
+  const MovingObstacle* threat =
+      options_.dwa.prediction.enabled && !in.moving_obstacles.empty() ? Threat(in) : nullptr;
+  const bool threatened = threat != nullptr;
   if (threatened && (state_ == NavState::kReached || state_ == NavState::kRotatingToGoal)) {
     state_ = NavState::kTracking;
     out.event = "making way for a moving obstacle";
+  }
+  if (state_ == NavState::kFailed && threatened) {
+    // A robot that has given up still gets out of a person's way (and stays failed).
+    if (const std::optional<Velocity> evade = MakeWay(in, *threat, out, fp)) return finish(*evade);
   }
   if (state_ == NavState::kReached || state_ == NavState::kFailed) return finish(Brake(in.velocity));
 
@@ -538,6 +677,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
 
   bool moving = false;
   Velocity cmd = Brake(in.velocity);
+  std::optional<Vec2> target;
   if (have_path) {
     path_index_ =
         NearestPathIndex(path_.points_map, pos, path_index_,
@@ -550,38 +690,25 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
       out.target_map = LookAheadPoint(path_.points_map, path_index_, std::max(l, 0.0));
       if (l <= in.grid.resolution_m || SegmentIsClear(in.grid, pos, out.target_map, sight_clearance)) break;
     }
-    // A person coming at the robot: the heading target becomes a point out of the person's way
-    // (the DWA's roll-outs are too short to find a way out that starts by turning).
-    // Reversing only when there is no way out sideways.
-    bool reverse = true;
-    if (threatened) {
-      bool backwards = false;
-      if (const std::optional<Vec2> escape = EscapePoint(in, backwards)) {
-        out.target_map = *escape;
-        reverse = backwards;
-        if (out.event.empty()) out.event = backwards ? "making way backwards" : "making way sideways";
-      }
-    }
-    DwaInput di;
-    di.pose_map = in.pose_map;
-    di.current = in.velocity;
-    di.target_map = out.target_map;
-    di.grid = in.grid;
-    // Slow down so that braking at brake_v stops the robot inside the goal tolerance.
-    // (Not while making way for a person.)
-    di.v_cap_mps = threatened ? std::numeric_limits<double>::infinity()
-                              : std::sqrt(2.0 * options_.dwa.brake_v_mps2 *
-                                          std::max(0.0, goal_dist - 0.5 * options_.xy_goal_tolerance_m));
-    di.omega_sign_lock = oscillation_.Lock();
-    di.keep_samples = in.keep_samples;
-    di.moving_obstacles = in.moving_obstacles;
-    di.evasion_reverse = reverse;
-    out.oscillation_lock = di.omega_sign_lock;
-    out.dwa = RunDwa(options_.dwa, fp, di);
-    out.dwa_ran = true;
-    cmd = out.dwa.command;
-    moving = out.dwa.found && (std::abs(cmd.v_mps) > kMovingV || std::abs(cmd.omega_radps) > kMovingOmega);
+    target = out.target_map;
   }
+  // A person coming at the robot: the heading target becomes a point out of the person's way
+  // (the DWA's roll-outs are too short to find a way out that starts by turning), also when
+  // there is no path to the goal.
+  bool making_way = false;
+  if (threatened) {
+    if (const std::optional<Velocity> evade = MakeWay(in, *threat, out, fp)) {
+      cmd = *evade;
+      target.reset();
+      making_way = true;
+    }
+  }
+  if (target) {
+    out.target_map = *target;
+    cmd = RunLocalPlanner(in, out, fp, threatened, true, goal_dist);
+  }
+  moving = out.dwa_ran && out.dwa.found &&
+           (std::abs(cmd.v_mps) > kMovingV || std::abs(cmd.omega_radps) > kMovingOmega);
 
   // Waiting for a person to pass is neither being stuck nor a lack of progress.
   out.yielding = !moving && out.dwa_ran && out.dwa.moving_rejected_count > 0;
@@ -605,7 +732,12 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     if (state_ == NavState::kFailed && !have_path) out.event += " (" + path_.failure + ")";
     return finish(Brake(in.velocity));
   }
-  oscillation_.Update(in.pose_map, cmd);
+  // Turning out of a person's way is no dithering: it neither counts nor leaves a lock behind.
+  if (making_way) {
+    oscillation_.Reset();
+  } else {
+    oscillation_.Update(in.pose_map, cmd);
+  }
   return finish(cmd);
 }
 

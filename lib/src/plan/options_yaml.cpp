@@ -49,6 +49,8 @@ void ReadPrediction(io::StrictMap m, PredictionOptions& o) {
   Read(m, "ttc_weight", o.ttc_weight);
   Read(m, "near_m", o.near_m);
   Read(m, "evasion_v_min_mps", o.evasion_v_min_mps);
+  Read(m, "oncoming_horizon_s", o.oncoming_horizon_s);
+  Read(m, "oncoming_angle_rad", o.oncoming_angle_rad);
   m.Finish();
 }
 
@@ -101,6 +103,7 @@ void ReadGlobal(io::StrictMap m, GlobalPlannerOptions& o) {
   Read(m, "unknown_cost_weight", o.unknown_cost_weight);
   Read(m, "crossing_cost_weight", o.crossing_cost_weight);
   Read(m, "crossing_horizon_s", o.crossing_horizon_s);
+  Read(m, "goal_tolerance_m", o.goal_tolerance_m);
   m.Finish();
 }
 
@@ -197,13 +200,16 @@ std::string NavigatorOptionsToYaml(const NavigatorOptions& o) {
     << "\n    process_noise_m2ps3: " << p.process_noise_m2ps3
     << "\n    personal_space_m: " << p.personal_space_m << "\n    horizon_s: " << p.horizon_s
     << "\n    ttc_weight: " << p.ttc_weight << "\n    near_m: " << p.near_m
-    << "\n    evasion_v_min_mps: " << p.evasion_v_min_mps << "\n";
+    << "\n    evasion_v_min_mps: " << p.evasion_v_min_mps
+    << "\n    oncoming_horizon_s: " << p.oncoming_horizon_s
+    << "\n    oncoming_angle_rad: " << p.oncoming_angle_rad << "\n";
   s << "global:\n  wall_cost_weight: " << o.global.wall_cost_weight
     << "\n  wall_cost_decay_m: " << o.global.wall_cost_decay_m
     << "\n  escape_radius_m: " << o.global.escape_radius_m
     << "\n  unknown_cost_weight: " << o.global.unknown_cost_weight
     << "\n  crossing_cost_weight: " << o.global.crossing_cost_weight
-    << "\n  crossing_horizon_s: " << o.global.crossing_horizon_s << "\n";
+    << "\n  crossing_horizon_s: " << o.global.crossing_horizon_s
+    << "\n  goal_tolerance_m: " << o.global.goal_tolerance_m << "\n";
   s << "oscillation:\n  max_flips: " << o.oscillation.max_flips
     << "\n  min_omega_radps: " << o.oscillation.min_omega_radps
     << "\n  reset_distance_m: " << o.oscillation.reset_distance_m << "\n";

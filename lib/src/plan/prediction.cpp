@@ -26,6 +26,10 @@ void PredictionOptions::Validate() const {
   Require(near_m > 0.0 && std::isfinite(near_m), "near_m must be > 0");
   Require(horizon_s >= 0.0 && horizon_s <= 60.0, "horizon_s must be in [0, 60]");
   Require(evasion_v_min_mps <= 0.0 && std::isfinite(evasion_v_min_mps), "evasion_v_min_mps must be <= 0");
+  Require(oncoming_horizon_s >= horizon_s && oncoming_horizon_s <= 60.0,
+          "oncoming_horizon_s must be in [horizon_s, 60]");
+  Require(oncoming_angle_rad >= 0.0 && oncoming_angle_rad <= 0.5 * kPi,
+          "oncoming_angle_rad must be in [0, pi/2]");
 }
 
 double PredictedPositionVariance(const MovingObstacle& ob, double t, double q) {

@@ -42,6 +42,7 @@
 #include <opencv2/core/mat.hpp>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "fusion/core/camera.hpp"
@@ -200,6 +201,9 @@ class RobotPipeline {
   std::optional<track::Tracker> tracker_;
   track::StaticQuery static_query_;   // the static map's structure, for the tracker
   std::vector<track::Track> moving_;  // the confirmed moving tracks of the last scan
+  // Where each live track has been (pose frame), since birth or since its trail was last cleared.
+  std::unordered_map<std::int64_t, std::vector<Vec2>> trails_;
+  std::vector<costmap::LayeredCostmap::Disc> TrailDiscs(const std::vector<track::Track>& tracks);
   std::vector<costmap::LayeredCostmap::Disc> MovingDiscs(TimeNs t_ns) const;
   std::future<plan::GlobalPlanResult> replan_;  // the periodic re-plan running in the background
   project::ScanAccumulator accumulator_;

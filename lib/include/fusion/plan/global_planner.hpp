@@ -48,6 +48,11 @@ struct GlobalPlannerOptions {
   double crossing_cost_weight = 3.0;
   /// How far ahead a moving obstacle's sweep reaches (the navigator's CrossingZones), s.
   double crossing_horizon_s = 3.0;
+  /// A goal on an obstacle (or closer to one than the robot's clearance) is replaced by the
+  /// clear cell (IsClear) nearest to it within this distance, m (as navfn's tolerance): the path ends
+  /// there (GlobalPath::goal_moved), the robot gets closer and its sensors see again whether the
+  /// goal is free (a person who walked over it leaves a trail until then). 0: such a goal fails.
+  double goal_tolerance_m = 0.5;
   /// Throws fusion::InputError naming the broken rule.
   void Validate() const;
 };
@@ -61,6 +66,8 @@ struct GlobalPath {
                                                                      ///< cells (outside the escape zones)
   int expansions = 0;                                                ///< cells expanded by A*
   std::string failure;                                               ///< why nothing was found
+  bool goal_moved =
+      false;  ///< the goal was blocked: the path ends at the clear cell nearest to it (goal_tolerance_m)
 };
 
 /// Plans from start to goal (map frame), never through a keep-out disc (a disc that holds the

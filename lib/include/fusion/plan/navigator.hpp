@@ -200,13 +200,27 @@ class Navigator {
   void EndRecovery(const PlannerInput& in, PlannerOutput& out, const std::string& why);
   /// The moving obstacles' predicted sweeps for the global path (none when prediction is off).
   std::vector<CostZone> Zones(const PlannerInput& in) const;
-  /// A predicted disc reaches the robot's footprint within dwa.prediction.horizon_s.
-  bool Threatened(const PlannerInput& in) const;
-  /// Where to go out of the way of the obstacle that reaches the robot first: sideways off its
-  /// line (the robot's side first) far enough for it to pass, else backwards, on observed cells
-  /// reachable in a straight line with the path's clearance (`backwards` says which); none: no
-  /// such point.
-  std::optional<Vec2> EscapePoint(const PlannerInput& in, bool& backwards) const;
+  /// The moving obstacle whose predicted disc reaches the standing robot's footprint first: within
+  /// dwa.prediction.horizon_s, or oncoming_horizon_s for one walking at the robot; none: no threat.
+  const MovingObstacle* FirstThreat(const PlannerInput& in) const;
+  /// FirstThreat, or else the person the robot is making way for (way_id_) while they still come
+  /// at it: a track's velocity swings with its detections, and a robot that stops making way
+  /// whenever the prediction misses it by a few centimetres turns back into the person's lane.
+  const MovingObstacle* Threat(const PlannerInput& in) const;
+  /// Where to go out of the way of `threat`: sideways off its line far enough for it to pass,
+  /// else backwards, on observed cells reachable in a straight line with the path's clearance
+  /// (`backwards` says which); none: no such point. The side is kept while making way for the
+  /// same person (unless the robot is clearly on the other side of the line); a new one is the
+  /// robot's side of the line when it is clearly on one, else the side it is heading to, else the
+  /// side with more room, the robot's right on a tie.
+  std::optional<Vec2> EscapePoint(const PlannerInput& in, const MovingObstacle& threat, bool& backwards);
+  /// The DWA towards out.target_map (making_way: no slow-down for the goal; reverse: evasion may
+  /// reverse), recorded in out.dwa.
+  Velocity RunLocalPlanner(const PlannerInput& in, PlannerOutput& out, const FootprintModel& fp,
+                           bool making_way, bool reverse, double goal_dist);
+  /// The DWA's command towards EscapePoint (out.target_map, out.event set); none: no escape point.
+  std::optional<Velocity> MakeWay(const PlannerInput& in, const MovingObstacle& threat, PlannerOutput& out,
+                                  const FootprintModel& fp);
 
   NavigatorOptions options_;
   Pose2 goal_;
@@ -230,6 +244,9 @@ class Navigator {
   OscillationGuard oscillation_;
   std::optional<GridView> global_view_;      // this Plan's in.global_grid()
   std::optional<TimeNs> pending_request_t_;  // the newest replan_request not yet answered
+  Vec2 escape_side_ = Vec2::Zero();          // the side chosen to make way (map frame, unit; zero: none)
+  TimeNs escape_t_ = 0;                      // when it was last used
+  std::int64_t way_id_ = -1;                 // the moving obstacle the robot makes way for (-1: none)
 };
 
 }  // namespace fusion::plan

@@ -14,6 +14,7 @@
 // The planner never depends on the tracker: the caller (a node, the simulator, a test) fills
 // std::vector<MovingObstacle> in the map frame at the planning instant.
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "fusion/core/types.hpp"
@@ -28,6 +29,9 @@ struct MovingObstacle {
   /// Covariance of [x, y, vx, vy] (m^2, m^2/s, m^2/s^2 blocks); zero: known exactly.
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();
   double radius_m = 0.3;  ///< radius of the obstacle's disc (a person: ~0.3), m
+  /// The tracker's id, the same from one planning cycle to the next (-1: unknown). The navigator
+  /// uses it to keep making way for the same person until they have passed.
+  std::int64_t id = -1;
 };
 
 /// How moving obstacles are predicted and how the DWA treats them (DwaOptions::prediction).
@@ -57,6 +61,13 @@ struct PredictionOptions {
   /// lowered to this (if below dwa.v_min_mps). Reverse samples are admissible only if every pose of
   /// their trajectory stays on observed free cells (GridView::unknown). 0: never reverse, m/s (<= 0).
   double evasion_v_min_mps = -0.25;
+  /// A person walking at the robot (its velocity within oncoming_angle_rad of the line from it to
+  /// the robot) threatens the robot, and so makes it give way sideways (Navigator), when its
+  /// predicted disc would reach the standing robot's footprint within this horizon rather than
+  /// horizon_s: in a corridor a robot must leave the person's lane long before the person is
+  /// close, or stand in it, s (>= horizon_s).
+  double oncoming_horizon_s = 8.0;
+  double oncoming_angle_rad = 0.6;  ///< see oncoming_horizon_s, rad (0 .. pi/2; 0: never oncoming)
   /// Throws fusion::InputError naming the key ("dwa.prediction.k_sigma must be >= 0", ...).
   void Validate() const;
 };
