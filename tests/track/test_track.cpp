@@ -328,8 +328,8 @@ TEST(TrackManagement, StandingIsNotMovingWalkingIsAndStoppingEndsIt) {
     const double walk = std::clamp(t - 3.0, 0.0, 3.0);
     return Vec2(3.0, -0.75 + 0.5 * walk);
   };
-  bool moving_while_standing = false;
-  double moved_at = -1.0, stopped_at = -1.0;
+  bool moving_while_standing = false, maybe_while_standing = false, moving_not_maybe = false;
+  double moved_at = -1.0, stopped_at = -1.0, maybe_at = -1.0;
   for (int k = 0; k < 225; ++k) {
     const double t = k * 0.04;
     TrackerInput in;
@@ -339,6 +339,9 @@ TEST(TrackManagement, StandingIsNotMovingWalkingIsAndStoppingEndsIt) {
     ASSERT_EQ(r.tracks.size(), 1u);
     const bool moving = r.tracks[0].moving;
     if (t < 3.0 && moving) moving_while_standing = true;
+    if (t < 3.0 && r.tracks[0].maybe_moving) maybe_while_standing = true;
+    if (moving && !r.tracks[0].maybe_moving) moving_not_maybe = true;
+    if (t >= 3.0 && maybe_at < 0 && r.tracks[0].maybe_moving) maybe_at = t;
     if (t >= 3.0 && moved_at < 0 && moving) moved_at = t;
     if (t >= 6.0 && stopped_at < 0 && !moving) stopped_at = t;
   }
@@ -346,6 +349,13 @@ TEST(TrackManagement, StandingIsNotMovingWalkingIsAndStoppingEndsIt) {
   EXPECT_GT(moved_at, 3.0);
   // 0.35 m at 0.5 m/s (moving_min_displacement_m) + 0.3 s of evidence (moving_on_duration_s) + lag.
   EXPECT_LT(moved_at, 4.5) << "moving within 1.5 s of starting to walk";
+  // maybe_moving (what the planner already avoids): never while standing, always when moving,
+  // and earlier: 0.15 m (early_min_displacement_m) at 0.5 m/s is 0.4 s sooner than 0.35 m.
+  EXPECT_FALSE(maybe_while_standing);
+  EXPECT_FALSE(moving_not_maybe);
+  EXPECT_GT(maybe_at, 3.0);
+  EXPECT_LT(maybe_at, moved_at - 0.25)
+      << "maybe_moving at " << maybe_at << " s, moving at " << moved_at << " s";
   EXPECT_GT(stopped_at, 6.0);
   EXPECT_LT(stopped_at, 7.5) << "not moving within 1.5 s of stopping";
 }
@@ -363,6 +373,9 @@ TEST(TrackTracker, OptionsNameTheFieldAndTimeMustIncrease) {
   o = {};
   o.confirm_window = 2;
   EXPECT_NE(InputErrorOf([&] { Tracker t(o); }).find("confirm_window"), std::string::npos);
+  o = {};
+  o.early_min_displacement_m = o.moving_min_displacement_m + 0.01;
+  EXPECT_NE(InputErrorOf([&] { Tracker t(o); }).find("early_min_displacement_m"), std::string::npos);
   Tracker tracker;
   TrackerInput in;
   in.t_ns = 100;

@@ -394,6 +394,7 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     tin.is_static = static_query_;
     track::TrackerResult tracked = tracker_->Update(tin);
     moving_ = tracked.Confirmed(/*moving_only=*/true);
+    planned_ = tracked.ConfirmedMaybeMoving();
     tick.tracks = std::move(tracked.tracks);
   }
   std::vector<costmap::LayeredCostmap::Disc> clear = TrailDiscs(tick.tracks);
@@ -479,8 +480,10 @@ std::optional<plan::PlannerOutput> RobotPipeline::Plan(TimeNs t_ns, const Pose2&
   plan::PlannerInput in;
   in.defer_periodic_replan = options_.background_replan;
   in.t_ns = t_ns;
-  // The people, predicted to now: position, velocity and their covariance (pose frame).
-  for (const track::Track& tr : moving_) {
+  // The people, predicted to now: position, velocity and their covariance (pose frame); those
+  // that may only be starting to move too (a person who stood at the wall and sets off is
+  // declared moving 0.8 s later, when they may be in the robot's way already).
+  for (const track::Track& tr : planned_) {
     plan::MovingObstacle m;
     const track::TrackPrediction at = tracker_->PredictAt(tr, std::max(t_ns, tr.t_ns));
     m.position_m = at.position_m;

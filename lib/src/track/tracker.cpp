@@ -72,6 +72,8 @@ void TrackerOptions::Validate() const {
   if (!(moving_min_age_s >= 0.0)) throw InputError("track: moving_min_age_s must be >= 0");
   if (!(moving_on_duration_s >= 0.0)) throw InputError("track: moving_on_duration_s must be >= 0");
   if (!(moving_min_displacement_m >= 0.0)) throw InputError("track: moving_min_displacement_m must be >= 0");
+  if (!(early_min_displacement_m >= 0.0 && early_min_displacement_m <= moving_min_displacement_m))
+    throw InputError("track: early_min_displacement_m must be in [0, moving_min_displacement_m]");
   RequirePositive(persistence_cell_m, "persistence_cell_m");
   RequirePositive(persistence_rise_s, "persistence_rise_s");
   RequirePositive(persistence_decay_s, "persistence_decay_s");
@@ -100,6 +102,13 @@ std::vector<Track> TrackerResult::Confirmed(bool moving_only) const {
   std::vector<Track> out;
   for (const Track& t : tracks)
     if (t.confirmed() && (!moving_only || t.moving)) out.push_back(t);
+  return out;
+}
+
+std::vector<Track> TrackerResult::ConfirmedMaybeMoving() const {
+  std::vector<Track> out;
+  for (const Track& t : tracks)
+    if (t.confirmed() && t.maybe_moving) out.push_back(t);
   return out;
 }
 
@@ -334,6 +343,10 @@ void Tracker::Manage(TimeNs t_ns, TrackerResult& result, const std::vector<doubl
     while (hist.size() > 1 && hist.front().first < t_ns - window_ns) hist.erase(hist.begin());
     const double speed = t.velocity_mps.norm();
     const double displacement = hist.empty() ? 0.0 : (t.position_m - hist.front().second).norm();
+    if (hit) {
+      s.early_evidence = s.in_free_space && t.age_s >= o.moving_min_age_s && speed > o.moving_on_speed_mps &&
+                         displacement >= o.early_min_displacement_m;
+    }
     if (!t.moving) {
       const bool evidence = s.in_free_space && t.age_s >= o.moving_min_age_s && speed > o.moving_on_speed_mps &&
                             displacement >= o.moving_min_displacement_m;
@@ -349,6 +362,7 @@ void Tracker::Manage(TimeNs t_ns, TrackerResult& result, const std::vector<doubl
       t.moving = false;
       s.moving_evidence_since = -1;
     }
+    t.maybe_moving = t.moving || s.early_evidence;
   }
 }
 

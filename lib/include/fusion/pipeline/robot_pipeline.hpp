@@ -171,8 +171,11 @@ class RobotPipeline {
   /// a replay's costmap exists from the log's first instant. Does nothing once it exists.
   void StartCostmap(const Pose2& pose_map_base);
 
-  /// The confirmed moving tracks of the last scan (pose frame), as the navigator gets them.
+  /// The confirmed moving tracks of the last scan (pose frame): cleared from the sensor layers.
   const std::vector<track::Track>& moving_tracks() const { return moving_; }
+  /// The navigator's moving obstacles: the moving tracks and those that may be starting to move
+  /// (track::Track::maybe_moving; predicted, never cleared from the map).
+  const std::vector<track::Track>& planned_tracks() const { return planned_; }
 
   /// The costmap (nullptr before the first scan). Not synchronised: read it only while no
   /// AddDepth runs (tests, single-threaded callers).
@@ -201,6 +204,7 @@ class RobotPipeline {
   std::optional<track::Tracker> tracker_;
   track::StaticQuery static_query_;   // the static map's structure, for the tracker
   std::vector<track::Track> moving_;  // the confirmed moving tracks of the last scan
+  std::vector<track::Track> planned_;  // ... and those maybe moving: the navigator's moving obstacles
   // Where each live track has been (pose frame), since birth or since its trail was last cleared.
   std::unordered_map<std::int64_t, std::vector<Vec2>> trails_;
   std::vector<costmap::LayeredCostmap::Disc> TrailDiscs(const std::vector<track::Track>& tracks);

@@ -65,6 +65,11 @@ struct TrackerOptions {
   double moving_min_age_s = 1.0;         ///< seconds; a younger track is never moving (a new track's first velocities come from few, possibly mismatched, detections; the persistence memory of a newly seen chair needs this long to fill)
   double moving_on_duration_s = 0.3;     ///< seconds; the conditions for becoming moving must hold at every hit for this long (a mismatched detection's velocity spike decays faster)
   double moving_min_displacement_m = 0.35;  ///< metres; a track becomes moving only if it moved this far within the window (more than a furniture group's centre jumps when its legs are occluded in turn: ~0.2-0.3 m)
+  /// metres; a track that meets every moving condition at a hit but with only this displacement
+  /// is maybe_moving: a planner may already treat it as a moving obstacle (caution costs little),
+  /// while its map evidence is cleared only once it is moving (a chair whose centre jumps, taken
+  /// for a walker, must not be erased). Must be <= moving_min_displacement_m.
+  double early_min_displacement_m = 0.15;
   double persistence_cell_m = 0.1;       ///< metres; cell of the persistence memory (pose frame)
   double persistence_rise_s = 1.0;       ///< seconds; time constant with which a cell hit in every scan becomes persistent (p -> 1)
   double persistence_decay_s = 3.0;      ///< seconds; time constant with which a cell no longer hit forgets (p -> 0)
@@ -86,6 +91,7 @@ struct Track {
   double radius_m = 0.0;                      ///< smoothed radius of its detections, metres
   TrackState state = TrackState::kTentative;
   bool moving = false;                        ///< the moving decision (see the file comment)
+  bool maybe_moving = false;  ///< moving, or its conditions met at the last hit with early_min_displacement_m
   double age_s = 0.0;                         ///< seconds since birth
   int hits = 0;                               ///< updates it was associated with a detection (birth included)
   int misses = 0;                             ///< consecutive updates without a detection (0 when hit by this one)
@@ -130,6 +136,8 @@ struct TrackerResult {
 
   /// The confirmed tracks, optionally only the moving ones.
   std::vector<Track> Confirmed(bool moving_only = false) const;
+  /// The confirmed tracks that are maybe_moving (the moving ones among them).
+  std::vector<Track> ConfirmedMaybeMoving() const;
 };
 
 /// A multi-target tracker. Not thread-safe; one per sensor stream. Updates must come in strictly
@@ -158,6 +166,8 @@ class Tracker {
     TimeNs last_hit_ns = 0;
     TimeNs moving_evidence_since = -1;  ///< since when the conditions for becoming moving hold (-1: they do not)
     bool in_free_space = false;     ///< this update's detection lies mostly on cells that are not persistent
+    bool early_evidence =
+        false;  ///< the moving conditions with early_min_displacement_m held at the last hit
     std::vector<std::pair<TimeNs, Vec2>> recent_positions;  ///< filtered positions at its hits within moving_window_s
   };
   void Manage(TimeNs t_ns, TrackerResult& result, const std::vector<double>& persistent_fraction,
