@@ -10,7 +10,10 @@
 // Publishes: cmd_vel (geometry_msgs/Twist), cmd_vel_stamped (geometry_msgs/TwistStamped; its
 // stamp is that of the scan that caused it, so latency can be measured from message stamps),
 // camera_scan and fused_scan (sensor_msgs/LaserScan, the laser's frame and stamp), costmap
-// (nav_msgs/OccupancyGrid of the fused layer: 100 occupied, 0 free, -1 unknown, latched).
+// (nav_msgs/OccupancyGrid of the fused layer: 100 occupied, 0 free, -1 unknown, latched),
+// tracks (sensor_msgs/PointCloud2 in the pose frame, one point per confirmed track with its
+// velocity, radius, covariance, id and moving flag: fusion/ros/convert.hpp TracksToMsg; the
+// log contract's tracks stream; every scan, with track_people on).
 // Stale sensors stop the robot (zero cmd_vel at 20 Hz) and are reported once, with the reason.
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/Twist.h>
@@ -38,6 +41,7 @@
 #include "fusion/ros/convert.hpp"
 #include "fusion/pipeline/robot_pipeline.hpp"
 #include "fusion/ros/node_params.hpp"
+#include "fusion/track/records.hpp"
 
 namespace fr = fusion::ros;
 
@@ -62,6 +66,7 @@ class FusionNode {
     camera_scan_pub_ = nh.advertise<sensor_msgs::LaserScan>("camera_scan", 10);
     fused_scan_pub_ = nh.advertise<sensor_msgs::LaserScan>("fused_scan", 10);
     costmap_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("costmap", 1, true);
+    if (options.live.track_people) tracks_pub_ = nh.advertise<sensor_msgs::PointCloud2>("tracks", 10);
     scan_sub_ = nh.subscribe(options.scan_topic, 10, &FusionNode::OnScan, this, ros::TransportHints().tcpNoDelay());
     if (options.pose_source == "odom")
       odom_sub_ = nh.subscribe(options.odom_topic, 20, &FusionNode::OnOdom, this, ros::TransportHints().tcpNoDelay());
@@ -307,6 +312,16 @@ class FusionNode {
     }
     camera_scan_pub_.publish(fr::ScanToMsg(tick.camera_scan, m->header.frame_id, "camera_scan"));
     fused_scan_pub_.publish(fr::ScanToMsg(tick.fused_scan, m->header.frame_id, "fused_scan"));
+    if (tracks_pub_) {
+      std::vector<fusion::io::TrackRecord> confirmed;
+      for (const fusion::track::Track& t : tick.tracks)
+        if (t.confirmed()) confirmed.push_back(fusion::track::ToRecord(t));
+      try {
+        tracks_pub_.publish(fr::TracksToMsg(confirmed, m->header.stamp, PoseFrame(), "tracks"));
+      } catch (const fusion::Error& e) {
+        ROS_ERROR_THROTTLE(5.0, "fusion_node: %s", e.what());
+      }
+    }
     if (tick.planned && !tick.plan.event.empty())
       ROS_INFO("fusion_node: %s: %s", fusion::plan::ToString(tick.plan.state), tick.plan.event.c_str());
   }
@@ -328,7 +343,7 @@ class FusionNode {
   std::mutex shared_mutex_;
   fusion::pipeline::SensorWatchdog watchdog_;
   std::vector<DepthInput> depth_;
-  ros::Publisher cmd_pub_, cmd_stamped_pub_, camera_scan_pub_, fused_scan_pub_, costmap_pub_;
+  ros::Publisher cmd_pub_, cmd_stamped_pub_, camera_scan_pub_, fused_scan_pub_, costmap_pub_, tracks_pub_;
   ros::Subscriber scan_sub_, odom_sub_, goal_sub_, map_sub_;
   ros::Timer watch_timer_, costmap_timer_;
   nav_msgs::Odometry::ConstPtr odom_;
@@ -360,7 +375,7 @@ int main(int argc, char** argv) {
                    "Example:\n"
                    "  fusion_node _depth_topics:='[cam_left/depth/image_rect_raw, cam_right/depth/image_rect_raw]' \\\n"
                    "      _dwa/v_max_mps:=0.4 _scan_timeout:=0.5 _map_topic:=map\n"
-                   "Publishes cmd_vel, cmd_vel_stamped, camera_scan, fused_scan, costmap.\n"
+                   "Publishes cmd_vel, cmd_vel_stamped, camera_scan, fused_scan, costmap, tracks.\n"
                    "Exit codes: 0 shut down, 2 invalid parameters, 1 internal error.\n";
       return 0;
     }

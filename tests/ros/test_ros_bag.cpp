@@ -1,26 +1,26 @@
 // Bag import and export against bags whose content is known message by message: one written
 // here with the rosbag C++ API, one by python3-rosbag (tests/ros/write_bag.py, a different
 // writer); an import -> export -> import round trip; bad bags through the real tool.
-#include <gtest/gtest.h>
-#include <rosbag/bag.h>
-#include <rosbag/view.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/Twist.h>
+#include <gtest/gtest.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/LaserScan.h>
 #include <sensor_msgs/image_encodings.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
 #include <tf2_msgs/TFMessage.h>
-
-#include <opencv2/core.hpp>
 
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/core.hpp>
 
 #include "common/test_paths.hpp"
 #include "fusion/core/error.hpp"
@@ -756,6 +756,81 @@ TEST(RosConvert, CameraInfoDistortionModels) {
     EXPECT_EQ(back.coeffs, c.coeffs);
     EXPECT_EQ(back.K(), c.K());
   }
+}
+
+// The tracks topic's cloud, read by ROS's own PointCloud2 iterators (what RViz and a user's node
+// use) and by TracksFromMsg; bad clouds are refused naming the field.
+TEST(RosConvert, TracksCloudReadsBackAndIsWhatRosIteratorsSee) {
+  std::vector<fusion::io::TrackRecord> in(2);
+  for (int i = 0; i < 2; ++i) {
+    in[i].t_ns = 5'000'000'123;
+    in[i].id = 7 + 100 * i;
+    in[i].x_m = 1.25 + i;
+    in[i].y_m = -0.5 * i;
+    in[i].vx_mps = 0.1 * (i + 1);
+    in[i].vy_mps = -1.1;
+    in[i].radius_m = 0.22;
+    in[i].moving = i == 1;
+    in[i].confirmed = true;
+    Eigen::Matrix4d A = Eigen::Matrix4d::Random();
+    in[i].covariance = A * A.transpose();
+  }
+  const sensor_msgs::PointCloud2 msg = fros::TracksToMsg(in, fros::ToRosTime(in[0].t_ns, "t"), "map", "test");
+  EXPECT_EQ(msg.width, 2u);
+  EXPECT_EQ(msg.header.frame_id, "map");
+  sensor_msgs::PointCloud2ConstIterator<double> x(msg, "x"), vy(msg, "vy"), cxvy(msg, "cov_xvy");
+  sensor_msgs::PointCloud2ConstIterator<std::uint32_t> id(msg, "id");
+  sensor_msgs::PointCloud2ConstIterator<std::uint8_t> moving(msg, "moving");
+  for (int i = 0; i < 2; ++i, ++x, ++vy, ++cxvy, ++id, ++moving) {
+    EXPECT_EQ(*x, in[i].x_m);
+    EXPECT_EQ(x[1], in[i].y_m);  // y follows x
+    EXPECT_EQ(x[2], 0.0);        // z
+    EXPECT_EQ(*vy, in[i].vy_mps);
+    EXPECT_EQ(*cxvy, in[i].covariance(0, 3));
+    EXPECT_EQ(*id, static_cast<std::uint32_t>(in[i].id));
+    EXPECT_EQ(*moving, in[i].moving ? 1 : 0);
+  }
+  const std::vector<fusion::io::TrackRecord> out = fros::TracksFromMsg(msg, "test");
+  ASSERT_EQ(out.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(out[i].t_ns, in[i].t_ns);
+    EXPECT_EQ(out[i].id, in[i].id);
+    EXPECT_EQ(out[i].x_m, in[i].x_m);
+    EXPECT_EQ(out[i].y_m, in[i].y_m);
+    EXPECT_EQ(out[i].vx_mps, in[i].vx_mps);
+    EXPECT_EQ(out[i].vy_mps, in[i].vy_mps);
+    EXPECT_EQ(out[i].radius_m, in[i].radius_m);
+    EXPECT_EQ(out[i].moving, in[i].moving);
+    EXPECT_EQ(out[i].confirmed, in[i].confirmed);
+    EXPECT_EQ(out[i].covariance, in[i].covariance);
+  }
+  EXPECT_TRUE(fros::TracksFromMsg(fros::TracksToMsg({}, ::ros::Time(1, 0), "map", "test"), "test").empty());
+
+  auto refused = [](const sensor_msgs::PointCloud2& m) {
+    try {
+      fros::TracksFromMsg(m, "bag.bag: /tracks #3");
+    } catch (const fusion::Error& e) {
+      EXPECT_EQ(e.code(), fusion::ExitCode::kInvalidInput);
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  sensor_msgs::PointCloud2 bad = msg;
+  bad.data.pop_back();
+  EXPECT_NE(refused(bad).find("bag.bag: /tracks #3: tracks cloud holds"), std::string::npos) << refused(bad);
+  bad = msg;
+  bad.fields.erase(bad.fields.begin() + 3);  // vx
+  EXPECT_NE(refused(bad).find("no field 'vx'"), std::string::npos) << refused(bad);
+  bad = msg;
+  bad.fields[4].datatype = sensor_msgs::PointField::FLOAT32;  // vy
+  EXPECT_NE(refused(bad).find("field 'vy' has datatype 7"), std::string::npos) << refused(bad);
+  bad = msg;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::memcpy(bad.data.data() + msg.point_step + 3 * 8, &nan, 8);  // the second track's vx
+  EXPECT_NE(refused(bad).find("track 1: field 'vx' must be finite"), std::string::npos) << refused(bad);
+  std::vector<fusion::io::TrackRecord> mixed = in;
+  mixed[1].t_ns += 1;
+  EXPECT_THROW(fros::TracksToMsg(mixed, ::ros::Time(5, 0), "map", "test"), fusion::Error);
 }
 
 TEST(RosConvert, DepthEncodingsAndScales) {

@@ -7,24 +7,24 @@
 // on the shared, loaded 2-core machine (kLatencyMedianBoundMs); the compute figure the README
 // cites is bench_ros_live's BM_LiveScanTick.
 // Everything started here is shut down by RAII guards, also when an assertion fails.
-#include <gtest/gtest.h>
+#include <arpa/inet.h>
+#include <fcntl.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/Twist.h>
 #include <geometry_msgs/TwistStamped.h>
+#include <gtest/gtest.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
+#include <netinet/in.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/LaserScan.h>
-#include <tf2_msgs/TFMessage.h>
-
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netinet/in.h>
+#include <sensor_msgs/PointCloud2.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
+#include <tf2_msgs/TFMessage.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -59,6 +59,7 @@ constexpr double kScanRateHz = 40.0;        // the Hokuyo's rate
 constexpr double kDepthRateHz = 30.0;       // the D435's rate
 constexpr double kRateTolerance = 0.25;     // relative: loaded CI machines jitter
 constexpr double kVelocityTol = 1e-9;       // m/s, rad/s: bounds of the dynamic window
+constexpr double kBinX = 1.2, kBinY = -0.9;     // m, the bin's centre (odom = world frame)
 constexpr double kLatencyMedianBoundMs = 20.0;  // ms, median scan -> cmd_vel: 4x the 5 ms goal, for load
 
 // A loopback TCP port nobody listens on now.
@@ -158,10 +159,12 @@ double RateHz(const std::vector<std::pair<double, Msg>>& r, double from_s, doubl
   return n / (to_s - from_s);
 }
 
-// The log: the paper's robot standing before a box 2 m ahead (the goal lies behind it).
+// The log: the paper's robot standing before a box 2 m ahead (the goal lies behind it), a
+// waste bin (a round body, what the tracker takes for a person part) to its front right.
 fs::path MakeLog(const fs::path& dir) {
   const fs::path log = dir / "log";
-  if (fs::exists(log / "rig.yaml")) return log;
+  if (fs::exists(log / "rig.yaml") && fs::exists(dir / "log-with-bin")) return log;
+  fs::remove_all(log);
   fusion::sim::World world;
   world.rig = fusion::sim::PaperRobotRig();
   fusion::sim::Box box;
@@ -169,6 +172,11 @@ fs::path MakeLog(const fs::path& dir) {
   box.size_xy = {0.4, 0.4};
   box.z_max_m = 0.8;
   fusion::sim::AddBox(world, box, "box");
+  fusion::sim::Cylinder bin;
+  bin.center_xy = {kBinX, kBinY};
+  bin.radius_m = 0.15;
+  bin.z_max_m = 0.7;
+  fusion::sim::AddCylinder(world, bin, "bin");
   world.goal = {4.0, 0.0, 0.0};
   std::vector<fusion::io::PoseRecord> trajectory(2);
   trajectory[0].t_ns = fusion::kNsPerSecond;
@@ -180,6 +188,7 @@ fs::path MakeLog(const fs::path& dir) {
   options.pose_rate_hz = 10.0;
   options.write_map = false;
   fusion::sim::WriteSimulatedLog(log, world, trajectory, options);
+  std::ofstream(dir / "log-with-bin") << "the log holds the bin (a newer MakeLog)\n";
   return log;
 }
 
@@ -244,6 +253,7 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
   Recorder<geometry_msgs::TwistStamped> cmd_stamped;
   Recorder<sensor_msgs::LaserScan> camera_scan, fused_scan;
   Recorder<nav_msgs::OccupancyGrid> costmap;
+  Recorder<sensor_msgs::PointCloud2> tracks;
   auto s1 = nh.subscribe<geometry_msgs::Twist>("/cmd_vel", 100, [&](const geometry_msgs::Twist::ConstPtr& m) { cmd.Add(*m); });
   auto s2 = nh.subscribe<geometry_msgs::TwistStamped>("/cmd_vel_stamped", 100,
                                                       [&](const geometry_msgs::TwistStamped::ConstPtr& m) { cmd_stamped.Add(*m); },
@@ -251,6 +261,8 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
   auto s3 = nh.subscribe<sensor_msgs::LaserScan>("/camera_scan", 100, [&](const sensor_msgs::LaserScan::ConstPtr& m) { camera_scan.Add(*m); });
   auto s4 = nh.subscribe<sensor_msgs::LaserScan>("/fused_scan", 100, [&](const sensor_msgs::LaserScan::ConstPtr& m) { fused_scan.Add(*m); });
   auto s5 = nh.subscribe<nav_msgs::OccupancyGrid>("/costmap", 5, [&](const nav_msgs::OccupancyGrid::ConstPtr& m) { costmap.Add(*m); });
+  auto s6 = nh.subscribe<sensor_msgs::PointCloud2>(
+      "/tracks", 100, [&](const sensor_msgs::PointCloud2::ConstPtr& m) { tracks.Add(*m); });
 
   ros::Publisher tf_pub = nh.advertise<tf2_msgs::TFMessage>("/tf_static", 1, true);
   ros::Publisher goal_pub = nh.advertise<geometry_msgs::PoseStamped>("/move_base_simple/goal", 1, true);
@@ -379,6 +391,24 @@ TEST(FusionNodeEndToEnd, PublishesScansCostmapAndCommandsAndStopsOnStaleDepth) {
     if (mid >= 0 && mid < static_cast<int>(m.ranges.size()) && std::abs(m.ranges[mid] - 1.68f) < 0.1f) box_seen = true;
   }
   EXPECT_TRUE(box_seen);
+  // The tracks topic: one cloud per scan (the stamp the scan's), read back by the contract's
+  // reader; the bin becomes a confirmed track (its centre seen from its front half: within 0.15 m
+  // of the truth), not moving; the box's flat face is structure, no track.
+  const auto tr = tracks.Copy();
+  EXPECT_NEAR(RateHz(tr, from, to), kScanRateHz, kRateTolerance * kScanRateHz);
+  bool bin_tracked = false, anything_moving = false;
+  for (const auto& [t, m] : tr) {
+    EXPECT_EQ(m.header.frame_id, "odom");
+    for (const fusion::io::TrackRecord& r : fros::TracksFromMsg(m, "/tracks")) {
+      EXPECT_TRUE(r.confirmed);
+      EXPECT_EQ(r.t_ns, fros::FromRosTime(m.header.stamp));
+      anything_moving = anything_moving || r.moving;
+      if (std::hypot(r.x_m - kBinX, r.y_m - kBinY) < 0.15) bin_tracked = true;
+      EXPECT_GT(std::hypot(r.x_m - 1.8, r.y_m), 0.3) << "a track on the box's face";
+    }
+  }
+  EXPECT_TRUE(bin_tracked) << tr.size() << " tracks messages";
+  EXPECT_FALSE(anything_moving);
   ASSERT_FALSE(grids.empty()) << node_output;
   // The costmap covers the static map (not the 8 m window), with the map's walls and the box.
   const nav_msgs::OccupancyGrid& last_grid = grids.back().second;

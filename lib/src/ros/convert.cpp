@@ -443,6 +443,125 @@ geometry_msgs::Twist CmdVelToMsg(const io::CmdVelRecord& cmd) {
 }
 
 namespace {
+// The tracks cloud's fields: the FLOAT64 ones in the order TracksToMsg writes them.
+constexpr const char* kTrackDoubles[] = {"x",       "y",        "z",        "vx",      "vy",     "radius",
+                                         "cov_xx",  "cov_xy",   "cov_xvx",  "cov_xvy", "cov_yy", "cov_yvx",
+                                         "cov_yvy", "cov_vxvx", "cov_vxvy", "cov_vyvy"};
+constexpr int kTrackDoubleCount = static_cast<int>(sizeof kTrackDoubles / sizeof kTrackDoubles[0]);
+// (row, col) of the covariance entries cov_xx ... cov_vyvy in (x, y, vx, vy).
+constexpr int kCovIndex[10][2] = {{0, 0}, {0, 1}, {0, 2}, {0, 3}, {1, 1},
+                                  {1, 2}, {1, 3}, {2, 2}, {2, 3}, {3, 3}};
+
+sensor_msgs::PointField Field(const char* name, std::uint32_t offset, std::uint8_t type) {
+  sensor_msgs::PointField f;
+  f.name = name;
+  f.offset = offset;
+  f.datatype = type;
+  f.count = 1;
+  return f;
+}
+}  // namespace
+
+sensor_msgs::PointCloud2 TracksToMsg(const std::vector<io::TrackRecord>& tracks, const ::ros::Time& stamp,
+                                     const std::string& frame_id, const std::string& where) {
+  sensor_msgs::PointCloud2 msg;
+  msg.header.stamp = stamp;
+  msg.header.frame_id = frame_id;
+  std::uint32_t offset = 0;
+  for (const char* name : kTrackDoubles) {
+    msg.fields.push_back(Field(name, offset, sensor_msgs::PointField::FLOAT64));
+    offset += 8;
+  }
+  msg.fields.push_back(Field("id", offset, sensor_msgs::PointField::UINT32));
+  msg.fields.push_back(Field("moving", offset + 4, sensor_msgs::PointField::UINT8));
+  msg.fields.push_back(Field("confirmed", offset + 5, sensor_msgs::PointField::UINT8));
+  msg.point_step = offset + 8;  // padded to 8 bytes
+  msg.height = 1;
+  msg.width = static_cast<std::uint32_t>(tracks.size());
+  msg.row_step = msg.point_step * msg.width;
+  msg.is_bigendian = false;
+  msg.is_dense = true;
+  msg.data.assign(static_cast<std::size_t>(msg.row_step), 0);
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    const io::TrackRecord& r = tracks[i];
+    if (r.t_ns != tracks.front().t_ns)
+      throw InputError(where + ": tracks of one message must share a timestamp (" +
+                       std::to_string(tracks.front().t_ns) + " and " + std::to_string(r.t_ns) + ")");
+    if (r.id < 0 || r.id > static_cast<std::int64_t>(std::numeric_limits<std::uint32_t>::max()))
+      throw InputError(where + ": track id " + std::to_string(r.id) +
+                       " does not fit the cloud's UINT32 id field");
+    double v[kTrackDoubleCount] = {r.x_m, r.y_m, 0.0, r.vx_mps, r.vy_mps, r.radius_m};
+    for (int k = 0; k < 10; ++k) v[6 + k] = r.covariance(kCovIndex[k][0], kCovIndex[k][1]);
+    std::uint8_t* p = msg.data.data() + i * msg.point_step;
+    std::memcpy(p, v, sizeof v);
+    const std::uint32_t id = static_cast<std::uint32_t>(r.id);
+    std::memcpy(p + offset, &id, 4);
+    p[offset + 4] = r.moving ? 1 : 0;
+    p[offset + 5] = r.confirmed ? 1 : 0;
+  }
+  return msg;
+}
+
+std::vector<io::TrackRecord> TracksFromMsg(const sensor_msgs::PointCloud2& msg, const std::string& where) {
+  if (msg.is_bigendian) throw InputError(where + ": big-endian tracks cloud is not supported");
+  const std::uint64_t points = static_cast<std::uint64_t>(msg.width) * msg.height;
+  if (static_cast<std::uint64_t>(msg.point_step) * points != msg.data.size())
+    throw InputError(where + ": tracks cloud holds " + std::to_string(msg.data.size()) +
+                     " bytes, width x height x point_step = " +
+                     std::to_string(static_cast<std::uint64_t>(msg.point_step) * points));
+  auto offset_of = [&](const char* name, std::uint8_t type, std::uint32_t size) {
+    for (const sensor_msgs::PointField& f : msg.fields) {
+      if (f.name != name) continue;
+      if (f.datatype != type || f.count != 1)
+        throw InputError(where + ": tracks cloud field '" + name + "' has datatype " +
+                         std::to_string(f.datatype) + " x " + std::to_string(f.count) + ", expected " +
+                         std::to_string(type) + " x 1");
+      if (static_cast<std::uint64_t>(f.offset) + size > msg.point_step)
+        throw InputError(where + ": tracks cloud field '" + name + "' lies beyond point_step " +
+                         std::to_string(msg.point_step));
+      return f.offset;
+    }
+    throw InputError(where + ": tracks cloud has no field '" + std::string(name) + "'");
+  };
+  std::uint32_t dbl[kTrackDoubleCount];
+  for (int k = 0; k < kTrackDoubleCount; ++k)
+    dbl[k] = offset_of(kTrackDoubles[k], sensor_msgs::PointField::FLOAT64, 8);
+  const std::uint32_t id_at = offset_of("id", sensor_msgs::PointField::UINT32, 4);
+  const std::uint32_t moving_at = offset_of("moving", sensor_msgs::PointField::UINT8, 1);
+  const std::uint32_t confirmed_at = offset_of("confirmed", sensor_msgs::PointField::UINT8, 1);
+  std::vector<io::TrackRecord> out(static_cast<std::size_t>(points));
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const std::uint8_t* p = msg.data.data() + i * msg.point_step;
+    double v[kTrackDoubleCount];
+    for (int k = 0; k < kTrackDoubleCount; ++k) {
+      std::memcpy(&v[k], p + dbl[k], 8);
+      if (!std::isfinite(v[k]))
+        throw InputError(where + ": track " + std::to_string(i) + ": field '" + kTrackDoubles[k] +
+                         "' must be finite");
+    }
+    io::TrackRecord& r = out[i];
+    r.t_ns = FromRosTime(msg.header.stamp);
+    std::uint32_t id;
+    std::memcpy(&id, p + id_at, 4);
+    r.id = id;
+    r.x_m = v[0];
+    r.y_m = v[1];
+    r.vx_mps = v[3];
+    r.vy_mps = v[4];
+    r.radius_m = v[5];
+    if (r.radius_m < 0.0)
+      throw InputError(where + ": track " + std::to_string(i) + ": field 'radius' must be >= 0");
+    for (int k = 0; k < 10; ++k) {
+      r.covariance(kCovIndex[k][0], kCovIndex[k][1]) = v[6 + k];
+      r.covariance(kCovIndex[k][1], kCovIndex[k][0]) = v[6 + k];
+    }
+    r.moving = p[moving_at] != 0;
+    r.confirmed = p[confirmed_at] != 0;
+  }
+  return out;
+}
+
+namespace {
 double ShortestDecimal(float value) {
   char text[32];
   const auto written = std::to_chars(text, text + sizeof text, value);

@@ -22,6 +22,7 @@
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/LaserScan.h>
+#include <sensor_msgs/PointCloud2.h>
 
 #include <opencv2/core/mat.hpp>
 #include <string>
@@ -117,6 +118,22 @@ geometry_msgs::PoseStamped PoseToMsg(const io::PoseRecord& pose, const std::stri
 /// geometry_msgs/Twist carries no time: the caller gives it (the bag's receive time).
 io::CmdVelRecord CmdVelFromMsg(const geometry_msgs::Twist& msg, TimeNs t_ns);
 geometry_msgs::Twist CmdVelToMsg(const io::CmdVelRecord& cmd);
+
+// ---- tracks ---------------------------------------------------------------------------------
+/// One update of the tracks stream (the records of one timestamp) as sensor_msgs/PointCloud2:
+/// one point per track (height 1, little-endian, dense), FLOAT64 fields x, y, z (0), vx, vy,
+/// radius and the covariance's upper triangle cov_xx, cov_xy, cov_xvx, cov_xvy, cov_yy, cov_yvx,
+/// cov_yvy, cov_vxvx, cov_vxvy, cov_vyvy (the tracks stream's columns and units), UINT32 id, UINT8
+/// moving and confirmed (0/1). RViz's PointCloud2 display draws it (colour by `moving` or `vx`).
+/// Values are copied bit for bit; an id outside 0..2^32-1 or records of different timestamps are
+/// an Error naming `where`.
+sensor_msgs::PointCloud2 TracksToMsg(const std::vector<io::TrackRecord>& tracks, const ::ros::Time& stamp,
+                                     const std::string& frame_id, const std::string& where);
+/// Reads TracksToMsg's layout (fields in any order and offset; other fields ignored); t_ns from
+/// the header stamp. A missing field or one of another type, a data size that is not
+/// width x height x point_step, a big-endian cloud, or a value the tracks stream forbids (NaN,
+/// negative radius) is an Error naming `where` and the field.
+std::vector<io::TrackRecord> TracksFromMsg(const sensor_msgs::PointCloud2& msg, const std::string& where);
 
 // ---- maps and transforms --------------------------------------------------------------------
 /// Same cell layout on both sides (row 0 at origin.y, row-major, -1 unknown, 0..100). The
