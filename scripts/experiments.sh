@@ -3,7 +3,8 @@
 # the fused planner, the paper's static DWA (--prediction off: every obstacle static) and the
 # predictive one (--prediction on: people tracked and predicted), over N seeds. Writes
 #   results/<NAME>.csv   one row per run: scenario,planner,prediction,seed,success,collided,timed_out,
-#                        time_s,path_length_m,min_clearance_m,min_person_clearance_m,collision_object,collision_kind
+#                        time_s,path_length_m,min_clearance_m,min_person_clearance_m,collision_object,collision_kind,
+#                        collision_speed_mps (the robot's speed at the contact: 0 = a walker walked into it standing)
 #   results/<NAME>.md    a table per scenario family, what was hit, how to reproduce
 #   results/figures/<scenario>_<planner>_<prediction>_seed1.png   trajectory figures (seed 1)
 # Usage: scripts/experiments.sh --prefix paper_ --name paper-experiments [--seeds N] [--jobs J]
@@ -64,7 +65,7 @@ scenarios = sys.argv[10:]
 seeds, elapsed = int(seeds), int(elapsed)
 planners, predictions = planners.split(), predictions.split()
 cols = ["scenario", "planner", "prediction", "seed", "success", "collided", "timed_out", "time_s", "path_length_m",
-        "min_clearance_m", "min_person_clearance_m", "collision_object", "collision_kind"]
+        "min_clearance_m", "min_person_clearance_m", "collision_object", "collision_kind", "collision_speed_mps"]
 rows, runs = [], {}
 sim_time = cpu_wall = 0.0
 for s in scenarios:
@@ -112,10 +113,15 @@ for p in planners:
     for q in predictions:
         n, a, b, c, d, e, t = summary([r for (s, pp, qq, k), r in runs.items() if pp == p and qq == q])
         md.append(f"| {p} | {q} | {n} | {a} | {b} | {c} | {e} |")
-md += ["", "## What was hit", ""]
+md += ["", "## What was hit", "",
+       "Each contact with the robot's speed at that instant: a robot that had stopped and was walked into by a",
+       "(non-reactive) walker is listed as standing; it still counts as a collision above.", ""]
 hits = {}
 for (s, p, q, seed), r in sorted(runs.items()):
-    if r["collided"]: hits.setdefault((s, p, q), []).append(f"seed {seed}: {r['collision_object']} ({r['collision_kind']}) at {r['time_s']:.1f} s")
+    if r["collided"]:
+        v = r.get("collision_speed_mps", 0.0)
+        how = "the robot standing: walked into" if v < 0.05 else f"the robot at {v:.2f} m/s"
+        hits.setdefault((s, p, q), []).append(f"seed {seed}: {r['collision_object']} ({r['collision_kind']}) at {r['time_s']:.1f} s, {how}")
 for (s, p, q), v in sorted(hits.items()): md.append(f"- {s} / {p} / prediction {q}: " + "; ".join(v))
 if not hits: md.append("- nothing")
 fails = [(k, r) for k, r in sorted(runs.items()) if r["timed_out"]]

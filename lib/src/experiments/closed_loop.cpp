@@ -283,6 +283,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
           std::max(0.0, (person.PositionAt(t) - pose.translation()).norm() - person.radius_m - options.robot_radius_m));
     if (c <= 0.0) {
       out.collided = true;
+      out.collision_speed_mps = std::abs(velocity.v_mps);
       if (q.object >= 0) {
         out.collision_object = world.objects[q.object].name;
         out.collision_kind = ToString(world.objects[q.object].kind);

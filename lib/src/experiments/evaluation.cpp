@@ -238,6 +238,7 @@ std::string RunOutcomeToJson(const RunOutcome& o, double clearance_range_m, bool
       << "  \"first_motion_s\": " << Num(o.first_motion_s) << ",\n"
       << "  \"collision_object\": " << Quote(o.collision_object) << ",\n"
       << "  \"collision_kind\": " << Quote(o.collision_kind) << ",\n"
+      << "  \"collision_speed_mps\": " << Num(o.collision_speed_mps) << ",\n"
       << "  \"min_person_clearance_m\": " << (std::isfinite(o.min_person_clearance_m) ? Num(o.min_person_clearance_m) : std::string("null")) << ",\n"
       << "  \"final_goal_distance_m\": " << Num(o.final_goal_distance_m) << ",\n"
       << "  \"planner\": " << Quote(o.planner) << ",\n"

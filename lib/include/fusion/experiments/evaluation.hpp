@@ -88,6 +88,9 @@ struct RunOutcome {
   double first_motion_s = -1.0;   ///< time of the first non-zero motion, seconds (-1: never moved)
   std::string collision_object;   ///< name of the object touched ("" when none)
   std::string collision_kind;     ///< its ObjectKind ("chair", "table", ...)
+  /// The robot's speed |v| at the contact, m/s (0 when none): a walker (non-reactive in the
+  /// simulator) who walks into a robot that has stopped leaves it at 0.
+  double collision_speed_mps = 0.0;
   double final_goal_distance_m = 0.0;  ///< distance from the robot to the goal at the end, metres
   std::string planner_state;      ///< the navigator's last state
   bool planner_failed = false;    ///< the navigator gave up (no path or recoveries exhausted)
