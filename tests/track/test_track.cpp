@@ -306,6 +306,33 @@ TEST(TrackManagement, ConfirmationNeedsMOfNAndAVanishedTrackIsDeletedAfterItsCoa
       break;
     }
   }
+  // A walker out of the sensors' view (behind the robot): not missed but unseen, the track coasts
+  // for max_coast_unseen_s (a standing one, above, does not).
+  Tracker behind(o);
+  t = 0;
+  bool walking = false;
+  for (int k = 0; k < 75; ++k, t += kScanPeriodNs) {  // 3 s walking at 0.6 m/s: a moving track
+    TrackerInput in;
+    in.t_ns = t;
+    const Circle walker{{2.0, -0.9 + 0.6 * NsToSeconds(t)}, 0.2};
+    in.laser_points_m = Scan({0, 0}, {walker}, {}, kBeamStepRad, kMaxRangeM, kRangeSigmaM, rng);
+    const TrackerResult r = behind.Update(in);
+    walking = r.tracks.size() == 1 && r.tracks[0].moving;
+  }
+  ASSERT_TRUE(walking);
+  const TimeNs last_seen = t - kScanPeriodNs;
+  double kept_for = 0.0;
+  for (;; t += kScanPeriodNs) {
+    TrackerInput in;
+    in.t_ns = t;
+    in.in_view = [](const Vec2&) { return false; };
+    if (behind.Update(in).tracks.empty()) break;
+    kept_for = NsToSeconds(t - last_seen);
+    ASSERT_LT(kept_for, 10.0);
+  }
+  EXPECT_GT(kept_for, o.max_coast_confirmed_s + 0.5);
+  EXPECT_NEAR(kept_for, std::min(o.max_coast_unseen_s, kept_for), 1e-9);
+  EXPECT_GT(kept_for, o.max_coast_unseen_s - 0.05) << "deleted by its sigma before max_coast_unseen_s";
   // A flicker (hit, miss, miss, miss) never confirms.
   Tracker flicker(o);
   for (int k = 0; k < 4; ++k) {

@@ -392,6 +392,18 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     tin.laser_points_m = track::ScanPoints(scan, T_pose_laser);
     tin.camera_points_m = track::ScanPoints(tick.camera_scan, T_pose_laser);
     tin.is_static = static_query_;
+    // The laser's field of view (the cameras look inside it): a person behind the robot, or at the
+    // edge of its view, is not missed, only unseen, and coasts (TrackerOptions::max_coast_unseen_s).
+    // Within 15 degrees of the field's edge a person shows too few returns to be detected.
+    constexpr double kEdgeRad = 15.0 * kPi / 180.0;
+    const double a_min = scan.angle_min_rad + kEdgeRad, r_max = scan.range_max_m;
+    const double a_max =
+        (scan.ranges_m.empty() ? scan.angle_min_rad : scan.Angle(scan.ranges_m.size() - 1)) - kEdgeRad;
+    tin.in_view = [T_pose_laser, a_min, a_max, r_max](const Vec2& p) {
+      const Vec2 d = p - Vec2(T_pose_laser.x, T_pose_laser.y);
+      const double a = WrapAngle(std::atan2(d.y(), d.x()) - T_pose_laser.theta);
+      return a >= a_min && a <= a_max && d.norm() <= r_max;
+    };
     track::TrackerResult tracked = tracker_->Update(tin);
     moving_ = tracked.Confirmed(/*moving_only=*/true);
     planned_ = tracked.ConfirmedMaybeMoving();
@@ -434,9 +446,13 @@ std::vector<costmap::LayeredCostmap::Disc> RobotPipeline::TrailDiscs(
   for (const track::Track& tr : tracks) {
     std::vector<Vec2> trail;
     if (auto it = trails_.find(tr.id); it != trails_.end()) trail = std::move(it->second);
-    if (trail.size() >= kMaxTrail) trail.erase(trail.begin());
-    trail.push_back(tr.position_m);
-    if (tr.confirmed() && tr.moving) {
+    // Only where it was seen: a coasting track's predicted positions (a person unseen behind the
+    // robot is kept for seconds) must never erase what the sensors hold there.
+    if (tr.misses == 0) {
+      if (trail.size() >= kMaxTrail) trail.erase(trail.begin());
+      trail.push_back(tr.position_m);
+    }
+    if (tr.confirmed() && tr.moving && tr.misses == 0) {
       for (const Vec2& p : trail) discs.push_back({p, tr.radius_m + options_.moving_clear_margin_m});
       trail.erase(trail.begin(), trail.end() - 1);
     }
@@ -449,6 +465,7 @@ std::vector<costmap::LayeredCostmap::Disc> RobotPipeline::TrailDiscs(
 std::vector<costmap::LayeredCostmap::Disc> RobotPipeline::MovingDiscs(TimeNs t_ns) const {
   std::vector<costmap::LayeredCostmap::Disc> discs;
   for (const track::Track& tr : moving_) {
+    if (tr.misses > 0) continue;  // coasting: predicted, not seen (see TrailDiscs)
     const track::TrackPrediction at = tracker_->PredictAt(tr, std::max(t_ns, tr.t_ns));
     discs.push_back({at.position_m, tr.radius_m + options_.moving_clear_margin_m});
   }

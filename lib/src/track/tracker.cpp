@@ -62,6 +62,8 @@ void TrackerOptions::Validate() const {
     throw InputError("track: confirm_window must be in [confirm_hits, 32]");
   RequirePositive(max_coast_tentative_s, "max_coast_tentative_s");
   RequirePositive(max_coast_confirmed_s, "max_coast_confirmed_s");
+  if (!(max_coast_unseen_s >= max_coast_confirmed_s))
+    throw InputError("track: max_coast_unseen_s must be >= max_coast_confirmed_s");
   RequirePositive(max_position_sigma_m, "max_position_sigma_m");
   if (!(merge_distance_m >= 0.0)) throw InputError("track: merge_distance_m must be >= 0");
   if (!(merge_speed_difference_mps >= 0.0)) throw InputError("track: merge_speed_difference_mps must be >= 0");
@@ -229,7 +231,7 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     ++result.born;
   }
 
-  Manage(input.t_ns, result, persistent, detection_of_slot);
+  Manage(input, result, persistent, detection_of_slot);
   last_t_ns_ = input.t_ns;
   any_update_ = true;
   for (const Slot& s : slots_) result.tracks.push_back(s.track);
@@ -285,7 +287,8 @@ std::vector<double> Tracker::Persistence(const TrackerInput& input, const std::v
   return fraction;
 }
 
-void Tracker::Manage(TimeNs t_ns, TrackerResult& result, const std::vector<double>& persistent_fraction,
+void Tracker::Manage(const TrackerInput& input, TrackerResult& result,
+                     const std::vector<double>& persistent_fraction,
                      const std::vector<int>& detection_of_slot) {
   FUSION_CHECK(detection_of_slot.size() == slots_.size(), "one detection index per slot");
   for (size_t i = 0; i < slots_.size(); ++i) {
@@ -295,18 +298,34 @@ void Tracker::Manage(TimeNs t_ns, TrackerResult& result, const std::vector<doubl
   const TrackerOptions& o = options_;
   const std::uint32_t window_mask = o.confirm_window >= 32 ? 0xffffffffu : ((1u << o.confirm_window) - 1u);
   std::vector<char> dead(slots_.size(), 0);
+  const TimeNs t_ns = input.t_ns;
+  const TimeNs dt_ns = any_update_ ? t_ns - last_t_ns_ : 0;
+  // Only a walker is kept unseen: a static track (furniture) is in the map anyway, and coasting it
+  // lets its stale velocity drag the association of the legs it stands among.
+  auto unseen_by_sensors = [&](const Track& t) {
+    return t.maybe_moving && input.in_view && !input.in_view(t.position_m);
+  };
   for (size_t i = 0; i < slots_.size(); ++i) {
     Slot& s = slots_[i];
     Track& t = s.track;
     if (!t.confirmed() && static_cast<int>(std::bitset<32>(s.hit_history & window_mask).count()) >= o.confirm_hits)
       t.state = TrackState::kConfirmed;
     const double coast_s = NsToSeconds(t_ns - s.last_hit_ns);
+    // Time missed while in view: a miss outside the view is not evidence of absence.
+    if (t.misses == 0)
+      s.missed_in_view_ns = 0;
+    else if (!unseen_by_sensors(t))
+      s.missed_in_view_ns += dt_ns;
     if (t.confirmed()) {
-      if (coast_s > o.max_coast_confirmed_s) dead[i] = 1;
+      if (NsToSeconds(s.missed_in_view_ns) > o.max_coast_confirmed_s || coast_s > o.max_coast_unseen_s)
+        dead[i] = 1;
     } else if (coast_s > o.max_coast_tentative_s || t.misses > o.confirm_window - o.confirm_hits) {
       dead[i] = 1;  // can no longer reach confirm_hits in its window in time
     }
-    if (LargestSigma(t.position_covariance()) > o.max_position_sigma_m) dead[i] = 1;
+    // Unseen, the track's time is bounded by max_coast_unseen_s instead.
+    if (LargestSigma(t.position_covariance()) > o.max_position_sigma_m &&
+        !(t.confirmed() && unseen_by_sensors(t)))
+      dead[i] = 1;
   }
   // Merged tracks: keep the confirmed one, else the older one.
   for (size_t a = 0; a < slots_.size(); ++a) {

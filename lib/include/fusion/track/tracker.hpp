@@ -55,8 +55,15 @@ struct TrackerOptions {
   int confirm_hits = 3;                  ///< updates; a tentative track is confirmed after this many hits ...
   int confirm_window = 5;                ///< ... within its last this many updates (M of N)
   double max_coast_tentative_s = 0.3;    ///< seconds; a tentative track not hit for longer is deleted
-  double max_coast_confirmed_s = 1.0;    ///< seconds; a confirmed track not hit for longer is deleted
-  double max_position_sigma_m = 1.0;     ///< metres; a track whose position 1-sigma (largest axis) exceeds this is deleted
+  double max_coast_confirmed_s = 1.0;    ///< seconds; a confirmed track missed for longer while predicted
+                                         ///< inside the sensors' view is deleted
+  /// seconds; a confirmed track not hit for longer is deleted wherever it is: time a (maybe)
+  /// moving track is predicted outside the sensors' field of view (TrackerInput::in_view; a person
+  /// behind the robot is not missed but not looked at) does not count towards max_coast_confirmed_s
+  /// (>= max_coast_confirmed_s; while unseen, max_position_sigma_m does not apply: this does).
+  double max_coast_unseen_s = 3.0;
+  double max_position_sigma_m =
+      1.0;  ///< metres; a track whose position 1-sigma (largest axis) exceeds this while in view is deleted
   double merge_distance_m = 0.3;         ///< metres; two tracks closer than this ...
   double merge_speed_difference_mps = 0.4;  ///< ... whose velocities differ by less than this are one: the younger is deleted
   double moving_on_speed_mps = 0.3;      ///< m/s; speed above which a track may become moving
@@ -120,6 +127,9 @@ struct TrackerInput {
   std::vector<Vec2> laser_points_m;     ///< the scan's returns, pose frame, metres
   std::vector<Vec2> camera_points_m;    ///< the depth cameras' points in the height band on the floor plane, pose frame (may be empty)
   StaticQuery is_static;                ///< optional static-map query: points on known static structure are not people
+  /// Optional: whether a pose-frame point lies inside the sensors' field of view (see
+  /// TrackerOptions::max_coast_unseen_s). Unset: everywhere.
+  std::function<bool(const Vec2& p_pose)> in_view;
 };
 
 /// What one Update returns.
@@ -166,12 +176,13 @@ class Tracker {
     TimeNs last_hit_ns = 0;
     TimeNs moving_evidence_since = -1;  ///< since when the conditions for becoming moving hold (-1: they do not)
     bool in_free_space = false;     ///< this update's detection lies mostly on cells that are not persistent
-    bool early_evidence =
-        false;  ///< the moving conditions with early_min_displacement_m held at the last hit
+    /// The moving conditions with early_min_displacement_m held at the last hit.
+    bool early_evidence = false;
+    TimeNs missed_in_view_ns = 0;  ///< nanoseconds missed while predicted inside the view, since the last hit
     std::vector<std::pair<TimeNs, Vec2>> recent_positions;  ///< filtered positions at its hits within moving_window_s
   };
-  void Manage(TimeNs t_ns, TrackerResult& result, const std::vector<double>& persistent_fraction,
-              const std::vector<int>& detection_of_slot);
+  void Manage(const TrackerInput& input, TrackerResult& result,
+              const std::vector<double>& persistent_fraction, const std::vector<int>& detection_of_slot);
   /// Updates the persistence memory with this scan's points and returns, per detection, the
   /// fraction of its points (those within its radius + a cell) on persistent cells (before this scan).
   std::vector<double> Persistence(const TrackerInput& input, const std::vector<Detection>& detections);
