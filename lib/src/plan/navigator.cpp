@@ -418,7 +418,18 @@ std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, const MovingO
   const double speed = first->velocity_mps.norm();
   const Vec2 along = speed > 0.05 ? Vec2(-first->velocity_mps / speed) : Vec2::Zero();
   const double ahead = heading.dot(along) > 0.0 ? std::clamp(0.25 * (rel.norm() - pass), 0.0, 1.0) : 0.0;
+  // The far side of the person's line only while the robot can cross it before the person is
+  // level with it (a side that flips to the far one in the last second walks into the person);
+  // a robot on the line (within its noise) has no far side.
+  const double t_level = speed > 0.05 ? std::max(0.0, first->velocity_mps.dot(rel) / speed) / speed : 0.0;
+  auto crossable = [&](const Vec2& side) {
+    if (side.dot(n) >= 0.0 || speed <= 0.05 || off < kClearlyOff_m + off_noise)
+      return true;  // near the line: no far side
+    constexpr double kCrossSlack_s = 1.0;
+    return (pass + off) / options_.dwa.v_max_mps + kCrossSlack_s <= t_level;
+  };
   for (const Vec2& side : {first_side, Vec2(-first_side)}) {
+    if (!crossable(side)) continue;
     if (const std::optional<Vec2> e = reachable(side)) {
       escape_side_ = side;
       escape_t_ = in.t_ns;
@@ -430,8 +441,14 @@ std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, const MovingO
   escape_side_ = Vec2::Zero();
   way_id_ = threat.id;
   escape_t_ = in.t_ns;
-  const Vec2 back = pos - Vec2(std::cos(in.pose_map.theta), std::sin(in.pose_map.theta)) * pass;
-  if (!usable(back)) return std::nullopt;
+  // No way out sideways: straight away from the person, backwards when the robot faces them,
+  // forwards when it faces away (backing up would then close on them).
+  if (heading.dot(rel) > 0.0) {
+    const Vec2 ahead_point = pos + heading * pass;
+    if (usable(ahead_point)) return ahead_point;
+  }
+  const Vec2 back = pos - heading * pass;
+  if (heading.dot(rel) > 0.0 || !usable(back)) return std::nullopt;
   backwards = true;
   return back;
 }
@@ -540,6 +557,18 @@ std::optional<Velocity> Navigator::MakeWay(const PlannerInput& in, const MovingO
   if (!escape) return std::nullopt;
   out.target_map = *escape;
   if (out.event.empty()) out.event = backwards ? "making way backwards" : "making way sideways";
+  // A robot (nearly) at rest that faces away from its way out turns on the spot at full rate
+  // first: a slow arc spends the seconds the person needs to arrive inside their lane.
+  constexpr double kTurnFirst_rad = 1.0, kAtRest_mps = 0.1;
+  const Vec2 to = *escape - in.pose_map.translation();
+  if (!backwards && to.norm() > 1e-6 && std::abs(in.velocity.v_mps) < kAtRest_mps) {
+    const double bearing = std::atan2(to.y(), to.x());
+    const double err = WrapAngle(bearing - in.pose_map.theta);
+    if (std::abs(err) > kTurnFirst_rad && RotationIsFree(in, bearing)) {
+      out.event += " (turning first)";
+      return Limit({0.0, std::copysign(options_.dwa.omega_max_radps, err)}, in.velocity);
+    }
+  }
   // Reversing only when there is no way out sideways.
   return RunLocalPlanner(in, out, fp, true, backwards, 0.0);
 }
