@@ -13,6 +13,7 @@
 #include "fusion/io/log.hpp"
 #include "fusion/io/pcd.hpp"
 #include "fusion/io/target.hpp"
+#include "fusion/io/yaml.hpp"
 
 namespace fusion::io {
 namespace {
@@ -86,6 +87,21 @@ TEST(Pcd, ReadsRealPclCloudsAndRoundTrips) {
   EXPECT_EQ(back.points[100], milk.points[100]);
   std::ofstream(out.parent_path() / "bad.pcd") << "VERSION 0.7\nFIELDS x\nnonsense\n";
   EXPECT_NE(InputErrorOf([&] { ReadPcd(out.parent_path() / "bad.pcd"); }).find("bad.pcd"), std::string::npos);
+}
+
+// Issue 20: `--config /dev/zero` read the whole endless "file" into memory. Text and YAML files
+// are read up to kMaxTextFileBytes and refused, naming the file, beyond it.
+TEST(TextFile, EndlessOrHugeFilesAreRefusedNamingThem) {
+  EXPECT_NE(InputErrorOf([] { ReadTextFile("/dev/zero"); }).find("/dev/zero: larger than 16 MiB"),
+            std::string::npos);
+  EXPECT_NE(InputErrorOf([] { LoadYamlFile("/dev/zero"); }).find("/dev/zero: larger than 16 MiB"),
+            std::string::npos);
+  const fs::path big = test::ScratchDir() / "big.yaml";
+  std::ofstream(big) << "a: " << std::string(kMaxTextFileBytes, 'x') << "\n";
+  EXPECT_NE(InputErrorOf([&] { LoadYamlFile(big); }).find("big.yaml"), std::string::npos);
+  // Up to the cap a file is read whole.
+  fs::resize_file(big, kMaxTextFileBytes);
+  EXPECT_EQ(ReadTextFile(big).size(), kMaxTextFileBytes);
 }
 
 TEST(OutputDir, NothingHalfWrittenOnFailureAndReplaceOnCommit) {

@@ -132,9 +132,17 @@ void WriteTextFile(const fs::path& path, const std::string& text) {
 std::string ReadTextFile(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string() + ": cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  // Read in pieces up to the cap: the size the file system reports may be 0 (a device, a pipe).
+  std::string text;
+  char buf[65536];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    text.append(buf, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxTextFileBytes)
+      throw InputError(path.string() + ": larger than " + std::to_string(kMaxTextFileBytes >> 20) +
+                       " MiB, not a text file this tool reads");
+  }
+  if (in.bad()) throw InputError(path.string() + ": cannot read file");
+  return text;
 }
 
 namespace {

@@ -2,17 +2,14 @@
 
 #include <algorithm>
 #include <cctype>
-#include <fstream>
 #include <sstream>
+
+#include "fusion/io/atomic.hpp"
 
 namespace fusion::io {
 
 YAML::Node LoadYamlFile(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path.string() + ": cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return LoadYamlString(ss.str(), path.string());
+  return LoadYamlString(ReadTextFile(path), path.string());
 }
 
 YAML::Node LoadYamlString(const std::string& text, const std::string& origin) {

@@ -1,6 +1,7 @@
 #pragma once
 // Nothing half-written, nothing lost: outputs are written under a temporary name and renamed
 // into place, and a tool never replaces or deletes what it did not write.
+#include <cstddef>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -9,7 +10,11 @@ namespace fusion::io {
 
 /// Writes `text` to `path` atomically (path.tmp-<pid>, then rename).
 void WriteTextFile(const std::filesystem::path& path, const std::string& text);
-/// Reads a whole text file; Error (kInvalidInput) naming it when missing or unreadable.
+/// The largest text file (configuration, rig, world, ...) ReadTextFile reads: a bigger one, or
+/// an endless one such as /dev/zero, is not read into memory but refused.
+inline constexpr std::size_t kMaxTextFileBytes = std::size_t{16} << 20;  // 16 MiB
+/// Reads a whole text file; Error (kInvalidInput) naming it when missing, unreadable or larger
+/// than kMaxTextFileBytes.
 std::string ReadTextFile(const std::filesystem::path& path);
 
 /// The marker every OutputDir leaves in the folder it writes: the tool's name and the list of
