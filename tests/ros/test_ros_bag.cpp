@@ -16,14 +16,17 @@
 
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "common/test_paths.hpp"
 #include "fusion/core/error.hpp"
+#include "fusion/io/atomic.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/log.hpp"
 #include "fusion/io/map.hpp"
@@ -676,6 +679,90 @@ TEST(RosBagImport, TruncatedBagExits2AndLeavesNothing) {
   ASSERT_EQ(RunCommand(Tool("fusion-import") + " --bag " + (dir / "text.bag").string() + " --out " + (dir / "log").string(), &out), 2) << out;
   ASSERT_EQ(RunCommand(Tool("fusion-import") + " --bag " + (dir / "missing.bag").string() + " --out " + (dir / "log").string(), &out), 2) << out;
   EXPECT_NE(out.find("missing.bag"), std::string::npos) << out;
+}
+
+// The top-level records of a ROS 1 bag (format 2.0: "#ROSBAG V2.0\n", then <header_len u32>
+// <header: <field_len u32><name>=<value>...><data_len u32><data>), read here independently of
+// the importer, to patch the lengths and counts the hostile-input tests corrupt.
+struct BagRecord {
+  std::size_t pos = 0;  // of header_len; data_len is at pos + 4 + header_len
+  std::uint32_t header_len = 0;
+  std::uint8_t op = 0;
+  std::map<std::string, std::size_t> value_pos;  // where each field's value starts
+};
+std::vector<BagRecord> TopLevelRecords(const std::string& bag) {
+  auto u32 = [&](std::size_t at) {
+    std::uint32_t v;
+    std::memcpy(&v, bag.data() + at, 4);
+    return v;
+  };
+  std::vector<BagRecord> out;
+  for (std::size_t pos = 13; pos + 8 <= bag.size();) {
+    BagRecord r;
+    r.pos = pos;
+    r.header_len = u32(pos);
+    for (std::size_t f = pos + 4; f < pos + 4 + r.header_len;) {
+      const std::uint32_t len = u32(f);
+      const std::string field = bag.substr(f + 4, len);
+      const std::size_t eq = field.find('=');
+      r.value_pos[field.substr(0, eq)] = f + 4 + eq + 1;
+      if (field.substr(0, eq) == "op") r.op = static_cast<std::uint8_t>(field[eq + 1]);
+      f += 4 + len;
+    }
+    out.push_back(r);
+    pos += 4 + r.header_len + 4 + u32(pos + 4 + r.header_len);
+  }
+  return out;
+}
+
+// Issue 20: a record length, header length or index count of 0xFFFFFFFF made rosbag allocate the
+// 4 GiB it claims (under a memory cap: Buffer::ensureCapacity asserts, the process aborts). Each
+// is bad input now, exit 2 naming the bag, checked before rosbag reads it; run under a 2 GB cap.
+TEST(RosBagImport, HugeRecordLengthsAndCountsExit2UnderAMemoryCap) {
+  const fs::path dir = FreshDir("huge_lengths");
+  constexpr std::uint8_t kIndexData = 0x04, kConnection = 0x07;
+  for (const auto compression : {rosbag::compression::Uncompressed, rosbag::compression::LZ4}) {
+    const fs::path good = dir / "good.bag";
+    CppBag().Write(good, compression);
+    const std::string bytes = io::ReadTextFile(good);
+    const std::vector<BagRecord> records = TopLevelRecords(bytes);
+    struct Patch {
+      std::uint8_t op;
+      std::string what;  // header_len, data_len or a field
+    };
+    for (const Patch& p :
+         {Patch{kConnection, "header_len"}, Patch{kConnection, "data_len"}, Patch{kIndexData, "header_len"},
+          Patch{kIndexData, "data_len"}, Patch{kIndexData, "count"}}) {
+      const auto r =
+          std::find_if(records.begin(), records.end(), [&](const BagRecord& x) { return x.op == p.op; });
+      ASSERT_NE(r, records.end());
+      const std::size_t at = p.what == "header_len" ? r->pos
+                             : p.what == "data_len" ? r->pos + 4 + r->header_len
+                                                    : r->value_pos.at(p.what);
+      std::string bad = bytes;
+      std::memset(&bad[at], 0xFF, 4);
+      const std::string name = "op" + std::to_string(p.op) + "_" + p.what + "_" +
+                               std::to_string(static_cast<int>(compression)) + ".bag";
+      std::ofstream(dir / name, std::ios::binary) << bad;
+      std::string out;
+      EXPECT_EQ(RunCommand("ulimit -v 2000000 && " + Tool("fusion-import") + " --quiet --bag " +
+                               (dir / name).string() + " --out " + (dir / "log").string(),
+                           &out),
+                2)
+          << name << ": " << out;
+      EXPECT_NE(out.find(name), std::string::npos) << out;
+      EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+      EXPECT_FALSE(fs::exists(dir / "log"));
+    }
+    // The unpatched bag still imports under the same cap.
+    std::string out;
+    ASSERT_EQ(RunCommand("ulimit -v 2000000 && " + Tool("fusion-import") + " --quiet --bag " + good.string() +
+                             " --out " + (dir / "log").string(),
+                         &out),
+              0)
+        << out;
+    fs::remove_all(dir / "log");
+  }
 }
 
 TEST(RosBagImport, TopicsFileOverridesAndIsStrict) {

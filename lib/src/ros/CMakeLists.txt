@@ -51,6 +51,6 @@ target_link_libraries(fusion_rosbag_storage INTERFACE
   ${FUSION_ROSBAG_STORAGE_LIBRARY} PkgConfig::FUSION_ROS1 Boost::filesystem)
 
 fusion_add_module(NAME ros
-  SOURCES convert.cpp bag_source.cpp bag_import.cpp bag_export.cpp mcap_export.cpp node_params.cpp
+  SOURCES convert.cpp bag_source.cpp bag_import.cpp bag_records.cpp bag_export.cpp mcap_export.cpp node_params.cpp
   PUBLIC_DEPS fusion::io fusion::rosbag2 fusion::project fusion::costmap fusion::plan fusion::pipeline PkgConfig::FUSION_ROS1 ${OpenCV_LIBS}
   PRIVATE_DEPS fusion_rosbag_storage yaml-cpp)

@@ -48,6 +48,7 @@ void OpenBagForReading(const fs::path& path, rosbag::Bag* bag) {
   const std::string p = path.string();
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(p + ": no such bag file");
+  CheckRos1BagRecords(path);
   try {
     bag->open(p, rosbag::bagmode::Read);
   } catch (const rosbag::BagUnindexedException&) {
