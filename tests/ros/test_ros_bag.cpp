@@ -876,3 +876,35 @@ TEST(RosConvert, DepthEncodingsAndScales) {
   EXPECT_EQ(cv::norm(fros::DepthImageFromMsg(f, 0.0002, "test").depth, depth, cv::NORM_INF), 0.0);
   EXPECT_THROW(fros::ToRosTime(-1, "test"), Error);
 }
+
+// Issue 20: a bag image of width 2^31, or of 100000 x 100000, made the import allocate the depth
+// image the header claims before the data's length was looked at. Both are bad input naming the
+// message, whatever the encoding, and nothing of their size is allocated.
+TEST(RosConvert, ImageSizesAreCheckedAgainstTheDataBeforeAllocating) {
+  for (const std::string encoding : {"16UC1", "32FC1", "mono8", "bgr8"}) {
+    const std::uint32_t bytes = encoding == "32FC1"   ? 4
+                                : encoding == "bgr8"  ? 3
+                                : encoding == "16UC1" ? 2
+                                                      : 1;
+    for (const auto& [w, h] : {std::pair<std::uint32_t, std::uint32_t>{1u << 31, 1}, {100000, 100000}}) {
+      sensor_msgs::Image img;
+      img.width = w;
+      img.height = h;
+      img.encoding = encoding;
+      img.step = static_cast<std::uint32_t>(std::min<std::uint64_t>(std::uint64_t{w} * bytes, 0xFFFFFFFFu));
+      img.data.assign(100, 0);
+      const std::string where = "bag.bag: /cam " + encoding + " " + std::to_string(w);
+      const bool depth = encoding == "16UC1" || encoding == "32FC1";
+      try {
+        if (depth)
+          fros::DepthImageFromMsg(img, 0.001, where);
+        else
+          fros::CameraImageFromMsg(img, where);
+        ADD_FAILURE() << where << ": no error";
+      } catch (const Error& e) {
+        EXPECT_EQ(e.code(), ExitCode::kInvalidInput) << e.what();
+        EXPECT_EQ(std::string(e.what()).rfind(where + ": ", 0), 0u) << e.what();
+      }
+    }
+  }
+}

@@ -31,6 +31,11 @@ bool HostIsBigEndian() {
 // header over its data (no copy; the caller copies).
 cv::Mat MatOver(const sensor_msgs::Image& msg, int cv_type, std::size_t pixel_bytes, const std::string& where) {
   if (msg.width == 0 || msg.height == 0) throw InputError(where + ": empty image (" + std::to_string(msg.width) + "x" + std::to_string(msg.height) + ")");
+  // OpenCV's sizes are int: a width or height of 2^31 cannot even be described.
+  if (msg.width > static_cast<std::uint32_t>(std::numeric_limits<int>::max()) ||
+      msg.height > static_cast<std::uint32_t>(std::numeric_limits<int>::max()))
+    throw InputError(where + ": image of " + std::to_string(msg.width) + "x" + std::to_string(msg.height) +
+                     " pixels is larger than any image can be");
   const std::size_t row_bytes = static_cast<std::size_t>(msg.width) * pixel_bytes;
   if (msg.step < row_bytes)
     throw InputError(where + ": step " + std::to_string(msg.step) + " is smaller than a row of " + std::to_string(msg.width) + " " + msg.encoding + " pixels");
@@ -112,9 +117,9 @@ DepthConversion DepthImageFromMsg(const sensor_msgs::Image& msg, double depth_sc
   FUSION_CHECK(depth_scale_m > 0.0, "depth_scale must be positive");
   const bool swap = (msg.is_bigendian != 0) != HostIsBigEndian();
   DepthConversion out;
-  out.depth.create(static_cast<int>(msg.height), static_cast<int>(msg.width), CV_16UC1);
   if (msg.encoding == enc::TYPE_16UC1 || msg.encoding == enc::MONO16) {
-    const cv::Mat src = MatOver(msg, CV_16UC1, 2, where);
+    const cv::Mat src = MatOver(msg, CV_16UC1, 2, where);  // the size checked against the data first
+    out.depth.create(src.rows, src.cols, CV_16UC1);
     const bool same_scale = depth_scale_m == kRosDepthScale16U;
     if (same_scale && !swap) {  // the usual case: millimetres in host order, a plain copy
       src.copyTo(out.depth);
@@ -138,6 +143,7 @@ DepthConversion DepthImageFromMsg(const sensor_msgs::Image& msg, double depth_sc
   }
   if (msg.encoding == enc::TYPE_32FC1) {
     const cv::Mat src = MatOver(msg, CV_32FC1, 4, where);
+    out.depth.create(src.rows, src.cols, CV_16UC1);
     for (int r = 0; r < src.rows; ++r) {
       const std::uint8_t* s = src.ptr<std::uint8_t>(r);
       std::uint16_t* d = out.depth.ptr<std::uint16_t>(r);
