@@ -129,7 +129,11 @@ io::OutputOptions OutputOptionsOf(const Args& a) {
 
 int Run(const Args& a) {
   io::CheckOutputPath(a.out, OutputOptionsOf(a));  // before the work: an input is never replaced
-  if (!(a.rate_hz > 0.0) || !std::isfinite(a.rate_hz)) throw InputError("--rate must be > 0");
+  // The range of dwa.control_period_s (DwaOptions::Validate), named by the flag the user wrote.
+  if (!(a.rate_hz >= 1.0 / plan::DwaOptions::kMaxControlPeriodS &&
+        a.rate_hz <= 1.0 / plan::DwaOptions::kMinControlPeriodS))
+    throw InputError("--rate must be in [" + Num(1.0 / plan::DwaOptions::kMaxControlPeriodS) + ", " +
+                     Num(1.0 / plan::DwaOptions::kMinControlPeriodS) + "] Hz");
   if (a.layers != "fused" && a.layers != "lidar") throw InputError("--layers: '" + a.layers + "' is not fused or lidar");
   const Pose2 goal = ParseGoal(a.goal);
   plan::NavigatorOptions options;
@@ -292,7 +296,8 @@ int main(int argc, char** argv) {
   app.add_option("--config", a.config, "planner options YAML (sections dwa, global, oscillation, navigator)");
   app.add_option("--layers", a.layers, "map to plan on: fused (static+LiDAR+camera) or lidar (static+LiDAR)")
       ->capture_default_str();
-  app.add_option("--rate", a.rate_hz, "control rate, Hz (sets dwa.control_period_s = 1 / rate)")
+  app.add_option("--rate", a.rate_hz,
+                 "control rate, Hz, in [0.1, 1000] (sets dwa.control_period_s = 1 / rate)")
       ->capture_default_str();
   app.add_flag("--quiet", a.quiet, "no progress or summary on stderr");
   app.add_flag("--overwrite", a.overwrite, "replace --out even when it is not an earlier fusion-plan output");

@@ -50,6 +50,21 @@ TEST(OptionsYaml, UnknownKeysWrongTypesAndBrokenRulesNameTheKey) {
   EXPECT_NE(MessageOf("- 1\n- 2\n").find("mapping"), std::string::npos);
 }
 
+// Issue 20: values that made the closed loop or the DWA run for ever are outside their documented
+// ranges: a look-ahead of 1e20 m (the target was pulled back a cell at a time from there) and a
+// control period of a nanosecond.
+TEST(OptionsYaml, ValuesThatHangTheLoopAreOutOfRangeNamingTheKey) {
+  const std::string lookahead = MessageOf("navigator: {lookahead_m: 1e20}\n");
+  EXPECT_NE(lookahead.find("plan.yaml: navigator.lookahead_m must be in (0, 50] m"), std::string::npos)
+      << lookahead;
+  const std::string period = MessageOf("dwa: {control_period_s: 1e-9}\n");
+  EXPECT_NE(period.find("plan.yaml: dwa.control_period_s must be in [0.001, 10] s"), std::string::npos)
+      << period;
+  EXPECT_NE(MessageOf("dwa: {control_period_s: 1e9}\n").find("dwa.control_period_s"), std::string::npos);
+  // The ends of the ranges are valid.
+  EXPECT_EQ(MessageOf("navigator: {lookahead_m: 50}\ndwa: {control_period_s: 0.001}\n"), "");
+}
+
 TEST(OptionsYaml, WrittenOptionsReadBackExactly) {
   NavigatorOptions o;
   o.dwa.alpha = 0.123456789;

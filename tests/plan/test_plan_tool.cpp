@@ -46,9 +46,11 @@ double RayCast(const std::vector<Box>& boxes, const Vec2& p, double a) {
   return best;
 }
 
-int RunPlan(const std::string& args, const fs::path& dir, std::string* err = nullptr) {
+// Runs fusion-plan with `args` (or, prefix false, the shell command `args`).
+int RunPlan(const std::string& args, const fs::path& dir, std::string* err = nullptr, bool prefix = true) {
   const fs::path err_file = dir / "stderr.txt";
-  const int status = std::system((kTool.string() + " " + args + " >/dev/null 2>" + err_file.string()).c_str());
+  const std::string command = (prefix ? kTool.string() + " " : std::string()) + args;
+  const int status = std::system(("(" + command + ") >/dev/null 2>" + err_file.string()).c_str());
   if (err) *err = io::ReadTextFile(err_file);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
@@ -153,6 +155,26 @@ TEST_F(PlanToolTest, BadInputsExitTwoAndWriteNothing) {
   io::WriteTextFile(root_ / "bad.yaml", "dwa: {v_max: 1.0}\n");
   EXPECT_EQ(RunPlan(log + " --goal 8,0 --config " + (root_ / "bad.yaml").string() + " --out " + out.string(), root_, &err), 2);
   EXPECT_NE(err.find("v_max"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// Issue 20: `--rate 1e10` rounded the control period to 0 ns and died of SIGFPE; a rate is bad
+// input outside [0.1, 1000] Hz (the range of dwa.control_period_s), named by its flag. And
+// `--config /dev/zero` read the endless "file" into memory.
+TEST_F(PlanToolTest, AbsurdRateAndEndlessConfigExitTwoNamingThem) {
+  const std::string log = " --log " + (root_ / "log").string();
+  const fs::path out = root_ / "out_absurd";
+  std::string err;
+  for (const char* rate : {"1e10", "3e9", "1e-10", "0", "-5"}) {
+    EXPECT_EQ(RunPlan(log + " --goal 8,0 --rate " + rate + " --out " + out.string(), root_, &err), 2) << rate;
+    EXPECT_NE(err.find("--rate must be in [0.1, 1000] Hz"), std::string::npos) << rate << ": " << err;
+  }
+  EXPECT_EQ(RunPlan("ulimit -v 2000000 && " + kTool.string() + log + " --goal 8,0 --config /dev/zero --out " +
+                        out.string(),
+                    root_, &err, /*prefix=*/false),
+            2)
+      << err;
+  EXPECT_NE(err.find("/dev/zero: larger than 16 MiB"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(out));
 }
 

@@ -42,7 +42,8 @@ void DwaOptions::Validate() const {
   Require(accel_omega_radps2 > 0.0 && std::isfinite(accel_omega_radps2), "accel_omega_radps2 must be > 0");
   Require(brake_v_mps2 > 0.0 && std::isfinite(brake_v_mps2), "brake_v_mps2 must be > 0");
   Require(brake_omega_radps2 > 0.0 && std::isfinite(brake_omega_radps2), "brake_omega_radps2 must be > 0");
-  Require(control_period_s > 0.0 && std::isfinite(control_period_s), "control_period_s must be > 0");
+  Require(control_period_s >= kMinControlPeriodS && control_period_s <= kMaxControlPeriodS,
+          "control_period_s must be in [0.001, 10] s");
   Require(v_samples >= 1 && v_samples <= 1000, "v_samples must be in [1, 1000]");
   Require(omega_samples >= 1 && omega_samples <= 1000, "omega_samples must be in [1, 1000]");
   Require(sim_step_s > 0.0 && std::isfinite(sim_step_s), "sim_step_s must be > 0");

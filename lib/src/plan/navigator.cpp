@@ -106,7 +106,9 @@ void NavigatorOptions::Validate() const {
   global.Validate();
   oscillation.Validate();
   auto positive = [](double x) { return x > 0.0 && std::isfinite(x); };
-  Require(positive(lookahead_m), "navigator.lookahead_m must be > 0");
+  // The target is pulled back along the path a cell at a time: a bounded look-ahead bounds that.
+  Require(positive(lookahead_m) && lookahead_m <= kMaxLookaheadM,
+          "navigator.lookahead_m must be in (0, 50] m");
   Require(positive(replan_period_s), "navigator.replan_period_s must be > 0");
   Require(positive(xy_goal_tolerance_m), "navigator.xy_goal_tolerance_m must be > 0");
   Require(positive(yaw_goal_tolerance_rad), "navigator.yaw_goal_tolerance_rad must be > 0");

@@ -68,7 +68,7 @@ struct DwaOptions {
   double accel_omega_radps2 = 3.0;    ///< Vd: angular acceleration limit, rad/s^2
   double brake_v_mps2 = 0.5;          ///< Va: v_b, the braking deceleration, m/s^2
   double brake_omega_radps2 = 3.0;    ///< Va: w_b, the angular braking deceleration, rad/s^2
-  double control_period_s = 0.1;      ///< dt of Vd: time until the next command, s
+  double control_period_s = 0.1;      ///< dt of Vd: time until the next command, s, in [0.001, 10]
   int v_samples = 21;                 ///< samples of v across the window (>= 1; 1 = its centre)
   int omega_samples = 41;             ///< samples of omega across the window (>= 1)
   double horizon_s = 2.0;             ///< simulated time of each trajectory, s
@@ -93,6 +93,10 @@ struct DwaOptions {
   bool brake_after_control_period = false;
   /// Moving obstacles: the predicted discs, the time-to-collision term and evasion (see above).
   PredictionOptions prediction;
+
+  /// The range of control_period_s: a control loop of 1 kHz at most (a loop run in simulated or
+  /// log time ticks that often) and 0.1 Hz at least.
+  static constexpr double kMinControlPeriodS = 1e-3, kMaxControlPeriodS = 10.0;
 
   int Steps() const;  ///< simulated steps per trajectory: round(horizon / step)
   /// Throws fusion::InputError naming the broken rule ("dwa.v_max_mps must be > v_min_mps", ...).

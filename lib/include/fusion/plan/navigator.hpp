@@ -66,8 +66,9 @@ struct NavigatorOptions {
   OscillationOptions oscillation;
   /// The heading target is lookahead_m + |v| * dwa.horizon_s of arc length past the nearest path
   /// point: always beyond where the simulated trajectories end (the heading term is read at their
-  /// final pose), and close enough not to cut corners at low speed, m.
+  /// final pose), and close enough not to cut corners at low speed, m, in (0, kMaxLookaheadM].
   double lookahead_m = 0.6;
+  static constexpr double kMaxLookaheadM = 50.0;
   double replan_period_s = 2.0;       ///< re-plan the global path at least this often, s (also when blocked)
   double xy_goal_tolerance_m = 0.15;  ///< goal reached in position within this distance, m
   double yaw_goal_tolerance_rad = 0.15;  ///< and in heading within this angle, rad (>= pi: heading ignored)
