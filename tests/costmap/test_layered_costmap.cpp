@@ -511,6 +511,28 @@ TEST(LayeredCostmap, RollingWindowInsideAStaticMapRepaintsTheExposedCells) {
   }
 }
 
+// Issue 20: a static map far finer than the costmap (map.yaml `resolution: 1e-9`) made PaintStatic
+// walk the squared resolution ratio of map cells per costmap cell, beyond the map as well: for
+// ever. The walk is clamped to the map, so it costs the map's own cells; the result is unchanged.
+TEST(LayeredCostmap, AStaticMapFarFinerThanTheCostmapPaintsAtOnce) {
+  io::OccupancyGrid m;
+  m.width = m.height = 10;
+  m.resolution_m = 1e-6;  // 10 um: (0.05 / 1e-6)^2 = 2.5e9 map cells per costmap cell before
+  m.origin = Pose2{0.01, 0.02, 0.0};
+  m.data.assign(100, 100);
+  LayeredCostmapOptions o;
+  o.rolling = true;
+  o.window_m = 2.0;
+  const LayeredCostmap map(o, m);
+  const GridGeometry& g = map.geometry();
+  const Eigen::Vector2i hit = g.CellOf({0.01, 0.02});
+  for (int r = 0; r < g.height; ++r)
+    for (int c = 0; c < g.width; ++c)
+      ASSERT_EQ(map.fused().at(c, r),
+                c == hit.x() && r == hit.y() ? CellState::kOccupied : CellState::kUnknown)
+          << c << "," << r;
+}
+
 TEST(LayeredCostmap, InvalidOptionsAreInputErrorsNamingTheRule) {
   LayeredCostmapOptions o;
   o.resolution_m = 0.0;

@@ -129,5 +129,31 @@ TEST(Map, BadKeysAreNamed) {
   }
 }
 
+// Issue 20: `resolution: 1e-9` made the costmap paint the static map for ever; a NaN or infinite
+// origin gave origin_m = DBL_MAX and a signed overflow. Both are bad input naming the key.
+TEST(Map, AbsurdResolutionAndNonFiniteOriginAreNamed) {
+  const fs::path dir = test::ScratchDir();
+  auto message = [&](const std::string& resolution, const std::string& origin) {
+    std::ofstream(dir / "m.yaml") << "image: none.pgm\nresolution: " << resolution << "\norigin: " << origin
+                                  << "\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+    try {
+      ReadMap(dir / "m.yaml");
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  for (const char* r : {"1e-9", "100000", ".nan", ".inf", "0"})
+    EXPECT_NE(message(r, "[0, 0, 0]").find("m.yaml: resolution: must be in [0.001, 100] m"),
+              std::string::npos)
+        << r;
+  for (const char* o : {"[.nan, 0, 0]", "[0, .inf, 0]", "[0, 0, -.inf]"})
+    EXPECT_NE(message("0.05", o).find("m.yaml: origin: must be finite"), std::string::npos)
+        << o << ": " << message("0.05", o);
+  // In range and finite: on to the image.
+  EXPECT_NE(message("0.001", "[-1e6, 2, 3]").find("none.pgm: file is missing"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace fusion::io

@@ -121,10 +121,13 @@ LayeredCostmap::LayeredCostmap(const LayeredCostmapOptions& options, std::option
     }
     geometry_.resolution_m = res;
     geometry_.origin_m = lo;
-    geometry_.width = std::max(1, static_cast<int>(std::ceil((hi.x() - lo.x()) / res - 1e-6)));
-    geometry_.height = std::max(1, static_cast<int>(std::ceil((hi.y() - lo.y()) / res - 1e-6)));
-    if (static_cast<double>(geometry_.width) * geometry_.height > 4e8)
+    // Counted in double before the cast: a map of huge cells would overflow int.
+    const double width = std::max(1.0, std::ceil((hi.x() - lo.x()) / res - 1e-6));
+    const double height = std::max(1.0, std::ceil((hi.y() - lo.y()) / res - 1e-6));
+    if (!(width * height <= 4e8))
       throw InputError("costmap: the static map at this resolution exceeds 4e8 cells; use a coarser --resolution");
+    geometry_.width = static_cast<int>(width);
+    geometry_.height = static_cast<int>(height);
   } else {
     const int n = static_cast<int>(std::lround(options_.window_m / res));
     geometry_.resolution_m = res;
@@ -186,15 +189,22 @@ void LayeredCostmap::PaintStatic(const CellBounds& b) {
         }
       };
       if (aligned) {
-        // Every map cell the costmap cell overlaps: an occupied one makes it occupied.
+        // Every map cell the costmap cell overlaps: an occupied one makes it occupied. The span is
+        // clamped to the map before it is walked (the cells beyond it are unknown), so that a map
+        // much finer than the costmap costs its own cells, not the squared ratio per costmap cell.
         const double x0 = geometry_.origin_m.x() + col * res - m.origin.x;
         const double y0 = geometry_.origin_m.y() + r * res - m.origin.y;
-        const int mc0 = static_cast<int>(std::floor(x0 / m.resolution_m + 1e-6));
-        const int mc1 = static_cast<int>(std::floor((x0 + res) / m.resolution_m - 1e-6));
-        const int mr0 = static_cast<int>(std::floor(y0 / m.resolution_m + 1e-6));
-        const int mr1 = static_cast<int>(std::floor((y0 + res) / m.resolution_m - 1e-6));
-        for (int mr = mr0; mr <= std::max(mr0, mr1); ++mr)
-          for (int mc = mc0; mc <= std::max(mc0, mc1); ++mc) visit(mc, mr);
+        const double fc0 = std::floor(x0 / m.resolution_m + 1e-6);
+        const double fc1 = std::max(fc0, std::floor((x0 + res) / m.resolution_m - 1e-6));
+        const double fr0 = std::floor(y0 / m.resolution_m + 1e-6);
+        const double fr1 = std::max(fr0, std::floor((y0 + res) / m.resolution_m - 1e-6));
+        if (fc0 < 0.0 || fr0 < 0.0 || fc1 >= m.width || fr1 >= m.height) any_unknown = true;
+        const int mc0 = static_cast<int>(std::max(fc0, 0.0));
+        const int mc1 = static_cast<int>(std::min(fc1, m.width - 1.0));
+        const int mr0 = static_cast<int>(std::max(fr0, 0.0));
+        const int mr1 = static_cast<int>(std::min(fr1, m.height - 1.0));
+        for (int mr = mr0; mr <= mr1; ++mr)
+          for (int mc = mc0; mc <= mc1; ++mc) visit(mc, mr);
       } else {
         // A rotated map: sample the map cell under the costmap cell's centre.
         const Vec2 p = map_T_origin_inv.transform(geometry_.CellCenter(col, r));

@@ -27,9 +27,12 @@ OccupancyGrid ReadMap(const fs::path& yaml_path, MapMetadata* metadata) {
   MapMetadata md;
   md.image = y.Required<std::string>("image");
   md.resolution_m = y.Required<double>("resolution");
-  if (!(md.resolution_m > 0)) throw InputError(y.WhereKey("resolution") + ": must be positive");
+  if (!(md.resolution_m >= MapMetadata::kMinResolutionM && md.resolution_m <= MapMetadata::kMaxResolutionM))
+    throw InputError(y.WhereKey("resolution") + ": must be in [0.001, 100] m");
   const auto origin = y.Required<std::vector<double>>("origin");
   if (origin.size() != 3) throw InputError(y.WhereKey("origin") + ": expected [x, y, yaw]");
+  if (!std::isfinite(origin[0]) || !std::isfinite(origin[1]) || !std::isfinite(origin[2]))
+    throw InputError(y.WhereKey("origin") + ": must be finite");
   md.origin = {origin[0], origin[1], origin[2]};
   // map_server reads negate as an int (0/1); accept booleans too.
   const YAML::Node neg = y.Has("negate") ? y.Node("negate") : YAML::Node();

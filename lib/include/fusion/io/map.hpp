@@ -33,8 +33,10 @@ struct OccupancyGrid {
 /// The YAML parameters of a map_server map.
 struct MapMetadata {
   std::string image;             ///< as written in the YAML (relative to it)
-  double resolution_m = 0.05;
-  Pose2 origin;
+  double resolution_m = 0.05;    ///< metres per cell, in [kMinResolutionM, kMaxResolutionM]
+  Pose2 origin;                  ///< finite
+  /// The range of resolution ReadMap accepts: a millimetre to 100 m a cell.
+  static constexpr double kMinResolutionM = 1e-3, kMaxResolutionM = 100.0;
   bool negate = false;
   double occupied_thresh = 0.65;
   double free_thresh = 0.196;
