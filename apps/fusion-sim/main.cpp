@@ -121,7 +121,11 @@ int Run(const Args& a) {
     if (a.known_map) policy = sim::StaticMapPolicy::kAll;
     if (!a.static_map.empty()) policy = sim::ParseStaticMapPolicy(a.static_map, "--static-map");
     // The log's map is the world's static obstacles, as a mapping run would have recorded them.
-    log_map = sim::RasterizeWorld(world, 0);
+    try {
+      log_map = sim::RasterizeWorld(world, 0);
+    } catch (const Error& e) {
+      throw Error(e.code(), a.world + ": " + e.what());  // the grid's size comes from the world file
+    }
   }
   if (a.timeout_s) timeout_s = *a.timeout_s;
   if (a.robot_radius_m) radius = a.robot_radius_m;

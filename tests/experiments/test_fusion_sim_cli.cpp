@@ -193,5 +193,37 @@ TEST(FusionSimCli, BadInputExitsWithTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// Issue 20: a world with a 1e9 m wall made the log's map a grid of 2e10 x 2 cells (an int
+// overflow, then the allocation); a planner config with a control period of 1 ns or a look-ahead
+// of 1e20 m ran the closed loop for ever. Each is bad input naming the file and key, at once.
+TEST(FusionSimCli, HugeWorldsAndHangingPlannerOptionsExitTwo) {
+  const fs::path dir = ScratchDir();
+  const fs::path out = dir / "run";
+  std::string log;
+  WriteFile(dir / "huge.yaml",
+            CorridorWorld(6.0, 3.5, 0.0) +
+                "  - {from: [0, 3], to: [1e9, 3], thickness: 0.1, height: 2.5, name: wall_far}\n");
+  EXPECT_EQ(RunCommand("ulimit -v 4000000 && " +
+                           Sim("--world " + (dir / "huge.yaml").string() + " --out " + out.string()),
+                       &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("huge.yaml: the obstacles span"), std::string::npos) << log;
+  EXPECT_NE(log.find("more than the 1e+08 a map may have"), std::string::npos) << log;
+  WriteFile(dir / "world.yaml", CorridorWorld(6.0, 3.5, 0.0));
+  for (const std::string& config :
+       {std::string("dwa: {control_period_s: 1e-9}\n"), std::string("navigator: {lookahead_m: 1e20}\n")}) {
+    WriteFile(dir / "plan.yaml", config);
+    EXPECT_EQ(
+        RunCommand("timeout 60 " + Sim("--world " + (dir / "world.yaml").string() + " --planner-config " +
+                                       (dir / "plan.yaml").string() + " --out " + out.string()),
+                   &log),
+        2)
+        << log;
+    EXPECT_NE(log.find("plan.yaml: " + config.substr(0, config.find(':'))), std::string::npos) << log;
+  }
+  EXPECT_FALSE(fs::exists(out));
+}
+
 }  // namespace
 }  // namespace fusion::sim

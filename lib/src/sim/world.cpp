@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "fusion/core/error.hpp"
 #include "sim/scene.hpp"
@@ -350,8 +351,18 @@ io::OccupancyGrid RasterizeWorld(const World& world, TimeNs t, const RasterizeOp
   const double x0 = std::floor((extent.min.x() - options.margin_m) / res) * res;
   const double y0 = std::floor((extent.min.y() - options.margin_m) / res) * res;
   grid.origin = Pose2{x0, y0, 0.0};
-  grid.width = static_cast<int>(std::ceil((extent.max.x() + options.margin_m - x0) / res));
-  grid.height = static_cast<int>(std::ceil((extent.max.y() + options.margin_m - y0) / res));
+  // Counted in double before anything is cast or allocated: a 1e9 m wall is 2e10 cells a side.
+  const double width = std::ceil((extent.max.x() + options.margin_m - x0) / res);
+  const double height = std::ceil((extent.max.y() + options.margin_m - y0) / res);
+  if (!(width * height <= RasterizeOptions::kMaxCells)) {
+    std::ostringstream why;
+    why << "the obstacles span " << extent.max.x() - extent.min.x() << " x "
+        << extent.max.y() - extent.min.y() << " m: " << width * height << " cells at " << res
+        << " m, more than the " << RasterizeOptions::kMaxCells << " a map may have";
+    throw InputError(why.str());
+  }
+  grid.width = static_cast<int>(width);
+  grid.height = static_cast<int>(height);
   grid.data.assign(static_cast<size_t>(grid.width) * grid.height, 0);
   for (const internal::Solid* s : band) {
     const int c0 = std::max(0, static_cast<int>(std::floor((s->aabb.min.x() - x0) / res)));

@@ -184,8 +184,12 @@ struct RasterizeOptions {
   double z_max_m = 2.0;                ///< ... and start below this height, metres
   bool include_people = false;         ///< people at time t count as obstacles
   double margin_m = 0.5;               ///< border around the world's obstacles' extent, metres
+  /// The largest grid rasterized (1e8 cells: 100 MB, 500 m x 500 m at 5 cm).
+  static constexpr double kMaxCells = 1e8;
   void Validate() const;
 };
+/// The obstacles of the height band at time t as an occupancy grid (occupied or free) covering
+/// their extent plus the margin. InputError when that grid would exceed RasterizeOptions::kMaxCells.
 io::OccupancyGrid RasterizeWorld(const World& world, TimeNs t, const RasterizeOptions& options = {});
 
 // ---- Ray casting (ground truth) ----------------------------------------------------------
