@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "common/expect_error.hpp"
@@ -373,6 +374,39 @@ TEST(PngReader, BrokenFilesAreErrorsNamingTheFileAndTheFault) {
   // An 8-bit PNG where depth is expected.
   WriteBytes(dir / "gray8.png", EncodePng(Noise8(8, 8, 1, 14), {}));
   EXPECT_NE(InputErrorOf([&] { ReadDepthImage(dir / "gray8.png"); }).find("gray8.png: expected a 16-bit"), std::string::npos);
+}
+
+// Issue 20: a 50 kB PNG whose IHDR claims 65535 x 65535 16-bit made the reader allocate 8.6 GB
+// for the rows before it looked at the data (30000 x 30000: 1.8 GB zeroed, then the right error).
+// What IHDR claims is checked against what the file's bytes can inflate to, before allocating;
+// also for the kinds OpenCV decodes (here interlaced).
+TEST(PngReader, AnIhdrClaimingMorePixelsThanTheFileCanHoldIsRefusedBeforeAllocating) {
+  const fs::path dir = test::ScratchDir();
+  PngReader reader;
+  cv::Mat out;
+  Bytes noise(50000);
+  for (size_t i = 0; i < noise.size(); ++i) noise[i] = static_cast<std::uint8_t>((i * 2654435761u) >> 13);
+  for (const auto& [w, h, interlace] :
+       {std::tuple{65535, 65535, 0}, std::tuple{30000, 30000, 0}, std::tuple{65535, 65535, 1}}) {
+    const std::string name = "huge_" + std::to_string(w) + "_" + std::to_string(interlace) + ".png";
+    WriteBytes(dir / name, Assemble(Ihdr(w, h, 16, 0, interlace), Compress(noise, 6), {}));
+    const std::string e = InputErrorOf([&] { reader.Read(dir / name, &out); });
+    EXPECT_NE(e.find(name + ": image does not decode: corrupt PNG (IHDR's " + std::to_string(w) + "x" +
+                     std::to_string(h) + " pixels"),
+              std::string::npos)
+        << e;
+  }
+  // Fewer bytes than the rows need, but more than a deflate stream of them could be: the image
+  // data is checked too (a 4000 x 4000 16-bit image in 5 kB of a file padded with a text chunk).
+  Bytes padding(40000, 'x');
+  padding[7] = 0;
+  WriteBytes(dir / "idat.png",
+             Assemble(Ihdr(4000, 4000, 16, 0, 0), Compress(Bytes(5000, 1), 0), {}, {{"tEXt", padding}}));
+  const std::string e = InputErrorOf([&] { reader.Read(dir / "idat.png", &out); });
+  EXPECT_NE(
+      e.find("idat.png: image does not decode: corrupt PNG (IHDR's 4000x4000 pixels need 32004000 bytes"),
+      std::string::npos)
+      << e;
 }
 
 TEST(PngWriter, EveryCompressionLevelRoundTripsAndBadLevelsAreErrors) {

@@ -22,8 +22,10 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <vector>
 
@@ -41,6 +43,10 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr std::uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+// Deflate expands its input at most about 1032 times (a 258-byte match in 2 bits); zlib adds a
+// 6-byte frame. What an IHDR claims is checked against this before anything is allocated.
+constexpr double kMaxDeflateRatio = 1032.0;
+constexpr double kZlibFrameBytes = 6.0;
 
 std::uint32_t Be32(const std::uint8_t* p) {
   return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
@@ -277,6 +283,12 @@ bool PngReader::Impl::DecodeFast(const std::uint8_t* data, size_t size, const st
       color_type = body[9];
       const int compression = body[10], filter = body[11], interlace = body[12];
       if (width == 0 || height == 0 || width > 0x7fffffffu || height > 0x7fffffffu) return false;
+      // At one bit a pixel at the least (and a filter byte a row) the rows cannot be inflated
+      // from fewer bytes than the whole file: refused before this reader or OpenCV's allocates.
+      const double min_filtered_bytes = static_cast<double>(height) * (std::ceil(width / 8.0) + 1.0);
+      if (min_filtered_bytes > kMaxDeflateRatio * static_cast<double>(size))
+        throw corrupt("corrupt PNG (IHDR's " + std::to_string(width) + "x" + std::to_string(height) +
+                      " pixels cannot be held by a file of " + std::to_string(size) + " bytes)");
       if (compression != 0 || filter != 0 || interlace != 0) return false;
       const bool gray = color_type == 0 && (bit_depth == 8 || bit_depth == 16);
       const bool rgb = color_type == 2 && bit_depth == 8;
@@ -303,6 +315,12 @@ bool PngReader::Impl::DecodeFast(const std::uint8_t* data, size_t size, const st
   const size_t bpp = static_cast<size_t>(channels) * (bit_depth / 8);
   const size_t row_bytes = bpp * width;
   const size_t expected = (row_bytes + 1) * height;
+  std::size_t idat_bytes = 0;
+  for (const auto& p : idat_parts) idat_bytes += p.second;
+  if (static_cast<double>(expected) > kMaxDeflateRatio * (static_cast<double>(idat_bytes) - kZlibFrameBytes))
+    throw corrupt("corrupt PNG (IHDR's " + std::to_string(width) + "x" + std::to_string(height) +
+                  " pixels need " + std::to_string(expected) + " bytes of rows, more than " +
+                  std::to_string(idat_bytes) + " bytes of image data can inflate to)");
 
   // The filtered rows: read in place from a stored stream, else inflated into `filtered`.
   const bool is_stored = StoredPayload(idat_parts, expected, &stored);
