@@ -164,6 +164,45 @@ TEST(Streams, BadNumberAndBadTimestamp) {
   ExpectInputError([&] { ReadPoseStream(dir); }, {"pose/data.csv:2", "not an integer"});
 }
 
+// Issue 20: a pose stream whose theta (or x) was NaN on every row gave a plan.csv full of NaN,
+// exit 0, and a costmap that silently dropped every frame. The contract lets a range be nan or
+// inf (no return) and nothing else: poses, odometry, commands and a scan's geometry are finite,
+// else bad input naming the file, line and column.
+TEST(Streams, NanAndInfWhereTheContractAllowsNoneNameFileLineAndColumn) {
+  const fs::path root = test::ScratchDir();
+  for (const char* bad : {"nan", "inf", "-inf", "NaN"}) {
+    const std::string b = bad;
+    WriteFile(DataCsv(root / "pose"), std::string(kPoseHeader) + "\n10,0,0,0\n20,1," + b + ",0\n");
+    ExpectInputError([&] { ReadPoseStream(root / "pose"); },
+                     {"pose/data.csv:3", "column 3", "y must be finite"});
+    WriteFile(DataCsv(root / "pose"), std::string(kPoseHeader) + "\n10,0,0," + b + "\n");
+    ExpectInputError([&] { ReadPoseStream(root / "pose"); },
+                     {"pose/data.csv:2", "column 4", "theta must be finite"});
+    WriteFile(DataCsv(root / "odometry"), std::string(kOdometryHeader) + "\n10,0,0,0,0," + b + "\n");
+    ExpectInputError([&] { ReadOdometryStream(root / "odometry"); },
+                     {"odometry/data.csv:2", "column 6", "omega must be finite"});
+    WriteFile(DataCsv(root / "odometry"), std::string(kOdometryHeader) + "\n10," + b + ",0,0,0,0\n");
+    ExpectInputError([&] { ReadOdometryStream(root / "odometry"); },
+                     {"odometry/data.csv:2", "column 2", "x must be finite"});
+    WriteFile(DataCsv(root / "cmd_vel"), std::string(kCmdVelHeader) + "\n10," + b + ",0\n");
+    ExpectInputError([&] { ReadCmdVelStream(root / "cmd_vel"); },
+                     {"cmd_vel/data.csv:2", "column 2", "v must be finite"});
+    WriteFile(DataCsv(root / "laser"), std::string(kScanHeader) + "\n10,-1," + b + ",0.1,5,1,2\n");
+    ExpectInputError([&] { ReadScanStream(root / "laser"); },
+                     {"laser/data.csv:2", "column 3", "angle_increment must be finite"});
+    WriteFile(DataCsv(root / "laser"), std::string(kScanHeader) + "\n10,-1,0.1,0.1," + b + ",1,2\n");
+    ExpectInputError([&] { ReadScanStream(root / "laser"); },
+                     {"laser/data.csv:2", "column 5", "range_max must be finite"});
+  }
+  // Ranges may be nan or inf: no return.
+  WriteFile(DataCsv(root / "laser"), std::string(kScanHeader) + "\n10,-1,0.1,0.1,5,nan,inf,-inf,2\n");
+  const auto scans = ReadScanStream(root / "laser");
+  ASSERT_EQ(scans.size(), 1u);
+  EXPECT_TRUE(std::isnan(scans[0].ranges_m[0]));
+  EXPECT_TRUE(std::isinf(scans[0].ranges_m[1]));
+  EXPECT_EQ(scans[0].ranges_m[3], 2.0f);
+}
+
 TEST(Streams, MissingFileAndMissingHeader) {
   const fs::path dir = test::ScratchDir() / "nothing";
   ExpectInputError([&] { ReadPoseStream(dir); }, {"nothing/data.csv", "cannot open"});

@@ -210,10 +210,11 @@ std::vector<ScanRecord> ReadScanStream(const fs::path& stream_dir) {
                        std::to_string(csv.size()));
     ScanRecord r;
     r.t_ns = csv.Timestamp(&last, &any);
-    r.angle_min_rad = csv.Number(1);
-    r.angle_increment_rad = csv.Number(2);
-    r.range_min_m = csv.Number(3);
-    r.range_max_m = csv.Number(4);
+    // The beam geometry must be finite; a range may be nan or inf (no return, by the contract).
+    r.angle_min_rad = csv.FiniteNumber(1, "angle_min");
+    r.angle_increment_rad = csv.FiniteNumber(2, "angle_increment");
+    r.range_min_m = csv.FiniteNumber(3, "range_min");
+    r.range_max_m = csv.FiniteNumber(4, "range_max");
     beams = csv.size() - 5;
     r.ranges_m.resize(beams);
     for (size_t i = 0; i < beams; ++i) r.ranges_m[i] = static_cast<float>(csv.Number(5 + i));
@@ -231,7 +232,7 @@ std::vector<PoseRecord> ReadPoseStream(const fs::path& stream_dir) {
     csv.RequireColumns(4, "timestamp, x, y, theta");
     PoseRecord r;
     r.t_ns = csv.Timestamp(&last, &any);
-    r.pose = {csv.Number(1), csv.Number(2), csv.Number(3)};
+    r.pose = {csv.FiniteNumber(1, "x"), csv.FiniteNumber(2, "y"), csv.FiniteNumber(3, "theta")};
     out.push_back(r);
   }
   return out;
@@ -246,9 +247,9 @@ std::vector<OdometryRecord> ReadOdometryStream(const fs::path& stream_dir) {
     csv.RequireColumns(6, "timestamp, x, y, theta, v, omega");
     OdometryRecord r;
     r.t_ns = csv.Timestamp(&last, &any);
-    r.pose = {csv.Number(1), csv.Number(2), csv.Number(3)};
-    r.v_mps = csv.Number(4);
-    r.omega_radps = csv.Number(5);
+    r.pose = {csv.FiniteNumber(1, "x"), csv.FiniteNumber(2, "y"), csv.FiniteNumber(3, "theta")};
+    r.v_mps = csv.FiniteNumber(4, "v");
+    r.omega_radps = csv.FiniteNumber(5, "omega");
     out.push_back(r);
   }
   return out;
@@ -272,8 +273,8 @@ std::vector<CmdVelRecord> ReadCmdVelStream(const fs::path& stream_dir) {
     csv.RequireColumns(3, "timestamp, v, omega");
     CmdVelRecord r;
     r.t_ns = csv.Timestamp(&last, &any);
-    r.v_mps = csv.Number(1);
-    r.omega_radps = csv.Number(2);
+    r.v_mps = csv.FiniteNumber(1, "v");
+    r.omega_radps = csv.FiniteNumber(2, "omega");
     out.push_back(r);
   }
   return out;
