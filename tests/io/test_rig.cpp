@@ -136,6 +136,29 @@ TEST(Rig, ErrorsNameTheKey) {
                  "sensors.cam.depth_scale");
 }
 
+// Issue 20: `resolution: [2147483647, 1]` made CameraRays allocate rays for that many pixels
+// (the PNGs were 212x120), and a NaN translation was copied into the outputs. A resolution is
+// bounded, and every number of a transform or the intrinsics must be finite; each names its key.
+TEST(Rig, HugeResolutionsAndNonFiniteNumbersAreNamed) {
+  const std::string cam =
+      "sensors:\n  cam: {type: depth, depth_scale: 0.001, intrinsics: [100, 100, 50, 50], resolution: ";
+  ExpectRigError(cam + "[2147483647, 1]}\n",
+                 "rig.yaml: sensors.cam.resolution: [2147483647, 1] is larger than a camera");
+  ExpectRigError(cam + "[1, 65536]}\n", "sensors.cam.resolution");
+  ExpectRigError(cam + "[10000, 10000]}\n", "sensors.cam.resolution");  // 1e8 pixels
+  ExpectRigError("sensors:\n  cam: {type: camera, intrinsics: [100, 100, .nan, 50], resolution: [10, 10]}\n",
+                 "rig.yaml: sensors.cam.intrinsics: must be finite");
+  ExpectRigError("transforms:\n  - {parent: base_link, child: laser, xyz: [.nan, 0, 0.3]}\n",
+                 "rig.yaml: transforms[0].xyz: must be finite");
+  ExpectRigError("transforms:\n  - {parent: base_link, child: laser, xyz: [0, 0, 0], rpy: [0, .inf, 0]}\n",
+                 "rig.yaml: transforms[0].rpy: must be finite");
+  ExpectRigError(
+      "transforms:\n  - {parent: a, child: b, T: [1, 0, 0, .nan, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]}\n",
+      "rig.yaml: transforms[0].T: must be finite");
+  // The largest camera that is allowed still reads.
+  EXPECT_EQ(ParseRig(cam + "[7680, 4320]}\n", "rig.yaml").Sensor("cam").camera->width, 7680);
+}
+
 TEST(Rig, MissingFileIsNamed) {
   try {
     ReadRig("/nonexistent/rig.yaml");

@@ -392,6 +392,16 @@ bool PngReader::Impl::DecodeFast(const std::uint8_t* data, size_t size, const st
   return true;
 }
 
+std::optional<std::pair<int, int>> PngDimensions(const fs::path& path) {
+  std::uint8_t head[24];
+  std::ifstream in(path, std::ios::binary);
+  if (!in.read(reinterpret_cast<char*>(head), sizeof head)) return std::nullopt;
+  if (std::memcmp(head, kSignature, 8) != 0 || !TypeIs(head + 12, "IHDR")) return std::nullopt;
+  const std::uint32_t w = Be32(head + 16), h = Be32(head + 20);
+  if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu) return std::nullopt;
+  return std::pair<int, int>{static_cast<int>(w), static_cast<int>(h)};
+}
+
 PngReader::PngReader() : impl_(std::make_unique<Impl>()) {}
 PngReader::~PngReader() = default;
 PngReader::PngReader(PngReader&&) noexcept = default;

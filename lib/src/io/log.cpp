@@ -3,6 +3,7 @@
 #include <system_error>
 
 #include "fusion/core/error.hpp"
+#include "fusion/io/images.hpp"
 #include "fusion/io/streams.hpp"
 
 namespace fusion::io {
@@ -29,6 +30,19 @@ std::vector<std::string> LogDir::Streams(StreamType type) const {
   for (const auto& name : rig.SensorsOfType(type))
     if (HasStream(name)) out.push_back(name);
   return out;
+}
+
+void LogDir::CheckFirstFrameResolution(const std::string& stream) const {
+  const SensorSpec& spec = rig.Sensor(stream);
+  if (!spec.camera) return;
+  const std::vector<ImageRecord> frames = ReadImageStream(StreamDir(stream));
+  if (frames.empty()) return;
+  const fs::path first = ImagePath(stream, frames.front().filename);
+  const auto size = PngDimensions(first);
+  if (size && (size->first != spec.camera->width || size->second != spec.camera->height))
+    throw InputError(first.string() + ": image is " + std::to_string(size->first) + "x" +
+                     std::to_string(size->second) + ", the rig says " + std::to_string(spec.camera->width) +
+                     "x" + std::to_string(spec.camera->height) + " for sensor " + stream);
 }
 
 std::optional<fs::path> LogDir::MapYaml() const {

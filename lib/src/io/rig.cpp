@@ -1,5 +1,6 @@
 #include "fusion/io/rig.hpp"
 
+#include <cmath>
 #include <set>
 #include <sstream>
 
@@ -25,9 +26,18 @@ CameraModel ParseCamera(StrictMap& s) {
   if (k.size() != 4) throw InputError(s.WhereKey("intrinsics") + ": expected [fx, fy, cx, cy]");
   c.fx = k[0]; c.fy = k[1]; c.cx = k[2]; c.cy = k[3];
   if (!(c.fx > 0 && c.fy > 0)) throw InputError(s.WhereKey("intrinsics") + ": focal lengths must be positive");
+  if (!std::isfinite(c.fx) || !std::isfinite(c.fy) || !std::isfinite(c.cx) || !std::isfinite(c.cy))
+    throw InputError(s.WhereKey("intrinsics") + ": must be finite");
   const auto res = s.Required<std::vector<int>>("resolution");
   if (res.size() != 2 || res[0] <= 0 || res[1] <= 0)
     throw InputError(s.WhereKey("resolution") + ": expected [width, height] > 0");
+  // Tools build per-pixel tables of the rig's resolution: bounded (65535 a side, as 16-bit
+  // image tools count, and 50 Mpx, an 8K sensor with room to spare).
+  if (res[0] > kMaxCameraSidePx || res[1] > kMaxCameraSidePx ||
+      static_cast<double>(res[0]) * res[1] > kMaxCameraPixels)
+    throw InputError(s.WhereKey("resolution") + ": [" + std::to_string(res[0]) + ", " +
+                     std::to_string(res[1]) +
+                     "] is larger than a camera (at most 65535 a side and 5e7 pixels)");
   c.width = res[0]; c.height = res[1];
   const auto dm_name = s.Get<std::string>("distortion_model", "none");
   const auto dm = ParseDistortionModel(dm_name);
@@ -51,6 +61,8 @@ CameraModel ParseCamera(StrictMap& s) {
 
 Isometry3 ParseRigidMatrix(const std::vector<double>& m, const std::string& where) {
   if (m.size() != 16) throw InputError(where + ": expected 16 numbers (row-major 4x4)");
+  for (const double v : m)
+    if (!std::isfinite(v)) throw InputError(where + ": must be finite");
   Mat4 M;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) M(r, c) = m[static_cast<size_t>(4 * r + c)];
@@ -178,6 +190,10 @@ Rig ParseRig(const std::string& yaml_text, const std::string& origin) {
         if (xyz.size() != 3) throw InputError(t.WhereKey("xyz") + ": expected [x, y, z]");
         if (rpy.size() != 3) throw InputError(t.WhereKey("rpy") + ": expected [roll, pitch, yaw]");
         if (!t.Has("xyz") && !t.Has("rpy")) throw InputError(t.where() + ": needs T or xyz + rpy");
+        for (const double v : xyz)
+          if (!std::isfinite(v)) throw InputError(t.WhereKey("xyz") + ": must be finite");
+        for (const double v : rpy)
+          if (!std::isfinite(v)) throw InputError(t.WhereKey("rpy") + ": must be finite");
         rt.T_parent_child = IsometryFromXyzRpy({xyz[0], xyz[1], xyz[2]}, {rpy[0], rpy[1], rpy[2]});
         rt.spelling = TransformSpelling::kXyzRpy;
         rt.rpy_written = Vec3(rpy[0], rpy[1], rpy[2]);

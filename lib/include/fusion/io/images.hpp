@@ -14,7 +14,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 
 namespace fusion::io {
 
@@ -24,6 +26,9 @@ cv::Mat ReadGrayImage(const std::filesystem::path& path);
 cv::Mat ReadImage(const std::filesystem::path& path);
 /// 16-bit depth PNG, CV_16UC1; an 8-bit or colour PNG is an Error naming the file.
 cv::Mat ReadDepthImage(const std::filesystem::path& path);
+/// The width and height a PNG's IHDR states, read from its first 24 bytes (nothing decoded);
+/// nullopt when the file is not a readable PNG (the decoder then says why).
+std::optional<std::pair<int, int>> PngDimensions(const std::filesystem::path& path);
 
 /// Which decoder produced an image.
 enum class PngPath {

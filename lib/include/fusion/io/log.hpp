@@ -26,6 +26,11 @@ struct LogDir {
   std::vector<std::string> Streams(StreamType type) const;
   /// `map/map.yaml` when present.
   std::optional<std::filesystem::path> MapYaml() const;
+  /// Checks that the first frame of an image stream has the resolution the rig gives the sensor
+  /// (from the PNG's header, nothing decoded), so that no per-pixel table is built for a size the
+  /// images do not have. InputError naming the frame and the rig's resolution; nothing when the
+  /// stream has no frames or the first does not read as a PNG (its decoder says why later).
+  void CheckFirstFrameResolution(const std::string& stream) const;
   /// Absolute path of an image record's payload.
   std::filesystem::path ImagePath(const std::string& stream, const std::string& filename) const {
     return root / stream / "data" / filename;

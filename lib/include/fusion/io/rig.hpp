@@ -18,6 +18,10 @@ enum class StreamType { kCamera, kDepth, kScan, kPose, kOdometry, kCmdVel, kTrac
 std::optional<StreamType> ParseStreamType(const std::string& name);
 std::string ToString(StreamType type);
 
+/// The largest camera resolution a rig may give (the tools build per-pixel tables of it).
+inline constexpr int kMaxCameraSidePx = 65535;
+inline constexpr double kMaxCameraPixels = 5e7;
+
 struct SensorSpec {
   std::string name;   ///< also the name of its frame and of its stream folder
   StreamType type = StreamType::kCamera;
