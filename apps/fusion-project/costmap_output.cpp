@@ -23,6 +23,11 @@ namespace fs = std::filesystem;
 namespace fusion::apps {
 namespace {
 
+// --costmap-every: a snapshot at most ten times a second of log time, and at most this many
+// (each is a folder of maps and figures, a few hundred kB).
+constexpr double kMinEveryS = 0.1, kMaxEveryS = 1e6;
+constexpr std::size_t kMaxSnapshots = 10000;
+
 std::string Num(double v) {
   std::ostringstream s;
   s.precision(10);
@@ -101,7 +106,9 @@ void AddCostmapOptions(CLI::App& app, CostmapArgs* args) {
   app.add_option("--window", args->window_m, "side of the rolling costmap window without a static map [m]")
       ->capture_default_str()
       ->needs(on);
-  app.add_option("--costmap-every", args->every_s, "also write the costmap every SECONDS of log time (0 = only the final)")
+  app.add_option("--costmap-every", args->every_s,
+                 "also write the costmap every SECONDS of log time, 0 or in [0.1, 1e6] (0 = only the final; "
+                 "at most 10000 snapshots)")
       ->capture_default_str()
       ->needs(on);
   app.add_flag("--tracks", args->tracks,
@@ -117,8 +124,8 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const pr
     throw InputError("--resolution (" + Num(args.resolution_m) + ") must be > 0 metres");
   if (!(args.window_m >= 2 * args.resolution_m) || !std::isfinite(args.window_m))
     throw InputError("--window (" + Num(args.window_m) + ") must be at least two cells of --resolution");
-  if (!(args.every_s >= 0.0) || !std::isfinite(args.every_s))
-    throw InputError("--costmap-every (" + Num(args.every_s) + ") must be >= 0 seconds");
+  if (!(args.every_s == 0.0 || (args.every_s >= kMinEveryS && args.every_s <= kMaxEveryS)))
+    throw InputError("--costmap-every (" + Num(args.every_s) + ") must be 0 or in [0.1, 1e6] seconds");
 
   // The robot's pipeline, fed by the log (its costmap only: no goal, no planning).
   pipeline::PipelineOptions options;
@@ -159,6 +166,11 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const pr
   if (args.every_s > 0.0) {
     const TimeNs step = std::max<TimeNs>(1, SecondsToNs(args.every_s));
     const std::size_t total = static_cast<std::size_t>((replay.end_time() - replay.start_time()) / step) + 1;
+    if (total > kMaxSnapshots)
+      throw InputError("--costmap-every " + Num(args.every_s) + ": " + std::to_string(total) +
+                       " snapshots of the log's " +
+                       Num(NsToSeconds(replay.end_time() - replay.start_time())) + " s, more than " +
+                       std::to_string(kMaxSnapshots) + "; give a longer period");
     Progress progress("costmap", total, !quiet && Progress::StderrIsTerminal());
     std::string index = "#timestamp [ns],folder\n";
     for (TimeNs t = replay.start_time(); t <= replay.end_time(); t += step) {

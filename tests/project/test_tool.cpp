@@ -194,9 +194,12 @@ TEST_F(ToolTest, EveryBadInputExitsTwoNamingTheCulpritAndWritesNothing) {
   const auto write = [](const fs::path& p, const std::string& text) { std::ofstream(p) << text; };
   const std::vector<BadCase> cases = {
       {"no_log", "--log {LOG}/nope --out {OUT}", "log directory is missing", nullptr},
-      {"no_rig", "--log {LOG} --out {OUT}", "rig.yaml", [](const fs::path& l) { fs::remove(l / "rig.yaml"); }},
+      {"no_rig", "--log {LOG} --out {OUT}", "rig.yaml",
+       [](const fs::path& l) { fs::remove(l / "rig.yaml"); }},
       {"bad_rig_key", "--log {LOG} --out {OUT}", "rig.yaml",
-       [&](const fs::path& l) { write(l / "rig.yaml", io::ReadTextFile(l / "rig.yaml") + "bogus_key: 1\n"); }},
+       [&](const fs::path& l) {
+         write(l / "rig.yaml", io::ReadTextFile(l / "rig.yaml") + "bogus_key: 1\n");
+       }},
       {"rig_override_missing", "--log {LOG} --out {OUT} --rig {LOG}/other.yaml", "other.yaml", nullptr},
       {"height_band", "--log {LOG} --out {OUT} --min-height 1.5 --max-height 1.2", "--min-height", nullptr},
       {"range_limits", "--log {LOG} --out {OUT} --range-min 7", "--range-min", nullptr},
@@ -215,7 +218,9 @@ TEST_F(ToolTest, EveryBadInputExitsTwoNamingTheCulpritAndWritesNothing) {
          fs::remove_all(l / "cam_right");
        }},
       {"depth_csv_bad_row", "--log {LOG} --out {OUT}", "cam_left/data.csv",
-       [&](const fs::path& l) { write(l / "cam_left" / "data.csv", "#timestamp [ns],filename\n1000,a.png\nxyz,b.png\n"); }},
+       [&](const fs::path& l) {
+         write(l / "cam_left" / "data.csv", "#timestamp [ns],filename\n1000,a.png\nxyz,b.png\n");
+       }},
       {"depth_csv_time_order", "--log {LOG} --out {OUT}", "cam_left/data.csv",
        [&](const fs::path& l) {
          write(l / "cam_left" / "data.csv", "#timestamp [ns],filename\n2000,a.png\n1000,b.png\n");
@@ -243,12 +248,51 @@ TEST_F(ToolTest, EveryBadInputExitsTwoNamingTheCulpritAndWritesNothing) {
          write(l / "rig.yaml", rig);
        }},
       {"scan_csv_bad", "--log {LOG} --out {OUT}", "laser/data.csv",
-       [&](const fs::path& l) { write(l / "laser" / "data.csv", io::ReadTextFile(l / "laser" / "data.csv") + "5000000000,0.1,oops\n"); }},
+       [&](const fs::path& l) {
+         write(l / "laser" / "data.csv",
+               io::ReadTextFile(l / "laser" / "data.csv") + "5000000000,0.1,oops\n");
+       }},
       {"scan_increment_zero", "--log {LOG} --out {OUT}", "laser/data.csv: line 2",
        [&](const fs::path& l) {
          auto scans = io::ReadScanStream(l / "laser");
          scans[0].angle_increment_rad = 0.0;
          io::WriteScanStream(l / "laser", scans);
+       }},
+      // Issue 20: hostile sizes and periods. A snapshot per nanosecond of log time; a rig
+      // resolution that made CameraRays allocate rays for 2^31 pixels; a depth PNG whose IHDR
+      // claims 65535 x 65535 16-bit in a few hundred bytes (8.6 GB of rows allocated before).
+      {"costmap_every_ns", "--log {LOG} --out {OUT} --costmap --costmap-every 1e-9",
+       "--costmap-every (1e-09) must be 0 or in [0.1, 1e6] seconds", nullptr},
+      {"rig_resolution_huge", "--log {LOG} --out {OUT}", "sensors.cam_left.resolution: [2147483647, 1]",
+       [&](const fs::path& l) {
+         std::string rig = io::ReadTextFile(l / "rig.yaml");
+         const auto pos = rig.find("212, 120");
+         ASSERT_NE(pos, std::string::npos) << rig;
+         rig.replace(pos, 8, "2147483647, 1");
+         write(l / "rig.yaml", rig);
+       }},
+      {"rig_resolution_not_the_pngs", "--log {LOG} --out {OUT}", "image is 212x120, the rig says 7680x4320",
+       [&](const fs::path& l) {
+         std::string rig = io::ReadTextFile(l / "rig.yaml");
+         rig.replace(rig.find("212, 120"), 8, "7680, 4320");
+         write(l / "rig.yaml", rig);
+       }},
+      {"depth_png_ihdr_huge", "--log {LOG} --out {OUT}", "IHDR's 65535x65535 pixels",
+       [](const fs::path& l) {
+         const auto f = io::ReadImageStream(l / "cam_left");
+         const fs::path p =
+             l / "cam_left" / "data" / f[1].filename;  // not the first: its size is checked first
+         std::string png = io::ReadTextFile(p);
+         // IHDR's width and height (bytes 16..23) to 65535 each; its CRC (bytes 29..32) recomputed.
+         for (int i = 16; i < 24; ++i) png[i] = (i % 4 < 2) ? '\0' : '\xff';
+         std::uint32_t crc = 0xFFFFFFFFu;
+         for (int i = 12; i < 29; ++i) {
+           crc ^= static_cast<std::uint8_t>(png[i]);
+           for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+         }
+         crc = ~crc;
+         for (int k = 0; k < 4; ++k) png[29 + k] = static_cast<char>(crc >> (24 - 8 * k));
+         std::ofstream(p, std::ios::binary) << png;
        }},
       {"no_transform", "--log {LOG} --out {OUT}", "cam_left",
        [&](const fs::path& l) {
