@@ -287,6 +287,42 @@ TEST(SimScenes, TheLogsMapIsTheStaticLayerInThePoseFrame) {
   }
 }
 
+// Issue 20: a stream that starts 1000 s before the others (another clock) was accepted, every one
+// of its messages skipped, and a later check blamed another stream. It is bad input named by its
+// own file; so is the pose stream when it is the one off.
+TEST(SimScenes, AStreamOnAnotherClockIsBadInputNamedByItsFile) {
+  sim::World w = Room();
+  const fs::path log_dir = fusion::test::ScratchDir() / "log";
+  sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{0.5, 0.2, 0.3}, 0.5), LogOptions(4.0, 2.0, true));
+  const auto shift = [&](const std::string& stream, TimeNs by_ns) {
+    if (stream == "pose") {
+      auto poses = io::ReadPoseStream(log_dir / stream);
+      for (auto& r : poses) r.t_ns += by_ns;
+      io::WritePoseStream(log_dir / stream, poses);
+    } else {
+      auto scans = io::ReadScanStream(log_dir / stream);
+      for (auto& r : scans) r.t_ns += by_ns;
+      io::WriteScanStream(log_dir / stream, scans);
+    }
+  };
+  for (const std::string stream : {"laser", "pose"}) {
+    SCOPED_TRACE(stream);
+    shift(stream, -1000 * kNsPerSecond);
+    try {
+      pipeline::LogReplay replay(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
+      ADD_FAILURE() << "a stream 1000 s before the others was accepted";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ExitCode::kInvalidInput) << e.what();
+      const std::string what = e.what();
+      EXPECT_EQ(what.rfind((log_dir / stream / "data.csv").string() + ": its records (", 0), 0u) << what;
+      EXPECT_NE(what.find("share no time with the other streams"), std::string::npos) << what;
+    }
+    shift(stream, 1000 * kNsPerSecond);
+  }
+  pipeline::LogReplay replay(io::LogDir::Open(log_dir),
+                             pipeline::PipelineOptions{});  // all on one clock again
+}
+
 }  // namespace
 }  // namespace fusion::costmap
 
