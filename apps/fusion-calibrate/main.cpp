@@ -22,6 +22,8 @@ namespace {
 
 using namespace fusion;
 
+constexpr int kMaxFigureViews = 100;  // --figure-views: images drawn per camera
+
 std::vector<std::string> SplitList(const std::string& s) {
   std::vector<std::string> out;
   std::stringstream ss(s);
@@ -98,7 +100,8 @@ int main(int argc, char** argv) {
   app.add_flag("--estimate-intrinsics", estimate_intrinsics, "also adjust intrinsics and distortion");
   app.add_flag("--no-reject", no_reject, "keep every view (no outlier rejection)");
   app.add_option("--sync-tolerance-ms", sync_ms, "frames this close in time are one instant (ms)")->capture_default_str();
-  app.add_option("--figure-views", figure_views, "images per camera drawn under figures/")->capture_default_str();
+  app.add_option("--figure-views", figure_views, "images per camera drawn under figures/, in [0, 100]")
+      ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress or summary");
   app.add_flag("--overwrite", overwrite, "replace --out even when it is not an earlier fusion-calibrate output");
 
@@ -178,6 +181,8 @@ int main(int argc, char** argv) {
     }
     if (log_path.empty() || reference.empty() || cameras_csv.empty() || out_path.empty())
       throw InputError("--log, --reference, --cameras and --out are required (see --help)");
+    if (figure_views < 0 || figure_views > kMaxFigureViews)
+      throw InputError("--figure-views must be in [0, " + std::to_string(kMaxFigureViews) + "]");
     io::OutputOptions out_options;
     out_options.tool = "fusion-calibrate";
     out_options.inputs = {{"--log", log_path}, {"--rig", rig_path}, {"--target", target_path}};

@@ -301,6 +301,34 @@ TEST(DetectOptionsTest, ValidateNamesTheBrokenRule) {
 namespace fusion::calib {
 namespace {
 
+// Issue 20: a board's markers are consecutive ids of its dictionary from first_id; a board with
+// more (a 100 x 100 ChArUco of DICT_6X6_250, within the target file's size limits) is bad input
+// saying how many, not an assertion inside OpenCV.
+TEST(DetectBoards, ABoardWithMoreMarkersThanItsDictionaryIsBadInput) {
+  io::TargetSpec spec;
+  spec.type = io::TargetType::kCharuco;
+  spec.dictionary = "DICT_6X6_250";
+  spec.rows = spec.cols = 100;
+  spec.square_length_m = 0.04;
+  spec.marker_length_m = 0.02;
+  try {
+    TargetLayout(spec);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+    EXPECT_NE(std::string(e.what()).find(
+                  "target: a 100 x 100 board has 5000 markers from id 0, more than the 250 of "
+                  "DICT_6X6_250"),
+              std::string::npos)
+        << e.what();
+  }
+  spec.rows = spec.cols = 22;  // 242 markers
+  spec.first_id = 8;           // the last is id 249
+  EXPECT_NO_THROW(TargetLayout(spec));
+  spec.first_id = 9;
+  EXPECT_THROW(TargetLayout(spec), Error);
+}
+
 TEST(DetectMarkersTest, BlackFrameAndEmptySceneGiveNoObservations) {
   io::TargetSpec markers;
   markers.dictionary = "DICT_6X6_250";

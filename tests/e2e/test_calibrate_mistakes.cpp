@@ -51,8 +51,9 @@ class CalibrateMistakes : public ::testing::Test {
   }
   static fs::path Set() { return *dir_ / "set"; }
   static fs::path Dir() { return *dir_; }
-  static int Calibrate(const std::string& args, std::string* out) {
-    return test::RunCommand(test::ToolPath("fusion-calibrate").string() + " " + args, out);
+  // fusion-calibrate ARGS (tool false: the shell command ARGS).
+  static int Calibrate(const std::string& args, std::string* out, bool tool = true) {
+    return test::RunCommand(tool ? test::ToolPath("fusion-calibrate").string() + " " + args : args, out);
   }
   static std::string Base(const fs::path& log) {
     return "--log " + log.string() + " --reference ref --cameras cam_left,cam_right";
@@ -162,6 +163,31 @@ TEST_F(CalibrateMistakes, MarkerLengthInMillimetresIsRefused) {
   std::string out;
   EXPECT_EQ(Calibrate(Base(Set()) + " --target " + mm.string() + " --out " + (Dir() / "c5").string(), &out), 2) << out;
   EXPECT_TRUE(Has(out, mm.string() + ": marker_length: 160 m is not a printable target; lengths are metres")) << out;
+}
+
+// Issue 20: `--figure-views 1e8` and a ChArUco target of `rows: 100000` ran past any time limit
+// (a hundred million figure picks; a board of 250000 markers). Both are bad input naming the flag
+// or the file and key, before any image is read.
+TEST_F(CalibrateMistakes, AbsurdFigureCountsAndBoardSizesExitTwo) {
+  std::string out;
+  EXPECT_EQ(Calibrate("timeout 60 " + test::ToolPath("fusion-calibrate").string() + " " + Base(Set()) +
+                          " --figure-views 100000000 --out " + (Dir() / "c6").string(),
+                      &out, /*tool=*/false),
+            2)
+      << out;
+  EXPECT_TRUE(Has(out, "--figure-views must be in [0, 100]")) << out;
+  const fs::path board = Dir() / "charuco_huge.yaml";
+  Write(board,
+        "target_type: charuco\ndictionary: DICT_6X6_250\nrows: 100000\ncols: 5\nsquare_length: 0.04\n"
+        "marker_length: 0.02\n");
+  EXPECT_EQ(Calibrate("timeout 60 " + test::ToolPath("fusion-calibrate").string() + " " + Base(Set()) +
+                          " --target " + board.string() + " --out " + (Dir() / "c7").string(),
+                      &out, /*tool=*/false),
+            2)
+      << out;
+  EXPECT_TRUE(Has(out, board.string() + ": rows: must be an integer in [1, 100]")) << out;
+  EXPECT_FALSE(fs::exists(Dir() / "c6"));
+  EXPECT_FALSE(fs::exists(Dir() / "c7"));
 }
 
 }  // namespace

@@ -62,6 +62,28 @@ TEST(Target, ContractMarkersAndKalibrAprilgrid) {
                 .find("t.yaml: marker_length (line 3): wrong type"), std::string::npos);
 }
 
+// Issue 20: a ChArUco target with `rows: 100000` ran past any time limit (a board of 250000
+// markers built and searched for in every image). Counts along a side are at most 100.
+TEST(Target, AbsurdBoardSizesAreNamed) {
+  const std::string charuco =
+      "target_type: charuco\ndictionary: DICT_6X6_250\nsquare_length: 0.04\nmarker_length: 0.02\n";
+  EXPECT_NE(InputErrorOf([&] {
+              ParseTarget(charuco + "rows: 100000\ncols: 5\n", "c.yaml");
+            }).find("c.yaml: rows: must be an integer in [1, 100]"),
+            std::string::npos);
+  EXPECT_NE(InputErrorOf([&] {
+              ParseTarget(charuco + "rows: 5\ncols: 0\n", "c.yaml");
+            }).find("c.yaml: cols: must be an integer in [1, 100]"),
+            std::string::npos);
+  EXPECT_NE(InputErrorOf([] {
+              ParseTarget(
+                  "target_type: aprilgrid\ntagCols: 6\ntagRows: 1000\ntagSize: 0.088\ntagSpacing: 0.3\n",
+                  "april.yaml");
+            }).find("april.yaml: tagRows: must be an integer in [1, 100]"),
+            std::string::npos);
+  EXPECT_EQ(ParseTarget(charuco + "rows: 100\ncols: 100\n", "c.yaml").rows, 100);
+}
+
 TEST(Pcd, ReadsRealPclCloudsAndRoundTrips) {
   const PcdCloud milk = ReadPcd(test::DatasetsDir() / "pcd" / "milk.pcd");
   EXPECT_EQ(milk.points.size(), 13704u);

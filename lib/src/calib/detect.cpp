@@ -131,6 +131,18 @@ void CheckSpec(const io::TargetSpec& spec) {
          "marker_length must be smaller than square_length");
   if (spec.type == io::TargetType::kCheckerboard)
     need(spec.rows >= 2 && spec.cols >= 2, "a checkerboard needs at least 2x2 inner corners");
+  // A board's markers are consecutive ids of its dictionary from first_id: they must exist.
+  const int dictionary_id = PredefinedDictionaryId(spec.dictionary);
+  if (markers && spec.type != io::TargetType::kArucoMarkers && dictionary_id >= 0) {
+    const long long n = spec.type == io::TargetType::kCharuco
+                            ? static_cast<long long>(spec.rows) * spec.cols / 2
+                            : static_cast<long long>(spec.rows) * spec.cols;
+    const int size = cv::aruco::getPredefinedDictionary(dictionary_id)->bytesList.rows;
+    need(spec.first_id >= 0 && n + spec.first_id <= size,
+         "a " + std::to_string(spec.rows) + " x " + std::to_string(spec.cols) + " board has " +
+             std::to_string(n) + " markers from id " + std::to_string(spec.first_id) + ", more than the " +
+             std::to_string(size) + " of " + spec.dictionary);
+  }
 }
 
 // Kalibr aprilgrid point index and position (GridCalibrationTargetAprilgrid).

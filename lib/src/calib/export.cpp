@@ -516,8 +516,10 @@ void WriteCalibrationOutputs(const std::filesystem::path& dir, const Calibration
     for (size_t v = 0; v < result.views.size(); ++v)
       if (result.views[v].camera == static_cast<int>(c)) idx.push_back(v);
     std::vector<size_t> pick;
-    for (int k = 0; k < figure_views_per_camera && !idx.empty(); ++k)
-      pick.push_back(idx[idx.size() * static_cast<size_t>(k) / static_cast<size_t>(figure_views_per_camera)]);
+    // At most one figure per view, however many are asked for.
+    const std::size_t n_pick =
+        std::min(idx.size(), static_cast<std::size_t>(std::max(0, figure_views_per_camera)));
+    for (std::size_t k = 0; k < n_pick; ++k) pick.push_back(idx[idx.size() * k / n_pick]);
     for (size_t v : idx)
       if (b.views[v].rejected) pick.push_back(v);
     std::sort(pick.begin(), pick.end());

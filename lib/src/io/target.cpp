@@ -23,6 +23,9 @@ namespace {
 // Printed targets are centimetres to a metre or so; a length above this was written in
 // millimetres (or centimetres), the commonest mistake with target files.
 constexpr double kMaxTargetLength_m = 2.0;
+// A printable target has at most this many squares, markers or corners a side (Kalibr's and
+// OpenCV's boards have a few to a few dozen).
+constexpr int kMaxTargetSide = 100;
 
 double Positive(StrictMap& y, const std::string& key) {
   const double v = y.Required<double>(key);
@@ -40,9 +43,12 @@ double Length(StrictMap& y, const std::string& key) {
   }
   return v;
 }
-int PositiveInt(StrictMap& y, const std::string& key) {
+// A count of squares, markers or corners along a side of the target: positive and at most
+// kMaxTargetSide (boards, markers and detections are built for every one of them).
+int SideCount(StrictMap& y, const std::string& key) {
   const int v = y.Required<int>(key);
-  if (v <= 0) throw InputError(y.WhereKey(key) + ": must be a positive integer");
+  if (v <= 0 || v > kMaxTargetSide)
+    throw InputError(y.WhereKey(key) + ": must be an integer in [1, " + std::to_string(kMaxTargetSide) + "]");
   return v;
 }
 }  // namespace
@@ -59,16 +65,16 @@ TargetSpec ParseTarget(const std::string& yaml_text, const std::string& origin) 
   } else if (type == "aruco_grid") {
     t.type = TargetType::kArucoGrid;
     t.dictionary = y.Required<std::string>("dictionary");
-    t.rows = PositiveInt(y, "rows");
-    t.cols = PositiveInt(y, "cols");
+    t.rows = SideCount(y, "rows");
+    t.cols = SideCount(y, "cols");
     t.marker_length_m = Length(y, "marker_length");
     t.marker_separation_m = Length(y, "marker_separation");
     t.first_id = y.Get<int>("first_id", 0);
   } else if (type == "charuco") {
     t.type = TargetType::kCharuco;
     t.dictionary = y.Required<std::string>("dictionary");
-    t.rows = PositiveInt(y, "rows");
-    t.cols = PositiveInt(y, "cols");
+    t.rows = SideCount(y, "rows");
+    t.cols = SideCount(y, "cols");
     t.square_length_m = Length(y, "square_length");
     t.marker_length_m = Length(y, "marker_length");
     if (t.marker_length_m >= t.square_length_m)
@@ -77,22 +83,22 @@ TargetSpec ParseTarget(const std::string& yaml_text, const std::string& origin) 
   } else if (type == "checkerboard") {
     t.type = TargetType::kCheckerboard;
     if (y.Has("targetCols")) {  // Kalibr's checkerboard file
-      t.cols = PositiveInt(y, "targetCols");
-      t.rows = PositiveInt(y, "targetRows");
+      t.cols = SideCount(y, "targetCols");
+      t.rows = SideCount(y, "targetRows");
       t.square_length_m = Length(y, "rowSpacingMeters");
       const double col_spacing = y.Get<double>("colSpacingMeters", t.square_length_m);
       if (std::abs(col_spacing - t.square_length_m) > 1e-9)
         throw InputError(y.WhereKey("colSpacingMeters") + ": only square checkerboards are supported");
     } else {
-      t.rows = PositiveInt(y, "rows");
-      t.cols = PositiveInt(y, "cols");
+      t.rows = SideCount(y, "rows");
+      t.cols = SideCount(y, "cols");
       t.square_length_m = Length(y, "square_length");
     }
   } else if (type == "aprilgrid") {  // Kalibr's aprilgrid file
     t.type = TargetType::kAprilGrid;
     t.dictionary = "DICT_APRILTAG_36h11";
-    t.cols = PositiveInt(y, "tagCols");
-    t.rows = PositiveInt(y, "tagRows");
+    t.cols = SideCount(y, "tagCols");
+    t.rows = SideCount(y, "tagRows");
     t.marker_length_m = Length(y, "tagSize");
     t.marker_separation_m = t.marker_length_m * Positive(y, "tagSpacing");
     t.first_id = y.Get<int>("codeOffset", 0);
