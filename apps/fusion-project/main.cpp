@@ -23,6 +23,7 @@
 #include "fusion/io/cli.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/log.hpp"
+#include "fusion/io/log_check.hpp"
 #include "fusion/io/pcd.hpp"
 #include "fusion/io/streams.hpp"
 #include "fusion/project/fusion.hpp"
@@ -228,6 +229,12 @@ int Run(const Args& args) {
     s.times = io::Timestamps(s.frames);
     streams.push_back(std::move(s));
   }
+
+  // One clock: a stream off by 1000 s is named, not left without a single frame for any scan.
+  std::vector<io::StreamTimeSpan> spans;
+  if (laser.stream) spans.push_back(io::SpanOf(*laser.stream, scans));
+  for (const auto& s : streams) spans.push_back(io::SpanOf(s.cam.name, s.frames));
+  io::RequireOneClock(log, spans, SecondsToNs(args.max_age_s));
 
   std::vector<Instant> instants;
   if (laser.stream) {

@@ -192,6 +192,40 @@ TEST(Mistakes, StreamsThatShareNoTimeAreUnsolvable) {
   EXPECT_TRUE(Has(c2.overlap_problem, "the streams share only 0.075 s")) << c2.overlap_problem;
 }
 
+// Issue 20: a stream 1000 s before the others was accepted, every message of it skipped, and a
+// later check blamed another stream. Against two streams that share a clock it is named by its
+// own data.csv (exit 2); two streams alone that share no time cannot say which is off (exit 3).
+TEST(Mistakes, AStreamOnAnotherClockIsNamedByItsFile) {
+  const auto dir = test::ScratchDir();
+  const LogDir log = MakeLog(dir, Every(kT0, 25'000'000, 40), Every(kT0, 10'000'000, 100));
+  const StreamTimeSpan laser{"laser", 40, kT0, kT0 + 975'000'000};
+  const StreamTimeSpan pose{"pose", 100, kT0, kT0 + 990'000'000};
+  const StreamTimeSpan cam{"cam", 30, kT0 - 1000'000'000'000, kT0 - 999'000'000'000};
+  const std::string e = InputErrorOf([&] { RequireOneClock(log, {laser, cam, pose}); });
+  EXPECT_EQ(e.rfind((dir / "cam" / "data.csv").string() + ": its records (", 0), 0u) << e;
+  EXPECT_TRUE(Has(e, "share no time with the other streams laser, pose")) << e;
+  // The pose stream off instead: the pose is named.
+  const StreamTimeSpan cam_ok{"cam", 30, kT0 + 1'000'000, kT0 + 900'000'000};
+  StreamTimeSpan pose_off = pose;
+  pose_off.first_ns -= 1000'000'000'000;
+  pose_off.last_ns -= 1000'000'000'000;
+  const std::string p = InputErrorOf([&] { RequireOneClock(log, {laser, cam_ok, pose_off}); });
+  EXPECT_EQ(p.rfind((dir / "pose" / "data.csv").string() + ": its records (", 0), 0u) << p;
+  // Two streams: which one is off cannot be told.
+  try {
+    RequireOneClock(log, {laser, pose_off});
+    FAIL() << "expected an UnsolvableError";
+  } catch (const Error& err) {
+    EXPECT_EQ(err.code(), ExitCode::kUnsolvable);
+    EXPECT_TRUE(Has(err.what(), "the streams share no time: laser from")) << err.what();
+  }
+  // On one clock, or within the slack, or without records: nothing.
+  RequireOneClock(log, {laser, cam_ok, pose});
+  RequireOneClock(log, {laser, StreamTimeSpan{"cam", 3, kT0 + 1'000'000'000, kT0 + 2'000'000'000}},
+                  25'000'000);
+  RequireOneClock(log, {laser, StreamTimeSpan{"cam", 0, 0, 0}, pose});
+}
+
 // ---- the rig checker ----
 
 // Two cameras tilted up 15 deg and yawed 30 deg outwards, and a laser, as docs/your-robot.md writes them.

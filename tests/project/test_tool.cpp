@@ -294,6 +294,12 @@ TEST_F(ToolTest, EveryBadInputExitsTwoNamingTheCulpritAndWritesNothing) {
          for (int k = 0; k < 4; ++k) png[29 + k] = static_cast<char>(crc >> (24 - 8 * k));
          std::ofstream(p, std::ios::binary) << png;
        }},
+      {"camera_on_another_clock", "--log {LOG} --out {OUT}", "cam_left/data.csv: its records (",
+       [](const fs::path& l) {
+         auto frames = io::ReadImageStream(l / "cam_left");
+         for (auto& f : frames) f.t_ns -= 1000 * kNsPerSecond;  // another clock, 1000 s before
+         io::WriteImageStream(l / "cam_left", frames);
+       }},
       {"no_transform", "--log {LOG} --out {OUT}", "cam_left",
        [&](const fs::path& l) {
          io::Rig rig = io::ReadRig(l / "rig.yaml");

@@ -83,6 +83,46 @@ LogTimeCheck CheckStreamTimes(const LogDir& log, const std::vector<std::string>&
   return check;
 }
 
+void RequireOneClock(const LogDir& log, const std::vector<StreamTimeSpan>& all, TimeNs slack_ns) {
+  std::vector<const StreamTimeSpan*> spans;
+  for (const auto& s : all)
+    if (s.records > 0) spans.push_back(&s);
+  const auto overlap = [&](const StreamTimeSpan& a, const StreamTimeSpan& b) {
+    return a.first_ns <= b.last_ns + slack_ns && b.first_ns <= a.last_ns + slack_ns;
+  };
+  const auto time = [](const StreamTimeSpan& s) { return Seconds(s.first_ns) + " to " + Seconds(s.last_ns); };
+  if (spans.size() == 2 && !overlap(*spans[0], *spans[1]))
+    throw UnsolvableError(
+        log.root.string() + ": the streams share no time: " + spans[0]->stream + " from " + time(*spans[0]) +
+        ", " + spans[1]->stream + " from " + time(*spans[1]) +
+        " (different clocks, or recorded apart; streams recorded together carry one clock)");
+  for (std::size_t i = 0; spans.size() >= 3 && i < spans.size(); ++i) {
+    std::vector<const StreamTimeSpan*> others;
+    bool shares = false;
+    for (std::size_t j = 0; j < spans.size(); ++j) {
+      if (j == i) continue;
+      others.push_back(spans[j]);
+      shares = shares || overlap(*spans[i], *spans[j]);
+    }
+    if (shares) continue;
+    bool others_share = false;  // a common clock to hold the stream against
+    for (std::size_t a = 0; a < others.size(); ++a)
+      for (std::size_t b = a + 1; b < others.size(); ++b)
+        others_share = others_share || overlap(*others[a], *others[b]);
+    if (!others_share) continue;
+    TimeNs lo = std::numeric_limits<TimeNs>::max(), hi = std::numeric_limits<TimeNs>::min();
+    std::string names;
+    for (const StreamTimeSpan* o : others) {
+      lo = std::min(lo, o->first_ns);
+      hi = std::max(hi, o->last_ns);
+      names += (names.empty() ? "" : ", ") + o->stream;
+    }
+    throw InputError(DataCsv(log.StreamDir(spans[i]->stream)).string() + ": its records (" + time(*spans[i]) +
+                     ") share no time with the other streams " + names + " (" + Seconds(lo) + " to " +
+                     Seconds(hi) + "): streams recorded together carry one clock");
+  }
+}
+
 void RequireStreamTimes(const LogDir& log, const LogTimeCheck& check) {
   if (!check.unit_problems.empty()) {
     const std::string& p = check.unit_problems.front();

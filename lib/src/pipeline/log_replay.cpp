@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <tuple>
 
@@ -10,7 +9,7 @@
 
 #include "fusion/core/error.hpp"
 #include "fusion/io/images.hpp"
-#include "fusion/io/streams.hpp"
+#include "fusion/io/log_check.hpp"
 
 namespace fusion::pipeline {
 namespace {
@@ -30,55 +29,6 @@ struct Event {
     return std::tie(t_ns, kind, stream, index) < std::tie(o.t_ns, o.kind, o.stream, o.index);
   }
 };
-
-// The time a stream's records span, for the clock check.
-struct Span {
-  std::string stream;
-  TimeNs first_ns, last_ns;
-};
-
-std::string Seconds(TimeNs t_ns) {
-  char text[64];
-  std::snprintf(text, sizeof(text), "%.3f s", NsToSeconds(t_ns));
-  return text;
-}
-
-// Streams recorded together carry one clock (the log contract): a stream that shares no time
-// with any other, while they share time among themselves (one shifted by 1000 s, another clock),
-// is bad input named by its own file; it would otherwise be replayed and a later check would
-// blame another stream. Two streams that share no time cannot say which is wrong: both named.
-void RequireOneClock(const io::LogDir& log, const std::vector<Span>& spans, TimeNs slack_ns) {
-  const auto overlap = [&](const Span& a, const Span& b) {
-    return a.first_ns <= b.last_ns + slack_ns && b.first_ns <= a.last_ns + slack_ns;
-  };
-  for (std::size_t i = 0; i < spans.size(); ++i) {
-    bool shares = false;
-    std::vector<const Span*> others;
-    for (std::size_t j = 0; j < spans.size(); ++j) {
-      if (j == i) continue;
-      others.push_back(&spans[j]);
-      shares = shares || overlap(spans[i], spans[j]);
-    }
-    if (shares || others.empty()) continue;
-    bool others_share = others.size() == 1;
-    for (std::size_t a = 0; a < others.size() && !others_share; ++a)
-      for (std::size_t b = a + 1; b < others.size(); ++b)
-        others_share = others_share || overlap(*others[a], *others[b]);
-    if (!others_share) continue;  // no common clock to hold it against
-    TimeNs lo = std::numeric_limits<TimeNs>::max(), hi = std::numeric_limits<TimeNs>::min();
-    std::string names;
-    for (const Span* o : others) {
-      lo = std::min(lo, o->first_ns);
-      hi = std::max(hi, o->last_ns);
-      names += (names.empty() ? "" : ", ") + o->stream;
-    }
-    throw InputError(io::DataCsv(log.StreamDir(spans[i].stream)).string() + ": its records (" +
-                     Seconds(spans[i].first_ns) + " to " + Seconds(spans[i].last_ns) +
-                     ") share no time with " + (others.size() == 1 ? "the stream " : "the other streams ") +
-                     names + " (" + Seconds(lo) + " to " + Seconds(hi) +
-                     "): streams recorded together carry one clock");
-  }
-}
 
 }  // namespace
 
@@ -172,14 +122,14 @@ LogReplay::LogReplay(const io::LogDir& log, const PipelineOptions& options, cons
     depth_names_.push_back(name);
   }
 
-  std::vector<Span> spans = {{pose_stream_, poses_.front().t_ns, poses_.back().t_ns}};
+  // One clock for every stream replayed: a stream off by 1000 s is named here, not skipped
+  // message by message and then blamed on another.
+  std::vector<io::StreamTimeSpan> spans = {io::SpanOf(pose_stream_, poses_)};
   for (std::size_t k = 0; k < s.scans.size(); ++k)
-    if (!s.scans[k].records.empty())
-      spans.push_back({scan_names_[k], s.scans[k].records.front().t_ns, s.scans[k].records.back().t_ns});
+    spans.push_back(io::SpanOf(scan_names_[k], s.scans[k].records));
   for (std::size_t k = 0; k < s.depths.size(); ++k)
-    if (!s.depths[k].frames.empty())
-      spans.push_back({depth_names_[k], s.depths[k].frames.front().t_ns, s.depths[k].frames.back().t_ns});
-  RequireOneClock(log, spans, SecondsToNs(options_.max_pose_extrapolation_s));
+    spans.push_back(io::SpanOf(depth_names_[k], s.depths[k].frames));
+  io::RequireOneClock(log, spans, SecondsToNs(options_.max_pose_extrapolation_s));
 
   for (std::size_t k = 0; k < s.scans.size(); ++k)
     for (std::size_t i = 0; i < s.scans[k].records.size(); ++i)

@@ -47,6 +47,23 @@ struct LogTimeCheck {
 LogTimeCheck CheckStreamTimes(const LogDir& log, const std::vector<std::string>& streams,
                               const LogTimeCheckOptions& options = {});
 
+/// The span of records already read (records, first and last timestamp; no median step).
+template <typename Record>
+StreamTimeSpan SpanOf(const std::string& stream, const std::vector<Record>& records) {
+  StreamTimeSpan s;
+  s.stream = stream;
+  s.records = records.size();
+  if (!records.empty()) s.first_ns = records.front().t_ns, s.last_ns = records.back().t_ns;
+  return s;
+}
+
+/// Streams recorded together carry one clock (the contract). Of three or more streams, one that
+/// shares no time (within slack_ns) with any other while the others share time among themselves
+/// is on another clock: InputError (exit 2) naming its data.csv and the others' time. Two streams
+/// that share no time cannot say which is off: UnsolvableError (exit 3) naming both, as
+/// RequireStreamTimes. Streams without records take no part.
+void RequireOneClock(const LogDir& log, const std::vector<StreamTimeSpan>& spans, TimeNs slack_ns = 0);
+
 /// Throws for a failed check: InputError (exit 2) naming the data.csv for timestamps that are
 /// not nanoseconds, UnsolvableError (exit 3) for streams that share no time. For the tools'
 /// edge: `RequireStreamTimes(CheckStreamTimes(log, streams))`.
