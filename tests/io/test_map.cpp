@@ -153,6 +153,46 @@ TEST(Map, AbsurdResolutionAndNonFiniteOriginAreNamed) {
         << o << ": " << message("0.05", o);
   // In range and finite: on to the image.
   EXPECT_NE(message("0.001", "[-1e6, 2, 3]").find("none.pgm: file is missing"), std::string::npos);
+  // Thresholds are probabilities.
+  std::ofstream(dir / "t.yaml") << "image: none.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+                                   "occupied_thresh: .nan\nfree_thresh: 0.196\n";
+  try {
+    ReadMap(dir / "t.yaml");
+    ADD_FAILURE() << "a NaN threshold was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("t.yaml: occupied_thresh: must be in [0, 1]"), std::string::npos)
+        << e.what();
+  }
+}
+
+// Issue 20 (sizes read in files): a map image whose header claims far more pixels than the file
+// holds is refused before it is decoded (OpenCV allocates the claimed image first), one line
+// naming the image; a true PGM of the same kind still reads.
+TEST(Map, AnImageHeaderClaimingMoreThanItsFileIsRefused) {
+  const fs::path dir = test::ScratchDir();
+  const std::string yaml =
+      "resolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  std::ofstream(dir / "big.yaml") << "image: big.pgm\n" << yaml;
+  std::ofstream(dir / "big.pgm", std::ios::binary) << "P5\n# a comment\n30000 30000\n255\n"
+                                                   << std::string(1000, '\xfe');
+  try {
+    ReadMap(dir / "big.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+    EXPECT_NE(std::string(e.what()).find("big.pgm: the PGM header claims 30000x30000 pixels"),
+              std::string::npos)
+        << e.what();
+  }
+  std::ofstream(dir / "ascii.yaml") << "image: ascii.pgm\n" << yaml;
+  std::ofstream(dir / "ascii.pgm") << "P2\n40000 40000\n255\n0 0 0 0\n";
+  EXPECT_THROW(ReadMap(dir / "ascii.yaml"), Error);
+  std::ofstream(dir / "small.yaml") << "image: small.pgm\n" << yaml;
+  std::ofstream(dir / "small.pgm", std::ios::binary) << "P5 3 2 255\n" << std::string(6, '\xfe');
+  const OccupancyGrid g = ReadMap(dir / "small.yaml");
+  EXPECT_EQ(g.width, 3);
+  EXPECT_EQ(g.height, 2);
+  EXPECT_EQ(g.at(2, 1), 0);
 }
 
 }  // namespace

@@ -1,6 +1,9 @@
 #include "fusion/io/map.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
@@ -20,6 +23,38 @@ Eigen::Vector2i OccupancyGrid::CellOf(const Vec2& p_map) const {
 Vec2 OccupancyGrid::CellCenter(int col, int row) const {
   return origin.transform(Vec2((col + 0.5) * resolution_m, (row + 0.5) * resolution_m));
 }
+
+namespace {
+// A PGM's header (P2 or P5: magic, width, height, maxval, '#' comments between them) against the
+// file's size, before the decoder allocates the image it claims: P5 holds every sample (two
+// bytes above maxval 255), P2 at least two characters a sample. Other files: nothing to check.
+void CheckPgmSize(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  char head[1024] = {};
+  in.read(head, sizeof head);
+  const std::string h(head, static_cast<std::size_t>(in.gcount()));
+  if (h.size() < 2 || h[0] != 'P' || (h[1] != '2' && h[1] != '5')) return;
+  std::size_t pos = 2;
+  std::string token[3];  // width, height, maxval as written
+  for (std::string& t : token) {
+    while (pos < h.size() && (std::isspace(static_cast<unsigned char>(h[pos])) || h[pos] == '#'))
+      pos = h[pos] == '#' ? std::min(h.size(), h.find('\n', pos)) : pos + 1;
+    const std::size_t start = pos;
+    while (pos < h.size() && std::isdigit(static_cast<unsigned char>(h[pos]))) ++pos;
+    if (pos == start) return;  // not a header the decoder accepts: it says so
+    t = h.substr(start, pos - start);
+  }
+  // More than 15 digits is absurd anyway (and would not convert exactly).
+  const auto number = [](const std::string& t) { return t.size() > 15 ? 1e300 : std::stod(t); };
+  std::error_code ec;
+  const double bytes = static_cast<double>(fs::file_size(path, ec));
+  const double sample_bytes = h[1] == '2' ? 2.0 : (number(token[2]) > 255 ? 2.0 : 1.0);
+  if (!ec && number(token[0]) * number(token[1]) * sample_bytes > bytes)
+    throw InputError(path.string() + ": the PGM header claims " + token[0] + "x" + token[1] +
+                     " pixels, more than its " + std::to_string(static_cast<std::uint64_t>(bytes)) +
+                     " bytes can hold");
+}
+}  // namespace
 
 OccupancyGrid ReadMap(const fs::path& yaml_path, MapMetadata* metadata) {
   const std::string where = yaml_path.string();
@@ -44,7 +79,11 @@ OccupancyGrid ReadMap(const fs::path& yaml_path, MapMetadata* metadata) {
     }
   }
   md.occupied_thresh = y.Required<double>("occupied_thresh");
+  if (!(md.occupied_thresh >= 0.0 && md.occupied_thresh <= 1.0))
+    throw InputError(y.WhereKey("occupied_thresh") + ": must be in [0, 1]");
   md.free_thresh = y.Required<double>("free_thresh");
+  if (!(md.free_thresh >= 0.0 && md.free_thresh <= 1.0))
+    throw InputError(y.WhereKey("free_thresh") + ": must be in [0, 1]");
   if (md.free_thresh > md.occupied_thresh)
     throw InputError(y.WhereKey("free_thresh") + ": must not exceed occupied_thresh");
   const auto mode = y.Get<std::string>("mode", "trinary");
@@ -61,13 +100,10 @@ OccupancyGrid ReadMap(const fs::path& yaml_path, MapMetadata* metadata) {
   // reads a fully transparent pixel (alpha 0) as unknown.
   std::error_code exists_ec;
   if (!fs::exists(image_path, exists_ec)) throw InputError(image_path.string() + ": file is missing");
+  CheckPgmSize(image_path);
+  // As cv::imread(IMREAD_UNCHANGED) decodes it, with a PNG's IHDR checked against its bytes first.
   cv::Mat img;
-  try {
-    img = cv::imread(image_path.string(), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    throw InputError(image_path.string() + ": cannot read image (" + e.what() + ")");
-  }
-  if (img.empty()) throw InputError(image_path.string() + ": cannot read image");
+  PngReader().Read(image_path, &img);
   if (img.depth() != CV_8U) throw InputError(image_path.string() + ": a map image must have 8-bit channels");
   const int channels = img.channels();
   const bool has_alpha = channels == 2 || channels == 4;
