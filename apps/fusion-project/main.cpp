@@ -23,6 +23,7 @@
 #include "fusion/io/cli.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/log.hpp"
+#include "fusion/io/log_check.hpp"
 #include "fusion/io/pcd.hpp"
 #include "fusion/io/streams.hpp"
 #include "fusion/project/fusion.hpp"
@@ -221,12 +222,19 @@ int Run(const Args& args) {
   std::vector<CameraStream> streams;
   for (const auto& name : ChooseCameras(log, args, rig_origin)) {
     CameraStream s;
+    log.CheckFirstFrameResolution(name);  // before the rays are built for the rig's resolution
     s.cam = project::MakeDepthCamera(log.rig, name, laser.frame, rig_origin);
     s.dir = log.StreamDir(name);
     s.frames = io::ReadImageStream(s.dir);
     s.times = io::Timestamps(s.frames);
     streams.push_back(std::move(s));
   }
+
+  // One clock: a stream off by 1000 s is named, not left without a single frame for any scan.
+  std::vector<io::StreamTimeSpan> spans;
+  if (laser.stream) spans.push_back(io::SpanOf(*laser.stream, scans));
+  for (const auto& s : streams) spans.push_back(io::SpanOf(s.cam.name, s.frames));
+  io::RequireOneClock(log, spans, SecondsToNs(args.max_age_s));
 
   std::vector<Instant> instants;
   if (laser.stream) {

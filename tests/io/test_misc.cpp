@@ -13,6 +13,7 @@
 #include "fusion/io/log.hpp"
 #include "fusion/io/pcd.hpp"
 #include "fusion/io/target.hpp"
+#include "fusion/io/yaml.hpp"
 
 namespace fusion::io {
 namespace {
@@ -61,6 +62,28 @@ TEST(Target, ContractMarkersAndKalibrAprilgrid) {
                 .find("t.yaml: marker_length (line 3): wrong type"), std::string::npos);
 }
 
+// Issue 20: a ChArUco target with `rows: 100000` ran past any time limit (a board of 250000
+// markers built and searched for in every image). Counts along a side are at most 100.
+TEST(Target, AbsurdBoardSizesAreNamed) {
+  const std::string charuco =
+      "target_type: charuco\ndictionary: DICT_6X6_250\nsquare_length: 0.04\nmarker_length: 0.02\n";
+  EXPECT_NE(InputErrorOf([&] {
+              ParseTarget(charuco + "rows: 100000\ncols: 5\n", "c.yaml");
+            }).find("c.yaml: rows: must be an integer in [1, 100]"),
+            std::string::npos);
+  EXPECT_NE(InputErrorOf([&] {
+              ParseTarget(charuco + "rows: 5\ncols: 0\n", "c.yaml");
+            }).find("c.yaml: cols: must be an integer in [1, 100]"),
+            std::string::npos);
+  EXPECT_NE(InputErrorOf([] {
+              ParseTarget(
+                  "target_type: aprilgrid\ntagCols: 6\ntagRows: 1000\ntagSize: 0.088\ntagSpacing: 0.3\n",
+                  "april.yaml");
+            }).find("april.yaml: tagRows: must be an integer in [1, 100]"),
+            std::string::npos);
+  EXPECT_EQ(ParseTarget(charuco + "rows: 100\ncols: 100\n", "c.yaml").rows, 100);
+}
+
 TEST(Pcd, ReadsRealPclCloudsAndRoundTrips) {
   const PcdCloud milk = ReadPcd(test::DatasetsDir() / "pcd" / "milk.pcd");
   EXPECT_EQ(milk.points.size(), 13704u);
@@ -86,6 +109,21 @@ TEST(Pcd, ReadsRealPclCloudsAndRoundTrips) {
   EXPECT_EQ(back.points[100], milk.points[100]);
   std::ofstream(out.parent_path() / "bad.pcd") << "VERSION 0.7\nFIELDS x\nnonsense\n";
   EXPECT_NE(InputErrorOf([&] { ReadPcd(out.parent_path() / "bad.pcd"); }).find("bad.pcd"), std::string::npos);
+}
+
+// Issue 20: `--config /dev/zero` read the whole endless "file" into memory. Text and YAML files
+// are read up to kMaxTextFileBytes and refused, naming the file, beyond it.
+TEST(TextFile, EndlessOrHugeFilesAreRefusedNamingThem) {
+  EXPECT_NE(InputErrorOf([] { ReadTextFile("/dev/zero"); }).find("/dev/zero: larger than 16 MiB"),
+            std::string::npos);
+  EXPECT_NE(InputErrorOf([] { LoadYamlFile("/dev/zero"); }).find("/dev/zero: larger than 16 MiB"),
+            std::string::npos);
+  const fs::path big = test::ScratchDir() / "big.yaml";
+  std::ofstream(big) << "a: " << std::string(kMaxTextFileBytes, 'x') << "\n";
+  EXPECT_NE(InputErrorOf([&] { LoadYamlFile(big); }).find("big.yaml"), std::string::npos);
+  // Up to the cap a file is read whole.
+  fs::resize_file(big, kMaxTextFileBytes);
+  EXPECT_EQ(ReadTextFile(big).size(), kMaxTextFileBytes);
 }
 
 TEST(OutputDir, NothingHalfWrittenOnFailureAndReplaceOnCommit) {

@@ -15,15 +15,19 @@
 #include <sensor_msgs/point_cloud2_iterator.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <opencv2/core.hpp>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <opencv2/core.hpp>
+#include <map>
 
 #include "common/test_paths.hpp"
 #include "fusion/core/error.hpp"
+#include "fusion/io/atomic.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/log.hpp"
 #include "fusion/io/map.hpp"
@@ -678,6 +682,90 @@ TEST(RosBagImport, TruncatedBagExits2AndLeavesNothing) {
   EXPECT_NE(out.find("missing.bag"), std::string::npos) << out;
 }
 
+// The top-level records of a ROS 1 bag (format 2.0: "#ROSBAG V2.0\n", then <header_len u32>
+// <header: <field_len u32><name>=<value>...><data_len u32><data>), read here independently of
+// the importer, to patch the lengths and counts the hostile-input tests corrupt.
+struct BagRecord {
+  std::size_t pos = 0;  // of header_len; data_len is at pos + 4 + header_len
+  std::uint32_t header_len = 0;
+  std::uint8_t op = 0;
+  std::map<std::string, std::size_t> value_pos;  // where each field's value starts
+};
+std::vector<BagRecord> TopLevelRecords(const std::string& bag) {
+  auto u32 = [&](std::size_t at) {
+    std::uint32_t v;
+    std::memcpy(&v, bag.data() + at, 4);
+    return v;
+  };
+  std::vector<BagRecord> out;
+  for (std::size_t pos = 13; pos + 8 <= bag.size();) {
+    BagRecord r;
+    r.pos = pos;
+    r.header_len = u32(pos);
+    for (std::size_t f = pos + 4; f < pos + 4 + r.header_len;) {
+      const std::uint32_t len = u32(f);
+      const std::string field = bag.substr(f + 4, len);
+      const std::size_t eq = field.find('=');
+      r.value_pos[field.substr(0, eq)] = f + 4 + eq + 1;
+      if (field.substr(0, eq) == "op") r.op = static_cast<std::uint8_t>(field[eq + 1]);
+      f += 4 + len;
+    }
+    out.push_back(r);
+    pos += 4 + r.header_len + 4 + u32(pos + 4 + r.header_len);
+  }
+  return out;
+}
+
+// Issue 20: a record length, header length or index count of 0xFFFFFFFF made rosbag allocate the
+// 4 GiB it claims (under a memory cap: Buffer::ensureCapacity asserts, the process aborts). Each
+// is bad input now, exit 2 naming the bag, checked before rosbag reads it; run under a 2 GB cap.
+TEST(RosBagImport, HugeRecordLengthsAndCountsExit2UnderAMemoryCap) {
+  const fs::path dir = FreshDir("huge_lengths");
+  constexpr std::uint8_t kIndexData = 0x04, kConnection = 0x07;
+  for (const auto compression : {rosbag::compression::Uncompressed, rosbag::compression::LZ4}) {
+    const fs::path good = dir / "good.bag";
+    CppBag().Write(good, compression);
+    const std::string bytes = io::ReadTextFile(good);
+    const std::vector<BagRecord> records = TopLevelRecords(bytes);
+    struct Patch {
+      std::uint8_t op;
+      std::string what;  // header_len, data_len or a field
+    };
+    for (const Patch& p :
+         {Patch{kConnection, "header_len"}, Patch{kConnection, "data_len"}, Patch{kIndexData, "header_len"},
+          Patch{kIndexData, "data_len"}, Patch{kIndexData, "count"}}) {
+      const auto r =
+          std::find_if(records.begin(), records.end(), [&](const BagRecord& x) { return x.op == p.op; });
+      ASSERT_NE(r, records.end());
+      const std::size_t at = p.what == "header_len" ? r->pos
+                             : p.what == "data_len" ? r->pos + 4 + r->header_len
+                                                    : r->value_pos.at(p.what);
+      std::string bad = bytes;
+      std::memset(&bad[at], 0xFF, 4);
+      const std::string name = "op" + std::to_string(p.op) + "_" + p.what + "_" +
+                               std::to_string(static_cast<int>(compression)) + ".bag";
+      std::ofstream(dir / name, std::ios::binary) << bad;
+      std::string out;
+      EXPECT_EQ(RunCommand("ulimit -v 2000000 && " + Tool("fusion-import") + " --quiet --bag " +
+                               (dir / name).string() + " --out " + (dir / "log").string(),
+                           &out),
+                2)
+          << name << ": " << out;
+      EXPECT_NE(out.find(name), std::string::npos) << out;
+      EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+      EXPECT_FALSE(fs::exists(dir / "log"));
+    }
+    // The unpatched bag still imports under the same cap.
+    std::string out;
+    ASSERT_EQ(RunCommand("ulimit -v 2000000 && " + Tool("fusion-import") + " --quiet --bag " + good.string() +
+                             " --out " + (dir / "log").string(),
+                         &out),
+              0)
+        << out;
+    fs::remove_all(dir / "log");
+  }
+}
+
 TEST(RosBagImport, TopicsFileOverridesAndIsStrict) {
   const fs::path dir = FreshDir("topics");
   CppBag().Write(dir / "in.bag", rosbag::compression::Uncompressed);
@@ -863,4 +951,36 @@ TEST(RosConvert, DepthEncodingsAndScales) {
   EXPECT_EQ(f.encoding, "32FC1");
   EXPECT_EQ(cv::norm(fros::DepthImageFromMsg(f, 0.0002, "test").depth, depth, cv::NORM_INF), 0.0);
   EXPECT_THROW(fros::ToRosTime(-1, "test"), Error);
+}
+
+// Issue 20: a bag image of width 2^31, or of 100000 x 100000, made the import allocate the depth
+// image the header claims before the data's length was looked at. Both are bad input naming the
+// message, whatever the encoding, and nothing of their size is allocated.
+TEST(RosConvert, ImageSizesAreCheckedAgainstTheDataBeforeAllocating) {
+  for (const std::string encoding : {"16UC1", "32FC1", "mono8", "bgr8"}) {
+    const std::uint32_t bytes = encoding == "32FC1"   ? 4
+                                : encoding == "bgr8"  ? 3
+                                : encoding == "16UC1" ? 2
+                                                      : 1;
+    for (const auto& [w, h] : {std::pair<std::uint32_t, std::uint32_t>{1u << 31, 1}, {100000, 100000}}) {
+      sensor_msgs::Image img;
+      img.width = w;
+      img.height = h;
+      img.encoding = encoding;
+      img.step = static_cast<std::uint32_t>(std::min<std::uint64_t>(std::uint64_t{w} * bytes, 0xFFFFFFFFu));
+      img.data.assign(100, 0);
+      const std::string where = "bag.bag: /cam " + encoding + " " + std::to_string(w);
+      const bool depth = encoding == "16UC1" || encoding == "32FC1";
+      try {
+        if (depth)
+          fros::DepthImageFromMsg(img, 0.001, where);
+        else
+          fros::CameraImageFromMsg(img, where);
+        ADD_FAILURE() << where << ": no error";
+      } catch (const Error& e) {
+        EXPECT_EQ(e.code(), ExitCode::kInvalidInput) << e.what();
+        EXPECT_EQ(std::string(e.what()).rfind(where + ": ", 0), 0u) << e.what();
+      }
+    }
+  }
 }

@@ -9,6 +9,7 @@
 
 #include "fusion/core/error.hpp"
 #include "fusion/io/images.hpp"
+#include "fusion/io/log_check.hpp"
 
 namespace fusion::pipeline {
 namespace {
@@ -112,6 +113,7 @@ LogReplay::LogReplay(const io::LogDir& log, const PipelineOptions& options, cons
     const auto T_base_cam = tree.Find("base_link", name);
     if (!T_base_cam) throw InputError(rig_origin + ": transforms: no chain connects depth sensor '" + name + "' to base_link");
     Streams::Depth d;
+    log.CheckFirstFrameResolution(name);  // before the rays are built for the rig's resolution
     d.index = robot_->AddCamera(name, *spec.camera, spec.depth_scale, *T_base_cam, T_base_laser);
     d.width = spec.camera->width;
     d.height = spec.camera->height;
@@ -119,6 +121,15 @@ LogReplay::LogReplay(const io::LogDir& log, const PipelineOptions& options, cons
     s.depths.push_back(std::move(d));
     depth_names_.push_back(name);
   }
+
+  // One clock for every stream replayed: a stream off by 1000 s is named here, not skipped
+  // message by message and then blamed on another.
+  std::vector<io::StreamTimeSpan> spans = {io::SpanOf(pose_stream_, poses_)};
+  for (std::size_t k = 0; k < s.scans.size(); ++k)
+    spans.push_back(io::SpanOf(scan_names_[k], s.scans[k].records));
+  for (std::size_t k = 0; k < s.depths.size(); ++k)
+    spans.push_back(io::SpanOf(depth_names_[k], s.depths[k].frames));
+  io::RequireOneClock(log, spans, SecondsToNs(options_.max_pose_extrapolation_s));
 
   for (std::size_t k = 0; k < s.scans.size(); ++k)
     for (std::size_t i = 0; i < s.scans[k].records.size(); ++i)
