@@ -1,20 +1,21 @@
 // Output of a closed-loop run: the log directory writer and the top-down figure.
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <deque>
 #include <exception>
 #include <mutex>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <thread>
 
 #include "fusion/core/error.hpp"
 #include "fusion/costmap/map_output.hpp"
-#include "fusion/io/images.hpp"
-#include "fusion/io/rig.hpp"
 #include "fusion/experiments/closed_loop.hpp"
+#include "fusion/io/images.hpp"
+#include "fusion/io/plot.hpp"
+#include "fusion/io/rig.hpp"
 
 namespace fusion::sim {
 
@@ -247,9 +248,109 @@ cv::Mat RenderRunFigure(const World& world, const ClosedLoopResult& result, doub
                std::max(5, static_cast<int>(std::lround(options.robot_radius_m * px_per_m)) + 3), cv::Scalar(0, 0, 255),
                thick + 1, cv::LINE_AA);
 
+  // More legend rows: what this figure draws over the layers (RenderLayers' row names those),
+  // wrapped to the figure's width.
+  const int map_w = g.width * scale, map_h = g.height * scale;
+  {
+    enum class Mark { kRobot, kObject, kWalk, kPerson, kGlobal, kStart, kGoal, kCollision };
+    std::vector<std::pair<Mark, std::string>> entries = {{Mark::kRobot, "robot at the end"}};
+    if (options.draw_truth) {
+      entries.push_back({Mark::kObject, "object (truth, below the robot's height)"});
+      if (!world.people.empty()) {
+        entries.push_back({Mark::kWalk, "person's walk"});
+        entries.push_back({Mark::kPerson, "person at the end"});
+      }
+    }
+    if (!result.global_path.empty()) entries.push_back({Mark::kGlobal, "last global path"});
+    entries.push_back({Mark::kStart, "start"});
+    entries.push_back({Mark::kGoal, "goal (success radius)"});
+    if (result.outcome.collided) entries.push_back({Mark::kCollision, "collision"});
+    std::vector<int> widths;
+    for (const auto& e : entries) {
+      int base = 0;
+      widths.push_back(22 + cv::getTextSize(e.second, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base).width + 14);
+    }
+    int rows = 1;
+    for (int x = 4, k = 0; k < static_cast<int>(entries.size()); x += widths[k++])
+      if (x + widths[k] > img.cols && x > 4) {
+        ++rows;
+        x = 4;
+      }
+    cv::Mat legend2(26 * rows + 2, img.cols, CV_8UC3, cv::Scalar(255, 255, 255));
+    int x = 4, y = 2;
+    for (std::size_t k = 0; k < entries.size(); ++k) {
+      if (x + widths[k] > img.cols && x > 4) {
+        x = 4;
+        y += 26;
+      }
+      const int cy = y + 9, cx = x + 9;
+      switch (entries[k].first) {
+        case Mark::kRobot:
+          cv::circle(legend2, {cx, cy}, 8, cv::Scalar(200, 90, 0), 1, cv::LINE_AA);
+          break;
+        case Mark::kObject:
+          cv::rectangle(legend2, cv::Rect(x + 1, y + 2, 16, 14), cv::Scalar(110, 110, 110), 1);
+          break;
+        case Mark::kWalk:
+          cv::line(legend2, {x, cy}, {x + 18, cy}, cv::Scalar(200, 160, 200), 1, cv::LINE_AA);
+          break;
+        case Mark::kPerson:
+          cv::circle(legend2, {cx, cy}, 7, cv::Scalar(160, 0, 160), 2, cv::LINE_AA);
+          break;
+        case Mark::kGlobal:
+          cv::line(legend2, {x, cy}, {x + 18, cy}, cv::Scalar(0, 140, 255), 1, cv::LINE_AA);
+          break;
+        case Mark::kStart:
+          cv::circle(legend2, {cx, cy}, 5, cv::Scalar(120, 40, 0), cv::FILLED, cv::LINE_AA);
+          break;
+        case Mark::kGoal:
+          cv::line(legend2, {x + 3, cy - 6}, {x + 15, cy + 6}, kGoal, 2, cv::LINE_AA);
+          cv::line(legend2, {x + 3, cy + 6}, {x + 15, cy - 6}, kGoal, 2, cv::LINE_AA);
+          break;
+        case Mark::kCollision:
+          cv::circle(legend2, {cx, cy}, 8, cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
+          break;
+      }
+      cv::putText(legend2, entries[k].second, cv::Point(x + 22, y + 14), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                  cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+      x += widths[k];
+    }
+    cv::vconcat(img, legend2, img);
+  }
+
+  // Axes: world metres along the map's left and top edges (ticks every NiceStep).
+  constexpr int kLeft = 46, kTop = 18, kTitle = 22;
   cv::Mat framed;
-  cv::copyMakeBorder(img, framed, 26, 0, 0, 0, cv::BORDER_CONSTANT, cv::Scalar(255, 255, 255));
-  cv::putText(framed, title, cv::Point(4, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::copyMakeBorder(img, framed, kTitle + kTop, 0, kLeft, 0, cv::BORDER_CONSTANT, cv::Scalar(255, 255, 255));
+  const cv::Point o(kLeft, kTitle + kTop);  // the map's top-left pixel in `framed`
+  const cv::Scalar kAxis(60, 60, 60);
+  cv::rectangle(framed, cv::Rect(o.x, o.y, map_w, map_h), kAxis, 1);
+  const double x_lo = g.origin_m.x(), x_hi = x_lo + g.width * g.resolution_m;
+  const double y_lo = g.origin_m.y(), y_hi = y_lo + g.height * g.resolution_m;
+  auto fmt = [](double v, double step) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, step < 1.0 ? "%.1f" : "%.0f", std::abs(v) < 1e-9 ? 0.0 : v);
+    return std::string(buf);
+  };
+  const double sx = io::NiceStep(x_hi - x_lo, std::max(2, map_w / 90));
+  for (double v = std::ceil(x_lo / sx) * sx; v <= x_hi + 1e-9; v += sx) {
+    const int px = o.x + static_cast<int>(std::lround((v - x_lo) * px_per_m));
+    cv::line(framed, cv::Point(px, o.y), cv::Point(px, o.y - 4), kAxis, 1);
+    const std::string t = fmt(v, sx);
+    cv::putText(framed, t, cv::Point(px - 4 * static_cast<int>(t.size()), o.y - 6), cv::FONT_HERSHEY_SIMPLEX,
+                0.35, kAxis, 1, cv::LINE_AA);
+  }
+  const double sy = io::NiceStep(y_hi - y_lo, std::max(3, map_h / 40));
+  for (double v = std::ceil(y_lo / sy) * sy; v <= y_hi + 1e-9; v += sy) {
+    const int py = o.y + map_h - static_cast<int>(std::lround((v - y_lo) * px_per_m));
+    cv::line(framed, cv::Point(o.x, py), cv::Point(o.x - 4, py), kAxis, 1);
+    cv::putText(framed, fmt(v, sy), cv::Point(4, py + 4), cv::FONT_HERSHEY_SIMPLEX, 0.35, kAxis, 1,
+                cv::LINE_AA);
+  }
+  cv::putText(framed, "x, y [m]", cv::Point(2, kTitle + 12), cv::FONT_HERSHEY_SIMPLEX, 0.35, kAxis, 1,
+              cv::LINE_AA);
+  cv::putText(framed, title, cv::Point(4, 16), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
   return framed;
 }
 
