@@ -222,10 +222,10 @@ int Run(const Args& args) {
   std::vector<CameraStream> streams;
   for (const auto& name : ChooseCameras(log, args, rig_origin)) {
     CameraStream s;
-    log.CheckFirstFrameResolution(name);  // before the rays are built for the rig's resolution
-    s.cam = project::MakeDepthCamera(log.rig, name, laser.frame, rig_origin);
     s.dir = log.StreamDir(name);
     s.frames = io::ReadImageStream(s.dir);
+    log.CheckFirstFrameResolution(name, s.frames);  // before the rays are built for the rig's resolution
+    s.cam = project::MakeDepthCamera(log.rig, name, laser.frame, rig_origin);
     s.times = io::Timestamps(s.frames);
     streams.push_back(std::move(s));
   }

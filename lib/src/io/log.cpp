@@ -32,11 +32,10 @@ std::vector<std::string> LogDir::Streams(StreamType type) const {
   return out;
 }
 
-void LogDir::CheckFirstFrameResolution(const std::string& stream) const {
+void LogDir::CheckFirstFrameResolution(const std::string& stream,
+                                       const std::vector<ImageRecord>& frames) const {
   const SensorSpec& spec = rig.Sensor(stream);
-  if (!spec.camera) return;
-  const std::vector<ImageRecord> frames = ReadImageStream(StreamDir(stream));
-  if (frames.empty()) return;
+  if (!spec.camera || frames.empty()) return;
   const fs::path first = ImagePath(stream, frames.front().filename);
   const auto size = PngDimensions(first);
   if (size && (size->first != spec.camera->width || size->second != spec.camera->height))

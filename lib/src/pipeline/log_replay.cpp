@@ -113,11 +113,11 @@ LogReplay::LogReplay(const io::LogDir& log, const PipelineOptions& options, cons
     const auto T_base_cam = tree.Find("base_link", name);
     if (!T_base_cam) throw InputError(rig_origin + ": transforms: no chain connects depth sensor '" + name + "' to base_link");
     Streams::Depth d;
-    log.CheckFirstFrameResolution(name);  // before the rays are built for the rig's resolution
+    d.frames = io::ReadImageStream(log.StreamDir(name));
+    log.CheckFirstFrameResolution(name, d.frames);  // before the rays are built for the rig's resolution
     d.index = robot_->AddCamera(name, *spec.camera, spec.depth_scale, *T_base_cam, T_base_laser);
     d.width = spec.camera->width;
     d.height = spec.camera->height;
-    d.frames = io::ReadImageStream(log.StreamDir(name));
     s.depths.push_back(std::move(d));
     depth_names_.push_back(name);
   }

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "fusion/io/rig.hpp"
+#include "fusion/io/streams.hpp"
 
 namespace fusion::io {
 
@@ -30,7 +31,8 @@ struct LogDir {
   /// (from the PNG's header, nothing decoded), so that no per-pixel table is built for a size the
   /// images do not have. InputError naming the frame and the rig's resolution; nothing when the
   /// stream has no frames or the first does not read as a PNG (its decoder says why later).
-  void CheckFirstFrameResolution(const std::string& stream) const;
+  /// `frames`: the stream's records, as the caller read them (ReadImageStream).
+  void CheckFirstFrameResolution(const std::string& stream, const std::vector<ImageRecord>& frames) const;
   /// Absolute path of an image record's payload.
   std::filesystem::path ImagePath(const std::string& stream, const std::string& filename) const {
     return root / stream / "data" / filename;
