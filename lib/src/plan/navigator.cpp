@@ -445,14 +445,11 @@ std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, const MovingO
   escape_t_ = in.t_ns;
   // No way out sideways: straight away from the person, backwards when the robot faces them,
   // forwards when it faces away (backing up would then close on them).
-  if (heading.dot(rel) > 0.0) {
-    const Vec2 ahead_point = pos + heading * pass;
-    if (usable(ahead_point)) return ahead_point;
-  }
-  const Vec2 back = pos - heading * pass;
-  if (heading.dot(rel) > 0.0 || !usable(back)) return std::nullopt;
-  backwards = true;
-  return back;
+  const bool facing_away = heading.dot(rel) > 0.0;
+  const Vec2 away = pos + (facing_away ? heading : Vec2(-heading)) * pass;
+  if (!usable(away)) return std::nullopt;
+  backwards = !facing_away;
+  return away;
 }
 
 bool Navigator::RotationIsFree(const PlannerInput& in, double to_theta) const {

@@ -311,10 +311,11 @@ void Tracker::Manage(const TrackerInput& input, TrackerResult& result,
     if (!t.confirmed() && static_cast<int>(std::bitset<32>(s.hit_history & window_mask).count()) >= o.confirm_hits)
       t.state = TrackState::kConfirmed;
     const double coast_s = NsToSeconds(t_ns - s.last_hit_ns);
+    const bool unseen = unseen_by_sensors(t);
     // Time missed while in view: a miss outside the view is not evidence of absence.
     if (t.misses == 0)
       s.missed_in_view_ns = 0;
-    else if (!unseen_by_sensors(t))
+    else if (!unseen)
       s.missed_in_view_ns += dt_ns;
     if (t.confirmed()) {
       if (NsToSeconds(s.missed_in_view_ns) > o.max_coast_confirmed_s || coast_s > o.max_coast_unseen_s)
@@ -323,8 +324,7 @@ void Tracker::Manage(const TrackerInput& input, TrackerResult& result,
       dead[i] = 1;  // can no longer reach confirm_hits in its window in time
     }
     // Unseen, the track's time is bounded by max_coast_unseen_s instead.
-    if (LargestSigma(t.position_covariance()) > o.max_position_sigma_m &&
-        !(t.confirmed() && unseen_by_sensors(t)))
+    if (LargestSigma(t.position_covariance()) > o.max_position_sigma_m && !(t.confirmed() && unseen))
       dead[i] = 1;
   }
   // Merged tracks: keep the confirmed one, else the older one.
@@ -362,13 +362,14 @@ void Tracker::Manage(const TrackerInput& input, TrackerResult& result,
     while (hist.size() > 1 && hist.front().first < t_ns - window_ns) hist.erase(hist.begin());
     const double speed = t.velocity_mps.norm();
     const double displacement = hist.empty() ? 0.0 : (t.position_m - hist.front().second).norm();
-    if (hit) {
-      s.early_evidence = s.in_free_space && t.age_s >= o.moving_min_age_s && speed > o.moving_on_speed_mps &&
-                         displacement >= o.early_min_displacement_m;
-    }
+    // The conditions for becoming moving, with the displacement it must have made.
+    const auto moving_conditions = [&](double min_displacement_m) {
+      return s.in_free_space && t.age_s >= o.moving_min_age_s && speed > o.moving_on_speed_mps &&
+             displacement >= min_displacement_m;
+    };
+    if (hit) s.early_evidence = moving_conditions(o.early_min_displacement_m);
     if (!t.moving) {
-      const bool evidence = s.in_free_space && t.age_s >= o.moving_min_age_s && speed > o.moving_on_speed_mps &&
-                            displacement >= o.moving_min_displacement_m;
+      const bool evidence = moving_conditions(o.moving_min_displacement_m);
       if (!hit) {
         // a coast neither adds nor breaks evidence (but never completes it)
       } else if (!evidence) {

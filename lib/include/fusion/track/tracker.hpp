@@ -55,15 +55,15 @@ struct TrackerOptions {
   int confirm_hits = 3;                  ///< updates; a tentative track is confirmed after this many hits ...
   int confirm_window = 5;                ///< ... within its last this many updates (M of N)
   double max_coast_tentative_s = 0.3;    ///< seconds; a tentative track not hit for longer is deleted
-  double max_coast_confirmed_s = 1.0;    ///< seconds; a confirmed track missed for longer while predicted
-                                         ///< inside the sensors' view is deleted
+  /// seconds; a confirmed track missed for longer while predicted inside the sensors' view is deleted
+  double max_coast_confirmed_s = 1.0;
   /// seconds; a confirmed track not hit for longer is deleted wherever it is: time a (maybe)
   /// moving track is predicted outside the sensors' field of view (TrackerInput::in_view; a person
   /// behind the robot is not missed but not looked at) does not count towards max_coast_confirmed_s
   /// (>= max_coast_confirmed_s; while unseen, max_position_sigma_m does not apply: this does).
   double max_coast_unseen_s = 3.0;
-  double max_position_sigma_m =
-      1.0;  ///< metres; a track whose position 1-sigma (largest axis) exceeds this while in view is deleted
+  /// metres; a track whose position 1-sigma (largest axis) exceeds this while in view is deleted
+  double max_position_sigma_m = 1.0;
   double merge_distance_m = 0.3;         ///< metres; two tracks closer than this ...
   double merge_speed_difference_mps = 0.4;  ///< ... whose velocities differ by less than this are one: the younger is deleted
   double moving_on_speed_mps = 0.3;      ///< m/s; speed above which a track may become moving
