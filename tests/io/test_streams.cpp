@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <limits>
 
 #include "common/test_paths.hpp"
@@ -170,29 +171,55 @@ TEST(Streams, BadNumberAndBadTimestamp) {
 // else bad input naming the file, line and column.
 TEST(Streams, NanAndInfWhereTheContractAllowsNoneNameFileLineAndColumn) {
   const fs::path root = test::ScratchDir();
+  // One case per column the contract wants finite: stream, header, rows (with B for the bad
+  // value), the reader, and what the message must name.
+  struct Case {
+    const char* stream;
+    const char* header;
+    std::string rows;
+    std::function<void(const fs::path&)> read;
+    std::vector<std::string> names;
+  };
+  const auto pose = [](const fs::path& d) { ReadPoseStream(d); };
+  const auto odom = [](const fs::path& d) { ReadOdometryStream(d); };
+  const auto cmd = [](const fs::path& d) { ReadCmdVelStream(d); };
+  const auto scan = [](const fs::path& d) { ReadScanStream(d); };
+  const std::vector<Case> cases = {
+      {"pose",
+       kPoseHeader,
+       "10,0,0,0\n20,1,B,0\n",
+       pose,
+       {"pose/data.csv:3", "column 3", "y must be finite"}},
+      {"pose", kPoseHeader, "10,0,0,B\n", pose, {"pose/data.csv:2", "column 4", "theta must be finite"}},
+      {"odometry",
+       kOdometryHeader,
+       "10,0,0,0,0,B\n",
+       odom,
+       {"odometry/data.csv:2", "column 6", "omega must be finite"}},
+      {"odometry",
+       kOdometryHeader,
+       "10,B,0,0,0,0\n",
+       odom,
+       {"odometry/data.csv:2", "column 2", "x must be finite"}},
+      {"cmd_vel", kCmdVelHeader, "10,B,0\n", cmd, {"cmd_vel/data.csv:2", "column 2", "v must be finite"}},
+      {"laser",
+       kScanHeader,
+       "10,-1,B,0.1,5,1,2\n",
+       scan,
+       {"laser/data.csv:2", "column 3", "angle_increment must be finite"}},
+      {"laser",
+       kScanHeader,
+       "10,-1,0.1,0.1,B,1,2\n",
+       scan,
+       {"laser/data.csv:2", "column 5", "range_max must be finite"}},
+  };
   for (const char* bad : {"nan", "inf", "-inf", "NaN"}) {
-    const std::string b = bad;
-    WriteFile(DataCsv(root / "pose"), std::string(kPoseHeader) + "\n10,0,0,0\n20,1," + b + ",0\n");
-    ExpectInputError([&] { ReadPoseStream(root / "pose"); },
-                     {"pose/data.csv:3", "column 3", "y must be finite"});
-    WriteFile(DataCsv(root / "pose"), std::string(kPoseHeader) + "\n10,0,0," + b + "\n");
-    ExpectInputError([&] { ReadPoseStream(root / "pose"); },
-                     {"pose/data.csv:2", "column 4", "theta must be finite"});
-    WriteFile(DataCsv(root / "odometry"), std::string(kOdometryHeader) + "\n10,0,0,0,0," + b + "\n");
-    ExpectInputError([&] { ReadOdometryStream(root / "odometry"); },
-                     {"odometry/data.csv:2", "column 6", "omega must be finite"});
-    WriteFile(DataCsv(root / "odometry"), std::string(kOdometryHeader) + "\n10," + b + ",0,0,0,0\n");
-    ExpectInputError([&] { ReadOdometryStream(root / "odometry"); },
-                     {"odometry/data.csv:2", "column 2", "x must be finite"});
-    WriteFile(DataCsv(root / "cmd_vel"), std::string(kCmdVelHeader) + "\n10," + b + ",0\n");
-    ExpectInputError([&] { ReadCmdVelStream(root / "cmd_vel"); },
-                     {"cmd_vel/data.csv:2", "column 2", "v must be finite"});
-    WriteFile(DataCsv(root / "laser"), std::string(kScanHeader) + "\n10,-1," + b + ",0.1,5,1,2\n");
-    ExpectInputError([&] { ReadScanStream(root / "laser"); },
-                     {"laser/data.csv:2", "column 3", "angle_increment must be finite"});
-    WriteFile(DataCsv(root / "laser"), std::string(kScanHeader) + "\n10,-1,0.1,0.1," + b + ",1,2\n");
-    ExpectInputError([&] { ReadScanStream(root / "laser"); },
-                     {"laser/data.csv:2", "column 5", "range_max must be finite"});
+    for (const Case& c : cases) {
+      std::string rows = c.rows;
+      rows.replace(rows.find('B'), 1, bad);
+      WriteFile(DataCsv(root / c.stream), std::string(c.header) + "\n" + rows);
+      ExpectInputError([&] { c.read(root / c.stream); }, c.names);
+    }
   }
   // Ranges may be nan or inf: no return.
   WriteFile(DataCsv(root / "laser"), std::string(kScanHeader) + "\n10,-1,0.1,0.1,5,nan,inf,-inf,2\n");

@@ -331,7 +331,7 @@ TEST(TrackManagement, ConfirmationNeedsMOfNAndAVanishedTrackIsDeletedAfterItsCoa
     ASSERT_LT(kept_for, 10.0);
   }
   EXPECT_GT(kept_for, o.max_coast_confirmed_s + 0.5);
-  EXPECT_NEAR(kept_for, std::min(o.max_coast_unseen_s, kept_for), 1e-9);
+  EXPECT_LE(kept_for, o.max_coast_unseen_s + 1e-9);
   EXPECT_GT(kept_for, o.max_coast_unseen_s - 0.05) << "deleted by its sigma before max_coast_unseen_s";
   // A flicker (hit, miss, miss, miss) never confirms.
   Tracker flicker(o);
