@@ -26,6 +26,17 @@ MovingObstacle Person(Vec2 p, Vec2 v) {
   return ob;
 }
 
+// The robot at the origin heading +x at 0.5 m/s towards (3, 0), its samples kept.
+DwaInput Cruising(const PlanningGrid& g) {
+  DwaInput in;
+  in.pose_map = {0.0, 0.0, 0.0};
+  in.current = {0.5, 0.0};
+  in.target_map = {3.0, 0.0};
+  in.grid = g.View();
+  in.keep_samples = true;
+  return in;
+}
+
 TEST(PredictedDisc, CentreMovesAtConstantVelocityAndRadiusAddsPersonalSpace) {
   PredictionOptions o;
   o.process_noise_m2ps3 = 0.0;
@@ -113,12 +124,7 @@ TEST(HardConstraint, BrakingIntoACrossingPersonsWayIsInadmissibleWhereTheStaticD
   DwaOptions o;
   const FootprintModel fp(o.footprint, kRes);
   const PlanningGrid g = MakeEmptyGrid(6.0, 6.0, kRes, Vec2(-3.0, -3.0));
-  DwaInput in;
-  in.pose_map = {0.0, 0.0, 0.0};
-  in.current = {0.5, 0.0};
-  in.target_map = {3.0, 0.0};
-  in.grid = g.View();
-  in.keep_samples = true;
+  DwaInput in = Cruising(g);
   const DwaResult free = RunDwa(o, fp, in);
   in.moving_obstacles = {Person({0.6, -0.6}, {0.0, 1.0})};
   const DwaResult with = RunDwa(o, fp, in);
@@ -130,6 +136,44 @@ TEST(HardConstraint, BrakingIntoACrossingPersonsWayIsInadmissibleWhereTheStaticD
       EXPECT_FALSE(s.admissible) << s.u.v_mps;
     }
   }
+}
+
+TEST(HardConstraint, AThreatenedRobotInACrossingPersonsWayMayGoOnWhenThatEscapesButNotWhenItMeetsThem) {
+  // The robot at 0.5 m/s heading +x; a person 1.8 m to its right, 0.3 m ahead, crossing its line at
+  // 0.8 m/s: they reach the standing robot (0.3 m off their line), braking (0.3 m) takes it into
+  // their way while it still moves, and going on at 0.5 m/s passes them.
+  DwaOptions o;
+  const FootprintModel fp(o.footprint, kRes);
+  const PlanningGrid g = MakeEmptyGrid(8.0, 8.0, kRes, Vec2(-4.0, -4.0));
+  DwaInput in = Cruising(g);
+  MovingObstacle person = Person({0.3, -1.8}, {0.0, 0.8});
+  person.covariance.diagonal() << 0.01, 0.01, 0.04, 0.04;  // its inflated discs are wider than the mean
+  in.moving_obstacles = {person};
+  const Velocity on{0.5, 0.0};
+  const MovingEvaluation e = EvaluateAgainstMovingObstacles(o, fp, in.pose_map, on, in.moving_obstacles);
+  EXPECT_TRUE(e.threatened);
+  EXPECT_TRUE(e.contact);  // braking on the straight line is deeper in the disc than standing
+  EXPECT_TRUE(e.escape);   // going on misses where the person walks
+  const DwaResult r = RunDwa(o, fp, in);
+  ASSERT_TRUE(r.found);
+  EXPECT_GE(r.command.v_mps, 0.45);  // goes on instead of braking into the person's lane
+  EXPECT_TRUE(r.best.escape);
+  // The same escape checked independently: the straight line at 0.5 m/s never comes within the
+  // robot's radius + the person's + personal space of the person's walk (sampled every 10 ms).
+  double closest = 1e9;
+  for (double t = 0.0; t <= o.prediction.horizon_s; t += 0.01)
+    closest = std::min(closest, (Vec2(0.5 * t, 0.0) - (person.position_m + t * person.velocity_mps)).norm());
+  EXPECT_GT(closest, o.footprint.radius_m + person.radius_m + o.prediction.personal_space_m);
+  // A faster person meets the robot going on too: no escape, nothing forward at speed is admissible.
+  in.moving_obstacles = {Person({0.4, -1.2}, {0.0, 1.0})};
+  const DwaResult fast = RunDwa(o, fp, in);
+  for (const DwaSample& s : fast.samples) {
+    if (std::abs(s.u.omega_radps) < 1e-9 && s.u.v_mps > 0.4) {
+      EXPECT_FALSE(s.admissible) << s.u.v_mps;
+      EXPECT_FALSE(s.escape);
+    }
+  }
+  EXPECT_FALSE(EvaluateAgainstMovingObstacles(o, fp, in.pose_map, on, in.moving_obstacles).escape);
 }
 
 TEST(StaticDwa, WithoutObstaclesOrWithPredictionOffTheCycleIsBitIdentical) {

@@ -139,6 +139,7 @@ struct Scene {
   double dt = 0.0;
   struct Track {
     std::vector<double> cx, cy, r, start_clearance;  // per step k = 0..steps
+    double r_mean = 0.0;     // the disc without its uncertainty (radius + personal space), m
     std::vector<double> rr;  // circle footprint: (footprint radius + r)^2, contact when the squared distance is below
     std::vector<double> rr_near;  // (footprint radius + r + near_m)^2
     double lo_x = 0.0, lo_y = 0.0, hi_x = 0.0, hi_y = 0.0;  // bounding box of all its discs
@@ -151,6 +152,7 @@ struct Scene {
   };
   std::vector<Track> tracks;
   bool threatened = false;
+  bool hit_standing = false;  // a mean disc (no uncertainty) reaches the standing robot: escapes allowed
 };
 
 Scene PrepareScene(const DwaOptions& o, const FootprintModel& fp, const DwaInput& in) {
@@ -175,6 +177,7 @@ Scene PrepareScene(const DwaOptions& o, const FootprintModel& fp, const DwaInput
     tr.vx = ob.velocity_mps.x();
     tr.vy = ob.velocity_mps.y();
     tr.speed = ob.velocity_mps.norm();
+    tr.r_mean = ob.radius_m + o.prediction.personal_space_m;
     for (size_t k = 0; k < n; ++k) {
       const PredictedDisc d = PredictDisc(ob, static_cast<double>(k) * sc.dt, o.prediction);
       tr.cx[k] = d.centre_m.x();
@@ -198,6 +201,11 @@ Scene PrepareScene(const DwaOptions& o, const FootprintModel& fp, const DwaInput
         tr.reach_speed = std::min(tr.reach_speed, std::max(gap, 0.0) / (static_cast<double>(k) * sc.dt));
       }
       if (tr.start_clearance[k] <= 0.0) sc.threatened = true;
+      if (!sc.hit_standing && tr.start_clearance[k] <= 0.0 &&
+          internal::DiscClearance(fp.footprint(), in.pose_map.x, in.pose_map.y, c0, s0, tr.cx[k], tr.cy[k],
+                                  tr.r_mean) <= 0.0) {
+        sc.hit_standing = true;
+      }
     }
     sc.tracks.push_back(std::move(tr));
   }
@@ -417,6 +425,26 @@ MovingCheck CheckMoving(const DwaOptions& o, const FootprintModel& fp, const Sce
   return m;
 }
 
+// An escape of a threatened robot: the roll-out, continued at its last step's velocity up to the
+// prediction horizon (the robot keeps going; the cycles after check the map ahead as it comes),
+// misses every obstacle's mean disc (its uncertainty left out: where the person most likely is).
+bool MissesMeanDiscs(const FootprintModel& fp, const Scene& sc, const Poses& p) {
+  const Footprint& f = fp.footprint();
+  const size_t K = static_cast<size_t>(sc.steps);
+  const double ex = K > 0 ? p.x[K] - p.x[K - 1] : 0.0, ey = K > 0 ? p.y[K] - p.y[K - 1] : 0.0;
+  for (const Scene::Track& tr : sc.tracks) {
+    for (size_t k = 1; k < tr.cx.size(); ++k) {
+      const size_t j = std::min(k, K);
+      const double beyond = static_cast<double>(k - j);
+      if (internal::DiscClearance(f, p.x[j] + beyond * ex, p.y[j] + beyond * ey, p.c[j], p.s[j], tr.cx[k],
+                                  tr.cy[k], tr.r_mean) <= 0.0) {
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
 // Reverse evasion: every pose of the roll-out on observed free cells (the rear half of the
 // footprint's outline, where it moves into, checked at least every half cell of travel).
 bool ReverseStaysOnObservedCells(const GridView& grid, const FootprintModel& fp, const Poses& p, int steps) {
@@ -487,6 +515,7 @@ MovingEvaluation EvaluateAgainstMovingObstacles(const DwaOptions& o, const Footp
   const MovingCheck m = CheckMoving(o, fp, scene, poses, u, true);
   r.ttc_s = m.ttc_s;
   r.contact = m.contact;
+  r.escape = scene.hit_standing && m.contact && MissesMeanDiscs(fp, scene, poses);
   r.threatened = scene.threatened;
   return r;
 }
@@ -557,12 +586,14 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
         s.admissible = IsAdmissible(o, s.u, e.dis_m, e.angle_to_contact_rad);
         if (dynamic && s.admissible) {  // a sample the map already refuses needs no more checks
           const MovingCheck m = CheckMoving(o, fp, scene, poses, s.u, false);
+          const bool escape = scene.hit_standing && m.contact && MissesMeanDiscs(fp, scene, poses);
+          s.escape = escape;
           s.ttc_s = m.ttc_s;
           s.ttc = PeopleTerm(m, horizon, o.prediction.near_m);
           // Evasion below v_min: only on cells observed free, clear of the map for the whole horizon.
           const bool bad_reverse = v < o.v_min_mps &&
                                    (e.collides() || !ReverseStaysOnObservedCells(in.grid, fp, poses, o.Steps()));
-          s.moving_contact = m.contact || bad_reverse;
+          s.moving_contact = (m.contact && !escape) || bad_reverse;
           if (s.admissible && s.moving_contact) {
             s.admissible = false;
             ++r.moving_rejected_count;

@@ -28,7 +28,13 @@
 //    AND is deeper in it than the robot would be standing at its current pose (passive safety:
 //    the robot is never moving into a person; standing still is always admissible, so a person
 //    walking at the robot does not freeze the DWA, and a robot already inside an uncertain disc may
-//    still move out of it).
+//    still move out of it). Except an escape: when the robot standing is hit by where the person
+//    most likely walks (a mean disc, radius + personal space without the uncertainty, reaches its
+//    footprint within the horizon: braking is no refuge), a sample whose roll-out, continued at its final
+//    velocity up to prediction.horizon_s, misses every obstacle's mean disc (radius + personal
+//    space, without the uncertainty) is admissible although braking on its curve would be
+//    deeper in a disc: a robot braking in a crossing person's lane stops where the person walks,
+//    one that goes on may be out of it in time (DwaSample::escape).
 //  * Score: G += prediction.ttc_weight * people, people in [0, 1]: 0.5 t_c / H when the sample's
 //    trajectory, then standing at its end up to H = max(prediction.horizon_s, horizon_s), first
 //    overlaps a disc at t_c (time to collision), else 0.5 + 0.5 min(clearance, near_m) / near_m.
@@ -146,6 +152,8 @@ struct MovingEvaluation {
   double ttc_s = std::numeric_limits<double>::infinity();  ///< first overlap of the constant-(v, omega) trajectory, s
   bool contact = false;     ///< the hard constraint fails: braking along it overlaps a disc deeper than standing
   bool threatened = false;  ///< a predicted disc reaches the robot's footprint at `start` within the horizon
+  bool escape = false;      ///< contact, but a mean disc hits the standing robot and this misses them all:
+                            ///< admissible (file comment)
 };
 /// Rolls out (v, omega) from `start` over options.horizon_s and checks it against the predicted
 /// discs of `obstacles` (options.prediction; disabled or none: the default, nothing found).
@@ -182,6 +190,7 @@ struct DwaSample {
   double ttc_s = std::numeric_limits<double>::infinity();
   double ttc = 0.0;
   bool moving_contact = false;  ///< inadmissible because of a moving obstacle (or, reversing, unseen space)
+  bool escape = false;          ///< admissible only as an escape of a threatened robot (see the file comment)
   double G = -std::numeric_limits<double>::infinity();
   bool admissible = false;
 };
