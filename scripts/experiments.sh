@@ -107,20 +107,33 @@ for s in scenarios:
         for q in predictions:
             n, a, b, c, d, e, t = summary([runs[(s, p, q, k)] for k in range(1, seeds + 1)])
             md.append(f"| {s} | {p} | {q} | {n} | {a} | {b} | {c} | {d} | {e} | {t} |")
-md += ["", "## All scenarios together", "", "| planner | prediction | runs | success | collision | timeout | min clearance to people [m] mean / worst |",
-       "| --- | --- | --- | --- | --- | --- | --- |"]
+md += ["", "## All scenarios together", "", "Avoidable collisions: every collision but those with a person that no held command escaped once they set off (see What was hit).", "",
+       "| planner | prediction | runs | success | collision | avoidable collisions | timeout | min clearance to people [m] mean / worst |",
+       "| --- | --- | --- | --- | --- | --- | --- | --- |"]
 for p in planners:
     for q in predictions:
         n, a, b, c, d, e, t = summary([r for (s, pp, qq, k), r in runs.items() if pp == p and qq == q])
-        md.append(f"| {p} | {q} | {n} | {a} | {b} | {c} | {e} |")
+        rs = [r for (s, pp, qq, k), r in runs.items() if pp == p and qq == q]
+        avoidable = sum(1 for r in rs if r["collided"] and not (r.get("collision_kind") == "person" and
+                        r.get("person_set_off_s", -1) >= 0 and r.get("escape_deadline_s", -1) < r["person_set_off_s"]))
+        md.append(f"| {p} | {q} | {n} | {a} | {b} | {avoidable} | {c} | {e} |")
 md += ["", "## What was hit", "",
        "Each contact with the robot's speed at that instant: a robot that had stopped and was walked into by a",
-       "(non-reactive) walker is listed as standing; it still counts as a collision above.", ""]
+       "(non-reactive) walker is listed as standing; it still counts as a collision above. For a person, the",
+       "judge's escape analysis on the truth (`fusion::sim::LatestEscapeS`): the latest instant from which one held",
+       "command (9 x 11 over the robot's limits, at its acceleration limits) still kept the robot clear of everything;",
+       "when that lies before the person set off, no robot reacting to the person's motion could have avoided them.", ""]
 hits = {}
 for (s, p, q, seed), r in sorted(runs.items()):
     if r["collided"]:
         v = r.get("collision_speed_mps", 0.0)
         how = "the robot standing: walked into" if v < 0.05 else f"the robot at {v:.2f} m/s"
+        if r.get("collision_kind") == "person" and r.get("person_set_off_s", -1) >= 0:
+            d, off = r.get("escape_deadline_s", -1), r["person_set_off_s"]
+            if d < off:
+                how += f"; unavoidable once they set off {r['time_s'] - off:.1f} s before (no held command escaped after that)"
+            else:
+                how += f"; avoidable: a held command still escaped {r['time_s'] - d:.1f} s before, {d - off:.1f} s after they set off"
         hits.setdefault((s, p, q), []).append(f"seed {seed}: {r['collision_object']} ({r['collision_kind']}) at {r['time_s']:.1f} s, {how}")
 for (s, p, q), v in sorted(hits.items()): md.append(f"- {s} / {p} / prediction {q}: " + "; ".join(v))
 if not hits: md.append("- nothing")

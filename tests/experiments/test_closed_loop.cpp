@@ -294,5 +294,49 @@ TEST(Evaluation, ClearanceToPrimitivesIsExact) {
   EXPECT_EQ(w.objects[q.object].name, "seat");
 }
 
+// A world of one person (radius 0.25 m) walking from `from` to `to` once, setting off at start_s.
+World Walker(const Vec2& from, const Vec2& to, double speed_mps, double start_s) {
+  World w;
+  Person p;
+  p.waypoints_xy = {from, to};
+  p.speed_mps = speed_mps;
+  p.start_time_s = start_s;
+  p.mode = WalkMode::kOnce;
+  p.radius_m = 0.25;
+  AddPerson(w, p, "walker");
+  return w;
+}
+
+// The judge's escape analysis against bounds worked out by hand: a standing robot facing +y, a
+// person walking along y = 0 at it at 0.5 m/s, passing x = 0 at t = 14 s. No motion escapes after
+// 12.5 s (from rest at 0.5 m/s^2 up to 0.5 m/s the robot needs 1.5 s to be the two radii, 0.5 m,
+// off the person's line when they pass); driving straight on escapes from 12.086 s (the tangency,
+// solved numerically off-line), so the analysis, stepping back by 0.1 s from 12.9 s, finds 12.0 s
+// or later.
+TEST(Evaluation, LatestEscapeOfAStandingRobotMatchesTheClosedFormAndAPersonSettingOffAtItIsUnavoidable) {
+  const World w = Walker({-6.0, 0.0}, {6.0, 0.0}, 0.5, 2.0);
+  const WorldClearance wc(w, 1.0);
+  const double t_pass = 2.0 + 6.0 / 0.5;                                      // the person's centre at x = 0
+  const TimeNs t_contact = SecondsToNs(t_pass - std::sqrt(0.5 * 0.5) / 0.5);  // 0.5 m away along the line
+  std::vector<RobotState> standing;
+  for (TimeNs t = 0; t <= t_contact; t += SecondsToNs(0.01))
+    standing.push_back({t, Pose2{0.0, 0.0, kPi / 2}, 0.0, 0.0});
+  const EscapeLimits lim;
+  const double deadline = LatestEscapeS(wc, 0.25, standing, t_contact, lim);
+  EXPECT_LE(deadline, t_pass - 1.5) << deadline;
+  EXPECT_GE(deadline, 12.0 - 1e-9);
+  // The same person standing 0.6 m off the robot's front and setting off at it at 1.1 m/s: no held
+  // command escapes once they walk (0.1 m to cover in 0.09 s); the latest escape lies before.
+  const World w2 = Walker({0.0, 0.6}, {0.0, -6.0}, 1.1, 3.0);
+  const WorldClearance wc2(w2, 1.0);
+  const TimeNs t_hit = SecondsToNs(3.0 + 0.1 / 1.1);
+  std::vector<RobotState> before;
+  for (TimeNs t = 0; t <= t_hit; t += SecondsToNs(0.01))
+    before.push_back({t, Pose2{0.0, 0.0, kPi / 2}, 0.0, 0.0});
+  const double d2 = LatestEscapeS(wc2, 0.25, before, t_hit, lim);
+  EXPECT_LT(d2, 3.0) << d2;
+  EXPECT_GE(d2, 0.0);  // standing there, the robot could still have left before they set off
+}
+
 }  // namespace
 }  // namespace fusion::sim

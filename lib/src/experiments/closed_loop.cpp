@@ -263,6 +263,8 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   TimeNs t = 0;
   plan::NavState last_state = plan::NavState::kTracking;
   result.trajectory.push_back({t, pose});
+  std::vector<RobotState> states{{t, pose, 0.0, 0.0}};  // the judge's record, for the escape analysis
+  int hit_object = -1;
 
   // Judges the pose at time t; returns true when the run ends.
   auto judge = [&]() {
@@ -284,6 +286,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
     if (c <= 0.0) {
       out.collided = true;
       out.collision_speed_mps = std::abs(velocity.v_mps);
+      hit_object = q.object;
       if (q.object >= 0) {
         out.collision_object = world.objects[q.object].name;
         out.collision_kind = ToString(world.objects[q.object].kind);
@@ -412,10 +415,23 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
         (std::abs(velocity.v_mps) > kMovingSpeed || std::abs(velocity.omega_radps) > kMovingSpeed))
       out.first_motion_s = NsToSeconds(t);
     result.trajectory.push_back({t, pose});
+    states.push_back({t, pose, velocity.v_mps, velocity.omega_radps});
     done = judge();
   }
 
   tm.motion_s += Since(tic);
+  // A contact with a person: could one held command still have avoided it once they set off?
+  for (const Person& person : world.people) {
+    if (!out.collided || hit_object < 0 || person.object != hit_object || polygon_robot) continue;
+    out.person_set_off_s = person.start_time_s;
+    EscapeLimits lim;
+    lim.v_min_mps = std::min(nav_options.dwa.v_min_mps, nav_options.dwa.prediction.evasion_v_min_mps);
+    lim.v_max_mps = nav_options.dwa.v_max_mps;
+    lim.omega_max_radps = nav_options.dwa.omega_max_radps;
+    lim.accel_v_mps2 = a_v;
+    lim.accel_omega_radps2 = a_w;
+    out.escape_deadline_s = LatestEscapeS(clearance, options.robot_radius_m, states, t, lim);
+  }
   out.time_s = NsToSeconds(t);
   out.final_goal_distance_m = (world.goal.translation() - pose.translation()).norm();
   out.planner_state = options.controller == Controller::kConstantCommand ? "open_loop" : plan::ToString(robot.navigator()->state());

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "fusion/core/error.hpp"
+#include "fusion/plan/kinematics.hpp"
 
 namespace fusion::sim {
 namespace {
@@ -223,6 +224,51 @@ WorldClearance::Query WorldClearance::NearestToPolygon(const std::vector<Vec2>& 
   return q;
 }
 
+double LatestEscapeS(const WorldClearance& clearance, double robot_radius_m,
+                     const std::vector<RobotState>& states, TimeNs t_contact, const EscapeLimits& lim,
+                     double lookback_s) {
+  FUSION_CHECK(robot_radius_m > 0.0 && lim.v_min_mps <= 0.0 && lim.v_max_mps > 0.0 &&
+                   lim.omega_max_radps > 0.0 && lim.accel_v_mps2 > 0.0 && lim.accel_omega_radps2 > 0.0 &&
+                   lookback_s >= 0.0,
+               "LatestEscapeS: invalid limits");
+  if (states.empty()) return -1.0;
+  constexpr double kTryEvery_s = 0.1, kStep_s = 0.02, kAfter_s = 3.0;
+  constexpr int kV = 9, kW = 11;
+  const TimeNs t_end = t_contact + SecondsToNs(kAfter_s);
+  const TimeNs step = SecondsToNs(kStep_s);
+  auto approach = [](double x, double target, double max_step) {
+    return x + std::clamp(target - x, -max_step, max_step);
+  };
+  // From state s, holding (v, w): clear until t_end?
+  auto escapes = [&](const RobotState& s0, double v_cmd, double w_cmd) {
+    Pose2 pose = s0.pose;
+    plan::Velocity u{s0.v_mps, s0.omega_radps};
+    for (TimeNs t = s0.t_ns; t < t_end; t += step) {
+      u.v_mps = approach(u.v_mps, v_cmd, lim.accel_v_mps2 * kStep_s);
+      u.omega_radps = approach(u.omega_radps, w_cmd, lim.accel_omega_radps2 * kStep_s);
+      pose = plan::ArcPose(pose, u, kStep_s);
+      if (clearance.Nearest(pose.translation(), t + step, robot_radius_m + 0.05).distance_m <= robot_radius_m)
+        return false;
+    }
+    return true;
+  };
+  const TimeNs t_first = t_contact - SecondsToNs(lookback_s);
+  size_t i = states.size();
+  for (TimeNs t0 = t_contact - SecondsToNs(kTryEvery_s); t0 >= t_first; t0 -= SecondsToNs(kTryEvery_s)) {
+    while (i > 0 && states[i - 1].t_ns > t0) --i;  // the last state at or before t0
+    if (i == 0) break;
+    const RobotState& s0 = states[i - 1];
+    for (int a = 0; a < kV; ++a) {
+      const double v = lim.v_min_mps + (lim.v_max_mps - lim.v_min_mps) * a / (kV - 1);
+      for (int b = 0; b < kW; ++b) {
+        const double w = lim.omega_max_radps * (2.0 * b / (kW - 1) - 1.0);
+        if (escapes(s0, v, w)) return NsToSeconds(s0.t_ns);
+      }
+    }
+  }
+  return -1.0;
+}
+
 std::string RunOutcomeToJson(const RunOutcome& o, double clearance_range_m, bool with_details) {
   const double clearance = std::isfinite(o.min_clearance_m) ? o.min_clearance_m : clearance_range_m;
   std::ostringstream s;
@@ -239,7 +285,11 @@ std::string RunOutcomeToJson(const RunOutcome& o, double clearance_range_m, bool
       << "  \"collision_object\": " << Quote(o.collision_object) << ",\n"
       << "  \"collision_kind\": " << Quote(o.collision_kind) << ",\n"
       << "  \"collision_speed_mps\": " << Num(o.collision_speed_mps) << ",\n"
-      << "  \"min_person_clearance_m\": " << (std::isfinite(o.min_person_clearance_m) ? Num(o.min_person_clearance_m) : std::string("null")) << ",\n"
+      << "  \"person_set_off_s\": " << Num(o.person_set_off_s) << ",\n"
+      << "  \"escape_deadline_s\": " << Num(o.escape_deadline_s) << ",\n"
+      << "  \"min_person_clearance_m\": "
+      << (std::isfinite(o.min_person_clearance_m) ? Num(o.min_person_clearance_m) : std::string("null"))
+      << ",\n"
       << "  \"final_goal_distance_m\": " << Num(o.final_goal_distance_m) << ",\n"
       << "  \"planner\": " << Quote(o.planner) << ",\n"
       << "  \"planner_state\": " << Quote(o.planner_state) << ",\n"

@@ -74,6 +74,35 @@ class WorldClearance {
   std::vector<std::vector<std::uint32_t>> buckets_;
 };
 
+/// The robot's true state at one instant (the judge's record of a run).
+struct RobotState {
+  TimeNs t_ns = 0;
+  Pose2 pose;                ///< base_link in the world frame
+  double v_mps = 0.0;        ///< linear velocity, m/s
+  double omega_radps = 0.0;  ///< angular velocity, rad/s
+};
+
+/// A differential-drive robot's limits for the escape analysis (the planner's Vm, Vd).
+struct EscapeLimits {
+  double v_min_mps = -0.25;         ///< fastest reverse, m/s (<= 0)
+  double v_max_mps = 0.5;           ///< m/s (> 0)
+  double omega_max_radps = 1.5;     ///< rad/s (> 0)
+  double accel_v_mps2 = 0.5;        ///< m/s^2 (> 0)
+  double accel_omega_radps2 = 1.5;  ///< rad/s^2 (> 0)
+};
+
+/// The judge's view of a contact (the truth, never what the robot knew): the latest instant t0 of
+/// `states` (tried every 0.1 s, back to lookback_s before the contact at t_contact) from which the
+/// disc robot of radius robot_radius_m, holding one command (v, omega) of a 9 x 11 grid over
+/// `limits` (reached at the acceleration limits), stays clear of everything `clearance` can touch,
+/// people included, from t0 until 3 s after the contact. -1 when none in the look-back. A contact
+/// with a person whose latest escape lies before the person set off could not have been avoided
+/// by any robot that reacts to the person's motion (only by one that foresaw it). Cost: up to
+/// lookback / 0.1 s x 99 roll-outs of 20 ms steps, one clearance query each (stopping at contact).
+double LatestEscapeS(const WorldClearance& clearance, double robot_radius_m,
+                     const std::vector<RobotState>& states, TimeNs t_contact, const EscapeLimits& limits,
+                     double lookback_s = 6.0);
+
 /// What happened in a run: the contract's result.json plus what explains it.
 struct RunOutcome {
   bool success = false;        ///< within the success radius of the goal, no collision, before the timeout
@@ -91,6 +120,11 @@ struct RunOutcome {
   /// The robot's speed |v| at the contact, m/s (0 when none): a walker (non-reactive in the
   /// simulator) who walks into a robot that has stopped leaves it at 0.
   double collision_speed_mps = 0.0;
+  /// A contact with a person: when the person set off (their walk's start time, s; -1 otherwise)
+  /// and the latest time from which one held command still avoided the contact (LatestEscapeS;
+  /// -1: none in the 6 s before it, or no contact with a person).
+  double person_set_off_s = -1.0;
+  double escape_deadline_s = -1.0;
   double final_goal_distance_m = 0.0;  ///< distance from the robot to the goal at the end, metres
   std::string planner_state;      ///< the navigator's last state
   bool planner_failed = false;    ///< the navigator gave up (no path or recoveries exhausted)
