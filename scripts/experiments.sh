@@ -66,6 +66,7 @@ seeds, elapsed = int(seeds), int(elapsed)
 planners, predictions = planners.split(), predictions.split()
 cols = ["scenario", "planner", "prediction", "seed", "success", "collided", "timed_out", "time_s", "path_length_m",
         "min_clearance_m", "min_person_clearance_m", "collision_object", "collision_kind", "collision_speed_mps"]
+REACTION_S = 0.3  # s: see "What was hit"
 rows, runs = [], {}
 sim_time = cpu_wall = 0.0
 for s in scenarios:
@@ -107,7 +108,7 @@ for s in scenarios:
         for q in predictions:
             n, a, b, c, d, e, t = summary([runs[(s, p, q, k)] for k in range(1, seeds + 1)])
             md.append(f"| {s} | {p} | {q} | {n} | {a} | {b} | {c} | {d} | {e} | {t} |")
-md += ["", "## All scenarios together", "", "Avoidable collisions: every collision but those with a person that no held command escaped once they set off (see What was hit).", "",
+md += ["", "## All scenarios together", "", "Avoidable collisions: every collision but those with a person that no held command escaped 0.3 s after they set off (see What was hit).", "",
        "| planner | prediction | runs | success | collision | avoidable collisions | timeout | min clearance to people [m] mean / worst |",
        "| --- | --- | --- | --- | --- | --- | --- | --- |"]
 for p in planners:
@@ -115,14 +116,15 @@ for p in planners:
         n, a, b, c, d, e, t = summary([r for (s, pp, qq, k), r in runs.items() if pp == p and qq == q])
         rs = [r for (s, pp, qq, k), r in runs.items() if pp == p and qq == q]
         avoidable = sum(1 for r in rs if r["collided"] and not (r.get("collision_kind") == "person" and
-                        r.get("person_set_off_s", -1) >= 0 and r.get("escape_deadline_s", -1) < r["person_set_off_s"]))
+                        r.get("person_set_off_s", -1) >= 0 and r.get("escape_deadline_s", -1) < r["person_set_off_s"] + REACTION_S))
         md.append(f"| {p} | {q} | {n} | {a} | {b} | {avoidable} | {c} | {e} |")
 md += ["", "## What was hit", "",
        "Each contact with the robot's speed at that instant: a robot that had stopped and was walked into by a",
        "(non-reactive) walker is listed as standing; it still counts as a collision above. For a person, the",
        "judge's escape analysis on the truth (`fusion::sim::LatestEscapeS`): the latest instant from which one held",
        "command (9 x 11 over the robot's limits, at its acceleration limits) still kept the robot clear of everything;",
-       "when that lies before the person set off, no robot reacting to the person's motion could have avoided them.", ""]
+       f"when that lies before {REACTION_S} s after the person set off (the time to see a walk begin: the tracker's 0.15 m at",
+       "1.1 m/s is 0.14 s, plus a scan and a control period), no robot reacting to the person's motion could have avoided them.", ""]
 hits = {}
 for (s, p, q, seed), r in sorted(runs.items()):
     if r["collided"]:
@@ -130,8 +132,8 @@ for (s, p, q, seed), r in sorted(runs.items()):
         how = "the robot standing: walked into" if v < 0.05 else f"the robot at {v:.2f} m/s"
         if r.get("collision_kind") == "person" and r.get("person_set_off_s", -1) >= 0:
             d, off = r.get("escape_deadline_s", -1), r["person_set_off_s"]
-            if d < off:
-                how += f"; unavoidable once they set off {r['time_s'] - off:.1f} s before (no held command escaped after that)"
+            if d < off + REACTION_S:
+                how += f"; unavoidable once they set off {r['time_s'] - off:.1f} s before (no held command escaped {REACTION_S} s after that)"
             else:
                 how += f"; avoidable: a held command still escaped {r['time_s'] - d:.1f} s before, {d - off:.1f} s after they set off"
         hits.setdefault((s, p, q), []).append(f"seed {seed}: {r['collision_object']} ({r['collision_kind']}) at {r['time_s']:.1f} s, {how}")

@@ -29,7 +29,7 @@
 #include "fusion/plan/costmap_map.hpp"
 #include "fusion/plan/navigator.hpp"
 #include "fusion/pipeline/log_replay.hpp"
-#include "fusion/plan/options_yaml.hpp"
+#include "fusion/pipeline/options_yaml.hpp"
 
 namespace fs = std::filesystem;
 using namespace fusion;
@@ -136,8 +136,9 @@ int Run(const Args& a) {
                      Num(1.0 / plan::DwaOptions::kMinControlPeriodS) + "] Hz");
   if (a.layers != "fused" && a.layers != "lidar") throw InputError("--layers: '" + a.layers + "' is not fused or lidar");
   const Pose2 goal = ParseGoal(a.goal);
-  plan::NavigatorOptions options;
-  if (!a.config.empty()) options = plan::ReadNavigatorOptions(a.config);
+  pipeline::RobotConfig config;
+  if (!a.config.empty()) config = pipeline::ReadRobotConfig(a.config);
+  plan::NavigatorOptions& options = config.navigator;
   // The dynamic window spans what the accelerations reach until the next tick.
   options.dwa.control_period_s = 1.0 / a.rate_hz;
   options.Validate();
@@ -148,6 +149,7 @@ int Run(const Args& a) {
   // re-plans in the tick). The LiDAR-only robot is the same pipeline without the cameras.
   pipeline::PipelineOptions robot_options;
   robot_options.navigator = options;
+  robot_options.tracking = config.tracking;
   robot_options.background_replan = false;
   pipeline::LogReplayOptions replay_options;
   replay_options.depth = layers == plan::PlanLayers::kFused;
@@ -247,7 +249,7 @@ int Run(const Args& a) {
     }
   }
   io::WriteTextFile(out.path() / "plan.csv", csv.str());
-  io::WriteTextFile(out.path() / "plan.yaml", plan::NavigatorOptionsToYaml(options));
+  io::WriteTextFile(out.path() / "plan.yaml", pipeline::RobotConfigToYaml(config));
 
   const costmap::Grid<costmap::CellState> cells =
       layers == plan::PlanLayers::kFused ? replay.costmap().fused() : plan::FuseStaticAndLidar(replay.costmap());
@@ -293,7 +295,7 @@ int main(int argc, char** argv) {
   app.add_option("--log", a.log, "log directory")->required();
   app.add_option("--goal", a.goal, "goal X,Y or X,Y,THETA in the pose frame (metres, radians)")->required();
   app.add_option("--out", a.out, "output directory (written atomically; an existing one is replaced only when it is this tool's earlier output, see --overwrite)")->required();
-  app.add_option("--config", a.config, "planner options YAML (sections dwa, global, oscillation, navigator)");
+  app.add_option("--config", a.config, "the robot's options YAML: the planner's sections dwa, global, oscillation, navigator and the tracker's, tracking (fusion/pipeline/options_yaml.hpp; fusion-sim's planner.yaml is one)");
   app.add_option("--layers", a.layers, "map to plan on: fused (static+LiDAR+camera) or lidar (static+LiDAR)")
       ->capture_default_str();
   app.add_option("--rate", a.rate_hz,

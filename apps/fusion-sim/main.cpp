@@ -22,7 +22,7 @@
 #include "fusion/io/cli.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/map.hpp"
-#include "fusion/plan/options_yaml.hpp"
+#include "fusion/pipeline/options_yaml.hpp"
 #include "fusion/experiments/closed_loop.hpp"
 #include "fusion/experiments/scenario.hpp"
 #include "fusion/sim/sensors.hpp"
@@ -133,7 +133,11 @@ int Run(const Args& a) {
 
   // ---- Options ----
   sim::ClosedLoopOptions o;
-  if (!a.planner_config.empty()) o.navigator = plan::ReadNavigatorOptions(a.planner_config);
+  if (!a.planner_config.empty()) {
+    const pipeline::RobotConfig config = pipeline::ReadRobotConfig(a.planner_config, {o.navigator, o.tracking});
+    o.navigator = config.navigator;
+    o.tracking = config.tracking;
+  }
   std::string planner = a.planner.empty() ? (map_form ? "lidar" : "fused") : a.planner;
   if (planner == "fused") {
     o.planner = sim::PlannerMode::kFused;
@@ -196,7 +200,7 @@ int Run(const Args& a) {
   fs::create_directories(out.path() / "map");
   io::WriteMap(out.path() / "map" / "map.yaml", log_map);
   costmap::WriteLayerMaps(*result.costmap, out.path() / "costmap");
-  io::WriteTextFile(out.path() / "planner.yaml", plan::NavigatorOptionsToYaml(o.navigator));
+  io::WriteTextFile(out.path() / "planner.yaml", pipeline::RobotConfigToYaml({o.navigator, o.tracking}));
   io::WriteTextFile(out.path() / "result.json", sim::RunOutcomeToJson(r, o.clearance_range_m));
   io::WriteTextFile(out.path() / "details.json", sim::RunOutcomeToJson(r, o.clearance_range_m, true));
   io::WriteTextFile(out.path() / "planner_events.csv", observer.EventsCsv());
@@ -250,7 +254,7 @@ int main(int argc, char** argv) {
   app.add_flag("--known-map", a.known_map, "the robot's static layer holds the map (--map) or every static obstacle (--world); "
                                            "default: none with --map, the scenario's static_map with --world");
   app.add_option("--static-map", a.static_map, "--world form: none|walls|all overrides the scenario's static_map");
-  app.add_option("--planner-config", a.planner_config, "navigator options YAML (plan module layout); --v-max and the robot radius override it")
+  app.add_option("--planner-config", a.planner_config, "the robot's options YAML: the planner's sections dwa, global, oscillation, navigator and the tracker's, tracking (fusion/pipeline/options_yaml.hpp; fusion-sim's planner.yaml is one); --v-max and the robot radius override it")
       ->check(CLI::ExistingFile);
   app.add_option("--depth-decimation", a.depth_decimation, "render the 848x480 depth cameras at 1/N resolution, same field of view "
                                                            "(default 4: 212x120; 1 = full resolution, ~8x slower with the log)");

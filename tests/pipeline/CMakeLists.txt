@@ -7,3 +7,5 @@ if(TARGET fusion-project)
 endif()
 # People: a rendered person tracked, cleared from the layers, handed to the navigator.
 fusion_add_test(NAME test_pipeline_people SOURCES test_pipeline_people.cpp DEPS fusion::pipeline fusion::sim)
+# The robot's options file: the planner's and the tracker's sections.
+fusion_add_test(NAME test_pipeline_options SOURCES test_options_yaml.cpp DEPS fusion::pipeline)

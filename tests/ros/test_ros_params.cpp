@@ -18,7 +18,9 @@ TEST(NodeParams, SameNamesAsTheToolsAndStrict) {
   EXPECT_EQ(defaults.live.navigator.dwa.v_max_mps, plan::NavigatorOptions{}.dwa.v_max_mps);
   const fros::NodeOptions o = fros::ReadNodeOptions(
       io::LoadYamlString("{scan_topic: /laser, depth_timeout: 0.3, max_height: 1.0, window: 10,"
-                         " dwa: {v_max_mps: 0.35}, navigator: {lookahead_m: 1.5}}", "t"),
+                         " dwa: {v_max_mps: 0.35}, navigator: {lookahead_m: 1.5},"
+                         " tracking: {gate_chi2: 5.99, detection: {cluster_gap_m: 0.2}}}",
+                         "t"),
       "params");
   EXPECT_EQ(o.scan_topic, "/laser");
   EXPECT_EQ(o.stale.depth_timeout_s, 0.3);
@@ -26,6 +28,9 @@ TEST(NodeParams, SameNamesAsTheToolsAndStrict) {
   EXPECT_EQ(o.live.costmap.window_m, 10.0);
   EXPECT_EQ(o.live.navigator.dwa.v_max_mps, 0.35);
   EXPECT_EQ(o.live.navigator.lookahead_m, 1.5);
+  EXPECT_EQ(o.live.tracking.gate_chi2, 5.99);  // ~tracking/...: the robot's options file's section
+  EXPECT_EQ(o.live.tracking.detection.cluster_gap_m, 0.2);
+  EXPECT_EQ(o.live.tracking.confirm_hits, track::TrackerOptions{}.confirm_hits);
   // roscpp passes `_depth_topics:='[a, b]'` from the command line as the string "[a, b]".
   for (const char* given : {"{depth_topics: '[/a/image, /b/image]'}", "{depth_topics: '/a/image,/b/image'}",
                             "{depth_topics: [/a/image, /b/image]}"}) {
@@ -43,6 +48,7 @@ TEST(NodeParams, SameNamesAsTheToolsAndStrict) {
   };
   EXPECT_NE(message("{scan_timout: 0.5}").find("scan_timout"), std::string::npos);
   EXPECT_NE(message("{dwa: {v_max: 0.5}}").find("v_max"), std::string::npos);
+  EXPECT_NE(message("{tracking: {gate_chi: 9}}").find("params: tracking.gate_chi"), std::string::npos);
   EXPECT_NE(message("{pose_source: gps}").find("pose_source"), std::string::npos);
   EXPECT_NE(message("{scan_timeout: fast}").find("scan_timeout"), std::string::npos);
   EXPECT_NE(message("{map_topic: map, map_file: m.yaml}").find("map_topic"), std::string::npos);

@@ -206,6 +206,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   po.navigator = options.navigator;
   po.navigator.dwa.footprint = options.RobotFootprint();
   po.track_people = options.predict_people;
+  po.tracking = options.tracking;
   po.navigator.dwa.prediction.enabled = options.predict_people;
   pipeline::RobotPipeline robot(po);
   if (options.static_map) robot.SetStaticMap(*options.static_map);

@@ -158,6 +158,11 @@ NavigatorOptions FromNode(const YAML::Node& root, const std::string& origin,
 
 }  // namespace
 
+NavigatorOptions NavigatorOptionsFromYaml(const YAML::Node& root, const std::string& origin,
+                                          const NavigatorOptions& defaults) {
+  return FromNode(root, origin, defaults);
+}
+
 NavigatorOptions ReadNavigatorOptions(const std::filesystem::path& path, const NavigatorOptions& defaults) {
   return FromNode(io::LoadYamlFile(path), path.string(), defaults);
 }

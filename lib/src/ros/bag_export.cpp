@@ -1,14 +1,13 @@
 #include "fusion/ros/bag_export.hpp"
 
-#include <boost/make_shared.hpp>
 #include <rosbag/bag.h>
 #include <rosbag/exceptions.h>
 #include <tf2_msgs/TFMessage.h>
 #include <unistd.h>
-
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <boost/make_shared.hpp>
 #include <cctype>
 #include <cmath>
 #include <fstream>
@@ -24,7 +23,7 @@
 #include "fusion/io/log.hpp"
 #include "fusion/io/map.hpp"
 #include "fusion/io/streams.hpp"
-#include "fusion/plan/options_yaml.hpp"
+#include "fusion/pipeline/options_yaml.hpp"
 #include "fusion/ros/convert.hpp"
 #include "ros/mcap_export.hpp"
 
@@ -409,7 +408,7 @@ internal::FoxgloveExtras FoxgloveExtrasOf(const ExportPlan& ep, const ExportOpti
   for (const io::LogDir& log : ep.logs) {
     std::error_code ec;
     if (fs::is_regular_file(log.root / "plan.yaml", ec)) {
-      nav = plan::ReadNavigatorOptions(log.root / "plan.yaml");
+      nav = pipeline::ReadRobotConfig(log.root / "plan.yaml").navigator;
       break;
     }
   }

@@ -2,7 +2,7 @@
 
 #include "fusion/core/error.hpp"
 #include "fusion/io/yaml.hpp"
-#include "fusion/plan/options_yaml.hpp"
+#include "fusion/pipeline/options_yaml.hpp"
 
 namespace fusion::ros {
 
@@ -72,16 +72,16 @@ NodeOptions ReadNodeOptions(const YAML::Node& params, const std::string& origin)
   o.live.local_window_m = p.Get("local_window", o.live.local_window_m);
   o.live.background_replan = p.Get("background_replan", o.live.background_replan);
   o.live.distance.unknown_is_obstacle = p.Get("unknown_is_obstacle", o.live.distance.unknown_is_obstacle);
-  // The planner's sections go to its own strict reader, as one YAML document.
-  YAML::Node plan_yaml(YAML::NodeType::Map);
-  for (const char* section : {"dwa", "global", "oscillation", "navigator"})
-    if (p.Has(section)) plan_yaml[section] = p.Node(section);
+  // The planner's and the tracker's sections go to the robot's configuration reader, as the
+  // file fusion-sim --planner-config reads.
+  YAML::Node robot_yaml(YAML::NodeType::Map);
+  for (const char* section : {"dwa", "global", "oscillation", "navigator", "tracking"})
+    if (p.Has(section)) robot_yaml[section] = p.Node(section);
   p.Finish();
-  if (plan_yaml.size() > 0) {
-    YAML::Emitter e;
-    e << plan_yaml;
-    o.live.navigator = plan::ParseNavigatorOptions(e.c_str(), origin, o.live.navigator);
-  }
+  const pipeline::RobotConfig config =
+      pipeline::RobotConfigFromYaml(robot_yaml, origin, {o.live.navigator, o.live.tracking});
+  o.live.navigator = config.navigator;
+  o.live.tracking = config.tracking;
   o.Validate();
   return o;
 }

@@ -18,7 +18,8 @@ namespace {
 constexpr double kArcCentroidOffset = kPi / 4.0;
 
 void RequirePositive(double v, const char* field) {
-  if (!(v > 0.0) || !std::isfinite(v)) throw InputError(std::string("track: ") + field + " must be positive and finite");
+  if (!(v > 0.0) || !std::isfinite(v))
+    throw InputError(std::string("tracking.detection.") + field + " must be positive and finite");
 }
 
 // Union-find over point or segment indices.
@@ -154,17 +155,19 @@ void Segments(const std::vector<Vec2>& points, std::uint8_t source, const Vec2& 
 
 void DetectionOptions::Validate() const {
   RequirePositive(cluster_gap_m, "cluster_gap_m");
-  if (min_segment_points < 1) throw InputError("track: min_segment_points must be >= 1");
+  if (min_segment_points < 1) throw InputError("tracking.detection.min_segment_points must be >= 1");
   RequirePositive(max_segment_length_m, "max_segment_length_m");
   RequirePositive(wall_min_length_m, "wall_min_length_m");
   if (!(wall_max_thickness_ratio >= 0.0 && wall_max_thickness_ratio < 1.0))
-    throw InputError("track: wall_max_thickness_ratio must be in [0, 1)");
+    throw InputError("tracking.detection.wall_max_thickness_ratio must be in [0, 1)");
   RequirePositive(max_depth_to_width, "max_depth_to_width");
-  if (!(depth_noise_m >= 0.0) || !std::isfinite(depth_noise_m)) throw InputError("track: depth_noise_m must be >= 0 and finite");
+  if (!(depth_noise_m >= 0.0) || !std::isfinite(depth_noise_m))
+    throw InputError("tracking.detection.depth_noise_m must be >= 0 and finite");
   RequirePositive(max_group_distance_m, "max_group_distance_m");
   RequirePositive(min_radius_m, "min_radius_m");
   RequirePositive(max_person_radius_m, "max_person_radius_m");
-  if (!(min_radius_m <= max_person_radius_m)) throw InputError("track: min_radius_m must be <= max_person_radius_m");
+  if (!(min_radius_m <= max_person_radius_m))
+    throw InputError("tracking.detection.min_radius_m must be <= max_person_radius_m");
 }
 
 DetectionResult DetectPeople(const DetectionInput& input, const DetectionOptions& options) {

@@ -17,7 +17,8 @@ namespace {
 using Mat4 = Eigen::Matrix4d;
 
 void RequirePositive(double v, const char* field) {
-  if (!(v > 0.0) || !std::isfinite(v)) throw InputError(std::string("track: ") + field + " must be positive and finite");
+  if (!(v > 0.0) || !std::isfinite(v))
+    throw InputError(std::string("tracking.") + field + " must be positive and finite");
 }
 
 // The constant-velocity transition and its white-acceleration process noise over dt seconds.
@@ -56,33 +57,37 @@ void TrackerOptions::Validate() const {
   RequirePositive(initial_speed_sigma_mps, "initial_speed_sigma_mps");
   RequirePositive(gate_chi2, "gate_chi2");
   RequirePositive(max_association_distance_m, "max_association_distance_m");
-  if (!(min_birth_separation_m >= 0.0)) throw InputError("track: min_birth_separation_m must be >= 0");
-  if (confirm_hits < 1) throw InputError("track: confirm_hits must be >= 1");
+  if (!(min_birth_separation_m >= 0.0)) throw InputError("tracking.min_birth_separation_m must be >= 0");
+  if (confirm_hits < 1) throw InputError("tracking.confirm_hits must be >= 1");
   if (confirm_window < confirm_hits || confirm_window > 32)
-    throw InputError("track: confirm_window must be in [confirm_hits, 32]");
+    throw InputError("tracking.confirm_window must be in [confirm_hits, 32]");
   RequirePositive(max_coast_tentative_s, "max_coast_tentative_s");
   RequirePositive(max_coast_confirmed_s, "max_coast_confirmed_s");
   if (!(max_coast_unseen_s >= max_coast_confirmed_s))
-    throw InputError("track: max_coast_unseen_s must be >= max_coast_confirmed_s");
+    throw InputError("tracking.max_coast_unseen_s must be >= max_coast_confirmed_s");
   RequirePositive(max_position_sigma_m, "max_position_sigma_m");
-  if (!(merge_distance_m >= 0.0)) throw InputError("track: merge_distance_m must be >= 0");
-  if (!(merge_speed_difference_mps >= 0.0)) throw InputError("track: merge_speed_difference_mps must be >= 0");
+  if (!(merge_distance_m >= 0.0)) throw InputError("tracking.merge_distance_m must be >= 0");
+  if (!(merge_speed_difference_mps >= 0.0))
+    throw InputError("tracking.merge_speed_difference_mps must be >= 0");
   RequirePositive(moving_on_speed_mps, "moving_on_speed_mps");
   if (!(moving_off_speed_mps >= 0.0 && moving_off_speed_mps <= moving_on_speed_mps))
-    throw InputError("track: moving_off_speed_mps must be in [0, moving_on_speed_mps] (the hysteresis)");
+    throw InputError("tracking.moving_off_speed_mps must be in [0, moving_on_speed_mps] (the hysteresis)");
   RequirePositive(moving_window_s, "moving_window_s");
-  if (!(moving_min_age_s >= 0.0)) throw InputError("track: moving_min_age_s must be >= 0");
-  if (!(moving_on_duration_s >= 0.0)) throw InputError("track: moving_on_duration_s must be >= 0");
-  if (!(moving_min_displacement_m >= 0.0)) throw InputError("track: moving_min_displacement_m must be >= 0");
+  if (!(moving_min_age_s >= 0.0)) throw InputError("tracking.moving_min_age_s must be >= 0");
+  if (!(moving_on_duration_s >= 0.0)) throw InputError("tracking.moving_on_duration_s must be >= 0");
+  if (!(moving_min_displacement_m >= 0.0))
+    throw InputError("tracking.moving_min_displacement_m must be >= 0");
   if (!(early_min_displacement_m >= 0.0 && early_min_displacement_m <= moving_min_displacement_m))
-    throw InputError("track: early_min_displacement_m must be in [0, moving_min_displacement_m]");
+    throw InputError("tracking.early_min_displacement_m must be in [0, moving_min_displacement_m]");
   RequirePositive(persistence_cell_m, "persistence_cell_m");
   RequirePositive(persistence_rise_s, "persistence_rise_s");
   RequirePositive(persistence_decay_s, "persistence_decay_s");
-  if (!(persistent_level > 0.0 && persistent_level < 1.0)) throw InputError("track: persistent_level must be in (0, 1)");
+  if (!(persistent_level > 0.0 && persistent_level < 1.0))
+    throw InputError("tracking.persistent_level must be in (0, 1)");
   if (!(max_persistent_fraction >= 0.0 && max_persistent_fraction <= 1.0))
-    throw InputError("track: max_persistent_fraction must be in [0, 1]");
-  if (!(radius_smoothing > 0.0 && radius_smoothing <= 1.0)) throw InputError("track: radius_smoothing must be in (0, 1]");
+    throw InputError("tracking.max_persistent_fraction must be in [0, 1]");
+  if (!(radius_smoothing > 0.0 && radius_smoothing <= 1.0))
+    throw InputError("tracking.radius_smoothing must be in (0, 1]");
 }
 
 TrackPrediction PredictAt(const Track& track, TimeNs t_ns, double accel_density) {

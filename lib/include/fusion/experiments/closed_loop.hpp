@@ -20,22 +20,22 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <opencv2/core/mat.hpp>
-
 #include "fusion/core/time.hpp"
 #include "fusion/costmap/distance_field.hpp"
 #include "fusion/costmap/layered_costmap.hpp"
+#include "fusion/experiments/evaluation.hpp"
 #include "fusion/io/map.hpp"
 #include "fusion/io/streams.hpp"
 #include "fusion/plan/navigator.hpp"
 #include "fusion/project/projection.hpp"
-#include "fusion/experiments/evaluation.hpp"
 #include "fusion/sim/sensors.hpp"
 #include "fusion/sim/world.hpp"
+#include "fusion/track/tracker.hpp"
 
 namespace fusion::sim {
 
@@ -65,6 +65,7 @@ struct ClosedLoopOptions {
   /// track_people and navigator.dwa.prediction.enabled); false: the paper's DWA, every obstacle
   /// static.
   bool predict_people = true;
+  track::TrackerOptions tracking;    ///< the tracker's options (the pipeline's PipelineOptions::tracking)
   double robot_radius_m = 0.25;      ///< the robot's disc footprint, metres (when robot_polygon_m is empty)
   /// The robot's polygonal footprint in base_link (x forward, y left), metres, >= 3 vertices in
   /// order, base_link's origin inside; empty = the disc. Used by the planner and by the judge

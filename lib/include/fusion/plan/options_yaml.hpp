@@ -17,6 +17,8 @@
 //   oscillation: {max_flips, min_omega_radps, reset_distance_m}
 //   navigator:   {lookahead_m, replan_period_s, xy_goal_tolerance_m, yaw_goal_tolerance_rad, ...
 //                 every other field of NavigatorOptions by its name}
+#include <yaml-cpp/yaml.h>
+
 #include <filesystem>
 #include <string>
 
@@ -29,6 +31,9 @@ NavigatorOptions ReadNavigatorOptions(const std::filesystem::path& path, const N
 /// The same from text; `origin` names it in messages.
 NavigatorOptions ParseNavigatorOptions(const std::string& yaml_text, const std::string& origin,
                                        const NavigatorOptions& defaults = {});
+/// The same from a parsed mapping (a null node keeps every default); `origin` names it.
+NavigatorOptions NavigatorOptionsFromYaml(const YAML::Node& root, const std::string& origin,
+                                          const NavigatorOptions& defaults = {});
 /// All options as YAML in the layout above (ParseNavigatorOptions reads it back exactly).
 std::string NavigatorOptionsToYaml(const NavigatorOptions& options);
 

@@ -17,8 +17,9 @@
 //                       range_min 0.2, range_max 6.0, min_support 3, edge_jump 0.1
 //   costmap             fusion-project --costmap's: resolution 0.05, window 20; costmap_period 0.5
 //                       (s between published costmaps); unknown_is_obstacle false
-//   planner             fusion-plan's plan.yaml, as nested parameters: dwa/..., global/...,
-//                       oscillation/..., navigator/... (fusion/plan/options_yaml.hpp)
+//   planner, tracker    the robot's options file (fusion-sim --planner-config), as nested
+//                       parameters: dwa/..., global/..., oscillation/..., navigator/...,
+//                       tracking/... (fusion/pipeline/options_yaml.hpp)
 #include <string>
 #include <vector>
 
