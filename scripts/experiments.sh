@@ -9,11 +9,12 @@
 #   results/figures/<scenario>_<planner>_<prediction>_seed1.png   trajectory figures (seed 1)
 # Usage: scripts/experiments.sh --prefix paper_ --name paper-experiments [--seeds N] [--jobs J]
 #          [--depth-decimation K] [--planners "lidar fused"] [--predictions "off on"] [--bin DIR] [--work DIR]
+#          [--summary-only]  (no runs: the tables and figures again from the runs already in the work dir)
 # Defaults: 10 seeds, 2 parallel runs, depth at full resolution (848 x 480; --depth-decimation 4
 # renders 1/4 of it with the same field of view and noise model, about 4x faster).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-seeds=10 jobs=2 decimation=1 bin="$root/build/bin" work="" prefix="" name="" planners="lidar fused" predictions="off on"
+seeds=10 jobs=2 decimation=1 bin="$root/build/bin" work="" prefix="" name="" planners="lidar fused" predictions="off on" run=1
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --prefix) prefix="$2"; shift 2 ;;
@@ -25,7 +26,8 @@ while [[ $# -gt 0 ]]; do
     --predictions) predictions="$2"; shift 2 ;;
     --bin) bin="$2"; shift 2 ;;
     --work) work="$2"; shift 2 ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    --summary-only) run=0; shift ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "experiments.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -50,13 +52,18 @@ done
 echo "experiments.sh: $(wc -l < "$jobfile") runs, $jobs at a time, work dir $work" >&2
 start=$(date +%s)
 export sim work root decimation
-xargs -P "$jobs" -L 1 bash -c '
+[[ $run == 1 ]] && xargs -P "$jobs" -L 1 bash -c '
   s=$0 p=$1 q=$2 seed=$3 out="$work/$0_$1_$2_$3"
   if ! "$sim" --world "$root/datasets/worlds/$s.yaml" --out "$out" --planner "$p" --prediction "$q" --seed "$seed" \
        --no-depth-log --depth-decimation "$decimation" --overwrite -q; then
     echo "experiments.sh: run $s $p $q $seed failed" >&2; exit 255
   fi' < "$jobfile"
-elapsed=$(( $(date +%s) - start ))
+if [[ $run == 1 ]]; then
+  elapsed=$(( $(date +%s) - start ))
+  echo "$elapsed" > "$work/elapsed_s"
+else
+  elapsed=$(cat "$work/elapsed_s" 2>/dev/null || echo 0)  # the wall time of the runs summarized
+fi
 
 python3 - "$work" "$root/results" "$name" "$seeds" "$elapsed" "$decimation" "$planners" "$predictions" "$prefix" "${scenarios[@]}" <<'PY'
 import json, sys, os, shutil, statistics as st
@@ -129,7 +136,7 @@ hits = {}
 for (s, p, q, seed), r in sorted(runs.items()):
     if r["collided"]:
         v = r.get("collision_speed_mps", 0.0)
-        how = "the robot standing: walked into" if v < 0.05 else f"the robot at {v:.2f} m/s"
+        how = "the robot standing: walked into" if v < 0.05 and r.get("collision_kind") == "person" else f"the robot at {v:.2f} m/s"
         if r.get("collision_kind") == "person" and r.get("person_set_off_s", -1) >= 0:
             d, off = r.get("escape_deadline_s", -1), r["person_set_off_s"]
             if d < off + REACTION_S:
