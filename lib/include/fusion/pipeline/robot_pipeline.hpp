@@ -60,7 +60,7 @@ namespace fusion::pipeline {
 struct PipelineOptions {
   project::ProjectionOptions projection;  ///< height band, depth range, speckle filters
   double max_age_s = 0.1;   ///< oldest depth frame used for a scan, s (fusion-project --max-age)
-  int cloud_stride_px = 4;  ///< every n-th pixel in u and v feeds the costmap's camera layer (pixels, >= 1)
+  int cloud_stride_px = 4;  ///< every n-th pixel in u and v feeds the costmap's camera layer, its marks and its free-space evidence (pixels, >= 1)
   /// The costmap: resolution_m and window_m are fusion-project's --resolution and --window. It is
   /// a rolling window of window_m until a static map is set, then map-sized (`rolling` is set
   /// from that, not from here).
@@ -97,7 +97,7 @@ struct PipelineOptions {
 struct DepthArrival {
   bool kept = false;            ///< false: older than the camera's newest frame, dropped
   bool in_costmap = false;      ///< its points went into the costmap now (a pose was given)
-  std::size_t band_points = 0;  ///< its points in the height band
+  std::size_t band_points = 0;  ///< its points in the height band (every cloud_stride_px-th pixel: the camera layer's marks)
 };
 
 /// The output of one scan.
