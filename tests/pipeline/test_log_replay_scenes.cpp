@@ -131,6 +131,51 @@ TEST(SimScenes, UnderAChairSeatLidarIsFreeCameraAndFusedAreOccupied) {
   EXPECT_EQ(At(m, box_front).fused, CellState::kOccupied);
 }
 
+// The camera layer at the D435's full 848 x 480: its marks come from every cloud_stride_px-th band
+// pixel, as its free-space evidence does, so the depth noise's near outliers (sigma 5.7 cm at
+// 4 m) do not mark the cells in front of a wall (from every pixel, 16 times the points the
+// clearing sees, they marked most of the strip 0.15-0.3 m in front of a corridor's wall and closed
+// paper_corridor_15m's gaps).
+double MarkedFractionInFront(const LayeredCostmap& m, double face_x, double from_m, double to_m) {
+  const GridGeometry& g = m.geometry();
+  int marked = 0, cells = 0;
+  for (int r = 0; r < g.height; ++r)
+    for (int c = 0; c < g.width; ++c) {
+      const Vec2 p = g.CellCenter(c, r);
+      if (std::abs(p.y()) > 2.0 || p.x() > face_x - from_m || p.x() < face_x - to_m) continue;
+      ++cells;
+      if (m.camera().cost.at(c, r) >= kCostObstacleThreshold) ++marked;
+    }
+  EXPECT_GT(cells, 100);
+  return static_cast<double>(marked) / std::max(cells, 1);
+}
+
+TEST(SimScenes, AtFullResolutionTheCameraMarksOfANoisyWallStayAtItsFace) {
+  const sim::World w = Room();  // the front wall's face at x = 3.95 m, 4 m ahead
+  ASSERT_EQ(w.rig.sensors.at("cam_left").camera->width, 848);
+  const fs::path log_dir = fusion::test::ScratchDir() / "log";
+  sim::WriteSimulatedLog(log_dir, w, Standing(Pose2{}, 2.0), LogOptions(10.0, 20.0, false));
+  const double face_x = 3.95;
+  pipeline::LogReplay replay(io::LogDir::Open(log_dir), pipeline::PipelineOptions{});
+  replay.AdvanceToEnd();
+  EXPECT_GE(replay.stats().depth_frames, 40u);
+  const LayeredCostmap& m = replay.costmap();
+  // The face is marked where both cameras see it...
+  EXPECT_GE(MaxCost(m.camera().cost, {face_x, 0.0}, kCellTolM), kCostObstacleThreshold);
+  EXPECT_GE(MaxCost(m.camera().cost, {face_x, 1.0}, kCellTolM), kCostObstacleThreshold);
+  // ... and the strip 0.15-0.3 m in front of it (2.6-5 sigma) hardly (measured: 2 % of its cells).
+  const double in_front = MarkedFractionInFront(m, face_x, 0.15, 0.3);
+  EXPECT_LT(in_front, 0.05) << in_front;
+  // Marks from every pixel (stride 1: 16 times the points per cell, measured: 27 % of the strip
+  // marked) the test tells apart.
+  pipeline::PipelineOptions dense;
+  dense.cloud_stride_px = 1;
+  pipeline::LogReplay every(io::LogDir::Open(log_dir), dense);
+  every.AdvanceToEnd();
+  const double dense_in_front = MarkedFractionInFront(every.costmap(), face_x, 0.15, 0.3);
+  EXPECT_GT(dense_in_front, 5.0 * std::max(in_front, 0.01)) << dense_in_front;
+}
+
 TEST(SimScenes, PersonWhoCrossesAndLeavesIsGoneFromEveryLayerWithinOneSecond) {
   sim::World w = Room();
   sim::Person person;
