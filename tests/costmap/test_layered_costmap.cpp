@@ -306,6 +306,36 @@ TEST(LayeredCostmap, CameraClearsOnlyInsideItsFrustumUpToTheMeasuredDepth) {
   EXPECT_LT(frames / kCameraRateHz, kMaxClearTimeS);
 }
 
+// A frame marks a cell only with min_mark_points of its band points in it: a lone near outlier
+// marks nothing, a surface's many points do (pipeline::PipelineOptions sets it from the stride).
+TEST(LayeredCostmap, ACameraCellIsMarkedOnlyWithMinMarkPointsInIt) {
+  for (int min_points : {1, 4}) {
+    LayeredCostmapOptions o;
+    o.camera.min_mark_points = min_points;
+    LayeredCostmap map(o, std::nullopt);
+    const double hfov = DegToRad(87.0);
+    const Pose2 cam2d{0.0, 0.0, 0.0};
+    // Cell A at (2.025, 0.025) gets 3 points, cell B at (2.025, 0.525) 4, every frame.
+    Points3f pts;
+    for (int k = 0; k < 3; ++k) pts.emplace_back(2.01f + 0.01f * k, 0.02f, 0.5f);
+    for (int k = 0; k < 4; ++k) pts.emplace_back(2.01f + 0.01f * k, 0.52f, 0.5f);
+    for (int i = 0; i < 5; ++i) {
+      CostmapUpdateInput in;
+      in.cameras.push_back({LevelCamera(cam2d, 0.2), hfov, &pts});
+      map.Update(in);
+    }
+    const auto cost = [&](const Vec2& p) {
+      const auto c = map.geometry().CellOf(p);
+      return map.camera().cost.at(c.x(), c.y());
+    };
+    EXPECT_EQ(cost({2.025, 0.025}) >= kCostObstacleThreshold, min_points <= 3) << min_points;
+    EXPECT_GE(cost({2.025, 0.525}), kCostObstacleThreshold) << min_points;
+  }
+  LayeredCostmapOptions bad;
+  bad.camera.min_mark_points = 0;
+  EXPECT_THROW(bad.Validate(), Error);
+}
+
 TEST(LayeredCostmap, CameraDoesNotClearBehindWhatItSees) {
   LayeredCostmap map(LayeredCostmapOptions{}, std::nullopt);
   const double hfov = DegToRad(87.0);

@@ -131,11 +131,11 @@ TEST(SimScenes, UnderAChairSeatLidarIsFreeCameraAndFusedAreOccupied) {
   EXPECT_EQ(At(m, box_front).fused, CellState::kOccupied);
 }
 
-// The camera layer at the D435's full 848 x 480: its marks come from every cloud_stride_px-th band
-// pixel, as its free-space evidence does, so the depth noise's near outliers (sigma 5.7 cm at
-// 4 m) do not mark the cells in front of a wall (from every pixel, 16 times the points the
-// clearing sees, they marked most of the strip 0.15-0.3 m in front of a corridor's wall and closed
-// paper_corridor_15m's gaps).
+// The camera layer at the D435's full 848 x 480: a frame marks a cell only with as many band
+// points as a cloud_stride_px-th pixel's share (16 with the default stride of 4), so the depth
+// noise's near outliers (sigma 5.7 cm at 4 m) do not mark the cells in front of a wall (with any
+// point marking, they marked most of the strip 0.15-0.3 m in front of a corridor's wall and
+// closed paper_corridor_15m's gaps).
 double MarkedFractionInFront(const LayeredCostmap& m, double face_x, double from_m, double to_m) {
   const GridGeometry& g = m.geometry();
   int marked = 0, cells = 0;
@@ -163,11 +163,11 @@ TEST(SimScenes, AtFullResolutionTheCameraMarksOfANoisyWallStayAtItsFace) {
   // The face is marked where both cameras see it...
   EXPECT_GE(MaxCost(m.camera().cost, {face_x, 0.0}, kCellTolM), kCostObstacleThreshold);
   EXPECT_GE(MaxCost(m.camera().cost, {face_x, 1.0}, kCellTolM), kCostObstacleThreshold);
-  // ... and the strip 0.15-0.3 m in front of it (2.6-5 sigma) hardly (measured: 2 % of its cells).
+  // ... and the strip 0.15-0.3 m in front of it (2.6-5 sigma) is not (measured: none of its cells).
   const double in_front = MarkedFractionInFront(m, face_x, 0.15, 0.3);
-  EXPECT_LT(in_front, 0.05) << in_front;
-  // Marks from every pixel (stride 1: 16 times the points per cell, measured: 27 % of the strip
-  // marked) the test tells apart.
+  EXPECT_LE(in_front, 0.01) << in_front;
+  // Any point marking (stride 1: a cell by a single point, measured: 27 % of the strip marked)
+  // the test tells apart.
   pipeline::PipelineOptions dense;
   dense.cloud_stride_px = 1;
   pipeline::LogReplay every(io::LogDir::Open(log_dir), dense);

@@ -275,21 +275,6 @@ TEST(Projection, CandidateTestAvx2AndPortableAgreeBitForBit) {
     ASSERT_EQ(planar[0].size(), planar[1].size());
     for (size_t i = 0; i < cloud[0].size(); ++i) ASSERT_EQ(cloud[0][i], cloud[1][i]) << "point " << i;
     for (size_t i = 0; i < planar[0].size(); ++i) ASSERT_EQ(planar[0][i], planar[1][i]) << "point " << i;
-    // Points from every 4th pixel in u and v only (the camera layer's marks): the same beams, and
-    // in pixel order a subsequence of every pixel's points, about a 16th of them.
-    Points3f strided_cloud;
-    project::ProjectionPoints strided{&strided_cloud, nullptr};
-    strided.stride_px = 4;
-    project::ProjectionScratch scratch;
-    project::ScanAccumulator with_strided(LaserGrid(), support);
-    project::AccumulateDepthFrame(dc.rays, view, options, &with_strided, &scratch, strided);
-    EXPECT_EQ(with_strided.Ranges(), acc[0].Ranges());
-    size_t j = 0;
-    for (size_t i = 0; i < cloud[0].size() && j < strided_cloud.size(); ++i)
-      if (cloud[0][i] == strided_cloud[j]) ++j;
-    EXPECT_EQ(j, strided_cloud.size()) << "a strided point that is no pixel's point";
-    EXPECT_GT(strided_cloud.size(), cloud[0].size() / 32);
-    EXPECT_LT(strided_cloud.size(), cloud[0].size() / 8);
   }
 }
 

@@ -76,6 +76,9 @@ void CameraLayerOptions::Validate() const {
                      "): a cell marked beyond the clearing range could never be cleared");
   if (!(clear_bin_rad > 1e-5 && clear_bin_rad <= 0.1))
     throw InputError("costmap: camera clear_bin_rad must lie in (1e-5, 0.1] rad, got " + Num(clear_bin_rad));
+  if (min_mark_points < 1 || min_mark_points > 255)
+    throw InputError("costmap: camera min_mark_points must lie in 1..255, got " +
+                     std::to_string(min_mark_points));
 }
 
 void LayeredCostmapOptions::Validate() const {
@@ -563,7 +566,7 @@ void ScatterPointsDefault(const Points3f& points, const PointParams& P, int acc_
       std::int32_t* a = acc + blk.acc_index[i];
       if constexpr (kMarks) {
         a[0] = std::min(a[0], blk.key[2 * i]);
-        hits[blk.cell[i]] = 1;
+        hits[blk.cell[i]] += hits[blk.cell[i]] != 255;  // points per cell, saturating
       }
       a[1] = std::min(a[1], blk.key[2 * i + 1]);
     }
@@ -654,7 +657,7 @@ __attribute__((target("sse4.1"), always_inline)) inline void FinishBlock(const f
     const __m128i k = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(blk->key + 2 * i));
     const __m128i v = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(a));
     _mm_storel_epi64(reinterpret_cast<__m128i*>(a), _mm_min_epi32(v, k));
-    if constexpr (kMarks) hits[blk->cell[i]] = 1;
+    if constexpr (kMarks) hits[blk->cell[i]] += hits[blk->cell[i]] != 255;
   }
 }
 
@@ -935,10 +938,13 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
           }
         }
         if (row[lc] != 0) {
+          const bool mark = row[lc] >= co.min_mark_points;
           row[lc] = 0;
-          const int col = cf.box_col0 + lc, r = cf.box_row0 + lr;
-          if (writer.Hit(col, r)) ++summary.camera_hits;
-          dirty.Expand(col, r);
+          if (mark) {
+            const int col = cf.box_col0 + lc, r = cf.box_row0 + lr;
+            if (writer.Hit(col, r)) ++summary.camera_hits;
+            dirty.Expand(col, r);
+          }
         }
         ++lc;
       }

@@ -72,11 +72,9 @@ DepthImageView ViewOf(const cv::Mat& depth16, double depth_scale) {
   return view;
 }
 
-// One frame projected onto `grid`: its accumulator (every pixel) and its band points in the laser
-// frame (every stride_px-th pixel in u and v: the camera layer's marks, as dense at any resolution
-// as its free-space evidence).
+// One frame projected onto `grid`: its accumulator and its band points in the laser frame.
 void ProjectFrame(const project::CameraRays& rays, const DepthImageView& view,
-                  const project::ProjectionOptions& o, int stride_px, const project::ScanGrid& grid,
+                  const project::ProjectionOptions& o, const project::ScanGrid& grid,
                   project::ProjectionScratch* scratch,
                   std::shared_ptr<const project::ScanAccumulator>* projection,
                   std::shared_ptr<const Points3f>* band_laser) {
@@ -84,7 +82,6 @@ void ProjectFrame(const project::CameraRays& rays, const DepthImageView& view,
   auto band = std::make_shared<Points3f>();
   project::ProjectionPoints points;
   points.cloud_laser = band.get();
-  points.stride_px = stride_px;
   project::AccumulateDepthFrame(rays, view, o, acc.get(), scratch, points);
   *projection = std::move(acc);
   *band_laser = std::move(band);
@@ -112,6 +109,9 @@ RobotPipeline::RobotPipeline(const PipelineOptions& options) : options_(options)
   options_.costmap.camera.min_obstacle_height_m = options_.projection.min_height_m;
   options_.costmap.camera.max_obstacle_height_m = options_.projection.max_height_m;
   options_.Validate();
+  // Marks from every band pixel, a cell by as many as a stride-th pixel's share of them.
+  options_.costmap.camera.min_mark_points =
+      std::min(255, options_.cloud_stride_px * options_.cloud_stride_px);
   if (options_.track_people) tracker_.emplace(options_.tracking);
 }
 
@@ -234,8 +234,7 @@ DepthArrival RobotPipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::
   std::optional<project::ScanGrid> grid = Grid();
   if (!grid && pose_map_base) grid = c.fov_grid;  // no scan yet: the camera's own beams
   if (grid) {
-    ProjectFrame(c.rays, view, options_.projection, options_.cloud_stride_px, *grid, &c.scratch, &frame.projection,
-                 &frame.band_laser);
+    ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, &frame.projection, &frame.band_laser);
     arrival_result.band_points = frame.band_laser->size();
     if (pose_map_base) {
       // The evidence is made outside the costmap's lock; only the insertion holds it.
@@ -351,7 +350,7 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     if (!frame->projection || frame->projection->grid() != grid ||
         frame->projection->support() != options_.projection.min_support_px) {
       // Not projected yet (before the first scan) or onto another grid: project it now, once.
-      ProjectFrame(c.rays, view, options_.projection, options_.cloud_stride_px, grid, &scratch_, &frame->projection,
+      ProjectFrame(c.rays, view, options_.projection, grid, &scratch_, &frame->projection,
                    &frame->band_laser);
       const std::lock_guard<std::mutex> lock(c.state_mutex);
       for (Camera::Frame& f : c.frames)

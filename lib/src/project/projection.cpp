@@ -482,8 +482,6 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
   const float tx = rays.tx(), ty = rays.ty(), tz = rays.tz();
   const int k = acc->support();
   const bool want_points = points.cloud_laser != nullptr || points.planar_laser != nullptr;
-  FUSION_CHECK(points.stride_px >= 1, "ProjectionPoints::stride_px must be >= 1");
-  const int point_stride = points.stride_px;
 
   ProjectionStats stats;
   stats.pixels = static_cast<std::int64_t>(w) * hgt;
@@ -508,7 +506,6 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
     n_outside += counts.outside;
 
     // Pass 2: the binning write (k nearest per beam, sorted) of the candidates.
-    const bool row_gives_points = v % point_stride == 0;
     float* const best = acc->beam(0);
     const float* kth_r2 = want_points ? &kInfThreshold : best + (k - 1);
     const int kth_stride = want_points ? 0 : k;
@@ -526,7 +523,7 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
           b[0] = std::min(b[0], bufs.r2[u]);
         else
           InsertNearest(b, k, bufs.r2[u]);
-        if (want_points && row_gives_points && u % point_stride == 0) {
+        if (want_points) {
           const float z = zc[u + 1];
           float ray[4];
           for (int c = 0; c < 4; ++c) ray[c] = row_rays.b[c] + row_rays.k[c] * row_rays.a[c][u];

@@ -16,11 +16,11 @@
 //    so a cell saturated by a person reads free after ceil(max_log_odds / miss_log_odds) scans
 //    that see through it (5 with the defaults: 125 ms at the Hokuyo's 40 Hz, 0.5 s at 10 Hz).
 //  * camera: the same log-odds update, marked by camera points inside the height band (up to
-//    max_mark_range_m) and cleared by rays inside each camera's frustum 2D footprint, along bearing
-//    bins that received depth points, up to min(nearest in-band point, farthest measured point,
-//    max_clear_range_m). Cells outside the field of view, beyond what was measured or behind an
-//    obstacle are never cleared, so an obstacle that leaves the narrow D435 view as the robot
-//    turns stays until seen free. Clearing reaches at least as far as marking (validated), and a
+//    max_mark_range_m; a cell by at least min_mark_points of them in one frame) and cleared by rays inside
+//    each camera's frustum 2D footprint, along bearing bins that received depth points, up to min(nearest
+//    in-band point, farthest measured point, max_clear_range_m). Cells outside the field of view, beyond what
+//    was measured or behind an obstacle are never cleared, so an obstacle that leaves the narrow D435 view as
+//    the robot turns stays until seen free. Clearing reaches at least as far as marking (validated), and a
 //    point marks only inside the bearing bins, so every cell a camera marks is cleared as soon as
 //    that camera sees through it (a camera whose optical axis is vertical has no bearing bins:
 //    it neither marks nor clears). Free-space evidence should include pixels measured beyond the
@@ -99,6 +99,10 @@ struct CameraLayerOptions {
   /// Radians; the widest clearing bearing bin. Narrowed where needed so that the bins' rays lie
   /// at most 0.7 cells apart at max_clear_range_m (every cell up to there is crossed by a ray).
   double clear_bin_rad = 0.005;
+  /// A frame marks a cell only when at least this many of its in-band points fall into the cell
+  /// (1: any point; the depth noise's near outliers of a dense image mark cells in front of
+  /// surfaces: pipeline::PipelineOptions sets it to cloud_stride_px^2), points, 1..255.
+  int min_mark_points = 1;
   void Validate() const;
 };
 

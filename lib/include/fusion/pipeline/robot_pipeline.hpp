@@ -60,7 +60,11 @@ namespace fusion::pipeline {
 struct PipelineOptions {
   project::ProjectionOptions projection;  ///< height band, depth range, speckle filters
   double max_age_s = 0.1;   ///< oldest depth frame used for a scan, s (fusion-project --max-age)
-  int cloud_stride_px = 4;  ///< every n-th pixel in u and v feeds the costmap's camera layer, its marks and its free-space evidence (pixels, >= 1)
+  /// Every n-th pixel in u and v is the camera layer's free-space evidence, and a frame marks a
+  /// cell with at least n^2 of its band points (all of them count: a cell as well supported as by
+  /// one such pixel, so that the depth noise's near outliers of a dense image mark nothing;
+  /// costmap.camera.min_mark_points is set from it, at most 255), pixels (1..64).
+  int cloud_stride_px = 4;
   /// The costmap: resolution_m and window_m are fusion-project's --resolution and --window. It is
   /// a rolling window of window_m until a static map is set, then map-sized (`rolling` is set
   /// from that, not from here).
@@ -97,7 +101,7 @@ struct PipelineOptions {
 struct DepthArrival {
   bool kept = false;            ///< false: older than the camera's newest frame, dropped
   bool in_costmap = false;      ///< its points went into the costmap now (a pose was given)
-  std::size_t band_points = 0;  ///< its points in the height band (every cloud_stride_px-th pixel: the camera layer's marks)
+  std::size_t band_points = 0;  ///< its points in the height band
 };
 
 /// The output of one scan.

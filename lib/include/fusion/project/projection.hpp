@@ -140,10 +140,7 @@ struct ProjectionStats {
 /// binned (depth valid, not flying, inside the height band and the grid). Appended to.
 struct ProjectionPoints {
   Points3f* cloud_laser = nullptr;            ///< 3D points
-  std::vector<Vec2f>* planar_laser = nullptr; ///< the same points dropped onto the scan plane
-  /// Only pixels with u and v multiples of this give points (the scan's binning uses them all):
-  /// a point cloud of the same density at any image resolution, pixels (>= 1).
-  int stride_px = 1;
+  std::vector<Vec2f>* planar_laser = nullptr;  ///< the same points dropped onto the scan plane
 };
 
 /// Per-beam state across the frames of one scan instant (several cameras): the min_support_px
