@@ -49,6 +49,26 @@ TEST(Mistakes, MisspeltKeysGetDidYouMean) {
   EXPECT_FALSE(Has(v, "did you mean")) << v;
 }
 
+// Issue 20: a complex key made every reader's key.as<std::string>() throw yaml-cpp's "bad
+// conversion" (exit 1); nine levels of ten aliases expand to 1e9 nodes from 200 bytes.
+TEST(Mistakes, YamlComplexKeysAndAliasBombsAreRefusedWhereTheyAre) {
+  const std::string k =
+      InputErrorOf([] { ParseRig("sensors:\n  laser: {type: scan}\n? [a, b]\n: 1\n", "rig.yaml"); });
+  EXPECT_TRUE(Has(k, "rig.yaml:3: a mapping key must be a plain name")) << k;
+  const std::string t =
+      InputErrorOf([] { ParseTarget("target_type: aruco_markers\n? {x: 1}\n: 2\n", "t.yaml"); });
+  EXPECT_TRUE(Has(t, "t.yaml:2: a mapping key must be a plain name")) << t;
+  std::string bomb = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i < 9; ++i) {
+    bomb += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    for (int j = 0; j < 10; ++j) bomb += (j ? ", *a" : "*a") + std::to_string(i - 1);
+    bomb += "]\n";
+  }
+  const std::string b = InputErrorOf([&] { LoadYamlString(bomb, "bomb.yaml"); });
+  EXPECT_TRUE(Has(b, "bomb.yaml: more than 1048576 YAML nodes")) << b;
+  EXPECT_NO_THROW(LoadYamlString("a: &x [1, 2]\nb: *x\n", "ok.yaml"));  // an alias is fine
+}
+
 TEST(Mistakes, ClosestNameIsAnEditAway) {
   EXPECT_EQ(ClosestName("distorsion_model", {"distortion_model", "distortion_coeffs", "type"}), "distortion_model");
   EXPECT_EQ(ClosestName("cam_lft", {"cam_left", "cam_right"}), "cam_left");

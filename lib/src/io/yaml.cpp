@@ -12,12 +12,42 @@ YAML::Node LoadYamlFile(const std::filesystem::path& path) {
   return LoadYamlString(ReadTextFile(path), path.string());
 }
 
+namespace {
+
+// Nodes visited by CheckKeys at most: far more than any configuration file, far fewer than an
+// alias "billion laughs" (9 levels of 10 aliases: 1e9 nodes from 200 bytes) expands to.
+constexpr std::size_t kMaxYamlNodes = std::size_t{1} << 20;
+
+// Every mapping key is a scalar (a name): a complex key (`? [a, b]`) made every reader's
+// key.as<std::string>() throw yaml-cpp's "bad conversion" as an internal error.
+void CheckKeys(const YAML::Node& node, const std::string& origin, std::size_t* visited) {
+  if (++*visited > kMaxYamlNodes)
+    throw InputError(origin + ": more than " + std::to_string(kMaxYamlNodes) +
+                     " YAML nodes (aliases expanding?)");
+  if (node.IsMap()) {
+    for (const auto& kv : node) {
+      if (!kv.first.IsScalar())
+        throw InputError(origin + ":" + std::to_string(kv.first.Mark().line + 1) +
+                         ": a mapping key must be a plain name, not a list or mapping (a YAML complex key)");
+      CheckKeys(kv.second, origin, visited);
+    }
+  } else if (node.IsSequence()) {
+    for (const auto& item : node) CheckKeys(item, origin, visited);
+  }
+}
+
+}  // namespace
+
 YAML::Node LoadYamlString(const std::string& text, const std::string& origin) {
+  YAML::Node root;
   try {
-    return YAML::Load(text);
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw InputError(origin + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
   }
+  std::size_t visited = 0;
+  CheckKeys(root, origin, &visited);
+  return root;
 }
 
 StrictMap::StrictMap(const YAML::Node& node, std::string where) : node_(node), where_(std::move(where)) {
