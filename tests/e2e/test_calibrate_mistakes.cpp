@@ -185,7 +185,7 @@ TEST_F(CalibrateMistakes, AbsurdFigureCountsAndBoardSizesExitTwo) {
                       &out, /*tool=*/false),
             2)
       << out;
-  EXPECT_TRUE(Has(out, board.string() + ": rows: must be an integer in [1, 100]")) << out;
+  EXPECT_TRUE(Has(out, board.string() + ": rows: must be an integer in [2, 100]")) << out;
   EXPECT_FALSE(fs::exists(Dir() / "c6"));
   EXPECT_FALSE(fs::exists(Dir() / "c7"));
 }

@@ -69,11 +69,16 @@ TEST(Target, AbsurdBoardSizesAreNamed) {
       "target_type: charuco\ndictionary: DICT_6X6_250\nsquare_length: 0.04\nmarker_length: 0.02\n";
   EXPECT_NE(InputErrorOf([&] {
               ParseTarget(charuco + "rows: 100000\ncols: 5\n", "c.yaml");
-            }).find("c.yaml: rows: must be an integer in [1, 100]"),
+            }).find("c.yaml: rows: must be an integer in [2, 100]"),
             std::string::npos);
   EXPECT_NE(InputErrorOf([&] {
               ParseTarget(charuco + "rows: 5\ncols: 0\n", "c.yaml");
-            }).find("c.yaml: cols: must be an integer in [1, 100]"),
+            }).find("c.yaml: cols: must be an integer in [2, 100]"),
+            std::string::npos);
+  // A ChArUco board of one row reached OpenCV's CV_Assert(squaresX > 1 && squaresY > 1): exit 1.
+  EXPECT_NE(InputErrorOf([&] {
+              ParseTarget(charuco + "rows: 1\ncols: 5\n", "c.yaml");
+            }).find("c.yaml: rows: must be an integer in [2, 100]"),
             std::string::npos);
   EXPECT_NE(InputErrorOf([] {
               ParseTarget(

@@ -114,8 +114,8 @@ cv::Ptr<cv::aruco::GridBoard> MakeGridBoard(const io::TargetSpec& spec) {
 }
 
 void CheckSpec(const io::TargetSpec& spec) {
-  const auto need = [](bool ok, const std::string& what) {
-    if (!ok) throw InputError("target: " + what);
+  const auto need = [&spec](bool ok, const std::string& what) {
+    if (!ok) throw InputError(spec.origin + ": " + what);
   };
   const bool markers = spec.type != io::TargetType::kCheckerboard;
   if (markers && spec.type != io::TargetType::kAprilGrid)
@@ -271,7 +271,7 @@ std::unique_ptr<TargetDetector::Impl> MakeImpl(const io::TargetSpec& spec, const
   if (spec.type == io::TargetType::kCheckerboard) return impl;
   impl->dictionary = dictionary;
   impl->dict_id = PredefinedDictionaryId(dictionary);
-  if (impl->dict_id < 0) throw InputError("target: unknown dictionary '" + dictionary + "'");
+  if (impl->dict_id < 0) throw InputError(spec.origin + ": unknown dictionary '" + dictionary + "'");
   if (IsAprilTagDictionary(impl->dict_id) && options.use_apriltag_library)
     impl->apriltag = std::make_unique<internal::AprilTagBackend>(dictionary, options);
   return impl;

@@ -43,12 +43,13 @@ double Length(StrictMap& y, const std::string& key) {
   }
   return v;
 }
-// A count of squares, markers or corners along a side of the target: positive and at most
+// A count of squares, markers or corners along a side of the target: at least `min` and at most
 // kMaxTargetSide (boards, markers and detections are built for every one of them).
-int SideCount(StrictMap& y, const std::string& key) {
+int SideCount(StrictMap& y, const std::string& key, int min = 1) {
   const int v = y.Required<int>(key);
-  if (v <= 0 || v > kMaxTargetSide)
-    throw InputError(y.WhereKey(key) + ": must be an integer in [1, " + std::to_string(kMaxTargetSide) + "]");
+  if (v < min || v > kMaxTargetSide)
+    throw InputError(y.WhereKey(key) + ": must be an integer in [" + std::to_string(min) + ", " +
+                     std::to_string(kMaxTargetSide) + "]");
   return v;
 }
 }  // namespace
@@ -56,6 +57,7 @@ int SideCount(StrictMap& y, const std::string& key) {
 TargetSpec ParseTarget(const std::string& yaml_text, const std::string& origin) {
   StrictMap y(LoadYamlString(yaml_text, origin), origin);
   TargetSpec t;
+  t.origin = origin;
   const auto type = y.Required<std::string>("target_type");
   if (type == "aruco_markers") {
     t.type = TargetType::kArucoMarkers;
@@ -73,8 +75,9 @@ TargetSpec ParseTarget(const std::string& yaml_text, const std::string& origin) 
   } else if (type == "charuco") {
     t.type = TargetType::kCharuco;
     t.dictionary = y.Required<std::string>("dictionary");
-    t.rows = SideCount(y, "rows");
-    t.cols = SideCount(y, "cols");
+    // OpenCV's CharucoBoard asserts squaresX > 1 && squaresY > 1: rows: 1 was an internal error.
+    t.rows = SideCount(y, "rows", 2);
+    t.cols = SideCount(y, "cols", 2);
     t.square_length_m = Length(y, "square_length");
     t.marker_length_m = Length(y, "marker_length");
     if (t.marker_length_m >= t.square_length_m)

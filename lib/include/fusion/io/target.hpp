@@ -25,6 +25,7 @@ struct TargetSpec {
   double square_length_m = 0.0;             ///< charuco, checkerboard
   double marker_separation_m = 0.0;         ///< grid; aprilgrid: tagSize * tagSpacing
   int first_id = 0;                         ///< grid/charuco first marker id; aprilgrid codeOffset
+  std::string origin = "target";            ///< the file it was read from, for messages
 };
 
 /// Reads target.yaml: either the project's keys (target_type: aruco_markers | aruco_grid |
