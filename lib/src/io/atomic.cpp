@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -129,9 +131,16 @@ void WriteTextFile(const fs::path& path, const std::string& text) {
   }
 }
 
+void RequireExists(const fs::path& path, const std::string& what) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (st.type() == fs::file_type::not_found) throw InputError(path.string() + ": " + what + " is missing");
+  if (ec) throw InputError(path.string() + ": " + ec.message());
+}
+
 std::string ReadTextFile(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path.string() + ": cannot open file");
+  if (!in) throw InputError(path.string() + ": cannot open file (" + std::strerror(errno) + ")");
   // Read in pieces up to the cap: the size the file system reports may be 0 (a device, a pipe).
   std::string text;
   char buf[65536];

@@ -4,9 +4,10 @@
 
 #include <algorithm>
 #include <exception>
+#include <filesystem>
 #include <iostream>
-#include <sstream>
 #include <opencv2/core.hpp>
+#include <sstream>
 
 #include "fusion/core/error.hpp"
 
@@ -21,6 +22,13 @@ int RunTool(const std::string& tool, const std::function<int()>& body) {
   } catch (const InternalError& e) {
     std::cerr << tool << ": " << e.what() << std::endl;
     return static_cast<int>(ExitCode::kInternal);
+  } catch (const std::filesystem::filesystem_error& e) {
+    // What the file system refused (a symlink loop, a name longer than it allows, no access):
+    // the path is the user's input or output, not a bug of the tool.
+    std::string paths = e.path1().string();
+    if (!e.path2().empty()) paths += " -> " + e.path2().string();
+    std::cerr << tool << ": " << paths << ": " << e.code().message() << std::endl;
+    return static_cast<int>(ExitCode::kInvalidInput);
   } catch (const cv::Exception& e) {
     std::cerr << tool << ": internal error (OpenCV): " << e.err << std::endl;
     return static_cast<int>(ExitCode::kInternal);

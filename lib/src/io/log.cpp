@@ -3,6 +3,7 @@
 #include <system_error>
 
 #include "fusion/core/error.hpp"
+#include "fusion/io/atomic.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/streams.hpp"
 
@@ -11,11 +12,12 @@ namespace fs = std::filesystem;
 
 LogDir LogDir::Open(const fs::path& root, const std::optional<fs::path>& rig_override) {
   std::error_code ec;
-  if (!fs::is_directory(root, ec)) throw InputError(root.string() + ": log directory is missing");
+  RequireExists(root, "log directory");
+  if (!fs::is_directory(root, ec)) throw InputError(root.string() + ": not a log directory");
   LogDir log;
   log.root = root;
   const fs::path rig_path = rig_override ? *rig_override : root / "rig.yaml";
-  if (!fs::exists(rig_path, ec)) throw InputError(rig_path.string() + ": rig file is missing");
+  RequireExists(rig_path, "rig file");  // a symlink loop was "missing"
   log.rig = ReadRig(rig_path);
   return log;
 }

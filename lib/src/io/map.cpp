@@ -41,11 +41,18 @@ void CheckPgmSize(const fs::path& path) {
       pos = h[pos] == '#' ? std::min(h.size(), h.find('\n', pos)) : pos + 1;
     const std::size_t start = pos;
     while (pos < h.size() && std::isdigit(static_cast<unsigned char>(h[pos]))) ++pos;
-    if (pos == start) return;  // not a header the decoder accepts: it says so
+    // OpenCV's decoder would print its own complaint on stderr before failing: say it here.
+    if (pos == start)
+      throw InputError(path.string() + ": not a PGM header (P" + std::string(1, h[1]) +
+                       ", then width, height and maxval as decimal numbers)");
     t = h.substr(start, pos - start);
   }
   // More than 15 digits is absurd anyway (and would not convert exactly).
   const auto number = [](const std::string& t) { return t.size() > 15 ? 1e300 : std::stod(t); };
+  if (number(token[0]) < 1 || number(token[1]) < 1 || number(token[2]) < 1 || number(token[2]) > 65535)
+    throw InputError(path.string() + ": the PGM header claims " + token[0] + "x" + token[1] +
+                     " pixels of maxval " + token[2] +
+                     " (width and height at least 1, maxval in [1, 65535])");
   std::error_code ec;
   const double bytes = static_cast<double>(fs::file_size(path, ec));
   const double sample_bytes = h[1] == '2' ? 2.0 : (number(token[2]) > 255 ? 2.0 : 1.0);
@@ -98,8 +105,7 @@ OccupancyGrid ReadMap(const fs::path& yaml_path, MapMetadata* metadata) {
   // map_server (image_loader.cpp) on SDL's surface: the mean of the colour channels as a double;
   // with an alpha channel, trinary mode averages alpha in too, while scale mode leaves it out and
   // reads a fully transparent pixel (alpha 0) as unknown.
-  std::error_code exists_ec;
-  if (!fs::exists(image_path, exists_ec)) throw InputError(image_path.string() + ": file is missing");
+  RequireExists(image_path, "file");
   CheckPgmSize(image_path);
   // As cv::imread(IMREAD_UNCHANGED) decodes it, with a PNG's IHDR checked against its bytes first.
   cv::Mat img;

@@ -16,6 +16,10 @@ inline constexpr std::size_t kMaxTextFileBytes = std::size_t{16} << 20;  // 16 M
 /// Reads a whole text file; Error (kInvalidInput) naming it when missing, unreadable or larger
 /// than kMaxTextFileBytes.
 std::string ReadTextFile(const std::filesystem::path& path);
+/// Error (kInvalidInput) "PATH: <what> is missing" when nothing is at `path`, or naming what the
+/// file system said when it cannot tell (a symlink loop, a name longer than it allows, no
+/// permission); nothing when something is there.
+void RequireExists(const std::filesystem::path& path, const std::string& what);
 
 /// The marker every OutputDir leaves in the folder it writes: the tool's name and the list of
 /// files it wrote. Only a folder whose marker names the same tool and which holds nothing but
