@@ -7,6 +7,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "common/parse_args.hpp"
 #include "fusion/calib/calibrate.hpp"
 #include "fusion/calib/export.hpp"
 #include "fusion/calib/lidar.hpp"
@@ -52,7 +53,10 @@ void PrintDetections(const calib::CameraDetectionSummary& c, const std::vector<c
       std::cerr << "fusion-calibrate: warning: " << w.path << ": " << w.what << ", skipped\n";
       unusual = true;
     }
-  if (!quiet || unusual) std::cerr << "fusion-calibrate: " << c.OneLine() << "\n";
+  // With --quiet only when images were skipped, as a warning: stderr's lines other than the
+  // warnings are the one error line.
+  if (!quiet) std::cerr << "fusion-calibrate: " << c.OneLine() << "\n";
+  else if (unusual) std::cerr << "fusion-calibrate: warning: " << c.OneLine() << "\n";
 }
 
 std::string Pose(const Isometry3& T) {
@@ -87,19 +91,19 @@ int main(int argc, char** argv) {
   bool estimate_intrinsics = false, quiet = false, no_reject = false, overwrite = false;
   double sync_ms = 5.0;
   int figure_views = 3;
-  app.add_option("--log", log_path, "calibration set: a log directory of camera streams")->check(CLI::ExistingDirectory);
+  app.add_option("--log", log_path, "calibration set: a log directory of camera streams")->check(fusion::apps::ExistingDirectory());
   app.add_option("--reference", reference, "the reference camera (its frame is `ref` of T_ref_cam)");
   app.add_option("--cameras", cameras_csv, "cameras to calibrate, comma separated (pairs: consecutive ones)");
   app.add_option("--out", out_path, "output directory (written atomically; an existing one is replaced only when it is this tool's earlier output, see --overwrite)");
-  app.add_option("--rig", rig_path, "rig.yaml (default: LOG/rig.yaml)")->check(CLI::ExistingFile);
-  app.add_option("--target", target_path, "target.yaml (default: LOG/target.yaml)")->check(CLI::ExistingFile);
+  app.add_option("--rig", rig_path, "rig.yaml (default: LOG/rig.yaml)")->check(fusion::apps::ExistingFile());
+  app.add_option("--target", target_path, "target.yaml (default: LOG/target.yaml)")->check(fusion::apps::ExistingFile());
   app.add_option("--intrinsics", intrinsics_files, "Kalibr camchain.yaml or ROS camera_info YAML (repeatable)")
-      ->check(CLI::ExistingFile);
+      ->check(fusion::apps::ExistingFile());
   app.add_option("--pnp", pnp, "initial poses: ippe (IPPE/IPPE_SQUARE + LM), sqpnp, epnp")->capture_default_str();
   app.add_option("--loss", loss, "robust loss: huber, cauchy, none")->capture_default_str();
   app.add_flag("--estimate-intrinsics", estimate_intrinsics, "also adjust intrinsics and distortion");
   app.add_flag("--no-reject", no_reject, "keep every view (no outlier rejection)");
-  app.add_option("--sync-tolerance-ms", sync_ms, "frames this close in time are one instant (ms)")->capture_default_str();
+  app.add_option("--sync-tolerance-ms", sync_ms, "frames this close in time are one instant (ms, in [0, 1000])")->capture_default_str();
   app.add_option("--figure-views", figure_views, "images per camera drawn under figures/, in [0, 100]")
       ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress or summary");
@@ -109,13 +113,13 @@ int main(int argc, char** argv) {
   std::string l_log, l_camera, l_laser, l_out, l_rig, l_target;
   double l_border = 0.0, l_sigma = 0.01, l_gate = 0.10;
   bool l_quiet = false, l_overwrite = false;
-  lidar->add_option("--log", l_log, "log directory with the camera and scan streams")->required()->check(CLI::ExistingDirectory);
+  lidar->add_option("--log", l_log, "log directory with the camera and scan streams")->required()->check(fusion::apps::ExistingDirectory());
   lidar->add_option("--camera", l_camera, "camera that sees the board")->required();
   lidar->add_option("--laser", l_laser, "scan stream (2D LiDAR)")->required();
   lidar->add_option("--out", l_out, "output directory")->required();
   lidar->add_option("--rig", l_rig, "rig.yaml (default: LOG/rig.yaml); its laser-camera transform seeds the solve")
-      ->check(CLI::ExistingFile);
-  lidar->add_option("--target", l_target, "target.yaml (default: LOG/target.yaml)")->check(CLI::ExistingFile);
+      ->check(fusion::apps::ExistingFile());
+  lidar->add_option("--target", l_target, "target.yaml (default: LOG/target.yaml)")->check(fusion::apps::ExistingFile());
   lidar->add_option("--board-border", l_border, "board material beyond the outermost target points (m)")->capture_default_str();
   lidar->add_option("--range-sigma", l_sigma, "1-sigma LiDAR range noise (m)")->capture_default_str();
   lidar->add_option("--initial-gate", l_gate, "first assignment gate to the board plane (m)")->capture_default_str();
@@ -126,11 +130,7 @@ int main(int argc, char** argv) {
       "  fusion-calibrate lidar --log out/demo/lidar_set --camera cam_left --laser laser --board-border 0.14 --out out/lidar_calib\n"
       "Writes OUT/lidar_calibration.yaml, OUT/rig.yaml and OUT/figures/lidar_residuals.png.");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = fusion::apps::ParseArgs(app, argc, argv, "fusion-calibrate")) return *code;
 
   return io::RunTool("fusion-calibrate", [&]() -> int {
     if (lidar->parsed()) {
@@ -211,7 +211,8 @@ int main(int argc, char** argv) {
     options.bundle.loss = calib::ParseRobustLoss(loss);
     options.bundle.estimate_intrinsics = estimate_intrinsics;
     options.bundle.reject_outliers = !no_reject;
-    if (!(sync_ms >= 0)) throw InputError("--sync-tolerance-ms must be >= 0");
+    // inf passed ">= 0" and overflowed the nanoseconds (named then as CalibrateOptions' field).
+    if (!(sync_ms >= 0 && sync_ms <= 1000)) throw InputError("--sync-tolerance-ms must be in [0, 1000] ms");
     options.sync_tolerance_ns = static_cast<TimeNs>(sync_ms * 1e6);
     calib::DetectSetOptions detect_options;
     detect_options.show_progress = !quiet;

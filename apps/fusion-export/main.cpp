@@ -6,6 +6,7 @@
 #include <iostream>
 #include <optional>
 
+#include "common/parse_args.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
 #include "fusion/io/atomic.hpp"
@@ -46,11 +47,7 @@ int main(int argc, char** argv) {
       "  fusion-export --log out/demo/run --log out/demo/project --out out/robot_fused_foxglove.mcap --foxglove\n"
       "(.mcap: ROS 2 CDR with the message definitions; --foxglove: Foxglove's own schemas)\n"
       "Exit codes: 0 done, 2 bad usage or unreadable log, 1 internal error.");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = fusion::apps::ParseArgs(app, argc, argv, "fusion-export")) return *code;
   return fusion::io::RunTool("fusion-export", [&] {
     fusion::io::OutputOptions out_options;
     out_options.tool = "fusion-export";

@@ -3,6 +3,7 @@
 
 #include <iostream>
 
+#include "common/parse_args.hpp"
 #include "fusion/core/progress.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/cli.hpp"
@@ -31,11 +32,7 @@ int main(int argc, char** argv) {
       "The detected mapping is printed as YAML; save it, edit it, pass it with --topics.\n"
       "A truncated MCAP file is read up to the damage, with a warning.\n"
       "Exit codes: 0 done, 2 bad usage or unreadable bag (unindexed, truncated ROS 1 bag; damaged chunk, undecodable schema), 1 internal error.");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = fusion::apps::ParseArgs(app, argc, argv, "fusion-import")) return *code;
   return fusion::io::RunTool("fusion-import", [&] {
     fusion::io::OutputOptions out_options;
     out_options.tool = "fusion-import";

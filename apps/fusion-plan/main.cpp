@@ -18,6 +18,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/parse_args.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
 #include "fusion/core/time.hpp"
@@ -61,6 +62,8 @@ Pose2 ParseGoal(const std::string& text) {
     }
   }
   if (v.size() != 2 && v.size() != 3) throw InputError("--goal: '" + text + "' is not X,Y or X,Y,THETA");
+  for (const double x : v)  // else the navigator's "the goal must be finite", not naming the flag
+    if (!std::isfinite(x)) throw InputError("--goal: '" + text + "': the numbers must be finite");
   return {v[0], v[1], v.size() == 3 ? v[2] : 0.0};
 }
 
@@ -302,10 +305,6 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", a.quiet, "no progress or summary on stderr");
   app.add_flag("--overwrite", a.overwrite, "replace --out even when it is not an earlier fusion-plan output");
   app.footer("Example:\n  fusion-plan --log logs/corridor --goal 15,0 --out out/plan --config plan.yaml --layers lidar");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = fusion::apps::ParseArgs(app, argc, argv, kTool)) return *code;
   return io::RunTool(kTool, [&] { return Run(a); });
 }

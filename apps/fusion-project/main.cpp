@@ -16,6 +16,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "common/parse_args.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
 #include "fusion/core/time.hpp"
@@ -468,10 +469,6 @@ int main(int argc, char** argv) {
       "Each camera_scan row has the timestamp and grid of a laser scan (or, without a scan stream, of each "
       "depth frame on a 0.25-degree grid over the cameras' field of view); each camera contributes its latest "
       "frame not newer than the scan and not older than --max-age.");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = fusion::apps::ParseArgs(app, argc, argv, kTool)) return *code;
   return io::RunTool(kTool, [&] { return Run(args); });
 }

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "common/parse_args.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/cli.hpp"
@@ -56,13 +57,21 @@ int main(int argc, char** argv) {
   std::string rig_path, log_path, out_path;
   io::RigCheckOptions options;
   bool strict = false, quiet = false, overwrite = false;
-  app.add_option("--rig", rig_path, "rig.yaml to check")->check(CLI::ExistingFile);
-  app.add_option("--log", log_path, "or a log directory (its rig.yaml)")->check(CLI::ExistingDirectory);
+  app.add_option("--rig", rig_path, "rig.yaml to check")->check(fusion::apps::ExistingFile());
+  app.add_option("--log", log_path, "or a log directory (its rig.yaml)")->check(fusion::apps::ExistingDirectory());
   app.add_option("--out", out_path, "write the figures and rig_check.json here (replaced atomically)");
-  app.add_option("--min-height", options.band_min_m, "height band bottom in base_link (m)")->capture_default_str();
-  app.add_option("--max-height", options.band_max_m, "height band top in base_link (m)")->capture_default_str();
-  app.add_option("--camera-range", options.camera_range_m, "range of cameras without range_max (m)")->capture_default_str();
-  app.add_option("--figure-range", options.figure_range_m, "frustums and laser field of view drawn to (m)")->capture_default_str();
+  app.add_option("--min-height", options.band_min_m, "height band bottom in base_link (m)")
+      ->capture_default_str()
+      ->check(fusion::apps::InRange(-100, 100, "m"));
+  app.add_option("--max-height", options.band_max_m, "height band top in base_link (m)")
+      ->capture_default_str()
+      ->check(fusion::apps::InRange(-100, 100, "m"));
+  app.add_option("--camera-range", options.camera_range_m, "range of cameras without range_max (m)")
+      ->capture_default_str()
+      ->check(fusion::apps::InRange(0, 1000, "m", true));
+  app.add_option("--figure-range", options.figure_range_m, "frustums and laser field of view drawn to (m)")
+      ->capture_default_str()
+      ->check(fusion::apps::InRange(0, 1000, "m", true));
   app.add_flag("--strict", strict, "exit 3 when there is any warning");
   app.add_flag("--overwrite", overwrite, "replace --out even when it is not an earlier fusion-rig output");
   app.add_flag("--quiet", quiet, "print only the warnings");
@@ -78,11 +87,7 @@ int main(int argc, char** argv) {
   optical->add_option("--body-rpy", body_rpy, "or the body's rpy as URDF writes it: roll,pitch,yaw (radians)");
   optical->footer("Example:\n  fusion-rig optical-rpy --tilt-up-deg 15 --yaw-left-deg 30");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = fusion::apps::ParseArgs(app, argc, argv, "fusion-rig")) return *code;
 
   return io::RunTool("fusion-rig", [&]() -> int {
     if (optical->parsed()) {
@@ -101,6 +106,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (rig_path.empty() == log_path.empty()) throw InputError("give --rig FILE or --log DIR (one of them; see --help)");
+    if (!(options.band_max_m > options.band_min_m)) throw InputError("--max-height must be above --min-height");
     const std::filesystem::path path = rig_path.empty() ? std::filesystem::path(log_path) / "rig.yaml" : std::filesystem::path(rig_path);
     const io::Rig rig = io::ReadRig(path);
     const io::RigCheck check = io::CheckRig(rig, options);

@@ -4,6 +4,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "common/parse_args.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/calibration.hpp"
@@ -29,7 +30,7 @@ void AddCalibrationCommands(CLI::App& app, CalibrationCommands& c) {
 
   c.error = app.add_subcommand("calibration-error", "compare a calibration.yaml with a rendered set's truth.yaml");
   c.error->add_option("--calibration", c.calibration, "calibration.yaml written by fusion-calibrate")
-      ->required()->check(CLI::ExistingFile);
+      ->required()->check(fusion::apps::ExistingFile());
   c.error->add_option("--truth", c.truth, "ground-truth folder or its truth.yaml")->required()->check(CLI::ExistingPath);
   c.error->add_option("--json", c.json, "also write the errors as JSON to this file");
   c.error->footer("Example:\n  fusion-sim calibration-error --calibration /tmp/calib/calibration.yaml --truth /tmp/truth");

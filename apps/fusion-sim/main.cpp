@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "common/parse_args.hpp"
 #include "calibration_cmds.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
@@ -231,8 +232,8 @@ int main(int argc, char** argv) {
   Args a;
   CLI::App app{"fusion-sim: closed-loop simulation of the paper's robot (depth cameras + LiDAR -> layered costmap -> "
                "DWA navigator) in a world or a map; writes a log directory with result.json and run.png"};
-  auto* world_opt = app.add_option("--world", a.world, "world or scenario YAML (datasets/worlds/)")->check(CLI::ExistingFile);
-  auto* map_opt = app.add_option("--map", a.map, "map_server map.yaml: occupied cells become 2 m obstacles")->check(CLI::ExistingFile);
+  auto* world_opt = app.add_option("--world", a.world, "world or scenario YAML (datasets/worlds/)")->check(fusion::apps::ExistingFile());
+  auto* map_opt = app.add_option("--map", a.map, "map_server map.yaml: occupied cells become 2 m obstacles")->check(fusion::apps::ExistingFile());
   world_opt->excludes(map_opt);
   app.add_option("--start", a.start, "--map form: start pose X,Y,THETA (metres, radians, map frame)");
   app.add_option("--goal", a.goal, "--map form: goal X,Y (metres, map frame)");
@@ -240,24 +241,32 @@ int main(int argc, char** argv) {
   app.add_option("--planner", a.planner, "fused (static + LiDAR + camera layers; default with --world) or lidar "
                                          "(static + LiDAR; default with --map)");
   app.add_option("--seed", a.seed, "seed of the scenario's random placement and of every sensor's noise (default 1)");
-  app.add_option("--robot-radius", a.robot_radius_m, "robot disc radius, m (default: the scenario's, else 0.25)");
+  app.add_option("--robot-radius", a.robot_radius_m, "robot disc radius, m (default: the scenario's, else 0.25)")
+      ->check(fusion::apps::InRange(0, 10, "m", true));
   app.add_option("--robot", a.robot,
                  "robot footprint: disc (default, --robot-radius) or jackal (0.508 x 0.430 m rectangle, planner and judge)");
-  app.add_option("--robot-height", a.robot_height_m, "robot height, m: lower obstacles can be hit (default: the scenario's, else 1.0)");
-  app.add_option("--v-max", a.v_max_mps, "the planner's top speed, m/s (default 0.5)");
-  app.add_option("--timeout", a.timeout_s, "simulated seconds before the run counts as timed out (default: the scenario's, else 100)");
-  app.add_option("--success-radius", a.success_radius_m, "success when this close to the goal, m (default 0.3)");
+  app.add_option("--robot-height", a.robot_height_m, "robot height, m: lower obstacles can be hit (default: the scenario's, else 1.0)")
+      ->check(fusion::apps::InRange(0, 10, "m", true));
+  app.add_option("--v-max", a.v_max_mps, "the planner's top speed, m/s (default 0.5)")
+      ->check(fusion::apps::InRange(0, 10, "m/s", true));
+  app.add_option("--timeout", a.timeout_s, "simulated seconds before the run counts as timed out, in (0, 3600] (default: the scenario's, else 100)")
+      ->check(fusion::apps::InRange(0, 3600, "s", true));
+  app.add_option("--success-radius", a.success_radius_m, "success when this close to the goal, m (default 0.3)")
+      ->check(fusion::apps::InRange(0, 100, "m", true));
   app.add_flag("--known-map", a.known_map, "the robot's static layer holds the map (--map) or every static obstacle (--world); "
                                            "default: none with --map, the scenario's static_map with --world");
   app.add_option("--static-map", a.static_map, "--world form: none|walls|all overrides the scenario's static_map");
   app.add_option("--planner-config", a.planner_config, "navigator options YAML (plan module layout); --v-max and the robot radius override it")
-      ->check(CLI::ExistingFile);
+      ->check(fusion::apps::ExistingFile());
   app.add_option("--depth-decimation", a.depth_decimation, "render the 848x480 depth cameras at 1/N resolution, same field of view "
-                                                           "(default 4: 212x120; 1 = full resolution, ~8x slower with the log)");
-  app.add_option("--depth-every", a.depth_every, "write every N-th depth frame to the log (default 1: all of them)");
+                                                           "(default 4: 212x120; 1 = full resolution, ~8x slower with the log)")
+      ->check(fusion::apps::InRange(1, 64, ""));
+  app.add_option("--depth-every", a.depth_every, "write every N-th depth frame to the log (default 1: all of them)")
+      ->check(fusion::apps::InRange(1, 1e6, ""));
   app.add_option("--png-level", a.png_level, "zlib level of the depth PNGs written: 0 (default: stored, rows unfiltered, as large "
                                              "as the raw frames and the fastest to write and replay) .. 9; -1: OpenCV's (level 1, "
-                                             "~1.8x smaller, 2.5x slower to replay)");
+                                             "~1.8x smaller, 2.5x slower to replay)")
+      ->check(fusion::apps::InRange(-1, 9, ""));
   app.add_flag("--no-depth-log", a.no_depth_log, "write no depth streams; with --planner lidar the cameras are not rendered at all (fast benchmarks)");
   app.add_option("--drive", a.drive, "test hook: ignore the planner and send the constant command V,OMEGA (m/s, rad/s)");
   app.add_option("--prediction", a.prediction,
@@ -279,11 +288,7 @@ int main(int argc, char** argv) {
       "Calibration sets: fusion-sim calibration-set --help, fusion-sim calibration-error --help");
   fusion::apps::CalibrationCommands calib;
   fusion::apps::AddCalibrationCommands(app, calib);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = fusion::apps::ParseArgs(app, argc, argv, kTool)) return *code;
   return io::RunTool(kTool, [&] {
     if (calib.set->parsed()) return fusion::apps::RunCalibrationSetCommand(calib);
     if (calib.error->parsed()) return fusion::apps::RunCalibrationErrorCommand(calib);

@@ -106,7 +106,7 @@ void ClosedLoopOptions::Validate() const {
   Require(positive(robot_radius_m), "robot_radius_m must be > 0");
   Require(positive(robot_height_m), "robot_height_m must be > 0");
   Require(positive(success_radius_m), "success_radius_m must be > 0");
-  Require(positive(timeout_s), "timeout_s must be > 0");
+  Require(positive(timeout_s) && timeout_s <= kMaxTimeoutS, "timeout_s must lie in (0, 3600] s");
   Require(positive(physics_step_s) && physics_step_s <= 0.1, "physics_step_s must lie in (0, 0.1] s");
   Require(positive(clearance_range_m), "clearance_range_m must be > 0");
   for (const double r : {scan_rate_hz, depth_rate_hz, odometry_rate_hz, pose_rate_hz})

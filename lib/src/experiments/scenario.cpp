@@ -2,6 +2,7 @@
 
 #include <random>
 
+#include "fusion/experiments/closed_loop.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/yaml.hpp"
 
@@ -114,14 +115,17 @@ Scenario ParseScenario(const std::string& yaml_text, const std::string& origin, 
   sc.name = top.Required<std::string>("scenario");
   sc.description = top.Get<std::string>("description", "");
   sc.timeout_s = top.Get<double>("timeout_s", sc.timeout_s);
-  if (!(sc.timeout_s > 0.0)) throw InputError(top.WhereKey("timeout_s") + ": must be > 0");
+  if (!(sc.timeout_s > 0.0 && sc.timeout_s <= ClosedLoopOptions::kMaxTimeoutS))
+    throw InputError(top.WhereKey("timeout_s") + ": must be in (0, 3600] s");
   if (top.Has("robot")) {
     io::StrictMap robot = top.Map("robot");
     sc.robot_radius_m = robot.Optional<double>("radius");
     sc.robot_height_m = robot.Optional<double>("height");
     robot.Finish();
-    if (sc.robot_radius_m && !(*sc.robot_radius_m > 0.0)) throw InputError(top.WhereKey("robot") + ".radius: must be > 0");
-    if (sc.robot_height_m && !(*sc.robot_height_m > 0.0)) throw InputError(top.WhereKey("robot") + ".height: must be > 0");
+    // As fusion-sim's --robot-radius and --robot-height.
+    const auto length = [](const std::optional<double>& v) { return !v || (*v > 0.0 && *v <= 10.0); };
+    if (!length(sc.robot_radius_m)) throw InputError(top.WhereKey("robot") + ".radius: must be in (0, 10] m");
+    if (!length(sc.robot_height_m)) throw InputError(top.WhereKey("robot") + ".height: must be in (0, 10] m");
   }
   if (top.Has("static_map"))
     sc.static_map = ParseStaticMapPolicy(top.Required<std::string>("static_map"), top.WhereKey("static_map"));

@@ -75,6 +75,8 @@ struct ClosedLoopOptions {
   double robot_height_m = 1.0;       ///< obstacles starting below this height can be hit, metres; also the camera layer's top
   double success_radius_m = 0.3;     ///< success when the centre is this close to the goal, metres
   double timeout_s = 100.0;          ///< the run ends (timed out) at this simulated time, seconds
+  /// The longest run, simulated seconds: a 1e9 s timeout simulated for days of wall time.
+  static constexpr double kMaxTimeoutS = 3600.0;
   double physics_step_s = 0.01;      ///< longest integration / collision-check step, seconds
   double clearance_range_m = 5.0;    ///< obstacles farther than this do not count for min clearance, metres
   double scan_rate_hz = 40.0;        ///< LiDAR scans per second (Hokuyo UST: 40 Hz)
