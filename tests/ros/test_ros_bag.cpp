@@ -664,6 +664,40 @@ TEST(RosBagImport, UnindexedBagExits2AndSaysReindex) {
   EXPECT_FALSE(fs::exists(dir / "log"));
 }
 
+// Issue 20, item 7: bags whose log the tools' readers refuse (a TF cycle, a map of infinite
+// resolution, NaN scan angles, a beam count that changes) were imported with exit 0; each is
+// refused, naming the bag and the topic (and message), and no log is left.
+TEST(RosBagImport, BagsWhoseLogTheReadersWouldRefuseExit2NamingTopicAndMessage) {
+  const fs::path dir = FreshDir("refused");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"tf_cycle", ".bag: /tf_static: the transforms close a cycle ("},
+      {"nan_angle", ".bag: /scan message #3: sensor_msgs/LaserScan angle_min is nan"},
+      {"beam_count", ".bag: /scan message #5: 86 ranges, the topic's first scan had 100"},
+      {"map_inf", ".bag: /map message #0: OccupancyGrid resolution inf m is outside [0.001"},
+  };
+  for (const auto& [mode, expect] : cases) {
+    SCOPED_TRACE(mode);
+    const fs::path bag = dir / (mode + ".bag");
+    std::string out;
+    ASSERT_EQ(RunCommand("/usr/bin/python3 " FUSION_SOURCE_DIR "/tests/ros/write_bag.py " + bag.string() +
+                             " " + mode,
+                         &out),
+              0)
+        << out;
+    const std::string before = io::ReadTextFile(bag);
+    ASSERT_EQ(RunCommand(Tool("fusion-import") + " --quiet --bag " + bag.string() + " --out " +
+                             (dir / mode).string(),
+                         &out),
+              2)
+        << out;
+    EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+    EXPECT_EQ(out.rfind("fusion-import: " + bag.string(), 0), 0u) << out;
+    EXPECT_NE(out.find(expect), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir / mode));
+    EXPECT_EQ(io::ReadTextFile(bag), before);
+  }
+}
+
 TEST(RosBagImport, TruncatedBagExits2AndLeavesNothing) {
   const fs::path dir = FreshDir("truncated");
   CppBag().Write(dir / "full.bag", rosbag::compression::Uncompressed);

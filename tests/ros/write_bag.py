@@ -3,9 +3,13 @@
 test_ros_bag. Every value follows a formula that the C++ test recomputes (see PyBagTruth in
 test_ros_bag.cpp); keep both in step.
 
-usage: write_bag.py OUT.bag closed|unindexed
+usage: write_bag.py OUT.bag closed|unindexed|tf_cycle|nan_angle|beam_count|map_inf
   closed     a normal bag (the writer is closed, so it has its index)
   unindexed  the recording is cut off as if the recorder died: data flushed, never closed
+  tf_cycle   closed, /tf_static also has laser -> base_link (a cycle with base_link -> laser)
+  nan_angle  closed, the 4th scan's angle_min is NaN
+  beam_count closed, the 6th scan has 86 ranges (the others 100)
+  map_inf    closed, with a /map OccupancyGrid of infinite resolution
 """
 import os
 import sys
@@ -13,7 +17,7 @@ import sys
 import rosbag
 import rospy
 from geometry_msgs.msg import Transform, TransformStamped, Twist
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import OccupancyGrid, Odometry
 from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from tf2_msgs.msg import TFMessage
 
@@ -44,6 +48,13 @@ def main():
     (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
      t.transform.rotation.w) = (-0.5, 0.5, -0.5, 0.5)
     tf.transforms.append(t)
+    if mode == 'tf_cycle':
+        t = TransformStamped()
+        t.header.stamp = stamp(T0_NS)
+        t.header.frame_id = 'laser'
+        t.child_frame_id = 'base_link'
+        t.transform.rotation.w = 1.0
+        tf.transforms.append(t)
     bag.write('/tf_static', tf, stamp(T0_NS))
 
     for k in range(40):
@@ -59,6 +70,10 @@ def main():
         s.ranges = [0.5 + 0.01 * i + 0.001 * k for i in range(100)]
         s.ranges[7] = float('inf')
         s.ranges[9] = float('nan')
+        if mode == 'nan_angle' and k == 3:
+            s.angle_min = float('nan')
+        if mode == 'beam_count' and k == 5:
+            s.ranges = s.ranges[:86]
         bag.write('/scan', s, stamp(ns + 1000))
 
     for k in range(20):
@@ -108,6 +123,16 @@ def main():
         c.linear.x = 0.01 * k
         c.angular.z = -0.02 * k
         bag.write('/cmd_vel', c, stamp(ns))
+
+    if mode == 'map_inf':
+        g = OccupancyGrid()
+        g.header.stamp = stamp(T0_NS)
+        g.header.frame_id = 'map'
+        g.info.resolution = float('inf')
+        g.info.width, g.info.height = 4, 3
+        g.info.origin.orientation.w = 1.0
+        g.data = [0] * 12
+        bag.write('/map', g, stamp(T0_NS))
 
     if mode == 'unindexed':
         bag.flush()

@@ -369,6 +369,22 @@ ExportPlan LoadExport(const std::vector<fs::path>& log_paths, const ExportOption
     warnings.push_back("the logs' clock starts at 0 (tf reads a stamp of 0 as \"latest\"): every stamp is shifted by " +
                        std::to_string(NsToSeconds(offset)) + " s (--time-offset 0 keeps them)");
   }
+  // Every stamp written is a ROS time (ToRosTime's range) after the offset; checked on the
+  // first and last event, before the addition (INT64_MAX + 1 s overflowed), and named by the
+  // stream's data.csv (a negative first stamp was blamed on the "rig transforms" stamped with it).
+  for (const Event* e :
+       {events.empty() ? nullptr : &events.front(), events.empty() ? nullptr : &events.back()}) {
+    if (!e) continue;
+    // |offset| <= 1e18 ns (--time-offset is at most 1e9 s): neither bound overflows.
+    const bool fits = e->t_ns >= -offset && e->t_ns <= kMaxRosTimeNs - offset;
+    if (!fits) {
+      const Source& s = sources[e->source];
+      throw InputError((s.log->root / s.stream / "data.csv").string() + ": timestamp " +
+                       std::to_string(e->t_ns) + " ns + " + std::to_string(offset) +
+                       " ns of time offset is outside a ROS time (0 to " + std::to_string(kMaxRosTimeNs) +
+                       " ns)");
+    }
+  }
   for (Event& e : events) e.t_ns += offset;
   ep.t_first = events.empty() ? kZeroClockOffsetNs : events.front().t_ns;
   ep.t_last = events.empty() ? kZeroClockOffsetNs : events.back().t_ns;

@@ -1,5 +1,6 @@
 #include "fusion/ros/bag_import.hpp"
 
+#include <console_bridge/console.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/Twist.h>
 #include <geometry_msgs/TwistStamped.h>
@@ -16,7 +17,6 @@
 #include <tf2/buffer_core.h>
 #include <tf2/exceptions.h>
 #include <tf2_msgs/TFMessage.h>
-
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -24,9 +24,9 @@
 #include <cmath>
 #include <limits>
 #include <map>
-#include <tuple>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
@@ -49,6 +49,9 @@ void OpenBagForReading(const fs::path& path, rosbag::Bag* bag) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(p + ": no such bag file");
   CheckRos1BagRecords(path);
+  // rosbag reports damage through console_bridge on stderr ("Error:   Received an invalid TCPROS
+  // header ...") before it throws: the exception becomes the tool's one line, the log is noise.
+  console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE);
   try {
     bag->open(p, rosbag::bagmode::Read);
   } catch (const rosbag::BagUnindexedException&) {
@@ -769,6 +772,22 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
             if (!scan) throw InputError(where + ": not a sensor_msgs/LaserScan");
             if (st->frame_id.empty()) st->frame_id = scan->header.frame_id;
             if (!scan->intensities.empty()) ++st->scans_with_intensities;
+            // What the scan reader (io::ReadScanStream) holds every data.csv row to: a finite beam
+            // geometry and one beam count for the stream, at least one beam. NaN angles and a
+            // stream of 86 then 10,000,005 beams were written, then refused by every tool.
+            for (const auto& [name, v] : {std::pair<const char*, float>{"angle_min", scan->angle_min},
+                                          {"angle_increment", scan->angle_increment},
+                                          {"range_min", scan->range_min},
+                                          {"range_max", scan->range_max}})
+              if (!std::isfinite(v))
+                throw InputError(where + ": sensor_msgs/LaserScan " + name + " is " + std::to_string(v) +
+                                 "; a scan's beam geometry must be finite");
+            if (scan->ranges.empty()) throw InputError(where + ": sensor_msgs/LaserScan without ranges");
+            if (!st->scans.empty() && scan->ranges.size() != st->scans.front().scan.ranges_m.size())
+              throw InputError(where + ": " + std::to_string(scan->ranges.size()) +
+                               " ranges, the topic's first scan had " +
+                               std::to_string(st->scans.front().scan.ranges_m.size()) +
+                               " (a scan stream keeps one beam count)");
             StreamState::Scan rec;
             rec.t_ns = stamp(scan->header);
             rec.scan = ScanFromMsg(*scan);
@@ -871,6 +890,20 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
       } else {
         ++it;
       }
+    }
+  }
+  // The rig's transforms are a tree (io::ReadRig refuses a cycle): a /tf_static whose edges
+  // close one (a -> b, b -> a) was written as a rig.yaml no tool would read.
+  for (const std::string& start : static_order) {
+    std::string chain = start;
+    std::set<std::string> seen = {start};
+    for (auto e = static_edges.find(start); e != static_edges.end();
+         e = static_edges.find(e->second.parent)) {
+      chain += " <- " + e->second.parent;
+      if (!seen.insert(e->second.parent).second)
+        throw InputError(bag_path.string() + ": " +
+                         (mapping.tf_static ? *mapping.tf_static : std::string("/tf")) +
+                         ": the transforms close a cycle (" + chain + "); a rig's transforms are a tree");
     }
   }
   io::Rig rig;
@@ -1024,6 +1057,14 @@ ImportResult ImportBag(const fs::path& bag_path, const TopicMapping& mapping, co
   }
   result.rig_transforms = rig.transforms.size();
   io::WriteRig(log_dir / "rig.yaml", rig);
+  // Every log it writes passes the readers of the tools: what the checks above missed is still
+  // bad input of the bag, named by it, and the output is not committed.
+  try {
+    io::ReadRig(log_dir / "rig.yaml");
+    if (result.map_written) io::ReadMap(log_dir / "map" / "map.yaml");
+  } catch (const Error& e) {
+    throw InputError(bag_path.string() + ": the log it gives is refused: " + e.what());
+  }
   return result;
 }
 

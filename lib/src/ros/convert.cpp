@@ -95,6 +95,9 @@ Eigen::Quaterniond QuaternionFromMsg(const geometry_msgs::Quaternion& q) {
 
 ::ros::Time ToRosTime(TimeNs t_ns, const std::string& where) {
   if (t_ns < 0) throw InputError(where + ": timestamp " + std::to_string(t_ns) + " ns is negative; a ROS time cannot hold it");
+  if (t_ns > kMaxRosTimeNs)
+    throw InputError(where + ": timestamp " + std::to_string(t_ns) + " ns is after " +
+                     std::to_string(kMaxRosTimeNs) + ", the latest a ROS time holds (32-bit seconds)");
   ::ros::Time t;
   t.fromNSec(static_cast<std::uint64_t>(t_ns));
   return t;
@@ -581,7 +584,18 @@ io::OccupancyGrid GridFromMsg(const nav_msgs::OccupancyGrid& msg, const std::str
   const std::size_t cells = static_cast<std::size_t>(msg.info.width) * msg.info.height;
   if (msg.data.size() != cells)
     throw InputError(where + ": OccupancyGrid holds " + std::to_string(msg.data.size()) + " cells, width x height = " + std::to_string(cells));
-  if (!(msg.info.resolution > 0.0f)) throw InputError(where + ": OccupancyGrid resolution must be positive");
+  // The bounds of map.yaml's resolution and origin (io::ReadMap): an infinite resolution was
+  // written as a map every reader refuses.
+  if (!(msg.info.resolution >= io::MapMetadata::kMinResolutionM &&
+        msg.info.resolution <= io::MapMetadata::kMaxResolutionM))
+    throw InputError(where + ": OccupancyGrid resolution " + std::to_string(msg.info.resolution) +
+                     " m is outside [" + std::to_string(io::MapMetadata::kMinResolutionM) + ", " +
+                     std::to_string(io::MapMetadata::kMaxResolutionM) + "] m");
+  const auto& o = msg.info.origin;
+  if (!std::isfinite(o.position.x) || !std::isfinite(o.position.y) || !std::isfinite(o.position.z) ||
+      !std::isfinite(o.orientation.x) || !std::isfinite(o.orientation.y) || !std::isfinite(o.orientation.z) ||
+      !std::isfinite(o.orientation.w))
+    throw InputError(where + ": OccupancyGrid origin must be finite");
   const Eigen::Quaterniond q = QuaternionFromMsg(msg.info.origin.orientation);
   const Mat3 R = q.toRotationMatrix();
   if (std::abs(R(2, 2) - 1.0) > 1e-9) throw InputError(where + ": OccupancyGrid origin is not planar (roll/pitch nonzero)");

@@ -39,7 +39,10 @@ namespace fusion::ros {
 constexpr double kRosDepthScale16U = 0.001;
 
 // ---- time ----------------------------------------------------------------------------------
-/// Log nanoseconds -> ros::Time; Error naming `where` when t_ns is negative.
+/// The latest time a ros::Time holds (uint32 seconds + nanoseconds: early 2106), nanoseconds.
+constexpr TimeNs kMaxRosTimeNs = TimeNs{4294967295} * 1000000000 + 999999999;
+/// Log nanoseconds -> ros::Time; Error naming `where` when t_ns is negative or after kMaxRosTimeNs
+/// (a valid int64 timestamp such as INT64_MAX made ros::Time throw, an internal error).
 ::ros::Time ToRosTime(TimeNs t_ns, const std::string& where);
 TimeNs FromRosTime(const ::ros::Time& t);
 
