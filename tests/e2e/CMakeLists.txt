@@ -10,6 +10,13 @@ if(TARGET fusion-import AND TARGET fusion-export)
   add_dependencies(test_e2e_output_safety fusion-import fusion-export)
   target_compile_definitions(test_e2e_output_safety PRIVATE FUSION_HAVE_BAG_TOOLS=1)
 endif()
+# Issue 20, items 6 and 8: hostile input (the fuzzing harness's findings) is exit 2 in one line.
+fusion_add_test(NAME test_e2e_hostile_input SOURCES test_hostile_input.cpp DEPS fusion::io)
+add_dependencies(test_e2e_hostile_input fusion-sim fusion-calibrate fusion-plan fusion-project fusion-rig)
+if(TARGET fusion-import AND TARGET fusion-export)
+  add_dependencies(test_e2e_hostile_input fusion-import fusion-export)
+  target_compile_definitions(test_e2e_hostile_input PRIVATE FUSION_HAVE_BAG_TOOLS=1)
+endif()
 fusion_add_test(NAME test_e2e_calibrate_mistakes SOURCES test_calibrate_mistakes.cpp DEPS fusion::io TIMEOUT 300)
 add_dependencies(test_e2e_calibrate_mistakes fusion-sim fusion-calibrate)
 # Every command line of README.md and docs/your-robot.md, and every --help example, run as a

@@ -14,51 +14,21 @@
 #include <string>
 
 #include "common/test_paths.hpp"
+#include "common/tool_inputs.hpp"
 
 namespace fusion {
 namespace {
 
 namespace fs = std::filesystem;
+using test::Lines;
 using test::RunCommand;
 using test::ScratchDir;
+using test::SimLog;
+using test::Snapshot;
 using test::ToolPath;
+using test::WriteFile;
 
 constexpr int kBadInput = 2;
-
-// Every file below `root` (relative path -> content): the exact state to compare against.
-std::map<std::string, std::string> Snapshot(const fs::path& root) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(root)) {
-    if (!e.is_regular_file()) continue;
-    std::ifstream in(e.path(), std::ios::binary);
-    std::stringstream s;
-    s << in.rdbuf();
-    files[e.path().lexically_relative(root).generic_string()] = s.str();
-  }
-  return files;
-}
-
-size_t Lines(const std::string& text) { return static_cast<size_t>(std::count(text.begin(), text.end(), '\n')); }
-
-void WriteFile(const fs::path& p, const std::string& text) {
-  fs::create_directories(p.parent_path());
-  std::ofstream(p) << text;
-}
-
-// A 6 m corridor, the paper's robot driving 3 s: a small but complete log (depth at 1/8), in
-// `dir`/run, its world file in `dir`/corridor.yaml.
-fs::path SimLog(const fs::path& dir) {
-  WriteFile(dir / "corridor.yaml",
-            "rig: paper_robot\nstart: [1.0, 0.0, 0]\ngoal: [4.5, 0.0, 0]\nwalls:\n"
-            "  - {from: [0, -1.55], to: [6, -1.55], thickness: 0.1, height: 2.5}\n"
-            "  - {from: [0, 1.55], to: [6, 1.55], thickness: 0.1, height: 2.5}\n");
-  std::string out;
-  const int code = RunCommand(ToolPath("fusion-sim").string() + " --quiet --depth-decimation 8 --timeout 3 --world " +
-                                  (dir / "corridor.yaml").string() + " --out " + (dir / "run").string(),
-                              &out);
-  EXPECT_EQ(code, 0) << out;
-  return dir / "run";
-}
 
 // Runs `command(OUT)` with OUT = each dangerous place and checks what the issue demands.
 // `input` is a file or folder the command reads; `work` an empty folder for the outputs.
