@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "common/expect_error.hpp"
 #include "common/test_paths.hpp"
@@ -244,6 +245,14 @@ TEST(Mistakes, AStreamOnAnotherClockIsNamedByItsFile) {
   RequireOneClock(log, {laser, StreamTimeSpan{"cam", 3, kT0 + 1'000'000'000, kT0 + 2'000'000'000}},
                   25'000'000);
   RequireOneClock(log, {laser, StreamTimeSpan{"cam", 0, 0, 0}, pose});
+  // Issue 20: a log on one clock near INT64_MAX (valid int64 ns): last + slack overflowed and
+  // the streams that share their time were refused as sharing none.
+  constexpr TimeNs kEnd = std::numeric_limits<TimeNs>::max();
+  const StreamTimeSpan late_laser{"laser", 40, kEnd - 2'000'000'000, kEnd - 25'000'000};
+  const StreamTimeSpan late_pose{"pose", 100, kEnd - 2'000'000'000, kEnd};
+  const StreamTimeSpan late_cam{"cam", 30, kEnd - 1'900'000'000, kEnd - 100'000'000};
+  RequireOneClock(log, {late_laser, late_cam, late_pose}, 25'000'000);
+  RequireOneClock(log, {late_laser, late_pose}, 25'000'000);
 }
 
 // ---- the rig checker ----

@@ -87,8 +87,14 @@ void RequireOneClock(const LogDir& log, const std::vector<StreamTimeSpan>& all, 
   std::vector<const StreamTimeSpan*> spans;
   for (const auto& s : all)
     if (s.records > 0) spans.push_back(&s);
+  // last + slack saturated: a log near INT64_MAX (valid int64 nanoseconds) overflowed, and its
+  // streams, which share their time, were refused as sharing none.
+  const auto plus_slack = [&](TimeNs t) {
+    return t > std::numeric_limits<TimeNs>::max() - slack_ns ? std::numeric_limits<TimeNs>::max()
+                                                             : t + slack_ns;
+  };
   const auto overlap = [&](const StreamTimeSpan& a, const StreamTimeSpan& b) {
-    return a.first_ns <= b.last_ns + slack_ns && b.first_ns <= a.last_ns + slack_ns;
+    return a.first_ns <= plus_slack(b.last_ns) && b.first_ns <= plus_slack(a.last_ns);
   };
   const auto time = [](const StreamTimeSpan& s) { return Seconds(s.first_ns) + " to " + Seconds(s.last_ns); };
   if (spans.size() == 2 && !overlap(*spans[0], *spans[1]))
