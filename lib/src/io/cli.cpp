@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
 #include <sstream>
 
 #include "fusion/core/error.hpp"
@@ -14,6 +15,9 @@
 namespace fusion::io {
 
 int RunTool(const std::string& tool, const std::function<int()>& body) {
+  // OpenCV's own log lines ("[ WARN:0@...]", "[ERROR:0@...]") are not the tool's: its failures
+  // reach the user as the tool's one line.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
   try {
     return body();
   } catch (const Error& e) {

@@ -411,6 +411,12 @@ PngPath PngReader::Impl::Decode(const std::uint8_t* data, size_t size, const std
                                 int opencv_flags) {
   FUSION_CHECK(image != nullptr, "PngReader: null image");
   if (DecodeFast(data, size, name, image)) return PngPath::kFast;
+  // Only PNG and PNM (map_server's PGM) reach OpenCV: given other bytes, imdecode tries every
+  // decoder it has, and JPEG 2000's, libjpeg and the header readers print on stderr
+  // ("OpenJPEG2000: JP2H box missing", "imdecode_(''): can't read header") before failing.
+  const bool png = size >= 8 && std::memcmp(data, kSignature, 8) == 0;
+  const bool pnm = size >= 2 && data[0] == 'P' && data[1] >= '1' && data[1] <= '6';
+  if (!png && !pnm) throw InputError(name + ": image does not decode: not a PNG (nor a PGM)");
   cv::Mat m;
   try {
     m = cv::imdecode(cv::_InputArray(data, static_cast<int>(size)), opencv_flags);
