@@ -6,14 +6,18 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "common/test_paths.hpp"
 #include "common/tool_inputs.hpp"
+#include "fusion/core/time.hpp"
 #include "fusion/io/atomic.hpp"
 
 namespace fusion {
@@ -209,7 +213,53 @@ TEST_F(HostileInput, TargetsAndMapImagesOpenCvRefusesAreRefusedFirst) {
          WriteFile(in / "map" / "map.pgm", pgm);
        },
        "map.pgm: not a PGM header"},
+      // A depth "PNG" of JPEG 2000 bytes: imdecode tried its every decoder and OpenJPEG logged
+      // "[ERROR:0@...] ... OpenJPEG2000: JP2H box missing. Required." twice before the error line.
+      {"depth_png_of_jpeg2000_bytes", "fusion-project", "log", "--log {IN} --out {OUT} --quiet",
+       [](const fs::path& in) {
+         std::vector<fs::path> pngs;
+         for (const auto& e : fs::directory_iterator(in / "cam_left" / "data")) pngs.push_back(e.path());
+         std::sort(pngs.begin(), pngs.end());
+         ASSERT_GE(pngs.size(), 2u);
+         WriteFile(pngs[1], std::string("\0\0\0\x0cjP  \r\n\x87\n", 12) + std::string(64, '\x01'));
+       },
+       ".png: image does not decode: not a PNG (nor a PGM)"},
   });
+}
+
+// A log on one clock near INT64_MAX (valid int64 nanoseconds) is a log like any other: the clock
+// check's slack overflowed and refused its streams as sharing no time (exit 2, blaming pose).
+TEST_F(HostileInput, ALogNearTheEndOfInt64IsPlannedAndProjected) {
+  const fs::path dir = *root_ / "int64_end";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  fs::copy(*log_, dir / "in", fs::copy_options::recursive);
+  constexpr TimeNs kShift = std::numeric_limits<TimeNs>::max() - 10 * kNsPerSecond;  // the log spans 3 s
+  for (const auto& e : fs::directory_iterator(dir / "in")) {
+    const fs::path csv = e.path() / "data.csv";
+    if (!fs::is_regular_file(csv)) continue;
+    std::istringstream in(io::ReadTextFile(csv));
+    std::string line, shifted;
+    while (std::getline(in, line)) {
+      if (!line.empty() && line[0] != '#') {
+        const auto comma = line.find(',');
+        line = std::to_string(kShift + std::stoll(line.substr(0, comma))) + line.substr(comma);
+      }
+      shifted += line + "\n";
+    }
+    WriteFile(csv, shifted);
+  }
+  std::string out;
+  EXPECT_EQ(RunCommand(ToolPath("fusion-plan").string() + " --quiet --goal 4,0 --log " +
+                           (dir / "in").string() + " --out " + (dir / "plan").string(),
+                       &out),
+            0)
+      << out;
+  EXPECT_EQ(RunCommand(ToolPath("fusion-project").string() + " --quiet --log " + (dir / "in").string() +
+                           " --out " + (dir / "project").string(),
+                       &out),
+            0)
+      << out;
 }
 
 #ifdef FUSION_HAVE_BAG_TOOLS
