@@ -16,6 +16,7 @@ classifies what happened:
                on stderr that is not the tool's own (libpng, OpenCV, rosbag)
   partial      a failed run left something behind (its --out or a temporary beside it)
   input        an input file changed (hashed before and after)
+  sanitizer    AddressSanitizer or UBSan reported (the tools of scripts/sanitize.sh)
 
 usage: fuzz.py --bin BUILD/bin --source REPO --work DIR [--cases N] [--seed S] [--jobs J]
                [--timeout SEC] [--mem-gb G] [--summary DIR] [--tools a,b]
@@ -74,6 +75,14 @@ def make_seeds(bin_dir, source, seeds):
                    "--quiet", "--compression", "none"])
         run_quiet([b("fusion-export"), "--log", os.path.join(seeds, "log"), "--out", os.path.join(seeds, "log.mcap"),
                    "--quiet", "--compression", "none"])
+        # The topic mapping fusion-import prints (for --topics).
+        r = subprocess.run([b("fusion-import"), "--bag", os.path.join(seeds, "log.bag"), "--out",
+                            os.path.join(seeds, "imported")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if r.returncode != 0:
+            raise SystemExit("fuzz.py: making a seed failed: fusion-import\n" + r.stderr)
+        with open(os.path.join(seeds, "topics.yaml"), "w") as f:
+            f.write("".join(l + "\n" for l in r.stdout.split("\n") if l and not l.startswith("#")))
+        shutil.rmtree(os.path.join(seeds, "imported"))
     shutil.copy(os.path.join(source, "datasets", "maps", "depot.yaml"), os.path.join(seeds, "depot.yaml"))
     shutil.copy(os.path.join(source, "datasets", "maps", "depot.pgm"), os.path.join(seeds, "depot.pgm"))
     shutil.copy(world, os.path.join(seeds, "world.yaml"))
@@ -114,6 +123,13 @@ FORMS = [
     ("sim-world", "fusion-sim", ["world.yaml"],
      ["--world", "{in}/world.yaml", "--out", "{out}", "-q", "--timeout", "1", "--no-depth-log", "--planner", "lidar"],
      ["world.yaml"]),
+    ("sim-planner-config", "fusion-sim", ["world.yaml", "plan.yaml"],
+     ["--world", "{in}/world.yaml", "--out", "{out}", "-q", "--timeout", "1", "--no-depth-log", "--planner", "lidar",
+      "--planner-config", "{in}/plan.yaml"],
+     ["plan.yaml"]),
+    ("rig-optical", "fusion-rig", [], ["optical-rpy", "--tilt-up-deg", "15"], []),
+    ("import-topics", "fusion-import", ["log.bag", "topics.yaml"],
+     ["--bag", "{in}/log.bag", "--out", "{out}", "--quiet", "--topics", "{in}/topics.yaml"], ["topics.yaml"]),
     ("export", "fusion-export", ["log"], ["--log", "{in}/log", "--out", "{out}.bag", "--quiet"],
      ["log/rig.yaml", "log/laser/data.csv", "log/odom/data.csv", "log/cam_left/data/*.png", "log/map/map.yaml"]),
     ("import", "fusion-import", ["log.bag"], ["--bag", "{in}/log.bag", "--out", "{out}", "--quiet"], ["log.bag"]),
@@ -136,6 +152,7 @@ FLAGS = {
     "sim-world": ["--robot-radius", "--v-max", "--timeout", "--depth-decimation", "--depth-every", "--png-level",
                   "--drive", "--seed"],
     "export": ["--time-offset", "--compression", "--map-frame"],
+    "rig-optical": ["--tilt-up-deg", "--yaw-left-deg", "--roll-deg", "--body-rpy"],
     "import": [],
 }
 
@@ -176,7 +193,21 @@ def mutate_png(rng, path):
     data = bytearray(open(path, "rb").read())
     if len(data) < 33 or data[:8] != b"\x89PNG\r\n\x1a\n":
         return mutate_bytes(rng, path)
-    kind = rng.choice(["width", "height", "depth", "colour", "crc", "idat"])
+    kind = rng.choice(["width", "height", "depth", "colour", "crc", "idat", "reencode", "reencode"])
+    if kind == "reencode":  # a well-formed PNG of another size, depth or colour type
+        import struct
+        import zlib
+        w, h = rng.choice([1, 2, 7, 106, 212, 300]), rng.choice([1, 3, 60, 120, 240])
+        depth, colour = rng.choice([(8, 0), (16, 0), (8, 2), (8, 6), (16, 2), (8, 4), (1, 0)])
+        channels = {0: 1, 2: 3, 4: 2, 6: 4}[colour]
+        row = (w * channels * depth + 7) // 8
+        value = rng.choice([0, 1, 255])
+        raw = b"".join(b"\x00" + bytes([value]) * row for _ in range(h))
+        chunk = lambda t, d: struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
+        data = bytearray(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, depth, colour, 0, 0, 0)) +
+                         chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+        open(path, "wb").write(bytes(data))
+        return "png reencode %dx%d depth %d colour %d" % (w, h, depth, colour)
     if kind in ("width", "height"):
         off = 16 if kind == "width" else 20
         data[off:off + 4] = rng.choice([0, 1, 65535, 0x7FFFFFFF, 0xFFFFFFFF, 30000]).to_bytes(4, "big")
@@ -221,7 +252,7 @@ def mutate_csv(rng, path):
     if len(lines) < 2:
         return mutate_bytes(rng, path)
     kind = rng.choice(["value", "value", "timestamp", "timestamp", "columns", "backwards", "duplicate", "no-header",
-                       "blank-line", "huge-row", "shift-all"])
+                       "blank-line", "huge-row", "shift-all", "column", "column"])
     r = rng.randrange(1, len(lines))
     cells = lines[r].split(",")
     desc = kind
@@ -253,6 +284,15 @@ def mutate_csv(rng, path):
     elif kind == "huge-row":
         cells += ["1"] * 200000
         lines[r] = ",".join(cells)
+    elif kind == "column":  # one column of every row set to an extreme but finite value
+        c = rng.randrange(1, max(2, len(cells)))
+        v = rng.choice(["1e300", "-1e300", "1e-300", "1e30", "0", "-0", "1e9", "6.3", "-6.3", "100000"])
+        for i in range(1, len(lines)):
+            row = lines[i].split(",")
+            if c < len(row):
+                row[c] = v
+                lines[i] = ",".join(row)
+        desc = "column %d = %s in every row" % (c + 1, v)
     elif kind == "shift-all":  # every timestamp near the end of int64
         base = INT64_MAX - rng.choice([0, 10**9, 10**12])
         first = None
@@ -352,7 +392,7 @@ def make_case(rng, form, case_in, out):
     argv = [a.replace("{in}", case_in).replace("{out}", out) for a in argv_t]
     names = []
     r = rng.random()
-    if r < 0.12 and FLAGS.get(name):  # an absurd flag value
+    if (r < 0.12 or not files) and FLAGS.get(name):  # an absurd flag value
         flag = rng.choice(FLAGS[name])
         value = rng.choice(ABSURD)
         if flag in argv:
@@ -360,7 +400,7 @@ def make_case(rng, form, case_in, out):
         else:
             argv += [flag, value]
         return argv, "flag %s %r" % (flag, value), [flag]
-    if r < 0.17:  # --out itself hostile
+    if r < 0.17 and out in argv or (name == "export" and r < 0.17):  # --out itself hostile
         kind = rng.choice(["loop", "long-name", "long-parent", "file-parent"])
         target = out + (".bag" if name == "export" else "")
         if kind == "loop":
@@ -381,8 +421,20 @@ def make_case(rng, form, case_in, out):
     rel = os.path.relpath(path, case_in)
     names = [rel, os.path.basename(path), os.path.basename(os.path.dirname(path))]
     if r < 0.27:
-        desc = mutate_fs(rng, path, case_in)
-    elif path.endswith(".png"):
+        return argv, "%s: %s" % (rel, mutate_fs(rng, path, case_in)), names
+    descs = ["%s: %s" % (rel, mutate_content(rng, path))]
+    while rng.random() < 0.3 and len(descs) < 3:  # sometimes a second and third mutation
+        other = pick_file(rng, case_in, files)
+        if other is None or os.path.islink(other) or not os.path.isfile(other):
+            break
+        rel2 = os.path.relpath(other, case_in)
+        names += [rel2, os.path.basename(other), os.path.basename(os.path.dirname(other))]
+        descs.append("%s: %s" % (rel2, mutate_content(rng, other)))
+    return argv, "; ".join(descs), names
+
+
+def mutate_content(rng, path):
+    if path.endswith(".png"):
         desc = mutate_png(rng, path) if rng.random() < 0.6 else mutate_bytes(rng, path)
     elif path.endswith(".pgm"):
         desc = mutate_pgm(rng, path) if rng.random() < 0.5 else mutate_bytes(rng, path)
@@ -392,7 +444,7 @@ def make_case(rng, form, case_in, out):
         desc = mutate_yaml(rng, path)
     else:
         desc = mutate_bytes(rng, path)
-    return argv, "%s: %s" % (rel, desc), names
+    return desc
 
 
 # --------------------------------------------------------------------------------------------
@@ -418,7 +470,8 @@ def hash_tree(root, skip):
 
 def limit(mem_bytes):
     def apply():
-        resource.setrlimit(resource.RLIMIT_AS, (mem_bytes, mem_bytes))
+        if mem_bytes > 0:  # 0: no cap (AddressSanitizer reserves terabytes of address space)
+            resource.setrlimit(resource.RLIMIT_AS, (mem_bytes, mem_bytes))
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
         os.setsid()
     return apply
@@ -435,6 +488,8 @@ def judge(tool, rc, stderr, elapsed, timed_out, names):
     lines = [l for l in stderr.split("\n") if l.strip()]
     if timed_out:
         return ["timeout"]
+    if re.search(r"AddressSanitizer|LeakSanitizer|runtime error:|UndefinedBehaviorSanitizer", stderr):
+        found.append("sanitizer")
     if re.search(r"bad_alloc|out of memory|Cannot allocate|Insufficient memory|failed to allocate", stderr, re.I):
         found.append("memory-cap")
     if rc < 0:
@@ -529,7 +584,7 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--timeout", type=float, default=20.0)
-    ap.add_argument("--mem-gb", type=float, default=4.0)
+    ap.add_argument("--mem-gb", type=float, default=4.0, help="address-space cap per run, GB (0: none)")
     ap.add_argument("--tools", default="", help="comma-separated forms or tools (default: all)")
     ap.add_argument("--verbose", action="store_true")
     args = ap.parse_args()
