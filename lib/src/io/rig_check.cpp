@@ -306,7 +306,10 @@ cv::Mat DrawRig(const Rig& rig, const RigCheckOptions& options, const std::strin
       const Vec3& b = f[i % 4 + 1];
       plot.Line(a[ax_h], a[ax_v], b[ax_h], b[ax_v], colour, 1);
     }
-    const auto& s = *std::find_if(check.sensors.begin(), check.sensors.end(), [&](const auto& x) { return x.name == name; });
+    // A lambda captures a structured binding only from C++20 (clang refuses it in C++17).
+    const std::string& camera = name;
+    const auto& s = *std::find_if(check.sensors.begin(), check.sensors.end(),
+                                  [&](const auto& x) { return x.name == camera; });
     const Vec3 axis = s.T_base_sensor * Vec3(0, 0, R);
     plot.Line(f[0][ax_h], f[0][ax_v], axis[ax_h], axis[ax_v], colour, 1);
     const auto [az, el] = AxisAngles(s.T_base_sensor);

@@ -1,9 +1,12 @@
 #pragma once
-// Private helpers shared by bag import and export.
-#include <rosbag/bag.h>
-
+// Private helpers shared by bag import and export. rosbag::Bag only declared: the record walker
+// (bag_records.cpp) builds without the ROS headers, for its libFuzzer target (tests/fuzz/).
 #include <filesystem>
 #include <string>
+
+namespace rosbag {
+class Bag;
+}
 
 namespace fusion::ros::internal {
 
