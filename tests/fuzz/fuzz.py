@@ -56,7 +56,7 @@ def make_seeds(bin_dir, source, seeds):
     b = lambda t: os.path.join(bin_dir, t)
     world = os.path.join(source, "datasets", "worlds", "paper_room_5m.yaml")
     run_quiet([b("fusion-sim"), "--world", world, "--out", os.path.join(seeds, "log"), "--timeout", "1.5",
-               "--depth-decimation", "8", "--depth-every", "6", "-q"])
+               "--depth-decimation", "8", "--depth-every", "6", "-q", "--prediction", "off"])
     # Only what the readers read: keep the seed small (each case copies it).
     for extra in ("costmap", "run.png", "details.json", "planner_events.csv"):
         p = os.path.join(seeds, "log", extra)
@@ -482,9 +482,11 @@ STRAY = re.compile(r"libpng|OpenCV\(|cv::|\[ WARN|\[ERROR|terminate called|what\
 NAMED = re.compile(r"(/|\.yaml|\.csv|\.png|\.pgm|\.bag|\.mcap|\.db3|--[a-z]|\b[a-z_]+\.[a-z_]+\b|:\d+)")
 
 
-def judge(tool, rc, stderr, elapsed, timed_out, names):
-    """The finding classes of one run (empty: none)."""
+def judge(tool, rc, stderr, elapsed, timed_out, names, known=()):
+    """The finding classes of one run (empty: none); ["known"] for a known sanitizer report."""
     found = []
+    if any(re.search(k, stderr) for k in known):
+        return ["known"]
     lines = [l for l in stderr.split("\n") if l.strip()]
     if timed_out:
         return ["timeout"]
@@ -547,7 +549,10 @@ def run_case(args, index):
     elapsed = time.time() - t0
     stderr = err.decode("utf-8", "replace")
     rc = p.returncode
-    found = judge(form[1], rc, stderr, elapsed, timed_out, names)
+    found = judge(form[1], rc, stderr, elapsed, timed_out, names, args.known_sanitizer)
+    known = found == ["known"]
+    if known:
+        found = []
     if rc != 0 and not timed_out:
         left = set(os.listdir(case_dir)) - listing_before
         left |= {e for e in listing_before if e.startswith("out") and os.path.isdir(os.path.join(case_dir, e))
@@ -557,7 +562,7 @@ def run_case(args, index):
             found.append("partial")
     if hash_tree(case_in, out) != before:
         found.append("input")
-    result = {"case": index, "form": form[0], "tool": form[1], "mutation": desc, "rc": rc,
+    result = {"case": index, "form": form[0], "tool": form[1], "mutation": desc, "rc": rc, "known": known,
               "seconds": round(elapsed, 3), "findings": found, "stderr": stderr[-2000:],
               "command": " ".join("'%s'" % a if (" " in a or not a) else a for a in cmd)}
     if found:
@@ -586,6 +591,8 @@ def main():
     ap.add_argument("--timeout", type=float, default=20.0)
     ap.add_argument("--mem-gb", type=float, default=4.0, help="address-space cap per run, GB (0: none)")
     ap.add_argument("--tools", default="", help="comma-separated forms or tools (default: all)")
+    ap.add_argument("--known-sanitizer", action="append", default=[],
+                    help="regex of a known, reported sanitizer report: such runs are counted, not findings")
     ap.add_argument("--verbose", action="store_true")
     args = ap.parse_args()
     args.bin = os.path.abspath(args.bin)
@@ -613,20 +620,24 @@ def main():
     codes = {}
     for r in results:
         codes[str(r["rc"])] = codes.get(str(r["rc"]), 0) + 1
+    known = sum(1 for r in results if r["known"])
     summary = {"cases": len(results), "seed": args.seed, "seconds": round(elapsed, 1),
-               "findings_by_class": classes, "exit_codes": codes,
+               "findings_by_class": classes, "exit_codes": codes, "known_sanitizer_reports": known,
                "findings": [r for r in results if r["findings"]]}
     with open(os.path.join(args.work, "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
     with open(os.path.join(args.work, "summary.txt"), "w") as f:
         f.write("%d cases (seed %d) in %.1f s; exit codes %s\n" % (len(results), args.seed, elapsed, codes))
         f.write("findings by class: %s\n" % (classes or "none"))
+        if args.known_sanitizer:
+            f.write("runs stopped by a known sanitizer report (%s): %d\n" % (" | ".join(args.known_sanitizer), known))
         for r in summary["findings"]:
             f.write("%6d %s [%s] rc=%s %s\n    %s\n    %s\n" % (r["case"], r["form"], ",".join(r["findings"]), r["rc"],
                                                              r["mutation"], r["stderr"].strip()[:400],
                                                              r.get("reproducer", "")))
-    print("fuzz.py: %d cases (seed %d) in %.1f s; exit codes %s; findings %s; summary %s" %
-          (len(results), args.seed, elapsed, codes, classes or "none", os.path.join(args.work, "summary.txt")))
+    print("fuzz.py: %d cases (seed %d) in %.1f s; exit codes %s; findings %s%s; summary %s" %
+          (len(results), args.seed, elapsed, codes, classes or "none",
+           "; %d known sanitizer reports" % known if args.known_sanitizer else "", os.path.join(args.work, "summary.txt")))
     return 1 if summary["findings"] else 0
 
 
