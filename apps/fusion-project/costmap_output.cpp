@@ -145,7 +145,9 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const pr
   if (args.tracks) {
     if (replay.scan_streams().empty()) throw UnsolvableError(log.root.string() + ": --tracks needs a laser scan stream");
     const Isometry3 T_base_laser = log.rig.Tree().T("base_link", replay.scan_streams().front());
-    replay.on_scan = [&](const pipeline::ScanTick& tick) {
+    // T_base_laser by value: the callback runs after this block (AddressSanitizer saw
+    // stack-use-after-scope when it was captured by reference).
+    replay.on_scan = [&, T_base_laser](const pipeline::ScanTick& tick) {
       for (const track::Track& t : tick.tracks)
         if (t.confirmed()) track_rows.push_back(track::ToRecord(t));
       const Isometry3 T = replay.PoseAt(tick.fused_scan.t_ns).to3d() * T_base_laser;
