@@ -553,7 +553,7 @@ def run_case(args, index):
     known = found == ["known"]
     if known:
         found = []
-    if rc != 0 and not timed_out:
+    if rc != 0 and not timed_out and not known:  # a run a sanitizer stopped leaves what it leaves
         left = set(os.listdir(case_dir)) - listing_before
         left |= {e for e in listing_before if e.startswith("out") and os.path.isdir(os.path.join(case_dir, e))
                  and not os.path.islink(os.path.join(case_dir, e))}
