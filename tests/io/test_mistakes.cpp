@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "common/expect_error.hpp"
 #include "common/test_paths.hpp"
@@ -47,6 +48,26 @@ TEST(Mistakes, MisspeltKeysGetDidYouMean) {
   });
   EXPECT_TRUE(Has(v, "colour (line 4): unknown key")) << v;
   EXPECT_FALSE(Has(v, "did you mean")) << v;
+}
+
+// Issue 20: a complex key made every reader's key.as<std::string>() throw yaml-cpp's "bad
+// conversion" (exit 1); nine levels of ten aliases expand to 1e9 nodes from 200 bytes.
+TEST(Mistakes, YamlComplexKeysAndAliasBombsAreRefusedWhereTheyAre) {
+  const std::string k =
+      InputErrorOf([] { ParseRig("sensors:\n  laser: {type: scan}\n? [a, b]\n: 1\n", "rig.yaml"); });
+  EXPECT_TRUE(Has(k, "rig.yaml:3: a mapping key must be a plain name")) << k;
+  const std::string t =
+      InputErrorOf([] { ParseTarget("target_type: aruco_markers\n? {x: 1}\n: 2\n", "t.yaml"); });
+  EXPECT_TRUE(Has(t, "t.yaml:2: a mapping key must be a plain name")) << t;
+  std::string bomb = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i < 9; ++i) {
+    bomb += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    for (int j = 0; j < 10; ++j) bomb += (j ? ", *a" : "*a") + std::to_string(i - 1);
+    bomb += "]\n";
+  }
+  const std::string b = InputErrorOf([&] { LoadYamlString(bomb, "bomb.yaml"); });
+  EXPECT_TRUE(Has(b, "bomb.yaml: more than 1048576 YAML nodes")) << b;
+  EXPECT_NO_THROW(LoadYamlString("a: &x [1, 2]\nb: *x\n", "ok.yaml"));  // an alias is fine
 }
 
 TEST(Mistakes, ClosestNameIsAnEditAway) {
@@ -224,6 +245,14 @@ TEST(Mistakes, AStreamOnAnotherClockIsNamedByItsFile) {
   RequireOneClock(log, {laser, StreamTimeSpan{"cam", 3, kT0 + 1'000'000'000, kT0 + 2'000'000'000}},
                   25'000'000);
   RequireOneClock(log, {laser, StreamTimeSpan{"cam", 0, 0, 0}, pose});
+  // Issue 20: a log on one clock near INT64_MAX (valid int64 ns): last + slack overflowed and
+  // the streams that share their time were refused as sharing none.
+  constexpr TimeNs kEnd = std::numeric_limits<TimeNs>::max();
+  const StreamTimeSpan late_laser{"laser", 40, kEnd - 2'000'000'000, kEnd - 25'000'000};
+  const StreamTimeSpan late_pose{"pose", 100, kEnd - 2'000'000'000, kEnd};
+  const StreamTimeSpan late_cam{"cam", 30, kEnd - 1'900'000'000, kEnd - 100'000'000};
+  RequireOneClock(log, {late_laser, late_cam, late_pose}, 25'000'000);
+  RequireOneClock(log, {late_laser, late_pose}, 25'000'000);
 }
 
 // ---- the rig checker ----

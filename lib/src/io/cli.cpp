@@ -4,15 +4,20 @@
 
 #include <algorithm>
 #include <exception>
+#include <filesystem>
 #include <iostream>
-#include <sstream>
 #include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
+#include <sstream>
 
 #include "fusion/core/error.hpp"
 
 namespace fusion::io {
 
 int RunTool(const std::string& tool, const std::function<int()>& body) {
+  // OpenCV's own log lines ("[ WARN:0@...]", "[ERROR:0@...]") are not the tool's: its failures
+  // reach the user as the tool's one line.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
   try {
     return body();
   } catch (const Error& e) {
@@ -21,6 +26,13 @@ int RunTool(const std::string& tool, const std::function<int()>& body) {
   } catch (const InternalError& e) {
     std::cerr << tool << ": " << e.what() << std::endl;
     return static_cast<int>(ExitCode::kInternal);
+  } catch (const std::filesystem::filesystem_error& e) {
+    // What the file system refused (a symlink loop, a name longer than it allows, no access):
+    // the path is the user's input or output, not a bug of the tool.
+    std::string paths = e.path1().string();
+    if (!e.path2().empty()) paths += " -> " + e.path2().string();
+    std::cerr << tool << ": " << paths << ": " << e.code().message() << std::endl;
+    return static_cast<int>(ExitCode::kInvalidInput);
   } catch (const cv::Exception& e) {
     std::cerr << tool << ": internal error (OpenCV): " << e.err << std::endl;
     return static_cast<int>(ExitCode::kInternal);

@@ -248,7 +248,9 @@ std::vector<double> Tracker::Persistence(const TrackerInput& input, const std::v
   const double cell = o.persistence_cell_m;
   const auto key = [cell](const Vec2& p) {
     const auto cx = static_cast<std::int64_t>(std::floor(p.x() / cell)), cy = static_cast<std::int64_t>(std::floor(p.y() / cell));
-    return (cx << 32) ^ (cy & 0xffffffffLL);
+    // The shift on the unsigned pattern: a negative index shifted left is undefined before C++20.
+    return static_cast<std::int64_t>((static_cast<std::uint64_t>(cx) << 32) ^
+                                     (static_cast<std::uint64_t>(cy) & 0xffffffffULL));
   };
   const auto decayed = [&](const Cell& c) {
     return static_cast<double>(c.p) * std::exp(-NsToSeconds(input.t_ns - c.t_ns) / o.persistence_decay_s);
