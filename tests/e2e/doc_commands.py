@@ -42,6 +42,8 @@ SKIPS = [
     ("scripts/barn.sh", "hours: 300 BARN worlds (results/barn-2d.md)"),
     ("scripts/people-experiments.sh", "hours: 4 families x 2 planners x 2 predictions x 10 seeds (results/people-experiments.md)"),
     ("scripts/experiments.sh", "hours: the closed-loop experiment families (results/)"),
+    ("scripts/fuzz.sh", "minutes to hours of mutated cases (the suite runs 240 of them: FuzzShortRun)"),
+    ("scripts/sanitize.sh", "builds every tool with ASan + UBSan (~20 min) and fuzzes them (tests/fuzz/README.md)"),
     ("ctest", "a test of this suite, which ctest runs itself"),
     ("build/bin/bench_", "a benchmark (minutes of timing runs; bench/README.md)"),
     ("bench/", "a benchmark (minutes of timing runs; bench/README.md)"),

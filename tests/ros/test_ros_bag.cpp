@@ -800,6 +800,47 @@ TEST(RosBagImport, HugeRecordLengthsAndCountsExit2UnderAMemoryCap) {
   }
 }
 
+// Issue 20, the 10,000-case fuzzing run (seed 7): a bag header's index_pos moved into the middle
+// of a record made rosbag parse garbage as a header and allocate what it claimed (bad_alloc under
+// the memory cap, exit 1), and a connection record whose data (itself a header: topic, type, ...)
+// holds a field longer than the record made rosbag read past it (SIGSEGV). Both exit 2 now,
+// naming the bag, checked before rosbag opens it.
+TEST(RosBagImport, AnIndexPosInsideARecordAndAnOverlongConnectionFieldExit2) {
+  const fs::path dir = FreshDir("index_pos");
+  const fs::path good = dir / "good.bag";
+  CppBag().Write(good, rosbag::compression::Uncompressed);
+  const std::string bytes = io::ReadTextFile(good);
+  const std::vector<BagRecord> records = TopLevelRecords(bytes);
+  constexpr std::uint8_t kBagHeader = 0x03, kConnection = 0x07;
+  const auto header =
+      std::find_if(records.begin(), records.end(), [](const BagRecord& r) { return r.op == kBagHeader; });
+  const auto connection =
+      std::find_if(records.begin(), records.end(), [](const BagRecord& r) { return r.op == kConnection; });
+  ASSERT_NE(header, records.end());
+  ASSERT_NE(connection, records.end());
+  std::string mid = bytes;
+  std::uint64_t index_pos;
+  std::memcpy(&index_pos, &mid[header->value_pos.at("index_pos")], 8);
+  index_pos += 5;
+  std::memcpy(&mid[header->value_pos.at("index_pos")], &index_pos, 8);
+  std::string overlong = bytes;
+  const std::uint32_t field_len = 524288;
+  std::memcpy(&overlong[connection->pos + 4 + connection->header_len + 4], &field_len, 4);
+  for (const auto& [name, bad] :
+       {std::pair<std::string, std::string>{"mid_index.bag", mid}, {"overlong_field.bag", overlong}}) {
+    std::ofstream(dir / name, std::ios::binary) << bad;
+    std::string out;
+    EXPECT_EQ(RunCommand("ulimit -v 2000000 && " + Tool("fusion-import") + " --quiet --bag " +
+                             (dir / name).string() + " --out " + (dir / "log").string(),
+                         &out),
+              2)
+        << name << ": " << out;
+    EXPECT_NE(out.find(name), std::string::npos) << out;
+    EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+    EXPECT_FALSE(fs::exists(dir / "log"));
+  }
+}
+
 TEST(RosBagImport, TopicsFileOverridesAndIsStrict) {
   const fs::path dir = FreshDir("topics");
   CppBag().Write(dir / "in.bag", rosbag::compression::Uncompressed);

@@ -52,6 +52,7 @@ struct Record {
 class RecordReader {
  public:
   RecordReader(std::ifstream* file, std::string where) : file_(file), where_(std::move(where)) {}
+  const std::string& where() const { return where_; }
 
   // The record at pos, which must lie within [pos, end); its data is not read.
   Record Read(std::uint64_t pos, std::uint64_t end, const std::string& within) {
@@ -157,8 +158,10 @@ void CheckRos1BagRecords(const fs::path& path) {
   std::set<std::uint64_t> message_offsets;
   bool compressed = false;
   std::uint64_t uncompressed_size = 0;
+  bool index_pos_is_a_record = false;  // rosbag parses a record header at index_pos
   for (std::uint64_t pos = bag_header.end(); pos < size;) {
     const Record r = reader.Read(pos, size, kFile);
+    if (r.pos == index_pos) index_pos_is_a_record = true;
     if (r.op == kOpChunk) {
       chunks.insert(r.pos);
       const std::string compression = r.fields.count("compression") ? r.fields.at("compression") : "";
@@ -205,11 +208,28 @@ void CheckRos1BagRecords(const fs::path& path) {
         reader.Fail(r.pos,
                     "chunk info points to byte " + std::to_string(chunk_pos) + ", where no chunk starts");
       chunk_infos.insert(chunk_pos);
-    } else if (r.op == kOpConnection && r.pos >= index_pos) {
-      ++connections_in_index;
+    } else if (r.op == kOpConnection) {
+      // Its data is a header too (topic, type, md5sum, message_definition), which rosbag parses
+      // trusting every field's length.
+      constexpr std::uint32_t kMaxConnectionBytes = 16u << 20;  // a message definition is a few kB
+      if (r.data_len > kMaxConnectionBytes)
+        reader.Fail(r.pos,
+                    "a connection record of " + std::to_string(r.data_len) + " bytes (at most 16 MiB)");
+      std::string data(r.data_len, '\0');
+      reader.ReadAt(r.data_pos, data.data(), r.data_len);
+      rosbag2::internal::Cursor c(
+          reinterpret_cast<const std::uint8_t*>(data.data()), data.size(),
+          reader.where() + ": the connection record at byte " + std::to_string(r.pos));
+      while (!c.done())
+        if (c.String("connection header field").find('=') == std::string::npos)
+          reader.Fail(r.pos, "a connection header field has no '='");
+      if (r.pos >= index_pos) ++connections_in_index;
     }
     pos = r.end();
   }
+  if (!index_pos_is_a_record)
+    reader.Fail(bag_header.pos,
+                "the bag header's index_pos " + std::to_string(index_pos) + " is not the start of a record");
   // rosbag reads conn_count connection records and chunk_count chunk infos from index_pos on.
   if (conn_count > connections_in_index || chunk_count > chunk_infos.size())
     reader.Fail(bag_header.pos, "the bag header counts " + std::to_string(conn_count) + " connections and " +
