@@ -753,6 +753,21 @@ std::vector<BagRecord> TopLevelRecords(const std::string& bag) {
 // Issue 20: a record length, header length or index count of 0xFFFFFFFF made rosbag allocate the
 // 4 GiB it claims (under a memory cap: Buffer::ensureCapacity asserts, the process aborts). Each
 // is bad input now, exit 2 naming the bag, checked before rosbag reads it; run under a 2 GB cap.
+// `bad` written as dir/name and imported under a 2 GB address-space cap: exit 2, one line naming
+// the bag, no log left.
+void ExpectImportRefusedUnderACap(const fs::path& dir, const std::string& name, const std::string& bad) {
+  std::ofstream(dir / name, std::ios::binary) << bad;
+  std::string out;
+  EXPECT_EQ(RunCommand("ulimit -v 2000000 && " + Tool("fusion-import") + " --quiet --bag " +
+                           (dir / name).string() + " --out " + (dir / "log").string(),
+                       &out),
+            2)
+      << name << ": " << out;
+  EXPECT_NE(out.find(name), std::string::npos) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+  EXPECT_FALSE(fs::exists(dir / "log"));
+}
+
 TEST(RosBagImport, HugeRecordLengthsAndCountsExit2UnderAMemoryCap) {
   const fs::path dir = FreshDir("huge_lengths");
   constexpr std::uint8_t kIndexData = 0x04, kConnection = 0x07;
@@ -778,16 +793,7 @@ TEST(RosBagImport, HugeRecordLengthsAndCountsExit2UnderAMemoryCap) {
       std::memset(&bad[at], 0xFF, 4);
       const std::string name = "op" + std::to_string(p.op) + "_" + p.what + "_" +
                                std::to_string(static_cast<int>(compression)) + ".bag";
-      std::ofstream(dir / name, std::ios::binary) << bad;
-      std::string out;
-      EXPECT_EQ(RunCommand("ulimit -v 2000000 && " + Tool("fusion-import") + " --quiet --bag " +
-                               (dir / name).string() + " --out " + (dir / "log").string(),
-                           &out),
-                2)
-          << name << ": " << out;
-      EXPECT_NE(out.find(name), std::string::npos) << out;
-      EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
-      EXPECT_FALSE(fs::exists(dir / "log"));
+      ExpectImportRefusedUnderACap(dir, name, bad);
     }
     // The unpatched bag still imports under the same cap.
     std::string out;
@@ -828,16 +834,7 @@ TEST(RosBagImport, AnIndexPosInsideARecordAndAnOverlongConnectionFieldExit2) {
   std::memcpy(&overlong[connection->pos + 4 + connection->header_len + 4], &field_len, 4);
   for (const auto& [name, bad] :
        {std::pair<std::string, std::string>{"mid_index.bag", mid}, {"overlong_field.bag", overlong}}) {
-    std::ofstream(dir / name, std::ios::binary) << bad;
-    std::string out;
-    EXPECT_EQ(RunCommand("ulimit -v 2000000 && " + Tool("fusion-import") + " --quiet --bag " +
-                             (dir / name).string() + " --out " + (dir / "log").string(),
-                         &out),
-              2)
-        << name << ": " << out;
-    EXPECT_NE(out.find(name), std::string::npos) << out;
-    EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
-    EXPECT_FALSE(fs::exists(dir / "log"));
+    ExpectImportRefusedUnderACap(dir, name, bad);
   }
 }
 
