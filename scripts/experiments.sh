@@ -74,6 +74,9 @@ planners, predictions = planners.split(), predictions.split()
 cols = ["scenario", "planner", "prediction", "seed", "success", "collided", "timed_out", "time_s", "path_length_m",
         "min_clearance_m", "min_person_clearance_m", "collision_object", "collision_kind", "collision_speed_mps"]
 REACTION_S = 0.3  # s: see "What was hit"
+def unavoidable(r):  # a contact with a person no held command escaped REACTION_S after they set off
+    return (r.get("collision_kind") == "person" and r.get("person_set_off_s", -1) >= 0 and
+            r.get("escape_deadline_s", -1) < r["person_set_off_s"] + REACTION_S)
 rows, runs = [], {}
 sim_time = cpu_wall = 0.0
 for s in scenarios:
@@ -122,8 +125,7 @@ for p in planners:
     for q in predictions:
         n, a, b, c, d, e, t = summary([r for (s, pp, qq, k), r in runs.items() if pp == p and qq == q])
         rs = [r for (s, pp, qq, k), r in runs.items() if pp == p and qq == q]
-        avoidable = sum(1 for r in rs if r["collided"] and not (r.get("collision_kind") == "person" and
-                        r.get("person_set_off_s", -1) >= 0 and r.get("escape_deadline_s", -1) < r["person_set_off_s"] + REACTION_S))
+        avoidable = sum(1 for r in rs if r["collided"] and not unavoidable(r))
         md.append(f"| {p} | {q} | {n} | {a} | {b} | {avoidable} | {c} | {e} |")
 md += ["", "## What was hit", "",
        "Each contact with the robot's speed at that instant: a robot that had stopped and was walked into by a",
@@ -139,7 +141,7 @@ for (s, p, q, seed), r in sorted(runs.items()):
         how = "the robot standing: walked into" if v < 0.05 and r.get("collision_kind") == "person" else f"the robot at {v:.2f} m/s"
         if r.get("collision_kind") == "person" and r.get("person_set_off_s", -1) >= 0:
             d, off = r.get("escape_deadline_s", -1), r["person_set_off_s"]
-            if d < off + REACTION_S:
+            if unavoidable(r):
                 how += f"; unavoidable once they set off {r['time_s'] - off:.1f} s before (no held command escaped {REACTION_S} s after that)"
             else:
                 how += f"; avoidable: a held command still escaped {r['time_s'] - d:.1f} s before, {d - off:.1f} s after they set off"

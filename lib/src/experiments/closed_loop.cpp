@@ -1,19 +1,19 @@
 #include "fusion/experiments/closed_loop.hpp"
 
+#include <tbb/task_group.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <random>
-#include <optional>
-#include <set>
-
 #include <opencv2/core/mat.hpp>
-
-#include <tbb/task_group.h>
+#include <optional>
+#include <random>
+#include <set>
 
 #include "fusion/core/error.hpp"
 #include "fusion/pipeline/robot_pipeline.hpp"
+#include "robot_motion.hpp"
 
 namespace fusion::sim {
 namespace {
@@ -64,11 +64,6 @@ double Since(Clock::time_point& t0) {
   const double s = std::chrono::duration<double>(t1 - t0).count();
   t0 = t1;
   return s;
-}
-
-// Velocity after dt_s of tracking `command` within the acceleration limits.
-double Approach(double current, double target, double max_step) {
-  return current + std::clamp(target - current, -max_step, max_step);
 }
 
 struct DepthSensor {
@@ -406,8 +401,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
                               control_s.Next()});
     FUSION_CHECK(t_next > t, "closed loop: time must advance");
     const double dt = NsToSeconds(t_next - t);
-    velocity.v_mps = Approach(velocity.v_mps, command.v_mps, a_v * dt);
-    velocity.omega_radps = Approach(velocity.omega_radps, command.omega_radps, a_w * dt);
+    velocity = internal::TrackCommand(velocity, command, a_v, a_w, dt);
     const Pose2 next = plan::ArcPose(pose, velocity, dt);
     out.path_length_m += (next.translation() - pose.translation()).norm();
     pose = {next.x, next.y, WrapAngle(next.theta)};

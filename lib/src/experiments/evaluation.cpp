@@ -8,6 +8,7 @@
 
 #include "fusion/core/error.hpp"
 #include "fusion/plan/kinematics.hpp"
+#include "robot_motion.hpp"
 
 namespace fusion::sim {
 namespace {
@@ -236,16 +237,12 @@ double LatestEscapeS(const WorldClearance& clearance, double robot_radius_m,
   constexpr int kV = 9, kW = 11;
   const TimeNs t_end = t_contact + SecondsToNs(kAfter_s);
   const TimeNs step = SecondsToNs(kStep_s);
-  auto approach = [](double x, double target, double max_step) {
-    return x + std::clamp(target - x, -max_step, max_step);
-  };
   // From state s, holding (v, w): clear until t_end?
   auto escapes = [&](const RobotState& s0, double v_cmd, double w_cmd) {
     Pose2 pose = s0.pose;
     plan::Velocity u{s0.v_mps, s0.omega_radps};
     for (TimeNs t = s0.t_ns; t < t_end; t += step) {
-      u.v_mps = approach(u.v_mps, v_cmd, lim.accel_v_mps2 * kStep_s);
-      u.omega_radps = approach(u.omega_radps, w_cmd, lim.accel_omega_radps2 * kStep_s);
+      u = internal::TrackCommand(u, {v_cmd, w_cmd}, lim.accel_v_mps2, lim.accel_omega_radps2, kStep_s);
       pose = plan::ArcPose(pose, u, kStep_s);
       if (clearance.Nearest(pose.translation(), t + step, robot_radius_m + 0.05).distance_m <= robot_radius_m)
         return false;
