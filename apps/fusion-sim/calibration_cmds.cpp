@@ -23,10 +23,23 @@ void AddCalibrationCommands(CLI::App& app, CalibrationCommands& c) {
   c.set->add_option("--instants", c.instants, "synchronised instants")->capture_default_str();
   c.set->add_option("--yaw-deg", c.yaw_deg, "cameras' outward yaw, degrees")->capture_default_str();
   c.set->add_option("--tilt-deg", c.tilt_deg, "cameras' upward tilt, degrees")->capture_default_str();
+  c.set
+      ->add_option(
+          "--imaging", c.imaging,
+          "what the cameras add to the ideal renders: ideal (per-image Gaussian blur, gain, light gradient, "
+          "read noise) or realistic (also defocus, motion blur, shot noise at analog gain, vignetting, JPEG, "
+          "lens terms the model lacks, 3 unsynchronised instants: sim::ImagingOptions::Realistic)")
+      ->capture_default_str();
+  c.set
+      ->add_option("--imaging-config", c.imaging_config,
+                   "YAML of imaging keys applied on top of --imaging (the truth's imaging.yaml has them all)")
+      ->check(fusion::apps::ExistingFile());
   c.set->add_flag("--quiet", c.quiet, "no summary line");
   c.set->add_flag("--overwrite", c.overwrite, "replace --out / --truth even when they are not earlier fusion-sim outputs");
-  c.set->footer("Example:\n  fusion-sim calibration-set --out /tmp/set --truth /tmp/truth --seed 1\n"
-                "  fusion-calibrate --log /tmp/set --reference ref --cameras cam_left,cam_right --out /tmp/calib");
+  c.set->footer(
+      "Example:\n  fusion-sim calibration-set --out /tmp/set --truth /tmp/truth --seed 1 [--imaging "
+      "realistic]\n"
+      "  fusion-calibrate --log /tmp/set --reference ref --cameras cam_left,cam_right --out /tmp/calib");
 
   c.error = app.add_subcommand("calibration-error", "compare a calibration.yaml with a rendered set's truth.yaml");
   c.error->add_option("--calibration", c.calibration, "calibration.yaml written by fusion-calibrate")
@@ -80,6 +93,8 @@ int RunCalibrationSetCommand(const CalibrationCommands& c) {
   options.cameras = sim::PaperCalibrationRig(c.yaw_deg, c.tilt_deg);
   options.instants = c.instants;
   options.seed = c.seed;
+  options.imaging = sim::ImagingPreset(c.imaging, "--imaging");
+  if (!c.imaging_config.empty()) options.imaging = sim::ReadImagingOptions(c.imaging_config, options.imaging);
   options.output = {"fusion-sim", "--out", {}, {}, c.overwrite};
   options.truth_output = {"fusion-sim", "--truth", {}, {}, c.overwrite};
   options.Validate();

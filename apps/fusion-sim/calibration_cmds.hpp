@@ -14,6 +14,7 @@ struct CalibrationCommands {
   CLI::App* error = nullptr;  ///< `calibration-error`
   CLI::App* lidar_set = nullptr;  ///< `lidar-calibration-set`
   std::string out, truth, calibration, json;
+  std::string imaging = "ideal", imaging_config;  ///< calibration-set's imaging preset and YAML
   std::uint64_t seed = 7;
   int instants = 24;
   double yaw_deg = 40.0, tilt_deg = 15.0;

@@ -101,6 +101,160 @@ TEST(MarkerRender, CornersAgreeWithOpenCvProjectionUnderDistortion) {
   EXPECT_LT(worst, kMaxCornerErrorPx);
 }
 
+TEST(MarkerRender, LensResidualMovesTheRenderedCornersWhereItsProjectionSays) {
+  // A thin prism and an r^8 term far stronger than the realistic preset's: the corners measured
+  // on sharp renders follow ProjectThroughLens (the renderer inverts the whole lens), not the
+  // model's projection.
+  constexpr double kMaxCornerErrorPx = 0.05;
+  constexpr double kMinShiftPx = 1.0;
+  const CameraModel cam = WideCamera();
+  LensResidual lens;
+  lens.thin_prism = {0.01, 0.002, -0.008, 0.0};
+  lens.radial_r8 = 0.01;
+  const PixelCornerRays rays = ComputePixelCornerRays(cam, lens);
+  io::TargetSpec spec;
+  spec.type = io::TargetType::kArucoMarkers;
+  spec.dictionary = "DICT_5X5_100";
+  spec.marker_length_m = 0.16;
+  std::mt19937_64 rng(5);
+  int found = 0;
+  double worst = 0.0, least_shift = 1e9;
+  for (int t = 0; t < 3; ++t) {
+    const PrintedTarget target = MakePrintedTarget(spec, 3 + t);
+    const Vec2 uv = Vec2(cam.width, cam.height)
+                        .cwiseProduct(t == 0   ? Vec2(0.2, 0.25)
+                                      : t == 1 ? Vec2(0.75, 0.3)
+                                               : Vec2(0.3, 0.75));
+    const Isometry3 T = PoseFacingCamera(cam, uv, 70.0, spec.marker_length_m, Vec3::UnitZ(), Vec3::UnitY(),
+                                         Vec3::Zero(), 20.0, rng);
+    const cv::Mat img = RenderTargets(rays, {{&target, T}}, {});
+    const auto c3 = calib::MarkerCornersTarget(spec.marker_length_m);
+    for (const calib::TargetObservation& o : calib::DetectTargets(img, spec).targets) {
+      if (o.target_id != 3 + t) continue;
+      ++found;
+      for (int k = 0; k < 4; ++k) {
+        worst = std::max(worst, (o.pixels[k] - *ProjectThroughLens(cam, lens, T * c3[k])).norm());
+        least_shift = std::min(least_shift, (o.pixels[k] - *cam.Project(T * c3[k])).norm());
+      }
+    }
+  }
+  EXPECT_EQ(found, 3);
+  EXPECT_LT(worst, kMaxCornerErrorPx);
+  EXPECT_GT(least_shift, kMinShiftPx) << "the residual terms must show in the image";
+}
+
+TEST(MarkerRender, ImagingTermsOfRealCameras) {
+  // A uniform white sheet filling the image, then one term at a time against its definition.
+  const CameraModel cam = CameraModel::FromHorizontalFov(320, 240, DegToRad(70.0));
+  const PixelCornerRays rays = ComputePixelCornerRays(cam);
+  PrintedTarget sheet;
+  sheet.sheet_min_m = Vec2(-5.0, -5.0);
+  sheet.sheet_max_m = Vec2(5.0, 5.0);
+  sheet.face_normal_target = -Vec3::UnitZ();
+  Isometry3 T = Isometry3::Identity();
+  T.translation() = Vec3(0, 0, 1.0);
+  MarkerRenderOptions ro;
+  ro.white_albedo = 0.8;
+  ro.gain = 250.0;  // gray 200
+  // Vignetting: the corner pixels lose `vignetting` of the centre's light.
+  ro.vignetting = 0.4;
+  const cv::Mat vig = RenderTargets(rays, {{&sheet, T}}, ro);
+  EXPECT_NEAR(vig.at<std::uint8_t>(120, 160), 200, 1);
+  EXPECT_NEAR(vig.at<std::uint8_t>(0, 0), 200 * (1 - 0.4), 2);
+  // Shot + read noise: variance g / electrons_per_gray + read^2 (here 200 / 10 + 9 = 29).
+  ro.vignetting = 0.0;
+  ro.electrons_per_gray = 10.0;
+  ro.noise_sigma = 3.0;
+  const cv::Mat noisy = RenderTargets(rays, {{&sheet, T}}, ro);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(noisy, mean, stddev);
+  EXPECT_NEAR(mean[0], 200.0, 0.3);
+  EXPECT_NEAR(stddev[0] * stddev[0], 29.0, 29.0 * 0.05);
+  // JPEG: lossy (the image changes), yet close to what it compressed.
+  ro.jpeg_quality = 60;
+  const cv::Mat jpeg = RenderTargets(rays, {{&sheet, T}}, ro);
+  const double mean_abs = cv::norm(jpeg, noisy, cv::NORM_L1) / jpeg.total();
+  EXPECT_GT(mean_abs, 0.5);
+  EXPECT_LT(mean_abs, 5.0);
+}
+
+TEST(MarkerRender, MotionBlurAndDefocusSpreadAnEdgeAndKeepItsCentre) {
+  // A black half-plane (x > 0 of the target) seen head-on: its vertical edge at the image
+  // centre. The 10-90 % fall of the row's profile (linear between pixels): 1.6 px sharp (the
+  // edge halves a pixel), 0.8 d under motion along u over d px, 1.37 r under a disc of radius r
+  // (the disc's segment beyond a line at 0.687 r holds 10 % of its area); both kernels are
+  // symmetric: the 50 % crossing stays at the edge.
+  const CameraModel cam = CameraModel::FromHorizontalFov(201, 101, DegToRad(60.0));
+  const PixelCornerRays rays = ComputePixelCornerRays(cam);
+  PrintedTarget t;
+  t.black_squares_m.push_back({Vec2(0.0, -5.0), Vec2(5.0, 5.0)});
+  t.sheet_min_m = Vec2(-5.0, -5.0);
+  t.sheet_max_m = Vec2(5.0, 5.0);
+  t.face_normal_target = -Vec3::UnitZ();
+  Isometry3 T = Isometry3::Identity();
+  T.translation() = Vec3(0, 0, 1.0);
+  const auto rise = [&](const MarkerRenderOptions& ro, double* centre_px) {
+    const cv::Mat img = RenderTargets(rays, {{&t, T}}, ro);
+    std::vector<double> row;
+    for (int u = 0; u < img.cols; ++u) row.push_back(img.at<std::uint8_t>(50, u));
+    const double hi = row.front(), lo = row.back();
+    const auto crossing = [&](double f) {  // where the profile falls through lo + f (hi - lo)
+      const double level = lo + f * (hi - lo);
+      for (size_t u = 1; u < row.size(); ++u)
+        if (row[u - 1] >= level && row[u] < level)
+          return u - 1 + (row[u - 1] - level) / (row[u - 1] - row[u]);
+      return -1.0;
+    };
+    *centre_px = crossing(0.5);
+    return crossing(0.1) - crossing(0.9);
+  };
+  MarkerRenderOptions ro;
+  ro.supersampling = 16;
+  double centre = 0.0;
+  const double sharp = rise(ro, &centre);
+  EXPECT_NEAR(sharp, 1.6, 0.05);
+  EXPECT_NEAR(centre, cam.cx, 0.05);
+  ro.motion_blur_px = Vec2(8.0, 3.0);  // only its u component spreads a vertical edge
+  EXPECT_NEAR(rise(ro, &centre), 0.8 * 8.0, 0.7);
+  EXPECT_NEAR(centre, cam.cx, 0.1);
+  ro.motion_blur_px = Vec2::Zero();
+  ro.defocus_radius_px = 4.0;
+  EXPECT_NEAR(rise(ro, &centre), 1.37 * 4.0, 0.4);
+  EXPECT_NEAR(centre, cam.cx, 0.1);
+}
+
+TEST(MarkerRender, RealisticCalibrationSetWritesItsImagingIntoTheTruth) {
+  const auto dir = test::ScratchDir();
+  CalibrationSetOptions o;
+  o.instants = 4;
+  o.imaging = ImagingOptions::Realistic();
+  o.imaging.unsync_instants = 2;
+  const CalibrationSetTruth truth = WriteCalibrationSet(dir / "set", dir / "truth", o);
+  // imaging.yaml reads back as what rendered the set.
+  const ImagingOptions back = ReadImagingOptions(dir / "truth" / "imaging.yaml", ImagingOptions{});
+  EXPECT_EQ(ImagingYaml(back), ImagingYaml(o.imaging));
+  // Two instants with one camera exposed 33 ms off, the reference never.
+  int unsync = 0;
+  for (const auto& offsets : truth.exposure_offset_s) {
+    EXPECT_EQ(offsets[0], 0.0);
+    for (double s : offsets) unsync += s != 0.0;
+  }
+  EXPECT_EQ(unsync, 2);
+  ASSERT_EQ(truth.lens.size(), 3u);
+  EXPECT_FALSE(truth.lens[1].IsZero());
+  // A misspelt key is an error naming the file and the key.
+  std::ofstream(dir / "bad.yaml") << "jpeg_qualty: 50\n";
+  try {
+    ReadImagingOptions(dir / "bad.yaml", ImagingOptions{});
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("jpeg_qualty"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("bad.yaml"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir / "range.yaml") << "vignetting: 1.5\n";
+  EXPECT_THROW(ReadImagingOptions(dir / "range.yaml", ImagingOptions{}), Error);
+}
+
 TEST(MarkerRender, CalibrationSetIsAReadableLogWithTruthBeside) {
   const auto dir = test::ScratchDir();
   CalibrationSetOptions o;

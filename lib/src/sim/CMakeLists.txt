@@ -12,7 +12,7 @@ set(FUSION_SIM_SOURCES
   log_writer.cpp
 )
 # Marker rendering (calibration sets): OpenCV's aruco dictionaries and calib's target layouts.
-list(APPEND FUSION_SIM_SOURCES markers.cpp markers_set.cpp markers_lidar_set.cpp)
+list(APPEND FUSION_SIM_SOURCES markers.cpp markers_imaging.cpp markers_set.cpp markers_lidar_set.cpp)
 
 # depth.cpp's row kernels are written for the auto-vectoriser and cloned per ISA:
 # -fno-trapping-math lets GCC if-convert their selects and -fno-math-errno inline sqrt (neither
@@ -23,4 +23,4 @@ set_source_files_properties(depth.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-
 fusion_add_module(NAME sim
   SOURCES ${FUSION_SIM_SOURCES}
   PUBLIC_DEPS fusion::io
-  PRIVATE_DEPS fusion::calib TBB::tbb opencv_core opencv_aruco opencv_imgproc)
+  PRIVATE_DEPS fusion::calib TBB::tbb opencv_core opencv_aruco opencv_imgproc opencv_imgcodecs)

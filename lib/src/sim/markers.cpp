@@ -5,9 +5,9 @@
 #include <cmath>
 #include <limits>
 #include <map>
-
 #include <opencv2/aruco.hpp>
 #include <opencv2/aruco/charuco.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "fusion/calib/detect.hpp"
@@ -106,6 +106,44 @@ inline int Trace(const std::vector<PreparedTarget>& targets, double rx, double r
   return label;
 }
 
+// A normalised line kernel from -d/2 to +d/2 (the exposure centred on the image's instant):
+// the line's points splatted bilinearly, odd size.
+cv::Mat MotionKernel(const Vec2& d) {
+  const int half = static_cast<int>(std::ceil(0.5 * d.cwiseAbs().maxCoeff())) + 1;
+  cv::Mat k = cv::Mat::zeros(2 * half + 1, 2 * half + 1, CV_64F);
+  const int n = std::max(16, static_cast<int>(16 * d.norm()));
+  for (int i = 0; i < n; ++i) {
+    const Vec2 p = ((i + 0.5) / n - 0.5) * d + Vec2(half, half);
+    const int x0 = static_cast<int>(std::floor(p.x())), y0 = static_cast<int>(std::floor(p.y()));
+    const double a = p.x() - x0, b = p.y() - y0;
+    k.at<double>(y0, x0) += (1 - a) * (1 - b);
+    k.at<double>(y0, x0 + 1) += a * (1 - b);
+    k.at<double>(y0 + 1, x0) += (1 - a) * b;
+    k.at<double>(y0 + 1, x0 + 1) += a * b;
+  }
+  return k / cv::sum(k)[0];
+}
+
+// A normalised disc of radius r (pixels), each kernel cell weighted by the disc's area in it
+// (8 x 8 samples a cell).
+cv::Mat DiscKernel(double r) {
+  const int half = static_cast<int>(std::ceil(r + 0.5));
+  cv::Mat k = cv::Mat::zeros(2 * half + 1, 2 * half + 1, CV_64F);
+  constexpr int kSub = 8;
+  for (int y = -half; y <= half; ++y)
+    for (int x = -half; x <= half; ++x) {
+      int inside = 0;
+      for (int j = 0; j < kSub; ++j)
+        for (int i = 0; i < kSub; ++i) {
+          const double px = x - 0.5 + (i + 0.5) / kSub, py = y - 0.5 + (j + 0.5) / kSub;
+          inside += px * px + py * py <= r * r;
+        }
+      k.at<double>(y + half, x + half) = inside;
+    }
+  if (cv::sum(k)[0] <= 0.0) k.at<double>(half, half) = 1.0;  // a disc smaller than a sample
+  return k / cv::sum(k)[0];
+}
+
 }  // namespace
 
 void MarkerRenderOptions::Validate() const {
@@ -121,6 +159,30 @@ void MarkerRenderOptions::Validate() const {
   need(std::abs(light_gradient) < 2.0, "|light_gradient| must be < 2");
   need(blur_sigma_px >= 0.0, "blur_sigma_px must be >= 0");
   need(noise_sigma >= 0.0, "noise_sigma must be >= 0");
+  need(motion_blur_px.allFinite() && motion_blur_px.norm() < 100.0, "|motion_blur_px| must be < 100");
+  need(defocus_radius_px >= 0.0 && defocus_radius_px < 50.0, "defocus_radius_px must be in [0, 50)");
+  need(vignetting >= 0.0 && vignetting <= 0.95, "vignetting must be in 0..0.95");
+  need(electrons_per_gray >= 0.0, "electrons_per_gray must be >= 0");
+  need(jpeg_quality >= 0 && jpeg_quality <= 100, "jpeg_quality must be in 0..100");
+}
+
+bool LensResidual::IsZero() const {
+  return radial_r8 == 0.0 &&
+         std::all_of(thin_prism.begin(), thin_prism.end(), [](double s) { return s == 0.0; });
+}
+
+Vec2 LensResidual::Offset(const Vec2& xn) const {
+  const double r2 = xn.squaredNorm(), r4 = r2 * r2;
+  return Vec2(thin_prism[0] * r2 + thin_prism[1] * r4, thin_prism[2] * r2 + thin_prism[3] * r4) +
+         radial_r8 * r4 * r4 * xn;
+}
+
+std::optional<Vec2> ProjectThroughLens(const CameraModel& camera, const LensResidual& lens,
+                                       const Vec3& p_cam) {
+  if (p_cam.z() <= 0.0) return std::nullopt;
+  const Vec2 xn = p_cam.head<2>() / p_cam.z();
+  const Vec2 xd = camera.Distort(xn) + lens.Offset(xn);
+  return Vec2(camera.fx * xd.x() + camera.cx, camera.fy * xd.y() + camera.cy);
 }
 
 PrintedTarget MakePrintedTarget(const io::TargetSpec& spec, int marker_id, double margin_m) {
@@ -225,7 +287,12 @@ PrintedTarget MakePrintedTarget(const io::TargetSpec& spec, int marker_id, doubl
 }
 
 PixelCornerRays ComputePixelCornerRays(const CameraModel& camera) {
+  return ComputePixelCornerRays(camera, LensResidual{});
+}
+
+PixelCornerRays ComputePixelCornerRays(const CameraModel& camera, const LensResidual& lens) {
   FUSION_CHECK(camera.width > 0 && camera.height > 0, "camera without size");
+  const bool exact_model = lens.IsZero();
   PixelCornerRays out;
   out.camera = camera;
   const int W = camera.width + 1, H = camera.height + 1;
@@ -235,10 +302,17 @@ PixelCornerRays ComputePixelCornerRays(const CameraModel& camera) {
       for (int u = 0; u < W; ++u) {
         const Vec2 uv(u - 0.5, v - 0.5);
         const Vec2 xd((uv.x() - camera.cx) / camera.fx, (uv.y() - camera.cy) / camera.fy);
-        const auto xn = camera.Undistort(xd);
+        auto xn = camera.Undistort(xd);
+        // The residual terms are small: x_n = Undistort(x_d - Offset(x_n)) contracts.
+        for (int it = 0; !exact_model && xn && it < 20; ++it) {
+          const auto next = camera.Undistort(xd - lens.Offset(*xn));
+          const bool done = next && (*next - *xn).norm() < 1e-12;
+          xn = next;
+          if (done) break;
+        }
         if (!xn) continue;
         // Guard against a root of the distortion polynomial beyond its monotonic range.
-        if ((camera.Distort(*xn) - xd).norm() > 1e-9) continue;
+        if ((camera.Distort(*xn) + lens.Offset(*xn) - xd).norm() > 1e-9) continue;
         out.corner_rays[static_cast<size_t>(v) * W + u] = *xn;
       }
   });
@@ -343,23 +417,54 @@ cv::Mat RenderTargets(const PixelCornerRays& rays, const std::vector<TargetInVie
     }
   });
 
-  // Light: gain and a horizontal illumination gradient, then the lens blur, then sensor noise.
+  // The target's motion over the exposure and the defocus disc blur the scene's radiance.
+  if (options.motion_blur_px.norm() > 1e-3)
+    cv::filter2D(radiance, radiance, -1, MotionKernel(options.motion_blur_px), cv::Point(-1, -1), 0.0,
+                 cv::BORDER_REFLECT);
+  if (options.defocus_radius_px > 0.0)
+    cv::filter2D(radiance, radiance, -1, DiscKernel(options.defocus_radius_px), cv::Point(-1, -1), 0.0,
+                 cv::BORDER_REFLECT);
+  // Light: gain, a horizontal illumination gradient and vignetting, then the lens blur, then
+  // sensor noise.
+  const double r2_corner = std::max({Vec2(cam.cx + 0.5, cam.cy + 0.5).squaredNorm(),
+                                     Vec2(w - 0.5 - cam.cx, cam.cy + 0.5).squaredNorm(),
+                                     Vec2(cam.cx + 0.5, h - 0.5 - cam.cy).squaredNorm(),
+                                     Vec2(w - 0.5 - cam.cx, h - 0.5 - cam.cy).squaredNorm()});
   for (int v = 0; v < h; ++v) {
     double* row = radiance.ptr<double>(v);
-    for (int u = 0; u < w; ++u)
-      row[u] *= options.gain * (1.0 + options.light_gradient * ((u + 0.5) / w - 0.5));
+    for (int u = 0; u < w; ++u) {
+      const double r2 = Vec2(u - cam.cx, v - cam.cy).squaredNorm();
+      row[u] *= options.gain * (1.0 + options.light_gradient * ((u + 0.5) / w - 0.5)) *
+                (1.0 - options.vignetting * r2 / r2_corner);
+    }
   }
   if (options.blur_sigma_px > 0.0)
     cv::GaussianBlur(radiance, radiance, cv::Size(0, 0), options.blur_sigma_px, options.blur_sigma_px,
                      cv::BORDER_REFLECT);
-  if (options.noise_sigma > 0.0) {
+  if (options.noise_sigma > 0.0 || options.electrons_per_gray > 0.0) {
     cv::Mat noise(h, w, CV_64F);
     cv::RNG rng(options.seed);
-    rng.fill(noise, cv::RNG::NORMAL, 0.0, options.noise_sigma);
-    radiance += noise;
+    rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.0);
+    // Read noise and shot noise (Poisson in electrons, Gaussian at these counts).
+    for (int v = 0; v < h; ++v) {
+      double* row = radiance.ptr<double>(v);
+      const double* n = noise.ptr<double>(v);
+      for (int u = 0; u < w; ++u) {
+        const double shot_var =
+            options.electrons_per_gray > 0.0 ? std::max(row[u], 0.0) / options.electrons_per_gray : 0.0;
+        row[u] += n[u] * std::sqrt(options.noise_sigma * options.noise_sigma + shot_var);
+      }
+    }
   }
   cv::Mat out;
   radiance.convertTo(out, CV_8U);  // rounds and saturates
+  if (options.jpeg_quality > 0) {
+    std::vector<std::uint8_t> jpeg;
+    FUSION_CHECK(cv::imencode(".jpg", out, jpeg, {cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality}),
+                 "JPEG encoding failed");
+    out = cv::imdecode(jpeg, cv::IMREAD_GRAYSCALE);
+    FUSION_CHECK(!out.empty(), "JPEG decoding failed");
+  }
   return out;
 }
 

@@ -100,6 +100,8 @@ void CalibrationSetOptions::Validate() const {
   need(min_gain > 0.0 && max_gain >= min_gain, "0 < min_gain <= max_gain");
   need(max_light_gradient >= 0.0 && max_light_gradient < 2.0, "max_light_gradient in [0, 2)");
   need(dt_ns > 0, "dt_ns must be > 0");
+  imaging.Validate();
+  need(imaging.unsync_instants <= instants, "imaging: unsync_instants must be <= instants");
   for (const SimCamera& c : cameras)
     need(!c.name.empty() && c.camera.width > 0 && c.camera.height > 0, "a camera without name or size");
 }
@@ -232,6 +234,42 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
     truth.visible.push_back(vis);
   }
 
+  // What real cameras add, from a stream of its own (the poses above do not move with it).
+  const ImagingOptions& im = options.imaging;
+  std::mt19937_64 imaging_rng(options.seed * 0x9E3779B97F4A7C15ULL + 0x1D8E4E27C47D124FULL);
+  const auto random_unit = [&] {
+    std::normal_distribution<double> N(0.0, 1.0);
+    Vec3 d(N(imaging_rng), N(imaging_rng), N(imaging_rng));
+    return d.norm() > 1e-9 ? Vec3(d.normalized()) : Vec3(Vec3::UnitX());
+  };
+  for (size_t k = 0; k < cams.size(); ++k) {
+    LensResidual lens;
+    const double phi = 2.0 * kPi * U(imaging_rng);
+    lens.thin_prism = {im.thin_prism * std::cos(phi), 0.0, im.thin_prism * std::sin(phi), 0.0};
+    lens.radial_r8 = im.radial_r8;
+    truth.lens.push_back(lens);
+  }
+  for (int i = 0; i < options.instants; ++i) {
+    truth.v_ref_mps.push_back(im.max_speed_mps * U(imaging_rng) * random_unit());
+    truth.w_ref_radps.push_back(DegToRad(im.max_rate_dps) * U(imaging_rng) * random_unit());
+    truth.exposure_offset_s.emplace_back(cams.size(), 0.0);
+  }
+  // The unsynchronised instants, spread over the set: the camera the target is in front of.
+  for (int j = 0; j < im.unsync_instants; ++j) {
+    const int i = (2 * j + 1) * options.instants / (2 * im.unsync_instants);
+    const int focus = 1 + std::min(n_others - 1, i * n_others / options.instants);
+    truth.exposure_offset_s[i][focus] = im.unsync_offset_s;
+  }
+  // The target's pose dt_s after instant i (moving with its velocity, turning about its centre).
+  const auto pose_at = [&](int i, double dt_s) {
+    const Isometry3& T = truth.T_ref_target[i];
+    const Vec3 w = truth.w_ref_radps[i] * dt_s;
+    const Mat3 R_turn =
+        w.norm() > 0.0 ? Mat3(Eigen::AngleAxisd(w.norm(), w.normalized())) : Mat3(Mat3::Identity());
+    const Vec3 c_ref = T * centre_t + truth.v_ref_mps[i] * dt_s;
+    return MakePose(R_turn * T.linear(), c_ref - R_turn * T.linear() * centre_t);
+  };
+
   // Render and write the log.
   io::OutputDir out(log_dir, outputs.log);
   io::OutputDir truth_out(truth_dir, outputs.truth);
@@ -249,14 +287,31 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
   corners_csv << std::setprecision(10) << "#camera,timestamp [ns],point_id,u [px],v [px]\n";
   for (size_t k = 0; k < cams.size(); ++k) {
     const SimCamera& cam = cams[k];
-    const PixelCornerRays rays = ComputePixelCornerRays(cam.camera);
+    const LensResidual& lens = truth.lens[k];
+    const PixelCornerRays rays = ComputePixelCornerRays(cam.camera, lens);
     std::vector<io::ImageRecord> records;
     std::filesystem::create_directories(out.path() / cam.name / "data");
     for (int i = 0; i < options.instants; ++i) {
-      const MarkerRenderOptions ro = internal::DrawImageConditions(
+      MarkerRenderOptions ro = internal::DrawImageConditions(
           options.max_blur_sigma_px, options.noise_sigma, options.min_gain, options.max_gain,
-          options.max_light_gradient, options.seed * 1000003ULL + k * 1009ULL + static_cast<std::uint64_t>(i), rng);
-      const Isometry3 T_cam_target = cam.T_ref_cam.inverse() * truth.T_ref_target[i];
+          options.max_light_gradient, options.seed * 1000003ULL + k * 1009ULL + static_cast<std::uint64_t>(i),
+          rng);
+      const double offset_s = truth.exposure_offset_s[i][k];
+      const Isometry3 T_cam_ref = cam.T_ref_cam.inverse();
+      const Isometry3 T_cam_target = T_cam_ref * pose_at(i, offset_s);
+      ro.defocus_radius_px = im.max_defocus_radius_px * U(imaging_rng);
+      const double analog_gain = 1.0 + (im.max_analog_gain - 1.0) * U(imaging_rng);
+      ro.noise_sigma *= analog_gain;
+      ro.electrons_per_gray = im.electrons_per_gray / analog_gain;
+      ro.vignetting = im.vignetting;
+      ro.jpeg_quality = im.jpeg_quality;
+      if (im.exposure_s > 0.0) {
+        const auto a = cam.camera.Project(T_cam_ref * pose_at(i, offset_s - 0.5 * im.exposure_s) * centre_t);
+        const auto b = cam.camera.Project(T_cam_ref * pose_at(i, offset_s + 0.5 * im.exposure_s) * centre_t);
+        // Only where the target's centre is in view (elsewhere the projection of a point far
+        // off the image says nothing of what the image shows of it).
+        if (a && b && cam.camera.InImage(*a) && cam.camera.InImage(*b)) ro.motion_blur_px = *b - *a;
+      }
       const cv::Mat img = RenderTargets(rays, {TargetInView{&target, T_cam_target}}, ro);
       io::ImageRecord rec;
       rec.t_ns = truth.t_ns[i];
@@ -266,7 +321,7 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
       const auto& vis = truth.visible[i];
       if (std::find(vis.begin(), vis.end(), static_cast<int>(k)) == vis.end()) continue;
       for (size_t p = 0; p < layout.point_ids.size(); ++p) {
-        const auto uv = cam.camera.Project(T_cam_target * layout.points_target_m[p]);
+        const auto uv = ProjectThroughLens(cam.camera, lens, T_cam_target * layout.points_target_m[p]);
         if (!uv) continue;
         corners_csv << cam.name << "," << rec.t_ns << "," << layout.point_ids[p] << "," << uv->x()
                     << "," << uv->y() << "\n";
@@ -280,7 +335,14 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
   y << "# Ground truth of the rendered calibration set " << log_dir.filename().string()
     << " (T_a_b: 16 numbers row-major, p_a = T_a_b p_b)\n";
   y << "reference: " << ref.name << "\ncameras:\n";
-  for (const SimCamera& c : cams) y << "  " << c.name << ": {T_ref_cam: " << Matrix16(c.T_ref_cam) << "}\n";
+  for (size_t k = 0; k < cams.size(); ++k) {
+    const LensResidual& l = truth.lens[k];
+    y << "  " << cams[k].name << ": {T_ref_cam: " << Matrix16(cams[k].T_ref_cam);
+    if (!l.IsZero())
+      y << ", lens_residual: {thin_prism: [" << l.thin_prism[0] << ", " << l.thin_prism[1] << ", "
+        << l.thin_prism[2] << ", " << l.thin_prism[3] << "], radial_r8: " << l.radial_r8 << "}";
+    y << "}\n";
+  }
   y << "pairs:\n";
   for (size_t k = 1; k + 1 < cams.size(); ++k)
     y << "  - {from: " << cams[k].name << ", to: " << cams[k + 1].name
@@ -291,10 +353,30 @@ CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
       << ", visible_in: [";
     for (size_t j = 0; j < truth.visible[i].size(); ++j)
       y << (j ? ", " : "") << cams[truth.visible[i][j]].name;
-    y << "]}\n";
+    y << "]";
+    if (truth.v_ref_mps[i].norm() > 0.0 || truth.w_ref_radps[i].norm() > 0.0) {
+      const Vec3 &v = truth.v_ref_mps[i], &w = truth.w_ref_radps[i];
+      y << ", v_ref_mps: [" << v.x() << ", " << v.y() << ", " << v.z() << "], w_ref_radps: [" << w.x() << ", "
+        << w.y() << ", " << w.z() << "]";
+    }
+    std::string offsets;
+    for (size_t k = 0; k < cams.size(); ++k)
+      if (truth.exposure_offset_s[i][k] != 0.0)
+        offsets += (offsets.empty() ? "" : ", ") + cams[k].name + ": " +
+                   std::to_string(truth.exposure_offset_s[i][k]);
+    if (!offsets.empty()) y << ", exposure_offset_s: {" << offsets << "}";
+    y << "}\n";
+  }
+  y << "# what real cameras added (imaging.yaml beside this file: fusion-sim calibration-set "
+       "--imaging-config)\n"
+    << "imaging:\n";
+  {
+    std::istringstream lines(ImagingYaml(im));
+    for (std::string line; std::getline(lines, line);) y << "  " << line << "\n";
   }
   io::WriteTextFile(truth_out.path() / "truth.yaml", y.str());
   io::WriteTextFile(truth_out.path() / "corners.csv", corners_csv.str());
+  io::WriteTextFile(truth_out.path() / "imaging.yaml", ImagingYaml(im));
   out.Commit();
   truth_out.Commit();
   return truth;

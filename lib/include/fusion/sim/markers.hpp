@@ -17,10 +17,10 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "fusion/core/camera.hpp"
 #include "fusion/core/time.hpp"
@@ -68,6 +68,26 @@ struct PixelCornerRays {
 };
 PixelCornerRays ComputePixelCornerRays(const CameraModel& camera);
 
+/// Lens terms a calibration's camera model does not have, added to the model's distorted
+/// normalised coordinates: x_d = camera.Distort(x_n) + lens.Offset(x_n). A thin prism (OpenCV's
+/// s1..s4: dx = s1 r^2 + s2 r^4, dy = s3 r^2 + s4 r^4) and an 8th-order radial term
+/// (radial_r8 r^8 x_n), r = |x_n|. All dimensionless; zero: the lens is the model.
+struct LensResidual {
+  std::array<double, 4> thin_prism{0, 0, 0, 0};  ///< s1, s2, s3, s4
+  double radial_r8 = 0.0;                        ///< coefficient of r^8
+  bool IsZero() const;
+  Vec2 Offset(const Vec2& xn) const;
+};
+
+/// The pixel of a camera-frame point through the camera's model and the residual lens terms;
+/// nullopt when z <= 0 (as CameraModel::Project).
+std::optional<Vec2> ProjectThroughLens(const CameraModel& camera, const LensResidual& lens,
+                                       const Vec3& p_cam);
+
+/// Pixel-corner rays through the camera's model plus `lens` (its inverse by fixed-point
+/// iteration on the model's Undistort, to 1e-10; NaN where it does not converge).
+PixelCornerRays ComputePixelCornerRays(const CameraModel& camera, const LensResidual& lens);
+
 struct TargetInView {
   const PrintedTarget* target = nullptr;  ///< not owned
   Isometry3 T_cam_target = Isometry3::Identity();
@@ -84,7 +104,21 @@ struct MarkerRenderOptions {
   /// Illumination change across the image: factor (1 + g * (u / width - 0.5)), |g| < 2.
   double light_gradient = 0.0;
   double blur_sigma_px = 0.0;     ///< Gaussian blur (defocus), pixels, >= 0
-  double noise_sigma = 0.0;       ///< Gaussian noise, gray levels, >= 0
+  double noise_sigma = 0.0;       ///< Gaussian (read) noise, gray levels, >= 0
+  // What real cameras add (all off by default). In this order after the shading: the motion
+  // line kernel, the defocus disc, the Gaussian blur, gain x gradient x vignetting, shot and
+  // read noise, 8-bit quantisation, JPEG.
+  /// Image displacement of the target over the exposure (pixels): a line kernel of this length
+  /// and direction (the target's motion at its centre, uniform over the image: the targets
+  /// span tens of pixels, and their rotation during an exposure moves their corners < 0.1 px).
+  Vec2 motion_blur_px{0.0, 0.0};
+  double defocus_radius_px = 0.0;  ///< circle of confusion: a disc kernel of this radius, px, >= 0
+  /// Relative illumination loss at the image corners: factor 1 - vignetting (r / r_corner)^2,
+  /// r from the principal point, 0..0.95.
+  double vignetting = 0.0;
+  /// Shot noise: a gray level g gets variance g / electrons_per_gray (0: none), >= 0.
+  double electrons_per_gray = 0.0;
+  int jpeg_quality = 0;           ///< 0: lossless; 1..100: JPEG-compressed at this quality
   std::uint64_t seed = 1;         ///< seeds the noise
   void Validate() const;          ///< InputError naming the broken rule
 };
@@ -110,6 +144,47 @@ struct SimCamera {
 /// Element 0 is the reference.
 std::vector<SimCamera> PaperCalibrationRig(double yaw_deg = 40.0, double tilt_deg = 15.0);
 
+/// What real cameras do to a calibration set beyond CalibrationSetOptions' per-image blur, gain,
+/// gradient and read noise. All off by default (the ideal renders: the figures published for
+/// them stay reproducible); Realistic() is `fusion-sim calibration-set --imaging realistic`.
+/// Drawn from its own random stream (seeded by the set's seed), so turning a term on does not
+/// move the target poses.
+struct ImagingOptions {
+  double max_defocus_radius_px = 0.0;  ///< per image disc radius drawn in [0, max], pixels, >= 0
+  double exposure_s = 0.0;             ///< exposure time, seconds, >= 0: the target's motion blurs
+  double max_speed_mps = 0.0;          ///< per instant target speed in [0, max], random direction, m/s
+  double max_rate_dps = 0.0;           ///< per instant rotation rate about its centre in [0, max], deg/s
+  /// Shot noise at unity gain, electrons per gray level (0: none), >= 0.
+  double electrons_per_gray = 0.0;
+  /// Per image analog gain in [1, max] (auto-exposure keeps the brightness): divides
+  /// electrons_per_gray and multiplies the read noise (CalibrationSetOptions::noise_sigma), >= 1.
+  double max_analog_gain = 1.0;
+  double vignetting = 0.0;  ///< MarkerRenderOptions::vignetting of every image, 0..0.95
+  int jpeg_quality = 0;     ///< 0: lossless PNGs; 1..100: every image through JPEG at this quality
+  /// Lens terms the model lacks (LensResidual), for every camera: a thin prism of this magnitude
+  /// (s1, s3 = magnitude x (cos, sin) of a per-camera drawn direction), and radial_r8. Dimensionless.
+  double thin_prism = 0.0;
+  double radial_r8 = 0.0;
+  /// Instants at which the camera that is not the reference (the one the target is in front
+  /// of) is exposed unsync_offset_s after the reference while the target moves; their stamps
+  /// stay equal (host stamps of unsynchronised cameras do not show the offset). >= 0.
+  int unsync_instants = 0;
+  double unsync_offset_s = 0.0;  ///< seconds
+  void Validate() const;         ///< InputError naming the broken key
+  /// Defocus up to 1.2 px, 15 ms exposure with the target moving up to 0.3 m/s and 20 deg/s,
+  /// shot noise of 20 e-/gray at gain 1..3, vignetting 0.35, JPEG quality 75, thin prism 4e-4
+  /// and r^8 2e-4, 3 instants with one camera exposed 33 ms (a frame at 30 Hz) off.
+  static ImagingOptions Realistic();
+};
+
+/// The preset named `name` ("ideal": all off, "realistic"); InputError naming `flag` otherwise.
+ImagingOptions ImagingPreset(const std::string& name, const std::string& flag);
+/// `base` with the keys of a YAML file (the field names above) applied on top, read strictly
+/// (an unknown key is an error naming the file and key); validated.
+ImagingOptions ReadImagingOptions(const std::filesystem::path& path, ImagingOptions base);
+/// The YAML text of every field (the keys ReadImagingOptions reads).
+std::string ImagingYaml(const ImagingOptions& imaging);
+
 struct CalibrationSetOptions {
   /// What the log folder and the truth folder may replace (io::OutputDir): the tool's name,
   /// --overwrite; each is also kept apart from the other.
@@ -129,6 +204,7 @@ struct CalibrationSetOptions {
   double noise_sigma = 2.0;     ///< gray levels
   double min_gain = 180.0, max_gain = 255.0;  ///< per image gain drawn in [min, max]
   double max_light_gradient = 0.3;  ///< per image |gradient| drawn in [0, max]
+  ImagingOptions imaging;           ///< what real cameras add (default: nothing)
   TimeNs t0_ns = 1'000'000'000;  ///< first instant
   TimeNs dt_ns = 500'000'000;    ///< between instants
   std::uint64_t seed = 7;
@@ -141,6 +217,11 @@ struct CalibrationSetTruth {
   std::vector<Isometry3> T_ref_target;        ///< per instant
   /// Per instant, the cameras (index into cameras) that see the whole target.
   std::vector<std::vector<int>> visible;
+  std::vector<LensResidual> lens;  ///< per camera, the lens terms its model lacks
+  /// Per instant, the target's velocity (m/s) and rotation rate (rad/s) in the reference frame.
+  std::vector<Vec3> v_ref_mps, w_ref_radps;
+  /// Per instant, per camera: its exposure's offset from the reference's (seconds).
+  std::vector<std::vector<double>> exposure_offset_s;
 };
 
 /// Renders a calibration set: instants are split into equal consecutive groups, group k with
@@ -149,8 +230,11 @@ struct CalibrationSetTruth {
 /// Writes `log_dir` (atomically): rig.yaml (intrinsics only, no transforms), target.yaml,
 /// one camera stream per camera. Writes `truth_dir` (must not be inside log_dir):
 /// truth.yaml (every camera's T_ref_cam, T_cam_right_cam_left-style pairs of consecutive
-/// non-reference cameras, per instant T_ref_target and visibility) and corners.csv (the true
-/// projected pixel of every target point in every image that sees the target).
+/// non-reference cameras, per instant T_ref_target and visibility; with imaging terms on, the
+/// imaging section, each camera's residual lens terms and per instant the target's motion and
+/// each camera's exposure offset), imaging.yaml (ReadImagingOptions reads it back) and
+/// corners.csv (the true projected pixel of every target point in every image that sees the
+/// target, at that image's exposure, through the lens with its residual terms).
 CalibrationSetTruth WriteCalibrationSet(const std::filesystem::path& log_dir,
                                         const std::filesystem::path& truth_dir,
                                         const CalibrationSetOptions& options);
