@@ -1,18 +1,18 @@
 // End-to-end: the built fusion-calibrate on a ray-traced calibration set of the paper's rig
 // (sim/markers.hpp: 24 instants, one 0.16 m marker, lens distortion, blur, noise), with
-// known ground truth; bad inputs mixed in; the contract's exit codes.
+// known ground truth; bad inputs mixed in; the same set under realistic imaging; the
+// contract's exit codes.
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
-#include <unistd.h>
-
 #include <opencv2/imgcodecs.hpp>
+#include <set>
+#include <sstream>
 
 #include "fusion/core/types.hpp"
 #include "fusion/io/rig.hpp"
@@ -23,10 +23,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Issue 4's acceptance for T_cam_right_cam_left on this data.
-constexpr double kPairRotationToleranceDeg = 0.2;
-constexpr double kPairTranslationToleranceMm = 5.0;
+// T_cam_right_cam_left on this data (seed 7): twice what README.md publishes for it
+// (0.017 deg, 0.46 mm), so a 2x regression fails. Issue 4 asked for 0.2 deg / 5 mm.
+constexpr double kPairRotationToleranceDeg = 0.035;
+constexpr double kPairTranslationToleranceMm = 0.92;
 constexpr double kMaxRmsPx = 0.5;  // rendered corners after edge-line refinement
+// The same set rendered as real cameras image it (sim::ImagingOptions::Realistic, seed 7):
+// twice what README.md publishes for it (pair 0.031 deg, 1.61 mm; the worse camera in the
+// reference 0.040 deg, 1.18 mm).
+constexpr double kRealisticPairRotationToleranceDeg = 0.062;
+constexpr double kRealisticPairTranslationToleranceMm = 3.2;
+constexpr double kRealisticCameraRotationToleranceDeg = 0.08;
+constexpr double kRealisticCameraTranslationToleranceMm = 2.4;
 
 const fs::path kTool = fs::path(FUSION_BINARY_DIR) / "bin" / "fusion-calibrate";
 
@@ -67,14 +75,16 @@ class CalibrateE2e : public ::testing::Test {
   // ctest runs every test of a suite in its own process, concurrently under -j: each process
   // renders its set into its own folder (a shared one was wiped by the other process's
   // SetUpTestSuite mid-run: the flaky failure of session 1).
-  static void Build(const std::string& name, int instants) {
+  static void Build(const std::string& name, int instants, const sim::ImagingOptions& imaging = {},
+                    bool bad_inputs = true) {
     root_ = fs::path(FUSION_BINARY_DIR) / "test_tmp" / (name + "_" + std::to_string(::getpid()));
     fs::remove_all(root_);
     fs::create_directories(root_);
     sim::CalibrationSetOptions options;  // the paper rig, one 0.16 m marker
     options.instants = instants;
+    options.imaging = imaging;
     truth_ = new sim::CalibrationSetTruth(sim::WriteCalibrationSet(root_ / "set", root_ / "truth", options));
-    AddBadInputs(root_ / "set" / "cam_left");
+    if (bad_inputs) AddBadInputs(root_ / "set" / "cam_left");
   }
   static void TearDownTestSuite() {
     std::error_code ec;
@@ -181,6 +191,52 @@ TEST_F(CalibrateE2e, RenderedPaperSetMeetsTheIssueAccuracyDespiteBadFrames) {
   const YAML::Node y_epnp = YAML::LoadFile((root_ / "out_epnp" / "calibration.yaml").string());
   EXPECT_LT(RotErrDeg(Matrix(y_epnp["pairs"][0]["T_to_from"]), truth), kPairRotationToleranceDeg)
       << "the cross-view consensus and the adjustment recover from EPnP's starts";
+}
+
+// What real cameras do (defocus, motion blur, shot noise at gain, vignetting, JPEG, lens terms
+// the model lacks, 3 instants with one camera exposed 33 ms off while the target moves).
+class CalibrateE2eRealistic : public CalibrateE2e {
+ protected:
+  static void SetUpTestSuite() { Build("calib_e2e_realistic", 24, sim::ImagingOptions::Realistic(), false); }
+};
+
+TEST_F(CalibrateE2eRealistic, RealImagingKeepsTheAccuracyTheReadmePublishes) {
+  const fs::path out = root_ / "out";
+  const ToolRun run =
+      RunTool("--log " + (root_ / "set").string() +
+                  " --reference ref --cameras cam_left,cam_right --quiet --out " + out.string(),
+              root_);
+  ASSERT_EQ(run.exit_code, 0) << run.stderr_text;
+  const YAML::Node y = YAML::LoadFile((out / "calibration.yaml").string());
+  const Isometry3 truth = Cam("cam_right").T_ref_cam.inverse() * Cam("cam_left").T_ref_cam;
+  const Isometry3 T = Matrix(y["pairs"][0]["T_to_from"]);
+  const double rot = RotErrDeg(T, truth), trans = TransErrMm(T, truth);
+  std::printf(
+      "realistic imaging: T_cam_right_cam_left error %.3f deg, %.2f mm; rms left %.3f right %.3f px\n", rot,
+      trans, y["cameras"]["cam_left"]["rms_px"].as<double>(),
+      y["cameras"]["cam_right"]["rms_px"].as<double>());
+  EXPECT_LT(rot, kRealisticPairRotationToleranceDeg);
+  EXPECT_LT(trans, kRealisticPairTranslationToleranceMm);
+  for (const char* cam : {"cam_left", "cam_right"}) {
+    const Isometry3 T_ref_cam = Matrix(y["cameras"][cam]["T_ref_cam"]);
+    std::printf("  %s: %.3f deg, %.2f mm\n", cam, RotErrDeg(T_ref_cam, Cam(cam).T_ref_cam),
+                TransErrMm(T_ref_cam, Cam(cam).T_ref_cam));
+    EXPECT_LT(RotErrDeg(T_ref_cam, Cam(cam).T_ref_cam), kRealisticCameraRotationToleranceDeg) << cam;
+    EXPECT_LT(TransErrMm(T_ref_cam, Cam(cam).T_ref_cam), kRealisticCameraTranslationToleranceMm) << cam;
+  }
+  // The view rejection finds the instants at which a camera was exposed off the reference (their
+  // views fit to 0.2-1.6 px among views at 0.03-0.1 px), and only those.
+  std::set<TimeNs> unsync, rejected;
+  for (size_t i = 0; i < truth_->t_ns.size(); ++i)
+    for (double offset_s : truth_->exposure_offset_s[i])
+      if (offset_s != 0.0) unsync.insert(truth_->t_ns[i]);
+  ASSERT_EQ(unsync.size(), 3u);
+  std::ifstream report(out / "report.json");
+  const YAML::Node json =
+      YAML::Load(std::string(std::istreambuf_iterator<char>(report), {}));  // JSON is YAML
+  for (const auto& v : json["per_view"])
+    if (v["rejected"].as<bool>()) rejected.insert(v["t_ns"].as<TimeNs>());
+  EXPECT_EQ(rejected, unsync);
 }
 
 // Exit codes need a set, not accuracy: 4 instants render in a fraction of the time.

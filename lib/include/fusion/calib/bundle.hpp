@@ -41,7 +41,10 @@ struct BundleOptions {
   bool reject_outliers = true;
   double outlier_mads = 4.0;       ///< unitless, > 0
   double outlier_ratio = 3.0;      ///< unitless, >= 1
-  double min_outlier_rms_px = 0.5; ///< pixels, >= 0: never reject views fitting better than this
+  /// Pixels, >= 0: never reject views fitting better than this. 0.1, not 0.5: a view exposed 33 ms
+  /// off the reference's while the target moved fits to 0.2-0.5 px among views at 0.03-0.1 px
+  /// (rendered sets under realistic imaging), and kept it cost up to 0.5 deg (CalibrateE2eRealistic).
+  double min_outlier_rms_px = 0.1;
   int max_rejection_rounds = 3;    ///< re-solves after rejection, >= 0
   bool compute_covariance = true;  ///< 1-sigma extrinsic uncertainties from ceres::Covariance
   int num_threads = 1;             ///< Ceres threads, >= 1
