@@ -1,14 +1,16 @@
 // Detection on real photographs with independent references: AprilTag 3's own test photos
 // (47 tag36h11 tags, reference corners from the library's test suite) and the gold marker
-// corners of OpenCV contrib 4.6.0's aruco tests.
+// corners of OpenCV contrib 4.6.0's aruco tests; OpenCV's stereo chessboard photos against
+// OpenCV's chessboard detector.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
-#include <sstream>
-
 #include <opencv2/aruco.hpp>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "common/test_paths.hpp"
 #include "fusion/calib/detect.hpp"
@@ -190,6 +192,53 @@ TEST(DetectReal, CharucoPhotoGivesChessboardCorners) {
   ASSERT_EQ(r.targets.size(), 1u);
   // 4 x 6 = 24 inner corners on the 5 x 7 board, all visible in this photo.
   EXPECT_EQ(r.targets[0].point_ids.size(), 24u);
+}
+
+// OpenCV's stereo chessboard pair (9 x 6 inner corners): right09.jpg, the board near the image
+// edge under the lens's strong distortion (an inner corner 49 px from the border), which
+// findChessboardCornersSB misses, is found as OpenCV's findChessboardCorners finds it, at its
+// corners (refined here by cornerSubPix with a window a third of a square, there with OpenCV's
+// 5 x 5). Its pair left09.jpg stays with the default detector.
+TEST(DetectReal, StereoChessboardNearTheImageEdgeIsFound) {
+  constexpr double kMaxCornerDifferencePx = 0.3;
+  io::TargetSpec spec;
+  spec.type = io::TargetType::kCheckerboard;
+  spec.cols = 9;
+  spec.rows = 6;
+  spec.square_length_m = 0.025;
+  const auto dir = test::DatasetsDir() / "calibration" / "opencv_stereo_chessboard";
+  for (const char* name : {"right09.jpg", "left09.jpg"}) {
+    const cv::Mat gray = cv::imread((dir / name).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(gray.empty()) << name;
+    const DetectionResult r = DetectTargets(gray, spec);
+    ASSERT_EQ(r.targets.size(), 1u) << name << ": not found (" << r.detector << ")";
+    ASSERT_EQ(r.targets[0].pixels.size(), 54u) << name;
+    std::vector<cv::Point2f> cv_corners;
+    ASSERT_TRUE(cv::findChessboardCorners(gray, cv::Size(9, 6), cv_corners,
+                                          cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE))
+        << name;
+    cv::cornerSubPix(gray, cv_corners, cv::Size(5, 5), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 0.01));
+    // Each of ours at OpenCV's nearest (the orientation conventions may differ).
+    double worst = 0.0, min_border = 1e9;
+    for (const Vec2& p : r.targets[0].pixels) {
+      double best = 1e9;
+      for (const cv::Point2f& q : cv_corners) best = std::min(best, (p - Vec2(q.x, q.y)).norm());
+      worst = std::max(worst, best);
+      min_border = std::min({min_border, p.x(), p.y(), gray.cols - 1 - p.x(), gray.rows - 1 - p.y()});
+    }
+    std::printf("%s (%s): worst corner %.3f px from OpenCV's, nearest corner %.1f px from the border\n", name,
+                r.detector.c_str(), worst, min_border);
+    // The sector-based detector's corners differ from the quad-based one's by up to 1.2 px on
+    // left09 (which of them is nearer the truth, a photo does not say): compared only where
+    // the quad-based one ran.
+    if (std::string(name) == "right09.jpg") {
+      EXPECT_EQ(r.detector, "chessboard (chessboard-sb found none)");
+      EXPECT_LT(worst, kMaxCornerDifferencePx) << name;
+    } else {
+      EXPECT_EQ(r.detector, "chessboard-sb");
+    }
+  }
 }
 
 }  // namespace

@@ -336,7 +336,12 @@ DetectionResult TargetDetector::Detect(const cv::Mat& gray) const {
       found = cv::findChessboardCornersSB(
           gray, pattern, corners,
           cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY);
-    } else {
+      // The sector-based detector misses boards whose outer row runs within a square of the
+      // border under strong distortion (right09.jpg of OpenCV's stereo pair), which the
+      // quad-based one finds: it gets its turn.
+      if (!found) result.detector = "chessboard (chessboard-sb found none)";
+    }
+    if (!found) {
       found = cv::findChessboardCorners(
           gray, pattern, corners, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
       if (found) {

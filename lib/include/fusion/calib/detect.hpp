@@ -68,7 +68,8 @@ struct DetectOptions {
   /// marker is dropped): pixels, > 0.
   double max_refine_shift_px = 3.0;
   /// Checkerboard: use cv::findChessboardCornersSB (true) or findChessboardCorners +
-  /// cornerSubPix (false).
+  /// cornerSubPix (false). The latter also runs where the former finds no board (a board near
+  /// the image edge under strong distortion).
   bool checkerboard_sb = true;
   /// 1-sigma noise assigned to marker corners / chessboard corners (pixels), > 0.
   double sigma_marker_px = 0.3;
