@@ -37,8 +37,7 @@ void AddCalibrationCommands(CLI::App& app, CalibrationCommands& c) {
   c.set->add_flag("--quiet", c.quiet, "no summary line");
   c.set->add_flag("--overwrite", c.overwrite, "replace --out / --truth even when they are not earlier fusion-sim outputs");
   c.set->footer(
-      "Example:\n  fusion-sim calibration-set --out /tmp/set --truth /tmp/truth --seed 1 [--imaging "
-      "realistic]\n"
+      "Example:\n  fusion-sim calibration-set --out /tmp/set --truth /tmp/truth --seed 1\n"
       "  fusion-calibrate --log /tmp/set --reference ref --cameras cam_left,cam_right --out /tmp/calib");
 
   c.error = app.add_subcommand("calibration-error", "compare a calibration.yaml with a rendered set's truth.yaml");
@@ -95,6 +94,10 @@ int RunCalibrationSetCommand(const CalibrationCommands& c) {
   options.seed = c.seed;
   options.imaging = sim::ImagingPreset(c.imaging, "--imaging");
   if (!c.imaging_config.empty()) options.imaging = sim::ReadImagingOptions(c.imaging_config, options.imaging);
+  if (options.imaging.unsync_instants > c.instants)
+    throw InputError((c.imaging_config.empty() ? "--imaging " + c.imaging : c.imaging_config) +
+                     ": unsync_instants " + std::to_string(options.imaging.unsync_instants) +
+                     " exceeds --instants " + std::to_string(c.instants));
   options.output = {"fusion-sim", "--out", {}, {}, c.overwrite};
   options.truth_output = {"fusion-sim", "--truth", {}, {}, c.overwrite};
   options.Validate();

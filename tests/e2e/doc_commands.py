@@ -44,6 +44,7 @@ SKIPS = [
     ("scripts/experiments.sh", "hours: the closed-loop experiment families (results/)"),
     ("scripts/fuzz.sh", "minutes to hours of mutated cases (the suite runs 240 of them: FuzzShortRun)"),
     ("scripts/sanitize.sh", "builds every tool with ASan + UBSan (~20 min) and fuzzes them (tests/fuzz/README.md)"),
+    ("scripts/calib-imaging.sh", "minutes: renders and calibrates a set per seed and setting (~20 s each)"),
     ("ctest", "a test of this suite, which ctest runs itself"),
     ("build/bin/bench_", "a benchmark (minutes of timing runs; bench/README.md)"),
     ("bench/", "a benchmark (minutes of timing runs; bench/README.md)"),

@@ -9,7 +9,10 @@
 // intersected with each target plane and shaded by the printed pattern. Pixels whose
 // neighbourhood sees a single shade take one sample; the others are supersampled
 // (options.supersampling^2 samples), so edges carry the exact area coverage. Then optional
-// Gaussian blur (defocus), an illumination gradient, gain, Gaussian noise, 8-bit quantisation.
+// motion blur, a defocus disc, Gaussian blur, an illumination gradient, vignetting, gain, shot
+// and read noise, 8-bit quantisation, JPEG (MarkerRenderOptions); a lens may carry terms its
+// CameraModel lacks (LensResidual), and a calibration set what real cameras add
+// (ImagingOptions).
 // Not a homography warp: distortion bends the marker edges exactly as the lens model says.
 //
 // Frames: T_cam_target maps target-frame points into the camera's optical frame (z forward,
