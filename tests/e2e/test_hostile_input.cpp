@@ -227,6 +227,23 @@ TEST_F(HostileInput, TargetsAndMapImagesOpenCvRefusesAreRefusedFirst) {
   });
 }
 
+// A value quoted in the error line with a NUL or a newline in it (a damaged rig.yaml, found by the
+// 10,000-case fuzzing run of seed 11) made the line two: control characters are written \xNN.
+TEST_F(HostileInput, ControlCharactersOfAQuotedValueKeepTheLineOne) {
+  const auto model = [](const std::string& value) {
+    return [value](const fs::path& in) {
+      WriteFile(in / "rig.yaml", Replace(io::ReadTextFile(in / "rig.yaml"), "camera_model: pinhole",
+                                         "camera_model: " + value));
+    };
+  };
+  Check({
+      {"rig_value_with_nul", "fusion-rig", "log", "--rig {IN}/rig.yaml --quiet",
+       model(std::string("p\0nhole", 7)), "camera_model: only 'pinhole' is supported, got 'p\\x"},
+      {"project_value_with_newline", "fusion-project", "log", "--log {IN} --out {OUT} --quiet",
+       model("\"pin\\nhole\\r\""), "only 'pinhole' is supported, got 'pin\\x0ahole\\x0d'"},
+  });
+}
+
 // A log on one clock near INT64_MAX (valid int64 nanoseconds) is a log like any other: the clock
 // check's slack overflowed and refused its streams as sharing no time (exit 2, blaming pose).
 TEST_F(HostileInput, ALogNearTheEndOfInt64IsPlannedAndProjected) {

@@ -14,6 +14,23 @@
 
 namespace fusion::io {
 
+std::string OneLine(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c >= 0x20 && c != 0x7f) {
+      out += ch;
+    } else {
+      static constexpr char kHex[] = "0123456789abcdef";
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 0xf];
+    }
+  }
+  return out;
+}
+
 int RunTool(const std::string& tool, const std::function<int()>& body) {
   // OpenCV's own log lines ("[ WARN:0@...]", "[ERROR:0@...]") are not the tool's: its failures
   // reach the user as the tool's one line.
@@ -21,23 +38,23 @@ int RunTool(const std::string& tool, const std::function<int()>& body) {
   try {
     return body();
   } catch (const Error& e) {
-    std::cerr << tool << ": " << e.what() << std::endl;
+    std::cerr << tool << ": " << OneLine(e.what()) << std::endl;
     return static_cast<int>(e.code());
   } catch (const InternalError& e) {
-    std::cerr << tool << ": " << e.what() << std::endl;
+    std::cerr << tool << ": " << OneLine(e.what()) << std::endl;
     return static_cast<int>(ExitCode::kInternal);
   } catch (const std::filesystem::filesystem_error& e) {
     // What the file system refused (a symlink loop, a name longer than it allows, no access):
     // the path is the user's input or output, not a bug of the tool.
     std::string paths = e.path1().string();
     if (!e.path2().empty()) paths += " -> " + e.path2().string();
-    std::cerr << tool << ": " << paths << ": " << e.code().message() << std::endl;
+    std::cerr << tool << ": " << OneLine(paths) << ": " << e.code().message() << std::endl;
     return static_cast<int>(ExitCode::kInvalidInput);
   } catch (const cv::Exception& e) {
     std::cerr << tool << ": internal error (OpenCV): " << e.err << std::endl;
     return static_cast<int>(ExitCode::kInternal);
   } catch (const std::exception& e) {
-    std::cerr << tool << ": internal error: " << e.what() << std::endl;
+    std::cerr << tool << ": internal error: " << OneLine(e.what()) << std::endl;
     return static_cast<int>(ExitCode::kInternal);
   }
 }
