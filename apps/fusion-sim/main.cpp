@@ -201,7 +201,8 @@ int Run(const Args& a) {
   fs::create_directories(out.path() / "map");
   io::WriteMap(out.path() / "map" / "map.yaml", log_map);
   costmap::WriteLayerMaps(*result.costmap, out.path() / "costmap");
-  io::WriteTextFile(out.path() / "planner.yaml", pipeline::RobotConfigToYaml({o.navigator, o.tracking}));
+  io::WriteTextFile(out.path() / "planner.yaml",
+                    pipeline::RobotConfigToYaml({o.RobotNavigator(), o.tracking}));
   io::WriteTextFile(out.path() / "result.json", sim::RunOutcomeToJson(r, o.clearance_range_m));
   io::WriteTextFile(out.path() / "details.json", sim::RunOutcomeToJson(r, o.clearance_range_m, true));
   io::WriteTextFile(out.path() / "planner_events.csv", observer.EventsCsv());

@@ -140,6 +140,10 @@ TEST(FusionSimCli, MapFormReachesTheGoal) {
   EXPECT_LT(Number(r.at("path_length_m")), 3.2);
   EXPECT_TRUE(fs::exists(out / "map" / "map.yaml"));
   EXPECT_TRUE(fs::exists(out / "laser" / "data.csv"));
+  // planner.yaml is what the robot ran: the judged disc of --robot-radius (it held the DWA's
+  // default 0.2 m disc, which the run replaces).
+  const std::string planner = ReadFile(out / "planner.yaml");
+  EXPECT_NE(planner.find("  footprint:\n    radius_m: 0.25\n"), std::string::npos) << planner;
 }
 
 TEST(FusionSimCli, DrivingIntoAWallReportsCollided) {

@@ -96,6 +96,13 @@ plan::Footprint ClosedLoopOptions::RobotFootprint() const {
   return fp;
 }
 
+plan::NavigatorOptions ClosedLoopOptions::RobotNavigator() const {
+  plan::NavigatorOptions nav = navigator;
+  nav.dwa.footprint = RobotFootprint();
+  nav.dwa.prediction.enabled = predict_people;
+  return nav;
+}
+
 void ClosedLoopOptions::Validate() const {
   auto positive = [](double x) { return x > 0.0 && std::isfinite(x); };
   Require(positive(robot_radius_m), "robot_radius_m must be > 0");
@@ -117,9 +124,7 @@ void ClosedLoopOptions::Validate() const {
   projection.Validate();
   costmap.Validate();
   distance.Validate();
-  plan::NavigatorOptions nav = navigator;
-  nav.dwa.footprint = RobotFootprint();
-  nav.Validate();
+  RobotNavigator().Validate();
 }
 
 io::Rig DecimateDepthSensors(const io::Rig& rig, int factor) {
@@ -198,11 +203,9 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   po.distance = options.distance;
   po.local_window_m = options.local_window_m;
   po.background_replan = false;  // deterministic: re-plans in the tick
-  po.navigator = options.navigator;
-  po.navigator.dwa.footprint = options.RobotFootprint();
+  po.navigator = options.RobotNavigator();
   po.track_people = options.predict_people;
   po.tracking = options.tracking;
-  po.navigator.dwa.prediction.enabled = options.predict_people;
   pipeline::RobotPipeline robot(po);
   if (options.static_map) robot.SetStaticMap(*options.static_map);
   robot.SetGoal(world.goal);

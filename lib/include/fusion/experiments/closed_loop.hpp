@@ -73,6 +73,9 @@ struct ClosedLoopOptions {
   std::vector<Vec2> robot_polygon_m;
   /// The footprint this body gives the planner (the disc or the polygon).
   plan::Footprint RobotFootprint() const;
+  /// The planner the robot runs: navigator with dwa.footprint = RobotFootprint() and
+  /// dwa.prediction.enabled = predict_people (what fusion-sim writes as planner.yaml).
+  plan::NavigatorOptions RobotNavigator() const;
   double robot_height_m = 1.0;       ///< obstacles starting below this height can be hit, metres; also the camera layer's top
   double success_radius_m = 0.3;     ///< success when the centre is this close to the goal, metres
   double timeout_s = 100.0;          ///< the run ends (timed out) at this simulated time, seconds
