@@ -111,8 +111,12 @@ DwaResult NaiveDwa(const DwaOptions& o, const std::vector<Vec2>& obstacles, cons
           d_o = std::min(d_o, clearance);
         }
       }
-      const bool admissible = dis == inf || (std::abs(v) <= std::sqrt(2.0 * dis * o.brake_v_mps2) &&
-                                             std::abs(w) <= std::sqrt(2.0 * dis * o.brake_omega_radps2));
+      // Va; with the reaction delay the command is held for a control period before braking.
+      const double brake_dis =
+          o.brake_after_control_period ? std::max(0.0, dis - std::abs(v) * o.control_period_s) : dis;
+      const bool admissible =
+          dis == inf || (std::abs(v) <= std::sqrt(2.0 * brake_dis * o.brake_v_mps2) &&
+                         std::abs(w) <= std::sqrt(2.0 * brake_dis * o.brake_omega_radps2));
       if (!admissible) continue;
       ++r.admissible_count;
       const Pose2& end = traj.back();

@@ -146,6 +146,30 @@ TEST(FusionSimCli, MapFormReachesTheGoal) {
   EXPECT_NE(planner.find("  footprint:\n    radius_m: 0.25\n"), std::string::npos) << planner;
 }
 
+// The paper room's seed 7: the robot swings round a box it has marked at 0.5 m/s. With the
+// paper's Va (braking from the sampled velocity at once) it arrived one control period deep in its
+// braking distance, braked at the limit from 0.25 m of clearance and touched the box at 0.07 m/s;
+// with the reaction delay (the default, DwaOptions::brake_after_control_period) it keeps clear.
+TEST(FusionSimCli, TheReactionDelayKeepsThePaperRoomsSeed7OffTheBoxItMarked) {
+  const fs::path dir = ScratchDir();
+  const std::string world = "--world " +
+                            (fusion::test::DatasetsDir() / "worlds" / "paper_room_10m.yaml").string() +
+                            " --planner fused --prediction off --seed 7 --no-depth-log --timeout 12";
+  ASSERT_TRUE(RunSimTo(world, dir / "delay"));
+  const auto delay = ReadResult(dir / "delay");
+  EXPECT_EQ(delay.at("collided"), "false");
+  EXPECT_GT(Number(delay.at("min_clearance_m")), 0.05);
+  std::string planner = ReadFile(dir / "delay" / "planner.yaml");
+  const std::string key = "brake_after_control_period: true";
+  ASSERT_NE(planner.find(key), std::string::npos) << planner;
+  WriteFile(dir / "paper_va.yaml",
+            planner.replace(planner.find(key), key.size(), "brake_after_control_period: false"));
+  ASSERT_TRUE(RunSimTo(world + " --planner-config " + (dir / "paper_va.yaml").string(), dir / "paper_va"));
+  EXPECT_EQ(ReadResult(dir / "paper_va").at("collided"), "true");
+  EXPECT_NE(ReadFile(dir / "paper_va" / "details.json").find("\"collision_object\": \"box_1\""),
+            std::string::npos);
+}
+
 TEST(FusionSimCli, DrivingIntoAWallReportsCollided) {
   const fs::path dir = ScratchDir();
   WriteFile(dir / "corridor.yaml", CorridorWorld(3.0, 2.5, 1.0));  // goal off the line driven

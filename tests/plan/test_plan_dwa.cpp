@@ -147,6 +147,7 @@ TEST(Va, DisIsTheArcLengthToTheFirstContactFromTheDistanceField) {
 
 TEST(Va, AdmissibilityIsExactlyTheBrakingInequalities) {
   DwaOptions o;
+  o.brake_after_control_period = false;  // the paper's Va (the default holds the command first)
   o.brake_v_mps2 = 0.5;
   o.brake_omega_radps2 = 2.0;
   const double dis = 0.1;  // sqrt(2 * 0.1 * 0.5) = 0.31623, sqrt(2 * 0.1 * 2) = 0.63246
@@ -161,6 +162,7 @@ TEST(Va, AdmissibilityIsExactlyTheBrakingInequalities) {
   // needs 0.09 m: dis 0.12 is just enough, 0.119 is not.
   DwaOptions delayed = o;
   delayed.brake_after_control_period = true;
+  EXPECT_TRUE(DwaOptions{}.brake_after_control_period);
   EXPECT_TRUE(IsAdmissible(delayed, {0.3, 0.0}, 0.1201));
   EXPECT_FALSE(IsAdmissible(delayed, {0.3, 0.0}, 0.119));
   EXPECT_TRUE(IsAdmissible(o, {0.3, 0.0}, 0.119));
@@ -177,6 +179,7 @@ TEST(Va, AWallStraightAheadLeavesOnlyVelocitiesThatCanStopInTime) {
   const PlanningGrid g = WallAhead(wall_x);
   DwaOptions o;
   o.omega_samples = 21;
+  o.brake_after_control_period = false;  // the paper's Va, as the inequalities below
   DwaInput in;
   in.pose_map = {1.45, 3.0, 0.0};  // 0.35 m of free run before the footprint touches
   in.current = {0.4, 0.0};

@@ -70,14 +70,14 @@ TEST(OptionsYaml, WrittenOptionsReadBackExactly) {
   o.dwa.alpha = 0.123456789;
   o.dwa.normalization = Normalization::kWindow;
   o.dwa.footprint.polygon_base = {{0.25, 0.2}, {-0.25, 0.2}, {-0.25, -0.2}, {0.25, -0.2}};
-  o.dwa.brake_after_control_period = true;
+  o.dwa.brake_after_control_period = false;  // not the default
   o.oscillation.max_flips = 4;
   o.backoff_distance_m = 0.7;
   const NavigatorOptions back = ParseNavigatorOptions(NavigatorOptionsToYaml(o), "round-trip");
   EXPECT_EQ(back.dwa.alpha, o.dwa.alpha);
   EXPECT_EQ(back.dwa.normalization, o.dwa.normalization);
   EXPECT_EQ(back.dwa.footprint.polygon_base, o.dwa.footprint.polygon_base);
-  EXPECT_TRUE(back.dwa.brake_after_control_period);
+  EXPECT_FALSE(back.dwa.brake_after_control_period);
   EXPECT_EQ(back.oscillation.max_flips, 4);
   EXPECT_EQ(back.backoff_distance_m, 0.7);
   EXPECT_EQ(NavigatorOptionsToYaml(back), NavigatorOptionsToYaml(o));

@@ -95,8 +95,10 @@ struct DwaOptions {
   /// may move away: for it, a pose touches when it is closer than the start (or at <= 0).
   double contact_margin_m = 0.05;
   /// Va with the reaction delay: the command is held for control_period_s before braking, so
-  /// dis - |v| dt and angle - |omega| dt must cover the braking (false: the paper's Va exactly).
-  bool brake_after_control_period = false;
+  /// dis - |v| dt and angle - |omega| dt must cover the braking (false: the paper's Va exactly,
+  /// which lets a robot that brakes only at its next tick arrive at 0.5 m/s one control period
+  /// deep into its braking distance: the paper room's seed 7 drove into a box it had marked).
+  bool brake_after_control_period = true;
   /// Moving obstacles: the predicted discs, the time-to-collision term and evasion (see above).
   PredictionOptions prediction;
 
