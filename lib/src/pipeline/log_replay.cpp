@@ -2,10 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
-#include <tuple>
-
+#include <map>
 #include <opencv2/core/mat.hpp>
+#include <tuple>
 
 #include "fusion/core/error.hpp"
 #include "fusion/io/images.hpp"
@@ -65,53 +66,102 @@ Pose2 InterpolateTrajectory(const std::vector<io::PoseRecord>& traj, TimeNs t) {
           WrapAngle(a.pose.theta + s * WrapAngle(b.pose.theta - a.pose.theta))};
 }
 
+namespace {
+
+// The root frame of `frames` in `tree` (the frame that has no parent above them), if they share one.
+std::optional<std::string> CommonRoot(const TransformTree& tree, const std::vector<std::string>& frames) {
+  std::map<std::string, std::string> parent;
+  for (const auto& e : tree.Edges()) parent[e.child] = e.parent;
+  std::optional<std::string> root;
+  for (std::string f : frames) {
+    for (std::size_t hops = 0; parent.count(f) && hops <= parent.size(); ++hops) f = parent.at(f);
+    if (root && *root != f) return std::nullopt;
+    root = f;
+  }
+  return root;
+}
+
+}  // namespace
+
+ReplaySources FindReplaySources(const io::LogDir& log, const LogReplayOptions& options) {
+  options.Validate();
+  ReplaySources src;
+  const std::string rig_origin = (log.root / "rig.yaml").string();
+  // Poses: the pose stream, else odometry, else (only when told) a robot standing still.
+  const auto pose_streams = log.Streams(io::StreamType::kPose);
+  const auto odom_streams = log.Streams(io::StreamType::kOdometry);
+  if (!pose_streams.empty()) {
+    src.pose_stream = std::find(pose_streams.begin(), pose_streams.end(), "pose") != pose_streams.end()
+                          ? "pose"
+                          : pose_streams.front();
+    src.map_poses = true;
+  } else if (!odom_streams.empty()) {
+    src.pose_stream = odom_streams.front();
+  }
+  if (options.stationary && !src.pose_stream.empty())
+    throw InputError("--stationary: " + log.root.string() + " has the " +
+                     (src.map_poses ? "pose" : "odometry") + " stream '" + src.pose_stream +
+                     "', which says where the robot was");
+  if (src.pose_stream.empty() && !options.stationary)
+    throw UnsolvableError(
+        log.root.string() +
+        ": no pose or odometry stream: the robot's pose is needed (a pose or odometry stream in " +
+        rig_origin + ", or --stationary for a robot that stood at the origin for the whole log)");
+  src.stationary = options.stationary;
+
+  // Lasers: the control one first.
+  for (const auto& name : log.Streams(io::StreamType::kScan))
+    if (!IsProjectOutput(name)) src.lasers.push_back(name);
+  if (!options.laser.empty()) {
+    const auto it = std::find(src.lasers.begin(), src.lasers.end(), options.laser);
+    if (it == src.lasers.end()) throw InputError(rig_origin + ": no scan stream '" + options.laser + "'");
+    std::rotate(src.lasers.begin(), it, it + 1);
+  }
+  if (options.depth) src.depth = log.Streams(io::StreamType::kDepth);
+  // A standing robot's rig may know only its sensors (a laser bag without TF): the frame its
+  // lasers hang from stands at the origin.
+  const TransformTree tree = log.rig.Tree();
+  if (src.stationary && !tree.HasFrame("base_link") && !src.lasers.empty() && src.depth.empty()) {
+    if (const auto root = CommonRoot(tree, src.lasers)) src.base_frame = *root;
+  }
+  return src;
+}
+
 LogReplay::LogReplay(const io::LogDir& log, const PipelineOptions& options, const LogReplayOptions& replay,
                      std::optional<io::OccupancyGrid> static_map)
-    : options_(replay), streams_(std::make_unique<Streams>()) {
-  options_.Validate();
+    : options_(replay), sources_(FindReplaySources(log, replay)), streams_(std::make_unique<Streams>()) {
   Streams& s = *streams_;
   s.log = log;
   const std::string rig_origin = (log.root / "rig.yaml").string();
   const TransformTree tree = log.rig.Tree();
+  const std::string& base = sources_.base_frame;
 
-  // Poses: the pose stream, else odometry.
-  const auto pose_streams = log.Streams(io::StreamType::kPose);
-  const auto odom_streams = log.Streams(io::StreamType::kOdometry);
-  if (!pose_streams.empty()) {
-    pose_stream_ = std::find(pose_streams.begin(), pose_streams.end(), "pose") != pose_streams.end() ? "pose" : pose_streams.front();
-    poses_ = io::ReadPoseStream(log.StreamDir(pose_stream_));
-    map_poses_ = true;
-  } else if (!odom_streams.empty()) {
-    pose_stream_ = odom_streams.front();
-    for (const auto& r : io::ReadOdometryStream(log.StreamDir(pose_stream_))) poses_.push_back({r.t_ns, r.pose});
+  if (sources_.map_poses) {
+    poses_ = io::ReadPoseStream(log.StreamDir(sources_.pose_stream));
+  } else if (!sources_.stationary) {
+    for (const auto& r : io::ReadOdometryStream(log.StreamDir(sources_.pose_stream)))
+      poses_.push_back({r.t_ns, r.pose});
   }
-  if (poses_.empty())
-    throw UnsolvableError(log.root.string() + ": no pose or odometry records: the costmap needs the robot's pose");
+  if (poses_.empty() && !sources_.stationary)
+    throw UnsolvableError(io::DataCsv(log.StreamDir(sources_.pose_stream)).string() +
+                          ": no records: the costmap needs the robot's pose");
 
-  // Lasers: the control one first.
-  std::vector<std::string> lasers;
-  for (const auto& name : log.Streams(io::StreamType::kScan))
-    if (!IsProjectOutput(name)) lasers.push_back(name);
-  if (!options_.laser.empty()) {
-    const auto it = std::find(lasers.begin(), lasers.end(), options_.laser);
-    if (it == lasers.end()) throw InputError(rig_origin + ": no scan stream '" + options_.laser + "'");
-    std::rotate(lasers.begin(), it, it + 1);
-  }
-  for (const auto& name : lasers) {
-    const auto T = tree.Find("base_link", name);
-    if (!T) throw InputError(rig_origin + ": transforms: no chain connects scan sensor '" + name + "' to base_link");
+  for (const auto& name : sources_.lasers) {
+    const auto T = tree.Find(base, name);
+    if (!T)
+      throw InputError(rig_origin + ": transforms: no chain connects scan sensor '" + name + "' to " + base);
     s.scans.push_back({*T, io::ReadScanStream(log.StreamDir(name))});
-    scan_names_.push_back(name);
   }
   // The cameras project onto the control laser's beams (or their own without a laser).
   const Isometry3 T_base_laser = s.scans.empty() ? Isometry3::Identity() : s.scans.front().T_base_laser;
   robot_ = std::make_unique<RobotPipeline>(options);
-  for (const auto& name : options_.depth ? log.Streams(io::StreamType::kDepth) : std::vector<std::string>{}) {
+  for (const auto& name : sources_.depth) {
     const io::SensorSpec& spec = log.rig.Sensor(name);
     if (!spec.camera) throw InputError(rig_origin + ": sensors." + name + ": a depth stream needs intrinsics");
     if (!(spec.depth_scale > 0.0)) throw InputError(rig_origin + ": sensors." + name + ".depth_scale must be > 0");
-    const auto T_base_cam = tree.Find("base_link", name);
-    if (!T_base_cam) throw InputError(rig_origin + ": transforms: no chain connects depth sensor '" + name + "' to base_link");
+    const auto T_base_cam = tree.Find(base, name);
+    if (!T_base_cam)
+      throw InputError(rig_origin + ": transforms: no chain connects depth sensor '" + name + "' to " + base);
     Streams::Depth d;
     d.frames = io::ReadImageStream(log.StreamDir(name));
     log.CheckFirstFrameResolution(name, d.frames);  // before the rays are built for the rig's resolution
@@ -119,16 +169,16 @@ LogReplay::LogReplay(const io::LogDir& log, const PipelineOptions& options, cons
     d.width = spec.camera->width;
     d.height = spec.camera->height;
     s.depths.push_back(std::move(d));
-    depth_names_.push_back(name);
   }
 
   // One clock for every stream replayed: a stream off by 1000 s is named here, not skipped
   // message by message and then blamed on another.
-  std::vector<io::StreamTimeSpan> spans = {io::SpanOf(pose_stream_, poses_)};
+  std::vector<io::StreamTimeSpan> spans;
+  if (!sources_.stationary) spans.push_back(io::SpanOf(sources_.pose_stream, poses_));
   for (std::size_t k = 0; k < s.scans.size(); ++k)
-    spans.push_back(io::SpanOf(scan_names_[k], s.scans[k].records));
+    spans.push_back(io::SpanOf(sources_.lasers[k], s.scans[k].records));
   for (std::size_t k = 0; k < s.depths.size(); ++k)
-    spans.push_back(io::SpanOf(depth_names_[k], s.depths[k].frames));
+    spans.push_back(io::SpanOf(sources_.depth[k], s.depths[k].frames));
   io::RequireOneClock(log, spans, SecondsToNs(options_.max_pose_extrapolation_s));
 
   for (std::size_t k = 0; k < s.scans.size(); ++k)
@@ -137,12 +187,18 @@ LogReplay::LogReplay(const io::LogDir& log, const PipelineOptions& options, cons
   for (std::size_t k = 0; k < s.depths.size(); ++k)
     for (std::size_t i = 0; i < s.depths[k].frames.size(); ++i) s.events.push_back({s.depths[k].frames[i].t_ns, EventKind::kDepth, k, i});
   std::sort(s.events.begin(), s.events.end());
+  if (sources_.stationary) {
+    if (s.events.empty())
+      throw UnsolvableError(log.root.string() + ": a stationary robot's log without scans or depth frames");
+    // Standing at the origin from the first message to the last.
+    poses_ = {{s.events.front().t_ns, Pose2{}}, {s.events.back().t_ns, Pose2{}}};
+  }
   start_ = s.events.empty() ? poses_.front().t_ns : s.events.front().t_ns;
   end_ = s.events.empty() ? poses_.back().t_ns : s.events.back().t_ns;
   time_ = start_;
 
   // Static map: given, else the log's own when the poses are in its frame.
-  if (!static_map && map_poses_) {
+  if (!static_map && sources_.map_poses) {
     if (const auto yaml = log.MapYaml()) static_map = io::ReadMap(*yaml);
   }
   if (static_map) robot_->SetStaticMap(std::move(*static_map));
@@ -163,6 +219,48 @@ std::vector<Pose2> LogReplay::PathSoFar() const {
   }
   if (path.empty()) path.push_back(PoseAt(time_));
   return path;
+}
+
+std::optional<std::string> LogReplay::WhyGoalIsNeverInCostmap(const Vec2& goal) const {
+  const costmap::GridGeometry& g = costmap().geometry();
+  char text[256];
+  if (costmap().has_static_map()) {
+    if (g.Contains(goal)) return std::nullopt;
+    std::snprintf(text, sizeof text,
+                  "(%.3f, %.3f) is outside the static map: x in [%.3f, %.3f], y in [%.3f, %.3f] m", goal.x(),
+                  goal.y(), g.origin_m.x(), g.origin_m.x() + g.width_m(), g.origin_m.y(),
+                  g.origin_m.y() + g.height_m());
+    return std::string(text);
+  }
+  // The window at pose p is the one LayeredCostmap moves to: n cells, origin (floor(p / res) - n / 2) * res.
+  const double res = g.resolution_m;
+  const int n = g.width;
+  auto inside = [&](const Vec2& p) {
+    const Vec2 origin((std::floor(p.x() / res) - n / 2) * res, (std::floor(p.y() / res) - n / 2) * res);
+    const costmap::GridGeometry at{n, n, res, origin};
+    return at.Contains(goal);
+  };
+  // The poses of the replay's span: its records, and points at most a cell apart between them.
+  std::vector<Vec2> path = {PoseAt(start_).translation()};
+  for (const auto& r : poses_)
+    if (r.t_ns > start_ && r.t_ns < end_) path.push_back(r.pose.translation());
+  path.push_back(PoseAt(end_).translation());
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < path.size(); ++k) {
+    const Vec2 a = path[k], b = k + 1 < path.size() ? path[k + 1] : path[k];
+    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / res)));
+    for (int i = 0; i <= steps; ++i) {
+      const Vec2 p = a + (b - a) * (static_cast<double>(i) / steps);
+      if (inside(p)) return std::nullopt;
+      nearest = std::min(nearest, (goal - p).cwiseAbs().maxCoeff());
+    }
+  }
+  std::snprintf(
+      text, sizeof text,
+      "(%.3f, %.3f) is never inside the rolling costmap window (%.2f m square around the robot): the "
+      "logged poses come no nearer than %.2f m along x or y",
+      goal.x(), goal.y(), n * res, nearest);
+  return std::string(text);
 }
 
 void LogReplay::AdvanceTo(TimeNs t) {
@@ -195,7 +293,7 @@ void LogReplay::Feed(std::size_t event_index) {
     return;
   }
   const Streams::Depth& d = s.depths[e.stream];
-  const std::filesystem::path path = s.log.ImagePath(depth_names_[e.stream], d.frames[e.index].filename);
+  const std::filesystem::path path = s.log.ImagePath(sources_.depth[e.stream], d.frames[e.index].filename);
   const cv::Mat m = io::ReadDepthImage(path);
   if (m.cols != d.width || m.rows != d.height)
     throw InputError(path.string() + ": depth image is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +

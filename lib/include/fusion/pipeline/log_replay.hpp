@@ -7,6 +7,8 @@
 // Poses: the log's `pose` stream (SLAM output, map frame), else its `odometry` stream (odom
 // frame); linear interpolation between records (shortest way for theta). A message more than
 // `max_pose_extrapolation_s` outside the pose stream's time span is skipped (and counted).
+// A log with neither is replayed only as a stationary robot (LogReplayOptions::stationary):
+// base_link at the origin for the whole log, the costmap in base_link's frame.
 // Static map: the one given, else the log's map/map.yaml when the poses are map poses (an odom
 // frame has no relation to the map, so with odometry poses only an explicitly given map is used).
 // Scans: the control laser's scans go through RobotPipeline::OnScan (camera_scan / fused_scan,
@@ -35,6 +37,11 @@ struct LogReplayOptions {
   /// beams); "" = the first scan stream of the rig. The others feed the LiDAR layer only.
   std::string laser;
   bool depth = true;  ///< feed the depth streams (false: the LiDAR-only robot; the cameras are not registered)
+  /// The robot never moved (a log without pose or odometry, e.g. a laser bag of a standing
+  /// robot): base_link stands at the origin for the whole log. A rig without a base_link frame
+  /// then takes the one root frame its lasers hang from as base_link. Refused with a pose or
+  /// odometry stream (they say where the robot was).
+  bool stationary = false;
   /// Throws InputError naming the broken rule.
   void Validate() const;
 };
@@ -47,12 +54,31 @@ struct ReplayStats {
   std::size_t band_points = 0;      ///< camera points of the height band inserted
 };
 
+/// What a log gives the replay, found from its rig and stream folders before any stream is read
+/// (LogReplay replays exactly these; fusion-project decides with it what it can write).
+struct ReplaySources {
+  std::string pose_stream;  ///< the pose (map frame) or odometry stream; "" when stationary
+  bool map_poses = false;   ///< pose_stream is a pose stream (map frame), not odometry
+  bool stationary = false;  ///< no pose stream: base_link at the origin (LogReplayOptions::stationary)
+  /// The frame that stands for base_link: "base_link", or with `stationary` and a rig without
+  /// one, the root frame of the lasers.
+  std::string base_frame = "base_link";
+  std::vector<std::string> lasers;  ///< scan streams, the control laser first (not camera_scan / fused_scan)
+  std::vector<std::string> depth;   ///< depth streams to feed (none with LogReplayOptions::depth false)
+};
+
+/// The sources of `log` under `options`. Errors: InputError for an options.laser that is not a
+/// scan stream of the log, or `stationary` with a pose or odometry stream; UnsolvableError when
+/// the log has neither a pose nor an odometry stream and is not replayed as stationary (the
+/// message says what would give the pose).
+ReplaySources FindReplaySources(const io::LogDir& log, const LogReplayOptions& options);
+
 class LogReplay {
  public:
   /// Opens every stream it needs (their CSVs are read at once, depth PNGs when fed) and sets up
-  /// the pipeline with the rig's cameras and lasers. Errors: InputError for unreadable streams or
-  /// a rig without the transforms of a sensor; UnsolvableError when the log has neither a pose
-  /// nor an odometry stream.
+  /// the pipeline with the rig's cameras and lasers. Errors: those of FindReplaySources,
+  /// InputError for unreadable streams or a rig without the transforms of a sensor (naming it),
+  /// UnsolvableError for a pose or odometry stream without records.
   LogReplay(const io::LogDir& log, const PipelineOptions& options, const LogReplayOptions& replay = {},
             std::optional<io::OccupancyGrid> static_map = std::nullopt);
   ~LogReplay();
@@ -81,23 +107,30 @@ class LogReplay {
   Pose2 PoseAt(TimeNs t) const;
   /// The pose records up to time() (the robot's path so far).
   std::vector<Pose2> PathSoFar() const;
-  /// "pose" (its stream name) or the odometry stream's name, and whether they are map poses.
-  const std::string& pose_stream() const { return pose_stream_; }
-  bool map_poses() const { return map_poses_; }
+  /// "pose" (its stream name) or the odometry stream's name ("" when stationary), and whether
+  /// they are map poses.
+  const std::string& pose_stream() const { return sources_.pose_stream; }
+  bool map_poses() const { return sources_.map_poses; }
+  /// The robot stood at the origin for the whole log (LogReplayOptions::stationary).
+  bool stationary() const { return sources_.stationary; }
+  const ReplaySources& sources() const { return sources_; }
   /// Names of the scan and depth streams fed (the control laser first).
-  const std::vector<std::string>& scan_streams() const { return scan_names_; }
-  const std::vector<std::string>& depth_streams() const { return depth_names_; }
+  const std::vector<std::string>& scan_streams() const { return sources_.lasers; }
+  const std::vector<std::string>& depth_streams() const { return sources_.depth; }
   const ReplayStats& stats() const { return stats_; }
+  /// Why a goal at `goal` (pose frame) can never be planned to in this replay, or nullopt when it
+  /// can: outside the static map's grid, or (a rolling window, without a static map) outside the
+  /// window around every pose the robot takes from start_time() to end_time(). O(path length /
+  /// resolution).
+  std::optional<std::string> WhyGoalIsNeverInCostmap(const Vec2& goal) const;
 
  private:
   struct Streams;  // readers and per-stream state (defined in log_replay.cpp)
   void Feed(std::size_t event);
 
   LogReplayOptions options_;
-  std::string pose_stream_;
-  bool map_poses_ = false;
+  ReplaySources sources_;
   std::vector<io::PoseRecord> poses_;
-  std::vector<std::string> scan_names_, depth_names_;
   std::unique_ptr<Streams> streams_;
   std::unique_ptr<RobotPipeline> robot_;
   TimeNs start_ = 0, end_ = 0, time_ = 0;
