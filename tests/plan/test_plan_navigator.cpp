@@ -413,6 +413,91 @@ TEST(Recovery, UnreachableGoalFailsAfterTheBoundedNumberOfTries) {
   EXPECT_LT(run.time_s, 60.0);  // bounded: it gives up rather than trying for ever
 }
 
+// Issue 17 item 9: an open-loop replay (the pose comes from the log, not from the commands) whose
+// goal lies outside the map (a rolling window) fails; it stays failed without re-planning while
+// nothing changes, re-plans at most once per failed_retry_period_s while the robot moves, and
+// tracks again once the window holds the goal.
+TEST(Recovery, AFailedNavigatorRetriesWhenTheSituationChangesAndOnlyThen) {
+  NavigatorOptions o;
+  o.max_recovery_attempts = 0;  // fail at the first stall
+  const Pose2 goal{14.0, 5.0, 0.0};
+  Navigator nav(o, goal);
+  const PlanningGrid near = MakeEmptyGrid(10.0, 10.0, kRes, {0.0, 0.0});  // x in [0, 10]: no goal
+  const PlanningGrid far = MakeEmptyGrid(10.0, 10.0, kRes, {6.0, 0.0});   // x in [6, 16]: the goal
+  int tick = 0;
+  auto plan = [&](const PlanningGrid& g, const Pose2& pose, const GridView* view = nullptr) {
+    PlannerInput in;
+    in.t_ns = SecondsToNs(tick++ * kTick);
+    in.pose_map = pose;
+    in.grid = view ? *view : g.View();
+    return nav.Plan(in);
+  };
+  // Standing at x = 2: no path (the goal is outside the map), failed within a few seconds.
+  int failed_at = -1;
+  for (int i = 0; i < 50 && failed_at < 0; ++i)
+    if (plan(near, {2.0, 5.0, 0.0}).state == NavState::kFailed) failed_at = tick;
+  ASSERT_GE(failed_at, 0) << "never failed";
+  // Nothing changes for 20 s: no re-plan at all, still failed.
+  for (int i = 0; i < 200; ++i) {
+    const PlannerOutput out = plan(near, {2.0, 5.0, 0.0});
+    ASSERT_EQ(out.state, NavState::kFailed);
+    ASSERT_FALSE(out.replanned) << "t = " << tick * kTick << " s: " << out.event;
+  }
+  // Walking 6 m in 20 s (the logged robot), the goal still outside: one try per period at most.
+  int tries = 0;
+  for (int i = 0; i < 200; ++i) {
+    const PlannerOutput out = plan(near, {2.0 + 0.03 * i, 5.0, 0.0});
+    ASSERT_EQ(out.state, NavState::kFailed);
+    if (out.replanned) {
+      ++tries;
+      EXPECT_NE(out.event.find("failed: retried (moved"), std::string::npos) << out.event;
+      EXPECT_NE(out.event.find("goal is outside the map"), std::string::npos) << out.event;
+    }
+  }
+  EXPECT_GE(tries, 5);
+  EXPECT_LE(tries, static_cast<int>(20.0 / o.failed_retry_period_s) + 1);
+  // The window moved with the robot and holds the goal: tracking again, towards the goal.
+  std::optional<PlannerOutput> resumed;
+  for (int i = 0; i < 30 && !resumed; ++i) {
+    const PlannerOutput out = plan(far, {8.0 + 0.03 * i, 5.0, 0.0});
+    if (out.state != NavState::kFailed) resumed = out;
+  }
+  ASSERT_TRUE(resumed.has_value()) << "still failed with the goal in the map";
+  EXPECT_EQ(resumed->state, NavState::kTracking);
+  EXPECT_NE(resumed->event.find("retried (moved"), std::string::npos) << resumed->event;
+  EXPECT_GT(resumed->command.v_mps, 0.0);  // towards the goal (+x)
+  EXPECT_GT(resumed->target_map.x(), 8.0);
+}
+
+TEST(Recovery, AFailedNavigatorStandingStillRetriesWhenItsMapHasGrown) {
+  NavigatorOptions o;
+  o.max_recovery_attempts = 0;
+  Navigator nav(o, {14.0, 5.0, 0.0});
+  const PlanningGrid g = MakeEmptyGrid(10.0, 10.0, kRes, {0.0, 0.0});
+  // Half the grid observed, then (the laser saw more) every cell.
+  std::vector<std::uint8_t> half(static_cast<std::size_t>(g.width) * g.height, 0);
+  std::fill(half.begin(), half.begin() + static_cast<std::ptrdiff_t>(half.size() / 2), std::uint8_t{1});
+  GridView partly = g.View();
+  partly.unknown = half.data();
+  int tick = 0;
+  auto plan = [&](const GridView& view) {
+    PlannerInput in;
+    in.t_ns = SecondsToNs(tick++ * kTick);
+    in.pose_map = {2.0, 5.0, 0.0};
+    in.grid = view;
+    return nav.Plan(in);
+  };
+  bool failed = false;
+  for (int i = 0; i < 50 && !failed; ++i) failed = plan(partly).state == NavState::kFailed;
+  ASSERT_TRUE(failed);
+  for (int i = 0; i < 50; ++i) ASSERT_FALSE(plan(partly).replanned);
+  const PlannerOutput out = plan(g.View());
+  EXPECT_TRUE(out.replanned);
+  EXPECT_EQ(out.state, NavState::kFailed);  // the goal is still outside the map
+  EXPECT_NE(out.event.find("more observed cells"), std::string::npos) << out.event;
+  for (int i = 0; i < 50; ++i) ASSERT_FALSE(plan(g.View()).replanned);  // and not again
+}
+
 TEST(Recovery, BacksOffWhenItCannotTurnAndThenReachesTheGoal) {
   // A 0.6 x 0.3 m rectangular robot has driven into a 0.5 m wide dead end: it cannot turn in
   // place there and the DWA never reverses (v_min = 0). The goal is behind it, in the room.

@@ -129,6 +129,9 @@ void NavigatorOptions::Validate() const {
   Require(positive(backoff_speed_mps), "navigator.backoff_speed_mps must be > 0");
   Require(positive(backoff_distance_m), "navigator.backoff_distance_m must be > 0");
   Require(positive(backoff_timeout_s), "navigator.backoff_timeout_s must be > 0");
+  Require(positive(failed_retry_period_s), "navigator.failed_retry_period_s must be > 0");
+  Require(positive(failed_retry_distance_m), "navigator.failed_retry_distance_m must be > 0");
+  Require(failed_retry_new_cells >= 1, "navigator.failed_retry_new_cells must be >= 1");
 }
 
 Navigator::Navigator(const NavigatorOptions& options, const Pose2& goal_map)
@@ -493,6 +496,7 @@ void Navigator::StartRecovery(const PlannerInput& in, PlannerOutput& out) {
   ++recovery_attempts_;
   if (recovery_attempts_ > options_.max_recovery_attempts) {
     state_ = NavState::kFailed;
+    MarkFailed(in);
     out.event =
         "failed: still blocked after " + std::to_string(options_.max_recovery_attempts) + " recoveries";
     return;
@@ -523,6 +527,36 @@ void Navigator::EndRecovery(const PlannerInput& in, PlannerOutput& out, const st
   progress_t_ = in.t_ns;
   oscillation_.Reset();
   out.event = why;
+}
+
+namespace {
+std::size_t ObservedCells(const GridView& grid) {
+  const std::size_t n = static_cast<std::size_t>(grid.width) * static_cast<std::size_t>(grid.height);
+  if (grid.unknown == nullptr) return n;
+  return static_cast<std::size_t>(std::count(grid.unknown, grid.unknown + n, std::uint8_t{0}));
+}
+}  // namespace
+
+void Navigator::MarkFailed(const PlannerInput& in) {
+  failed_t_ = in.t_ns;
+  failed_pos_ = in.pose_map.translation();
+  failed_observed_ = ObservedCells(in.grid);
+}
+
+std::string Navigator::RetryReason(const PlannerInput& in) const {
+  if (Seconds(failed_t_, in.t_ns) < options_.failed_retry_period_s) return {};
+  char why[96];
+  const double moved = (in.pose_map.translation() - failed_pos_).norm();
+  if (moved >= options_.failed_retry_distance_m) {
+    std::snprintf(why, sizeof why, "moved %.2f m", moved);
+    return why;
+  }
+  const std::size_t observed = ObservedCells(in.grid);
+  if (observed >= failed_observed_ + static_cast<std::size_t>(options_.failed_retry_new_cells)) {
+    std::snprintf(why, sizeof why, "%zu more observed cells", observed - failed_observed_);
+    return why;
+  }
+  return {};
 }
 
 Velocity Navigator::RunLocalPlanner(const PlannerInput& in, PlannerOutput& out, const FootprintModel& fp,
@@ -604,7 +638,26 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     // A robot that has given up still gets out of a person's way (and stays failed).
     if (const std::optional<Velocity> evade = MakeWay(in, *threat, out, fp)) return finish(*evade);
   }
-  if (state_ == NavState::kReached || state_ == NavState::kFailed) return finish(Brake(in.velocity));
+  if (state_ == NavState::kFailed) {
+    // The situation changed (the robot moved, the map grew): one global re-plan; with a path the
+    // robot tracks again, its recoveries counted afresh.
+    const std::string why = RetryReason(in);
+    if (why.empty()) return finish(Brake(in.velocity));
+    if (!Replan(in, out)) {
+      MarkFailed(in);
+      out.event = "failed: retried (" + why + "): " + out.event;
+      return finish(Brake(in.velocity));
+    }
+    state_ = NavState::kTracking;
+    recovery_attempts_ = 0;
+    keepouts_.clear();
+    stuck_since_.reset();
+    progress_anchor_ = pos;
+    progress_t_ = in.t_ns;
+    oscillation_.Reset();
+    out.event = "retried (" + why + "): re-planned";
+  }
+  if (state_ == NavState::kReached) return finish(Brake(in.velocity));
 
   if (state_ == NavState::kTracking && goal_dist <= options_.xy_goal_tolerance_m && !threatened) {
     state_ = NavState::kRotatingToGoal;
@@ -701,6 +754,16 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     const std::string why = out.event;
     have_path = Replan(in, out);
     if (have_path && !why.empty()) out.event = why + ": re-planned";
+    // A goal off the map: no recovery brings it onto it (a rolling window holds it again only
+    // once the robot has moved, and then the failed state tries again).
+    const GridView& whole = GlobalGrid(in);  // made by Replan already
+    const Eigen::Vector2i goal_cell = whole.CellOf(goal_.translation());
+    if (!have_path && !whole.Contains(goal_cell.x(), goal_cell.y())) {
+      state_ = NavState::kFailed;
+      MarkFailed(in);
+      out.event = "failed: " + out.event;
+      return finish(Brake(in.velocity));
+    }
   }
 
   bool moving = false;

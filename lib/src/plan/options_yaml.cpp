@@ -134,6 +134,9 @@ void ReadNavigator(io::StrictMap m, NavigatorOptions& o) {
   Read(m, "backoff_speed_mps", o.backoff_speed_mps);
   Read(m, "backoff_distance_m", o.backoff_distance_m);
   Read(m, "backoff_timeout_s", o.backoff_timeout_s);
+  Read(m, "failed_retry_period_s", o.failed_retry_period_s);
+  Read(m, "failed_retry_distance_m", o.failed_retry_distance_m);
+  Read(m, "failed_retry_new_cells", o.failed_retry_new_cells);
   m.Finish();
 }
 
@@ -232,7 +235,9 @@ std::string NavigatorOptionsToYaml(const NavigatorOptions& o) {
     << "\n  recovery_rotate_timeout_s: " << o.recovery_rotate_timeout_s
     << "\n  free_space_range_m: " << o.free_space_range_m << "\n  backoff_speed_mps: " << o.backoff_speed_mps
     << "\n  backoff_distance_m: " << o.backoff_distance_m << "\n  backoff_timeout_s: " << o.backoff_timeout_s
-    << "\n";
+    << "\n  failed_retry_period_s: " << o.failed_retry_period_s
+    << "\n  failed_retry_distance_m: " << o.failed_retry_distance_m
+    << "\n  failed_retry_new_cells: " << o.failed_retry_new_cells << "\n";
   return s.str();
 }
 

@@ -94,6 +94,14 @@ struct NavigatorOptions {
   double backoff_speed_mps = 0.1;           ///< speed of backing off (driven as -backoff_speed_mps), m/s
   double backoff_distance_m = 0.3;          ///< m
   double backoff_timeout_s = 5.0;           ///< s
+  /// A failed navigator tries again when the situation has changed since it failed (or last
+  /// tried): the robot moved failed_retry_distance_m (a rolling window then holds other cells,
+  /// perhaps the goal), or its map observed failed_retry_new_cells more cells; at most once per
+  /// failed_retry_period_s. A try is one global re-plan: a path resumes tracking (with the
+  /// recoveries counted afresh), none leaves it failed (no recoveries are replayed).
+  double failed_retry_period_s = 2.0;    ///< s, > 0
+  double failed_retry_distance_m = 0.5;  ///< m, > 0
+  int failed_retry_new_cells = 200;      ///< cells, >= 1
   /// Throws fusion::InputError naming the broken rule.
   void Validate() const;
 };
@@ -126,7 +134,8 @@ enum class NavState {
   kRecoveryRotate,   ///< recovery: rotating in place towards free space
   kRecoveryBackoff,  ///< recovery: backing off
   kReached,          ///< goal reached (command zero)
-  kFailed,           ///< no path, or recoveries exhausted (command: brake)
+  kFailed,  ///< the goal off the map, or recoveries exhausted (command: brake; retried when the situation
+            ///< changes)
 };
 const char* ToString(NavState state);
 
@@ -199,6 +208,10 @@ class Navigator {
   bool RotationIsFree(const PlannerInput& in, double to_theta) const;
   bool BackoffIsFree(const PlannerInput& in) const;
   void EndRecovery(const PlannerInput& in, PlannerOutput& out, const std::string& why);
+  /// Records the situation a failure (or a failed retry) was met in.
+  void MarkFailed(const PlannerInput& in);
+  /// What changed since then, when a retry is due (failed_retry_*); empty: nothing (or too soon).
+  std::string RetryReason(const PlannerInput& in) const;
   /// The moving obstacles' predicted sweeps for the global path (none when prediction is off).
   std::vector<CostZone> Zones(const PlannerInput& in) const;
   /// The moving obstacle whose predicted disc reaches the standing robot's footprint first: within
@@ -243,6 +256,9 @@ class Navigator {
   Pose2 phase_start_pose_;
   double recovery_theta_ = 0.0;
   OscillationGuard oscillation_;
+  TimeNs failed_t_ = 0;                      // when it failed or last retried
+  Vec2 failed_pos_ = Vec2::Zero();           // where
+  std::size_t failed_observed_ = 0;          // observed cells of the grid then
   std::optional<GridView> global_view_;      // this Plan's in.global_grid()
   std::optional<TimeNs> pending_request_t_;  // the newest replan_request not yet answered
   Vec2 escape_side_ = Vec2::Zero();          // the side chosen to make way (map frame, unit; zero: none)
