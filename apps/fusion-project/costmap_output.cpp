@@ -35,6 +35,23 @@ std::string Num(double v) {
   return s.str();
 }
 
+// Quoted, comma separated (JSON).
+std::string Joined(const std::vector<std::string>& names) {
+  std::string j;
+  for (const auto& n : names) j += (j.empty() ? "\"" : ", \"") + n + "\"";
+  return j;
+}
+
+// The costmap's frame: the pose stream's (map or odom), or base_link of a stationary robot.
+std::string FrameOf(const pipeline::LogReplay& replay) {
+  return replay.stationary() ? replay.sources().base_frame : replay.map_poses() ? "map" : "odom";
+}
+// "the map frame of 'pose'", for the tool's lines and figures.
+std::string FrameText(const pipeline::LogReplay& replay) {
+  if (replay.stationary()) return "the " + replay.sources().base_frame + " frame of the stationary robot";
+  return "the " + FrameOf(replay) + " frame of '" + replay.pose_stream() + "'";
+}
+
 std::string SummaryJson(const pipeline::LogReplay& replay, TimeNs t, const std::string& static_source) {
   const costmap::LayeredCostmap& m = replay.costmap();
   const costmap::GridGeometry& g = m.geometry();
@@ -51,18 +68,22 @@ std::string SummaryJson(const pipeline::LogReplay& replay, TimeNs t, const std::
   std::ostringstream j;
   j << "{\n"
     << "  \"timestamp_ns\": " << t << ",\n"
-    << "  \"frame\": \"" << (replay.map_poses() ? "map" : "odom") << "\",\n"
+    << "  \"frame\": \"" << FrameOf(replay) << "\",\n"
     << "  \"pose_stream\": \"" << replay.pose_stream() << "\",\n"
+    << "  \"stationary\": " << (replay.stationary() ? "true" : "false") << ",\n"
+    << "  \"scan_streams\": [" << Joined(replay.scan_streams()) << "],\n"
+    << "  \"depth_streams\": [" << Joined(replay.depth_streams()) << "],\n"
     << "  \"static_map\": \"" << static_source << "\",\n"
     << "  \"rolling_window\": " << (m.has_static_map() && !m.options().rolling ? "false" : "true") << ",\n"
     << "  \"width\": " << g.width << ", \"height\": " << g.height << ",\n"
     << "  \"resolution_m\": " << Num(g.resolution_m) << ",\n"
     << "  \"origin_m\": [" << Num(g.origin_m.x()) << ", " << Num(g.origin_m.y()) << "],\n"
-    << "  \"occupied_cells\": {\"static\": " << occ[0] << ", \"lidar\": " << occ[1] << ", \"camera\": " << occ[2]
-    << ", \"fused\": " << occ[3] << "},\n"
+    << "  \"occupied_cells\": {\"static\": " << occ[0] << ", \"lidar\": " << occ[1]
+    << ", \"camera\": " << occ[2] << ", \"fused\": " << occ[3] << "},\n"
     << "  \"fused_free_cells\": " << free_cells << ", \"fused_unknown_cells\": " << unknown << ",\n"
     << "  \"scans\": " << st.scans << ", \"depth_frames\": " << st.depth_frames
-    << ", \"skipped_without_pose\": " << st.skipped_no_pose << ", \"camera_band_points\": " << st.band_points << "\n"
+    << ", \"skipped_without_pose\": " << st.skipped_no_pose << ", \"camera_band_points\": " << st.band_points
+    << "\n"
     << "}\n";
   return j.str();
 }
@@ -78,8 +99,7 @@ void WriteTracks(const fs::path& out_dir, const pipeline::LogReplay& replay, con
                  const std::vector<Vec2>& points, io::Rig* rig, bool quiet) {
   io::WriteTrackStream(out_dir / "tracks", rows);
   track::TrackFigureOptions fo;
-  fo.title = "tracks (confirmed) over the fused scan's returns, " + std::string(replay.map_poses() ? "map" : "odom") +
-             " frame of '" + replay.pose_stream() + "'";
+  fo.title = "tracks (confirmed) over the fused scan's returns, " + FrameText(replay);
   if (!rows.empty() || !points.empty()) track::WriteTracksFigure(out_dir / "tracks.png", points, rows, fo);
   io::SensorSpec spec;
   spec.name = "tracks";
@@ -115,17 +135,28 @@ void AddCostmapOptions(CLI::App& app, CostmapArgs* args) {
                "also track people with the robot pipeline's tracker: OUT/tracks/data.csv (the tracks stream) and "
                "OUT/tracks.png");
   app.add_option("--map", args->map, "static map (map_server YAML) instead of LOG/map/map.yaml")->needs(on);
+  app.add_flag(
+      "--stationary", args->stationary,
+      "for --costmap / --tracks of a log without pose or odometry (a laser bag of a standing robot): "
+      "base_link stood at the origin for the whole log (a rig without base_link: the lasers' root frame)");
 }
 
-void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const project::ProjectionOptions& projection,
-                        const fs::path& out_dir, bool quiet, io::Rig* rig) {
-  if (!args.enabled && !args.tracks) return;
+void ValidateCostmapArgs(const CostmapArgs& args) {
+  if (args.stationary && !args.enabled && !args.tracks)
+    throw InputError("--stationary: needs --costmap or --tracks (the replay it describes)");
   if (!(args.resolution_m > 0.0) || !std::isfinite(args.resolution_m))
     throw InputError("--resolution (" + Num(args.resolution_m) + ") must be > 0 metres");
   if (!(args.window_m >= 2 * args.resolution_m) || !std::isfinite(args.window_m))
     throw InputError("--window (" + Num(args.window_m) + ") must be at least two cells of --resolution");
   if (!(args.every_s == 0.0 || (args.every_s >= kMinEveryS && args.every_s <= kMaxEveryS)))
     throw InputError("--costmap-every (" + Num(args.every_s) + ") must be 0 or in [0.1, 1e6] seconds");
+}
+
+void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log,
+                        const project::ProjectionOptions& projection, const fs::path& out_dir, bool quiet,
+                        io::Rig* rig) {
+  if (!args.enabled && !args.tracks) return;
+  ValidateCostmapArgs(args);
 
   // The robot's pipeline, fed by the log (its costmap only: no goal, no planning).
   pipeline::PipelineOptions options;
@@ -139,12 +170,16 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const pr
     static_map = io::ReadMap(args.map);
     static_source = args.map;
   }
-  pipeline::LogReplay replay(log, options, pipeline::LogReplayOptions{}, static_map);
+  pipeline::LogReplayOptions replay_options;
+  replay_options.laser = args.laser;
+  replay_options.stationary = args.stationary;
+  pipeline::LogReplay replay(log, options, replay_options, static_map);
   std::vector<io::TrackRecord> track_rows;
   std::vector<Vec2> scan_points;  // the control laser's returns in the pose frame, for the figure
   if (args.tracks) {
     if (replay.scan_streams().empty()) throw UnsolvableError(log.root.string() + ": --tracks needs a laser scan stream");
-    const Isometry3 T_base_laser = log.rig.Tree().T("base_link", replay.scan_streams().front());
+    const Isometry3 T_base_laser =
+        log.rig.Tree().T(replay.sources().base_frame, replay.scan_streams().front());
     // T_base_laser by value: the callback runs after this block (AddressSanitizer saw
     // stack-use-after-scope when it was captured by reference).
     replay.on_scan = [&, T_base_laser](const pipeline::ScanTick& tick) {
@@ -192,9 +227,9 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const pr
     const auto& st = replay.stats();
     const auto& g = replay.costmap().geometry();
     std::cout << "fusion-project: costmap " << g.width << "x" << g.height << " cells at " << g.resolution_m
-              << " m in the " << (replay.map_poses() ? "map" : "odom") << " frame of '" << replay.pose_stream()
-              << "' (static map: " << static_source << "); " << st.scans << " scans, " << st.depth_frames
-              << " depth frames" << (st.skipped_no_pose ? ", " + std::to_string(st.skipped_no_pose) + " without pose" : "")
+              << " m in " << FrameText(replay) << " (static map: " << static_source << "); " << st.scans
+              << " scans, " << st.depth_frames << " depth frames"
+              << (st.skipped_no_pose ? ", " + std::to_string(st.skipped_no_pose) + " without pose" : "")
               << (frames ? "; " + std::to_string(frames) + " snapshots" : "") << "; wrote costmap/final\n";
   }
 }

@@ -29,16 +29,22 @@ struct CostmapArgs {
   double every_s = 0.0;        ///< --costmap-every, seconds (0: final only)
   std::string map;             ///< --map, a map_server YAML overriding the log's map/
   bool tracks = false;         ///< --tracks
+  bool stationary = false;     ///< --stationary: no pose stream, the robot stood at the origin
+  std::string laser;           ///< the control laser (the tool's --scan choice); "": the rig's first
 };
 
-/// Adds --costmap, --resolution, --window, --costmap-every, --map (the last four need --costmap)
-/// and --tracks to `app`.
+/// Adds --costmap, --resolution, --window, --costmap-every, --map (the last four need --costmap),
+/// --tracks and --stationary to `app`.
 void AddCostmapOptions(CLI::App& app, CostmapArgs* args);
+
+/// Checks the options with the flags' names (InputError): call before the work.
+void ValidateCostmapArgs(const CostmapArgs& args);
 
 /// Replays the log into the costmap and writes `out_dir`/costmap/ (out_dir: the tool's temporary
 /// output directory, committed by the caller). `projection`: the camera points' height band, range
 /// limits and filters (the tool's own, so scans and costmap agree). Errors: InputError for invalid
-/// options or unreadable input (naming the option or file), UnsolvableError without poses.
+/// options or unreadable input (naming the option or file), UnsolvableError without poses (and
+/// without --stationary).
 /// With args.tracks, also writes OUT/tracks/ and OUT/tracks.png and adds the `tracks` sensor to
 /// *rig (the output's rig.yaml). Does nothing when neither --costmap nor --tracks was given.
 void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const project::ProjectionOptions& projection,

@@ -204,8 +204,30 @@ void WritePointsCsv(const fs::path& path, const std::vector<Vec2f>& points) {
   io::WriteTextFile(path, text);
 }
 
+/// A log without depth streams: nothing to project; the costmap (static and LiDAR layers) and the
+/// tracks when asked for, else exit 3.
+int RunLidarOnly(const Args& args, const io::LogDir& log, const project::ProjectionOptions& options,
+                 const io::OutputOptions& out_options, const std::string& rig_origin) {
+  if (!args.costmap.enabled && !args.costmap.tracks)
+    throw UnsolvableError(
+        log.root.string() + ": no depth stream (a depth sensor of " + rig_origin +
+        " with <name>/data.csv): nothing to project onto the laser's plane; a LiDAR-only log "
+        "gets its costmap (static and LiDAR layers) with --costmap");
+  io::OutputDir out(args.out, out_options);
+  io::Rig rig = log.rig;
+  apps::WriteCostmapOutput(args.costmap, log, options, out.path(), args.quiet, &rig);
+  io::WriteRig(out.path() / "rig.yaml", rig);
+  out.Commit();
+  if (!args.quiet)
+    std::cout << kTool
+              << ": no depth stream: no camera_scan / fused_scan, the costmap from the lasers only; wrote "
+              << args.out << "\n";
+  return 0;
+}
+
 int Run(const Args& args) {
   const project::ProjectionOptions options = OptionsFromArgs(args);
+  apps::ValidateCostmapArgs(args.costmap);
   io::OutputOptions out_options;
   out_options.tool = "fusion-project";
   out_options.inputs = {{"--log", args.log}, {"--rig", args.rig}, {"--map", args.costmap.map}};
@@ -214,9 +236,13 @@ int Run(const Args& args) {
   const std::optional<fs::path> rig_override = args.rig.empty() ? std::nullopt : std::optional<fs::path>(args.rig);
   const io::LogDir log = io::LogDir::Open(args.log, rig_override);
   const std::string rig_origin = rig_override ? args.rig : (log.root / "rig.yaml").string();
+  if (args.cameras.empty() && log.Streams(io::StreamType::kDepth).empty())
+    return RunLidarOnly(args, log, options, out_options, rig_origin);
 
   // ---- input: laser, cameras, frames ---------------------------------------------------------
   const LaserChoice laser = ChooseLaser(log, args, rig_origin);
+  apps::CostmapArgs costmap_args = args.costmap;
+  if (laser.stream) costmap_args.laser = *laser.stream;  // the control laser: the one projected onto
   std::vector<io::ScanRecord> scans;
   if (laser.stream) scans = io::ReadScanStream(log.StreamDir(*laser.stream));
 
@@ -417,7 +443,7 @@ int Run(const Args& args) {
     rig.SetTransform(laser.frame, name, Isometry3::Identity());
   }
   // --costmap / --tracks: the log replayed through the robot's pipeline.
-  apps::WriteCostmapOutput(args.costmap, log, options, out.path(), args.quiet, &rig);
+  apps::WriteCostmapOutput(costmap_args, log, options, out.path(), args.quiet, &rig);
   io::WriteRig(out.path() / "rig.yaml", rig);
   out.Commit();
 
@@ -464,11 +490,17 @@ int main(int argc, char** argv) {
   app.add_flag("--overwrite", args.overwrite, "replace --out even when it is not an earlier fusion-project output");
   apps::AddCostmapOptions(app, &args.costmap);  // costmap (issue 6)
   app.footer(
-      "Example:\n  fusion-project --log run1 --out run1_projected --min-height 0.05 --max-height 1.2 --clouds "
+      "Example:\n  fusion-project --log run1 --out run1_projected --min-height 0.05 --max-height 1.2 "
+      "--clouds "
       "--voxel 0.05\n"
       "Each camera_scan row has the timestamp and grid of a laser scan (or, without a scan stream, of each "
-      "depth frame on a 0.25-degree grid over the cameras' field of view); each camera contributes its latest "
-      "frame not newer than the scan and not older than --max-age.");
+      "depth frame on a 0.25-degree grid over the cameras' field of view); each camera contributes its "
+      "latest "
+      "frame not newer than the scan and not older than --max-age.\n"
+      "A log without depth streams (a LiDAR-only robot) has nothing to project: with --costmap (or --tracks) "
+      "only costmap/ (static and LiDAR layers, from every laser) and rig.yaml are written, without it the "
+      "tool "
+      "exits 3. The costmap needs the robot's pose: a pose or odometry stream, or --stationary.");
   if (const auto code = fusion::apps::ParseArgs(app, argc, argv, kTool)) return *code;
   return io::RunTool(kTool, [&] { return Run(args); });
 }

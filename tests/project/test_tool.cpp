@@ -183,6 +183,25 @@ TEST_F(ToolTest, MissingAndLateFramesAreSkipped) {
   EXPECT_NE(r.out.find("missing or older than --max-age"), std::string::npos);
 }
 
+// A LiDAR-only log (issue 17 item 2) is valid input: nothing to project (exit 3 naming --costmap),
+// and with --costmap its costmap from the laser alone, without camera_scan / fused_scan.
+TEST_F(ToolTest, LogWithoutDepthIsExitThreeAndGetsItsCostmapWithCostmap) {
+  const fs::path log = Fresh("log_no_depth");
+  fs::copy(root_ / "log", log, fs::copy_options::recursive);
+  fs::remove_all(log / "cam_left");
+  fs::remove_all(log / "cam_right");
+  const fs::path out = Fresh("out_no_depth");
+  RunResult r = RunTool("--log " + log.string() + " --out " + out.string(), root_);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("no depth stream"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--costmap"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunTool("--log " + log.string() + " --out " + out.string() + " --stationary", root_);
+  EXPECT_EQ(r.code, 2) << r.err;  // --stationary describes a replay: it needs --costmap or --tracks
+  EXPECT_NE(r.err.find("--stationary"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
 struct BadCase {
   std::string name;
   std::string args;       // {LOG} and {OUT} replaced
@@ -212,11 +231,6 @@ TEST_F(ToolTest, EveryBadInputExitsTwoNamingTheCulpritAndWritesNothing) {
       {"scan_unknown", "--log {LOG} --out {OUT} --scan lidar2", "lidar2", nullptr},
       {"scan_not_scan", "--log {LOG} --out {OUT} --scan cam_left", "cam_left", nullptr},
       {"out_is_log", "--log {LOG} --out {LOG}", "--out", nullptr},
-      {"no_depth_stream", "--log {LOG} --out {OUT}", "no depth stream",
-       [](const fs::path& l) {
-         fs::remove_all(l / "cam_left");
-         fs::remove_all(l / "cam_right");
-       }},
       {"depth_csv_bad_row", "--log {LOG} --out {OUT}", "cam_left/data.csv",
        [&](const fs::path& l) {
          write(l / "cam_left" / "data.csv", "#timestamp [ns],filename\n1000,a.png\nxyz,b.png\n");
