@@ -45,7 +45,7 @@ constexpr int kTrajectoryEvery = 5;  // ticks between chosen trajectories drawn 
 struct Args {
   std::string log, goal, out, config, layers = "fused";
   double rate_hz = 10.0;
-  bool quiet = false, overwrite = false;
+  bool quiet = false, overwrite = false, stationary = false;
 };
 
 Pose2 ParseGoal(const std::string& text) {
@@ -156,7 +156,11 @@ int Run(const Args& a) {
   robot_options.background_replan = false;
   pipeline::LogReplayOptions replay_options;
   replay_options.depth = layers == plan::PlanLayers::kFused;
+  replay_options.stationary = a.stationary;
   pipeline::LogReplay replay(log, robot_options, replay_options);
+  // Reported at once, not replayed tick after tick with recoveries the logged robot never drove.
+  if (const auto why = replay.WhyGoalIsNeverInCostmap(goal.translation()))
+    throw UnsolvableError("--goal " + a.goal + ": " + *why);
   std::vector<io::OdometryRecord> odometry;
   for (const auto& s : log.Streams(io::StreamType::kOdometry)) {
     odometry = io::ReadOdometryStream(log.StreamDir(s));
@@ -304,9 +308,17 @@ int main(int argc, char** argv) {
   app.add_option("--rate", a.rate_hz,
                  "control rate, Hz, in [0.1, 1000] (sets dwa.control_period_s = 1 / rate)")
       ->capture_default_str();
+  app.add_flag(
+      "--stationary", a.stationary,
+      "a log without pose or odometry (a standing robot's laser bag): base_link at the origin throughout");
   app.add_flag("--quiet", a.quiet, "no progress or summary on stderr");
   app.add_flag("--overwrite", a.overwrite, "replace --out even when it is not an earlier fusion-plan output");
-  app.footer("Example:\n  fusion-plan --log logs/corridor --goal 15,0 --out out/plan --config plan.yaml --layers lidar");
+  app.footer(
+      "Example:\n  fusion-plan --log logs/corridor --goal 15,0 --out out/plan --config plan.yaml --layers "
+      "lidar\n"
+      "A goal that the costmap can never hold (outside the static map, or never inside the rolling window "
+      "around the logged poses) exits 3 at once. A navigator that failed tries again when the logged robot "
+      "has moved or its map has grown (navigator.failed_retry_*).");
   if (const auto code = fusion::apps::ParseArgs(app, argc, argv, kTool)) return *code;
   return io::RunTool(kTool, [&] { return Run(a); });
 }
