@@ -33,3 +33,13 @@ if(Python3_Interpreter_FOUND)
       README.md docs/your-robot.md)
   set_tests_properties(DocCommands PROPERTIES TIMEOUT 3600 LABELS docs)
 endif()
+# Issue 17, items 2 and 9: real LiDAR-only logs (the laser bag of datasets/ros, the CARMEN Intel
+# lab of datasets/lidar) through fusion-project --costmap and fusion-plan.
+find_package(ZLIB REQUIRED)
+fusion_add_test(NAME test_e2e_lidar_logs SOURCES test_lidar_logs.cpp DEPS fusion::io yaml-cpp ZLIB::ZLIB opencv_core opencv_imgcodecs
+  TIMEOUT 300)
+add_dependencies(test_e2e_lidar_logs fusion-project fusion-plan)
+if(TARGET fusion-import)
+  add_dependencies(test_e2e_lidar_logs fusion-import)
+  target_compile_definitions(test_e2e_lidar_logs PRIVATE FUSION_HAVE_BAG_TOOLS=1)
+endif()
