@@ -134,6 +134,7 @@ struct WorkerScratch {
 struct LaserChoice {
   std::string frame = "base_link";
   std::optional<std::string> stream;
+  std::size_t lasers = 0;  ///< scan streams of the log (the others feed only the costmap)
 };
 
 LaserChoice ChooseLaser(const io::LogDir& log, const Args& args, const std::string& rig_origin) {
@@ -152,10 +153,10 @@ LaserChoice ChooseLaser(const io::LogDir& log, const Args& args, const std::stri
   present.erase(std::remove_if(present.begin(), present.end(),
                                [](const std::string& n) { return n == kCameraScan || n == kFusedScan; }),
                 present.end());
-  if (present.size() > 1)
-    throw InputError(log.root.string() + ": several scan streams (" + present[0] + ", " + present[1] +
-                     ", ...): choose one with --scan");
-  if (present.size() == 1) {
+  // Several lasers: the cameras go onto the first one's beams (the replay's control laser, the
+  // rig's first scan stream); the costmap takes every one at its own mount.
+  choice.lasers = present.size();
+  if (!present.empty()) {
     choice.frame = present[0];
     choice.stream = present[0];
     return choice;
@@ -450,10 +451,13 @@ int Run(const Args& args) {
   if (!args.quiet) {
     std::cout << kTool << ": " << instants.size() << " scans from " << streams.size() << " camera(s) into "
               << (laser.stream ? "the grid of '" + *laser.stream + "'" : std::string("a 0.25-degree grid"))
-              << "; camera frames used " << frames_used << ", missing or older than --max-age " << frames_missing
-              << "; pixels accepted " << total.accepted << " of " << total.valid_depth << " valid (flying "
-              << total.rejected_edge << ", outside height band " << total.rejected_height << "); wrote "
-              << args.out << "\n";
+              << (laser.lasers > 1
+                      ? " (the first of " + std::to_string(laser.lasers) + " lasers; the costmap takes all)"
+                      : std::string())
+              << "; camera frames used " << frames_used << ", missing or older than --max-age "
+              << frames_missing << "; pixels accepted " << total.accepted << " of " << total.valid_depth
+              << " valid (flying " << total.rejected_edge << ", outside height band " << total.rejected_height
+              << "); wrote " << args.out << "\n";
   }
   return 0;
 }
@@ -473,7 +477,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-height", args.max_height_m, "highest obstacle point, z in base_link [m]")
       ->capture_default_str();
   app.add_option("--cameras", args.cameras, "depth streams to use, comma separated (default: all)")->delimiter(',');
-  app.add_option("--scan", args.scan, "laser scan stream (default: the log's only scan stream)");
+  app.add_option(
+      "--scan", args.scan,
+      "laser scan stream the cameras are projected onto (default: the rig's first scan stream; the "
+      "costmap takes every laser at its own mount)");
   app.add_option("--max-age", args.max_age_s, "oldest camera frame used for a scan [s]")->capture_default_str();
   app.add_option("--range-min", args.range_min_m, "nearest valid depth [m]")->capture_default_str();
   app.add_option("--range-max", args.range_max_m, "farthest valid depth [m]")->capture_default_str();

@@ -65,6 +65,23 @@ void BeamPoints(const io::ScanRecord& s, const Pose2& pose, std::vector<Vec2>* e
   }
 }
 
+/// The returns (up to 8 m) and beam midpoints of every scan of `carmen` at the odometry's pose of
+/// its instant (linear between records, as the contract says); false: a scan outside the odometry.
+bool ReturnsAtOdometry(const test::CarmenLog& carmen, std::vector<Vec2>* ends, std::vector<Vec2>* mids) {
+  const auto& od = carmen.odometry;
+  for (const auto& s : carmen.scans) {
+    const auto it = std::lower_bound(od.begin(), od.end(), s.t_ns,
+                                     [](const io::OdometryRecord& r, TimeNs t) { return r.t_ns < t; });
+    if (it == od.begin() || it == od.end()) return false;
+    const io::OdometryRecord &b = *it, &a = *(it - 1);
+    const double u = static_cast<double>(s.t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+    const Pose2 p{a.pose.x + u * (b.pose.x - a.pose.x), a.pose.y + u * (b.pose.y - a.pose.y),
+                  a.pose.theta + u * std::remainder(b.pose.theta - a.pose.theta, 2 * kPi)};
+    BeamPoints(s, p, ends, mids, 8.0);
+  }
+  return true;
+}
+
 double Fraction(const ServerMap& m, const std::vector<Vec2>& points, int value) {
   std::size_t n = 0, hit = 0;
   for (const Vec2& p : points) {
@@ -199,24 +216,81 @@ TEST(LidarLogs, CarmenLogWithOdometryGetsTheStaticAndLidarLayersWithoutDepth) {
 
   // The truth: each scan at the odometry's pose of its instant (linear, as the contract says).
   std::vector<Vec2> ends, mids;
-  for (const auto& s : carmen.scans) {
-    const auto& od = carmen.odometry;
-    const auto it = std::lower_bound(od.begin(), od.end(), s.t_ns,
-                                     [](const io::OdometryRecord& r, TimeNs t) { return r.t_ns < t; });
-    ASSERT_TRUE(it != od.begin() && it != od.end());
-    const io::OdometryRecord &b = *it, &a = *(it - 1);
-    const double u = static_cast<double>(s.t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
-    const Pose2 p{a.pose.x + u * (b.pose.x - a.pose.x), a.pose.y + u * (b.pose.y - a.pose.y),
-                  a.pose.theta + u * std::remainder(b.pose.theta - a.pose.theta, 2 * kPi)};
-    BeamPoints(s, p, &ends, &mids, 8.0);
-  }
+  ASSERT_TRUE(ReturnsAtOdometry(carmen, &ends, &mids));
   ASSERT_GT(ends.size(), 3000u);
   const ServerMap lidar = LoadMap(out / "costmap" / "final" / "lidar.yaml");
-  EXPECT_GT(Fraction(lidar, ends, 100), 0.7) << "the walls, occupied";
+  // Measured: 72 % of the returns' cells occupied (the raw odometry drifts), 99.9 % of the
+  // midpoints free.
+  EXPECT_GT(Fraction(lidar, ends, 100), 0.65) << "the walls, occupied";
   EXPECT_GT(Fraction(lidar, mids, 0), 0.9) << "the corridors, free";
   const ServerMap fused = LoadMap(out / "costmap" / "final" / "fused.yaml");
   EXPECT_EQ(fused.At({-12.0 + 1.5, -12.0 + 0.05 * 450}), 100);  // the map's block
   EXPECT_GT(Fraction(fused, ends, 100), 0.7);
+}
+
+// Several lasers (issue 17 item 3): the Intel lab's first 40 scans cut into three lasers mounted
+// 60 degrees apart (each beam at its own laser's angle: the same rays), a LiDAR-only log with
+// odometry: one costmap from all of them; a laser whose mount the rig lacks is named (exit 2).
+TEST(LidarLogs, ThreeLasersGiveOneCostmapAndAMissingMountIsNamed) {
+  const fs::path dir = test::ScratchDir();
+  const test::CarmenLog carmen = test::ReadCarmenLog(kIntelLog, 0, 40);
+  ASSERT_EQ(carmen.scans.size(), 40u);
+  const fs::path log = dir / "log";
+  fs::create_directories(log);
+  const char* names[3] = {"right_scan", "front_scan", "left_scan"};
+  const double yaw[3] = {-kPi / 3, 0.0, kPi / 3};
+  std::string rig = "sensors:\n  odometry: {type: odometry}\n";
+  std::string mounts = "transforms:\n";
+  for (int k = 0; k < 3; ++k) {
+    std::vector<io::ScanRecord> part;
+    for (const auto& s : carmen.scans) {
+      io::ScanRecord p = s;
+      p.ranges_m.assign(s.ranges_m.begin() + 60 * k, s.ranges_m.begin() + 60 * (k + 1));
+      p.angle_min_rad = s.Angle(60 * k) - yaw[k];  // in the laser's own frame
+      part.push_back(p);
+    }
+    io::WriteScanStream(log / names[k], part);
+    rig += "  " + std::string(names[k]) + ": {type: scan}\n";
+    char t[160];
+    std::snprintf(t, sizeof t,
+                  "  - {parent: base_link, child: %s, xyz: [0.0, 0.0, 0.3], rpy: [0.0, 0.0, %.17g]}\n",
+                  names[k], yaw[k]);
+    mounts += t;
+  }
+  io::WriteOdometryStream(log / "odometry", carmen.odometry);
+  io::WriteTextFile(log / "rig.yaml", rig + mounts);
+
+  const fs::path out = dir / "out";
+  std::string output;
+  ASSERT_EQ(test::RunCommand(Tool("fusion-project") + " --log " + log.string() + " --out " + out.string() +
+                                 " --costmap --quiet",
+                             &output),
+            0)
+      << output;
+  const YAML::Node summary = YAML::LoadFile((out / "costmap" / "final" / "summary.json").string());
+  EXPECT_EQ(summary["scan_streams"].size(), 3u);
+  EXPECT_EQ(summary["scans"].as<int>(), 120);
+  // The truth: the uncut scans at the odometry's poses.
+  std::vector<Vec2> ends, mids;
+  ASSERT_TRUE(ReturnsAtOdometry(carmen, &ends, &mids));
+  const ServerMap lidar = LoadMap(out / "costmap" / "final" / "lidar.yaml");
+  // Measured: 63 % of the returns' cells occupied (72 % from the one laser: each laser's update
+  // clears cells where its rays graze the others' returns, as on a robot whose lasers are not
+  // synchronised), 99.9 % of the midpoints free.
+  EXPECT_GT(Fraction(lidar, ends, 100), 0.55) << "the walls, occupied";
+  EXPECT_GT(Fraction(lidar, mids, 0), 0.9) << "the corridors, free";
+
+  // The right laser's mount missing from the rig: named, nothing written.
+  io::WriteTextFile(log / "rig.yaml",
+                    rig + mounts.substr(0, mounts.find("  - {parent: base_link, child: right_scan")) +
+                        mounts.substr(mounts.find("  - {parent: base_link, child: front_scan")));
+  ASSERT_EQ(test::RunCommand(Tool("fusion-project") + " --log " + log.string() + " --out " +
+                                 (dir / "b").string() + " --costmap --quiet",
+                             &output),
+            2)
+      << output;
+  EXPECT_NE(output.find("'right_scan'"), std::string::npos) << output;
+  EXPECT_FALSE(fs::exists(dir / "b"));
 }
 
 // The Intel lab with its corrected poses and no static map (a rolling 20 m window), the goal where

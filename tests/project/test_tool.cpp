@@ -2,15 +2,16 @@
 // checked against the scene, and every bad input of the contract (exit 2, a message naming the
 // file / line / key, no OUT left behind).
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <opencv2/core.hpp>
-#include <sys/wait.h>
-#include <unistd.h>
 #include <sstream>
 #include <string>
 
@@ -200,6 +201,49 @@ TEST_F(ToolTest, LogWithoutDepthIsExitThreeAndGetsItsCostmapWithCostmap) {
   EXPECT_EQ(r.code, 2) << r.err;  // --stationary describes a replay: it needs --costmap or --tracks
   EXPECT_NE(r.err.find("--stationary"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+}
+
+// Several lasers (issue 17 item 3): the cameras onto the rig's first scan stream, the costmap
+// from every laser at its own mount; a laser whose mount the rig lacks is named (exit 2).
+TEST_F(ToolTest, SeveralLasersProjectOntoTheFirstAndAllFeedTheCostmap) {
+  const fs::path log = CopyLog("log_two_lasers");
+  // A rear laser (its own returns do not matter here) and the robot standing at the origin.
+  std::vector<io::ScanRecord> rear = io::ReadScanStream(log / "laser");
+  for (auto& s : rear) std::fill(s.ranges_m.begin(), s.ranges_m.end(), 2.0f);
+  io::WriteScanStream(log / "laser_rear", rear);
+  std::vector<io::PoseRecord> poses;
+  for (const auto& s : rear) poses.push_back({s.t_ns, Pose2{}});
+  io::WritePoseStream(log / "pose", poses);
+  io::Rig rig = io::ReadRig(log / "rig.yaml");
+  for (const char* name : {"laser_rear", "pose"}) {
+    io::SensorSpec spec;
+    spec.name = name;
+    spec.type = std::string(name) == "pose" ? io::StreamType::kPose : io::StreamType::kScan;
+    rig.sensors[name] = spec;
+  }
+  const io::Rig without_mount = rig;
+  rig.SetTransform("base_link", "laser_rear", IsometryFromXyzRpy(Vec3(-0.2, 0, 0.3), Vec3(0, 0, kPi)));
+  io::WriteRig(log / "rig.yaml", rig);
+
+  const fs::path out = Fresh("out_two_lasers");
+  RunResult r = RunTool("--log " + log.string() + " --out " + out.string() + " --costmap", root_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("into the grid of 'laser' (the first of 2 lasers"), std::string::npos) << r.out;
+  const auto laser = io::ReadScanStream(log / "laser");
+  const auto cam = io::ReadScanStream(out / "camera_scan");
+  ASSERT_EQ(cam.size(), laser.size());
+  EXPECT_EQ(cam[0].angle_min_rad, laser[0].angle_min_rad);
+  const std::string summary = io::ReadTextFile(out / "costmap" / "final" / "summary.json");
+  EXPECT_NE(summary.find("\"scan_streams\": [\"laser\", \"laser_rear\"]"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"scans\": " + std::to_string(2 * laser.size()) + ","), std::string::npos)
+      << summary;
+
+  io::WriteRig(log / "rig.yaml", without_mount);
+  const fs::path out2 = Fresh("out_two_lasers_no_mount");
+  r = RunTool("--log " + log.string() + " --out " + out2.string() + " --costmap", root_);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("'laser_rear'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out2));
 }
 
 struct BadCase {
