@@ -469,6 +469,19 @@ TEST(Recovery, AFailedNavigatorRetriesWhenTheSituationChangesAndOnlyThen) {
   EXPECT_GT(resumed->target_map.x(), 8.0);
 }
 
+// No recovery brings a goal off the map onto it: failed at the first tick, none tried.
+TEST(Recovery, AGoalOffTheMapFailsAtOnceWithoutRecoveries) {
+  Navigator nav(NavigatorOptions{}, {14.0, 5.0, 0.0});
+  const PlanningGrid g = MakeEmptyGrid(10.0, 10.0, kRes, {0.0, 0.0});
+  PlannerInput in;
+  in.pose_map = {2.0, 5.0, 0.0};
+  in.grid = g.View();
+  const PlannerOutput out = nav.Plan(in);
+  EXPECT_EQ(out.state, NavState::kFailed);
+  EXPECT_EQ(out.event, "failed: no global path: goal is outside the map");
+  EXPECT_EQ(out.recovery_attempts, 0);
+}
+
 TEST(Recovery, AFailedNavigatorStandingStillRetriesWhenItsMapHasGrown) {
   NavigatorOptions o;
   o.max_recovery_attempts = 0;
