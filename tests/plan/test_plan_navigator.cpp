@@ -413,60 +413,84 @@ TEST(Recovery, UnreachableGoalFailsAfterTheBoundedNumberOfTries) {
   EXPECT_LT(run.time_s, 60.0);  // bounded: it gives up rather than trying for ever
 }
 
-// Issue 17 item 9: an open-loop replay (the pose comes from the log, not from the commands) whose
-// goal lies outside the map (a rolling window) fails; it stays failed without re-planning while
-// nothing changes, re-plans at most once per failed_retry_period_s while the robot moves, and
-// tracks again once the window holds the goal.
-TEST(Recovery, AFailedNavigatorRetriesWhenTheSituationChangesAndOnlyThen) {
+// Issue 17 item 9: an open-loop replay (the pose comes from the log, not from the commands) with
+// a rolling window (10 m around the robot) whose goal lies outside it: failed at once; no
+// re-plan while nothing changes, nor while the robot walks without the window reaching the goal;
+// tracking again as soon as the window can hold the goal.
+TEST(Recovery, AFailedNavigatorRetriesWhenTheWindowCanHoldTheGoalAndOnlyThen) {
   NavigatorOptions o;
-  o.max_recovery_attempts = 0;  // fail at the first stall
-  const Pose2 goal{14.0, 5.0, 0.0};
-  Navigator nav(o, goal);
-  const PlanningGrid near = MakeEmptyGrid(10.0, 10.0, kRes, {0.0, 0.0});  // x in [0, 10]: no goal
-  const PlanningGrid far = MakeEmptyGrid(10.0, 10.0, kRes, {6.0, 0.0});   // x in [6, 16]: the goal
+  Navigator nav(o, {14.0, 5.0, 0.0});
   int tick = 0;
-  auto plan = [&](const PlanningGrid& g, const Pose2& pose, const GridView* view = nullptr) {
+  auto plan = [&](double x) {
+    const PlanningGrid window = MakeEmptyGrid(10.0, 10.0, kRes, {x - 5.0, 0.0});
     PlannerInput in;
     in.t_ns = SecondsToNs(tick++ * kTick);
-    in.pose_map = pose;
-    in.grid = view ? *view : g.View();
+    in.pose_map = {x, 5.0, 0.0};
+    in.grid = window.View();
     return nav.Plan(in);
   };
-  // Standing at x = 2: no path (the goal is outside the map), failed within a few seconds.
-  int failed_at = -1;
-  for (int i = 0; i < 50 && failed_at < 0; ++i)
-    if (plan(near, {2.0, 5.0, 0.0}).state == NavState::kFailed) failed_at = tick;
-  ASSERT_GE(failed_at, 0) << "never failed";
-  // Nothing changes for 20 s: no re-plan at all, still failed.
-  for (int i = 0; i < 200; ++i) {
-    const PlannerOutput out = plan(near, {2.0, 5.0, 0.0});
+  const PlannerOutput first = plan(2.0);
+  ASSERT_EQ(first.state, NavState::kFailed) << first.event;
+  for (int i = 0; i < 200; ++i) {  // 20 s standing
+    const PlannerOutput out = plan(2.0);
     ASSERT_EQ(out.state, NavState::kFailed);
     ASSERT_FALSE(out.replanned) << "t = " << tick * kTick << " s: " << out.event;
   }
-  // Walking 6 m in 20 s (the logged robot), the goal still outside: one try per period at most.
-  int tries = 0;
-  for (int i = 0; i < 200; ++i) {
-    const PlannerOutput out = plan(near, {2.0 + 0.03 * i, 5.0, 0.0});
+  for (int i = 0; i < 200; ++i) {  // walking 6 m in 20 s: the window ends at x = 13, short of the goal
+    const PlannerOutput out = plan(2.0 + 0.03 * i);
     ASSERT_EQ(out.state, NavState::kFailed);
-    if (out.replanned) {
-      ++tries;
-      EXPECT_NE(out.event.find("failed: retried (moved"), std::string::npos) << out.event;
-      EXPECT_NE(out.event.find("goal is outside the map"), std::string::npos) << out.event;
-    }
+    ASSERT_FALSE(out.replanned) << "t = " << tick * kTick << " s: " << out.event;
   }
-  EXPECT_GE(tries, 5);
-  EXPECT_LE(tries, static_cast<int>(20.0 / o.failed_retry_period_s) + 1);
-  // The window moved with the robot and holds the goal: tracking again, towards the goal.
   std::optional<PlannerOutput> resumed;
-  for (int i = 0; i < 30 && !resumed; ++i) {
-    const PlannerOutput out = plan(far, {8.0 + 0.03 * i, 5.0, 0.0});
+  double x = 8.0;
+  for (int i = 0; i < 100 && !resumed; ++i, x += 0.03) {
+    const PlannerOutput out = plan(x);
     if (out.state != NavState::kFailed) resumed = out;
   }
-  ASSERT_TRUE(resumed.has_value()) << "still failed with the goal in the map";
+  ASSERT_TRUE(resumed.has_value()) << "still failed with the goal in the window";
+  EXPECT_GT(x, 9.0);                                                   // not before the window could hold it
+  EXPECT_LT(x, 9.0 + 0.03 * (o.failed_retry_period_s / kTick) + 0.1);  // and at the first try after
   EXPECT_EQ(resumed->state, NavState::kTracking);
   EXPECT_NE(resumed->event.find("retried (moved"), std::string::npos) << resumed->event;
   EXPECT_GT(resumed->command.v_mps, 0.0);  // towards the goal (+x)
-  EXPECT_GT(resumed->target_map.x(), 8.0);
+  EXPECT_GT(resumed->target_map.x(), x);
+}
+
+// A goal on the map that no path reaches (walled in): failed after the recoveries; while the
+// robot walks, one re-plan per failed_retry_period_s at most, each failing again.
+TEST(Recovery, AFailedNavigatorRetriesAtMostOncePerPeriodWhileTheRobotMoves) {
+  NavigatorOptions o;
+  o.max_recovery_attempts = 0;  // fail at the first stall
+  Navigator nav(o, {14.0, 5.0, 0.0});
+  PlanningGrid g = MakeEmptyGrid(20.0, 10.0, kRes, {0.0, 0.0});
+  g.AddBox({13.0, 4.0}, {15.0, 4.2});
+  g.AddBox({13.0, 5.8}, {15.0, 6.0});
+  g.AddBox({13.0, 4.0}, {13.2, 6.0});
+  g.AddBox({14.8, 4.0}, {15.0, 6.0});
+  g.UpdateDistance();
+  int tick = 0;
+  auto plan = [&](double x) {
+    PlannerInput in;
+    in.t_ns = SecondsToNs(tick++ * kTick);
+    in.pose_map = {x, 5.0, 0.0};
+    in.grid = g.View();
+    return nav.Plan(in);
+  };
+  bool failed = false;
+  for (int i = 0; i < 50 && !failed; ++i) failed = plan(2.0).state == NavState::kFailed;
+  ASSERT_TRUE(failed);
+  for (int i = 0; i < 100; ++i) ASSERT_FALSE(plan(2.0).replanned);
+  int tries = 0;
+  for (int i = 0; i < 200; ++i) {  // 6 m in 20 s
+    const PlannerOutput out = plan(2.0 + 0.03 * i);
+    ASSERT_EQ(out.state, NavState::kFailed);
+    if (!out.replanned) continue;
+    ++tries;
+    EXPECT_NE(out.event.find("failed: retried (moved"), std::string::npos) << out.event;
+    EXPECT_NE(out.event.find("no global path"), std::string::npos) << out.event;
+  }
+  EXPECT_GE(tries, 5);
+  EXPECT_LE(tries, static_cast<int>(20.0 / o.failed_retry_period_s) + 1);
 }
 
 // No recovery brings a goal off the map onto it: failed at the first tick, none tried.

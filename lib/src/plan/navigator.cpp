@@ -537,18 +537,31 @@ std::size_t ObservedCells(const GridView& grid) {
 }
 }  // namespace
 
-void Navigator::MarkFailed(const PlannerInput& in) {
+void Navigator::MarkFailed(const PlannerInput& in, const GridView* off_map) {
   failed_t_ = in.t_ns;
   failed_pos_ = in.pose_map.translation();
   failed_observed_ = ObservedCells(in.grid);
+  failed_off_map_.reset();
+  if (off_map) {
+    failed_off_map_ = *off_map;  // the extent only: the buffers are not kept
+    failed_off_map_->distance_m = nullptr;
+    failed_off_map_->unknown = nullptr;
+  }
 }
 
 std::string Navigator::RetryReason(const PlannerInput& in) const {
   if (Seconds(failed_t_, in.t_ns) < options_.failed_retry_period_s) return {};
   char why[96];
-  const double moved = (in.pose_map.translation() - failed_pos_).norm();
-  if (moved >= options_.failed_retry_distance_m) {
-    std::snprintf(why, sizeof why, "moved %.2f m", moved);
+  const Vec2 shift = in.pose_map.translation() - failed_pos_;
+  bool goal_may_be_on_map = true;
+  if (failed_off_map_) {
+    GridView moved_map = *failed_off_map_;
+    moved_map.origin_m += shift;
+    const Eigen::Vector2i c = moved_map.CellOf(goal_.translation());
+    goal_may_be_on_map = moved_map.Contains(c.x(), c.y());
+  }
+  if (shift.norm() >= options_.failed_retry_distance_m && goal_may_be_on_map) {
+    std::snprintf(why, sizeof why, "moved %.2f m", shift.norm());
     return why;
   }
   const std::size_t observed = ObservedCells(in.grid);
@@ -644,7 +657,9 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     const std::string why = RetryReason(in);
     if (why.empty()) return finish(Brake(in.velocity));
     if (!Replan(in, out)) {
-      MarkFailed(in);
+      const GridView& whole = GlobalGrid(in);  // made by Replan
+      const Eigen::Vector2i goal_cell = whole.CellOf(goal_.translation());
+      MarkFailed(in, whole.Contains(goal_cell.x(), goal_cell.y()) ? nullptr : &whole);
       out.event = "failed: retried (" + why + "): " + out.event;
       return finish(Brake(in.velocity));
     }
@@ -760,7 +775,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     const Eigen::Vector2i goal_cell = whole.CellOf(goal_.translation());
     if (!have_path && !whole.Contains(goal_cell.x(), goal_cell.y())) {
       state_ = NavState::kFailed;
-      MarkFailed(in);
+      MarkFailed(in, &whole);
       out.event = "failed: " + out.event;
       return finish(Brake(in.velocity));
     }

@@ -95,8 +95,9 @@ struct NavigatorOptions {
   double backoff_distance_m = 0.3;          ///< m
   double backoff_timeout_s = 5.0;           ///< s
   /// A failed navigator tries again when the situation has changed since it failed (or last
-  /// tried): the robot moved failed_retry_distance_m (a rolling window then holds other cells,
-  /// perhaps the goal), or its map observed failed_retry_new_cells more cells; at most once per
+  /// tried): the robot moved failed_retry_distance_m (for a goal off the map: and the map, moved
+  /// with the robot as a rolling window is, would hold it), or its map observed
+  /// failed_retry_new_cells more cells; at most once per
   /// failed_retry_period_s. A try is one global re-plan: a path resumes tracking (with the
   /// recoveries counted afresh), none leaves it failed (no recoveries are replayed).
   double failed_retry_period_s = 2.0;    ///< s, > 0
@@ -208,8 +209,10 @@ class Navigator {
   bool RotationIsFree(const PlannerInput& in, double to_theta) const;
   bool BackoffIsFree(const PlannerInput& in) const;
   void EndRecovery(const PlannerInput& in, PlannerOutput& out, const std::string& why);
-  /// Records the situation a failure (or a failed retry) was met in.
-  void MarkFailed(const PlannerInput& in);
+  /// Records the situation a failure (or a failed retry) was met in; `off_map`: the global grid
+  /// the goal lay outside of (a motion retries only once that grid, moved with the robot as a
+  /// rolling window is, would hold the goal).
+  void MarkFailed(const PlannerInput& in, const GridView* off_map = nullptr);
   /// What changed since then, when a retry is due (failed_retry_*); empty: nothing (or too soon).
   std::string RetryReason(const PlannerInput& in) const;
   /// The moving obstacles' predicted sweeps for the global path (none when prediction is off).
@@ -259,6 +262,7 @@ class Navigator {
   TimeNs failed_t_ = 0;                      // when it failed or last retried
   Vec2 failed_pos_ = Vec2::Zero();           // where
   std::size_t failed_observed_ = 0;          // observed cells of the grid then
+  std::optional<GridView> failed_off_map_;   // the global grid's extent when the goal lay off it (no buffers)
   std::optional<GridView> global_view_;      // this Plan's in.global_grid()
   std::optional<TimeNs> pending_request_t_;  // the newest replan_request not yet answered
   Vec2 escape_side_ = Vec2::Zero();          // the side chosen to make way (map frame, unit; zero: none)
