@@ -220,8 +220,7 @@ int RunLidarOnly(const Args& args, const io::LogDir& log, const project::Project
   io::WriteRig(out.path() / "rig.yaml", rig);
   out.Commit();
   if (!args.quiet)
-    std::cout << kTool
-              << ": no depth stream: no camera_scan / fused_scan, the costmap from the lasers only; wrote "
+    std::cout << kTool << ": no depth stream: no camera_scan / fused_scan, only what the lasers give; wrote "
               << args.out << "\n";
   return 0;
 }
@@ -504,10 +503,11 @@ int main(int argc, char** argv) {
       "depth frame on a 0.25-degree grid over the cameras' field of view); each camera contributes its "
       "latest "
       "frame not newer than the scan and not older than --max-age.\n"
-      "A log without depth streams (a LiDAR-only robot) has nothing to project: with --costmap (or --tracks) "
-      "only costmap/ (static and LiDAR layers, from every laser) and rig.yaml are written, without it the "
-      "tool "
-      "exits 3. The costmap needs the robot's pose: a pose or odometry stream, or --stationary.");
+      "A log without depth streams (a LiDAR-only robot) has nothing to project: with --costmap only costmap/ "
+      "(static and LiDAR layers, from every laser) and rig.yaml are written (with --tracks also tracks/), "
+      "without "
+      "either the tool exits 3. The costmap needs the robot's pose: a pose or odometry stream, or "
+      "--stationary.");
   if (const auto code = fusion::apps::ParseArgs(app, argc, argv, kTool)) return *code;
   return io::RunTool(kTool, [&] { return Run(args); });
 }
