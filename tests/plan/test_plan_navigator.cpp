@@ -413,6 +413,128 @@ TEST(Recovery, UnreachableGoalFailsAfterTheBoundedNumberOfTries) {
   EXPECT_LT(run.time_s, 60.0);  // bounded: it gives up rather than trying for ever
 }
 
+// Issue 17 item 9: an open-loop replay (the pose comes from the log, not from the commands) with
+// a rolling window (10 m around the robot) whose goal lies outside it: failed at once; no
+// re-plan while nothing changes, nor while the robot walks without the window reaching the goal;
+// tracking again as soon as the window can hold the goal.
+TEST(Recovery, AFailedNavigatorRetriesWhenTheWindowCanHoldTheGoalAndOnlyThen) {
+  NavigatorOptions o;
+  Navigator nav(o, {14.0, 5.0, 0.0});
+  int tick = 0;
+  auto plan = [&](double x) {
+    const PlanningGrid window = MakeEmptyGrid(10.0, 10.0, kRes, {x - 5.0, 0.0});
+    PlannerInput in;
+    in.t_ns = SecondsToNs(tick++ * kTick);
+    in.pose_map = {x, 5.0, 0.0};
+    in.grid = window.View();
+    return nav.Plan(in);
+  };
+  const PlannerOutput first = plan(2.0);
+  ASSERT_EQ(first.state, NavState::kFailed) << first.event;
+  for (int i = 0; i < 200; ++i) {  // 20 s standing
+    const PlannerOutput out = plan(2.0);
+    ASSERT_EQ(out.state, NavState::kFailed);
+    ASSERT_FALSE(out.replanned) << "t = " << tick * kTick << " s: " << out.event;
+  }
+  for (int i = 0; i < 200; ++i) {  // walking 6 m in 20 s: the window ends at x = 13, short of the goal
+    const PlannerOutput out = plan(2.0 + 0.03 * i);
+    ASSERT_EQ(out.state, NavState::kFailed);
+    ASSERT_FALSE(out.replanned) << "t = " << tick * kTick << " s: " << out.event;
+  }
+  std::optional<PlannerOutput> resumed;
+  double x = 8.0;
+  for (int i = 0; i < 100 && !resumed; ++i, x += 0.03) {
+    const PlannerOutput out = plan(x);
+    if (out.state != NavState::kFailed) resumed = out;
+  }
+  ASSERT_TRUE(resumed.has_value()) << "still failed with the goal in the window";
+  EXPECT_GT(x, 9.0);                                                   // not before the window could hold it
+  EXPECT_LT(x, 9.0 + 0.03 * (o.failed_retry_period_s / kTick) + 0.1);  // and at the first try after
+  EXPECT_EQ(resumed->state, NavState::kTracking);
+  EXPECT_NE(resumed->event.find("retried (moved"), std::string::npos) << resumed->event;
+  EXPECT_GT(resumed->command.v_mps, 0.0);  // towards the goal (+x)
+  EXPECT_GT(resumed->target_map.x(), x);
+}
+
+// A goal on the map that no path reaches (walled in): failed after the recoveries; while the
+// robot walks, one re-plan per failed_retry_period_s at most, each failing again.
+TEST(Recovery, AFailedNavigatorRetriesAtMostOncePerPeriodWhileTheRobotMoves) {
+  NavigatorOptions o;
+  o.max_recovery_attempts = 0;  // fail at the first stall
+  Navigator nav(o, {14.0, 5.0, 0.0});
+  PlanningGrid g = MakeEmptyGrid(20.0, 10.0, kRes, {0.0, 0.0});
+  g.AddBox({13.0, 4.0}, {15.0, 4.2});
+  g.AddBox({13.0, 5.8}, {15.0, 6.0});
+  g.AddBox({13.0, 4.0}, {13.2, 6.0});
+  g.AddBox({14.8, 4.0}, {15.0, 6.0});
+  g.UpdateDistance();
+  int tick = 0;
+  auto plan = [&](double x) {
+    PlannerInput in;
+    in.t_ns = SecondsToNs(tick++ * kTick);
+    in.pose_map = {x, 5.0, 0.0};
+    in.grid = g.View();
+    return nav.Plan(in);
+  };
+  bool failed = false;
+  for (int i = 0; i < 50 && !failed; ++i) failed = plan(2.0).state == NavState::kFailed;
+  ASSERT_TRUE(failed);
+  for (int i = 0; i < 100; ++i) ASSERT_FALSE(plan(2.0).replanned);
+  int tries = 0;
+  for (int i = 0; i < 200; ++i) {  // 6 m in 20 s
+    const PlannerOutput out = plan(2.0 + 0.03 * i);
+    ASSERT_EQ(out.state, NavState::kFailed);
+    if (!out.replanned) continue;
+    ++tries;
+    EXPECT_NE(out.event.find("failed: retried (moved"), std::string::npos) << out.event;
+    EXPECT_NE(out.event.find("no global path"), std::string::npos) << out.event;
+  }
+  EXPECT_GE(tries, 5);
+  EXPECT_LE(tries, static_cast<int>(20.0 / o.failed_retry_period_s) + 1);
+}
+
+// No recovery brings a goal off the map onto it: failed at the first tick, none tried.
+TEST(Recovery, AGoalOffTheMapFailsAtOnceWithoutRecoveries) {
+  Navigator nav(NavigatorOptions{}, {14.0, 5.0, 0.0});
+  const PlanningGrid g = MakeEmptyGrid(10.0, 10.0, kRes, {0.0, 0.0});
+  PlannerInput in;
+  in.pose_map = {2.0, 5.0, 0.0};
+  in.grid = g.View();
+  const PlannerOutput out = nav.Plan(in);
+  EXPECT_EQ(out.state, NavState::kFailed);
+  EXPECT_EQ(out.event, "failed: no global path: goal is outside the map");
+  EXPECT_EQ(out.recovery_attempts, 0);
+}
+
+TEST(Recovery, AFailedNavigatorStandingStillRetriesWhenItsMapHasGrown) {
+  NavigatorOptions o;
+  o.max_recovery_attempts = 0;
+  Navigator nav(o, {14.0, 5.0, 0.0});
+  const PlanningGrid g = MakeEmptyGrid(10.0, 10.0, kRes, {0.0, 0.0});
+  // Half the grid observed, then (the laser saw more) every cell.
+  std::vector<std::uint8_t> half(static_cast<std::size_t>(g.width) * g.height, 0);
+  std::fill(half.begin(), half.begin() + static_cast<std::ptrdiff_t>(half.size() / 2), std::uint8_t{1});
+  GridView partly = g.View();
+  partly.unknown = half.data();
+  int tick = 0;
+  auto plan = [&](const GridView& view) {
+    PlannerInput in;
+    in.t_ns = SecondsToNs(tick++ * kTick);
+    in.pose_map = {2.0, 5.0, 0.0};
+    in.grid = view;
+    return nav.Plan(in);
+  };
+  bool failed = false;
+  for (int i = 0; i < 50 && !failed; ++i) failed = plan(partly).state == NavState::kFailed;
+  ASSERT_TRUE(failed);
+  for (int i = 0; i < 50; ++i) ASSERT_FALSE(plan(partly).replanned);
+  const PlannerOutput out = plan(g.View());
+  EXPECT_TRUE(out.replanned);
+  EXPECT_EQ(out.state, NavState::kFailed);  // the goal is still outside the map
+  EXPECT_NE(out.event.find("more observed cells"), std::string::npos) << out.event;
+  for (int i = 0; i < 50; ++i) ASSERT_FALSE(plan(g.View()).replanned);  // and not again
+}
+
 TEST(Recovery, BacksOffWhenItCannotTurnAndThenReachesTheGoal) {
   // A 0.6 x 0.3 m rectangular robot has driven into a 0.5 m wide dead end: it cannot turn in
   // place there and the DWA never reverses (v_min = 0). The goal is behind it, in the room.
