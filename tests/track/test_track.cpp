@@ -387,44 +387,6 @@ TEST(TrackManagement, StandingIsNotMovingWalkingIsAndStoppingEndsIt) {
   EXPECT_LT(stopped_at, 7.5) << "not moving within 1.5 s of stopping";
 }
 
-// A walker leaving the laser's field of view across its edge: the last scans see part of their
-// outline, whose centre lags behind the body more in every scan. As whole-body detections, those
-// bend the track's velocity, which it then coasts on unseen (the paper corridor's seed 7: 0.4 m/s
-// sideways, predicted away from where the person walked into the robot); known to lie at the edge
-// (TrackerInput::in_view), they move the position only and the track coasts on the walker's
-// velocity.
-TEST(TrackTracker, AWalkerLeavingTheFieldAcrossItsEdgeCoastsOnItsTrueVelocity) {
-  constexpr double kFieldEdgeRad = 1.2, kViewMarginRad = 15.0 * kPi / 180.0;  // as the pipeline's in_view
-  const Vec2 v(0.0, 1.0);
-  const auto coasted_velocity_error = [&](bool edge_known) {
-    std::mt19937_64 rng(12);
-    Tracker tracker;
-    Vec2 velocity = Vec2::Constant(std::numeric_limits<double>::quiet_NaN());
-    int unseen_scans = 0;
-    for (int k = 0; k < 130; ++k) {  // 5.2 s: the walker is out of the field from ~4.5 s
-      const double t = k * 0.04;
-      TrackerInput in;
-      in.t_ns = k * kScanPeriodNs;
-      for (const Vec2& p :
-           Scan({0, 0}, {{Vec2(1.2, -1.0) + v * t, 0.2}}, {}, kBeamStepRad, kMaxRangeM, kRangeSigmaM, rng))
-        if (std::atan2(p.y(), p.x()) <= kFieldEdgeRad) in.laser_points_m.push_back(p);
-      if (edge_known)
-        in.in_view = [&](const Vec2& p) {
-          return std::atan2(p.y(), p.x()) <= kFieldEdgeRad - kViewMarginRad;
-        };
-      const TrackerResult r = tracker.Update(in);
-      EXPECT_EQ(r.tracks.size(), 1u) << t;
-      if (r.tracks.size() == 1) velocity = r.tracks[0].velocity_mps;
-      unseen_scans += in.laser_points_m.empty() ? 1 : 0;
-    }
-    EXPECT_GT(unseen_scans, 10);
-    return (velocity - v).norm();
-  };
-  const double error = coasted_velocity_error(true), error_as_whole = coasted_velocity_error(false);
-  EXPECT_LT(error, 0.05) << "as whole bodies: " << error_as_whole;
-  EXPECT_GT(error_as_whole, 0.1) << "at the edge: " << error;
-}
-
 TEST(TrackTracker, OptionsNameTheFieldAndTimeMustIncrease) {
   TrackerOptions o;
   o.gate_chi2 = 0.0;

@@ -26,7 +26,6 @@ template <typename O, typename F>
 void TrackerFields(O& o, F&& f) {
   f("accel_density", o.accel_density);
   f("measurement_sigma_m", o.measurement_sigma_m);
-  f("edge_measurement_sigma_m", o.edge_measurement_sigma_m);
   f("initial_speed_sigma_mps", o.initial_speed_sigma_mps);
   f("gate_chi2", o.gate_chi2);
   f("max_association_distance_m", o.max_association_distance_m);

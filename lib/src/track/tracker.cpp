@@ -54,8 +54,6 @@ void TrackerOptions::Validate() const {
   detection.Validate();
   RequirePositive(accel_density, "accel_density");
   RequirePositive(measurement_sigma_m, "measurement_sigma_m");
-  if (!(edge_measurement_sigma_m >= measurement_sigma_m) || !std::isfinite(edge_measurement_sigma_m))
-    throw InputError("tracking.edge_measurement_sigma_m must be finite and >= measurement_sigma_m");
   RequirePositive(initial_speed_sigma_mps, "initial_speed_sigma_mps");
   RequirePositive(gate_chi2, "gate_chi2");
   RequirePositive(max_association_distance_m, "max_association_distance_m");
@@ -159,26 +157,20 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     s.track.t_ns = input.t_ns;
   }
 
-  // Gated global nearest neighbour. A detection outside the view (cut by the field's edge) is
-  // weighted by its larger error, in the gate and in the update.
+  // Gated global nearest neighbour.
+  const double r2 = o.measurement_sigma_m * o.measurement_sigma_m;
+  const Mat2 R = r2 * Mat2::Identity();
   const int nt = static_cast<int>(slots_.size()), nd = static_cast<int>(dets.size());
-  std::vector<Mat2> R(static_cast<size_t>(nd));
-  std::vector<char> at_edge(static_cast<size_t>(nd), 0);
-  for (int j = 0; j < nd; ++j) {
-    at_edge[static_cast<size_t>(j)] =
-        input.in_view && !input.in_view(dets[static_cast<size_t>(j)].position_m);
-    const double sigma = at_edge[static_cast<size_t>(j)] ? o.edge_measurement_sigma_m : o.measurement_sigma_m;
-    R[static_cast<size_t>(j)] = sigma * sigma * Mat2::Identity();
-  }
   const double forbidden = std::numeric_limits<double>::infinity();
   std::vector<double> cost(static_cast<size_t>(nt) * static_cast<size_t>(nd), forbidden);
   for (int i = 0; i < nt; ++i) {
     const Track& t = slots_[static_cast<size_t>(i)].track;
+    const Mat2 S = t.position_covariance() + R;
+    const Eigen::LLT<Mat2> llt(S);
     for (int j = 0; j < nd; ++j) {
       const Vec2 nu = dets[static_cast<size_t>(j)].position_m - t.position_m;
       if (nu.norm() > o.max_association_distance_m) continue;
-      const Mat2 S = t.position_covariance() + R[static_cast<size_t>(j)];
-      const double d2 = nu.dot(S.llt().solve(nu));
+      const double d2 = nu.dot(llt.solve(nu));
       if (d2 <= o.gate_chi2) cost[static_cast<size_t>(i) * static_cast<size_t>(nd) + static_cast<size_t>(j)] = d2;
     }
   }
@@ -202,16 +194,11 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     H(0, 0) = 1.0;
     H(1, 1) = 1.0;
     const Mat4& P = s.track.covariance;
-    const Mat2& Rj = R[static_cast<size_t>(j)];
-    const Mat2 S = H * P * H.transpose() + Rj;
-    Eigen::Matrix<double, 4, 2> K = P * H.transpose() * S.inverse();
-    // A detection cut by the field's edge moves the position, never the velocity: its centre lags
-    // the body more in every scan as the body leaves, which the full gain reads as a turn. (The
-    // Joseph form below is the covariance of any gain.)
-    if (at_edge[static_cast<size_t>(j)]) K.bottomRows<2>().setZero();
+    const Mat2 S = H * P * H.transpose() + R;
+    const Eigen::Matrix<double, 4, 2> K = P * H.transpose() * S.inverse();
     const Vec4 x = StateOf(s.track) + K * (d.position_m - s.track.position_m);
     const Mat4 IKH = Mat4::Identity() - K * H;
-    Mat4 Pn = IKH * P * IKH.transpose() + K * Rj * K.transpose();
+    Mat4 Pn = IKH * P * IKH.transpose() + K * R * K.transpose();
     s.track.covariance = 0.5 * (Pn + Pn.transpose());
     SetState(&s.track, x);
     s.track.radius_m += o.radius_smoothing * (d.radius_m - s.track.radius_m);
@@ -236,8 +223,7 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     s.track.position_m = d.position_m;
     s.track.velocity_mps = Vec2::Zero();
     s.track.covariance = Mat4::Zero();
-    s.track.covariance(0, 0) = R[static_cast<size_t>(j)](0, 0);
-    s.track.covariance(1, 1) = R[static_cast<size_t>(j)](1, 1);
+    s.track.covariance(0, 0) = s.track.covariance(1, 1) = r2;
     s.track.covariance(2, 2) = s.track.covariance(3, 3) = o.initial_speed_sigma_mps * o.initial_speed_sigma_mps;
     s.track.radius_m = d.radius_m;
     s.track.sources = d.sources;

@@ -48,13 +48,6 @@ struct TrackerOptions {
   DetectionOptions detection;            ///< segmentation, wall rejection, leg pairing
   double accel_density = 1.0;            ///< m^2/s^3; white-acceleration spectral density of the constant-velocity model (a walker changing speed by ~1 m/s within ~1 s)
   double measurement_sigma_m = 0.08;     ///< metres, per axis; a detection's position error (legs swing about the body's centre)
-  /// metres, per axis, >= measurement_sigma_m; the position error of a detection outside
-  /// TrackerInput::in_view (at the edge of the sensors' field, within the view's margin): a body
-  /// cut by the field's edge shows part of its outline, whose centre is off by up to its radius.
-  /// Such a detection updates the track's position only, never its velocity: as full detections,
-  /// the last scans before a walker left the field bent its velocity (0.4 m/s sideways on the paper
-  /// corridor's seed 7), which it then coasted on.
-  double edge_measurement_sigma_m = 0.25;
   double initial_speed_sigma_mps = 1.0;  ///< m/s, per axis; velocity uncertainty of a new track (people walk at 0..1.5 m/s)
   double gate_chi2 = 9.21;               ///< squared Mahalanobis gate (chi-square, 2 dof, 99 %)
   double max_association_distance_m = 1.0;  ///< metres; no detection further than this from a track's prediction is associated with it, whatever its covariance
