@@ -144,7 +144,10 @@ for rb in sorted({r["robot"] for r in kept}):
     kf = [r for r in kept if r["robot"] == rb and not r["success"]]
     md += ["", f"## Failures ({label[rb]}, kept from the previous csv)", ""]
     md += [f"- world {r['world']} at {r['v_max']} m/s{' (hard)' if r['hard'] else ''}: {'collided' if r['collided'] else 'timed out'}" for r in kf] or ["- none"]
-os.makedirs(os.path.join(results, "figures", "barn"), exist_ok=True)
+fig_dir = os.path.join(results, "figures", "barn")
+os.makedirs(fig_dir, exist_ok=True)
+for f in os.listdir(fig_dir):  # this robot's figures are this run's failures only
+    if f.startswith(f"barn_{robot}_") and f.endswith(".png"): os.remove(os.path.join(fig_dir, f))
 for r in fails[:16]:
     src = os.path.join(work, robot, f"run_{r['world']}_v{r['v_max']:g}", "run.png")
     if not os.path.exists(src): src = os.path.join(work, robot, f"run_{r['world']}_v{r['v_max']}", "run.png")
