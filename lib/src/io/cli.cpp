@@ -13,8 +13,11 @@
 #include "fusion/core/error.hpp"
 
 namespace fusion::io {
+namespace {
 
-std::string OneLine(const std::string& text) {
+// `text` with every control character (a newline, a NUL, ... of a value quoted from a hostile file
+// or argument) written as \xNN: the tool's message stays one line of printable bytes.
+std::string Printable(const std::string& text) {
   std::string out;
   out.reserve(text.size());
   for (const char ch : text) {
@@ -31,6 +34,8 @@ std::string OneLine(const std::string& text) {
   return out;
 }
 
+}  // namespace
+
 int RunTool(const std::string& tool, const std::function<int()>& body) {
   // OpenCV's own log lines ("[ WARN:0@...]", "[ERROR:0@...]") are not the tool's: its failures
   // reach the user as the tool's one line.
@@ -38,23 +43,23 @@ int RunTool(const std::string& tool, const std::function<int()>& body) {
   try {
     return body();
   } catch (const Error& e) {
-    std::cerr << tool << ": " << OneLine(e.what()) << std::endl;
+    std::cerr << tool << ": " << Printable(e.what()) << std::endl;
     return static_cast<int>(e.code());
   } catch (const InternalError& e) {
-    std::cerr << tool << ": " << OneLine(e.what()) << std::endl;
+    std::cerr << tool << ": " << Printable(e.what()) << std::endl;
     return static_cast<int>(ExitCode::kInternal);
   } catch (const std::filesystem::filesystem_error& e) {
     // What the file system refused (a symlink loop, a name longer than it allows, no access):
     // the path is the user's input or output, not a bug of the tool.
     std::string paths = e.path1().string();
     if (!e.path2().empty()) paths += " -> " + e.path2().string();
-    std::cerr << tool << ": " << OneLine(paths) << ": " << e.code().message() << std::endl;
+    std::cerr << tool << ": " << Printable(paths) << ": " << e.code().message() << std::endl;
     return static_cast<int>(ExitCode::kInvalidInput);
   } catch (const cv::Exception& e) {
-    std::cerr << tool << ": internal error (OpenCV): " << e.err << std::endl;
+    std::cerr << tool << ": internal error (OpenCV): " << Printable(e.err) << std::endl;
     return static_cast<int>(ExitCode::kInternal);
   } catch (const std::exception& e) {
-    std::cerr << tool << ": internal error: " << OneLine(e.what()) << std::endl;
+    std::cerr << tool << ": internal error: " << Printable(e.what()) << std::endl;
     return static_cast<int>(ExitCode::kInternal);
   }
 }
