@@ -216,7 +216,9 @@ int RunLidarOnly(const Args& args, const io::LogDir& log, const project::Project
         "gets its costmap (static and LiDAR layers) with --costmap");
   io::OutputDir out(args.out, out_options);
   io::Rig rig = log.rig;
-  apps::WriteCostmapOutput(args.costmap, log, options, out.path(), args.quiet, &rig);
+  apps::CostmapArgs costmap_args = args.costmap;
+  costmap_args.laser = args.scan;  // the control laser (the tracker's clock); "" = the rig's first
+  apps::WriteCostmapOutput(costmap_args, log, options, out.path(), args.quiet, &rig);
   io::WriteRig(out.path() / "rig.yaml", rig);
   out.Commit();
   if (!args.quiet)

@@ -279,6 +279,14 @@ TEST(LidarLogs, ThreeLasersGiveOneCostmapAndAMissingMountIsNamed) {
   // synchronised), 99.9 % of the midpoints free.
   EXPECT_GT(Fraction(lidar, ends, 100), 0.55) << "the walls, occupied";
   EXPECT_GT(Fraction(lidar, mids, 0), 0.9) << "the corridors, free";
+  // --scan names the control laser of a LiDAR-only log too: one that is not there is refused.
+  ASSERT_EQ(test::RunCommand(Tool("fusion-project") + " --log " + log.string() + " --out " +
+                                 (dir / "c").string() + " --costmap --quiet --scan rear_scan",
+                             &output),
+            2)
+      << output;
+  EXPECT_NE(output.find("rear_scan"), std::string::npos) << output;
+  EXPECT_FALSE(fs::exists(dir / "c"));
 
   // The right laser's mount missing from the rig: named, nothing written.
   io::WriteTextFile(log / "rig.yaml",
