@@ -255,10 +255,7 @@ bool Navigator::ReplanAroundStall(const PlannerInput& in, PlannerOutput& out) {
   pending_request_t_.reset();
   out.replan_request.reset();
   out.replanned = true;
-  stuck_since_.reset();
-  progress_anchor_ = pos;
-  progress_t_ = in.t_ns;
-  oscillation_.Reset();
+  ResetProgress(pos, in.t_ns);
   char where[64];
   std::snprintf(where, sizeof where, "(%.2f, %.2f)", spot->x(), spot->y());
   out.event = "stalled: re-planned around " + std::string(where);
@@ -488,11 +485,15 @@ bool Navigator::BackoffIsFree(const PlannerInput& in) const {
               .contact;
 }
 
-void Navigator::StartRecovery(const PlannerInput& in, PlannerOutput& out) {
+void Navigator::ResetProgress(const Vec2& pos, TimeNs t_ns) {
   stuck_since_.reset();
-  progress_anchor_ = in.pose_map.translation();
-  progress_t_ = in.t_ns;
+  progress_anchor_ = pos;
+  progress_t_ = t_ns;
   oscillation_.Reset();
+}
+
+void Navigator::StartRecovery(const PlannerInput& in, PlannerOutput& out) {
+  ResetProgress(in.pose_map.translation(), in.t_ns);
   ++recovery_attempts_;
   if (recovery_attempts_ > options_.max_recovery_attempts) {
     state_ = NavState::kFailed;
@@ -522,10 +523,7 @@ void Navigator::EndRecovery(const PlannerInput& in, PlannerOutput& out, const st
   state_ = NavState::kTracking;
   recovery_end_ = in.pose_map.translation();
   last_plan_t_.reset();  // re-plan at once
-  stuck_since_.reset();
-  progress_anchor_ = in.pose_map.translation();
-  progress_t_ = in.t_ns;
-  oscillation_.Reset();
+  ResetProgress(in.pose_map.translation(), in.t_ns);
   out.event = why;
 }
 
@@ -557,8 +555,7 @@ std::string Navigator::RetryReason(const PlannerInput& in) const {
   if (failed_off_map_) {
     GridView moved_map = *failed_off_map_;
     moved_map.origin_m += shift;
-    const Eigen::Vector2i c = moved_map.CellOf(goal_.translation());
-    goal_may_be_on_map = moved_map.Contains(c.x(), c.y());
+    goal_may_be_on_map = moved_map.Contains(goal_.translation());
   }
   if (shift.norm() >= options_.failed_retry_distance_m && goal_may_be_on_map) {
     std::snprintf(why, sizeof why, "moved %.2f m", shift.norm());
@@ -658,18 +655,14 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     if (why.empty()) return finish(Brake(in.velocity));
     if (!Replan(in, out)) {
       const GridView& whole = GlobalGrid(in);  // made by Replan
-      const Eigen::Vector2i goal_cell = whole.CellOf(goal_.translation());
-      MarkFailed(in, whole.Contains(goal_cell.x(), goal_cell.y()) ? nullptr : &whole);
+      MarkFailed(in, whole.Contains(goal_.translation()) ? nullptr : &whole);
       out.event = "failed: retried (" + why + "): " + out.event;
       return finish(Brake(in.velocity));
     }
     state_ = NavState::kTracking;
     recovery_attempts_ = 0;
     keepouts_.clear();
-    stuck_since_.reset();
-    progress_anchor_ = pos;
-    progress_t_ = in.t_ns;
-    oscillation_.Reset();
+    ResetProgress(pos, in.t_ns);
     out.event = "retried (" + why + "): re-planned";
   }
   if (state_ == NavState::kReached) return finish(Brake(in.velocity));
@@ -771,11 +764,9 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
     if (have_path && !why.empty()) out.event = why + ": re-planned";
     // A goal off the map: no recovery brings it onto it (a rolling window holds it again only
     // once the robot has moved, and then the failed state tries again).
-    const GridView& whole = GlobalGrid(in);  // made by Replan already
-    const Eigen::Vector2i goal_cell = whole.CellOf(goal_.translation());
-    if (!have_path && !whole.Contains(goal_cell.x(), goal_cell.y())) {
+    if (!have_path && !GlobalGrid(in).Contains(goal_.translation())) {  // GlobalGrid: made by Replan
       state_ = NavState::kFailed;
-      MarkFailed(in, &whole);
+      MarkFailed(in, &GlobalGrid(in));
       out.event = "failed: " + out.event;
       return finish(Brake(in.velocity));
     }

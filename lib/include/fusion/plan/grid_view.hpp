@@ -35,6 +35,11 @@ struct GridView {
     return {static_cast<int>(std::floor((p_map.x() - origin_m.x()) / resolution_m)),
             static_cast<int>(std::floor((p_map.y() - origin_m.y()) / resolution_m))};
   }
+  /// Whether a map-frame point lies on the grid.
+  bool Contains(const Vec2& p_map) const {
+    const Eigen::Vector2i c = CellOf(p_map);
+    return Contains(c.x(), c.y());
+  }
   Vec2 CellCenter(int col, int row) const {
     return {origin_m.x() + (col + 0.5) * resolution_m, origin_m.y() + (row + 0.5) * resolution_m};
   }

@@ -203,6 +203,8 @@ class Navigator {
   bool Replan(const PlannerInput& in, PlannerOutput& out);
   bool ReplanAroundStall(const PlannerInput& in, PlannerOutput& out);
   void StartRecovery(const PlannerInput& in, PlannerOutput& out);
+  /// Progress is measured afresh from `pos` at t_ns (no stall, no oscillation so far).
+  void ResetProgress(const Vec2& pos, TimeNs t_ns);
   Velocity Limit(const Velocity& desired, const Velocity& current) const;
   Velocity Brake(const Velocity& current) const;
   double FreeDirection(const PlannerInput& in, const Vec2& toward_map) const;
