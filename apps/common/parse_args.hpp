@@ -3,9 +3,6 @@
 // input files and folders checked with what the file system said (a symlink loop, a name
 // longer than the file system allows), not CLI11's "File does not exist" for every failure.
 #include <CLI/CLI.hpp>
-
-#include <cerrno>
-#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -73,7 +70,6 @@ inline CLI::Validator InRange(double lo, double hi, const std::string& unit, boo
   return CLI::Validator(
       [=](std::string& s) -> std::string {
         char* end = nullptr;
-        errno = 0;
         const double v = std::strtod(s.c_str(), &end);
         if (s.empty() || end != s.c_str() + s.size()) return "'" + s + "' is not a number";
         if (!(lo_open ? v > lo : v >= lo) || !(v <= hi)) return s + " is not in " + range;
