@@ -67,11 +67,8 @@ Pose2 ParseGoal(const std::string& text) {
   return {v[0], v[1], v.size() == 3 ? v[2] : 0.0};
 }
 
-struct Tick {
-  TimeNs t_ns = 0;
-  Pose2 pose;
-  plan::Velocity measured;
-  plan::PlannerOutput out;
+// A replay tick and the logged command of its instant.
+struct Tick : pipeline::LogReplay::Tick {
   std::optional<io::CmdVelRecord> logged;
 };
 
@@ -161,14 +158,9 @@ int Run(const Args& a) {
   // Reported at once, not replayed tick after tick with recoveries the logged robot never drove.
   if (const auto why = replay.WhyGoalIsNeverInCostmap(goal.translation()))
     throw UnsolvableError("--goal " + a.goal + ": " + *why);
-  std::vector<io::OdometryRecord> odometry;
-  for (const auto& s : log.Streams(io::StreamType::kOdometry)) {
-    odometry = io::ReadOdometryStream(log.StreamDir(s));
-    break;
-  }
   std::vector<io::CmdVelRecord> logged_cmd;
   if (log.HasStream("cmd_vel")) logged_cmd = io::ReadCmdVelStream(log.StreamDir("cmd_vel"));
-  const std::vector<TimeNs> odom_t = io::Timestamps(odometry), cmd_t = io::Timestamps(logged_cmd);
+  const std::vector<TimeNs> cmd_t = io::Timestamps(logged_cmd);
 
   const TimeNs period_ns = SecondsToNs(1.0 / a.rate_hz);
   if (replay.end_time() <= replay.start_time()) {
@@ -180,24 +172,10 @@ int Run(const Args& a) {
   std::vector<Tick> ticks;
   ticks.reserve(n_ticks);
   for (std::size_t i = 0; i < n_ticks; ++i) {
-    Tick tick;
-    tick.t_ns = replay.start_time() + static_cast<TimeNs>(i) * period_ns;
-    replay.AdvanceTo(tick.t_ns);
-    tick.pose = replay.PoseAt(tick.t_ns);
-    // The logged velocity: odometry when there is one, else the pose's finite difference.
-    if (const auto k = LatestNotNewer(odom_t, tick.t_ns, 5 * period_ns)) {
-      tick.measured = {odometry[*k].v_mps, odometry[*k].omega_radps};
-    } else if (i > 0) {
-      const Pose2 prev = replay.PoseAt(tick.t_ns - period_ns);
-      const double dt = NsToSeconds(period_ns);
-      const Vec2 d = tick.pose.translation() - prev.translation();
-      const double forward = std::cos(prev.theta) * d.x() + std::sin(prev.theta) * d.y();
-      tick.measured = {forward / dt, WrapAngle(tick.pose.theta - prev.theta) / dt};
-    }
+    // The logged pose and velocity (odometry's twist, else the pose's finite difference).
+    Tick tick{replay.PlanAt(replay.start_time() + static_cast<TimeNs>(i) * period_ns, period_ns),
+              std::nullopt};
     if (const auto k = LatestNotNewer(cmd_t, tick.t_ns, 5 * period_ns)) tick.logged = logged_cmd[*k];
-    std::optional<plan::PlannerOutput> planned = replay.robot().Plan(tick.t_ns, tick.pose, tick.measured);
-    FUSION_CHECK(planned.has_value(), "the replay's pipeline has a goal and a costmap");
-    tick.out = std::move(*planned);
     ticks.push_back(std::move(tick));
     progress.Update(i + 1);
   }

@@ -103,6 +103,26 @@ plan::NavigatorOptions ClosedLoopOptions::RobotNavigator() const {
   return nav;
 }
 
+pipeline::PipelineOptions ClosedLoopOptions::RobotPipelineOptions(const World& world) const {
+  pipeline::PipelineOptions po;
+  po.projection = projection;
+  po.projection.max_height_m = robot_height_m;  // what can hit the robot; the camera layer's band
+  po.costmap = costmap;
+  if (!static_map) {
+    // Rolling window: large enough to hold the goal from the start.
+    const double reach = (world.goal.translation() - world.start.translation()).norm();
+    po.costmap.window_m = std::max(po.costmap.window_m, 2.0 * reach + 4.0);
+  }
+  po.cloud_stride_px = std::max(1, kFullResolutionCloudStridePx / depth_decimation);
+  po.distance = distance;
+  po.local_window_m = local_window_m;
+  po.background_replan = false;  // deterministic: re-plans in the tick
+  po.navigator = RobotNavigator();
+  po.track_people = predict_people;
+  po.tracking = tracking;
+  return po;
+}
+
 void ClosedLoopOptions::Validate() const {
   auto positive = [](double x) { return x > 0.0 && std::isfinite(x); };
   Require(positive(robot_radius_m), "robot_radius_m must be > 0");
@@ -190,23 +210,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   std::mt19937_64 scan_rng = RngFor(options.seed, laser);
 
   // ---- The robot: its pipeline (fusion::pipeline, exactly what fusion_node runs) -------------
-  pipeline::PipelineOptions po;
-  po.projection = options.projection;
-  po.projection.max_height_m = options.robot_height_m;  // what can hit the robot; the camera layer's band
-  po.costmap = options.costmap;
-  if (!options.static_map) {
-    // Rolling window: large enough to hold the goal from the start.
-    const double reach = (world.goal.translation() - world.start.translation()).norm();
-    po.costmap.window_m = std::max(po.costmap.window_m, 2.0 * reach + 4.0);
-  }
-  po.cloud_stride_px = std::max(1, kFullResolutionCloudStridePx / options.depth_decimation);
-  po.distance = options.distance;
-  po.local_window_m = options.local_window_m;
-  po.background_replan = false;  // deterministic: re-plans in the tick
-  po.navigator = options.RobotNavigator();
-  po.track_people = options.predict_people;
-  po.tracking = options.tracking;
-  pipeline::RobotPipeline robot(po);
+  pipeline::RobotPipeline robot(options.RobotPipelineOptions(world));
   if (options.static_map) robot.SetStaticMap(*options.static_map);
   robot.SetGoal(world.goal);
   const plan::NavigatorOptions& nav_options = robot.options().navigator;
@@ -264,6 +268,8 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   result.trajectory.push_back({t, pose});
   std::vector<RobotState> states{{t, pose, 0.0, 0.0}};  // the judge's record, for the escape analysis
   int hit_object = -1;
+  // The velocity the robot measures: its first odometry stream's last twist (the truth without one).
+  std::optional<plan::Velocity> odometry_twist;
 
   // Judges the pose at time t; returns true when the run ends.
   auto judge = [&]() {
@@ -308,15 +314,21 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   bool done = judge();
   while (!done) {
     // ---- Events at t ----
-    if (pose_s.Due(t)) {
+    const bool robot_input = scan_s.Due(t) || depth_s.Due(t) || control_s.Due(t);
+    if (pose_s.Due(t) || (robot_input && options.pose_at_robot_inputs)) {
       tm.motion_s += Since(tic);
       for (const std::string& name : pose_streams) obs.OnPose(name, {t, pose});
-      pose_s.Advance();
+      if (pose_s.Due(t)) pose_s.Advance();
       tm.observers_s += Since(tic);
     }
     if (odom_s.Due(t)) {
       tm.motion_s += Since(tic);
-      for (size_t i = 0; i < odom_streams.size(); ++i) obs.OnOdometry(odom_streams[i], odom_sims[i].Step(t, pose, odom_rngs[i]));
+      for (size_t i = 0; i < odom_streams.size(); ++i) {
+        const io::OdometryRecord r =
+            odom_sims[i].Step(t, pose, velocity.v_mps, velocity.omega_radps, odom_rngs[i]);
+        if (i == 0) odometry_twist = plan::Velocity{r.v_mps, r.omega_radps};
+        obs.OnOdometry(odom_streams[i], r);
+      }
       odom_s.Advance();
       tm.observers_s += Since(tic);
     }
@@ -371,11 +383,11 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
       ControlTick tick;
       tick.t_ns = t;
       tick.pose_world = pose;
-      tick.velocity = velocity;
+      tick.velocity = odom_streams.empty() ? velocity : odometry_twist.value_or(plan::Velocity{});
       if (options.controller == Controller::kConstantCommand) {
         command = options.constant_command;
         tick.state = "open_loop";
-      } else if (const std::optional<plan::PlannerOutput> po_out = robot.Plan(t, pose, velocity)) {
+      } else if (const std::optional<plan::PlannerOutput> po_out = robot.Plan(t, pose, tick.velocity)) {
         const plan::PlannerOutput& po = *po_out;
         command = po.command;
         const bool recovering = po.state == plan::NavState::kRecoveryRotate || po.state == plan::NavState::kRecoveryBackoff;

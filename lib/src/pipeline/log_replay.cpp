@@ -61,6 +61,7 @@ Pose2 InterpolateTrajectory(const std::vector<io::PoseRecord>& traj, TimeNs t) {
   const auto it = std::upper_bound(traj.begin(), traj.end(), t, [](TimeNs a, const io::PoseRecord& r) { return a < r.t_ns; });
   const io::PoseRecord& b = *it;
   const io::PoseRecord& a = *(it - 1);
+  if (a.t_ns == t) return a.pose;  // exactly what was logged (WrapAngle may move an angle by an ulp)
   const double s = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
   return {a.pose.x + s * (b.pose.x - a.pose.x), a.pose.y + s * (b.pose.y - a.pose.y),
           WrapAngle(a.pose.theta + s * WrapAngle(b.pose.theta - a.pose.theta))};
@@ -136,11 +137,19 @@ LogReplay::LogReplay(const io::LogDir& log, const PipelineOptions& options, cons
   const TransformTree tree = log.rig.Tree();
   const std::string& base = sources_.base_frame;
 
+  const auto odometry_streams = log.Streams(io::StreamType::kOdometry);
+  if (!odometry_streams.empty()) {
+    odometry_ = io::ReadOdometryStream(log.StreamDir(odometry_streams.front()));
+    odometry_t_ = io::Timestamps(odometry_);
+  }
   if (sources_.map_poses) {
     poses_ = io::ReadPoseStream(log.StreamDir(sources_.pose_stream));
   } else if (!sources_.stationary) {
-    for (const auto& r : io::ReadOdometryStream(log.StreamDir(sources_.pose_stream)))
-      poses_.push_back({r.t_ns, r.pose});
+    const std::vector<io::OdometryRecord> odometry =
+        sources_.pose_stream == (odometry_streams.empty() ? "" : odometry_streams.front())
+            ? odometry_
+            : io::ReadOdometryStream(log.StreamDir(sources_.pose_stream));
+    for (const auto& r : odometry) poses_.push_back({r.t_ns, r.pose});
   }
   if (poses_.empty() && !sources_.stationary)
     throw UnsolvableError(io::DataCsv(log.StreamDir(sources_.pose_stream)).string() +
@@ -210,6 +219,31 @@ LogReplay::LogReplay(LogReplay&&) noexcept = default;
 LogReplay& LogReplay::operator=(LogReplay&&) noexcept = default;
 
 Pose2 LogReplay::PoseAt(TimeNs t) const { return InterpolateTrajectory(poses_, t); }
+
+plan::Velocity LogReplay::VelocityAt(TimeNs t, TimeNs period_ns) const {
+  FUSION_CHECK(period_ns > 0, "LogReplay::VelocityAt: the period must be > 0");
+  if (const auto k = LatestNotNewer(odometry_t_, t, 5 * period_ns))
+    return {odometry_[*k].v_mps, odometry_[*k].omega_radps};
+  if (t - period_ns < start_) return {};
+  const Pose2 now = PoseAt(t), prev = PoseAt(t - period_ns);
+  const double dt = NsToSeconds(period_ns);
+  const Vec2 d = now.translation() - prev.translation();
+  const double forward = std::cos(prev.theta) * d.x() + std::sin(prev.theta) * d.y();
+  return {forward / dt, WrapAngle(now.theta - prev.theta) / dt};
+}
+
+LogReplay::Tick LogReplay::PlanAt(TimeNs t, TimeNs period_ns) {
+  FUSION_CHECK(robot_->has_goal(), "LogReplay::PlanAt: set a goal first");
+  AdvanceTo(t);
+  Tick tick;
+  tick.t_ns = t;
+  tick.pose = PoseAt(t);
+  tick.measured = VelocityAt(t, period_ns);
+  std::optional<plan::PlannerOutput> out = robot_->Plan(t, tick.pose, tick.measured);
+  FUSION_CHECK(out.has_value(), "the replay's pipeline has a goal and a costmap");
+  tick.out = std::move(*out);
+  return tick;
+}
 
 std::vector<Pose2> LogReplay::PathSoFar() const {
   std::vector<Pose2> path;

@@ -74,6 +74,14 @@ io::OdometryRecord OdometrySimulator::Step(TimeNs t, const Pose2& true_pose_worl
   return rec;
 }
 
+io::OdometryRecord OdometrySimulator::Step(TimeNs t, const Pose2& true_pose_world, double true_v_mps,
+                                           double true_omega_radps, std::mt19937_64& rng) {
+  io::OdometryRecord rec = Step(t, true_pose_world, rng);
+  rec.v_mps = true_v_mps;
+  rec.omega_radps = true_omega_radps;
+  return rec;
+}
+
 std::vector<io::OdometryRecord> SimulateOdometry(const std::vector<io::PoseRecord>& truth,
                                                  const OdometryNoiseOptions& options, std::mt19937_64& rng) {
   OdometrySimulator sim(options);

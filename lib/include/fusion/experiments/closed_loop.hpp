@@ -5,7 +5,15 @@
 // object fusion_node drives: projection, multilayer costmap, distance field, navigator), whose
 // commands move the robot. Nothing of the pipeline is re-implemented here. Never on the ground
 // truth: the truth is only used to render the sensors, to move the people and to judge the run
-// (evaluation.hpp); the pose given to the pipeline is the true pose, standing in for localisation.
+// (evaluation.hpp); the pose given to the pipeline is the true pose, standing in for localisation,
+// and its velocity is what the rig's first odometry stream last reported (the wheel encoders'
+// twist, as fusion_node takes it; the true velocity for a rig without odometry).
+//
+// The log of a run (RunLogWriter) holds everything the pipeline was given: each scan and depth
+// frame as rendered, a pose record at every instant the pipeline was given a pose, the odometry it
+// took its velocity from. So pipeline::LogReplay, with RobotPipelineOptions(world) and the same
+// static map, drives the same pipeline to the same commands, bit for bit
+// (tests/experiments/test_sim_replay.cpp).
 //
 // Timing (log clock, nanoseconds, t = 0 at the start): every stream has its own rate; events at
 // the same instant run in the order pose, odometry, scan, depth, control, so a control tick sees
@@ -31,6 +39,7 @@
 #include "fusion/experiments/evaluation.hpp"
 #include "fusion/io/map.hpp"
 #include "fusion/io/streams.hpp"
+#include "fusion/pipeline/robot_pipeline.hpp"
 #include "fusion/plan/navigator.hpp"
 #include "fusion/project/projection.hpp"
 #include "fusion/sim/sensors.hpp"
@@ -87,6 +96,10 @@ struct ClosedLoopOptions {
   double depth_rate_hz = 30.0;       ///< depth frames per second, every depth sensor at the same instants
   double odometry_rate_hz = 50.0;    ///< odometry records per second
   double pose_rate_hz = 50.0;        ///< ground-truth pose records per second
+  /// Also a pose record at every instant the robot's pipeline is given a pose (each scan, depth
+  /// frame and control tick), so that a replay of the log gives it exactly those poses (the
+  /// pose stream is then up to ~100 Hz with the default rates).
+  bool pose_at_robot_inputs = true;
   /// Render the depth cameras at all. false is only valid with PlannerMode::kLidar (then nothing
   /// is rendered for them: the fast mode of map benchmarks).
   bool render_depth = true;
@@ -100,7 +113,9 @@ struct ClosedLoopOptions {
   bool render_depth_ahead = true;
   ScanOptions scan;                  ///< the LiDAR model (its beams must match the rig's laser)
   DepthNoiseOptions depth;           ///< the depth model of every depth camera
-  OdometryNoiseOptions odometry;     ///< wheel odometry errors (logged; the planner uses the pose)
+  /// Wheel odometry errors: the odometry stream's pose drifts with them (logged; the robot uses
+  /// the true pose); its twist (the true velocity) is the velocity the planner is given.
+  OdometryNoiseOptions odometry;
   /// The depth-to-points projection (flying-pixel filter etc.). Its height band is widened to
   /// keep floor points: the camera layer needs them as evidence of free space.
   project::ProjectionOptions projection;
@@ -114,6 +129,11 @@ struct ClosedLoopOptions {
   std::optional<io::OccupancyGrid> static_map;
   std::uint64_t seed = 1;            ///< seeds every random draw
 
+  /// The robot's pipeline in `world`: the options above mapped onto pipeline::PipelineOptions
+  /// (the camera layer's band up to robot_height_m, a rolling window that holds the goal from the
+  /// start, the cloud stride of the decimated cameras, re-plans in the tick: deterministic).
+  pipeline::PipelineOptions RobotPipelineOptions(const World& world) const;
+
   /// Throws InputError naming the broken rule.
   void Validate() const;
 };
@@ -122,7 +142,7 @@ struct ClosedLoopOptions {
 struct ControlTick {
   TimeNs t_ns = 0;
   Pose2 pose_world;
-  plan::Velocity velocity;    ///< the robot's velocity at the tick
+  plan::Velocity velocity;    ///< the velocity the planner was given (the odometry's last twist)
   plan::Velocity command;     ///< the command sent
   std::string state;          ///< navigator state
   std::string event;          ///< navigator event ("" if none)

@@ -103,8 +103,26 @@ class LogReplay {
   /// Span of the scans and depth frames.
   TimeNs start_time() const { return start_; }
   TimeNs end_time() const { return end_; }
-  /// The robot's pose at t (pose frame), interpolated; clamped to the stream's ends.
+  /// The robot's pose at t (pose frame), interpolated; clamped to the stream's ends; a record's
+  /// own pose at its instant.
   Pose2 PoseAt(TimeNs t) const;
+  /// The robot's measured velocity at t, as the robot takes it: the twist of the log's first
+  /// odometry stream's latest record not newer than t and at most 5 control periods old; without
+  /// one, the pose's finite difference over [t - period_ns, t] (forward speed and turn rate;
+  /// zero when t - period_ns is before the log). period_ns > 0.
+  plan::Velocity VelocityAt(TimeNs t, TimeNs period_ns) const;
+
+  /// One control tick of a replay: everything up to t fed, then the pipeline plans at the
+  /// logged pose and measured velocity of t (what fusion-plan does at each tick, and what the
+  /// simulator's robot did at the same instant).
+  struct Tick {
+    TimeNs t_ns = 0;
+    Pose2 pose;               ///< PoseAt(t)
+    plan::Velocity measured;  ///< VelocityAt(t, period)
+    plan::PlannerOutput out;  ///< the navigator's output
+  };
+  /// Needs a goal (RobotPipeline::SetGoal); t never goes back (as AdvanceTo).
+  Tick PlanAt(TimeNs t, TimeNs period_ns);
   /// The pose records up to time() (the robot's path so far).
   std::vector<Pose2> PathSoFar() const;
   /// "pose" (its stream name) or the odometry stream's name ("" when stationary), and whether
@@ -131,6 +149,8 @@ class LogReplay {
   LogReplayOptions options_;
   ReplaySources sources_;
   std::vector<io::PoseRecord> poses_;
+  std::vector<io::OdometryRecord> odometry_;  // the first odometry stream (its twist: VelocityAt)
+  std::vector<TimeNs> odometry_t_;
   std::unique_ptr<Streams> streams_;
   std::unique_ptr<RobotPipeline> robot_;
   TimeNs start_ = 0, end_ = 0, time_ = 0;

@@ -148,6 +148,11 @@ class OdometrySimulator {
   /// The odometry record at t for the robot's true pose (world frame) at t. Times must increase.
   /// v and omega are the noisy increments over the step divided by its duration (0 at the first).
   io::OdometryRecord Step(TimeNs t, const Pose2& true_pose_world, std::mt19937_64& rng);
+  /// The same pose, with v and omega the wheel encoders' rates at t (what a driver publishes as
+  /// the twist, and what a robot takes as its velocity): the true body velocity. The odometry's
+  /// errors are those of its integrated pose; errors of the rates themselves are not modelled.
+  io::OdometryRecord Step(TimeNs t, const Pose2& true_pose_world, double true_v_mps, double true_omega_radps,
+                          std::mt19937_64& rng);
 
  private:
   OdometryNoiseOptions options_;
