@@ -387,6 +387,49 @@ TEST(TrackManagement, StandingIsNotMovingWalkingIsAndStoppingEndsIt) {
   EXPECT_LT(stopped_at, 7.5) << "not moving within 1.5 s of stopping";
 }
 
+TEST(TrackManagement, AnUnconfirmedWalkIsNotPredictedOnceItsTrackCoastsButAWalkerIs) {
+  // A track that met the early moving conditions at its last hit (maybe_moving) and is then no
+  // longer seen is not predicted as a moving obstacle while it coasts: that velocity came from a
+  // few hits (a static cylinder's centre shifting with the robot's viewpoint gives the same),
+  // extrapolated into a phantom. A track declared moving is kept predicted while it coasts.
+  for (const double walk_s : {0.3, 2.0}) {
+    std::mt19937_64 rng(4);
+    Tracker tracker;
+    const double stand_s = 1.5, speed = 0.8;
+    bool maybe_before_vanishing = false, moving_before_vanishing = false, maybe_while_coasting = false;
+    int coasting_updates = 0;
+    for (int k = 0; k < 100; ++k) {
+      const double t = k * 0.04;
+      const double walked = std::clamp(t - stand_s, 0.0, walk_s);
+      const bool seen = t < stand_s + walk_s;
+      TrackerInput in;
+      in.t_ns = k * kScanPeriodNs;
+      if (seen)
+        in.laser_points_m = Scan({0, 0}, {{Vec2(3.0, -0.5 + speed * walked), 0.2}}, {}, kBeamStepRad,
+                                 kMaxRangeM, kRangeSigmaM, rng);
+      const TrackerResult r = tracker.Update(in);
+      if (r.tracks.empty()) continue;
+      const Track& tr = r.tracks[0];
+      if (seen) {
+        maybe_before_vanishing = tr.maybe_moving;
+        moving_before_vanishing = tr.moving;
+      } else if (tr.misses > 0) {
+        ++coasting_updates;
+        if (tr.maybe_moving) maybe_while_coasting = true;
+      }
+    }
+    ASSERT_TRUE(maybe_before_vanishing) << "walk " << walk_s << " s";
+    ASSERT_GT(coasting_updates, 5);
+    if (walk_s < 1.0) {
+      EXPECT_FALSE(moving_before_vanishing) << "0.24 m walked: only the early evidence";
+      EXPECT_FALSE(maybe_while_coasting) << "the unconfirmed walk went on being predicted while unseen";
+    } else {
+      EXPECT_TRUE(moving_before_vanishing);
+      EXPECT_TRUE(maybe_while_coasting) << "a walker's track is predicted while it coasts";
+    }
+  }
+}
+
 TEST(TrackTracker, OptionsNameTheFieldAndTimeMustIncrease) {
   TrackerOptions o;
   o.gate_chi2 = 0.0;

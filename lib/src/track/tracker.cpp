@@ -389,7 +389,10 @@ void Tracker::Manage(const TrackerInput& input, TrackerResult& result,
       t.moving = false;
       s.moving_evidence_since = -1;
     }
-    t.maybe_moving = t.moving || s.early_evidence;
+    // The early evidence holds only while the track is seen: coasting, its velocity from a few
+    // hits (a static cylinder's centre shifting with the viewpoint gives as much) would be
+    // extrapolated into a phantom walker.
+    t.maybe_moving = t.moving || (s.early_evidence && hit);
   }
 }
 

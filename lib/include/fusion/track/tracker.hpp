@@ -73,7 +73,8 @@ struct TrackerOptions {
   double moving_on_duration_s = 0.3;     ///< seconds; the conditions for becoming moving must hold at every hit for this long (a mismatched detection's velocity spike decays faster)
   double moving_min_displacement_m = 0.35;  ///< metres; a track becomes moving only if it moved this far within the window (more than a furniture group's centre jumps when its legs are occluded in turn: ~0.2-0.3 m)
   /// metres; a track that meets every moving condition at a hit but with only this displacement
-  /// is maybe_moving: a planner may already treat it as a moving obstacle (caution costs little),
+  /// is maybe_moving while it is hit: a planner may already treat it as a moving obstacle (caution
+  /// costs little; once the track coasts it is not, as its velocity is then an extrapolation),
   /// while its map evidence is cleared only once it is moving (a chair whose centre jumps, taken
   /// for a walker, must not be erased). Must be <= moving_min_displacement_m.
   double early_min_displacement_m = 0.15;
@@ -98,7 +99,9 @@ struct Track {
   double radius_m = 0.0;                      ///< smoothed radius of its detections, metres
   TrackState state = TrackState::kTentative;
   bool moving = false;                        ///< the moving decision (see the file comment)
-  bool maybe_moving = false;  ///< moving, or its conditions met at the last hit with early_min_displacement_m
+  /// moving, or hit by this update and its conditions met with early_min_displacement_m (a
+  /// coasting track that is not moving is not maybe_moving)
+  bool maybe_moving = false;
   double age_s = 0.0;                         ///< seconds since birth
   int hits = 0;                               ///< updates it was associated with a detection (birth included)
   int misses = 0;                             ///< consecutive updates without a detection (0 when hit by this one)
