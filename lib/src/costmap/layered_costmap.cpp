@@ -132,11 +132,8 @@ LayeredCostmap::LayeredCostmap(const LayeredCostmapOptions& options, std::option
     geometry_.width = static_cast<int>(width);
     geometry_.height = static_cast<int>(height);
   } else {
-    const int n = static_cast<int>(std::lround(options_.window_m / res));
-    geometry_.resolution_m = res;
-    geometry_.width = geometry_.height = n;
-    geometry_.origin_m = {(std::floor(initial_pose_map_base.x / res) - n / 2) * res,
-                          (std::floor(initial_pose_map_base.y / res) - n / 2) * res};
+    geometry_ = WindowAt(initial_pose_map_base.translation(),
+                         static_cast<int>(std::lround(options_.window_m / res)), res);
   }
   static_cost_ = Grid<std::uint8_t>(geometry_, 0);
   static_known_ = Grid<std::uint8_t>(geometry_, 0);
@@ -248,11 +245,20 @@ void LayeredCostmap::Fuse(const CellBounds& b) {
   }
 }
 
+GridGeometry LayeredCostmap::WindowAt(const Vec2& position, int n, double resolution_m) {
+  GridGeometry g;
+  g.width = g.height = n;
+  g.resolution_m = resolution_m;
+  g.origin_m = {(std::floor(position.x() / resolution_m) - n / 2) * resolution_m,
+                (std::floor(position.y() / resolution_m) - n / 2) * resolution_m};
+  return g;
+}
+
 void LayeredCostmap::MoveWindow(const Pose2& pose, CostmapUpdateSummary* summary) {
   if (static_map_ && !options_.rolling) return;
   const double res = geometry_.resolution_m;
   const int n = geometry_.width;
-  const Vec2 new_origin((std::floor(pose.x / res) - n / 2) * res, (std::floor(pose.y / res) - n / 2) * res);
+  const Vec2 new_origin = WindowAt(pose.translation(), n, res).origin_m;
   const int shift_col = static_cast<int>(std::lround((new_origin.x() - geometry_.origin_m.x()) / res));
   const int shift_row = static_cast<int>(std::lround((new_origin.y() - geometry_.origin_m.y()) / res));
   if (shift_col == 0 && shift_row == 0) return;

@@ -266,14 +266,10 @@ std::optional<std::string> LogReplay::WhyGoalIsNeverInCostmap(const Vec2& goal) 
                   g.origin_m.y() + g.height_m());
     return std::string(text);
   }
-  // The window at pose p is the one LayeredCostmap moves to: n cells, origin (floor(p / res) - n / 2) * res.
+  // The window at pose p is the one LayeredCostmap moves to.
   const double res = g.resolution_m;
   const int n = g.width;
-  auto inside = [&](const Vec2& p) {
-    const Vec2 origin((std::floor(p.x() / res) - n / 2) * res, (std::floor(p.y() / res) - n / 2) * res);
-    const costmap::GridGeometry at{n, n, res, origin};
-    return at.Contains(goal);
-  };
+  auto inside = [&](const Vec2& p) { return costmap::LayeredCostmap::WindowAt(p, n, res).Contains(goal); };
   // The poses of the replay's span: its records, and points at most a cell apart between them.
   std::vector<Vec2> path = {PoseAt(start_).translation()};
   for (const auto& r : poses_)

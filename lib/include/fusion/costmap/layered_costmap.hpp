@@ -184,6 +184,10 @@ class LayeredCostmap {
 
   const LayeredCostmapOptions& options() const { return options_; }
   const GridGeometry& geometry() const { return geometry_; }
+  /// The rolling window of n x n cells of `resolution_m` that the costmap takes with base_link at
+  /// `position`: origin (floor(position / resolution) - n / 2) * resolution per axis (what the
+  /// constructor and every move of a rolling window use).
+  static GridGeometry WindowAt(const Vec2& position, int n, double resolution_m);
   bool has_static_map() const { return static_map_.has_value(); }
 
   /// 0 free, 255 occupied, per cell; `static_known` says where the map knows.
