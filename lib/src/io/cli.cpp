@@ -3,14 +3,18 @@
 #include <yaml-cpp/exceptions.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <iostream>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
+#include <optional>
 #include <sstream>
 
 #include "fusion/core/error.hpp"
+#include "fusion/core/types.hpp"
 
 namespace fusion::io {
 namespace {
@@ -64,25 +68,62 @@ int RunTool(const std::string& tool, const std::function<int()>& body) {
   }
 }
 
-std::vector<double> ParseNumberList(const std::string& text, const std::vector<size_t>& counts, const std::string& flag) {
+namespace {
+// The comma-separated items of `text` as numbers, with the items as written; nullopt and
+// *bad set to the first item that is not a number.
+std::optional<std::vector<double>> Numbers(const std::string& text, std::vector<std::string>* items,
+                                           std::string* bad) {
   std::vector<double> v;
   std::stringstream s(text);
-  std::string item;
-  while (std::getline(s, item, ',')) {
+  for (std::string item; std::getline(s, item, ',');) {
     try {
       size_t used = 0;
       v.push_back(std::stod(item, &used));
       if (used != item.size()) throw std::invalid_argument(item);
     } catch (const std::exception&) {
-      throw InputError(flag + " '" + text + "': '" + item + "' is not a number");
+      *bad = item;
+      return std::nullopt;
     }
+    items->push_back(item);
   }
-  if (std::find(counts.begin(), counts.end(), v.size()) == counts.end()) {
+  return v;
+}
+}  // namespace
+
+std::vector<double> ParseNumberList(const std::string& text, const std::vector<size_t>& counts,
+                                    const std::string& flag) {
+  std::vector<std::string> items;
+  std::string bad;
+  const std::optional<std::vector<double>> v = Numbers(text, &items, &bad);
+  if (!v) throw InputError(flag + " '" + text + "': '" + bad + "' is not a number");
+  if (std::find(counts.begin(), counts.end(), v->size()) == counts.end()) {
     std::string n;
     for (size_t i = 0; i < counts.size(); ++i) n += (i ? " or " : "") + std::to_string(counts[i]);
     throw InputError(flag + " '" + text + "': expected " + n + " comma-separated numbers");
   }
-  return v;
+  return *v;
+}
+
+PoseArg ParsePoseArg(const std::string& text, const std::string& flag, bool theta_allowed) {
+  const std::string form = theta_allowed ? "X,Y or X,Y,THETA (metres, radians)" : "X,Y (metres)";
+  std::vector<std::string> items;
+  std::string bad;
+  const std::optional<std::vector<double>> v = Numbers(text, &items, &bad);
+  if (!v || (v->size() != 2 && !(theta_allowed && v->size() == 3)))
+    throw InputError(flag + ": '" + text + "' is not " + form);
+  for (const double x : *v)
+    if (!std::isfinite(x)) throw InputError(flag + ": '" + text + "': the numbers must be finite");
+  PoseArg pose{(*v)[0], (*v)[1], 0.0, v->size() == 3};
+  if (pose.has_theta) {
+    pose.theta_rad = (*v)[2];
+    if (std::abs(pose.theta_rad) > 2.0 * kPi + 1e-9) {
+      char rad[64];
+      std::snprintf(rad, sizeof rad, "%.4f", pose.theta_rad * kPi / 180.0);
+      throw InputError(flag + ": '" + text + "': THETA " + items[2] +
+                       " is beyond 2 pi: THETA is in radians (" + items[2] + " degrees is " + rad + ")");
+    }
+  }
+  return pose;
 }
 
 }  // namespace fusion::io

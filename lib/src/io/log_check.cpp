@@ -138,4 +138,13 @@ void RequireStreamTimes(const LogDir& log, const LogTimeCheck& check) {
   if (!check.overlap_problem.empty()) throw UnsolvableError(log.root.string() + ": " + check.overlap_problem);
 }
 
+void RequireNanosecondTimestamps(const LogDir& log, const LogTimeCheckOptions& options) {
+  std::vector<std::string> present;
+  for (const auto& [name, spec] : log.rig.sensors)
+    if (log.HasStream(name)) present.push_back(name);
+  LogTimeCheck check = CheckStreamTimes(log, present, options);
+  check.overlap_problem.clear();  // the caller's own clock check decides on the overlap
+  RequireStreamTimes(log, check);
+}
+
 }  // namespace fusion::io

@@ -50,13 +50,16 @@ Plot::Plot(int width, int height, double x_lo, double x_hi, double y_lo, double 
 }
 
 cv::Point2d Plot::Px(double x, double y) const {
-  return {area_.x + (x - x_lo_) / (x_hi_ - x_lo_) * area_.width, area_.y + (y_hi_ - y) / (y_hi_ - y_lo_) * area_.height};
+  const double from_top = y_down_ ? y - y_lo_ : y_hi_ - y;
+  return {area_.x + (x - x_lo_) / (x_hi_ - x_lo_) * area_.width,
+          area_.y + from_top / (y_hi_ - y_lo_) * area_.height};
 }
 
 void Plot::Axes(const std::string& x_label, const std::string& y_label, const std::string& title) {
   const double sx = NiceStep(x_hi_ - x_lo_, 8), sy = NiceStep(y_hi_ - y_lo_, 6);
+  const double y_bottom = y_down_ ? y_hi_ : y_lo_, y_top = y_down_ ? y_lo_ : y_hi_;
   for (double x = std::ceil(x_lo_ / sx) * sx; x <= x_hi_ + 1e-9 * sx; x += sx) {
-    const cv::Point2d a = Px(x, y_lo_), b = Px(x, y_hi_);
+    const cv::Point2d a = Px(x, y_bottom), b = Px(x, y_top);
     cv::line(image_, a, b, kGrid, 1);
     cv::line(image_, a, a + cv::Point2d(0, 5), kBlack, 1);
     const std::string t = TickText(x, sx);
@@ -127,6 +130,19 @@ void Plot::Cross(double x, double y, const cv::Scalar& colour, int h) {
   cv::Mat a = Area();
   cv::line(a, p - cv::Point2d(h, h), p + cv::Point2d(h, h), colour, 1, cv::LINE_AA);
   cv::line(a, p - cv::Point2d(h, -h), p + cv::Point2d(h, -h), colour, 1, cv::LINE_AA);
+}
+
+void Plot::Image(const cv::Mat& bgr, double x0, double x1, double y0, double y1) {
+  FUSION_CHECK(bgr.type() == CV_8UC3 && !bgr.empty(), "Plot::Image: a BGR image");
+  const cv::Point2d a = Px(x0, y_down_ ? y0 : y1), b = Px(x1, y_down_ ? y1 : y0);  // top-left, bottom-right
+  const cv::Rect target(cv::Point(static_cast<int>(std::lround(a.x)), static_cast<int>(std::lround(a.y))),
+                        cv::Point(static_cast<int>(std::lround(b.x)), static_cast<int>(std::lround(b.y))));
+  if (target.width <= 0 || target.height <= 0) return;
+  cv::Mat scaled;
+  cv::resize(bgr, scaled, target.size(), 0, 0, cv::INTER_NEAREST);
+  const cv::Rect visible = target & area_;
+  if (visible.area() <= 0) return;
+  scaled(visible - target.tl()).copyTo(image_(visible));
 }
 
 void Plot::Text(double x, double y, const std::string& text, const cv::Scalar& colour, double scale) {
@@ -200,10 +216,31 @@ void Plot::DrawLegend(const std::vector<LegendEntry>& entries, const cv::Rect& b
         cv::line(image_, {x + 14, cy - 4}, {x + 22, cy + 4}, e.colour, 1, cv::LINE_AA);
         cv::line(image_, {x + 14, cy + 4}, {x + 22, cy - 4}, e.colour, 1, cv::LINE_AA);
         break;
-      case Mark::kPatch: cv::rectangle(image_, cv::Rect(x + 6, cy - 6, 24, 12), e.colour, cv::FILLED); break;
+      case Mark::kPatch:  // outlined: a white patch (free cells) shows too
+        cv::rectangle(image_, cv::Rect(x + 6, cy - 6, 24, 12), e.colour, cv::FILLED);
+        cv::rectangle(image_, cv::Rect(x + 6, cy - 6, 24, 12), cv::Scalar(150, 150, 150), 1);
+        break;
     }
     cv::putText(image_, e.label, {x + 38, cy + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.42, kBlack, 1, cv::LINE_AA);
   }
+}
+
+cv::Mat ColourBar(int height, double lo, double hi, const std::string& label, const std::string& title,
+                  cv::Scalar (*colour)(double v, double lo, double hi)) {
+  FUSION_CHECK(hi > lo, "ColourBar: empty range");
+  Plot bar(150, height, 0.0, 1.0, lo, hi, false);
+  cv::Mat strip(256, 1, CV_8UC3);
+  for (int r = 0; r < strip.rows; ++r) {
+    const double v = hi - (hi - lo) * (r + 0.5) / strip.rows;
+    const cv::Scalar c = colour(v, lo, hi);
+    strip.at<cv::Vec3b>(r, 0) =
+        cv::Vec3b(static_cast<uchar>(c[0]), static_cast<uchar>(c[1]), static_cast<uchar>(c[2]));
+  }
+  bar.Axes("", label, title);
+  bar.Image(strip, 0.0, 1.0, lo, hi);
+  cv::Mat& img = bar.image();  // no x axis: the bar's width means nothing
+  img(cv::Rect(0, img.rows - kBottom + 1, img.cols, kBottom - 1)).setTo(cv::Scalar(255, 255, 255));
+  return img;
 }
 
 cv::Mat SideBySide(const std::vector<cv::Mat>& panels) {

@@ -69,4 +69,10 @@ void RequireOneClock(const LogDir& log, const std::vector<StreamTimeSpan>& spans
 /// edge: `RequireStreamTimes(CheckStreamTimes(log, streams))`.
 void RequireStreamTimes(const LogDir& log, const LogTimeCheck& check);
 
+/// The unit check alone, for tools that check the clocks' overlap themselves (RequireOneClock):
+/// InputError (exit 2) naming the data.csv of the first stream of the rig's sensors whose
+/// timestamps are not nanoseconds (a 40 Hz scan written in milliseconds: "the median step between
+/// records is 25 ns"). Sensors without a stream are skipped. Reads the first column of each data.csv.
+void RequireNanosecondTimestamps(const LogDir& log, const LogTimeCheckOptions& options = {});
+
 }  // namespace fusion::io

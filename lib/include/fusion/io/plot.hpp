@@ -25,6 +25,9 @@ class Plot {
   /// `equal_aspect` one data unit has the same length on both axes (the ranges grow to fit).
   Plot(int width, int height, double x_lo, double x_hi, double y_lo, double y_hi, bool equal_aspect);
 
+  /// y grows downwards (y_lo at the top), as image rows do: for figures drawn over an image in
+  /// pixel coordinates. Call before drawing.
+  void SetYDown(bool down) { y_down_ = down; }
   /// The image pixel of a data point. Lines, fills and marks are clipped at the plot area.
   cv::Point2d Px(double x, double y) const;
   double x_lo() const { return x_lo_; }
@@ -42,6 +45,9 @@ class Plot {
   void BandY(double y0, double y1, const cv::Scalar& colour, double alpha);
   void Dot(double x, double y, const cv::Scalar& colour, int radius_px = 2);
   void Cross(double x, double y, const cv::Scalar& colour, int half_px = 4);
+  /// A BGR image stretched over the data rectangle [x0, x1] x [y0, y1] (its first row at y1, or
+  /// at y0 with SetYDown), nearest-neighbour, clipped at the plot area.
+  void Image(const cv::Mat& bgr, double x0, double x1, double y0, double y1);
   void Text(double x, double y, const std::string& text, const cv::Scalar& colour, double scale = 0.45);
   /// A label beside a data point, moved down past the labels placed before it so that labels
   /// of points close together stay readable.
@@ -66,7 +72,13 @@ class Plot {
   cv::Rect area_;
   std::vector<cv::Rect> labels_;
   double x_lo_, x_hi_, y_lo_, y_hi_;
+  bool y_down_ = false;
 };
+
+/// A vertical colour bar: a narrow plot whose y axis (`label`, e.g. "depth [m]") spans [lo, hi]
+/// in the colours colour(v) gives, `height` pixels tall like the figure it stands beside.
+cv::Mat ColourBar(int height, double lo, double hi, const std::string& label, const std::string& title,
+                  cv::Scalar (*colour)(double v, double lo, double hi));
 
 /// Panels side by side (heights padded to the tallest), for figures of several plots.
 cv::Mat SideBySide(const std::vector<cv::Mat>& panels);
