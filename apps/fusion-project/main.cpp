@@ -1,12 +1,12 @@
 // fusion-project: the depth cameras of a log onto the LiDAR's scan plane (camera_scan), fused with
 // the laser (fused_scan). Contract: issue 5 and ../shared/contracts/log-format.md.
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -14,9 +14,9 @@
 #include <thread>
 #include <vector>
 
-#include <opencv2/core/mat.hpp>
-
 #include "common/parse_args.hpp"
+#include "costmap_output.hpp"  // costmap (issue 6): --costmap
+#include "figures.hpp"         // issue 18: virtual_scan.png, scan_polar.png, costmap/final/layers.png
 #include "fusion/core/error.hpp"
 #include "fusion/core/progress.hpp"
 #include "fusion/core/time.hpp"
@@ -32,7 +32,6 @@
 #include "fusion/project/projection.hpp"
 #include "fusion/project/rig_cameras.hpp"
 #include "fusion/project/voxel.hpp"
-#include "costmap_output.hpp"  // costmap (issue 6): --costmap
 
 namespace fs = std::filesystem;
 using namespace fusion;
@@ -188,6 +187,57 @@ std::vector<std::string> ChooseCameras(const io::LogDir& log, const Args& args, 
   return args.cameras;
 }
 
+std::string Percent(std::int64_t part, std::int64_t whole) {
+  if (whole <= 0) return "-";
+  char text[32];
+  std::snprintf(text, sizeof text, "%.0f %%", 100.0 * static_cast<double>(part) / static_cast<double>(whole));
+  return text;
+}
+
+/// Why a camera put no point into camera_scan ("" when it did): no frame near any scan, no depth
+/// within the range limits (with the depth its images read as: depth_scale 1 for millimetre
+/// images reads 1.5 m as 1500 m), or every point outside the height band or the scan's beams.
+std::string SilentCameraProblem(const io::LogDir& log, const CameraStream& s,
+                                const project::ProjectionStats& st, size_t frames_used,
+                                const project::ProjectionOptions& o, const std::string& rig_origin) {
+  const std::string name = s.cam.name;
+  if (frames_used == 0)
+    return name + " contributed nothing: none of its " + std::to_string(s.frames.size()) +
+           " frames is within --max-age before a scan (another clock, or the stream is late)";
+  if (st.accepted > 0) return "";
+  std::ostringstream why;
+  why << name << " contributed no point to camera_scan (" << frames_used << " frames): ";
+  if (st.valid_depth == 0) {
+    // The depth its images hold, as the rig's depth_scale reads it: one frame's median non-zero value.
+    io::PngReader reader;
+    cv::Mat depth;
+    LoadDepthFrame(log, s, s.frames.size() / 2, &reader, &depth);
+    std::vector<std::uint16_t> values;
+    for (int v = 0; v < depth.rows; ++v)
+      for (int u = 0; u < depth.cols; ++u)
+        if (const std::uint16_t d = depth.at<std::uint16_t>(v, u)) values.push_back(d);
+    why << "no depth within --range-min " << o.range_min_m << " .. --range-max " << o.range_max_m << " m";
+    if (values.empty()) {
+      why << " (its frames hold no depth at all)";
+    } else {
+      std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2),
+                       values.end());
+      const double median_m = values[values.size() / 2] * s.cam.depth_scale;
+      why << "; its images read as a median depth of " << median_m << " m with depth_scale "
+          << s.cam.depth_scale << " (" << rig_origin << ": sensors." << name << ".depth_scale";
+      if (median_m > o.range_max_m) why << "; 16-bit millimetre images, as the D435's, want 0.001";
+      why << ")";
+    }
+  } else if (st.rejected_height + st.rejected_edge >= st.valid_depth) {
+    why << "all " << st.valid_depth << " pixels with depth are outside the height band --min-height "
+        << o.min_height_m << " .. --max-height " << o.max_height_m << " m (is its mount in " << rig_origin
+        << " tilted or placed wrong? fusion-rig draws it)";
+  } else {
+    why << "its " << st.outside_grid << " points in the band lie outside the laser's beams";
+  }
+  return why.str();
+}
+
 /// The instants to emit camera_scan at: the laser's scans, or every depth frame.
 struct Instant {
   TimeNs t_ns = 0;
@@ -219,6 +269,7 @@ int RunLidarOnly(const Args& args, const io::LogDir& log, const project::Project
   apps::CostmapArgs costmap_args = args.costmap;
   costmap_args.laser = args.scan;  // the control laser (the tracker's clock); "" = the rig's first
   apps::WriteCostmapOutput(costmap_args, log, options, out.path(), args.quiet, &rig);
+  if (args.costmap.enabled) apps::WriteLayersFigure(out.path() / "costmap" / "final");
   io::WriteRig(out.path() / "rig.yaml", rig);
   out.Commit();
   if (!args.quiet)
@@ -259,7 +310,9 @@ int Run(const Args& args) {
     streams.push_back(std::move(s));
   }
 
-  // One clock: a stream off by 1000 s is named, not left without a single frame for any scan.
+  // Timestamps in nanoseconds (a scan in milliseconds is named, not met as "another clock"), then
+  // one clock: a stream off by 1000 s is named, not left without a single frame for any scan.
+  io::RequireNanosecondTimestamps(log);
   std::vector<io::StreamTimeSpan> spans;
   if (laser.stream) spans.push_back(io::SpanOf(*laser.stream, scans));
   for (const auto& s : streams) spans.push_back(io::SpanOf(s.cam.name, s.frames));
@@ -372,7 +425,16 @@ int Run(const Args& args) {
   Points3f cloud;
   std::vector<Vec2f> planar;
   project::ProjectionStats total;
+  std::vector<project::ProjectionStats> per_camera(streams.size());
+  std::vector<size_t> used_per_camera(streams.size(), 0);
   size_t frames_used = 0, frames_missing = 0;
+  // The figures' instant: the scan where the cameras see most that the laser misses (beams nearer
+  // than the laser's by kFigureNearerM), else the one with the most camera beams; the first of equals.
+  constexpr float kFigureNearerM = 0.05f;
+  std::optional<size_t> figure_instant;
+  int figure_score = -1;
+  std::vector<float> figure_camera, figure_fused;
+  std::vector<std::optional<size_t>> figure_frames(streams.size());
   Progress progress("project", instants.size(), !args.quiet && Progress::StderrIsTerminal());
   io::ScanRecord row;
 
@@ -394,6 +456,8 @@ int Run(const Args& args) {
       const ProjectedFrame& f = frames.Get(*job);
       acc.Merge(f.acc);
       total.Add(f.stats);
+      per_camera[c].Add(f.stats);
+      ++used_per_camera[c];
       if (args.clouds) cloud.insert(cloud.end(), f.cloud.begin(), f.cloud.end());
       if (args.points) planar.insert(planar.end(), f.planar.begin(), f.planar.end());
       ++frames_used;
@@ -415,6 +479,26 @@ int Run(const Args& args) {
       row.range_max_m = std::max(camera_range_max_m, instant.laser->range_max_m);
     }
     fused_scan_csv.Write(row);  // without a laser the fused scan is the camera scan
+    {
+      int score = 0;
+      for (size_t b = 0; b < camera_ranges.size(); ++b) {
+        const bool camera_return = std::isfinite(camera_ranges[b]);
+        if (!instant.laser) {
+          score += camera_return;
+        } else if (camera_return) {
+          const float l = instant.laser->IsReturn(b) ? instant.laser->ranges_m[b] : INFINITY;
+          score += camera_ranges[b] < l - kFigureNearerM;
+        }
+      }
+      if (score > figure_score) {
+        figure_score = score;
+        figure_instant = i;
+        figure_camera = camera_ranges;
+        figure_fused = row.ranges_m;
+        for (size_t c = 0; c < streams.size(); ++c)
+          figure_frames[c] = use[i][c] ? std::optional<size_t>(jobs[*use[i][c]].frame) : std::nullopt;
+      }
+    }
 
     // -- optional point outputs
     const std::string stem = std::to_string(instant.t_ns);
@@ -444,10 +528,49 @@ int Run(const Args& args) {
     rig.sensors[name] = spec;
     rig.SetTransform(laser.frame, name, Isometry3::Identity());
   }
+  // ---- the figures of one instant (figures.hpp) ----------------------------------------------
+  if (figure_instant) {
+    const Instant& instant = instants[*figure_instant];
+    apps::ScanFigureInput fig;
+    fig.t_ns = instant.t_ns;
+    fig.t_s = NsToSeconds(instant.t_ns - instants.front().t_ns);
+    fig.laser_frame = laser.frame;
+    fig.laser_stream = laser.stream;
+    fig.grid = grids[instant_grid[*figure_instant]];
+    if (instant.laser)
+      for (size_t b = 0; b < instant.laser->ranges_m.size(); ++b)
+        fig.laser_m.push_back(instant.laser->IsReturn(b) ? instant.laser->ranges_m[b] : NAN);
+    fig.camera_m = figure_camera;
+    fig.fused_m = figure_fused;
+    fig.options = options;
+    const TransformTree tree = log.rig.Tree();
+    io::PngReader reader;
+    for (size_t c = 0; c < streams.size(); ++c) {
+      apps::FigureCamera fc;
+      fc.camera = &streams[c].cam;
+      fc.T_cam_laser = tree.T(streams[c].cam.name, laser.frame);
+      if (figure_frames[c]) {
+        LoadDepthFrame(log, streams[c], *figure_frames[c], &reader, &fc.depth);
+        fc.frame_t_ns = streams[c].frames[*figure_frames[c]].t_ns;
+      }
+      fig.cameras.push_back(std::move(fc));
+    }
+    apps::WriteScanFigures(fig, out.path());
+  }
+
   // --costmap / --tracks: the log replayed through the robot's pipeline.
   apps::WriteCostmapOutput(costmap_args, log, options, out.path(), args.quiet, &rig);
+  if (args.costmap.enabled) apps::WriteLayersFigure(out.path() / "costmap" / "final");
   io::WriteRig(out.path() / "rig.yaml", rig);
   out.Commit();
+
+  // A camera that contributed nothing is a mistake of its rig entry or mount, not a result.
+  for (size_t c = 0; c < streams.size(); ++c) {
+    if (const std::string why =
+            SilentCameraProblem(log, streams[c], per_camera[c], used_per_camera[c], options, rig_origin);
+        !why.empty())
+      std::cerr << kTool << ": warning: " << why << "\n";
+  }
 
   if (!args.quiet) {
     std::cout << kTool << ": " << instants.size() << " scans from " << streams.size() << " camera(s) into "
@@ -459,6 +582,15 @@ int Run(const Args& args) {
               << frames_missing << "; pixels accepted " << total.accepted << " of " << total.valid_depth
               << " valid (flying " << total.rejected_edge << ", outside height band " << total.rejected_height
               << "); wrote " << args.out << "\n";
+    for (size_t c = 0; c < streams.size(); ++c) {
+      const project::ProjectionStats& st = per_camera[c];
+      std::cout << kTool << ":   " << streams[c].cam.name << ": " << used_per_camera[c]
+                << " frames used, pixels accepted " << st.accepted << " of " << st.valid_depth << " valid ("
+                << Percent(st.accepted, st.valid_depth) << ")\n";
+    }
+    std::cout << kTool << ": figures "
+              << (figure_instant ? "virtual_scan.png, scan_polar.png (.csv)" : "none")
+              << (args.costmap.enabled ? ", costmap/final/layers.png" : "") << "\n";
   }
   return 0;
 }
@@ -509,7 +641,16 @@ int main(int argc, char** argv) {
       "(static and LiDAR layers, from every laser) and rig.yaml are written (with --tracks also tracks/), "
       "without "
       "either the tool exits 3. The costmap needs the robot's pose: a pose or odometry stream, or "
-      "--stationary.");
+      "--stationary.\n"
+      "Also written: virtual_scan.png (each camera's depth frame of one scan: the height band's pixels in "
+      "colour, "
+      "the pixel that sets each camera_scan beam; virtual_scan.json), scan_polar.png / .csv (laser, "
+      "camera_scan, "
+      "fused_scan of that scan in the laser frame), the scan being the one where the cameras see most that "
+      "the "
+      "laser misses; with --costmap costmap/final/layers.png (the four layers side by side).\n"
+      "The summary has a line per camera; a camera that contributes no point is warned about on stderr with "
+      "the reason (e.g. depth_scale 1 for millimetre images).");
   if (const auto code = fusion::apps::ParseArgs(app, argc, argv, kTool)) return *code;
   return io::RunTool(kTool, [&] { return Run(args); });
 }

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <functional>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -246,6 +247,134 @@ TEST_F(ToolTest, SeveralLasersProjectOntoTheFirstAndAllFeedTheCostmap) {
   EXPECT_FALSE(fs::exists(out2));
 }
 
+// Issue 18 item 4: a camera whose rig entry reads its millimetre images with depth_scale 1 (every
+// depth beyond --range-max) contributes nothing: the summary counts each camera, and a warning names
+// the camera, the depth its images read as and the scale they want. The other camera is unaffected.
+TEST_F(ToolTest, ADepthScaleOfOneIsNamedWithPerCameraCounts) {
+  const fs::path log = CopyLog("log_depth_scale_1");
+  io::Rig rig = io::ReadRig(log / "rig.yaml");
+  rig.sensors.at("cam_right").depth_scale = 1.0;
+  io::WriteRig(log / "rig.yaml", rig);
+  const fs::path out = Fresh("out_depth_scale_1");
+  const RunResult r = RunTool("--log " + log.string() + " --out " + out.string(), root_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("fusion-project:   cam_right: 5 frames used, pixels accepted 0 of 0 valid (-)"),
+            std::string::npos)
+      << r.out;
+  const auto left = r.out.find("fusion-project:   cam_left: 5 frames used, pixels accepted ");
+  ASSERT_NE(left, std::string::npos) << r.out;
+  EXPECT_GT(std::stol(r.out.substr(left + 59)), 1000) << r.out;
+  EXPECT_NE(r.err.find("warning: cam_right contributed no point to camera_scan (5 frames): no depth within "
+                       "--range-min 0.2 .. --range-max 6 m; its images read as a median depth of "),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(
+      r.err.find("m with depth_scale 1 (" + (log / "rig.yaml").string() +
+                 ": sensors.cam_right.depth_scale; 16-bit millimetre images, as the D435's, want 0.001)"),
+      std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find("cam_left"), std::string::npos) << r.err;
+  // The same log as written: no warning, both cameras count points.
+  const RunResult ok =
+      RunTool("--log " + (root_ / "log_small").string() + " --out " + Fresh("out_scale_ok").string(), root_);
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  EXPECT_EQ(ok.err.find("warning"), std::string::npos) << ok.err;
+}
+
+// Issue 18 item 4: a laser and a camera whose time spans do not meet (another clock) are exit 3
+// saying so, not "0 of 0 pixels" and exit 0.
+TEST_F(ToolTest, StreamsThatShareNoTimeAreExitThreeSayingSo) {
+  const fs::path log = CopyLog("log_apart");
+  auto scans = io::ReadScanStream(log / "laser");
+  for (auto& s : scans) s.t_ns += 1000 * kNsPerSecond;
+  io::WriteScanStream(log / "laser", scans);
+  const fs::path out = Fresh("out_apart");
+  const RunResult r =
+      RunTool("--log " + log.string() + " --out " + out.string() + " --cameras cam_left", root_);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(
+      r.err.find("the streams share no time: laser from 1001.010 s to 1001.110 s, cam_left from 1.000 s to "
+                 "1.100 s"),
+      std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// Issue 18 item 6: the figures of one instant and the layers side by side. The instant is the scan
+// where the cameras see most that the laser misses (the table top above the laser's plane); its
+// scan_polar.csv is that instant's rows of camera_scan and fused_scan, beam for beam, and every
+// camera_scan beam with a return is set by a pixel of a camera (virtual_scan.json).
+TEST_F(ToolTest, FiguresShowTheScansOfOneInstantAndTheLayersSideBySide) {
+  const fs::path out = Fresh("out_figures");
+  const RunResult r = RunTool(
+      "--log " + (root_ / "log").string() + " --out " + out.string() + " --costmap --stationary", root_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* png : {"virtual_scan.png", "scan_polar.png", "costmap/final/layers.png"}) {
+    const cv::Mat img = io::ReadImage(out / png);
+    EXPECT_GT(img.cols, 1000) << png;
+    EXPECT_GT(img.rows, 500) << png;
+  }
+  std::istringstream csv(io::ReadTextFile(out / "scan_polar.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "#timestamp [ns],beam,angle [rad],laser [m],camera_scan [m],fused_scan [m]");
+  const auto cam = io::ReadScanStream(out / "camera_scan");
+  const auto fused = io::ReadScanStream(out / "fused_scan");
+  const auto laser = io::ReadScanStream(root_ / "log" / "laser");
+  size_t rows = 0, camera_returns = 0;
+  std::optional<size_t> scan;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string item; std::getline(ls, item, ',');) f.push_back(item);
+    ASSERT_EQ(f.size(), 6u) << line;
+    if (!scan) {
+      for (size_t s = 0; s < cam.size(); ++s)
+        if (std::to_string(cam[s].t_ns) == f[0]) scan = s;
+      ASSERT_TRUE(scan) << "no camera_scan row at " << f[0];
+    }
+    const size_t b = std::stoul(f[1]);
+    ASSERT_EQ(b, rows);
+    const auto check = [&](const io::ScanRecord& rec, const std::string& text) {
+      if (!rec.IsReturn(b)) {
+        EXPECT_EQ(text, "nan") << "beam " << b;
+      } else {
+        EXPECT_NEAR(std::stod(text), rec.ranges_m[b], 1e-4) << "beam " << b;
+      }
+    };
+    check(cam[*scan], f[4]);
+    check(fused[*scan], f[5]);
+    check(laser[*scan], f[3]);
+    camera_returns += cam[*scan].IsReturn(b);
+    ++rows;
+  }
+  ASSERT_TRUE(scan);
+  EXPECT_EQ(rows, cam[*scan].ranges_m.size());
+  // The chosen scan has the most beams the cameras see nearer than the laser (by 5 cm).
+  const auto nearer = [&](size_t s) {
+    int n = 0;
+    for (size_t b = 0; b < cam[s].ranges_m.size(); ++b)
+      n += cam[s].IsReturn(b) &&
+           cam[s].ranges_m[b] < (laser[s].IsReturn(b) ? laser[s].ranges_m[b] : INFINITY) - 0.05f;
+    return n;
+  };
+  for (size_t s = 0; s < cam.size(); ++s) EXPECT_LE(nearer(s), nearer(*scan)) << "scan " << s;
+  EXPECT_GT(nearer(*scan), 20);
+  const std::string json = io::ReadTextFile(out / "virtual_scan.json");
+  size_t beams_set = 0;
+  for (const char* name : {"cam_left", "cam_right"}) {
+    const std::string key = "\"" + std::string(name) + "\": {\"beams_set\": ";
+    const auto at = json.find(key);
+    ASSERT_NE(at, std::string::npos) << json;
+    const size_t n = std::stoul(json.substr(at + key.size()));
+    EXPECT_GT(n, 0u) << json;
+    EXPECT_LE(n, camera_returns) << json;
+    beams_set += n;
+  }
+  // Where both cameras see the same surface both may hold a pixel at the beam's range.
+  EXPECT_GE(beams_set, camera_returns) << json;
+}
+
 struct BadCase {
   std::string name;
   std::string args;       // {LOG} and {OUT} replaced
@@ -357,6 +486,15 @@ TEST_F(ToolTest, EveryBadInputExitsTwoNamingTheCulpritAndWritesNothing) {
          auto frames = io::ReadImageStream(l / "cam_left");
          for (auto& f : frames) f.t_ns -= 1000 * kNsPerSecond;  // another clock, 1000 s before
          io::WriteImageStream(l / "cam_left", frames);
+       }},
+      // Issue 18: a 40 Hz scan stamped in milliseconds (25 "ns" apart), named by its data.csv, not
+      // met as a stream on another clock.
+      {"scan_in_milliseconds", "--log {LOG} --out {OUT}",
+       "laser/data.csv: the median step between records is 25 ns (4e+07 Hz): timestamps are not nanoseconds",
+       [](const fs::path& l) {
+         auto scans = io::ReadScanStream(l / "laser");
+         for (auto& s : scans) s.t_ns /= kMs;
+         io::WriteScanStream(l / "laser", scans);
        }},
       {"no_transform", "--log {LOG} --out {OUT}", "cam_left",
        [&](const fs::path& l) {
