@@ -3,20 +3,18 @@
 // velocity are taken, and the navigator (global path + DWA) plans; the commands, per-tick terms,
 // figures and a summary are written to OUT.
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "common/parse_args.hpp"
 #include "fusion/core/error.hpp"
@@ -26,11 +24,13 @@
 #include "fusion/io/cli.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/log.hpp"
+#include "fusion/io/log_check.hpp"
+#include "fusion/io/plot.hpp"
 #include "fusion/io/streams.hpp"
-#include "fusion/plan/costmap_map.hpp"
-#include "fusion/plan/navigator.hpp"
 #include "fusion/pipeline/log_replay.hpp"
 #include "fusion/pipeline/options_yaml.hpp"
+#include "fusion/plan/costmap_map.hpp"
+#include "fusion/plan/navigator.hpp"
 
 namespace fs = std::filesystem;
 using namespace fusion;
@@ -48,23 +48,10 @@ struct Args {
   bool quiet = false, overwrite = false, stationary = false;
 };
 
+// X,Y or X,Y,THETA (radians; a THETA beyond 2 pi, degrees written as radians, is refused).
 Pose2 ParseGoal(const std::string& text) {
-  std::vector<double> v;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw InputError("--goal: '" + text + "' is not X,Y or X,Y,THETA (metres, radians)");
-    }
-  }
-  if (v.size() != 2 && v.size() != 3) throw InputError("--goal: '" + text + "' is not X,Y or X,Y,THETA");
-  for (const double x : v)  // else the navigator's "the goal must be finite", not naming the flag
-    if (!std::isfinite(x)) throw InputError("--goal: '" + text + "': the numbers must be finite");
-  return {v[0], v[1], v.size() == 3 ? v[2] : 0.0};
+  const io::PoseArg g = io::ParsePoseArg(text, "--goal", /*theta_allowed=*/true);
+  return {g.x_m, g.y_m, g.theta_rad};
 }
 
 struct Tick {
@@ -122,6 +109,100 @@ cv::Mat RenderFigure(const plan::GridView& grid, const costmap::Grid<costmap::Ce
   return img;
 }
 
+std::string JsonText(std::string s) {
+  std::string out;
+  for (const char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out;
+}
+
+// Why the replay ended as it did, in words: the goal reached, the navigator's failure (its last
+// failed event, and the global planner's reason when it found no path), or the log's end.
+std::string WhyItEnded(const std::vector<Tick>& ticks, const plan::GlobalPath& path, const Pose2& goal) {
+  const Tick& last = ticks.back();
+  const double t0 = NsToSeconds(ticks.front().t_ns);
+  char text[200];
+  if (last.out.state == plan::NavState::kReached) {
+    for (const Tick& t : ticks)
+      if (t.out.state == plan::NavState::kReached) {
+        std::snprintf(text, sizeof text, "goal reached at t = %.1f s", NsToSeconds(t.t_ns) - t0);
+        return text;
+      }
+  }
+  if (last.out.state == plan::NavState::kFailed) {
+    // The global planner's reason when it has no path; the navigator's first failure beside it.
+    const Tick* first = nullptr;
+    for (const Tick& t : ticks)
+      if (!first && t.out.state == plan::NavState::kFailed) first = &t;
+    std::string event = first ? first->out.event : std::string();
+    if (event.rfind("failed: ", 0) == 0) event.erase(0, 8);
+    if (path.found || path.failure.empty())
+      return event.empty() ? std::string("the navigator failed") : event;
+    const std::string said = " (" + path.failure + ")";  // the event names the planner's reason too
+    if (const auto at = event.find(said); at != std::string::npos) event.erase(at, said.size());
+    std::snprintf(text, sizeof text, " (the navigator failed at t = %.1f s",
+                  first ? NsToSeconds(first->t_ns) - t0 : 0.0);
+    return path.failure + text + (event.empty() ? std::string() : ": " + event) + ")";
+  }
+  std::snprintf(text, sizeof text, "the log ended %.2f m from the goal",
+                (last.pose.translation() - goal.translation()).norm());
+  return text;
+}
+
+// Planned vs logged (v, omega) over time: two panels, the DWA's command, the logged cmd_vel and
+// the measured velocity (odometry, or the poses' finite difference).
+cv::Mat RenderCommands(const std::vector<Tick>& ticks, bool have_logged) {
+  const double t0 = NsToSeconds(ticks.front().t_ns);
+  const double t1 = std::max(t0 + 1e-3, NsToSeconds(ticks.back().t_ns));
+  const cv::Scalar kPlanned(0, 110, 230), kLogged(200, 90, 0), kMeasured(100, 100, 100), kStuck(0, 0, 200);
+  std::vector<cv::Mat> rows;
+  for (int k = 0; k < 2; ++k) {
+    const auto planned = [&](const Tick& t) {
+      return k == 0 ? t.out.command.v_mps : t.out.command.omega_radps;
+    };
+    const auto measured = [&](const Tick& t) { return k == 0 ? t.measured.v_mps : t.measured.omega_radps; };
+    const auto logged = [&](const Tick& t) { return k == 0 ? t.logged->v_mps : t.logged->omega_radps; };
+    double lo = 0.0, hi = 0.0;
+    for (const Tick& t : ticks) {
+      for (const double v : {planned(t), measured(t)})
+        if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+      if (t.logged && std::isfinite(logged(t))) lo = std::min(lo, logged(t)), hi = std::max(hi, logged(t));
+    }
+    const double pad = std::max(0.05, 0.1 * (hi - lo));
+    io::Plot plot(1000, 360, 0.0, t1 - t0, lo - pad, hi + pad, false);
+    plot.Axes("t [s] since the log's first tick", k == 0 ? "v [m/s]" : "omega [rad/s]",
+              k == 0 ? "linear velocity: planned (DWA) vs logged" : "angular velocity (counter-clockwise +)");
+    plot.Line(0.0, 0.0, t1 - t0, 0.0, cv::Scalar(0, 0, 0));
+    std::vector<cv::Point2d> p, m, l;
+    for (const Tick& t : ticks) {
+      const double x = NsToSeconds(t.t_ns) - t0;
+      p.push_back({x, planned(t)});
+      if (std::isfinite(measured(t))) m.push_back({x, measured(t)});
+      if (t.logged) l.push_back({x, logged(t)});
+    }
+    plot.Polyline(m, false, kMeasured, 1);
+    if (l.size() >= 2) plot.Polyline(l, false, kLogged, 2);
+    plot.Polyline(p, false, kPlanned, 2);
+    bool stuck = false;  // the DWA found no admissible velocity: the command brakes
+    for (const Tick& t : ticks)
+      if (t.out.dwa_ran && !t.out.dwa.found)
+        plot.Cross(NsToSeconds(t.t_ns) - t0, planned(t), kStuck, 4), stuck = true;
+    std::vector<io::Plot::LegendEntry> legend = {
+        {"planned (fusion-plan's command)", kPlanned, io::Plot::Mark::kLine}};
+    if (stuck) legend.push_back({"no admissible velocity: braking", kStuck, io::Plot::Mark::kCross});
+    if (have_logged) legend.push_back({"logged cmd_vel", kLogged, io::Plot::Mark::kLine});
+    legend.push_back({"measured (odometry or pose difference)", kMeasured, io::Plot::Mark::kLine});
+    legend.push_back({"zero", cv::Scalar(0, 0, 0), io::Plot::Mark::kLine});
+    plot.Legend(legend, io::Plot::kOutsideRight);
+    rows.push_back(plot.image());
+  }
+  cv::Mat out;
+  cv::vconcat(rows, out);
+  return out;
+}
+
 io::OutputOptions OutputOptionsOf(const Args& a) {
   io::OutputOptions o;
   o.tool = kTool;
@@ -148,6 +229,7 @@ int Run(const Args& a) {
   const plan::PlanLayers layers = a.layers == "fused" ? plan::PlanLayers::kFused : plan::PlanLayers::kLidar;
 
   const io::LogDir log = io::LogDir::Open(a.log);
+  io::RequireNanosecondTimestamps(log);  // a stream in milliseconds is named, not met as "another clock"
   // The robot's own pipeline, fed by the log; planned on at each control tick (deterministic:
   // re-plans in the tick). The LiDAR-only robot is the same pipeline without the cameras.
   pipeline::PipelineOptions robot_options;
@@ -262,14 +344,17 @@ int Run(const Args& a) {
       layers == plan::PlanLayers::kFused ? replay.costmap().fused() : plan::FuseStaticAndLidar(replay.costmap());
   const plan::CostmapPlanningMap map = plan::MakePlanningMap(replay.costmap(), layers);
   io::WritePng(out.path() / "plan.png", RenderFigure(map.View(), cells, ticks, replay.robot().navigator()->path(), goal));
+  io::WritePng(out.path() / "commands.png", RenderCommands(ticks, !logged_cmd.empty()));
+  const std::string why_ended = WhyItEnded(ticks, replay.robot().navigator()->path(), goal);
 
   std::ostringstream js;
-  js << "{\n  \"log\": \"" << a.log << "\",\n  \"layers\": \"" << a.layers << "\",\n  \"rate_hz\": " << Num(a.rate_hz)
-     << ",\n  \"goal\": [" << Num(goal.x) << ", " << Num(goal.y) << ", " << Num(goal.theta) << "],\n  \"ticks\": "
-     << ticks.size() << ",\n  \"dwa_ticks\": " << dwa_ticks << ",\n  \"ticks_without_admissible_velocity\": "
-     << no_admissible << ",\n  \"smallest_predicted_clearance_m\": " << JsonNum(min_clearance)
-     << ",\n  \"final_state\": \"" << plan::ToString(ticks.back().out.state) << "\",\n  \"pose_stream\": \""
-     << replay.pose_stream() << "\",\n  \"logged_cmd_vel\": ";
+  js << "{\n  \"log\": \"" << a.log << "\",\n  \"layers\": \"" << a.layers
+     << "\",\n  \"rate_hz\": " << Num(a.rate_hz) << ",\n  \"goal\": [" << Num(goal.x) << ", " << Num(goal.y)
+     << ", " << Num(goal.theta) << "],\n  \"ticks\": " << ticks.size() << ",\n  \"dwa_ticks\": " << dwa_ticks
+     << ",\n  \"ticks_without_admissible_velocity\": " << no_admissible
+     << ",\n  \"smallest_predicted_clearance_m\": " << JsonNum(min_clearance) << ",\n  \"final_state\": \""
+     << plan::ToString(ticks.back().out.state) << "\",\n  \"ended\": \"" << JsonText(why_ended)
+     << "\",\n  \"pose_stream\": \"" << replay.pose_stream() << "\",\n  \"logged_cmd_vel\": ";
   if (compared == 0) {
     js << "null";
   } else {
@@ -285,22 +370,34 @@ int Run(const Args& a) {
   io::WriteTextFile(out.path() / "summary.json", js.str());
   out.Commit();
   if (!a.quiet) {
-    std::cerr << kTool << ": " << ticks.size() << " ticks, " << no_admissible << " without an admissible velocity, "
-              << "final state " << plan::ToString(ticks.back().out.state) << " -> " << a.out << "\n";
+    std::cerr << kTool << ": " << ticks.size() << " ticks, " << no_admissible
+              << " without an admissible velocity, "
+              << "final state " << plan::ToString(ticks.back().out.state) << " (" << why_ended << ") -> "
+              << a.out << "\n";
   }
+  // A goal the navigator gave up on is no plan to follow: exit 3 with the reason (the replay's
+  // outputs stay, they show where it failed).
+  if (ticks.back().out.state == plan::NavState::kFailed)
+    throw UnsolvableError("--goal " + a.goal + ": cannot be reached: " + why_ended + " (the replay is in " +
+                          a.out + ": plan.csv, plan.png)");
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Replays a log open-loop through the paper's Dynamic Window Approach planner (global path + DWA):\n"
-               "at each control tick the costmap is built from the log up to that instant and the logged pose\n"
-               "and velocity are planned from. Writes OUT/cmd_vel/data.csv, OUT/plan.csv, OUT/plan.png,\n"
-               "OUT/plan.yaml (the options used) and OUT/summary.json."};
+  CLI::App app{
+      "Replays a log open-loop through the paper's Dynamic Window Approach planner (global path + DWA):\n"
+      "at each control tick the costmap is built from the log up to that instant and the logged pose\n"
+      "and velocity are planned from. Writes OUT/cmd_vel/data.csv, OUT/plan.csv, OUT/plan.png,\n"
+      "OUT/plan.yaml (the options used), OUT/commands.png (planned vs logged v and omega over time) and\n"
+      "OUT/summary.json (with why the replay ended)."};
   Args a;
   app.add_option("--log", a.log, "log directory")->required();
-  app.add_option("--goal", a.goal, "goal X,Y or X,Y,THETA in the pose frame (metres, radians)")->required();
+  app.add_option("--goal", a.goal,
+                 "goal X,Y or X,Y,THETA in the pose frame (metres, THETA in radians as every angle of the "
+                 "project; beyond 2 pi it is refused as degrees)")
+      ->required();
   app.add_option("--out", a.out, "output directory (written atomically; an existing one is replaced only when it is this tool's earlier output, see --overwrite)")->required();
   app.add_option("--config", a.config, "the robot's options YAML: the planner's sections dwa, global, oscillation, navigator and the tracker's, tracking (fusion/pipeline/options_yaml.hpp; fusion-sim's planner.yaml is one)");
   app.add_option("--layers", a.layers, "map to plan on: fused (static+LiDAR+camera) or lidar (static+LiDAR)")
@@ -318,7 +415,10 @@ int main(int argc, char** argv) {
       "lidar\n"
       "A goal that the costmap can never hold (outside the static map, or never inside the rolling window "
       "around the logged poses) exits 3 at once. A navigator that failed tries again when the logged robot "
-      "has moved or its map has grown (navigator.failed_retry_*).");
+      "has moved or its map has grown (navigator.failed_retry_*). A replay that ends with the navigator "
+      "failed "
+      "(the goal on an obstacle, no path with the robot's clearance) exits 3 with the reason, its outputs "
+      "written.");
   if (const auto code = fusion::apps::ParseArgs(app, argc, argv, kTool)) return *code;
   return io::RunTool(kTool, [&] { return Run(a); });
 }

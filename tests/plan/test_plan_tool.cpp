@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -124,7 +125,10 @@ TEST_F(PlanToolTest, WritesCommandsTermsFigureAndSummary) {
   EXPECT_NE(csv.find(",heading,dist,vel,G,d_o [m],dis [m],admissible,samples,"), std::string::npos);
   EXPECT_TRUE(fs::exists(out / "plan.png"));
   EXPECT_TRUE(fs::exists(out / "plan.yaml"));
+  EXPECT_TRUE(fs::exists(out / "commands.png"));
   const std::string summary = io::ReadTextFile(out / "summary.json");
+  // The logged robot ends at x = 2.8 (1.2 m before the box), 5.2 m short of the goal at x = 8.
+  EXPECT_NE(summary.find("\"ended\": \"the log ended 5.20 m from the goal\""), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"ticks_without_admissible_velocity\": 0"), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"smallest_predicted_clearance_m\": "), std::string::npos);
   EXPECT_NE(summary.find("\"ticks_compared\": " + std::to_string(cmd.size())), std::string::npos) << summary;
@@ -140,6 +144,62 @@ TEST_F(PlanToolTest, WritesCommandsTermsFigureAndSummary) {
   const auto cmd_lidar = io::ReadCmdVelStream(out_lidar / "cmd_vel");
   ASSERT_EQ(cmd_lidar.size(), cmd.size());
   for (size_t i = 0; i < cmd.size(); ++i) EXPECT_EQ(cmd_lidar[i].omega_radps, cmd[i].omega_radps);
+}
+
+// Issue 18: a THETA in degrees (a third number beyond 2 pi) is refused with its value in radians;
+// a goal inside a block of the static map (farther from free space than the goal tolerance) is
+// exit 3 naming the global planner's reason, with the replay's outputs beside it; in radians the goal is
+// planned.
+TEST_F(PlanToolTest, GoalInDegreesIsRefusedAndAGoalInsideABlockIsExitThreeWithTheReason) {
+  std::string err;
+  const fs::path deg = root_ / "out_deg";
+  EXPECT_EQ(RunPlan("--log " + (root_ / "log").string() + " --goal 8,0,90 --out " + deg.string() + " --quiet",
+                    root_, &err),
+            2);
+  EXPECT_NE(
+      err.find("fusion-plan: --goal: '8,0,90': THETA 90 is beyond 2 pi: THETA is in radians (90 degrees "
+               "is 1.5708)"),
+      std::string::npos)
+      << err;
+  EXPECT_FALSE(fs::exists(deg));
+  EXPECT_EQ(
+      RunPlan("--log " + (root_ / "log").string() + " --goal 8,0,1.5708 --out " + deg.string() + " --quiet",
+              root_, &err),
+      0)
+      << err;
+
+  // The log with a static map holding a 1.2 m block at x = 6 (the laser sees only the faces of its
+  // obstacles: a goal behind one is unknown space, planned through). No recoveries: the 7 s log
+  // would end before three of them (the demo room's replay fails at 17.5 s).
+  const fs::path log = root_ / "log_block";
+  fs::remove_all(log);
+  fs::copy(root_ / "log", log, fs::copy_options::recursive);
+  fs::create_directories(log / "map");
+  const int w = 360, h = 120;  // 18 x 6 m at 0.05 m from (-3, -3)
+  std::string pgm = "P5\n" + std::to_string(w) + " " + std::to_string(h) + "\n255\n";
+  for (int row = 0; row < h; ++row)  // the PGM's first row is the map's top (y = 3)
+    for (int col = 0; col < w; ++col) {
+      const double x = -3.0 + (col + 0.5) * 0.05, y = 3.0 - (row + 0.5) * 0.05;
+      pgm += static_cast<char>(std::abs(x - 6.0) < 0.6 && std::abs(y) < 0.6 ? 0 : 254);
+    }
+  io::WriteTextFile(log / "map" / "map.pgm", pgm);
+  io::WriteTextFile(log / "map" / "map.yaml",
+                    "image: map.pgm\nresolution: 0.05\norigin: [-3.0, -3.0, 0.0]\nnegate: 0\n"
+                    "occupied_thresh: 0.65\nfree_thresh: 0.196\n");
+  const fs::path box = root_ / "out_box";
+  io::WriteTextFile(root_ / "no_recoveries.yaml", "navigator: {max_recovery_attempts: 0}\n");
+  EXPECT_EQ(RunPlan("--log " + log.string() + " --goal 6,0 --out " + box.string() + " --config " +
+                        (root_ / "no_recoveries.yaml").string() + " --quiet",
+                    root_, &err),
+            3);
+  EXPECT_NE(err.find("fusion-plan: --goal 6,0: cannot be reached: goal lies on an obstacle or closer to one "
+                     "than the robot's radius (the navigator failed at t = "),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  const std::string summary = io::ReadTextFile(box / "summary.json");
+  EXPECT_NE(summary.find("\"final_state\": \"failed\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"ended\": \"goal lies on an obstacle"), std::string::npos) << summary;
 }
 
 TEST_F(PlanToolTest, BadInputsExitTwoAndWriteNothing) {
