@@ -42,7 +42,7 @@ struct Args {
   std::string robot;  // "" | "jackal"
   double v_max_mps = 0.5;
   double success_radius_m = 0.3;
-  bool known_map = false, no_depth_log = false, quiet = false, overwrite = false;
+  bool known_map = false, no_depth_log = false, quiet = false, verbose = false, overwrite = false;
   int depth_decimation = 4, depth_every = 1, png_level = 0;
 };
 
@@ -103,10 +103,10 @@ int Run(const Args& a) {
     const io::OccupancyGrid grid = io::ReadMap(a.map);
     world = sim::WorldFromMap(grid);
     world.rig = sim::PaperRobotRig();
-    const auto s = ParseNumbers(a.start, 3, "--start");
-    const auto g = ParseNumbers(a.goal, 2, "--goal");
-    world.start = {s[0], s[1], WrapAngle(s[2])};
-    world.goal = {g[0], g[1], 0.0};
+    const io::PoseArg s = io::ParsePoseArg(a.start, "--start", /*theta_allowed=*/true);
+    const io::PoseArg g = io::ParsePoseArg(a.goal, "--goal", /*theta_allowed=*/false);
+    world.start = {s.x_m, s.y_m, WrapAngle(s.theta_rad)};
+    world.goal = {g.x_m, g.y_m, 0.0};
     if (a.known_map) static_map = grid;
     log_map = grid;
     name = fs::path(a.map).stem().string();
@@ -223,6 +223,8 @@ int Run(const Args& a) {
               << " after " << r.time_s << " s, path " << r.path_length_m << " m, min clearance "
               << (std::isfinite(r.min_clearance_m) ? r.min_clearance_m : o.clearance_range_m) << " m ("
               << r.realtime_factor << "x real time) -> " << a.out << "\n";
+  }
+  if (a.verbose && !a.quiet) {  // where the wall time went (profiling, not a result)
     const auto& tm = result.timing;
     std::cout << kTool << ": wall seconds: render scan " << tm.render_scan_s << ", render depth " << tm.render_depth_s
               << ", project " << tm.project_s << ", costmap " << tm.costmap_s << ", plan " << tm.plan_s << ", log "
@@ -240,7 +242,9 @@ int main(int argc, char** argv) {
   auto* world_opt = app.add_option("--world", a.world, "world or scenario YAML (datasets/worlds/)")->check(fusion::apps::ExistingFile());
   auto* map_opt = app.add_option("--map", a.map, "map_server map.yaml: occupied cells become 2 m obstacles")->check(fusion::apps::ExistingFile());
   world_opt->excludes(map_opt);
-  app.add_option("--start", a.start, "--map form: start pose X,Y,THETA (metres, radians, map frame)");
+  app.add_option("--start", a.start,
+                 "--map form: start pose X,Y or X,Y,THETA (metres, map frame; THETA in radians, beyond 2 pi "
+                 "refused as degrees)");
   app.add_option("--goal", a.goal, "--map form: goal X,Y (metres, map frame)");
   app.add_option("--out", a.out, "output log directory (written atomically; required; an existing one is replaced only when it is an earlier fusion-sim output, see --overwrite)");
   app.add_option("--planner", a.planner, "fused (static + LiDAR + camera layers; default with --world) or lidar "
@@ -279,6 +283,8 @@ int main(int argc, char** argv) {
                  "every obstacle static")
       ->capture_default_str();
   app.add_flag("-q,--quiet", a.quiet, "no progress and no summary line");
+  app.add_flag("-v,--verbose", a.verbose,
+               "also print where the wall time went (render, project, costmap, plan, log)");
   app.add_flag("--overwrite", a.overwrite, "replace --out even when it is not an earlier fusion-sim output");
   app.footer(
       "Examples:\n"

@@ -185,6 +185,21 @@ TEST(FusionSimCli, DrivingIntoAWallReportsCollided) {
   EXPECT_NEAR(Number(r.at("path_length_m")), 1.75, 0.5 * 0.01 + 1e-6);
 }
 
+// Issue 18 item 5: the per-stage wall seconds (profiling) only with --verbose; the outcome line always.
+TEST(FusionSimCli, TheProfilingLineIsBehindVerbose) {
+  const fs::path dir = ScratchDir();
+  WriteFile(dir / "corridor.yaml", CorridorWorld(3.0, 2.5, 1.0));
+  const std::string run = ToolPath("fusion-sim").string() + " --world " + (dir / "corridor.yaml").string() +
+                          " --planner lidar --no-depth-log --drive 0.5,0 --timeout 30 --out ";
+  std::string plain, verbose;
+  ASSERT_EQ(RunCommand(run + (dir / "plain").string(), &plain), 0) << plain;
+  ASSERT_EQ(RunCommand(run + (dir / "verbose").string() + " --verbose", &verbose), 0) << verbose;
+  EXPECT_NE(plain.find("fusion-sim: collided with wall_east after "), std::string::npos) << plain;
+  EXPECT_EQ(plain.find("wall seconds"), std::string::npos) << plain;
+  EXPECT_NE(verbose.find("fusion-sim: collided with wall_east after "), std::string::npos) << verbose;
+  EXPECT_NE(verbose.find("fusion-sim: wall seconds: render scan "), std::string::npos) << verbose;
+}
+
 TEST(FusionSimCli, BlockedCorridorReportsTimedOut) {
   const fs::path dir = ScratchDir();
   WriteFile(dir / "corridor.yaml",
@@ -217,6 +232,16 @@ TEST(FusionSimCli, BadInputExitsWithTwoAndWritesNothing) {
   EXPECT_EQ(RunCommand(Sim("--map " + (dir / "m.yaml").string() + " --start 1,x,0 --goal 1,1 --out " + out.string()), &log), 2)
       << log;
   EXPECT_NE(log.find("--start"), std::string::npos) << log;
+  // A start heading in degrees (issue 18): refused with its value in radians, as fusion-plan's --goal.
+  EXPECT_EQ(RunCommand(Sim("--map " + (dir / "m.yaml").string() +
+                           " --start 0.1,0.1,90 --goal 0.15,0.1 --out " + out.string()),
+                       &log),
+            2)
+      << log;
+  EXPECT_NE(
+      log.find("--start: '0.1,0.1,90': THETA 90 is beyond 2 pi: THETA is in radians (90 degrees is 1.5708)"),
+      std::string::npos)
+      << log;
   EXPECT_EQ(RunCommand(Sim("--world " + (dir / "missing.yaml").string() + " --out " + out.string()), &log), 2) << log;
   EXPECT_FALSE(fs::exists(out));
 }
