@@ -55,8 +55,12 @@ Results under $out:
   camera-LiDAR  $out/lidar_calib/lidar_calibration.yaml  (truth: $out/lidar_truth/truth.yaml)
   closed loop   $out/run/result.json  (log: depth, scan, pose, odometry, cmd_vel)
   projection    $out/project/camera_scan/data.csv  fused_scan/data.csv
+                $out/project/virtual_scan.png  (the depth frames of one scan, the height band, the pixel setting each beam)
+                $out/project/scan_polar.png  (.csv: laser / camera_scan / fused_scan of that scan)
   costmap       $out/project/costmap/final/{static,lidar,camera,fused}.yaml/.pgm, *_cost.yaml/.png (mode: scale)  + colour PNG
+                $out/project/costmap/final/layers.png  (the four layers side by side)
   planning      $out/plan_fused/{plan.csv,plan.png,summary.json}  $out/plan_lidar/...
+                $out/plan_fused/commands.png  (planned vs logged v and omega over time)
 EOT
 echo "Figures (PNG):"
 find "$out" -name '*.png' -not -path '*/data/*' -not -path '*/map/*' | sort | sed 's/^/  /'
