@@ -132,11 +132,11 @@ std::string WhyItEnded(const std::vector<Tick>& ticks, const plan::GlobalPath& p
       }
   }
   if (last.out.state == plan::NavState::kFailed) {
-    // The global planner's reason when it has no path; the navigator's first failure beside it.
-    const Tick* first = nullptr;
-    for (const Tick& t : ticks)
-      if (!first && t.out.state == plan::NavState::kFailed) first = &t;
-    std::string event = first ? first->out.event : std::string();
+    // The global planner's reason when it has no path; beside it the navigator's failure that
+    // the replay ended in (the first tick of its last failed stretch: a failed navigator retries).
+    const Tick* first = &last;
+    while (first != &ticks.front() && (first - 1)->out.state == plan::NavState::kFailed) --first;
+    std::string event = first->out.event;
     if (event.rfind("failed: ", 0) == 0) event.erase(0, 8);
     if (path.found || path.failure.empty())
       return event.empty() ? std::string("the navigator failed") : event;

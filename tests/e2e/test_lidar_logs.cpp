@@ -345,7 +345,9 @@ TEST(LidarLogs, GoalThatCanNeverBePlannedToIsExitThreeAtOnce) {
   EXPECT_NE(output.find("--goal 60,0"), std::string::npos) << output;
   EXPECT_NE(output.find("never inside the rolling costmap window"), std::string::npos) << output;
   EXPECT_FALSE(fs::exists(dir / "a"));
-  // 8 m beyond the easternmost pose: inside the window there once, so replayed, not refused.
+  // 8 m beyond the easternmost pose: inside the window there once, so replayed, not refused; the
+  // navigator that planned to it there ends failed once the window has left it again: exit 3 with
+  // the reason (issue 18), the replay written.
   const auto east =
       std::max_element(carmen.poses.begin(), carmen.poses.end(),
                        [](const io::PoseRecord& a, const io::PoseRecord& b) { return a.pose.x < b.pose.x; });
@@ -354,8 +356,15 @@ TEST(LidarLogs, GoalThatCanNeverBePlannedToIsExitThreeAtOnce) {
   ASSERT_EQ(test::RunCommand(Tool("fusion-plan") + " --log " + log.string() + " --goal " + near + " --out " +
                                  (dir / "b").string() + " --quiet --rate 0.1",
                              &output),
-            0)
+            3)
       << output;
+  EXPECT_NE(output.find(std::string("--goal ") + near +
+                        ": cannot be reached: goal is outside the map (the navigator "
+                        "failed at t = "),
+            std::string::npos)
+      << output;
+  const std::string plan = io::ReadTextFile(dir / "b" / "plan.csv");
+  EXPECT_NE(plan.find(",tracking,"), std::string::npos) << "never planned to: refused, not replayed";
 
   // The same poses with a static map of 10 m around the start (map/ of a map-frame log).
   fs::create_directories(log / "map");
