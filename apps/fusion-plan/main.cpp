@@ -70,43 +70,57 @@ std::string Num(double x) {
 }
 std::string JsonNum(double x) { return std::isfinite(x) ? Num(x) : "null"; }
 
-// The figure: the planning grid (free white, unknown grey, obstacle black), the logged path
-// (blue), the last global path (green), chosen trajectories (orange) and the goal (red). North up.
+// The figure: the planning grid (free white, unknown grey, obstacle black) on metric axes of the
+// pose frame, the logged path, the last global path, every kTrajectoryEvery-th chosen DWA
+// trajectory, the start and the goal; the legend lists all of them.
 cv::Mat RenderFigure(const plan::GridView& grid, const costmap::Grid<costmap::CellState>& cells,
-                     const std::vector<Tick>& ticks, const plan::GlobalPath& path, const Pose2& goal) {
-  const int scale = std::max(1, 1000 / std::max(grid.width, grid.height));
-  cv::Mat img(grid.height * scale, grid.width * scale, CV_8UC3);
-  for (int row = 0; row < grid.height; ++row) {
+                     const std::vector<Tick>& ticks, const plan::GlobalPath& path, const Pose2& goal,
+                     const std::string& frame, const std::string& title) {
+  const cv::Vec3b kFreeCell(255, 255, 255), kUnknownCell(200, 200, 200), kObstacleCell(0, 0, 0);
+  const cv::Scalar kLoggedPath(200, 90, 0), kGlobalPath(0, 170, 0), kTrajectory(0, 140, 255),
+      kGoal(0, 0, 230), kStart(120, 0, 120);
+  cv::Mat img(grid.height, grid.width, CV_8UC3);
+  for (int row = 0; row < grid.height; ++row)
     for (int col = 0; col < grid.width; ++col) {
-      const auto s = cells.at(col, row);
-      const cv::Vec3b c = s == costmap::CellState::kOccupied ? cv::Vec3b(0, 0, 0)
-                          : s == costmap::CellState::kFree   ? cv::Vec3b(255, 255, 255)
-                                                             : cv::Vec3b(160, 160, 160);
-      const int y0 = (grid.height - 1 - row) * scale;
-      img(cv::Rect(col * scale, y0, scale, scale)).setTo(c);
+      const auto st = cells.at(col, row);
+      img.at<cv::Vec3b>(grid.height - 1 - row, col) = st == costmap::CellState::kOccupied ? kObstacleCell
+                                                      : st == costmap::CellState::kFree   ? kFreeCell
+                                                                                          : kUnknownCell;
     }
-  }
-  auto px = [&](const Vec2& p) {
-    return cv::Point(static_cast<int>((p.x() - grid.origin_m.x()) / grid.resolution_m * scale),
-                     static_cast<int>(img.rows - (p.y() - grid.origin_m.y()) / grid.resolution_m * scale));
-  };
-  for (size_t k = 1; k < path.points_map.size(); ++k) {
-    cv::line(img, px(path.points_map[k - 1]), px(path.points_map[k]), cv::Scalar(0, 170, 0), 2, cv::LINE_AA);
-  }
-  for (size_t i = 1; i < ticks.size(); ++i) {
-    cv::line(img, px(ticks[i - 1].pose.translation()), px(ticks[i].pose.translation()), cv::Scalar(255, 0, 0), 2,
-             cv::LINE_AA);
-  }
+  const double x0 = grid.origin_m.x(), y0 = grid.origin_m.y();
+  const double x1 = x0 + grid.width * grid.resolution_m, y1 = y0 + grid.height * grid.resolution_m;
+  const int height = std::clamp(static_cast<int>(910.0 * (y1 - y0) / (x1 - x0)) + 86, 400, 1000);
+  io::Plot plot(1000, height, x0, x1, y0, y1, true);
+  plot.Axes("x [m] (" + frame + ")", "y [m]", title);
+  plot.Image(img, x0, x1, y0, y1);
+  std::vector<cv::Point2d> line;
+  for (const Vec2& p : path.points_map) line.push_back({p.x(), p.y()});
+  const bool have_path = line.size() >= 2;
+  if (have_path) plot.Polyline(line, false, kGlobalPath, 2);
+  bool have_trajectory = false;
   for (size_t i = 0; i < ticks.size(); i += kTrajectoryEvery) {
-    const auto& traj = ticks[i].out.dwa.best_trajectory;
-    for (size_t k = 1; k < traj.size(); ++k) {
-      cv::line(img, px(traj[k - 1].translation()), px(traj[k].translation()), cv::Scalar(0, 140, 255), 1, cv::LINE_AA);
-    }
+    line.clear();
+    for (const Pose2& p : ticks[i].out.dwa.best_trajectory) line.push_back({p.x, p.y});
+    if (line.size() >= 2) plot.Polyline(line, false, kTrajectory, 1), have_trajectory = true;
   }
-  cv::circle(img, px(goal.translation()), 6, cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
-  cv::putText(img, "logged path (blue), global path (green), chosen DWA trajectories (orange), goal (red)",
-              cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 200), 1, cv::LINE_AA);
-  return img;
+  line.clear();
+  for (const Tick& t : ticks) line.push_back({t.pose.x, t.pose.y});
+  if (line.size() >= 2) plot.Polyline(line, false, kLoggedPath, 2);
+  plot.Dot(ticks.front().pose.x, ticks.front().pose.y, kStart, 5);
+  plot.Dot(goal.x, goal.y, kGoal, 5);
+  std::vector<io::Plot::LegendEntry> legend = {
+      {"free", cv::Scalar(kFreeCell[0], kFreeCell[1], kFreeCell[2]), io::Plot::Mark::kPatch},
+      {"unknown", cv::Scalar(kUnknownCell[0], kUnknownCell[1], kUnknownCell[2]), io::Plot::Mark::kPatch},
+      {"obstacle", cv::Scalar(0, 0, 0), io::Plot::Mark::kPatch},
+      {"logged path (the poses planned from)", kLoggedPath, io::Plot::Mark::kLine}};
+  if (have_path) legend.push_back({"global path (last)", kGlobalPath, io::Plot::Mark::kLine});
+  if (have_trajectory)
+    legend.push_back({"chosen DWA trajectory, every " + std::to_string(kTrajectoryEvery) + "th tick",
+                      kTrajectory, io::Plot::Mark::kLine});
+  legend.push_back({"start", kStart, io::Plot::Mark::kDot});
+  legend.push_back({"goal", kGoal, io::Plot::Mark::kDot});
+  plot.Legend(legend, io::Plot::kOutsideRight);
+  return plot.image();
 }
 
 std::string JsonText(std::string s) {
@@ -343,9 +357,15 @@ int Run(const Args& a) {
   const costmap::Grid<costmap::CellState> cells =
       layers == plan::PlanLayers::kFused ? replay.costmap().fused() : plan::FuseStaticAndLidar(replay.costmap());
   const plan::CostmapPlanningMap map = plan::MakePlanningMap(replay.costmap(), layers);
-  io::WritePng(out.path() / "plan.png", RenderFigure(map.View(), cells, ticks, replay.robot().navigator()->path(), goal));
-  io::WritePng(out.path() / "commands.png", RenderCommands(ticks, !logged_cmd.empty()));
   const std::string why_ended = WhyItEnded(ticks, replay.robot().navigator()->path(), goal);
+  const std::string frame = replay.stationary() ? "base_link of the standing robot"
+                                                : std::string(replay.map_poses() ? "map" : "odom") +
+                                                      " frame of '" + replay.pose_stream() + "'";
+  io::WritePng(out.path() / "plan.png",
+               RenderFigure(map.View(), cells, ticks, replay.robot().navigator()->path(), goal, frame,
+                            a.layers + " layers: " + plan::ToString(ticks.back().out.state) + ", " +
+                                why_ended.substr(0, why_ended.find(" ("))));
+  io::WritePng(out.path() / "commands.png", RenderCommands(ticks, !logged_cmd.empty()));
 
   std::ostringstream js;
   js << "{\n  \"log\": \"" << a.log << "\",\n  \"layers\": \"" << a.layers

@@ -204,7 +204,8 @@ std::string FrameOfSummary(const fs::path& final_dir) {
 // A layer's panel. Cost layers: their `mode: scale` PNG as written (grey 255 - cost, alpha 0 where
 // unknown), the costs themselves rather than map_server's reading of them; the fused layer: its
 // trinary map (free, occupied, unknown).
-cv::Mat LayerPanel(const fs::path& yaml, const std::string& title, const std::string& frame, bool trinary) {
+cv::Mat LayerPanel(const fs::path& yaml, const std::string& title, const std::string& frame, bool trinary,
+                   bool legend) {
   const io::OccupancyGrid grid = io::ReadMap(yaml);  // geometry (and the fused layer's states)
   cv::Mat img(grid.height, grid.width, CV_8UC3);
   const cv::Vec3b unknown(static_cast<uchar>(kUnknown[0]), static_cast<uchar>(kUnknown[1]),
@@ -235,16 +236,17 @@ cv::Mat LayerPanel(const fs::path& yaml, const std::string& title, const std::st
   io::Plot plot(560, height, x0, x1, y0, y1, true);
   plot.Axes("x [m] (" + frame + " frame)", "y [m]", title);
   plot.Image(img, x0, x1, y0, y1);
+  // Beside the plot, not over the map: the cost panels share one legend (beside the last of them).
   if (trinary)
     plot.Legend({{"free", cv::Scalar(255, 255, 255), io::Plot::Mark::kPatch},
                  {"occupied", cv::Scalar(0, 0, 0), io::Plot::Mark::kPatch},
                  {"unknown", kUnknown, io::Plot::Mark::kPatch}},
-                -1);
-  else
-    plot.Legend({{"cost: white 0 .. black 255 (an obstacle from 128)", cv::Scalar(128, 128, 128),
-                  io::Plot::Mark::kPatch},
+                io::Plot::kOutsideRight);
+  else if (legend)
+    plot.Legend({{"cost 0 (white) .. 255 (black)", cv::Scalar(200, 200, 200), io::Plot::Mark::kPatch},
+                 {"an obstacle: cost 128 and above", cv::Scalar(90, 90, 90), io::Plot::Mark::kPatch},
                  {"unknown (never observed)", kUnknown, io::Plot::Mark::kPatch}},
-                -1);
+                io::Plot::kOutsideRight);
   return plot.image();
 }
 
@@ -292,9 +294,9 @@ void WriteLayersFigure(const fs::path& final_dir) {
        std::vector<std::pair<std::string, std::string>>{{"static_cost.yaml", "static layer"},
                                                         {"lidar_cost.yaml", "LiDAR layer"},
                                                         {"camera_cost.yaml", "camera layer"}})
-    panels.push_back(LayerPanel(final_dir / file, title, frame, false));
-  panels.push_back(
-      LayerPanel(final_dir / "fused.yaml", "fused: free iff static 0, both sensors < 128", frame, true));
+    panels.push_back(LayerPanel(final_dir / file, title, frame, false, file == "camera_cost.yaml"));
+  panels.push_back(LayerPanel(final_dir / "fused.yaml", "fused: free iff static 0, both sensors < 128", frame,
+                              true, true));
   panels.push_back(io::ColourBar(panels.front().rows, 0.0, 255.0, "cost", "cost", &CostGrey));
   io::WritePng(final_dir / "layers.png", io::SideBySide(panels));
 }

@@ -4,14 +4,16 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
-#include "common/test_paths.hpp"
 #include "common/expect_error.hpp"
+#include "common/test_paths.hpp"
 #include "fusion/core/error.hpp"
 #include "fusion/io/atomic.hpp"
 #include "fusion/io/calibration.hpp"
+#include "fusion/io/cli.hpp"
 #include "fusion/io/images.hpp"
 #include "fusion/io/log.hpp"
 #include "fusion/io/pcd.hpp"
+#include "fusion/io/plot.hpp"
 #include "fusion/io/target.hpp"
 #include "fusion/io/yaml.hpp"
 
@@ -257,6 +259,45 @@ TEST(CalibrationFile, ReadsTheContractShape) {
   std::ofstream(p) << "reference: ref\ncameras:\n  cam_left: {T_ref_cam: [1, 2]}\n";
   EXPECT_NE(InputErrorOf([&] { ReadCalibrationFile(p); }).find("cameras.cam_left.T_ref_cam: expected 16 numbers"),
             std::string::npos);
+}
+
+// Issue 18: a pose flag's THETA is radians; a number beyond 2 pi is degrees written as radians.
+TEST(PoseArg, ThetaInRadiansAndDegreesRefusedWithTheirRadians) {
+  const PoseArg g = ParsePoseArg("10,-5,1.5708", "--goal", true);
+  EXPECT_EQ(g.x_m, 10.0);
+  EXPECT_EQ(g.y_m, -5.0);
+  EXPECT_EQ(g.theta_rad, 1.5708);
+  EXPECT_TRUE(g.has_theta);
+  EXPECT_FALSE(ParsePoseArg("1,2", "--goal", true).has_theta);
+  EXPECT_EQ(ParsePoseArg("0,0,-6.2831", "--start", true).theta_rad, -6.2831);  // -2 pi is still radians
+  EXPECT_EQ(InputErrorOf([] { ParsePoseArg("10,5,90", "--goal", true); }),
+            "--goal: '10,5,90': THETA 90 is beyond 2 pi: THETA is in radians (90 degrees is 1.5708)");
+  EXPECT_EQ(InputErrorOf([] { ParsePoseArg("10,5,-180", "--goal", true); }),
+            "--goal: '10,5,-180': THETA -180 is beyond 2 pi: THETA is in radians (-180 degrees is -3.1416)");
+  EXPECT_EQ(InputErrorOf([] { ParsePoseArg("10,5,0", "--goal", false); }),
+            "--goal: '10,5,0' is not X,Y (metres)");
+  EXPECT_EQ(InputErrorOf([] { ParsePoseArg("10,x", "--goal", true); }),
+            "--goal: '10,x' is not X,Y or X,Y,THETA (metres, radians)");
+  EXPECT_EQ(InputErrorOf([] { ParsePoseArg("inf,0", "--goal", true); }),
+            "--goal: 'inf,0': the numbers must be finite");
+}
+
+// Figures over images (issue 18): with SetYDown the image's first row is at the top (y_lo), its
+// pixel (u, v) at data (u, v); without it the first row is at y_hi.
+TEST(Plot, AnImageLandsWhereItsDataCoordinatesSay) {
+  cv::Mat img(2, 4, CV_8UC3, cv::Scalar(0, 0, 0));
+  img.at<cv::Vec3b>(0, 3) = cv::Vec3b(0, 0, 255);  // top-right pixel red
+  for (const bool down : {true, false}) {
+    Plot plot(500, 300, -0.5, 3.5, -0.5, 1.5, true);
+    plot.SetYDown(down);
+    plot.Axes("u [px]", "v [px]", "");
+    plot.Image(img, -0.5, 3.5, -0.5, 1.5);
+    // The red pixel's centre: data (3, 0) when y grows down, (3, 1) when up (row 0 at y_hi).
+    const cv::Point2d red = plot.Px(3.0, down ? 0.0 : 1.0), black = plot.Px(0.0, down ? 0.0 : 1.0);
+    EXPECT_EQ(plot.image().at<cv::Vec3b>(cv::Point(red)), cv::Vec3b(0, 0, 255)) << "down " << down;
+    EXPECT_EQ(plot.image().at<cv::Vec3b>(cv::Point(black)), cv::Vec3b(0, 0, 0)) << "down " << down;
+    EXPECT_EQ(plot.Px(0.0, 0.0).y < plot.Px(0.0, 1.0).y, down) << "y = 0 above y = 1 only when y grows down";
+  }
 }
 
 }  // namespace

@@ -143,6 +143,7 @@ void Plot::Image(const cv::Mat& bgr, double x0, double x1, double y0, double y1)
   const cv::Rect visible = target & area_;
   if (visible.area() <= 0) return;
   scaled(visible - target.tl()).copyTo(image_(visible));
+  cv::rectangle(image_, area_, kBlack, 1);  // the frame Axes drew, under the image's edge
 }
 
 void Plot::Text(double x, double y, const std::string& text, const cv::Scalar& colour, double scale) {
