@@ -281,6 +281,37 @@ TEST_F(ToolTest, ADepthScaleOfOneIsNamedWithPerCameraCounts) {
   EXPECT_EQ(ok.err.find("warning"), std::string::npos) << ok.err;
 }
 
+// The other reasons a camera contributes nothing: every pixel outside the height band (a band no
+// obstacle of the room reaches), and frames all newer than every scan (its clock 0.2 s late: the
+// spans still meet within --max-age, so it is not another clock).
+TEST_F(ToolTest, ACameraThatContributesNothingIsNamedWithTheReason) {
+  RunResult r = RunTool("--log " + (root_ / "log_small").string() + " --out " + Fresh("out_band").string() +
+                            " --min-height 2.5 --max-height 3",
+                        root_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* cam : {"cam_left", "cam_right"})
+    EXPECT_NE(
+        r.err.find(std::string("warning: ") + cam + " contributed no point to camera_scan (5 frames): all "),
+        std::string::npos)
+        << r.err;
+  EXPECT_NE(r.err.find("pixels with depth are outside the height band --min-height 2.5 .. --max-height 3 m"),
+            std::string::npos)
+      << r.err;
+
+  const fs::path log = CopyLog("log_late_camera");
+  auto frames = io::ReadImageStream(log / "cam_right");
+  for (auto& f : frames) f.t_ns += 200 * kMs;
+  io::WriteImageStream(log / "cam_right", frames);
+  r = RunTool("--log " + log.string() + " --out " + Fresh("out_late_camera").string(), root_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(
+      r.err.find("warning: cam_right contributed nothing: none of its 4 frames is within --max-age before a "
+                 "scan"),
+      std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find("cam_left"), std::string::npos) << r.err;
+}
+
 // Issue 18 item 4: a laser and a camera whose time spans do not meet (another clock) are exit 3
 // saying so, not "0 of 0 pixels" and exit 0.
 TEST_F(ToolTest, StreamsThatShareNoTimeAreExitThreeSayingSo) {
