@@ -66,7 +66,17 @@ def make_seeds(bin_dir, source, seeds):
             os.remove(p)
     run_quiet([b("fusion-sim"), "calibration-set", "--out", os.path.join(seeds, "calib"), "--truth",
                os.path.join(seeds, "calib_truth"), "--instants", "3", "--quiet"])
+    # The calibration set's result and truth: the --intrinsics and calibration-error inputs.
+    run_quiet([b("fusion-calibrate"), "--log", os.path.join(seeds, "calib"), "--reference", "ref", "--cameras",
+               "cam_left,cam_right", "--out", os.path.join(seeds, "calibrated"), "--quiet", "--figure-views", "0"])
+    shutil.copy(os.path.join(seeds, "calibrated", "camchain.yaml"), os.path.join(seeds, "camchain.yaml"))
+    shutil.copy(os.path.join(seeds, "calibrated", "calibration.yaml"), os.path.join(seeds, "calibration.yaml"))
+    shutil.copy(os.path.join(seeds, "calib_truth", "truth.yaml"), os.path.join(seeds, "truth.yaml"))
+    shutil.rmtree(os.path.join(seeds, "calibrated"))
     shutil.rmtree(os.path.join(seeds, "calib_truth"))
+    run_quiet([b("fusion-sim"), "lidar-calibration-set", "--out", os.path.join(seeds, "lidar_set"), "--truth",
+               os.path.join(seeds, "lidar_truth"), "--instants", "4", "--quiet"])
+    shutil.rmtree(os.path.join(seeds, "lidar_truth"))
     with open(os.path.join(seeds, "charuco.yaml"), "w") as f:
         f.write("target_type: charuco\ndictionary: DICT_4X4_50\nrows: 5\ncols: 7\n"
                 "square_length: 0.04\nmarker_length: 0.03\n")
@@ -112,6 +122,19 @@ FORMS = [
       "--figure-views", "0"],
      ["calib/rig.yaml", "calib/target.yaml", "calib/cam_left/data.csv", "calib/ref/data.csv",
       "calib/cam_left/data/*.png"]),
+    ("calibrate-intrinsics", "fusion-calibrate", ["calib", "camchain.yaml"],
+     ["--log", "{in}/calib", "--reference", "ref", "--cameras", "cam_left,cam_right", "--out", "{out}", "--quiet",
+      "--figure-views", "0", "--intrinsics", "{in}/camchain.yaml"],
+     ["camchain.yaml"]),
+    ("calibrate-lidar", "fusion-calibrate", ["lidar_set"],
+     ["lidar", "--log", "{in}/lidar_set", "--camera", "cam_left", "--laser", "laser", "--board-border", "0.14",
+      "--out", "{out}", "--quiet"],
+     ["lidar_set/rig.yaml", "lidar_set/target.yaml", "lidar_set/laser/data.csv", "lidar_set/cam_left/data.csv",
+      "lidar_set/cam_left/data/*.png"]),
+    ("calibration-error", "fusion-sim", ["calibration.yaml", "truth.yaml"],
+     ["calibration-error", "--calibration", "{in}/calibration.yaml", "--truth", "{in}/truth.yaml", "--json",
+      "{out}.json"],
+     ["calibration.yaml", "truth.yaml"]),
     ("calibrate-charuco", "fusion-calibrate", ["calib", "charuco.yaml"],
      ["--log", "{in}/calib", "--reference", "ref", "--cameras", "cam_left,cam_right", "--out", "{out}", "--quiet",
       "--figure-views", "0", "--target", "{in}/charuco.yaml"],

@@ -838,6 +838,73 @@ TEST(RosBagImport, AnIndexPosInsideARecordAndAnOverlongConnectionFieldExit2) {
   }
 }
 
+// Issue 20, fuzzing (FuzzShortRun's case 84): a zero run over a /tf message's first bytes left an
+// array count of 0xFF000001 in front of 87 bytes, and roscpp sized the vector from it before
+// reading an element (std::bad_alloc under the memory cap, exit 1). Every count of a message is
+// now checked against its bytes before rosbag deserialises it: exit 2 naming the bag and topic.
+TEST(RosBagImport, AMessageWhoseArrayCountExceedsItsBytesExit2) {
+  const fs::path dir = FreshDir("huge_count");
+  tf2_msgs::TFMessage tf;
+  geometry_msgs::TransformStamped t;
+  t.header.stamp = ::ros::Time(1, 0);
+  t.header.frame_id = "base_link";
+  t.child_frame_id = "laser";
+  t.transform.rotation.w = 1.0;
+  tf.transforms.push_back(t);
+  sensor_msgs::LaserScan scan;
+  scan.header.stamp = ::ros::Time(1, 5000000);
+  scan.header.frame_id = "laser";
+  scan.angle_min = -1.0f;
+  scan.angle_max = 1.0f;
+  scan.angle_increment = 0.5f;
+  scan.range_min = 0.1f;
+  scan.range_max = 10.0f;
+  scan.ranges = {1.0f, 1.5f, 2.0f, 2.5f, 3.0f};
+  {
+    rosbag::Bag bag((dir / "good.bag").string(), rosbag::bagmode::Write);
+    bag.write("/tf_static", ::ros::Time(1, 0), tf);
+    for (int k = 0; k < 3; ++k) {
+      scan.header.stamp = ::ros::Time(1, 5000000 + 25000000 * k);
+      bag.write("/scan", scan.header.stamp, scan);
+    }
+  }
+  const std::string bytes = io::ReadTextFile(dir / "good.bag");
+  // The serialised message as it lies in the bag; its first four bytes are the transforms' count.
+  auto serialised = [](const auto& msg) {
+    std::string b(::ros::serialization::serializationLength(msg), '\0');
+    ::ros::serialization::OStream s(reinterpret_cast<std::uint8_t*>(&b[0]),
+                                    static_cast<std::uint32_t>(b.size()));
+    ::ros::serialization::serialize(s, msg);
+    return b;
+  };
+  const std::size_t tf_at = bytes.find(serialised(tf));
+  ASSERT_NE(tf_at, std::string::npos);
+  std::string bad_tf = bytes;
+  const std::uint32_t huge = 0xFF000001u;
+  std::memcpy(&bad_tf[tf_at], &huge, 4);
+  ExpectImportRefusedUnderACap(dir, "tf_count.bag", bad_tf);
+  // A scan's ranges: count after the header and the seven floats.
+  const std::string scan_bytes = serialised(scan);
+  const std::size_t scan_at = bytes.rfind(scan_bytes);
+  ASSERT_NE(scan_at, std::string::npos);
+  std::string bad_scan = bytes;
+  const std::size_t ranges_count = 4 + 8 + 4 + scan.header.frame_id.size() + 7 * 4;
+  std::memcpy(&bad_scan[scan_at + ranges_count], &huge, 4);
+  ExpectImportRefusedUnderACap(dir, "scan_count.bag", bad_scan);
+  std::string out;
+  RunCommand(Tool("fusion-import") + " --quiet --bag " + (dir / "tf_count.bag").string() + " --out " +
+                 (dir / "log").string(),
+             &out);
+  EXPECT_NE(out.find("topic /tf_static"), std::string::npos) << out;
+  EXPECT_NE(out.find("4278190081 elements"), std::string::npos) << out;
+  // The unpatched bag is not refused.
+  EXPECT_NE(RunCommand(Tool("fusion-import") + " --quiet --bag " + (dir / "good.bag").string() + " --out " +
+                           (dir / "good_log").string(),
+                       &out),
+            2)
+      << out;
+}
+
 TEST(RosBagImport, TopicsFileOverridesAndIsStrict) {
   const fs::path dir = FreshDir("topics");
   CppBag().Write(dir / "in.bag", rosbag::compression::Uncompressed);

@@ -23,7 +23,8 @@ namespace {
 
 class Ros1Cursor : public MessageCursor {
  public:
-  explicit Ros1Cursor(std::unique_ptr<rosbag::View> view) : view_(std::move(view)), it_(view_->begin()) {}
+  Ros1Cursor(std::unique_ptr<rosbag::View> view, std::string bag)
+      : view_(std::move(view)), it_(view_->begin()), bag_(std::move(bag)) {}
   const BagMessage* Next() override {
     if (started_) ++it_;
     started_ = true;
@@ -35,6 +36,7 @@ class Ros1Cursor : public MessageCursor {
     msg_.datatype_ = &datatype_;
     msg_.time_ = m.getTime();
     msg_.ros1_ = &m;
+    msg_.bag_ = &bag_;
     return &msg_;
   }
 
@@ -42,7 +44,7 @@ class Ros1Cursor : public MessageCursor {
   std::unique_ptr<rosbag::View> view_;
   rosbag::View::iterator it_;
   bool started_ = false;
-  std::string topic_, datatype_;
+  std::string topic_, datatype_, bag_;
   BagMessage msg_;
 };
 
@@ -100,7 +102,7 @@ class Ros1Source : public BagSource {
     const std::size_t n = view->size();
     const ::ros::Time begin = n > 0 ? view->getBeginTime() : ::ros::Time();
     const ::ros::Time end = n > 0 ? view->getEndTime() : ::ros::Time();
-    return MessageView(std::make_unique<Ros1Cursor>(std::move(view)), n, begin, end);
+    return MessageView(std::make_unique<Ros1Cursor>(std::move(view), path_.string()), n, begin, end);
   }
 
  private:

@@ -3,10 +3,10 @@
 // SQLite, fusion::rosbag2, CDR decoded into the same ROS 1 message structs). ImportBag and
 // InspectBag iterate a MessageView as they would a rosbag::View; BagMessage has the members of
 // rosbag::MessageInstance that they use, so the conversions are one code path for both.
-#include <boost/make_shared.hpp>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
+#include <boost/make_shared.hpp>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -16,6 +16,7 @@
 #include "fusion/core/time.hpp"
 #include "fusion/ros/bag_import.hpp"
 #include "fusion/rosbag2/bag.hpp"
+#include "ros/ros1_walk.hpp"
 #include "ros/ros2_cdr.hpp"
 
 namespace fusion::ros::internal {
@@ -31,7 +32,16 @@ class BagMessage {
   /// CDR decoded; Error (kInvalidInput) naming the file, record and topic when it does not decode.
   template <class M>
   boost::shared_ptr<M> instantiate() const {
-    if (ros1_) return ros1_->instantiate<M>();
+    if (ros1_) {
+      if (!ros1_->isType<M>()) return nullptr;
+      // The counts checked against the bytes before roscpp sizes vectors from them.
+      std::vector<std::uint8_t> bytes(ros1_->size());
+      ::ros::serialization::OStream stream(bytes.data(), static_cast<std::uint32_t>(bytes.size()));
+      ros1_->write(stream);
+      CheckRos1Message<M>(bytes, *bag_ + ": topic " + *topic_ + " at " + std::to_string(time_.sec) + "." +
+                                     std::to_string(time_.nsec) + " s");
+      return ros1_->instantiate<M>();
+    }
     if (*datatype_ != ::ros::message_traits::datatype<M>()) return nullptr;
     auto msg = boost::make_shared<M>();
     DecodeCdr(ros2_->Payload(*ref_), ros2_->Where(*ref_) + " (topic " + *topic_ + ")", msg.get());
@@ -43,6 +53,7 @@ class BagMessage {
   friend class Ros2Cursor;
   const std::string* topic_ = nullptr;
   const std::string* datatype_ = nullptr;
+  const std::string* bag_ = nullptr;  // the bag file, for messages (ROS 1)
   ::ros::Time time_;
   const rosbag::MessageInstance* ros1_ = nullptr;
   rosbag2::Bag* ros2_ = nullptr;
