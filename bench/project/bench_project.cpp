@@ -27,40 +27,64 @@ const Frame& TheFrame() {
   return frame;
 }
 
-void RunOurs(benchmark::State& state, const project::CameraRays& rays, const project::ProjectionOptions& options,
-             bool portable_candidates = false) {
+void RunOurs(benchmark::State& state, const project::CameraRays& rays,
+             const project::ProjectionOptions& options,
+             project::ProjectionKernel kernel = project::ProjectionKernel::kAuto) {
+  if (!project::ProjectionKernelAvailable(kernel)) {
+    state.SkipWithError("this CPU lacks the kernel's instruction set");
+    return;
+  }
   const Frame& f = TheFrame();
   project::ScanAccumulator acc(f.grid, options.min_support_px);
   project::ProjectionScratch scratch;
-  scratch.portable_candidates = portable_candidates;
+  scratch.kernel = kernel;
   std::vector<float> ranges;
+  project::ProjectionStats stats;
   for (auto _ : state) {
     acc.Reset();
-    project::AccumulateDepthFrame(rays, f.view(), options, &acc, &scratch);
+    stats = project::AccumulateDepthFrame(rays, f.view(), options, &acc, &scratch);
     acc.Ranges(&ranges);
     benchmark::DoNotOptimize(ranges.data());
   }
   state.SetItemsProcessed(state.iterations() * f.cam.camera.width * f.cam.camera.height);
+  // What the frame's pixels are (fractions): valid depth, then binned.
+  state.counters["valid"] = static_cast<double>(stats.valid_depth) / static_cast<double>(stats.pixels);
+  state.counters["binned"] = static_cast<double>(stats.accepted) / static_cast<double>(stats.pixels);
 }
-
-// Default options: the speckle (3 supporting pixels) and flying-pixel filters on.
-void BM_ProjectDepthFrame(benchmark::State& state) { RunOurs(state, TheFrame().cam.rays, {}); }
-BENCHMARK(BM_ProjectDepthFrame)->Unit(benchmark::kMicrosecond);
-
-// The same with the binning's candidate test in portable code instead of AVX2 gathers.
-void BM_ProjectDepthFramePortableCandidates(benchmark::State& state) {
-  RunOurs(state, TheFrame().cam.rays, {}, /*portable_candidates=*/true);
-}
-BENCHMARK(BM_ProjectDepthFramePortableCandidates)->Unit(benchmark::kMicrosecond);
 
 // Filters off: exactly what the PCL baseline computes (the like-for-like ratio).
-void BM_ProjectDepthFrameNoFilters(benchmark::State& state) {
+project::ProjectionOptions NoFilters() {
   project::ProjectionOptions o;
   o.min_support_px = 1;
   o.edge_jump_ratio = 0.0;
-  RunOurs(state, TheFrame().cam.rays, o);
+  return o;
+}
+
+// Default options: the speckle (3 supporting pixels) and flying-pixel filters on. The fastest
+// kernel this CPU runs (AVX-512 here), then each kernel forced.
+void BM_ProjectDepthFrame(benchmark::State& state) { RunOurs(state, TheFrame().cam.rays, {}); }
+BENCHMARK(BM_ProjectDepthFrame)->Unit(benchmark::kMicrosecond);
+void BM_ProjectDepthFrameAvx2(benchmark::State& state) {
+  RunOurs(state, TheFrame().cam.rays, {}, project::ProjectionKernel::kAvx2);
+}
+BENCHMARK(BM_ProjectDepthFrameAvx2)->Unit(benchmark::kMicrosecond);
+void BM_ProjectDepthFramePortable(benchmark::State& state) {
+  RunOurs(state, TheFrame().cam.rays, {}, project::ProjectionKernel::kPortable);
+}
+BENCHMARK(BM_ProjectDepthFramePortable)->Unit(benchmark::kMicrosecond);
+
+void BM_ProjectDepthFrameNoFilters(benchmark::State& state) {
+  RunOurs(state, TheFrame().cam.rays, NoFilters());
 }
 BENCHMARK(BM_ProjectDepthFrameNoFilters)->Unit(benchmark::kMicrosecond);
+void BM_ProjectDepthFrameNoFiltersAvx2(benchmark::State& state) {
+  RunOurs(state, TheFrame().cam.rays, NoFilters(), project::ProjectionKernel::kAvx2);
+}
+BENCHMARK(BM_ProjectDepthFrameNoFiltersAvx2)->Unit(benchmark::kMicrosecond);
+void BM_ProjectDepthFrameNoFiltersPortable(benchmark::State& state) {
+  RunOurs(state, TheFrame().cam.rays, NoFilters(), project::ProjectionKernel::kPortable);
+}
+BENCHMARK(BM_ProjectDepthFrameNoFiltersPortable)->Unit(benchmark::kMicrosecond);
 
 // The frame's camera with radial-tangential distortion (rays then come from a per-pixel table).
 CameraModel DistortedCamera() {

@@ -15,6 +15,7 @@
 #include "fusion/project/prefetch.hpp"
 #include "fusion/project/projection.hpp"
 #include "fusion/project/rig_cameras.hpp"
+#include "scalar_reference.hpp"
 
 namespace fusion {
 namespace {
@@ -227,54 +228,76 @@ TEST(Projection, MergingPerFrameAccumulatorsEqualsAccumulatingTogether) {
   EXPECT_THROW(mine.Merge(other), InternalError);
 }
 
-// The binning visits only the candidates of a row (pixels nearer than their beam's k-th nearest
-// when the row began), found with AVX2 gathers where the CPU has them, else in portable code:
-// both must give bit for bit the same beams, counts and points, on a noisy frame (speckle at
-// random ranges: many insertions into the k nearest) for several supports, with points too.
-TEST(Projection, CandidateTestAvx2AndPortableAgreeBitForBit) {
-  const io::Rig rig = test::PaperRig(40.0, 15.0);
-  const TransformTree tree = rig.Tree();
-  const auto dc = project::MakeDepthCamera(rig, "cam_left", "laser", "test rig");
-  auto img = test::RenderDepth(test::TestRoom(), dc.camera, tree.T("base_link", "cam_left"), 0.001);
+// The kernels (portable, AVX2, AVX-512: each that this CPU has) against a plain scalar
+// implementation of the contract, bit for bit (beams, counts, points): noisy frames (speckle at
+// random ranges: many insertions into the k nearest), a width that is not a multiple of 8 or 16
+// (the vectors' last, partial one), a distorted camera (rays from the per-pixel table), a stride
+// wider than the image, both cameras into one accumulator, a grid that cuts the field of view
+// and one that goes round through +-180 deg to the cameras' right, the filters on and off,
+// several supports.
+TEST(Projection, KernelsAgreeBitForBitWithAScalarReference) {
   std::mt19937_64 rng(11);
   std::uniform_int_distribution<int> noise(-30, 30), speckle(200, 6000);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
-  for (auto& d : img) {
-    if (d > 0) d = static_cast<std::uint16_t>(std::max(1, d + noise(rng)));
-    if (uni(rng) < 0.01) d = static_cast<std::uint16_t>(speckle(rng));
-  }
-  const DepthImageView view{img.data(), dc.camera.width, dc.camera.height, dc.camera.width, 0.001};
-  for (int support : {1, 3, 7}) {
-    project::ProjectionOptions options;
-    options.min_support_px = support;
-    project::ScanAccumulator acc[2] = {{LaserGrid(), support}, {LaserGrid(), support}};
-    Points3f cloud[2];
-    std::vector<Vec2f> planar[2];
-    project::ProjectionStats stats[2];
-    for (int portable = 0; portable < 2; ++portable) {
-      project::ProjectionScratch scratch;
-      scratch.portable_candidates = portable == 1;
-      project::ScanAccumulator with_points(LaserGrid(), support);
-      stats[portable] = project::AccumulateDepthFrame(dc.rays, view, options, &acc[portable], &scratch);
-      project::AccumulateDepthFrame(dc.rays, view, options, &with_points, &scratch,
-                                    {&cloud[portable], &planar[portable]});
-      EXPECT_EQ(with_points.Ranges(), acc[portable].Ranges()) << "points wanted or not: the same beams";
+  auto add_noise = [&](std::vector<std::uint16_t>* img) {
+    for (auto& d : *img) {
+      if (d > 0) d = static_cast<std::uint16_t>(std::max(1, d + noise(rng)));
+      if (uni(rng) < 0.01) d = static_cast<std::uint16_t>(speckle(rng));
     }
-    const std::vector<float> a = acc[0].Ranges(), b = acc[1].Ranges();
-    int beams = 0;
-    for (size_t i = 0; i < a.size(); ++i) {
-      EXPECT_EQ(a[i], b[i]) << "beam " << i << " support " << support;
-      beams += std::isfinite(a[i]);
+  };
+  struct Case {
+    int width, height;
+    bool distorted;
+    int stride_extra;
+  };
+  for (const Case& c : {Case{848, 480, false, 0}, Case{212, 120, false, 5}, Case{212, 120, true, 0}}) {
+    SCOPED_TRACE(std::to_string(c.width) + "x" + std::to_string(c.height) +
+                 (c.distorted ? " distorted" : ""));
+    const io::Rig rig = test::PaperRig(40.0, 15.0, c.width, c.height);
+    const TransformTree tree = rig.Tree();
+    std::vector<project::DepthCamera> cams;
+    std::vector<project::CameraRays> rays;
+    std::vector<std::vector<std::uint16_t>> images;
+    for (const char* name : {"cam_left", "cam_right"}) {
+      cams.push_back(project::MakeDepthCamera(rig, name, "laser", "test rig"));
+      CameraModel camera = cams.back().camera;
+      if (c.distorted) {
+        camera.distortion = DistortionModel::kRadTan;
+        camera.coeffs = {-0.05, 0.01, 0.001, -0.0005, 0.0};
+      }
+      rays.emplace_back(camera, cams.back().rays.T_laser_cam(), tree.T("base_link", "laser"));
+      const auto img = test::RenderDepth(test::TestRoom(), camera, tree.T("base_link", name), 0.001);
+      images.emplace_back();
+      for (int v = 0; v < c.height; ++v) {  // rows of width + stride_extra pixels
+        images.back().insert(images.back().end(), img.begin() + v * c.width, img.begin() + (v + 1) * c.width);
+        images.back().insert(images.back().end(), c.stride_extra, std::uint16_t{1234});
+      }
+      add_noise(&images.back());
     }
-    EXPECT_GT(beams, 100);
-    EXPECT_EQ(stats[0].accepted, stats[1].accepted);
-    EXPECT_EQ(stats[0].rejected_edge, stats[1].rejected_edge);
-    EXPECT_GT(stats[0].accepted, 10000);
-    ASSERT_EQ(cloud[0].size(), static_cast<size_t>(stats[0].accepted));
-    ASSERT_EQ(cloud[0].size(), cloud[1].size());
-    ASSERT_EQ(planar[0].size(), planar[1].size());
-    for (size_t i = 0; i < cloud[0].size(); ++i) ASSERT_EQ(cloud[0][i], cloud[1][i]) << "point " << i;
-    for (size_t i = 0; i < planar[0].size(); ++i) ASSERT_EQ(planar[0][i], planar[1][i]) << "point " << i;
+    std::vector<test::ReferenceFrame> frames;
+    for (size_t i = 0; i < images.size(); ++i)
+      frames.push_back({&rays[i], {images[i].data(), c.width, c.height, c.width + c.stride_extra, 0.001}});
+    const project::ScanGrid cut{DegToRad(20.0), DegToRad(0.25), 161};   // 20-60 deg: half the left camera
+    const project::ScanGrid wraps{DegToRad(30.0), DegToRad(0.5), 700};  // 30 deg round to 20 deg
+    for (const auto& grid : {LaserGrid(), cut, wraps}) {
+      for (int support : {1, 3, 7}) {
+        for (double ratio : {0.0, 0.1}) {
+          SCOPED_TRACE("grid from " + std::to_string(RadToDeg(grid.angle_min_rad)) + " deg, support " +
+                       std::to_string(support) + ", edge ratio " + std::to_string(ratio));
+          project::ProjectionOptions options;
+          options.min_support_px = support;
+          options.edge_jump_ratio = ratio;
+          const test::ReferenceScan ref = test::ExpectEveryKernelMatchesReference(frames, grid, options);
+          EXPECT_GT(ref.stats.accepted, c.width * c.height / 20) << "the frames must hit something";
+          EXPECT_GT(std::count_if(ref.ranges_m.begin(), ref.ranges_m.end(),
+                                  [](float r) { return std::isfinite(r); }),
+                    grid == cut ? 20 : 100);
+          if (grid == cut) {
+            EXPECT_GT(ref.stats.outside_grid, c.width * c.height / 20);
+          }
+        }
+      }
+    }
   }
 }
 

@@ -24,6 +24,7 @@
 #include "fusion/project/projection.hpp"
 #include "fusion/project/rig_cameras.hpp"
 #include "pcl_baseline.hpp"
+#include "scalar_reference.hpp"
 
 namespace fs = std::filesystem;
 
@@ -251,6 +252,53 @@ TEST(RealDepth, FivePeopleScanMatchesPclsOwnCloud) {
   }
   EXPECT_LE(only_one_side, 2);
   EXPECT_GT(compared, 200);
+}
+
+// The kernels (portable, AVX2, AVX-512: each that this CPU has) against a plain scalar
+// implementation of the contract on every real frame, bit for bit (beams, counts, points): mounted
+// as the paper's left camera, then yawed 170 deg onto a grid that wraps through +-180 deg; the
+// full frame and a 633-pixel-wide crop (a partial last vector, a stride wider than the row); the
+// filters on (the defaults) and off; the frame alone and after the previous frame (an
+// accumulator that already holds points).
+TEST(RealDepth, EveryKernelEqualsAScalarReferenceBitForBit) {
+  const io::Rig rig = test::PaperRig(40.0, 15.0);
+  const TransformTree tree = rig.Tree();
+  const Isometry3 T_base_laser = tree.T("base_link", "laser");
+  const Isometry3 T_laser_cam = tree.T("laser", "cam_left");
+  const Isometry3 T_laser_back(Eigen::AngleAxisd(DegToRad(170.0), Vec3::UnitZ()));
+  const project::ScanGrid front{DegToRad(-120.0), DegToRad(0.25), 961};
+  const project::ScanGrid back{DegToRad(150.0), DegToRad(0.25), 240};  // 150 deg to -150 deg
+  project::ProjectionOptions off;
+  off.min_support_px = 1;
+  off.edge_jump_ratio = 0.0;
+  const std::vector<RealFrame> frames = AllFrames();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const RealFrame& f = frames[i];
+    const RealFrame& previous = frames[(i + frames.size() - 1) % frames.size()];
+    for (const int width : {f.depth.cols, 633}) {
+      CameraModel camera = f.camera, previous_camera = previous.camera;
+      camera.width = previous_camera.width = width;
+      DepthImageView view = View(f), previous_view = View(previous);
+      view.width = previous_view.width = width;
+      for (const bool behind : {false, true}) {
+        SCOPED_TRACE(f.name + ", width " + std::to_string(width) + (behind ? ", yawed 170 deg" : ""));
+        const Isometry3 T = behind ? T_laser_back * T_laser_cam : T_laser_cam;
+        const project::CameraRays rays(camera, T, T_base_laser),
+            previous_rays(previous_camera, T, T_base_laser);
+        const project::ScanGrid& grid = behind ? back : front;
+        for (const auto& options : {project::ProjectionOptions{}, off}) {
+          const test::ReferenceScan alone =
+              test::ExpectEveryKernelMatchesReference({{&rays, view}}, grid, options);
+          EXPECT_GT(alone.stats.accepted, 10000);
+          EXPECT_GT(std::count_if(alone.ranges_m.begin(), alone.ranges_m.end(),
+                                  [](float r) { return std::isfinite(r); }),
+                    100);
+          test::ExpectEveryKernelMatchesReference({{&previous_rays, previous_view}, {&rays, view}}, grid,
+                                                  options);
+        }
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #endif
 
 #include "fusion/core/error.hpp"
+#include "project/projection_kernel.hpp"
 
 namespace fusion::project {
 namespace {
@@ -186,13 +187,7 @@ double CameraRays::MaxPlanarRange(double depth_max_m) const {
 
 namespace {
 
-struct RowConstants {
-  float amin = 0, inv_inc = 0, half_inc = 0, fcount = 0;  // grid
-  float rmin = 0, rmax = 0, hmin = 0, hmax = 0;           // range limits, height band
-  bool edge_on = false;
-  float jratio = 0, jmin = 0;                             // flying-pixel test
-  float tx = 0, ty = 0, th = 0;                           // camera origin (laser x, y; base height)
-};
+using internal::KernelConstants;
 
 // Keeps the k nearest squared ranges of a beam, sorted ascending (b[k - 1] is the k-th).
 inline void InsertNearest(float* b, int k, float r2) {
@@ -247,7 +242,7 @@ inline bool AnyNonZero(const std::int32_t* flags, int begin, int end) {
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
-void ProjectRow(const RowConstants& k, const CameraRays::RowRays& rays, int w, const float* __restrict zc,
+void ProjectRow(const KernelConstants& k, const CameraRays::RowRays& rays, int w, const float* __restrict zc,
                 const float* __restrict zu, const float* __restrict zd, const RowBuffers& out,
                 RowCounts* counts) {
   float* __restrict xs = out.x;
@@ -262,7 +257,7 @@ void ProjectRow(const RowConstants& k, const CameraRays::RowRays& rays, int w, c
     const float bx = rays.b[0], by = rays.b[1], bh = rays.b[3];
     const float kx = rays.k[0], ky = rays.k[1], kh = rays.k[3];
     const float rmin = k.rmin, rmax = k.rmax, hmin = k.hmin, hmax = k.hmax;
-    const bool edge_on = k.edge_on;
+    const bool edge_on = k.edge_on != 0;
     const float jratio = k.jratio, jmin = k.jmin, tx = k.tx, ty = k.ty, th = k.th;
     int c_valid = 0, c_edge = 0, c_height = 0;
     for (int u = 0; u < w; ++u) {
@@ -287,7 +282,7 @@ void ProjectRow(const RowConstants& k, const CameraRays::RowRays& rays, int w, c
   }
 
   const float amin = k.amin, inv_inc = k.inv_inc, half_inc = k.half_inc, fcount = k.fcount;
-  const float two_pi = static_cast<float>(kTwoPi);
+  const float two_pi = k.two_pi;
   int c_outside = 0;
   auto any_pre = [&](int b) { return AnyNonZero(pre, b * kBlockPx, std::min(w, (b + 1) * kBlockPx)); };
   const int n_blocks = (w + kBlockPx - 1) / kBlockPx;
@@ -343,32 +338,6 @@ void CandidateMasksPortable(const float* r2, const int* beam, const float* kth_r
     masks[m] = bits;
   }
 }
-
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
-#define FUSION_PROJECT_HAVE_AVX2_CANDIDATES 1
-// The same with AVX2 gathers (GCC does not vectorise the indexed load); picked at run time.
-__attribute__((target("avx2"))) void CandidateMasksAvx2(const float* r2, const int* beam, const float* kth_r2,
-                                                         int kth_stride, int w, std::uint64_t* masks) {
-  const __m256i stride = _mm256_set1_epi32(kth_stride);
-  const __m256 inf = _mm256_set1_ps(kInf);
-  for (int m = 0; m * 64 < w; ++m) {
-    std::uint64_t bits = 0;
-    int u = m * 64;
-    const int end = std::min(w, u + 64);
-    for (; u + 8 <= end; u += 8) {
-      const __m256 r = _mm256_loadu_ps(r2 + u);
-      if (_mm256_movemask_ps(_mm256_cmp_ps(r, inf, _CMP_LT_OQ)) == 0) continue;  // none binned: no gather
-      const __m256i index =
-          _mm256_mullo_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(beam + u)), stride);
-      const __m256 kth = _mm256_i32gather_ps(kth_r2, index, 4);
-      const __m256 below = _mm256_cmp_ps(r, kth, _CMP_LT_OQ);
-      bits |= std::uint64_t{static_cast<unsigned>(_mm256_movemask_ps(below))} << (u - m * 64);
-    }
-    for (; u < end; ++u) bits |= std::uint64_t{r2[u] < kth_r2[beam[u] * kth_stride]} << (u - m * 64);
-    masks[m] = bits;
-  }
-}
-#endif
 
 }  // namespace
 
@@ -429,6 +398,50 @@ std::vector<float> ScanAccumulator::Ranges() const {
   return r;
 }
 
+namespace {
+
+// The row implementation a call runs (ProjectionKernel without kAuto).
+enum class RowPath { kPortable, kAvx2, kAvx512 };
+
+#if FUSION_PROJECT_X86_KERNELS
+bool CpuHasAvx512() { return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("popcnt"); }
+bool CpuHasAvx2() { return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt"); }
+#else
+bool CpuHasAvx512() { return false; }
+bool CpuHasAvx2() { return false; }
+#endif
+
+RowPath ChooseRowPath(ProjectionKernel kernel) {
+  FUSION_CHECK(ProjectionKernelAvailable(kernel),
+               "AccumulateDepthFrame: the requested kernel does not run here");
+  switch (kernel) {
+    case ProjectionKernel::kPortable:
+      return RowPath::kPortable;
+    case ProjectionKernel::kAvx2:
+      return RowPath::kAvx2;
+    case ProjectionKernel::kAvx512:
+      return RowPath::kAvx512;
+    case ProjectionKernel::kAuto:
+      break;
+  }
+  return CpuHasAvx512() ? RowPath::kAvx512 : CpuHasAvx2() ? RowPath::kAvx2 : RowPath::kPortable;
+}
+
+}  // namespace
+
+bool ProjectionKernelAvailable(ProjectionKernel kernel) {
+  switch (kernel) {
+    case ProjectionKernel::kAvx512:
+      return CpuHasAvx512();
+    case ProjectionKernel::kAvx2:
+      return CpuHasAvx2();
+    case ProjectionKernel::kAuto:
+    case ProjectionKernel::kPortable:
+      return true;
+  }
+  return false;
+}
+
 ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageView& depth,
                                      const ProjectionOptions& options, ScanAccumulator* acc,
                                      ProjectionScratch* scratch, const ProjectionPoints& points) {
@@ -441,34 +454,49 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
   FUSION_CHECK(depth.stride >= depth.width, "AccumulateDepthFrame: stride below width");
   FUSION_CHECK(acc->support() == options.min_support_px,
                "AccumulateDepthFrame: accumulator support differs from options.min_support_px");
+  const RowPath path = ChooseRowPath(scratch->kernel);
   const int w = depth.width, hgt = depth.height;
-  const size_t wp = static_cast<size_t>(w) + 2;  // depth rows padded by one pixel each side
+  // Depth rows padded by one pixel each side, and readable kKernelPadPx further (the kernels'
+  // last vector of a row; those lanes are masked).
+  const size_t wp = static_cast<size_t>(w) + 2 + internal::kKernelPadPx;
   scratch->depth_rows.resize(3 * wp);
-  scratch->r2.resize(static_cast<size_t>(w));
-  scratch->beam.resize(static_cast<size_t>(w));
-  scratch->x.resize(static_cast<size_t>(w));
-  scratch->y.resize(static_cast<size_t>(w));
-  scratch->pre.resize(static_cast<size_t>(w));
-  scratch->candidates.resize(static_cast<size_t>(w + 63) / 64);
+  const size_t row_px = static_cast<size_t>(w);
+  scratch->r2.resize(row_px + internal::kKernelPadPx);
+  scratch->beam.resize(row_px + internal::kKernelPadPx);
+  scratch->candidate_u.resize(row_px);
+  if (path == RowPath::kPortable) {
+    scratch->x.resize(row_px);
+    scratch->y.resize(row_px);
+    scratch->pre.resize(row_px);
+    scratch->candidates.resize((row_px + 63) / 64);
+  } else {
+    scratch->pre.resize(row_px + 2 * internal::kKernelPadPx);
+  }
+  // Each beam's k-th nearest so far, contiguous (the accumulator keeps k per beam), padded for
+  // the kernels' reads around a beam.
+  const int k = acc->support();
+  const ScanGrid& grid = acc->grid();
+  scratch->kth_r2.assign(static_cast<size_t>(grid.count) + 2 * internal::kKthPad, kInf);
+  float* const kth = scratch->kth_r2.data() + internal::kKthPad;
+  for (int i = 0; i < grid.count; ++i) kth[i] = acc->beam(i)[k - 1];
   float* ring[3] = {scratch->depth_rows.data(), scratch->depth_rows.data() + wp, scratch->depth_rows.data() + 2 * wp};
   const RowBuffers bufs{scratch->x.data(),  scratch->y.data(),    scratch->pre.data(),
                         scratch->r2.data(), scratch->beam.data()};
-  std::uint64_t* masks = scratch->candidates.data();
-#ifdef FUSION_PROJECT_HAVE_AVX2_CANDIDATES
-  const bool use_avx2 = !scratch->portable_candidates && __builtin_cpu_supports("avx2");
-#endif
+  int* const candidates = scratch->candidate_u.data();
+  const internal::KernelOutput kernel_out{scratch->r2.data(), scratch->beam.data(), candidates,
+                                          scratch->pre.data()};
 
   const float scale = static_cast<float>(depth.depth_scale);
   auto load_row = [&](int v, float* dst) {
     LoadDepthRow(depth.data + static_cast<size_t>(v) * depth.stride, w, scale, dst);
   };
 
-  const ScanGrid& grid = acc->grid();
-  RowConstants k_row;
+  KernelConstants k_row;
   k_row.amin = static_cast<float>(WrappedAngleMin(grid));
   k_row.inv_inc = static_cast<float>(1.0 / grid.angle_increment_rad);
   k_row.half_inc = static_cast<float>(0.5 * grid.angle_increment_rad);
   k_row.fcount = static_cast<float>(grid.count);
+  k_row.two_pi = static_cast<float>(kTwoPi);
   k_row.rmin = static_cast<float>(options.range_min_m);
   k_row.rmax = static_cast<float>(options.range_max_m);
   k_row.hmin = static_cast<float>(options.min_height_m);
@@ -480,12 +508,12 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
   k_row.ty = rays.ty();
   k_row.th = rays.th();
   const float tx = rays.tx(), ty = rays.ty(), tz = rays.tz();
-  const int k = acc->support();
   const bool want_points = points.cloud_laser != nullptr || points.planar_laser != nullptr;
 
   ProjectionStats stats;
   stats.pixels = static_cast<std::int64_t>(w) * hgt;
   std::int64_t n_valid = 0, n_edge = 0, n_height = 0, n_outside = 0;
+  internal::KernelCounts kernel_counts;
 
   load_row(0, ring[1]);
   if (hgt > 1) load_row(1, ring[2]);
@@ -496,47 +524,76 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
     const float* zd = v + 1 < hgt ? ring[2] : ring[1];
     const CameraRays::RowRays row_rays = rays.Row(v);
 
-    // Pass 1, branch-free (vectorised): validity, the flying-pixel test, the point on the scan
-    // plane, its height, its beam.
-    RowCounts counts;
-    ProjectRow(k_row, row_rays, w, zc, zu, zd, bufs, &counts);
-    n_valid += counts.valid;
-    n_edge += counts.edge;
-    n_height += counts.height;
-    n_outside += counts.outside;
-
-    // Pass 2: the binning write (k nearest per beam, sorted) of the candidates.
+    // The row's candidates for the binning: pixels binned (valid, not flying, in the height band
+    // and the grid) and nearer than their beam's k-th nearest before the row. That only decreases
+    // while a frame is binned, so a pixel left out would never enter the k nearest later in the
+    // row either: the binning visits the (rare) candidates, with the result of testing every pixel.
     float* const best = acc->beam(0);
-    const float* kth_r2 = want_points ? &kInfThreshold : best + (k - 1);
-    const int kth_stride = want_points ? 0 : k;
-#ifdef FUSION_PROJECT_HAVE_AVX2_CANDIDATES
-    if (use_avx2)
-      CandidateMasksAvx2(bufs.r2, bufs.beam, kth_r2, kth_stride, w, masks);
-    else
-#endif
-      CandidateMasksPortable(bufs.r2, bufs.beam, kth_r2, kth_stride, w, masks);
-    for (int m = 0; m * 64 < w; ++m) {
-      for (std::uint64_t bits = masks[m]; bits != 0; bits &= bits - 1) {
-        const int u = m * 64 + __builtin_ctzll(bits);
-        float* b = best + static_cast<size_t>(bufs.beam[u]) * k;
-        if (k == 1)
-          b[0] = std::min(b[0], bufs.r2[u]);
-        else
-          InsertNearest(b, k, bufs.r2[u]);
-        if (want_points) {
-          const float z = zc[u + 1];
-          float ray[4];
-          for (int c = 0; c < 4; ++c) ray[c] = row_rays.b[c] + row_rays.k[c] * row_rays.a[c][u];
-          const float x = z * ray[0] + tx, y = z * ray[1] + ty;
-          if (points.cloud_laser) points.cloud_laser->emplace_back(x, y, z * ray[2] + tz);
-          if (points.planar_laser) points.planar_laser->emplace_back(x, y);
-        }
+    int n_candidates = 0;
+    if (path == RowPath::kPortable) {
+      // Two compiler-vectorised passes (ProjectRow), then the candidate test.
+      RowCounts counts;
+      ProjectRow(k_row, row_rays, w, zc, zu, zd, bufs, &counts);
+      n_valid += counts.valid;
+      n_edge += counts.edge;
+      n_height += counts.height;
+      n_outside += counts.outside;
+      std::uint64_t* masks = scratch->candidates.data();
+      CandidateMasksPortable(bufs.r2, bufs.beam, want_points ? &kInfThreshold : kth, want_points ? 0 : 1, w,
+                             masks);
+      for (int m = 0; m * 64 < w; ++m) {
+        for (std::uint64_t bits = masks[m]; bits != 0; bits &= bits - 1)
+          candidates[n_candidates++] = m * 64 + __builtin_ctzll(bits);
+      }
+    } else {
+      // One hand-vectorised pass that stops, vector by vector, where no pixel is left.
+      internal::KernelRow row;
+      row.w = w;
+      const int components[3] = {0, 1, 3};  // laser x, y; base_link height
+      for (int c = 0; c < 3; ++c) {
+        row.a[c] = rays.affine() ? nullptr : row_rays.a[components[c]];
+        row.b[c] = row_rays.b[components[c]];
+        row.k[c] = row_rays.k[components[c]];
+      }
+      row.zc = zc;
+      row.zu = zu;
+      row.zd = zd;
+      row.kth_r2 = want_points ? nullptr : kth;
+      n_candidates = path == RowPath::kAvx512
+                         ? internal::ProjectRowAvx512(k_row, row, &kernel_counts, kernel_out)
+                         : internal::ProjectRowAvx2(k_row, row, &kernel_counts, kernel_out);
+    }
+
+    // The binning write (k nearest per beam, sorted) of the candidates.
+    for (int i = 0; i < n_candidates; ++i) {
+      const int u = candidates[i];
+      const float r2 = bufs.r2[u];
+      const int beam = bufs.beam[u];
+      float* b = best + static_cast<size_t>(beam) * k;
+      if (k == 1)
+        b[0] = std::min(b[0], r2);
+      else
+        InsertNearest(b, k, r2);
+      kth[beam] = b[k - 1];
+      if (want_points) {
+        const float z = zc[u + 1];
+        float ray[4];
+        for (int c = 0; c < 4; ++c) ray[c] = row_rays.b[c] + row_rays.k[c] * row_rays.a[c][u];
+        const float x = z * ray[0] + tx, y = z * ray[1] + ty;
+        if (points.cloud_laser) points.cloud_laser->emplace_back(x, y, z * ray[2] + tz);
+        if (points.planar_laser) points.planar_laser->emplace_back(x, y);
       }
     }
 
     // Rotate the ring: the row below becomes this row.
     std::rotate(ring, ring + 1, ring + 3);
     if (v + 2 < hgt) load_row(v + 2, ring[2]);
+  }
+  if (path != RowPath::kPortable) {
+    n_valid = kernel_counts.valid;
+    n_edge = kernel_counts.valid - kernel_counts.not_flying;
+    n_height = kernel_counts.not_flying - kernel_counts.in_band;
+    n_outside = kernel_counts.in_band - kernel_counts.kept;
   }
   stats.valid_depth = n_valid;
   stats.rejected_edge = n_edge;

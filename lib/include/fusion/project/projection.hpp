@@ -172,16 +172,30 @@ class ScanAccumulator {
   std::vector<float> best_r2_;
 };
 
+/// The implementations of AccumulateDepthFrame's per-row work. All give bit-identical beams, counts
+/// and points (Projection.KernelsAgreeBitForBitWithAScalarReference); they differ in speed only.
+enum class ProjectionKernel {
+  kAuto,      ///< the fastest this CPU runs: kAvx512, else kAvx2, else kPortable
+  kPortable,  ///< compiler-vectorised passes over a row (any CPU; on x86-64 GCC, cloned per ISA)
+  kAvx2,      ///< one pass, 8 pixels at a time, stopping where no pixel is left (x86-64 AVX2)
+  kAvx512,    ///< the same, 16 pixels at a time (x86-64 AVX-512F)
+};
+/// Whether `kernel` runs on this CPU (kAuto and kPortable always do).
+bool ProjectionKernelAvailable(ProjectionKernel kernel);
+
 /// Working memory of AccumulateDepthFrame, reused between calls (grown on first use).
 struct ProjectionScratch {
   std::vector<float> depth_rows;  ///< three padded rows of depth in metres
   std::vector<float> x, y;        ///< per pixel of a row: the point in the laser frame (m)
-  std::vector<std::int32_t> pre;  ///< per pixel of a row: valid, not flying, in the height band
+  std::vector<std::int32_t>
+      pre;  ///< per pixel of a row: valid, not flying, in the height band (kernels: their work)
   std::vector<float> r2;          ///< per pixel of a row: squared planar range, inf if dropped
   std::vector<int> beam;          ///< per pixel of a row: its beam
   std::vector<std::uint64_t> candidates;  ///< per pixel of a row, one bit: may enter its beam's k nearest
-  /// Tests only: the portable candidate test instead of the AVX2 one (the results are identical).
-  bool portable_candidates = false;
+  std::vector<int> candidate_u;  ///< the columns of a row's pixels that may enter their beam's k nearest
+  std::vector<float> kth_r2;     ///< per beam (padded): its k-th nearest squared range so far (m^2)
+  /// Tests and benchmarks only: the implementation to run (FUSION_CHECK: available on this CPU).
+  ProjectionKernel kernel = ProjectionKernel::kAuto;
 };
 
 /// Bins one depth frame into `acc`: the heart of the projection, usable on the robot without any
