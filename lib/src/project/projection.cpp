@@ -6,12 +6,6 @@
 #include <limits>
 #include <sstream>
 
-// Not under ThreadSanitizer / AddressSanitizer: the load-time resolvers of GCC's clones run
-// before the sanitizer runtime is set up, and crash (instrumented code in the resolver).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
-#include <immintrin.h>
-#endif
-
 #include "fusion/core/error.hpp"
 #include "project/projection_kernel.hpp"
 
@@ -239,6 +233,8 @@ inline bool AnyNonZero(const std::int32_t* flags, int begin, int end) {
 // if-convert the selects; it changes no result). Cloned for AVX-512 / AVX2 / baseline x86-64
 // and picked at load time; -ffp-contract=off keeps every clone bit-identical (no FMA contraction).
 // zc/zu/zd: this row and the rows above and below, padded by one pixel each side.
+// The clones not under ThreadSanitizer / AddressSanitizer: the load-time resolvers of GCC's clones
+// run before the sanitizer runtime is set up, and crash (instrumented code in the resolver).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif

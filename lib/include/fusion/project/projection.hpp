@@ -11,10 +11,12 @@
 //
 // Cost: CameraRays precomputes, once per camera, the ray R * K^-1 [u v 1]^T of every pixel with
 // the distortion model undone (for distortion-free cameras the rays are affine in u and v and are
-// generated per row instead of stored). A frame is then one pass over the 16-bit pixels with a
-// few multiply-adds per pixel, a branch-free arctangent only where a block of pixels has one that
-// is valid, not flying and inside the height band, and a binning write only for the pixels that
-// can enter their beam's k nearest (~0.6 ms per 848x480 frame on this 2-core machine, see
+// generated per row instead of stored). A frame is then, row by row, a vectorised pass over the
+// pixels with a few multiply-adds each (valid depth, flying pixels, height band), a branch-free
+// arctangent only for the vectors of pixels that survive it, and a binning write only for the
+// pixels that can enter their beam's k nearest; AVX-512 or AVX2 kernels where the CPU has them
+// (picked at run time; ProjectionKernel), bit-identical to the portable path. ~0.33 ms per
+// 848x480 frame with the filters on, 0.26 ms off, on this shared 2-core AVX-512 machine (see
 // bench/README.md); no allocation after the first frame, no file I/O, safe to call from any
 // thread on distinct accumulators.
 #include <algorithm>
