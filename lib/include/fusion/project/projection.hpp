@@ -11,10 +11,12 @@
 //
 // Cost: CameraRays precomputes, once per camera, the ray R * K^-1 [u v 1]^T of every pixel with
 // the distortion model undone (for distortion-free cameras the rays are affine in u and v and are
-// generated per row instead of stored). A frame is then one pass over the 16-bit pixels with a
-// few multiply-adds per pixel, a branch-free arctangent only where a block of pixels has one that
-// is valid, not flying and inside the height band, and a binning write only for the pixels that
-// can enter their beam's k nearest (~0.6 ms per 848x480 frame on this 2-core machine, see
+// generated per row instead of stored). A frame is then, row by row, a vectorised pass over the
+// pixels with a few multiply-adds each (valid depth, flying pixels, height band), a branch-free
+// arctangent only for the vectors of pixels that survive it, and a binning write only for the
+// pixels that can enter their beam's k nearest; AVX-512 or AVX2 kernels where the CPU has them
+// (picked at run time; ProjectionKernel), bit-identical to the portable path. ~0.33 ms per
+// 848x480 frame with the filters on, 0.26 ms off, on this shared 2-core AVX-512 machine (see
 // bench/README.md); no allocation after the first frame, no file I/O, safe to call from any
 // thread on distinct accumulators.
 #include <algorithm>
@@ -172,16 +174,30 @@ class ScanAccumulator {
   std::vector<float> best_r2_;
 };
 
+/// The implementations of AccumulateDepthFrame's per-row work. All give bit-identical beams, counts
+/// and points (Projection.KernelsAgreeBitForBitWithAScalarReference); they differ in speed only.
+enum class ProjectionKernel {
+  kAuto,      ///< the fastest this CPU runs: kAvx512, else kAvx2, else kPortable
+  kPortable,  ///< compiler-vectorised passes over a row (any CPU; on x86-64 GCC, cloned per ISA)
+  kAvx2,      ///< one pass, 8 pixels at a time, stopping where no pixel is left (x86-64 AVX2)
+  kAvx512,    ///< the same, 16 pixels at a time (x86-64 AVX-512F)
+};
+/// Whether `kernel` runs on this CPU (kAuto and kPortable always do).
+bool ProjectionKernelAvailable(ProjectionKernel kernel);
+
 /// Working memory of AccumulateDepthFrame, reused between calls (grown on first use).
 struct ProjectionScratch {
   std::vector<float> depth_rows;  ///< three padded rows of depth in metres
   std::vector<float> x, y;        ///< per pixel of a row: the point in the laser frame (m)
-  std::vector<std::int32_t> pre;  ///< per pixel of a row: valid, not flying, in the height band
+  std::vector<std::int32_t>
+      pre;  ///< per pixel of a row: valid, not flying, in the height band (kernels: their work)
   std::vector<float> r2;          ///< per pixel of a row: squared planar range, inf if dropped
   std::vector<int> beam;          ///< per pixel of a row: its beam
   std::vector<std::uint64_t> candidates;  ///< per pixel of a row, one bit: may enter its beam's k nearest
-  /// Tests only: the portable candidate test instead of the AVX2 one (the results are identical).
-  bool portable_candidates = false;
+  std::vector<int> candidate_u;  ///< the columns of a row's pixels that may enter their beam's k nearest
+  std::vector<float> kth_r2;     ///< per beam (padded): its k-th nearest squared range so far (m^2)
+  /// Tests and benchmarks only: the implementation to run (FUSION_CHECK: available on this CPU).
+  ProjectionKernel kernel = ProjectionKernel::kAuto;
 };
 
 /// Bins one depth frame into `acc`: the heart of the projection, usable on the robot without any
