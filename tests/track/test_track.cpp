@@ -389,15 +389,19 @@ TEST(TrackManagement, StandingIsNotMovingWalkingIsAndStoppingEndsIt) {
 
 TEST(TrackManagement, AnUnconfirmedWalkIsNotPredictedOnceItsTrackCoastsButAWalkerIs) {
   // A track that met the early moving conditions at its last hit (maybe_moving) and is then no
-  // longer seen is not predicted as a moving obstacle while it coasts: that velocity came from a
-  // few hits (a static cylinder's centre shifting with the robot's viewpoint gives the same),
-  // extrapolated into a phantom. A track declared moving is kept predicted while it coasts.
+  // longer seen stays a predicted moving obstacle for maybe_moving_coast_s (legs occluded for a
+  // few scans), then not: that velocity came from a few hits (a static cylinder's centre shifting
+  // with the robot's viewpoint gives the same), extrapolated into a phantom. A track declared
+  // moving is kept predicted while it coasts.
+  const TrackerOptions o;
   for (const double walk_s : {0.3, 2.0}) {
     std::mt19937_64 rng(4);
-    Tracker tracker;
+    Tracker tracker(o);
     const double stand_s = 1.5, speed = 0.8;
-    bool maybe_before_vanishing = false, moving_before_vanishing = false, maybe_while_coasting = false;
+    bool maybe_before_vanishing = false, moving_before_vanishing = false;
+    bool maybe_within_grace = false, maybe_after_grace = false, not_maybe_after_grace = false;
     int coasting_updates = 0;
+    double last_seen = 0.0;
     for (int k = 0; k < 100; ++k) {
       const double t = k * 0.04;
       const double walked = std::clamp(t - stand_s, 0.0, walk_s);
@@ -413,19 +417,25 @@ TEST(TrackManagement, AnUnconfirmedWalkIsNotPredictedOnceItsTrackCoastsButAWalke
       if (seen) {
         maybe_before_vanishing = tr.maybe_moving;
         moving_before_vanishing = tr.moving;
+        last_seen = t;
       } else if (tr.misses > 0) {
         ++coasting_updates;
-        if (tr.maybe_moving) maybe_while_coasting = true;
+        const bool in_grace = t - last_seen <= o.maybe_moving_coast_s + 1e-9;
+        if (in_grace && tr.maybe_moving) maybe_within_grace = true;
+        if (!in_grace && tr.maybe_moving) maybe_after_grace = true;
+        if (!in_grace && !tr.maybe_moving) not_maybe_after_grace = true;
       }
     }
     ASSERT_TRUE(maybe_before_vanishing) << "walk " << walk_s << " s";
-    ASSERT_GT(coasting_updates, 5);
+    ASSERT_GT(coasting_updates, 10);
+    EXPECT_TRUE(maybe_within_grace) << "walk " << walk_s << " s: a few scans' occlusion ends the prediction";
     if (walk_s < 1.0) {
       EXPECT_FALSE(moving_before_vanishing) << "0.24 m walked: only the early evidence";
-      EXPECT_FALSE(maybe_while_coasting) << "the unconfirmed walk went on being predicted while unseen";
+      EXPECT_FALSE(maybe_after_grace) << "the unconfirmed walk went on being predicted while unseen";
+      EXPECT_TRUE(not_maybe_after_grace);
     } else {
       EXPECT_TRUE(moving_before_vanishing);
-      EXPECT_TRUE(maybe_while_coasting) << "a walker's track is predicted while it coasts";
+      EXPECT_TRUE(maybe_after_grace) << "a walker's track is predicted while it coasts";
     }
   }
 }
@@ -446,6 +456,9 @@ TEST(TrackTracker, OptionsNameTheFieldAndTimeMustIncrease) {
   o = {};
   o.early_min_displacement_m = o.moving_min_displacement_m + 0.01;
   EXPECT_NE(InputErrorOf([&] { Tracker t(o); }).find("early_min_displacement_m"), std::string::npos);
+  o = {};
+  o.maybe_moving_coast_s = -0.1;
+  EXPECT_NE(InputErrorOf([&] { Tracker t(o); }).find("maybe_moving_coast_s"), std::string::npos);
   Tracker tracker;
   TrackerInput in;
   in.t_ns = 100;

@@ -45,6 +45,7 @@ void TrackerFields(O& o, F&& f) {
   f("moving_on_duration_s", o.moving_on_duration_s);
   f("moving_min_displacement_m", o.moving_min_displacement_m);
   f("early_min_displacement_m", o.early_min_displacement_m);
+  f("maybe_moving_coast_s", o.maybe_moving_coast_s);
   f("persistence_cell_m", o.persistence_cell_m);
   f("persistence_rise_s", o.persistence_rise_s);
   f("persistence_decay_s", o.persistence_decay_s);

@@ -79,6 +79,8 @@ void TrackerOptions::Validate() const {
     throw InputError("tracking.moving_min_displacement_m must be >= 0");
   if (!(early_min_displacement_m >= 0.0 && early_min_displacement_m <= moving_min_displacement_m))
     throw InputError("tracking.early_min_displacement_m must be in [0, moving_min_displacement_m]");
+  if (!(maybe_moving_coast_s >= 0.0) || !std::isfinite(maybe_moving_coast_s))
+    throw InputError("tracking.maybe_moving_coast_s must be a finite number of seconds >= 0");
   RequirePositive(persistence_cell_m, "persistence_cell_m");
   RequirePositive(persistence_rise_s, "persistence_rise_s");
   RequirePositive(persistence_decay_s, "persistence_decay_s");
@@ -389,10 +391,11 @@ void Tracker::Manage(const TrackerInput& input, TrackerResult& result,
       t.moving = false;
       s.moving_evidence_since = -1;
     }
-    // The early evidence holds only while the track is seen: coasting, its velocity from a few
-    // hits (a static cylinder's centre shifting with the viewpoint gives as much) would be
-    // extrapolated into a phantom walker.
-    t.maybe_moving = t.moving || (s.early_evidence && hit);
+    // The early evidence outlives the last hit by maybe_moving_coast_s only: coasting longer, its
+    // velocity from a few hits (a static cylinder's centre shifting with the viewpoint gives as
+    // much) would be extrapolated into a phantom walker.
+    t.maybe_moving =
+        t.moving || (s.early_evidence && NsToSeconds(t_ns - s.last_hit_ns) <= o.maybe_moving_coast_s);
   }
 }
 

@@ -73,11 +73,16 @@ struct TrackerOptions {
   double moving_on_duration_s = 0.3;     ///< seconds; the conditions for becoming moving must hold at every hit for this long (a mismatched detection's velocity spike decays faster)
   double moving_min_displacement_m = 0.35;  ///< metres; a track becomes moving only if it moved this far within the window (more than a furniture group's centre jumps when its legs are occluded in turn: ~0.2-0.3 m)
   /// metres; a track that meets every moving condition at a hit but with only this displacement
-  /// is maybe_moving while it is hit: a planner may already treat it as a moving obstacle (caution
-  /// costs little; once the track coasts it is not, as its velocity is then an extrapolation),
+  /// is maybe_moving (see maybe_moving_coast_s): a planner may already treat it as a moving obstacle
+  /// (caution costs little),
   /// while its map evidence is cleared only once it is moving (a chair whose centre jumps, taken
   /// for a walker, must not be erased). Must be <= moving_min_displacement_m.
   double early_min_displacement_m = 0.15;
+  /// seconds; a track maybe_moving by the early evidence alone (not moving) stays so for this long
+  /// after its last hit (a walker's legs occluded for a few scans), then not until it is hit again:
+  /// its velocity, from a few hits, is then only an extrapolation (a static cylinder whose centre
+  /// shifted with the robot's viewpoint, coasted for seconds, was a phantom walker). >= 0.
+  double maybe_moving_coast_s = 0.3;
   double persistence_cell_m = 0.1;       ///< metres; cell of the persistence memory (pose frame)
   double persistence_rise_s = 1.0;       ///< seconds; time constant with which a cell hit in every scan becomes persistent (p -> 1)
   double persistence_decay_s = 3.0;      ///< seconds; time constant with which a cell no longer hit forgets (p -> 0)
@@ -99,8 +104,8 @@ struct Track {
   double radius_m = 0.0;                      ///< smoothed radius of its detections, metres
   TrackState state = TrackState::kTentative;
   bool moving = false;                        ///< the moving decision (see the file comment)
-  /// moving, or hit by this update and its conditions met with early_min_displacement_m (a
-  /// coasting track that is not moving is not maybe_moving)
+  /// moving, or its conditions met with early_min_displacement_m at its last hit, at most
+  /// maybe_moving_coast_s ago
   bool maybe_moving = false;
   double age_s = 0.0;                         ///< seconds since birth
   int hits = 0;                               ///< updates it was associated with a detection (birth included)
