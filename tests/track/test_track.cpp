@@ -389,53 +389,61 @@ TEST(TrackManagement, StandingIsNotMovingWalkingIsAndStoppingEndsIt) {
 
 TEST(TrackManagement, AnUnconfirmedWalkIsNotPredictedOnceItsTrackCoastsButAWalkerIs) {
   // A track that met the early moving conditions at its last hit (maybe_moving) and is then no
-  // longer seen stays a predicted moving obstacle for maybe_moving_coast_s (legs occluded for a
-  // few scans), then not: that velocity came from a few hits (a static cylinder's centre shifting
-  // with the robot's viewpoint gives the same), extrapolated into a phantom. A track declared
-  // moving is kept predicted while it coasts.
-  const TrackerOptions o;
-  for (const double walk_s : {0.3, 2.0}) {
-    std::mt19937_64 rng(4);
-    Tracker tracker(o);
-    const double stand_s = 1.5, speed = 0.8;
-    bool maybe_before_vanishing = false, moving_before_vanishing = false;
-    bool maybe_within_grace = false, maybe_after_grace = false, not_maybe_after_grace = false;
-    int coasting_updates = 0;
-    double last_seen = 0.0;
-    for (int k = 0; k < 100; ++k) {
-      const double t = k * 0.04;
-      const double walked = std::clamp(t - stand_s, 0.0, walk_s);
-      const bool seen = t < stand_s + walk_s;
-      TrackerInput in;
-      in.t_ns = k * kScanPeriodNs;
-      if (seen)
-        in.laser_points_m = Scan({0, 0}, {{Vec2(3.0, -0.5 + speed * walked), 0.2}}, {}, kBeamStepRad,
-                                 kMaxRangeM, kRangeSigmaM, rng);
-      const TrackerResult r = tracker.Update(in);
-      if (r.tracks.empty()) continue;
-      const Track& tr = r.tracks[0];
-      if (seen) {
-        maybe_before_vanishing = tr.maybe_moving;
-        moving_before_vanishing = tr.moving;
-        last_seen = t;
-      } else if (tr.misses > 0) {
-        ++coasting_updates;
-        const bool in_grace = t - last_seen <= o.maybe_moving_coast_s + 1e-9;
-        if (in_grace && tr.maybe_moving) maybe_within_grace = true;
-        if (!in_grace && tr.maybe_moving) maybe_after_grace = true;
-        if (!in_grace && !tr.maybe_moving) not_maybe_after_grace = true;
+  // longer seen stays a predicted moving obstacle for maybe_moving_coast_s (default 0: only while
+  // hit), then not: that velocity came from a few hits (a static cylinder's centre shifting with
+  // the robot's viewpoint gives the same), extrapolated into a phantom. A track declared moving is
+  // kept predicted while it coasts.
+  for (const double grace_s : {0.0, 0.3}) {
+    TrackerOptions o;
+    o.maybe_moving_coast_s = grace_s;
+    for (const double walk_s : {0.3, 2.0}) {
+      std::mt19937_64 rng(4);
+      Tracker tracker(o);
+      const double stand_s = 1.5, speed = 0.8;
+      bool maybe_before_vanishing = false, moving_before_vanishing = false;
+      bool maybe_within_grace = false, maybe_after_grace = false, not_maybe_after_grace = false;
+      int coasting_updates = 0;
+      double last_seen = 0.0;
+      for (int k = 0; k < 100; ++k) {
+        const double t = k * 0.04;
+        const double walked = std::clamp(t - stand_s, 0.0, walk_s);
+        const bool seen = t < stand_s + walk_s;
+        TrackerInput in;
+        in.t_ns = k * kScanPeriodNs;
+        if (seen)
+          in.laser_points_m = Scan({0, 0}, {{Vec2(3.0, -0.5 + speed * walked), 0.2}}, {}, kBeamStepRad,
+                                   kMaxRangeM, kRangeSigmaM, rng);
+        const TrackerResult r = tracker.Update(in);
+        if (r.tracks.empty()) continue;
+        const Track& tr = r.tracks[0];
+        if (seen) {
+          maybe_before_vanishing = tr.maybe_moving;
+          moving_before_vanishing = tr.moving;
+          last_seen = t;
+        } else if (tr.misses > 0) {
+          ++coasting_updates;
+          const bool in_grace = t - last_seen <= grace_s + 1e-9;
+          if (in_grace && tr.maybe_moving) maybe_within_grace = true;
+          if (!in_grace && tr.maybe_moving) maybe_after_grace = true;
+          if (!in_grace && !tr.maybe_moving) not_maybe_after_grace = true;
+        }
       }
-    }
-    ASSERT_TRUE(maybe_before_vanishing) << "walk " << walk_s << " s";
-    ASSERT_GT(coasting_updates, 10);
-    EXPECT_TRUE(maybe_within_grace) << "walk " << walk_s << " s: a few scans' occlusion ends the prediction";
-    if (walk_s < 1.0) {
-      EXPECT_FALSE(moving_before_vanishing) << "0.24 m walked: only the early evidence";
-      EXPECT_FALSE(maybe_after_grace) << "the unconfirmed walk went on being predicted while unseen";
-      EXPECT_TRUE(not_maybe_after_grace);
-    } else {
-      EXPECT_TRUE(moving_before_vanishing);
-      EXPECT_TRUE(maybe_after_grace) << "a walker's track is predicted while it coasts";
+      const std::string what =
+          "grace " + std::to_string(grace_s) + " s, walk " + std::to_string(walk_s) + " s";
+      ASSERT_TRUE(maybe_before_vanishing) << what;
+      ASSERT_GT(coasting_updates, 10) << what;
+      if (grace_s > 0.0) {
+        EXPECT_TRUE(maybe_within_grace) << what << ": a few scans' occlusion ended the prediction";
+      }
+      if (walk_s < 1.0) {
+        EXPECT_FALSE(moving_before_vanishing) << what << ": 0.24 m walked, only the early evidence";
+        EXPECT_FALSE(maybe_after_grace)
+            << what << ": the unconfirmed walk went on being predicted while unseen";
+        EXPECT_TRUE(not_maybe_after_grace) << what;
+      } else {
+        EXPECT_TRUE(moving_before_vanishing) << what;
+        EXPECT_TRUE(maybe_after_grace) << what << ": a walker's track is predicted while it coasts";
+      }
     }
   }
 }

@@ -79,10 +79,13 @@ struct TrackerOptions {
   /// for a walker, must not be erased). Must be <= moving_min_displacement_m.
   double early_min_displacement_m = 0.15;
   /// seconds; a track maybe_moving by the early evidence alone (not moving) stays so for this long
-  /// after its last hit (a walker's legs occluded for a few scans), then not until it is hit again:
-  /// its velocity, from a few hits, is then only an extrapolation (a static cylinder whose centre
-  /// shifted with the robot's viewpoint, coasted for seconds, was a phantom walker). >= 0.
-  double maybe_moving_coast_s = 0.3;
+  /// after its last hit, then not until it is hit again: its velocity, from a few hits, is then
+  /// only an extrapolation (a static cylinder whose centre shifted with the robot's viewpoint,
+  /// coasted for seconds, was a phantom walker the navigator made way for). 0: only while hit.
+  /// Measured (BARN-2D Jackal at 1 m/s, 300 worlds; people scenarios, fused, 40 runs): 0 gives
+  /// 90.3 % / 3.0 % collisions and 35/40; 0.3 s gives 87.3 % / 7.0 % and 36/40; unbounded (the
+  /// rule before) 79.0 % / 14.7 % and 36/40. >= 0.
+  double maybe_moving_coast_s = 0.0;
   double persistence_cell_m = 0.1;       ///< metres; cell of the persistence memory (pose frame)
   double persistence_rise_s = 1.0;       ///< seconds; time constant with which a cell hit in every scan becomes persistent (p -> 1)
   double persistence_decay_s = 3.0;      ///< seconds; time constant with which a cell no longer hit forgets (p -> 0)
