@@ -409,8 +409,11 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", a.quiet, "no progress or summary on stderr");
   app.add_flag("--overwrite", a.overwrite, "replace --out even when it is not an earlier fusion-plan output");
   app.footer(
-      "Example:\n  fusion-plan --log logs/corridor --goal 15,0 --out out/plan --config plan.yaml --layers "
+      "Example:\n"
+      "  fusion-plan --log out/demo/run --goal 10,5 --out out/plan --config out/demo/run/planner.yaml "
+      "--layers "
       "lidar\n"
+      "(out/demo/run: the log of scripts/demo.sh's closed-loop run; planner.yaml: the planner it ran.)\n"
       "A goal that the costmap can never hold (outside the static map, or never inside the rolling window "
       "around the logged poses) exits 3 at once. A navigator that failed tries again when the logged robot "
       "has moved or its map has grown (navigator.failed_retry_*). A replay that ends with the navigator "

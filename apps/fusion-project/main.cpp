@@ -630,9 +630,11 @@ int main(int argc, char** argv) {
   app.add_flag("--overwrite", args.overwrite, "replace --out even when it is not an earlier fusion-project output");
   apps::AddCostmapOptions(app, &args.costmap);  // costmap (issue 6)
   app.footer(
-      "Example:\n  fusion-project --log run1 --out run1_projected --min-height 0.05 --max-height 1.2 "
+      "Example:\n"
+      "  fusion-project --log out/demo/run --out out/run_projected --min-height 0.05 --max-height 1.2 "
       "--clouds "
       "--voxel 0.05\n"
+      "(out/demo/run: the log of scripts/demo.sh's closed-loop run.)\n"
       "Each camera_scan row has the timestamp and grid of a laser scan (or, without a scan stream, of each "
       "depth frame on a 0.25-degree grid over the cameras' field of view); each camera contributes its "
       "latest "

@@ -27,9 +27,6 @@ if(Python3_Interpreter_FOUND)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/doc_commands.py
       --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR}
       --work ${PROJECT_BINARY_DIR}/test-scratch/DocCommands
-      "--help-skip=fusion-plan=its examples belong to the pipeline rewrite (issue 18 report: lead)"
-      "--help-skip=fusion-project=its examples belong to the pipeline rewrite (issue 18 report: lead)"
-      "--help-skip=fusion-sim=its examples belong to the pipeline rewrite (issue 18 report: lead)"
       README.md docs/your-robot.md)
   set_tests_properties(DocCommands PROPERTIES TIMEOUT 3600 LABELS docs)
 endif()
