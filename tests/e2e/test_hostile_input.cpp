@@ -246,6 +246,30 @@ TEST_F(HostileInput, ControlCharactersOfAQuotedValueKeepTheLineOne) {
 
 // A log on one clock near INT64_MAX (valid int64 nanoseconds) is a log like any other: the clock
 // check's slack overflowed and refused its streams as sharing no time (exit 2, blaming pose).
+// Issue 20, the long fuzzing run (seed 12, case 6724, when the disk filled): libpng printed its own
+// "libpng error: Write Error" line before the tool's. Images are encoded in memory and written by
+// io::WritePng itself now: one line, with the system's reason. A file-size limit stands in for the
+// full disk (SIGXFSZ ignored, so the write fails with EFBIG).
+TEST_F(HostileInput, AWriteThatFailsIsOneLineWithTheReason) {
+  const fs::path dir = *root_ / "write_fails";
+  fs::remove_all(dir);
+  fs::create_directories(dir / "in");
+  // The paper's room: its scans fit under the limit, its map image does not.
+  fs::copy(test::DatasetsDir() / "worlds" / "paper_room_5m.yaml", dir / "in" / "room.yaml");
+  std::string err;
+  // sh's ulimit -f counts 512-byte blocks: 60 KB.
+  const int code =
+      RunCommand("{ trap '' XFSZ; ulimit -f 120; " + ToolPath("fusion-sim").string() + " --world " +
+                     (dir / "in" / "room.yaml").string() + " --out " + (dir / "out").string() +
+                     " -q --timeout 0.1 --no-depth-log --planner lidar >/dev/null; }",
+                 &err);
+  EXPECT_EQ(code, kBadInput) << err;
+  EXPECT_EQ(Lines(err), 1u) << err;
+  EXPECT_NE(err.find("cannot write image (File too large)"), std::string::npos) << err;
+  for (const auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename(), "in") << "left behind: " << e.path();
+}
+
 TEST_F(HostileInput, ALogNearTheEndOfInt64IsPlannedAndProjected) {
   const fs::path dir = *root_ / "int64_end";
   fs::remove_all(dir);

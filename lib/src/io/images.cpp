@@ -2,9 +2,11 @@
 
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <fstream>
 #include <system_error>
 #include <vector>
 
@@ -45,30 +47,38 @@ void WritePng(const fs::path& path, const cv::Mat& image, const PngWriteOptions&
   std::error_code ec;
   if (!path.parent_path().empty()) fs::create_directories(path.parent_path(), ec);
   // Keep the extension so that OpenCV picks the encoder from the temporary name.
-  const fs::path tmp = path.parent_path() / (".tmp-" + std::to_string(::getpid()) + "-" + path.filename().string());
-  bool ok = false;
+  const fs::path tmp =
+      path.parent_path() / (".tmp-" + std::to_string(::getpid()) + "-" + path.filename().string());
   const bool stored_gray = options.compression_level == 0 && path.extension() == ".png" &&
                            (image.type() == CV_8UC1 || image.type() == CV_16UC1) && !image.empty();
+  // Encoded in memory, then written here: the encoder never meets the file system (libpng's own
+  // "Write Error" line on a full disk), and a failed write says why.
+  std::vector<std::uint8_t> bytes;
   if (stored_gray) {
     // Level 0 of a gray image: rows unfiltered too (filtering buys nothing without compression
     // and costs every reader).
-    const std::vector<std::uint8_t> png = internal::EncodeStoredPng(image);
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-    f.close();
-    ok = static_cast<bool>(f);
+    bytes = internal::EncodeStoredPng(image);
   } else {
     std::vector<int> params;
     if (options.compression_level >= 0) params = {cv::IMWRITE_PNG_COMPRESSION, options.compression_level};
+    bool encoded = false;
     try {
-      ok = cv::imwrite(tmp.string(), image, params);
+      encoded = cv::imencode(path.extension().string(), image, bytes, params);
     } catch (const cv::Exception&) {
-      ok = false;
+      encoded = false;
     }
+    if (!encoded)
+      throw InputError(path.string() + ": cannot encode the image as " + path.extension().string());
   }
-  if (!ok) {
+  errno = 0;
+  std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+  f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  f.close();
+  if (!f) {
+    const int err = errno;
     fs::remove(tmp, ec);
-    throw InputError(path.string() + ": cannot write image");
+    throw InputError(path.string() + ": cannot write image" +
+                     (err != 0 ? std::string(" (") + std::strerror(err) + ")" : ""));
   }
   fs::rename(tmp, path, ec);
   if (ec) {
