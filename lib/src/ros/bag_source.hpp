@@ -7,6 +7,7 @@
 #include <rosbag/view.h>
 
 #include <boost/make_shared.hpp>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -34,13 +35,18 @@ class BagMessage {
   boost::shared_ptr<M> instantiate() const {
     if (ros1_) {
       if (!ros1_->isType<M>()) return nullptr;
-      // The counts checked against the bytes before roscpp sizes vectors from them.
+      // The record's bytes, read once: their counts checked before roscpp sizes vectors from
+      // them, then deserialised from this buffer (not read from the bag a second time).
       std::vector<std::uint8_t> bytes(ros1_->size());
-      ::ros::serialization::OStream stream(bytes.data(), static_cast<std::uint32_t>(bytes.size()));
-      ros1_->write(stream);
-      CheckRos1Message<M>(bytes, *bag_ + ": topic " + *topic_ + " at " + std::to_string(time_.sec) + "." +
-                                     std::to_string(time_.nsec) + " s");
-      return ros1_->instantiate<M>();
+      ::ros::serialization::OStream out(bytes.data(), static_cast<std::uint32_t>(bytes.size()));
+      ros1_->write(out);
+      char stamp[32];
+      std::snprintf(stamp, sizeof stamp, "%u.%09u", time_.sec, time_.nsec);
+      CheckRos1Message<M>(bytes, *bag_ + ": topic " + *topic_ + " at " + stamp + " s");
+      auto msg = boost::make_shared<M>();
+      ::ros::serialization::IStream in(bytes.data(), static_cast<std::uint32_t>(bytes.size()));
+      ::ros::serialization::deserialize(in, *msg);
+      return msg;
     }
     if (*datatype_ != ::ros::message_traits::datatype<M>()) return nullptr;
     auto msg = boost::make_shared<M>();
