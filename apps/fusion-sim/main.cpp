@@ -215,7 +215,8 @@ int Run(const Args& a) {
   title << name << "  planner=" << r.planner << " seed=" << a.seed << "  "
         << (r.success ? "SUCCESS" : r.collided ? "COLLISION (" + r.collision_object + ")" : "TIMEOUT") << "  t=" << r.time_s
         << " s  path=" << r.path_length_m << " m  min clearance=" << (std::isfinite(r.min_clearance_m) ? r.min_clearance_m : o.clearance_range_m) << " m";
-  io::WritePng(out.path() / "run.png", sim::RenderRunFigure(world, result, o.success_radius_m, fo, title.str()));
+  io::WritePng(out.path() / "run.png",
+               sim::RenderRunFigure(result.WorldAsRun(world), result, o.success_radius_m, fo, title.str()));
   out.Commit();
 
   if (!a.quiet) {

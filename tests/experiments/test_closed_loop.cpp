@@ -4,9 +4,11 @@
 
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "common/test_paths.hpp"
+#include "fusion/core/error.hpp"
 #include "fusion/costmap/layered_costmap.hpp"
 #include "fusion/experiments/closed_loop.hpp"
 #include "fusion/experiments/evaluation.hpp"
@@ -205,6 +207,78 @@ TEST(ClosedLoop, DrivingBlindIntoAWallCollidesWhenTheFootprintTouches) {
   // Ramp to 0.3 m/s at 0.5 m/s^2 (0.6 s, 0.09 m), then constant: (10.75 - 0.09) / 0.3 + 0.6 s.
   EXPECT_NEAR(r.outcome.time_s, (10.75 - 0.09) / 0.3 + 0.6, 0.02);
   EXPECT_NEAR(r.outcome.path_length_m, 10.75, kStepTravelM + 1e-9);
+}
+
+TEST(ClosedLoop, APersonWithSetOffWithinWaitsUntilTheRobotComesThatCloseThenWalks) {
+  // A person stands 1.2 m off the robot's line; the robot drives past blind at 0.3 m/s.
+  World w = Corridor(11.0);
+  Person p;
+  p.waypoints_xy = {{6.0, -1.2}, {6.0, 1.2}};
+  p.speed_mps = 0.5;
+  p.mode = WalkMode::kOnce;
+  p.start_time_s = 2.0;  // and not before 2 s, whatever the robot does
+  p.set_off_within_m = 3.0;
+  AddPerson(w, p, "crossing");
+  ClosedLoopOptions o = Options(PlannerMode::kLidar, 25.0);
+  o.controller = Controller::kConstantCommand;
+  o.constant_command = {0.3, 0.0};
+  o.render_depth = false;
+  const ClosedLoopResult r = RunClosedLoop(w, o);
+  ASSERT_EQ(r.person_set_off_s.size(), 1u);
+  // The instant the true trajectory first came within 3 m of the waiting person.
+  double expected = -1.0;
+  for (const io::PoseRecord& q : r.trajectory) {
+    if ((q.pose.translation() - Vec2(6.0, -1.2)).norm() <= 3.0) {
+      expected = NsToSeconds(q.t_ns);
+      break;
+    }
+  }
+  ASSERT_GT(expected, 2.0);
+  EXPECT_DOUBLE_EQ(r.person_set_off_s[0], expected);
+  // The world as run: standing at the first waypoint until then, walking at 0.5 m/s after.
+  const World ran = r.WorldAsRun(w);
+  EXPECT_TRUE(ran.people[0].PositionAt(SecondsToNs(expected - 0.5)).isApprox(Vec2(6.0, -1.2)));
+  EXPECT_NEAR(ran.people[0].PositionAt(SecondsToNs(expected + 1.0)).y(), -1.2 + 0.5, 1e-9);
+  // The robot met them: the walker was 0.5 m/s into the line as it passed (it drove on and hit them
+  // or passed behind; either way the set-off came from its approach, not from a clock).
+  EXPECT_LT(r.outcome.min_person_clearance_m, 1.0);
+
+  // A set_off_within that is negative or not finite is refused, naming the key.
+  World bad = w;
+  bad.people[0].set_off_within_m = -1.0;
+  try {
+    ValidateWorld(bad);
+    ADD_FAILURE() << "a negative set_off_within was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+    EXPECT_NE(std::string(e.what()).find("set_off_within"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Scenario, APersonsSetOffDistanceIsDrawnPerSeedFromItsRange) {
+  const std::string yaml =
+      "scenario: s\nworld:\n  rig: paper_robot\n  start: [0, 0, 0]\n  goal: [5, 0, 0]\n"
+      "random:\n  people:\n    - {waypoints: [[3, -1.5], [3, 1.5]], jitter: [0, 0], set_off_within: [2.5, "
+      "4.5]}\n";
+  std::set<double> drawn;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    const Scenario sc = ParseScenario(yaml, "s.yaml", ".", seed);
+    ASSERT_EQ(sc.world.people.size(), 1u);
+    const double d = sc.world.people[0].set_off_within_m;
+    EXPECT_GE(d, 2.5);
+    EXPECT_LE(d, 4.5);
+    drawn.insert(d);
+  }
+  EXPECT_EQ(drawn.size(), 5u);  // one draw per seed
+  std::string bad = yaml;
+  bad.replace(bad.find("[2.5, 4.5]"), 10, "[-2, -1]");
+  try {
+    ParseScenario(bad, "s.yaml", ".", 1);
+    ADD_FAILURE() << "a negative set_off_within was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kInvalidInput);
+    EXPECT_NE(std::string(e.what()).find("set_off_within"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ClosedLoop, TheJackalRectangleCollidesWhereItsFrontCornersTouchNotItsDisc) {

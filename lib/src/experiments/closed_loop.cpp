@@ -147,6 +147,16 @@ void ClosedLoopOptions::Validate() const {
   RobotNavigator().Validate();
 }
 
+World ClosedLoopResult::WorldAsRun(const World& world) const {
+  World w = world;
+  for (size_t i = 0; i < w.people.size() && i < person_set_off_s.size(); ++i) {
+    // Still waiting at the end: they stand at their first waypoint for the whole run.
+    w.people[i].start_time_s = person_set_off_s[i] >= 0.0 ? person_set_off_s[i] : 1e12;
+    w.people[i].set_off_within_m = 0.0;
+  }
+  return w;
+}
+
 io::Rig DecimateDepthSensors(const io::Rig& rig, int factor) {
   if (factor < 1) throw InputError("depth decimation must be >= 1 (is " + std::to_string(factor) + ")");
   io::Rig out = rig;
@@ -191,9 +201,28 @@ io::OccupancyGrid StaticMapOf(const World& world, const std::vector<ObjectKind>&
   return RasterizeWorld(w, 0, r);
 }
 
-ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& options, ClosedLoopObserver* observer) {
+ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& options,
+                               ClosedLoopObserver* observer) {
   options.Validate();
-  ValidateWorld(world);
+  ValidateWorld(world_in);
+  // The world as it runs: a person with set_off_within_m waits (start_time_s beyond any run) until
+  // the robot comes that close; everything below (render, judge) reads this copy.
+  World world = world_in;
+  constexpr double kWaiting_s = 1e12;
+  std::vector<double> earliest_set_off_s(world.people.size());
+  for (size_t i = 0; i < world.people.size(); ++i) {
+    Person& p = world.people[i];
+    earliest_set_off_s[i] = p.start_time_s;
+    if (p.set_off_within_m > 0.0) p.start_time_s = kWaiting_s;
+  }
+  auto set_off_people = [&](TimeNs t_now, const Pose2& robot_pose) {
+    for (size_t i = 0; i < world.people.size(); ++i) {
+      Person& p = world.people[i];
+      if (p.start_time_s != kWaiting_s || NsToSeconds(t_now) < earliest_set_off_s[i]) continue;
+      if ((p.waypoints_xy.front() - robot_pose.translation()).norm() <= p.set_off_within_m)
+        p.start_time_s = NsToSeconds(t_now);
+    }
+  };
   const auto wall_start = std::chrono::steady_clock::now();
   ClosedLoopObserver null_observer;
   ClosedLoopObserver& obs = observer ? *observer : null_observer;
@@ -311,6 +340,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
 
   ClosedLoopResult::Timing& tm = result.timing;
   Clock::time_point tic = Clock::now();
+  set_off_people(t, pose);
   bool done = judge();
   while (!done) {
     // ---- Events at t ----
@@ -426,6 +456,7 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
       out.first_motion_s = NsToSeconds(t);
     result.trajectory.push_back({t, pose});
     states.push_back({t, pose, velocity.v_mps, velocity.omega_radps});
+    set_off_people(t, pose);
     done = judge();
   }
 
@@ -433,7 +464,8 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
   // A contact with a person: could one held command still have avoided it once they set off?
   for (const Person& person : world.people) {
     if (!out.collided || hit_object < 0 || person.object != hit_object || polygon_robot) continue;
-    out.person_set_off_s = person.start_time_s;
+    // A person hit before they set off was standing: no set-off to escape (the report's -1).
+    out.person_set_off_s = person.start_time_s <= NsToSeconds(t) ? person.start_time_s : -1.0;
     EscapeLimits lim;
     lim.v_min_mps = std::min(nav_options.dwa.v_min_mps, nav_options.dwa.prediction.evasion_v_min_mps);
     lim.v_max_mps = nav_options.dwa.v_max_mps;
@@ -442,6 +474,8 @@ ClosedLoopResult RunClosedLoop(const World& world, const ClosedLoopOptions& opti
     lim.accel_omega_radps2 = a_w;
     out.escape_deadline_s = LatestEscapeS(clearance, options.robot_radius_m, states, t, lim);
   }
+  for (const Person& p : world.people)
+    result.person_set_off_s.push_back(p.start_time_s == kWaiting_s ? -1.0 : p.start_time_s);
   out.time_s = NsToSeconds(t);
   out.final_goal_distance_m = (world.goal.translation() - pose.translation()).norm();
   out.planner_state = options.controller == Controller::kConstantCommand ? "open_loop" : plan::ToString(robot.navigator()->state());

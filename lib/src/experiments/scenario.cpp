@@ -76,7 +76,7 @@ YAML::Node Perturb(const YAML::Node& entry, const RandomList& kind, const std::s
     }
     out[key] = moved;
     if (jitter[2] != 0.0) throw InputError(where + ".jitter: a person's walk has no yaw to jitter");
-    for (const char* k : {"start_time", "speed"})
+    for (const char* k : {"start_time", "speed", "set_off_within"})
       if (entry[k]) out[k] = NumberOrRange(entry[k], where + "." + k, rng);
   }
   return out;

@@ -264,6 +264,8 @@ void ValidateWorld(const World& world) {
     RequirePositive(p.radius_m, "radius", who);
     RequirePositive(p.height_m, "height", who);
     if (!std::isfinite(p.start_time_s)) throw InputError(who + ": start_time must be finite");
+    if (!(p.set_off_within_m >= 0.0) || !std::isfinite(p.set_off_within_m))
+      throw InputError(who + ": set_off_within must be a finite distance >= 0 (metres)");
   }
   if (world.ceiling_z_m && !(*world.ceiling_z_m > 0.0)) throw InputError("world: ceiling must be above the floor");
 }

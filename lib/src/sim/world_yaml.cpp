@@ -179,6 +179,7 @@ World ParseWorld(const std::string& yaml_text, const std::string& origin, const 
     p.radius_m = m.Get<double>("radius", p.radius_m);
     p.height_m = m.Get<double>("height", p.height_m);
     p.start_time_s = m.Get<double>("start_time", p.start_time_s);
+    p.set_off_within_m = m.Get<double>("set_off_within", p.set_off_within_m);
     const std::string mode = m.Get<std::string>("mode", "loop");
     if (mode == "loop") {
       p.mode = WalkMode::kLoop;

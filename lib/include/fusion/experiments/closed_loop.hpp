@@ -168,6 +168,11 @@ struct ClosedLoopResult {
   size_t scans = 0;          ///< scans rendered
   size_t depth_frames = 0;   ///< depth frames rendered per camera
   size_t control_ticks = 0;
+  /// Per world.people entry: the log time they set off, seconds (their start_time_s, or the
+  /// instant the robot came within set_off_within_m); -1: still waiting at the end.
+  std::vector<double> person_set_off_s;
+  /// The world with those set-off times (what the run rendered and judged).
+  World WorldAsRun(const World& world) const;
   /// Wall-clock seconds spent per stage (for the speed report).
   struct Timing {
     double render_scan_s = 0.0, render_depth_s = 0.0, project_s = 0.0, costmap_s = 0.0, plan_s = 0.0,

@@ -17,11 +17,14 @@
 //     tables: [{pose: [...], jitter: [dx, dy, dyaw_deg], ...table keys}]
 //     boxes:  [{center: [x, y], jitter: [dx, dy, dyaw_deg], ...box keys}]
 //     cylinders: [{center: [x, y], jitter: [dx, dy], ...cylinder keys}]
-//     people: [{waypoints: [...], jitter: [dx, dy], start_time: [lo, hi], speed: [lo, hi], ...}]
+//     people: [{waypoints: [...], jitter: [dx, dy], start_time: [lo, hi], speed: [lo, hi],
+//               set_off_within: [lo, hi], ...}]
 //
 // Jitter values are half-widths of uniform draws (each entry's pose or centre moves by
 // U(-dx, dx), U(-dy, dy), its yaw by U(-dyaw, dyaw)); a person's waypoints all move by the same
-// draw, and `start_time` / `speed` given as [lo, hi] are drawn uniformly (a single number is kept).
+// draw, and `start_time` / `speed` / `set_off_within` given as [lo, hi] are drawn uniformly (a
+// single number is kept). `set_off_within` (metres, sim::Person::set_off_within_m): the person
+// waits until the robot comes that close, then walks their way whatever the robot does.
 // Draws happen in file order from one generator seeded by the seed, so a (file, seed) pair is
 // one world. A plain world file (no `scenario` key) is a scenario without random entries whose
 // static map holds its walls.

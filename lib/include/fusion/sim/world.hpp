@@ -79,6 +79,10 @@ struct Person {
   double height_m = 1.75;          ///< body height, metres
   WalkMode mode = WalkMode::kLoop;
   double start_time_s = 0.0;       ///< log time (seconds) at which it is at waypoint 0 and starts
+  /// > 0: the person waits at waypoint 0 until, at or after start_time_s, a robot's centre comes
+  /// within this distance of them (metres), and sets off then (the closed loop sets start_time_s
+  /// to that instant: sim::RunClosedLoop). 0: they set off at start_time_s whatever the robot does.
+  double set_off_within_m = 0.0;
   int object = -1;                 ///< index into World::objects
 
   /// Position at log time t (before start_time_s: at waypoint 0). Pure function of t.
