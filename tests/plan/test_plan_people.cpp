@@ -329,6 +329,28 @@ TEST(People, InAPassageTheRobotBacksAwayWhenItsRearIsClear) {
   EXPECT_GT(reversed, 0);
 }
 
+// A robot standing 0.5 m before a crossing person's line, facing it: its way out lies straight
+// behind it, and it backs up to it on the arc (PursueEscape) instead of turning half a circle on
+// the spot in the person's lane first (which, at 1.1 m/s from 3 m, takes longer than they do).
+TEST(People, AWayOutStraightBehindIsReversedToNotTurnedTo) {
+  for (double speed : {0.7, 1.1}) {
+    Scenario sc;
+    sc.grid = Room(14.0, 8.0);
+    sc.start = {5.0, 4.0, 0.0};
+    sc.goal = {12.5, 4.0, 0.0};
+    sc.people.push_back({{5.5, 1.0}, {0.0, speed}});
+    sc.max_time_s = 30.0;
+    const PeopleRun r = Drive(sc, true);
+    EXPECT_FALSE(r.collided()) << Describe("way out behind", speed, 0.0, r);
+    EXPECT_LT(r.min_v_mps, -0.1) << Describe("way out behind", speed, 0.0, r);
+    double max_turn = 0.0;  // while the person comes (their first 3 s)
+    for (size_t k = 0; k < r.poses.size() && k * kTick < 3.0; ++k)
+      max_turn = std::max(max_turn, std::abs(WrapAngle(r.poses[k].theta - sc.start.theta)));
+    EXPECT_LT(max_turn, 0.6) << Describe("way out behind", speed, 0.0, r);
+    EXPECT_TRUE(r.reached) << Describe("way out behind", speed, 0.0, r);
+  }
+}
+
 TEST(People, NeverReversesIntoUnknownSpace) {
   int contacts = 0;
   for (double speed : kSpeeds) {

@@ -158,7 +158,10 @@ Velocity Navigator::Limit(const Velocity& desired, const Velocity& current) cons
   const double dv = d.accel_v_mps2 * d.control_period_s, dw = d.accel_omega_radps2 * d.control_period_s;
   Velocity u;
   u.v_mps = std::clamp(desired.v_mps, current.v_mps - dv, current.v_mps + dv);
-  u.v_mps = std::clamp(u.v_mps, std::min(d.v_min_mps, -options_.backoff_speed_mps), d.v_max_mps);
+  // Reverse: down to the back-off speed, or to the evasion's while people are predicted.
+  const double v_lo = std::min({d.v_min_mps, -options_.backoff_speed_mps,
+                                d.prediction.enabled ? d.prediction.evasion_v_min_mps : 0.0});
+  u.v_mps = std::clamp(u.v_mps, v_lo, d.v_max_mps);
   u.omega_radps = std::clamp(desired.omega_radps, current.omega_radps - dw, current.omega_radps + dw);
   u.omega_radps = std::clamp(u.omega_radps, -d.omega_max_radps, d.omega_max_radps);
   return u;
@@ -600,6 +603,11 @@ std::optional<Velocity> Navigator::MakeWay(const PlannerInput& in, const MovingO
   if (!escape) return std::nullopt;
   out.target_map = *escape;
   if (out.event.empty()) out.event = backwards ? "making way backwards" : "making way sideways";
+  // A way out ahead, or straight behind (backing up beats turning half a circle in their lane).
+  if (const std::optional<Velocity> u = PursueEscape(in, *escape)) {
+    out.event += " (on the arc to the way out)";
+    return *u;
+  }
   // A robot (nearly) at rest that faces away from its way out turns on the spot at full rate
   // first: a slow arc spends the seconds the person needs to arrive inside their lane.
   constexpr double kTurnFirst_rad = 1.0, kAtRest_mps = 0.1;
@@ -614,6 +622,43 @@ std::optional<Velocity> Navigator::MakeWay(const PlannerInput& in, const MovingO
   }
   // Reversing only when there is no way out sideways.
   return RunLocalPlanner(in, out, fp, true, backwards, 0.0);
+}
+
+std::optional<Velocity> Navigator::PursueEscape(const PlannerInput& in, const Vec2& escape) const {
+  const DwaOptions& d = options_.dwa;
+  const Vec2 to = escape - in.pose_map.translation();
+  const double dist = to.norm();
+  constexpr double kThere_m = 0.05, kAhead_rad = 1.0, kBehind_rad = 2.6;
+  if (dist < kThere_m) return std::nullopt;
+  const double err = WrapAngle(std::atan2(to.y(), to.x()) - in.pose_map.theta);
+  // Pure pursuit: the arc tangent to the heading (to the rear, backwards) through the way out has
+  // curvature 2 sin(a) / dist; a turn beyond omega_max slows the robot to keep that arc.
+  Velocity want;
+  if (std::abs(err) <= kAhead_rad) {
+    want.v_mps =
+        std::min(d.v_max_mps, std::sqrt(2.0 * d.accel_v_mps2 * dist) + d.accel_v_mps2 * d.control_period_s);
+    want.omega_radps = 2.0 * want.v_mps * std::sin(err) / dist;
+  } else if (std::abs(err) >= kBehind_rad && d.prediction.evasion_v_min_mps < 0.0) {
+    const double rear_err = WrapAngle(err - kPi);
+    const double speed = std::min(-d.prediction.evasion_v_min_mps, std::sqrt(2.0 * d.accel_v_mps2 * dist));
+    want.v_mps = -speed;
+    want.omega_radps = 2.0 * speed * std::sin(rear_err) / dist;
+  } else {
+    return std::nullopt;
+  }
+  if (std::abs(want.omega_radps) > d.omega_max_radps) {
+    want.v_mps *= d.omega_max_radps / std::abs(want.omega_radps);
+    want.omega_radps = std::copysign(d.omega_max_radps, want.omega_radps);
+  }
+  const Velocity u = Limit(want, in.velocity);
+  const TrajectoryEvaluation e = EvaluateTrajectory(in.grid, *footprint_, d, in.pose_map, u);
+  // Clear of the map by the global planner's margin over the whole roll-out, not merely able to
+  // brake in time: near obstacles the DWA's clearance term decides.
+  if (!IsAdmissible(d, u, e.dis_m, e.angle_to_contact_rad) || e.d_o_m < options_.global.safety_margin_m)
+    return std::nullopt;
+  if (EvaluateAgainstMovingObstacles(d, *footprint_, in.pose_map, u, in.moving_obstacles).contact)
+    return std::nullopt;
+  return u;
 }
 
 PlannerOutput Navigator::Plan(const PlannerInput& in) {

@@ -238,8 +238,14 @@ class Navigator {
   Velocity RunLocalPlanner(const PlannerInput& in, PlannerOutput& out, const FootprintModel& fp,
                            bool making_way, bool reverse, double goal_dist);
   /// The DWA's command towards EscapePoint (out.target_map, out.event set); none: no escape point.
+  /// A way out ahead (within 1 rad) or straight behind (within ~30 deg) is driven to on the arc
+  /// through it (PursueEscape) when that arc is admissible for the map and the predicted people.
   std::optional<Velocity> MakeWay(const PlannerInput& in, const MovingObstacle& threat, PlannerOutput& out,
                                   const FootprintModel& fp);
+  /// The arc through `escape` (pure pursuit; backwards when it lies behind), one control step at
+  /// the acceleration limits; none when it is not admissible (RunDwa's checks: braking distance
+  /// to the map, the predicted people's discs) or the way out is neither ahead nor behind.
+  std::optional<Velocity> PursueEscape(const PlannerInput& in, const Vec2& escape) const;
 
   NavigatorOptions options_;
   Pose2 goal_;
