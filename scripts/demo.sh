@@ -42,8 +42,9 @@ step "3/5 projection + multilayer costmap from the run's log"
 step "4/5 open-loop planning on the log: fused and LiDAR-only layers"
 # The scenario's goal (x, y) from its `goal: [x, y, theta]` line.
 goal=$(sed -n 's/^ *goal: *\[ *\([-0-9.]*\) *, *\([-0-9.]*\).*/\1,\2/p' "$world" | head -n 1)
-"$bin/fusion-plan" --log "$out/run" --goal "$goal" --out "$out/plan_fused" --layers fused --quiet
-"$bin/fusion-plan" --log "$out/run" --goal "$goal" --out "$out/plan_lidar" --layers lidar --quiet
+# With the run's planner.yaml the fused replay is the run itself (commands.png: planned = logged).
+"$bin/fusion-plan" --log "$out/run" --goal "$goal" --out "$out/plan_fused" --layers fused --config "$out/run/planner.yaml" --quiet
+"$bin/fusion-plan" --log "$out/run" --goal "$goal" --out "$out/plan_lidar" --layers lidar --config "$out/run/planner.yaml" --quiet
 
 step "5/5 the logged rig: transform tree, warnings, top and side views"
 "$bin/fusion-rig" --log "$out/run" --out "$out/rig" --min-height 0.05 --max-height 1.2

@@ -243,9 +243,9 @@ int Run(const Args& a) {
   io::RequireNanosecondTimestamps(log);  // a stream in milliseconds is named, not met as "another clock"
   // The robot's own pipeline, fed by the log; planned on at each control tick (deterministic:
   // re-plans in the tick). The LiDAR-only robot is the same pipeline without the cameras.
-  pipeline::PipelineOptions robot_options;
-  robot_options.navigator = options;
-  robot_options.tracking = config.tracking;
+  // Everything the file gives (fusion-sim's planner.yaml: the simulated robot's whole pipeline).
+  config.navigator = options;
+  pipeline::PipelineOptions robot_options = config.Pipeline();
   robot_options.background_replan = false;
   pipeline::LogReplayOptions replay_options;
   replay_options.depth = layers == plan::PlanLayers::kFused;
@@ -397,7 +397,11 @@ int main(int argc, char** argv) {
                  "project; beyond 2 pi it is refused as degrees)")
       ->required();
   app.add_option("--out", a.out, "output directory (written atomically; an existing one is replaced only when it is this tool's earlier output, see --overwrite)")->required();
-  app.add_option("--config", a.config, "the robot's options YAML: the planner's sections dwa, global, oscillation, navigator and the tracker's, tracking (fusion/pipeline/options_yaml.hpp; fusion-sim's planner.yaml is one)");
+  app.add_option("--config", a.config,
+                 "the robot's options YAML: the planner's sections dwa, global, oscillation, navigator, the "
+                 "tracker's, tracking, and the pipeline's, pipeline, projection, costmap, distance "
+                 "(fusion/pipeline/options_yaml.hpp; fusion-sim's planner.yaml is one: with it and the sim's "
+                 "log the replay is the simulated run's, command for command)");
   app.add_option("--layers", a.layers, "map to plan on: fused (static+LiDAR+camera) or lidar (static+LiDAR)")
       ->capture_default_str();
   app.add_option("--rate", a.rate_hz,

@@ -135,9 +135,21 @@ int Run(const Args& a) {
   // ---- Options ----
   sim::ClosedLoopOptions o;
   if (!a.planner_config.empty()) {
-    const pipeline::RobotConfig config = pipeline::ReadRobotConfig(a.planner_config, {o.navigator, o.tracking});
+    pipeline::PipelineOptions defaults;
+    defaults.projection = o.projection;
+    defaults.costmap = o.costmap;
+    defaults.distance = o.distance;
+    defaults.local_window_m = o.local_window_m;
+    const pipeline::RobotConfig config =
+        pipeline::ReadRobotConfig(a.planner_config, {o.navigator, o.tracking, defaults});
     o.navigator = config.navigator;
     o.tracking = config.tracking;
+    // The simulated robot's own: the height band from its height, the cloud stride from
+    // --depth-decimation, a rolling window that holds the goal (ClosedLoopOptions::RobotPipelineOptions).
+    o.projection = config.pipeline.projection;
+    o.costmap = config.pipeline.costmap;
+    o.distance = config.pipeline.distance;
+    o.local_window_m = config.pipeline.local_window_m;
   }
   std::string planner = a.planner.empty() ? (map_form ? "lidar" : "fused") : a.planner;
   if (planner == "fused") {
@@ -182,6 +194,8 @@ int Run(const Args& a) {
   o.static_map = static_map;
   o.depth_decimation = a.depth_decimation;
   o.Validate();
+  const pipeline::PipelineOptions robot =
+      o.RobotPipelineOptions(world);  // what the robot runs (planner.yaml)
   sim::RunLogOptions log_options;
   log_options.write_depth = !a.no_depth_log;
   log_options.depth_every = a.depth_every;
@@ -198,11 +212,17 @@ int Run(const Args& a) {
   progress.Finish();
 
   const sim::RunOutcome& r = result.outcome;
-  fs::create_directories(out.path() / "map");
-  io::WriteMap(out.path() / "map" / "map.yaml", log_map);
+  // map/: the static map the robot had (none: no map/), so that a replay of the log with
+  // planner.yaml is the robot's run; world_map/: every static obstacle of the world (the truth).
+  if (o.static_map) {
+    fs::create_directories(out.path() / "map");
+    io::WriteMap(out.path() / "map" / "map.yaml", *o.static_map);
+  }
+  fs::create_directories(out.path() / "world_map");
+  io::WriteMap(out.path() / "world_map" / "map.yaml", log_map);
   costmap::WriteLayerMaps(*result.costmap, out.path() / "costmap");
   io::WriteTextFile(out.path() / "planner.yaml",
-                    pipeline::RobotConfigToYaml({o.RobotNavigator(), o.tracking}));
+                    pipeline::RobotConfigToYaml({robot.navigator, robot.tracking, robot}));
   io::WriteTextFile(out.path() / "result.json", sim::RunOutcomeToJson(r, o.clearance_range_m));
   io::WriteTextFile(out.path() / "details.json", sim::RunOutcomeToJson(r, o.clearance_range_m, true));
   io::WriteTextFile(out.path() / "planner_events.csv", observer.EventsCsv());
@@ -266,7 +286,11 @@ int main(int argc, char** argv) {
   app.add_flag("--known-map", a.known_map, "the robot's static layer holds the map (--map) or every static obstacle (--world); "
                                            "default: none with --map, the scenario's static_map with --world");
   app.add_option("--static-map", a.static_map, "--world form: none|walls|all overrides the scenario's static_map");
-  app.add_option("--planner-config", a.planner_config, "the robot's options YAML: the planner's sections dwa, global, oscillation, navigator and the tracker's, tracking (fusion/pipeline/options_yaml.hpp; fusion-sim's planner.yaml is one); --v-max and the robot radius override it")
+  app.add_option("--planner-config", a.planner_config,
+                 "the robot's options YAML: the planner's sections dwa, global, oscillation, navigator, the "
+                 "tracker's, tracking, and the pipeline's, pipeline, projection, costmap, distance "
+                 "(fusion/pipeline/options_yaml.hpp; fusion-sim's planner.yaml is one); --v-max, the robot's "
+                 "radius and height, --depth-decimation (the cloud stride) and --prediction override it")
       ->check(fusion::apps::ExistingFile());
   app.add_option("--depth-decimation", a.depth_decimation, "render the 848x480 depth cameras at 1/N resolution, same field of view "
                                                            "(default 4: 212x120; 1 = full resolution, ~8x slower with the log)")
@@ -290,11 +314,19 @@ int main(int argc, char** argv) {
   app.footer(
       "Examples:\n"
       "  fusion-sim --world datasets/worlds/paper_corridor_10m.yaml --out /tmp/run --planner fused --seed 3\n"
-      "  fusion-sim --map datasets/maps/depot.yaml --start 2,2,0 --goal 10,5 --out /tmp/depot --planner lidar \\\n"
+      "  fusion-sim --map datasets/maps/depot.yaml --start 2,2,0 --goal 10,5 --out /tmp/depot --planner "
+      "lidar \\\n"
       "             --robot-radius 0.25 --v-max 0.5 --timeout 100\n"
-      "OUT: rig.yaml, cam_left/ cam_right/ (depth PNGs), laser/ (scan), pose/ (ground truth), odom/, cmd_vel/, map/,\n"
-      "costmap/ (the robot's layers at the end), planner.yaml, result.json {success, collided, timed_out, time_s,\n"
-      "path_length_m, min_clearance_m}, details.json (the same plus what explains it), planner_events.csv (the\n"
+      "OUT: rig.yaml, cam_left/ cam_right/ (depth PNGs), laser/ (scan), pose/ (ground truth), odom/, "
+      "cmd_vel/,\n"
+      "map/ (the static map the robot had; none without one), world_map/ (every static obstacle: the "
+      "truth),\n"
+      "costmap/ (the robot's layers at the end), planner.yaml (the robot's pipeline options: with "
+      "fusion-plan\n"
+      "--config OUT/planner.yaml on OUT the replay gives the run's commands), result.json {success, "
+      "collided, timed_out, time_s,\n"
+      "path_length_m, min_clearance_m}, details.json (the same plus what explains it), planner_events.csv "
+      "(the\n"
       "navigator's state changes and events with the pose), run.png.\n"
       "Exit codes: 0 done (whatever the run's outcome), 2 bad input, 1 bug.\n"
       "Calibration sets: fusion-sim calibration-set --help, fusion-sim calibration-error --help");

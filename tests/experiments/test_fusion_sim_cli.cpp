@@ -5,6 +5,7 @@
 // corridor, and bad input. Runs are short and use cheap depth (--depth-decimation 8).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -102,8 +103,9 @@ TEST(FusionSimCli, WorldFormReachesTheGoalAndWritesTheContract) {
   EXPECT_GT(Number(r.at("min_clearance_m")), 0.7);
   EXPECT_LE(Number(r.at("min_clearance_m")), 0.75 + 1e-6);
   // The log directory of the contract.
-  for (const char* f : {"rig.yaml", "cam_left/data.csv", "cam_right/data.csv", "laser/data.csv", "pose/data.csv",
-                        "odom/data.csv", "cmd_vel/data.csv", "map/map.yaml", "run.png"})
+  for (const char* f :
+       {"rig.yaml", "cam_left/data.csv", "cam_right/data.csv", "laser/data.csv", "pose/data.csv",
+        "odom/data.csv", "cmd_vel/data.csv", "map/map.yaml", "world_map/map.yaml", "run.png"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   EXPECT_FALSE(fs::is_empty(out / "cam_left" / "data"));
   // planner_events.csv: the header, the first state at t = 0 at the start pose, and no failure
@@ -113,6 +115,35 @@ TEST(FusionSimCli, WorldFormReachesTheGoalAndWritesTheContract) {
   const std::size_t first_row = events.find('\n') + 1;
   EXPECT_EQ(events.compare(first_row, 18, "0.000,1.000,0.000,"), 0) << events;
   EXPECT_EQ(events.find("failed"), std::string::npos) << events;
+}
+
+// The log of a simulated run and its planner.yaml are everything the robot had: fusion-plan on
+// them (the same RobotPipeline, fed from the files) sends the run's commands, row for row, to
+// the last digit. The control: the same replay without the pipeline's sections of planner.yaml
+// (projection, costmap, ...: the defaults instead of the simulated robot's) does not.
+TEST(FusionSimCli, FusionPlanOnASimulatedLogWithItsPlannerYamlSendsTheRunsCommands) {
+  const fs::path dir = ScratchDir();
+  const fs::path sim = dir / "sim";
+  ASSERT_TRUE(RunSimTo(
+      "--world " + (fusion::test::SourceDir() / "datasets/worlds/people_corridor_crossing.yaml").string() +
+          " --planner fused --prediction on --seed 3 --timeout 8",
+      sim));
+  auto plan = [&](const fs::path& config, const fs::path& out) {
+    std::string log;
+    const int code = RunCommand(ToolPath("fusion-plan").string() + " --quiet --log " + sim.string() +
+                                    " --config " + config.string() + " --goal 16,0 --out " + out.string(),
+                                &log);
+    EXPECT_EQ(code, 0) << log;
+    return ReadFile(out / "cmd_vel" / "data.csv");
+  };
+  const std::string logged = ReadFile(sim / "cmd_vel" / "data.csv");
+  ASSERT_GT(std::count(logged.begin(), logged.end(), '\n'), 70);  // 8 s at 10 Hz
+  EXPECT_EQ(plan(sim / "planner.yaml", dir / "plan"), logged);
+  const std::string yaml = ReadFile(sim / "planner.yaml");
+  const std::size_t own = yaml.find("\npipeline:\n");
+  ASSERT_NE(own, std::string::npos);
+  WriteFile(dir / "planner_only.yaml", yaml.substr(0, own + 1));
+  EXPECT_NE(plan(dir / "planner_only.yaml", dir / "plan_defaults"), logged);
 }
 
 TEST(FusionSimCli, MapFormReachesTheGoal) {
@@ -138,7 +169,10 @@ TEST(FusionSimCli, MapFormReachesTheGoal) {
   EXPECT_EQ(r.at("collided"), "false");
   EXPECT_GT(Number(r.at("path_length_m")), 2.5);
   EXPECT_LT(Number(r.at("path_length_m")), 3.2);
-  EXPECT_TRUE(fs::exists(out / "map" / "map.yaml"));
+  // The robot had no static map (no --known-map): the log has none either, and the world's
+  // obstacles are in world_map/ (the truth).
+  EXPECT_FALSE(fs::exists(out / "map"));
+  EXPECT_TRUE(fs::exists(out / "world_map" / "map.yaml"));
   EXPECT_TRUE(fs::exists(out / "laser" / "data.csv"));
   // planner.yaml is what the robot ran: the judged disc of --robot-radius (it held the DWA's
   // default 0.2 m disc, which the run replaces).

@@ -56,6 +56,55 @@ TEST(RobotConfigYaml, WrittenOptionsReadBackExactly) {
   EXPECT_EQ(RobotConfigToYaml(back), RobotConfigToYaml(c));
 }
 
+TEST(RobotConfigYaml, ThePipelinesSectionsReadBackExactlyAndGoIntoPipeline) {
+  RobotConfig c;
+  c.pipeline.cloud_stride_px = 8;
+  c.pipeline.track_people = false;
+  c.pipeline.projection.max_height_m = 0.987654321;
+  c.pipeline.costmap.window_m = 31.5;
+  c.pipeline.costmap.camera.update.hit_log_odds = 0.91;
+  c.pipeline.costmap.lidar.max_mark_range_m = 12.25;
+  c.pipeline.distance.unknown_is_obstacle = true;
+  c.navigator.dwa.alpha = 0.3;
+  const RobotConfig back = Parse(RobotConfigToYaml(c));
+  EXPECT_EQ(RobotConfigToYaml(back), RobotConfigToYaml(c));
+  const PipelineOptions p = back.Pipeline();
+  EXPECT_EQ(p.cloud_stride_px, 8);
+  EXPECT_FALSE(p.track_people);
+  EXPECT_EQ(p.projection.max_height_m, 0.987654321);
+  EXPECT_EQ(p.costmap.window_m, 31.5);
+  EXPECT_EQ(p.costmap.camera.update.hit_log_odds, 0.91);
+  EXPECT_EQ(p.costmap.lidar.max_mark_range_m, 12.25);
+  EXPECT_TRUE(p.distance.unknown_is_obstacle);
+  EXPECT_EQ(p.navigator.dwa.alpha, 0.3);  // the navigator and tracker come from their sections
+  // Only what is given changes.
+  const PipelineOptions d = Parse("costmap: {resolution_m: 0.1}\n").Pipeline();
+  EXPECT_EQ(d.costmap.resolution_m, 0.1);
+  EXPECT_EQ(d.costmap.window_m, PipelineOptions{}.costmap.window_m);
+  EXPECT_EQ(d.projection.max_height_m, PipelineOptions{}.projection.max_height_m);
+}
+
+TEST(RobotConfigYaml, ThePipelinesKeysAndRulesAreNamedWithTheFile) {
+  const std::string typo = MessageOf("costmap: {resolution: 0.1}\n");
+  EXPECT_NE(typo.find("robot.yaml: costmap.resolution"), std::string::npos) << typo;
+  EXPECT_NE(typo.find("did you mean 'resolution_m'"), std::string::npos) << typo;
+  const std::string nested = MessageOf("costmap: {camera: {update: {hit: 1}}}\n");
+  EXPECT_NE(nested.find("robot.yaml: costmap.camera.update.hit"), std::string::npos) << nested;
+  const std::string rule =
+      MessageOf("costmap: {camera: {max_clear_range_m: 1}}\n");  // below max_mark_range_m
+  EXPECT_NE(rule.find("robot.yaml: costmap: "), std::string::npos) << rule;
+  EXPECT_NE(rule.find("max_clear_range_m"), std::string::npos) << rule;
+  const std::string band = MessageOf("projection: {min_height_m: 2, max_height_m: 1}\n");
+  EXPECT_NE(band.find("robot.yaml: projection: "), std::string::npos) << band;
+  const std::string stride = MessageOf("pipeline: {cloud_stride_px: 0}\n");
+  EXPECT_NE(stride.find("robot.yaml: pipeline: "), std::string::npos) << stride;
+  EXPECT_NE(stride.find("cloud_stride_px"), std::string::npos) << stride;
+  const std::string type = MessageOf("distance: {unknown_is_obstacle: maybe}\n");
+  EXPECT_NE(type.find("distance.unknown_is_obstacle"), std::string::npos) << type;
+  for (const std::string& m : {typo, nested, rule, band, stride, type})
+    EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+}
+
 TEST(RobotConfigYaml, UnknownKeysWrongTypesAndBrokenRulesNameTheFileAndKey) {
   const std::string typo = MessageOf("tracking: {gate_chi: 9}\n");
   EXPECT_NE(typo.find("robot.yaml: tracking.gate_chi"), std::string::npos) << typo;

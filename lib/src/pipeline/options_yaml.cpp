@@ -1,12 +1,133 @@
 #include "fusion/pipeline/options_yaml.hpp"
 
+#include <iomanip>
 #include <optional>
+#include <sstream>
+#include <type_traits>
 
 #include "fusion/io/yaml.hpp"
 #include "fusion/plan/options_yaml.hpp"
 #include "fusion/track/options_yaml.hpp"
 
 namespace fusion::pipeline {
+namespace {
+
+// The one list of each section's keys: f(key, field) for every field the file may set.
+template <typename O, typename F>
+void PipelineFields(O& o, F&& f) {
+  f("max_age_s", o.max_age_s);
+  f("cloud_stride_px", o.cloud_stride_px);
+  f("local_window_m", o.local_window_m);
+  f("track_people", o.track_people);
+  f("moving_clear_margin_m", o.moving_clear_margin_m);
+}
+template <typename O, typename F>
+void ProjectionFields(O& o, F&& f) {
+  f("min_height_m", o.min_height_m);
+  f("max_height_m", o.max_height_m);
+  f("range_min_m", o.range_min_m);
+  f("range_max_m", o.range_max_m);
+  f("min_support_px", o.min_support_px);
+  f("edge_jump_ratio", o.edge_jump_ratio);
+  f("edge_jump_min_m", o.edge_jump_min_m);
+}
+template <typename O, typename F>
+void UpdateFields(O& o, F&& f) {
+  f("hit_log_odds", o.hit_log_odds);
+  f("miss_log_odds", o.miss_log_odds);
+  f("min_log_odds", o.min_log_odds);
+  f("max_log_odds", o.max_log_odds);
+}
+template <typename O, typename F>
+void CostmapFields(O& o, F&& f) {
+  f("resolution_m", o.resolution_m);
+  f("static_occupied_percent", o.static_occupied_percent);
+  f("window_m", o.window_m);
+}
+template <typename O, typename F>
+void LidarFields(O& o, F&& f) {
+  f("no_return_clear_range_m", o.no_return_clear_range_m);
+  f("max_mark_range_m", o.max_mark_range_m);
+}
+template <typename O, typename F>
+void CameraFields(O& o, F&& f) {
+  f("min_obstacle_height_m", o.min_obstacle_height_m);
+  f("max_obstacle_height_m", o.max_obstacle_height_m);
+  f("max_mark_range_m", o.max_mark_range_m);
+  f("max_clear_range_m", o.max_clear_range_m);
+  f("clear_bin_rad", o.clear_bin_rad);
+  f("min_mark_points", o.min_mark_points);
+}
+template <typename O, typename F>
+void DistanceFields(O& o, F&& f) {
+  f("unknown_is_obstacle", o.unknown_is_obstacle);
+  f("max_distance_m", o.max_distance_m);
+}
+
+auto Reader(io::StrictMap& m) {
+  return [&m](const char* key, auto& field) { field = m.Get(key, field); };
+}
+
+// A section's rule broken ("camera.max_clear_range_m must be ..."): the file and the rule.
+template <typename Fn>
+void ValidateIn(const io::StrictMap& m, const std::string& section, Fn&& validate) {
+  try {
+    validate();
+  } catch (const Error& e) {
+    throw InputError(m.File() + ": " + section + ": " + e.what());
+  }
+}
+
+void ReadCostmap(io::StrictMap m, costmap::LayeredCostmapOptions& o) {
+  CostmapFields(o, Reader(m));
+  if (m.Has("lidar")) {
+    io::StrictMap l = m.Map("lidar");
+    LidarFields(o.lidar, Reader(l));
+    if (l.Has("update")) {
+      io::StrictMap u = l.Map("update");
+      UpdateFields(o.lidar.update, Reader(u));
+      u.Finish();
+    }
+    l.Finish();
+  }
+  if (m.Has("camera")) {
+    io::StrictMap c = m.Map("camera");
+    CameraFields(o.camera, Reader(c));
+    if (c.Has("update")) {
+      io::StrictMap u = c.Map("update");
+      UpdateFields(o.camera.update, Reader(u));
+      u.Finish();
+    }
+    c.Finish();
+  }
+  m.Finish();
+  ValidateIn(m, "costmap", [&] { o.Validate(); });
+}
+
+template <typename T>
+std::string Text(const T& v) {
+  std::ostringstream s;
+  s << std::setprecision(17);
+  if constexpr (std::is_same_v<T, bool>) {
+    s << (v ? "true" : "false");
+  } else {
+    s << v;
+  }
+  return s.str();
+}
+
+auto Writer(std::ostringstream& s, const std::string& pad) {
+  return [&s, pad](const char* key, const auto& v) { s << pad << key << ": " << Text(v) << "\n"; };
+}
+
+}  // namespace
+
+PipelineOptions RobotConfig::Pipeline() const {
+  PipelineOptions o = pipeline;
+  o.navigator = navigator;
+  o.tracking = tracking;
+  return o;
+}
 
 RobotConfig RobotConfigFromYaml(const YAML::Node& root, const std::string& origin, const RobotConfig& defaults) {
   RobotConfig c = defaults;
@@ -19,9 +140,30 @@ RobotConfig RobotConfigFromYaml(const YAML::Node& root, const std::string& origi
     if (m.Has(section)) planner[section] = m.Node(section);
   std::optional<io::StrictMap> tracking;
   if (m.Has("tracking")) tracking.emplace(m.Map("tracking"));
+  PipelineOptions& p = c.pipeline;
+  if (m.Has("pipeline")) {
+    io::StrictMap s = m.Map("pipeline");
+    PipelineFields(p, Reader(s));
+    s.Finish();
+  }
+  if (m.Has("projection")) {
+    io::StrictMap s = m.Map("projection");
+    ProjectionFields(p.projection, Reader(s));
+    s.Finish();
+    ValidateIn(s, "projection", [&] { p.projection.Validate(); });
+  }
+  if (m.Has("costmap")) ReadCostmap(m.Map("costmap"), p.costmap);
+  if (m.Has("distance")) {
+    io::StrictMap s = m.Map("distance");
+    DistanceFields(p.distance, Reader(s));
+    s.Finish();
+    ValidateIn(s, "distance", [&] { p.distance.Validate(); });
+  }
   m.Finish();
   if (planner.size() > 0) c.navigator = plan::NavigatorOptionsFromYaml(planner, origin, c.navigator);
   if (tracking) c.tracking = track::ReadTrackerOptions(*tracking, c.tracking);
+  // The pipeline's own rules (e.g. pipeline.cloud_stride_px in 1..64), named by the file.
+  ValidateIn(m, "pipeline", [&] { c.Pipeline().Validate(); });
   return c;
 }
 
@@ -30,7 +172,26 @@ RobotConfig ReadRobotConfig(const std::filesystem::path& path, const RobotConfig
 }
 
 std::string RobotConfigToYaml(const RobotConfig& c) {
-  return plan::NavigatorOptionsToYaml(c.navigator) + "tracking:\n" + track::TrackerOptionsToYaml(c.tracking, 2);
+  std::ostringstream s;
+  const PipelineOptions& p = c.pipeline;
+  s << "pipeline:\n";
+  PipelineFields(p, Writer(s, "  "));
+  s << "projection:\n";
+  ProjectionFields(p.projection, Writer(s, "  "));
+  s << "costmap:\n";
+  CostmapFields(p.costmap, Writer(s, "  "));
+  s << "  lidar:\n";
+  LidarFields(p.costmap.lidar, Writer(s, "    "));
+  s << "    update:\n";
+  UpdateFields(p.costmap.lidar.update, Writer(s, "      "));
+  s << "  camera:\n";
+  CameraFields(p.costmap.camera, Writer(s, "    "));
+  s << "    update:\n";
+  UpdateFields(p.costmap.camera.update, Writer(s, "      "));
+  s << "distance:\n";
+  DistanceFields(p.distance, Writer(s, "  "));
+  return plan::NavigatorOptionsToYaml(c.navigator) + "tracking:\n" +
+         track::TrackerOptionsToYaml(c.tracking, 2) + s.str();
 }
 
 }  // namespace fusion::pipeline

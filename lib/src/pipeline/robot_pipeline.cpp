@@ -91,16 +91,17 @@ void ProjectFrame(const project::CameraRays& rays, const DepthImageView& view,
 
 void PipelineOptions::Validate() const {
   projection.Validate();
-  if (!(max_age_s >= 0.0)) throw InputError("max_age must be >= 0 s");
-  if (cloud_stride_px < 1 || cloud_stride_px > 64) throw InputError("cloud_stride must lie in 1..64 pixels");
+  if (!(max_age_s >= 0.0)) throw InputError("max_age_s must be >= 0 s");
+  if (cloud_stride_px < 1 || cloud_stride_px > 64)
+    throw InputError("cloud_stride_px must lie in 1..64 pixels");
   if (!(local_window_m >= 0.0) || !std::isfinite(local_window_m))
-    throw InputError("local_window must be a finite number of metres >= 0 (0: the whole costmap)");
+    throw InputError("local_window_m must be a finite number of metres >= 0 (0: the whole costmap)");
   costmap.Validate();
   distance.Validate();
   navigator.Validate();
   tracking.Validate();
   if (!(moving_clear_margin_m >= 0.0) || !std::isfinite(moving_clear_margin_m))
-    throw InputError("moving_clear_margin must be a finite number of metres >= 0");
+    throw InputError("moving_clear_margin_m must be a finite number of metres >= 0");
 }
 
 RobotPipeline::RobotPipeline(const PipelineOptions& options) : options_(options) {

@@ -75,13 +75,15 @@ NodeOptions ReadNodeOptions(const YAML::Node& params, const std::string& origin)
   // The planner's and the tracker's sections go to the robot's configuration reader, as the
   // file fusion-sim --planner-config reads.
   YAML::Node robot_yaml(YAML::NodeType::Map);
-  for (const char* section : {"dwa", "global", "oscillation", "navigator", "tracking"})
+  for (const char* section : {"dwa", "global", "oscillation", "navigator", "tracking", "pipeline",
+                              "projection", "costmap", "distance"})
     if (p.Has(section)) robot_yaml[section] = p.Node(section);
   p.Finish();
   const pipeline::RobotConfig config =
-      pipeline::RobotConfigFromYaml(robot_yaml, origin, {o.live.navigator, o.live.tracking});
-  o.live.navigator = config.navigator;
-  o.live.tracking = config.tracking;
+      pipeline::RobotConfigFromYaml(robot_yaml, origin, {o.live.navigator, o.live.tracking, o.live});
+  const bool background_replan = o.live.background_replan;  // the node's own (not in the file)
+  o.live = config.Pipeline();
+  o.live.background_replan = background_replan;
   o.Validate();
   return o;
 }

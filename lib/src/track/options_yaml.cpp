@@ -73,9 +73,7 @@ TrackerOptions ReadTrackerOptions(io::StrictMap m, const TrackerOptions& default
   } catch (const Error& e) {
     // The rule names the field from the tracking section ("tracking.gate_chi2 must be ..."): the
     // file (the part of where() before the key path) and that.
-    const std::string& where = m.where();
-    const std::string::size_type colon = where.rfind(": ");
-    throw InputError((colon == std::string::npos ? where : where.substr(0, colon)) + ": " + e.what());
+    throw InputError(m.File() + ": " + e.what());
   }
   return o;
 }

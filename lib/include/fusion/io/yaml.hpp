@@ -42,6 +42,12 @@ class StrictMap {
   /// key asked about is a likely spelling of it (ClosestName), "did you mean 'that'?".
   void Finish() const;
   const std::string& where() const { return where_; }
+  /// where() without its key path ("robot.yaml" of "robot.yaml: tracking.detection"): the file,
+  /// for a rule broken by the map's fields together (the rule then names them).
+  std::string File() const {
+    const std::string::size_type colon = where_.rfind(": ");
+    return colon == std::string::npos ? where_ : where_.substr(0, colon);
+  }
   std::string WhereKey(const std::string& key) const;
 
  private:
