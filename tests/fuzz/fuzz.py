@@ -48,6 +48,68 @@ def run_quiet(cmd, cwd=None):
         raise SystemExit("fuzz.py: making a seed failed: %s\n%s" % (" ".join(cmd), r.stderr))
 
 
+def mcap_to_db3(mcap_path, db3_path):
+    """A rosbag2 SQLite bag (.db3, the Humble schema with message_definitions) of an uncompressed
+    MCAP's ROS 2 messages: the seed of the .db3 form, made from fusion-export's MCAP."""
+    import sqlite3
+    import struct
+    data = open(mcap_path, "rb").read()
+    schemas, channels, messages = {}, {}, []
+
+    def string(buf, i):
+        n = struct.unpack_from("<I", buf, i)[0]
+        return buf[i + 4:i + 4 + n].decode(), i + 4 + n
+
+    def records(buf, i, end):
+        while i + 9 <= end:
+            op, n = struct.unpack_from("<BQ", buf, i)
+            body, i = buf[i + 9:i + 9 + n], i + 9 + n
+            if op == 0x03:  # Schema: id, name, encoding, data
+                sid = struct.unpack_from("<H", body, 0)[0]
+                name, j = string(body, 2)
+                enc, j = string(body, j)
+                m = struct.unpack_from("<I", body, j)[0]
+                schemas[sid] = (name, enc, body[j + 4:j + 4 + m].decode())
+            elif op == 0x04:  # Channel: id, schema id, topic, message encoding
+                cid, sid = struct.unpack_from("<HH", body, 0)
+                topic, j = string(body, 4)
+                channels[cid] = (topic, sid)
+            elif op == 0x05:  # Message: channel, sequence, log time, publish time, data
+                cid, _, log_time, _ = struct.unpack_from("<HIQQ", body, 0)
+                messages.append((cid, log_time, body[22:]))
+            elif op == 0x06:  # Chunk (uncompressed): its records
+                _, _, _, _ = struct.unpack_from("<QQQI", body, 0)
+                comp, j = string(body, 28)
+                if comp:
+                    raise SystemExit("fuzz.py: mcap_to_db3 needs an uncompressed MCAP")
+                m = struct.unpack_from("<Q", body, j)[0]
+                records(body, j + 8, j + 8 + m)
+    records(data, 8, len(data) - 8)
+    if os.path.exists(db3_path):
+        os.remove(db3_path)
+    db = sqlite3.connect(db3_path)
+    db.executescript(
+        "CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);"
+        "CREATE TABLE metadata(id INTEGER PRIMARY KEY, metadata_version INTEGER NOT NULL, metadata TEXT NOT NULL);"
+        "CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,"
+        " serialization_format TEXT NOT NULL, offered_qos_profiles TEXT NOT NULL);"
+        "CREATE TABLE message_definitions(id INTEGER PRIMARY KEY, topic_type TEXT NOT NULL, encoding TEXT NOT NULL,"
+        " encoded_message_definition TEXT NOT NULL, type_description_hash TEXT NOT NULL);"
+        "CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, timestamp INTEGER NOT NULL,"
+        " data BLOB NOT NULL);")
+    db.execute("INSERT INTO schema VALUES (3, 'humble')")
+    for cid, (topic, sid) in sorted(channels.items()):
+        db.execute("INSERT INTO topics VALUES (?, ?, ?, 'cdr', '')", (cid, topic, schemas[sid][0]))
+    for sid, (name, enc, text) in sorted(schemas.items()):
+        db.execute("INSERT INTO message_definitions VALUES (?, ?, ?, ?, '')", (sid, name, enc, text))
+    for k, (cid, t, payload) in enumerate(messages):
+        db.execute("INSERT INTO messages VALUES (?, ?, ?, ?)", (k + 1, cid, t, payload))
+    db.commit()
+    db.close()
+    if not messages:
+        raise SystemExit("fuzz.py: mcap_to_db3: no message in " + mcap_path)
+
+
 def make_seeds(bin_dir, source, seeds):
     """The seed inputs, made afresh by the tools under test (a few seconds)."""
     if os.path.exists(seeds):
@@ -85,6 +147,7 @@ def make_seeds(bin_dir, source, seeds):
                    "--quiet", "--compression", "none"])
         run_quiet([b("fusion-export"), "--log", os.path.join(seeds, "log"), "--out", os.path.join(seeds, "log.mcap"),
                    "--quiet", "--compression", "none"])
+        mcap_to_db3(os.path.join(seeds, "log.mcap"), os.path.join(seeds, "log.db3"))
         # The topic mapping fusion-import prints (for --topics).
         r = subprocess.run([b("fusion-import"), "--bag", os.path.join(seeds, "log.bag"), "--out",
                             os.path.join(seeds, "imported")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -158,6 +221,8 @@ FORMS = [
     ("import", "fusion-import", ["log.bag"], ["--bag", "{in}/log.bag", "--out", "{out}", "--quiet"], ["log.bag"]),
     ("import-mcap", "fusion-import", ["log.mcap"], ["--bag", "{in}/log.mcap", "--out", "{out}", "--quiet"],
      ["log.mcap"]),
+    ("import-db3", "fusion-import", ["log.db3"], ["--bag", "{in}/log.db3", "--out", "{out}", "--quiet"],
+     ["log.db3"]),
 ]
 
 # Absurd values per flag, for the flag mutations: (form, flag, values).
@@ -456,8 +521,55 @@ def make_case(rng, form, case_in, out):
     return argv, "; ".join(descs), names
 
 
+def mutate_db3(rng, path):
+    """A rosbag2 SQLite bag changed through SQL: what a damaged or foreign writer leaves."""
+    import sqlite3
+    db = sqlite3.connect(path)
+    ids = [r[0] for r in db.execute("SELECT id FROM messages")]
+    mid = rng.choice(ids) if ids else 1
+    edits = [
+        ("a message's data cut to %d bytes", lambda n: db.execute(
+            "UPDATE messages SET data = substr(data, 1, ?) WHERE id = ?", (n, mid)), lambda: rng.choice([0, 1, 4, 9, 40])),
+        ("a message's timestamp set to %s", lambda v: db.execute(
+            "UPDATE messages SET timestamp = ? WHERE id = ?", (v, mid)), lambda: rng.choice([-1, 0, INT64_MAX, -INT64_MAX])),
+        ("a message's topic_id set to %d", lambda v: db.execute(
+            "UPDATE messages SET topic_id = ? WHERE id = ?", (v, mid)), lambda: rng.choice([0, -1, 999, 2 ** 40])),
+        ("a message's data set to %d random bytes", lambda n: db.execute(
+            "UPDATE messages SET data = ? WHERE id = ?", (bytes(rng.getrandbits(8) for _ in range(n)), mid)),
+         lambda: rng.choice([4, 64, 4096])),
+        ("every topic's type set to '%s'", lambda v: db.execute("UPDATE topics SET type = ?", (v,)),
+         lambda: rng.choice(["", "x", "sensor_msgs/msg/NoSuch", "sensor_msgs/msg/LaserScan"])),
+        ("every topic's serialization_format set to '%s'", lambda v: db.execute(
+            "UPDATE topics SET serialization_format = ?", (v,)), lambda: rng.choice(["", "json", "cdr2"])),
+        ("table %s dropped", lambda t: db.execute("DROP TABLE " + t), lambda: rng.choice(
+            ["messages", "topics", "message_definitions"])),
+        ("the message definitions set to '%s'", lambda v: db.execute(
+            "UPDATE message_definitions SET encoded_message_definition = ?", (v,)), lambda: rng.choice(
+            ["", "int32 x", "garbage ===", "uint8[4294967295] data"])),
+        ("a message's data set to NULL-free text '%s'", lambda v: db.execute(
+            "UPDATE messages SET data = ? WHERE id = ?", (v, mid)), lambda: rng.choice(["", "abc"])),
+    ]
+    what, apply, value = rng.choice(edits)
+    v = value()
+    try:
+        apply(v)
+        db.commit()
+    finally:
+        db.close()
+    return what % (v,)
+
+
 def mutate_content(rng, path):
-    if path.endswith(".png"):
+    if path.endswith(".db3"):
+        desc = None
+        if rng.random() < 0.6:
+            try:
+                desc = mutate_db3(rng, path)
+            except Exception:  # an earlier mutation of this case broke the file: bytes then
+                desc = None
+        if desc is None:
+            desc = mutate_bytes(rng, path)
+    elif path.endswith(".png"):
         desc = mutate_png(rng, path) if rng.random() < 0.6 else mutate_bytes(rng, path)
     elif path.endswith(".pgm"):
         desc = mutate_pgm(rng, path) if rng.random() < 0.5 else mutate_bytes(rng, path)

@@ -274,6 +274,29 @@ TEST(Rosbag2Import, BadInputExits2NamingFileOffsetAndTopicAndWritesNothing) {
   }
   // The CRC check is what caught the damage: the byte write_bags.js changed is inside the chunk.
   EXPECT_GT(facts["bad_crc_byte"].as<int>(), 0);
+
+  // A SQLite bag whose message log time is INT64_MAX (a valid ROS 2 time, past what the import's
+  // ros::Time holds: the fuzzer's finding, an exit 1 "Time is out of dual 32-bit range"), or negative.
+  const std::vector<std::pair<std::string, std::vector<std::string>>> times = {
+      {"9223372036854775807", {"topic /", "9223372036854775807 ns is after", "the latest a ROS time holds"}},
+      {"-5", {"messages row id", "negative timestamp"}}};
+  for (const auto& [t, says] : times) {
+    const fs::path db3 = dir / (std::string("time_") + (t[0] == '-' ? "negative" : "max") + ".db3");
+    fs::copy_file(dir / "bags" / "sqlite_bag" / "sqlite_bag_0.db3", db3);
+    std::string sql_out;
+    ASSERT_EQ(fusion::test::RunCommand("sqlite3 " + db3.string() + " 'UPDATE messages SET timestamp = " + t +
+                                           " WHERE id = (SELECT min(id) FROM messages)'",
+                                       &sql_out),
+              0)
+        << sql_out;
+    std::string out;
+    EXPECT_EQ(Import(db3, dir / ("log_" + db3.filename().string()), &out), 2) << out;
+    EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+    EXPECT_NE(out.find(db3.filename().string()), std::string::npos) << out;
+    for (const std::string& said : says)
+      EXPECT_NE(out.find(said), std::string::npos) << "should say '" << said << "': " << out;
+    EXPECT_TRUE(NoOutput(dir, "log_" + db3.filename().string()));
+  }
 }
 
 TEST(Rosbag2Export, IndependentReadersDecodeEveryMessageOfOurMcaps) {

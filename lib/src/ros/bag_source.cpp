@@ -145,8 +145,17 @@ class Ros2Source : public BagSource {
         throw InputError(t.where + ": topic " + t.name + ": schema " + t.type + " cannot be decoded (" + why + ")");
     }
     std::vector<const rosbag2::BagMessageRef*> refs;
-    for (const auto& m : bag_->messages())
-      if (wanted[m.topic]) refs.push_back(&m);
+    for (const auto& m : bag_->messages()) {
+      if (!wanted[m.topic]) continue;
+      // A ROS 2 log time is any int64 of nanoseconds (the readers refuse negative ones); the
+      // import goes through ros::Time (32-bit seconds), which cannot hold one after 2106.
+      if (m.time_ns > static_cast<std::uint64_t>(kMaxRosTimeNs))
+        throw InputError(bag_->topics()[m.topic].where + ": topic " + bag_->topics()[m.topic].name +
+                         ": a message's log time " + std::to_string(static_cast<std::int64_t>(m.time_ns)) +
+                         " ns is after " + std::to_string(kMaxRosTimeNs) +
+                         " ns, the latest a ROS time holds (32-bit seconds)");
+      refs.push_back(&m);
+    }
     const ::ros::Time begin = refs.empty() ? ::ros::Time() : RosTimeOfNs(refs.front()->time_ns);
     const ::ros::Time end = refs.empty() ? ::ros::Time() : RosTimeOfNs(refs.back()->time_ns);
     const std::size_t n = refs.size();

@@ -96,8 +96,23 @@ class SqliteFile {
 
  private:
   [[noreturn]] void Fail(const std::string& what) const {
-    throw InputError(path_.string() + ": " + what + ": " + (db_ ? sqlite3_errmsg(db_) : "sqlite") +
-                     " (not a readable rosbag2 SQLite bag)");
+    std::string why = db_ ? sqlite3_errmsg(db_) : "sqlite";
+    // SQLite reports some damage as "out of memory" (a record whose header claims more than the
+    // page holds): its own quick check then says what is wrong, for the file is what is bad.
+    if (db_ && sqlite3_errcode(db_) == SQLITE_NOMEM) {
+      std::string check;
+      sqlite3_stmt* s = nullptr;
+      if (sqlite3_prepare_v2(db_, "PRAGMA quick_check(1)", -1, &s, nullptr) == SQLITE_OK &&
+          sqlite3_step(s) == SQLITE_ROW)
+        check = Text(s, 0);
+      if (s) sqlite3_finalize(s);
+      const std::string prefix = "*** in database main ***\n";
+      if (check.rfind(prefix, 0) == 0) check.erase(0, prefix.size());
+      std::replace(check.begin(), check.end(), '\n', ' ');
+      if (check != "ok")
+        why = "the file is damaged (SQLite's quick check: " + (check.empty() ? why : check) + ")";
+    }
+    throw InputError(path_.string() + ": " + what + ": " + why + " (not a readable rosbag2 SQLite bag)");
   }
   static std::string Text(sqlite3_stmt* s, int col) {
     const unsigned char* t = sqlite3_column_text(s, col);
