@@ -177,6 +177,14 @@ int Run(const Args& a) {
     throw InputError("--robot must be disc or jackal, got '" + a.robot + "'");
   }
   o.robot_height_m = height.value_or(1.0);
+  // The robot's height is the top of its obstacle band: it must lie above the band's bottom.
+  if (!(o.robot_height_m > o.projection.min_height_m)) {
+    char why[160];
+    std::snprintf(why, sizeof why,
+                  " (%g m) must be above the lowest obstacle point, projection.min_height_m (%g m)",
+                  o.robot_height_m, o.projection.min_height_m);
+    throw InputError((a.robot_height_m ? std::string("--robot-height") : a.world + ": robot.height") + why);
+  }
   o.timeout_s = timeout_s;
   o.success_radius_m = a.success_radius_m;
   o.seed = a.seed;
@@ -207,7 +215,14 @@ int Run(const Args& a) {
   Progress progress(std::string(kTool) + ": simulated seconds", static_cast<size_t>(std::ceil(o.timeout_s)),
                     Progress::StderrIsTerminal() && !a.quiet);
   AppObserver observer(out.path(), sim::DecimateDepthSensors(world.rig, o.depth_decimation), log_options, &progress);
-  const sim::ClosedLoopResult result = sim::RunClosedLoop(world, o, &observer);
+  sim::ClosedLoopResult result;
+  try {
+    result = sim::RunClosedLoop(world, o, &observer);
+  } catch (const Error& e) {
+    if (e.code() != ExitCode::kInvalidInput) throw;
+    // Named by what the user wrote: the flag (--map form) or the world file's start.
+    throw InputError((map_form ? "--start " + a.start : a.world + ": start") + ": " + e.what());
+  }
   observer.Close();
   progress.Finish();
 

@@ -278,6 +278,32 @@ TEST(FusionSimCli, BadInputExitsWithTwoAndWritesNothing) {
       << log;
   EXPECT_EQ(RunCommand(Sim("--world " + (dir / "missing.yaml").string() + " --out " + out.string()), &log), 2) << log;
   EXPECT_FALSE(fs::exists(out));
+  // The fuzzer's (issue 20): a start on a wall (a world whose start was left out: (0, 0) is on the
+  // west wall) made a run with no scan and no costmap, whose outputs dereferenced it (exit 1);
+  // a robot height below the obstacle band's bottom named an internal struct, not the flag.
+  std::string no_start = CorridorWorld(6.0, 3.5, 0.0);
+  no_start.erase(no_start.find("start: "),
+                 no_start.find('\n', no_start.find("start: ")) - no_start.find("start: ") + 1);
+  WriteFile(dir / "no_start.yaml", no_start);
+  EXPECT_EQ(RunCommand(Sim("--world " + (dir / "no_start.yaml").string() + " --out " + out.string()), &log),
+            2)
+      << log;
+  EXPECT_NE(
+      log.find("no_start.yaml: start: the start pose (0.000, 0.000) puts the robot's footprint on 'wall_"),
+      std::string::npos)
+      << log;
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 1) << log;
+  EXPECT_FALSE(fs::exists(out));
+  WriteFile(dir / "ok.yaml", CorridorWorld(6.0, 3.5, 0.0));
+  EXPECT_EQ(RunCommand(
+                Sim("--world " + (dir / "ok.yaml").string() + " --robot-height 1e-320 --out " + out.string()),
+                &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("--robot-height (9.99989e-321 m) must be above the lowest obstacle point"),
+            std::string::npos)
+      << log;
+  EXPECT_FALSE(fs::exists(out));
 }
 
 // Issue 20: a world with a 1e9 m wall made the log's map a grid of 2e10 x 2 cells (an int

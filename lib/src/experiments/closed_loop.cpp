@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <opencv2/core/mat.hpp>
 #include <optional>
@@ -342,6 +343,14 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
   Clock::time_point tic = Clock::now();
   set_off_people(t, pose);
   bool done = judge();
+  // A robot that touches something where it starts was never placed: bad input, not a run.
+  if (out.collided) {
+    char at[96];
+    std::snprintf(at, sizeof at, "the start pose (%.3f, %.3f) puts the robot's footprint on ", pose.x,
+                  pose.y);
+    throw InputError(
+        at + (out.collision_object.empty() ? std::string("an obstacle") : "'" + out.collision_object + "'"));
+  }
   while (!done) {
     // ---- Events at t ----
     const bool robot_input = scan_s.Due(t) || depth_s.Due(t) || control_s.Due(t);
