@@ -304,6 +304,24 @@ TEST(FusionSimCli, BadInputExitsWithTwoAndWritesNothing) {
             std::string::npos)
       << log;
   EXPECT_FALSE(fs::exists(out));
+  // Runs that end before the first scan (a timeout of 1e-320 s, the fuzzer's; a goal at the start)
+  // are runs: exit 0 with their result and the robot's (empty) costmap, not a bad_alloc.
+  for (const std::string& args :
+       {std::string(" --timeout 1e-320"), std::string(" --drive 0,0 --timeout 0.001")}) {
+    fs::remove_all(out);
+    EXPECT_EQ(
+        RunCommand(Sim("--world " + (dir / "ok.yaml").string() + args + " --out " + out.string()), &log), 0)
+        << args << ": " << log;
+    EXPECT_EQ(ReadResult(out).at("timed_out"), "true") << args;
+    EXPECT_TRUE(fs::exists(out / "costmap" / "fused.yaml")) << args;
+    EXPECT_TRUE(fs::exists(out / "run.png")) << args;
+  }
+  WriteFile(dir / "at_goal.yaml", CorridorWorld(6.0, 1.0, 0.0));  // the goal is the start
+  fs::remove_all(out);
+  EXPECT_EQ(RunCommand(Sim("--world " + (dir / "at_goal.yaml").string() + " --out " + out.string()), &log), 0)
+      << log;
+  EXPECT_EQ(ReadResult(out).at("success"), "true");
+  EXPECT_TRUE(fs::exists(out / "costmap" / "fused.yaml"));
 }
 
 // Issue 20: a world with a 1e9 m wall made the log's map a grid of 2e10 x 2 cells (an int

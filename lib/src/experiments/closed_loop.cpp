@@ -489,7 +489,10 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
   out.final_goal_distance_m = (world.goal.translation() - pose.translation()).norm();
   out.planner_state = options.controller == Controller::kConstantCommand ? "open_loop" : plan::ToString(robot.navigator()->state());
   result.global_path = robot.navigator()->path().points_map;
-  if (robot.costmap()) result.costmap.emplace(*robot.costmap());
+  // A run that ended before the first scan (success at the start, a timeout shorter than a scan
+  // period) still has the robot's costmap: empty, where it stood.
+  if (!robot.costmap()) robot.StartCostmap(pose);
+  result.costmap.emplace(*robot.costmap());
   out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   out.realtime_factor = out.wall_time_s > 0.0 ? out.time_s / out.wall_time_s : 0.0;
   return result;

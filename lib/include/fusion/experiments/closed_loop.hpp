@@ -163,7 +163,8 @@ class ClosedLoopObserver {
 struct ClosedLoopResult {
   RunOutcome outcome;
   std::vector<io::PoseRecord> trajectory;   ///< true base_link poses at every integration step
-  std::optional<costmap::LayeredCostmap> costmap;  ///< the robot's costmap at the end
+  std::optional<costmap::LayeredCostmap>
+      costmap;  ///< the robot's costmap at the end (always set; empty before any scan)
   std::vector<Vec2> global_path;            ///< the navigator's last global path (map frame)
   size_t scans = 0;          ///< scans rendered
   size_t depth_frames = 0;   ///< depth frames rendered per camera
