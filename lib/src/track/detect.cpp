@@ -53,8 +53,12 @@ std::vector<int> Cluster(const std::vector<Vec2>& points, double gap) {
     int index;
   };
   const auto cell = [gap](double v) { return static_cast<std::int64_t>(std::floor(v / gap)); };
-  // Cells far outside any real scene still fit: a key packs two 31-bit cell coordinates.
-  const auto key = [](std::int64_t cx, std::int64_t cy) { return (cx << 32) ^ (cy & 0xffffffffLL); };
+  // Cells far outside any real scene still fit: a key packs two 31-bit cell coordinates (shifted
+  // as unsigned: a left shift of a negative coordinate is undefined in C++17; the same bits).
+  const auto key = [](std::int64_t cx, std::int64_t cy) {
+    return static_cast<std::int64_t>((static_cast<std::uint64_t>(cx) << 32) ^
+                                     (static_cast<std::uint64_t>(cy) & 0xffffffffULL));
+  };
   std::vector<Keyed> keyed(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i)
     keyed[static_cast<size_t>(i)] = {key(cell(points[static_cast<size_t>(i)].x()), cell(points[static_cast<size_t>(i)].y())), i};
