@@ -135,21 +135,23 @@ int Run(const Args& a) {
   // ---- Options ----
   sim::ClosedLoopOptions o;
   if (!a.planner_config.empty()) {
-    pipeline::PipelineOptions defaults;
+    pipeline::RobotConfig defaults;
+    defaults.navigator = o.navigator;
+    defaults.tracking = o.tracking;
     defaults.projection = o.projection;
     defaults.costmap = o.costmap;
     defaults.distance = o.distance;
     defaults.local_window_m = o.local_window_m;
-    const pipeline::RobotConfig config =
-        pipeline::ReadRobotConfig(a.planner_config, {o.navigator, o.tracking, defaults});
+    const pipeline::RobotConfig config = pipeline::ReadRobotConfig(a.planner_config, defaults);
+    // The simulated robot's own stay its own: the height band from its height, the cloud stride
+    // from --depth-decimation, a rolling window that holds the goal
+    // (ClosedLoopOptions::RobotPipelineOptions).
     o.navigator = config.navigator;
     o.tracking = config.tracking;
-    // The simulated robot's own: the height band from its height, the cloud stride from
-    // --depth-decimation, a rolling window that holds the goal (ClosedLoopOptions::RobotPipelineOptions).
-    o.projection = config.pipeline.projection;
-    o.costmap = config.pipeline.costmap;
-    o.distance = config.pipeline.distance;
-    o.local_window_m = config.pipeline.local_window_m;
+    o.projection = config.projection;
+    o.costmap = config.costmap;
+    o.distance = config.distance;
+    o.local_window_m = config.local_window_m;
   }
   std::string planner = a.planner.empty() ? (map_form ? "lidar" : "fused") : a.planner;
   if (planner == "fused") {
@@ -202,6 +204,9 @@ int Run(const Args& a) {
   o.static_map = static_map;
   o.depth_decimation = a.depth_decimation;
   o.Validate();
+  // A start on an obstacle, named by what the user wrote: the flag (--map form) or the world's start.
+  if (const std::optional<std::string> why = sim::StartPoseContact(world, o))
+    throw InputError((map_form ? "--start " + a.start : a.world + ": start") + ": " + *why);
   const pipeline::PipelineOptions robot =
       o.RobotPipelineOptions(world);  // what the robot runs (planner.yaml)
   sim::RunLogOptions log_options;
@@ -215,14 +220,7 @@ int Run(const Args& a) {
   Progress progress(std::string(kTool) + ": simulated seconds", static_cast<size_t>(std::ceil(o.timeout_s)),
                     Progress::StderrIsTerminal() && !a.quiet);
   AppObserver observer(out.path(), sim::DecimateDepthSensors(world.rig, o.depth_decimation), log_options, &progress);
-  sim::ClosedLoopResult result;
-  try {
-    result = sim::RunClosedLoop(world, o, &observer);
-  } catch (const Error& e) {
-    if (e.code() != ExitCode::kInvalidInput) throw;
-    // Named by what the user wrote: the flag (--map form) or the world file's start.
-    throw InputError((map_form ? "--start " + a.start : a.world + ": start") + ": " + e.what());
-  }
+  const sim::ClosedLoopResult result = sim::RunClosedLoop(world, o, &observer);
   observer.Close();
   progress.Finish();
 
@@ -236,8 +234,7 @@ int Run(const Args& a) {
   fs::create_directories(out.path() / "world_map");
   io::WriteMap(out.path() / "world_map" / "map.yaml", log_map);
   costmap::WriteLayerMaps(*result.costmap, out.path() / "costmap");
-  io::WriteTextFile(out.path() / "planner.yaml",
-                    pipeline::RobotConfigToYaml({robot.navigator, robot.tracking, robot}));
+  io::WriteTextFile(out.path() / "planner.yaml", pipeline::RobotConfigToYaml(robot));
   io::WriteTextFile(out.path() / "result.json", sim::RunOutcomeToJson(r, o.clearance_range_m));
   io::WriteTextFile(out.path() / "details.json", sim::RunOutcomeToJson(r, o.clearance_range_m, true));
   io::WriteTextFile(out.path() / "planner_events.csv", observer.EventsCsv());
@@ -251,7 +248,7 @@ int Run(const Args& a) {
         << (r.success ? "SUCCESS" : r.collided ? "COLLISION (" + r.collision_object + ")" : "TIMEOUT") << "  t=" << r.time_s
         << " s  path=" << r.path_length_m << " m  min clearance=" << (std::isfinite(r.min_clearance_m) ? r.min_clearance_m : o.clearance_range_m) << " m";
   io::WritePng(out.path() / "run.png",
-               sim::RenderRunFigure(result.WorldAsRun(world), result, o.success_radius_m, fo, title.str()));
+               sim::RenderRunFigure(result.world, result, o.success_radius_m, fo, title.str()));
   out.Commit();
 
   if (!a.quiet) {

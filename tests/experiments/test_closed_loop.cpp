@@ -224,7 +224,7 @@ TEST(ClosedLoop, APersonWithSetOffWithinWaitsUntilTheRobotComesThatCloseThenWalk
   o.constant_command = {0.3, 0.0};
   o.render_depth = false;
   const ClosedLoopResult r = RunClosedLoop(w, o);
-  ASSERT_EQ(r.person_set_off_s.size(), 1u);
+  ASSERT_EQ(r.world.people.size(), 1u);
   // The instant the true trajectory first came within 3 m of the waiting person.
   double expected = -1.0;
   for (const io::PoseRecord& q : r.trajectory) {
@@ -234,9 +234,9 @@ TEST(ClosedLoop, APersonWithSetOffWithinWaitsUntilTheRobotComesThatCloseThenWalk
     }
   }
   ASSERT_GT(expected, 2.0);
-  EXPECT_DOUBLE_EQ(r.person_set_off_s[0], expected);
+  EXPECT_DOUBLE_EQ(r.world.people[0].start_time_s, expected);
   // The world as run: standing at the first waypoint until then, walking at 0.5 m/s after.
-  const World ran = r.WorldAsRun(w);
+  const World& ran = r.world;
   EXPECT_TRUE(ran.people[0].PositionAt(SecondsToNs(expected - 0.5)).isApprox(Vec2(6.0, -1.2)));
   EXPECT_NEAR(ran.people[0].PositionAt(SecondsToNs(expected + 1.0)).y(), -1.2 + 0.5, 1e-9);
   // The robot met them: the walker was 0.5 m/s into the line as it passed (it drove on and hit them

@@ -148,14 +148,39 @@ void ClosedLoopOptions::Validate() const {
   RobotNavigator().Validate();
 }
 
-World ClosedLoopResult::WorldAsRun(const World& world) const {
-  World w = world;
-  for (size_t i = 0; i < w.people.size() && i < person_set_off_s.size(); ++i) {
-    // Still waiting at the end: they stand at their first waypoint for the whole run.
-    w.people[i].start_time_s = person_set_off_s[i] >= 0.0 ? person_set_off_s[i] : 1e12;
-    w.people[i].set_off_within_m = 0.0;
+namespace {
+// The robot's footprint at `pose` against the world at t: the nearest touchable obstacle and the
+// footprint's clearance to it (<= 0: contact). `polygon_world`: scratch for a polygonal robot.
+struct FootprintContact {
+  WorldClearance::Query nearest;
+  double clearance_m = std::numeric_limits<double>::infinity();
+};
+FootprintContact ContactAt(const WorldClearance& clearance, const ClosedLoopOptions& o, const Pose2& pose,
+                           TimeNs t, std::vector<Vec2>& polygon_world) {
+  const bool polygon = !o.robot_polygon_m.empty();
+  const double search_m = o.clearance_range_m + (polygon ? 0.0 : o.robot_radius_m);
+  if (polygon) {
+    polygon_world.resize(o.robot_polygon_m.size());
+    for (size_t i = 0; i < polygon_world.size(); ++i) polygon_world[i] = pose.transform(o.robot_polygon_m[i]);
+    const WorldClearance::Query q = clearance.NearestToPolygon(polygon_world, t, search_m);
+    return {q, q.distance_m};
   }
-  return w;
+  const WorldClearance::Query q = clearance.Nearest(pose.translation(), t, search_m);
+  return {q, q.distance_m - o.robot_radius_m};
+}
+}  // namespace
+
+std::optional<std::string> StartPoseContact(const World& world, const ClosedLoopOptions& options) {
+  const WorldClearance clearance(world, options.robot_height_m);
+  std::vector<Vec2> polygon_world;
+  const FootprintContact c = ContactAt(clearance, options, world.start, 0, polygon_world);
+  if (c.clearance_m > 0.0) return std::nullopt;
+  char at[96];
+  std::snprintf(at, sizeof at, "the start pose (%.3f, %.3f) puts the robot's footprint on ", world.start.x,
+                world.start.y);
+  const int object = c.nearest.object;
+  return at + (object >= 0 ? "'" + world.objects[static_cast<size_t>(object)].name + "'"
+                           : std::string("an obstacle"));
 }
 
 io::Rig DecimateDepthSensors(const io::Rig& rig, int factor) {
@@ -206,6 +231,8 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
                                ClosedLoopObserver* observer) {
   options.Validate();
   ValidateWorld(world_in);
+  // A robot that touches something where it starts was never placed: bad input, not a run.
+  if (const std::optional<std::string> why = StartPoseContact(world_in, options)) throw InputError(*why);
   // The world as it runs: a person with set_off_within_m waits (start_time_s beyond any run) until
   // the robot comes that close; everything below (render, judge) reads this copy.
   World world = world_in;
@@ -276,8 +303,7 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
 
   const WorldClearance clearance(world, options.robot_height_m);
   const bool polygon_robot = !options.robot_polygon_m.empty();
-  const double search_m = options.clearance_range_m + (polygon_robot ? 0.0 : options.robot_radius_m);
-  std::vector<Vec2> polygon_world(options.robot_polygon_m.size());
+  std::vector<Vec2> polygon_world;  // ContactAt's scratch
 
   Schedule pose_s{options.pose_rate_hz}, odom_s{options.odometry_rate_hz}, scan_s{options.scan_rate_hz},
       depth_s{options.depth_rate_hz}, control_s{control_rate_hz};
@@ -303,16 +329,9 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
 
   // Judges the pose at time t; returns true when the run ends.
   auto judge = [&]() {
-    WorldClearance::Query q;
-    double c;
-    if (polygon_robot) {
-      for (size_t i = 0; i < polygon_world.size(); ++i) polygon_world[i] = pose.transform(options.robot_polygon_m[i]);
-      q = clearance.NearestToPolygon(polygon_world, t, search_m);
-      c = q.distance_m;
-    } else {
-      q = clearance.Nearest(pose.translation(), t, search_m);
-      c = q.distance_m - options.robot_radius_m;
-    }
+    const FootprintContact contact = ContactAt(clearance, options, pose, t, polygon_world);
+    const WorldClearance::Query& q = contact.nearest;
+    const double c = contact.clearance_m;
     if (std::isfinite(q.distance_m)) out.min_clearance_m = std::min(out.min_clearance_m, std::max(0.0, c));
     for (const Person& person : world.people)
       out.min_person_clearance_m = std::min(
@@ -343,14 +362,6 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
   Clock::time_point tic = Clock::now();
   set_off_people(t, pose);
   bool done = judge();
-  // A robot that touches something where it starts was never placed: bad input, not a run.
-  if (out.collided) {
-    char at[96];
-    std::snprintf(at, sizeof at, "the start pose (%.3f, %.3f) puts the robot's footprint on ", pose.x,
-                  pose.y);
-    throw InputError(
-        at + (out.collision_object.empty() ? std::string("an obstacle") : "'" + out.collision_object + "'"));
-  }
   while (!done) {
     // ---- Events at t ----
     const bool robot_input = scan_s.Due(t) || depth_s.Due(t) || control_s.Due(t);
@@ -483,8 +494,6 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
     lim.accel_omega_radps2 = a_w;
     out.escape_deadline_s = LatestEscapeS(clearance, options.robot_radius_m, states, t, lim);
   }
-  for (const Person& p : world.people)
-    result.person_set_off_s.push_back(p.start_time_s == kWaiting_s ? -1.0 : p.start_time_s);
   out.time_s = NsToSeconds(t);
   out.final_goal_distance_m = (world.goal.translation() - pose.translation()).norm();
   out.planner_state = options.controller == Controller::kConstantCommand ? "open_loop" : plan::ToString(robot.navigator()->state());
@@ -493,6 +502,7 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
   // period) still has the robot's costmap: empty, where it stood.
   if (!robot.costmap()) robot.StartCostmap(pose);
   result.costmap.emplace(*robot.costmap());
+  result.world = world;
   out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   out.realtime_factor = out.wall_time_s > 0.0 ? out.time_s / out.wall_time_s : 0.0;
   return result;

@@ -169,17 +169,21 @@ struct ClosedLoopResult {
   size_t scans = 0;          ///< scans rendered
   size_t depth_frames = 0;   ///< depth frames rendered per camera
   size_t control_ticks = 0;
-  /// Per world.people entry: the log time they set off, seconds (their start_time_s, or the
-  /// instant the robot came within set_off_within_m); -1: still waiting at the end.
-  std::vector<double> person_set_off_s;
-  /// The world with those set-off times (what the run rendered and judged).
-  World WorldAsRun(const World& world) const;
+  /// The world as the run rendered and judged it: a person's start_time_s is when they set off
+  /// (with set_off_within_m, the instant the robot came that close; one still waiting at the end
+  /// has a start_time_s beyond any run: they stood for the whole run).
+  World world;
   /// Wall-clock seconds spent per stage (for the speed report).
   struct Timing {
     double render_scan_s = 0.0, render_depth_s = 0.0, project_s = 0.0, costmap_s = 0.0, plan_s = 0.0,
            observers_s = 0.0, motion_s = 0.0;
   } timing;
 };
+
+/// None when the robot stands clear at world.start at t = 0; else what its footprint touches
+/// there ("the start pose (x, y) puts the robot's footprint on 'wall_west'"), which RunClosedLoop
+/// refuses as bad input (callers check first to name the key or flag the start came from).
+std::optional<std::string> StartPoseContact(const World& world, const ClosedLoopOptions& options);
 
 /// Runs the robot from world.start towards world.goal until success, collision or timeout.
 /// The depth sensors are rendered as DecimateDepthSensors(world.rig, options.depth_decimation).
