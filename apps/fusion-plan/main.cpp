@@ -245,7 +245,7 @@ int Run(const Args& a) {
   // re-plans in the tick). The LiDAR-only robot is the same pipeline without the cameras.
   // Everything the file gives (fusion-sim's planner.yaml: the simulated robot's whole pipeline).
   config.navigator = options;
-  pipeline::PipelineOptions robot_options = config.Pipeline();
+  pipeline::PipelineOptions robot_options = config;
   robot_options.background_replan = false;
   pipeline::LogReplayOptions replay_options;
   replay_options.depth = layers == plan::PlanLayers::kFused;

@@ -58,17 +58,17 @@ TEST(RobotConfigYaml, WrittenOptionsReadBackExactly) {
 
 TEST(RobotConfigYaml, ThePipelinesSectionsReadBackExactlyAndGoIntoPipeline) {
   RobotConfig c;
-  c.pipeline.cloud_stride_px = 8;
-  c.pipeline.track_people = false;
-  c.pipeline.projection.max_height_m = 0.987654321;
-  c.pipeline.costmap.window_m = 31.5;
-  c.pipeline.costmap.camera.update.hit_log_odds = 0.91;
-  c.pipeline.costmap.lidar.max_mark_range_m = 12.25;
-  c.pipeline.distance.unknown_is_obstacle = true;
+  c.cloud_stride_px = 8;
+  c.track_people = false;
+  c.projection.max_height_m = 0.987654321;
+  c.costmap.window_m = 31.5;
+  c.costmap.camera.update.hit_log_odds = 0.91;
+  c.costmap.lidar.max_mark_range_m = 12.25;
+  c.distance.unknown_is_obstacle = true;
   c.navigator.dwa.alpha = 0.3;
   const RobotConfig back = Parse(RobotConfigToYaml(c));
   EXPECT_EQ(RobotConfigToYaml(back), RobotConfigToYaml(c));
-  const PipelineOptions p = back.Pipeline();
+  const PipelineOptions& p = back;
   EXPECT_EQ(p.cloud_stride_px, 8);
   EXPECT_FALSE(p.track_people);
   EXPECT_EQ(p.projection.max_height_m, 0.987654321);
@@ -78,7 +78,7 @@ TEST(RobotConfigYaml, ThePipelinesSectionsReadBackExactlyAndGoIntoPipeline) {
   EXPECT_TRUE(p.distance.unknown_is_obstacle);
   EXPECT_EQ(p.navigator.dwa.alpha, 0.3);  // the navigator and tracker come from their sections
   // Only what is given changes.
-  const PipelineOptions d = Parse("costmap: {resolution_m: 0.1}\n").Pipeline();
+  const PipelineOptions d = Parse("costmap: {resolution_m: 0.1}\n");
   EXPECT_EQ(d.costmap.resolution_m, 0.1);
   EXPECT_EQ(d.costmap.window_m, PipelineOptions{}.costmap.window_m);
   EXPECT_EQ(d.projection.max_height_m, PipelineOptions{}.projection.max_height_m);

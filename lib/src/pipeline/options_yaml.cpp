@@ -78,28 +78,22 @@ void ValidateIn(const io::StrictMap& m, const std::string& section, Fn&& validat
   }
 }
 
+// A sensor layer's section: its own keys (`fields`) and its `update` log-odds.
+template <typename Layer, typename Fields>
+void ReadLayer(io::StrictMap m, Layer& layer, Fields&& fields) {
+  fields(layer, Reader(m));
+  if (m.Has("update")) {
+    io::StrictMap u = m.Map("update");
+    UpdateFields(layer.update, Reader(u));
+    u.Finish();
+  }
+  m.Finish();
+}
+
 void ReadCostmap(io::StrictMap m, costmap::LayeredCostmapOptions& o) {
   CostmapFields(o, Reader(m));
-  if (m.Has("lidar")) {
-    io::StrictMap l = m.Map("lidar");
-    LidarFields(o.lidar, Reader(l));
-    if (l.Has("update")) {
-      io::StrictMap u = l.Map("update");
-      UpdateFields(o.lidar.update, Reader(u));
-      u.Finish();
-    }
-    l.Finish();
-  }
-  if (m.Has("camera")) {
-    io::StrictMap c = m.Map("camera");
-    CameraFields(o.camera, Reader(c));
-    if (c.Has("update")) {
-      io::StrictMap u = c.Map("update");
-      UpdateFields(o.camera.update, Reader(u));
-      u.Finish();
-    }
-    c.Finish();
-  }
+  if (m.Has("lidar")) ReadLayer(m.Map("lidar"), o.lidar, [](auto& l, auto&& f) { LidarFields(l, f); });
+  if (m.Has("camera")) ReadLayer(m.Map("camera"), o.camera, [](auto& c, auto&& f) { CameraFields(c, f); });
   m.Finish();
   ValidateIn(m, "costmap", [&] { o.Validate(); });
 }
@@ -122,13 +116,6 @@ auto Writer(std::ostringstream& s, const std::string& pad) {
 
 }  // namespace
 
-PipelineOptions RobotConfig::Pipeline() const {
-  PipelineOptions o = pipeline;
-  o.navigator = navigator;
-  o.tracking = tracking;
-  return o;
-}
-
 RobotConfig RobotConfigFromYaml(const YAML::Node& root, const std::string& origin, const RobotConfig& defaults) {
   RobotConfig c = defaults;
   if (!root || root.IsNull()) return c;
@@ -140,30 +127,28 @@ RobotConfig RobotConfigFromYaml(const YAML::Node& root, const std::string& origi
     if (m.Has(section)) planner[section] = m.Node(section);
   std::optional<io::StrictMap> tracking;
   if (m.Has("tracking")) tracking.emplace(m.Map("tracking"));
-  PipelineOptions& p = c.pipeline;
-  if (m.Has("pipeline")) {
-    io::StrictMap s = m.Map("pipeline");
-    PipelineFields(p, Reader(s));
+  // A flat section: its keys, then its own rule (the pipeline's rules are checked at the end).
+  auto section = [&m](const char* key, auto& o, auto&& fields, auto&& validate) {
+    if (!m.Has(key)) return;
+    io::StrictMap s = m.Map(key);
+    fields(o, Reader(s));
     s.Finish();
-  }
-  if (m.Has("projection")) {
-    io::StrictMap s = m.Map("projection");
-    ProjectionFields(p.projection, Reader(s));
-    s.Finish();
-    ValidateIn(s, "projection", [&] { p.projection.Validate(); });
-  }
-  if (m.Has("costmap")) ReadCostmap(m.Map("costmap"), p.costmap);
-  if (m.Has("distance")) {
-    io::StrictMap s = m.Map("distance");
-    DistanceFields(p.distance, Reader(s));
-    s.Finish();
-    ValidateIn(s, "distance", [&] { p.distance.Validate(); });
-  }
+    ValidateIn(s, key, validate);
+  };
+  section(
+      "pipeline", c, [](auto& o, auto&& f) { PipelineFields(o, f); }, [] {});
+  section(
+      "projection", c.projection, [](auto& o, auto&& f) { ProjectionFields(o, f); },
+      [&] { c.projection.Validate(); });
+  if (m.Has("costmap")) ReadCostmap(m.Map("costmap"), c.costmap);
+  section(
+      "distance", c.distance, [](auto& o, auto&& f) { DistanceFields(o, f); },
+      [&] { c.distance.Validate(); });
   m.Finish();
   if (planner.size() > 0) c.navigator = plan::NavigatorOptionsFromYaml(planner, origin, c.navigator);
   if (tracking) c.tracking = track::ReadTrackerOptions(*tracking, c.tracking);
   // The pipeline's own rules (e.g. pipeline.cloud_stride_px in 1..64), named by the file.
-  ValidateIn(m, "pipeline", [&] { c.Pipeline().Validate(); });
+  ValidateIn(m, "pipeline", [&] { c.Validate(); });
   return c;
 }
 
@@ -171,9 +156,8 @@ RobotConfig ReadRobotConfig(const std::filesystem::path& path, const RobotConfig
   return RobotConfigFromYaml(io::LoadYamlFile(path), path.string(), defaults);
 }
 
-std::string RobotConfigToYaml(const RobotConfig& c) {
+std::string RobotConfigToYaml(const RobotConfig& p) {
   std::ostringstream s;
-  const PipelineOptions& p = c.pipeline;
   s << "pipeline:\n";
   PipelineFields(p, Writer(s, "  "));
   s << "projection:\n";
@@ -190,8 +174,8 @@ std::string RobotConfigToYaml(const RobotConfig& c) {
   UpdateFields(p.costmap.camera.update, Writer(s, "      "));
   s << "distance:\n";
   DistanceFields(p.distance, Writer(s, "  "));
-  return plan::NavigatorOptionsToYaml(c.navigator) + "tracking:\n" +
-         track::TrackerOptionsToYaml(c.tracking, 2) + s.str();
+  return plan::NavigatorOptionsToYaml(p.navigator) + "tracking:\n" +
+         track::TrackerOptionsToYaml(p.tracking, 2) + s.str();
 }
 
 }  // namespace fusion::pipeline

@@ -79,11 +79,8 @@ NodeOptions ReadNodeOptions(const YAML::Node& params, const std::string& origin)
                               "projection", "costmap", "distance"})
     if (p.Has(section)) robot_yaml[section] = p.Node(section);
   p.Finish();
-  const pipeline::RobotConfig config =
-      pipeline::RobotConfigFromYaml(robot_yaml, origin, {o.live.navigator, o.live.tracking, o.live});
-  const bool background_replan = o.live.background_replan;  // the node's own (not in the file)
-  o.live = config.Pipeline();
-  o.live.background_replan = background_replan;
+  o.live =
+      pipeline::RobotConfigFromYaml(robot_yaml, origin, o.live);  // background_replan kept (not in the file)
   o.Validate();
   return o;
 }

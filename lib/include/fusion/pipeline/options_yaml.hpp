@@ -22,14 +22,8 @@
 
 namespace fusion::pipeline {
 
-struct RobotConfig {
-  plan::NavigatorOptions navigator;
-  track::TrackerOptions tracking;
-  /// The pipeline's other options (its navigator and tracking members are not used: the two above are).
-  PipelineOptions pipeline;
-  /// `pipeline` with `navigator` and `tracking`: what RobotPipeline takes.
-  PipelineOptions Pipeline() const;
-};
+/// What the file holds: the pipeline's options (background_replan is the caller's, not the file's).
+using RobotConfig = PipelineOptions;
 
 /// Reads the mapping over `defaults` (a null node keeps them); each part validated.
 RobotConfig RobotConfigFromYaml(const YAML::Node& root, const std::string& origin, const RobotConfig& defaults = {});
