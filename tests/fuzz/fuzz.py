@@ -78,7 +78,6 @@ def mcap_to_db3(mcap_path, db3_path):
                 cid, _, log_time, _ = struct.unpack_from("<HIQQ", body, 0)
                 messages.append((cid, log_time, body[22:]))
             elif op == 0x06:  # Chunk (uncompressed): its records
-                _, _, _, _ = struct.unpack_from("<QQQI", body, 0)
                 comp, j = string(body, 28)
                 if comp:
                     raise SystemExit("fuzz.py: mcap_to_db3 needs an uncompressed MCAP")
