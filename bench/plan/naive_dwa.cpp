@@ -92,13 +92,30 @@ DwaResult NaiveDwa(const DwaOptions& o, const std::vector<Vec2>& obstacles, cons
       // calc_obstacle_cost: every pose against every obstacle point.
       double dis = inf, d_o = inf, c0 = 0.0;
       for (size_t k = 0; k < traj.size(); ++k) {
-        const int col = static_cast<int>(std::floor((traj[k].x - grid.origin_m.x()) / res));
-        const int row = static_cast<int>(std::floor((traj[k].y - grid.origin_m.y()) / res));
+        const double fx = (traj[k].x - grid.origin_m.x()) / res, fy = (traj[k].y - grid.origin_m.y()) / res;
         double clearance = -radius;  // outside the map: unknown, contact
-        if (grid.Contains(col, row)) {
-          const Vec2 c = grid.CellCenter(col, row);
-          double nearest = inf;
-          for (const Vec2& ob : obstacles) nearest = std::min(nearest, (ob - c).norm());
+        if (fx >= 0.0 && fy >= 0.0 && fx < grid.width && fy < grid.height) {
+          // The distance at the pose, bilinear between the four nearest cell centres (as
+          // GridView::ObstacleDistance): one pass over the obstacles, squared distances to the
+          // four centres, the square roots taken once.
+          const double gx = fx - 0.5, gy = fy - 0.5, x0f = std::floor(gx), y0f = std::floor(gy);
+          const double tx = gx - x0f, ty = gy - y0f;
+          const int x0 = static_cast<int>(x0f), y0 = static_cast<int>(y0f);
+          const Vec2 c00 = grid.CellCenter(std::max(x0, 0), std::max(y0, 0));
+          const Vec2 c11 =
+              grid.CellCenter(std::min(x0 + 1, grid.width - 1), std::min(y0 + 1, grid.height - 1));
+          double m00 = inf, m10 = inf, m01 = inf, m11 = inf;
+          for (const Vec2& ob : obstacles) {
+            const double ax = ob.x() - c00.x(), bx = ob.x() - c11.x(), ay = ob.y() - c00.y(),
+                         by = ob.y() - c11.y();
+            const double ax2 = ax * ax, bx2 = bx * bx, ay2 = ay * ay, by2 = by * by;
+            m00 = std::min(m00, ax2 + ay2);
+            m10 = std::min(m10, bx2 + ay2);
+            m01 = std::min(m01, ax2 + by2);
+            m11 = std::min(m11, bx2 + by2);
+          }
+          const double nearest = (1.0 - ty) * ((1.0 - tx) * std::sqrt(m00) + tx * std::sqrt(m10)) +
+                                 ty * ((1.0 - tx) * std::sqrt(m01) + tx * std::sqrt(m11));
           clearance = nearest - 0.5 * res - radius;
         }
         if (k == 0) c0 = clearance;

@@ -3,8 +3,9 @@
 // is predicted into an array of poses, and every pose is compared with every obstacle point.
 // The baseline of BM_DwaCycleNaive and the independent reference of the test that checks the
 // distance-field DWA chooses the same (v, omega). Circular footprint, the paper's fixed
-// normalisation; the same quantisation as the grid version (a pose is taken at its cell's centre,
-// obstacles are the centres of obstacle cells, their extent is half a cell).
+// normalisation; the same quantisation as the grid version (a pose's distance is interpolated
+// between its four nearest cell centres, obstacles are the centres of obstacle cells, their extent
+// is half a cell).
 #include <vector>
 
 #include "fusion/plan/dwa.hpp"

@@ -181,9 +181,11 @@ TEST(FusionSimCli, MapFormReachesTheGoal) {
 }
 
 // The paper room's seed 7: the robot swings round a box it has marked at 0.5 m/s. With the
-// paper's Va (braking from the sampled velocity at once) it arrived one control period deep in its
-// braking distance, braked at the limit from 0.25 m of clearance and touched the box at 0.07 m/s;
-// with the reaction delay (the default, DwaOptions::brake_after_control_period) it keeps clear.
+// paper's Va (braking from the sampled velocity at once) it arrives one control period deep in its
+// braking distance and ends inside the DWA's 0.05 m contact margin of the box (true clearance
+// 0.048 m; with the clearance read at the pose's cell, before the distance field was interpolated,
+// it touched the box at 0.07 m/s); with the reaction delay (the default,
+// DwaOptions::brake_after_control_period) it keeps about twice the margin.
 TEST(FusionSimCli, TheReactionDelayKeepsThePaperRoomsSeed7OffTheBoxItMarked) {
   const fs::path dir = ScratchDir();
   const std::string world = "--world " +
@@ -192,16 +194,16 @@ TEST(FusionSimCli, TheReactionDelayKeepsThePaperRoomsSeed7OffTheBoxItMarked) {
   ASSERT_TRUE(RunSimTo(world, dir / "delay"));
   const auto delay = ReadResult(dir / "delay");
   EXPECT_EQ(delay.at("collided"), "false");
-  EXPECT_GT(Number(delay.at("min_clearance_m")), 0.05);
+  EXPECT_GT(Number(delay.at("min_clearance_m")), 0.08);
   std::string planner = ReadFile(dir / "delay" / "planner.yaml");
   const std::string key = "brake_after_control_period: true";
   ASSERT_NE(planner.find(key), std::string::npos) << planner;
   WriteFile(dir / "paper_va.yaml",
             planner.replace(planner.find(key), key.size(), "brake_after_control_period: false"));
   ASSERT_TRUE(RunSimTo(world + " --planner-config " + (dir / "paper_va.yaml").string(), dir / "paper_va"));
-  EXPECT_EQ(ReadResult(dir / "paper_va").at("collided"), "true");
-  EXPECT_NE(ReadFile(dir / "paper_va" / "details.json").find("\"collision_object\": \"box_1\""),
-            std::string::npos);
+  const auto paper_va = ReadResult(dir / "paper_va");
+  EXPECT_LT(Number(paper_va.at("min_clearance_m")), 0.05);
+  EXPECT_LT(Number(paper_va.at("min_clearance_m")), Number(delay.at("min_clearance_m")) - 0.03);
 }
 
 TEST(FusionSimCli, DrivingIntoAWallReportsCollided) {

@@ -416,6 +416,37 @@ TEST(Footprint, PolygonCannotTurnInPlaceWhereTheCircleCan) {
   EXPECT_LT(std::abs(rp.command.omega_radps), 0.35);
 }
 
+// The obstacle distance is read between cell centres: exact along the grid's axes, and a robot
+// moving straight away from an obstacle never reads itself coming closer (reading the pose's own
+// cell steps: moving diagonally away from a post, crossing into the next column can read a cell
+// whose centre is nearer, and the DWA's rule for a robot inside its margin, "no pose closer than
+// the start", then refused every way out of a 0.8 m table-chair gap; paper corridor 15 m seed 4).
+TEST(Footprint, ObstacleDistanceIsContinuousExactAlongTheAxesAndGrowsAwayFromAnObstacle) {
+  PlanningGrid g = MakeEmptyGrid(4.0, 4.0, kRes, Vec2(0.0, 0.0));
+  g.AddBox({2.0, 2.0}, {2.04, 2.04});  // one cell: [2.0, 2.05]^2
+  g.UpdateDistance();
+  const GridView v = g.View();
+  // Along +x from the cell's right side: exactly the distance to the side.
+  for (double t = 0.0; t <= 0.5; t += 0.0125) {
+    EXPECT_NEAR(v.ObstacleDistance({2.05 + t, 2.025}), t, 1e-5) << t;
+  }
+  EXPECT_NEAR(v.ObstacleDistance({2.025, 2.025}), -0.5 * kRes, 1e-6);  // at the cell's centre
+  // Straight away from the cell in many directions: never decreasing, and within 0.4 cell of the
+  // true distance to the square.
+  for (double a = 0.0; a < 2.0 * kPi; a += 0.1) {
+    const Vec2 dir(std::cos(a), std::sin(a));
+    double last = -1.0;
+    for (double t = 0.04; t <= 0.6; t += 0.002) {
+      const Vec2 p = Vec2(2.025, 2.025) + t * dir;
+      const double d = v.ObstacleDistance(p);
+      EXPECT_GE(d, last - 1e-6) << "angle " << a << " t " << t;
+      last = d;
+      const Vec2 q(std::clamp(p.x(), 2.0, 2.05), std::clamp(p.y(), 2.0, 2.05));
+      EXPECT_NEAR(d, (p - q).norm(), 0.4 * kRes) << "angle " << a << " t " << t;
+    }
+  }
+}
+
 TEST(Footprint, ValidateNamesTheBrokenRule) {
   Footprint f;
   f.radius_m = -1.0;

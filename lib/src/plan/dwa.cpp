@@ -23,8 +23,7 @@ inline double ClearanceAt(const GridView& grid, const FootprintModel& fp, double
     const double fy = (y - grid.origin_m.y()) / grid.resolution_m;
     // Outside the grid is unknown space: contact.
     if (!(fx >= 0.0 && fy >= 0.0 && fx < grid.width && fy < grid.height)) return -fp.footprint().radius_m;
-    const double d = grid.DistanceAtCell(static_cast<int>(fx), static_cast<int>(fy));
-    return d - 0.5 * grid.resolution_m - fp.footprint().radius_m;
+    return grid.InterpolatedDistance(fx, fy) - 0.5 * grid.resolution_m - fp.footprint().radius_m;
   }
   return fp.Clearance(grid, x, y, c, s, exact_below_m);
 }

@@ -34,7 +34,7 @@ bool Inside(const std::vector<Vec2>& poly, const Vec2& p) {
 inline double FastObstacleDistance(const GridView& g, double inv_res, double x, double y) {
   const double fx = (x - g.origin_m.x()) * inv_res, fy = (y - g.origin_m.y()) * inv_res;
   if (!(fx >= 0.0 && fy >= 0.0 && fx < g.width && fy < g.height)) return -0.5 * g.resolution_m;
-  return static_cast<double>(g.DistanceAtCell(static_cast<int>(fx), static_cast<int>(fy))) - 0.5 * g.resolution_m;
+  return g.InterpolatedDistance(fx, fy) - 0.5 * g.resolution_m;
 }
 
 }  // namespace
@@ -112,7 +112,7 @@ double FootprintModel::Clearance(const GridView& grid, double x, double y, doubl
       const double d = FastObstacleDistance(grid, inv_res, A.x() + t * dir.x(), A.y() + t * dir.y());
       if (d <= 0.0) return d;  // contact: no need to look further
       if (d < best) best = d;
-      // Cell lookups are 1-Lipschitz only up to a cell diagonal (each point is read at its cell).
+      // The lookups are 1-Lipschitz only up to a cell diagonal (the field is sampled at centres).
       t += std::max(spacing_m_, d - best - quantisation_m);
     }
   }

@@ -49,14 +49,33 @@ struct GridView {
   float DistanceAtCell(int col, int row) const {
     return distance_m[static_cast<size_t>(row) * static_cast<size_t>(width) + static_cast<size_t>(col)];
   }
+  /// The distance field at a map-frame point given in cells from the origin (fx, fy), metres:
+  /// bilinear between the four nearest cell centres (indices clamped at the grid's border), so
+  /// continuous in the position and equal to DistanceAtCell at a cell centre. The caller checks
+  /// that (fx, fy) lies on the grid.
+  double InterpolatedDistance(double fx, double fy) const {
+    const double gx = fx - 0.5, gy = fy - 0.5;
+    const double x0f = std::floor(gx), y0f = std::floor(gy);
+    const double tx = gx - x0f, ty = gy - y0f;
+    const int x0 = static_cast<int>(x0f), y0 = static_cast<int>(y0f);
+    const int xa = x0 < 0 ? 0 : x0, xb = x0 + 1 >= width ? width - 1 : x0 + 1;
+    const int ya = y0 < 0 ? 0 : y0, yb = y0 + 1 >= height ? height - 1 : y0 + 1;
+    const double d00 = DistanceAtCell(xa, ya), d10 = DistanceAtCell(xb, ya);
+    const double d01 = DistanceAtCell(xa, yb), d11 = DistanceAtCell(xb, yb);
+    return (1.0 - ty) * ((1.0 - tx) * d00 + tx * d10) + ty * ((1.0 - tx) * d01 + tx * d11);
+  }
   /// Distance from a map-frame point to the nearest obstacle's edge, metres: the distance field
-  /// at the point's cell less half a cell (the obstacle cell's extent), so accurate to within a
-  /// cell (the point may sit anywhere in its cell); -resolution/2 on an obstacle cell, and the same outside the grid (unknown space is
-  /// treated as an obstacle).
+  /// interpolated at the point (InterpolatedDistance) less half a cell (the obstacle cell's
+  /// extent). Exact along the grid's axes (0 on an obstacle cell's side, -resolution/2 at its
+  /// centre) and within ~0.35 cell elsewhere (next to an obstacle cell's corner); reading the
+  /// point's own cell instead would be off by up to a cell and step as the point crosses cells,
+  /// so a robot moving away from an obstacle could read itself coming closer. Outside the grid:
+  /// -resolution/2 (unknown space is treated as an obstacle).
   double ObstacleDistance(const Vec2& p_map) const {
-    const Eigen::Vector2i c = CellOf(p_map);
-    if (!Contains(c.x(), c.y())) return -0.5 * resolution_m;
-    return static_cast<double>(DistanceAtCell(c.x(), c.y())) - 0.5 * resolution_m;
+    const double fx = (p_map.x() - origin_m.x()) / resolution_m,
+                 fy = (p_map.y() - origin_m.y()) / resolution_m;
+    if (!(fx >= 0.0 && fy >= 0.0 && fx < width && fy < height)) return -0.5 * resolution_m;
+    return InterpolatedDistance(fx, fy) - 0.5 * resolution_m;
   }
   /// Throws fusion::InternalError naming the broken rule (a view is built by code, not read).
   void Validate() const;
