@@ -581,6 +581,31 @@ TEST(Recovery, BacksOffWhenItCannotTurnAndThenReachesTheGoal) {
   EXPECT_EQ(nav.state(), NavState::kReached);
 }
 
+// A rectangle wedged in a slot that it can neither leave forwards, turn in, nor back out of:
+// each recovery finds neither rotating nor backing off free, and after max_recovery_attempts the
+// navigator fails (it counted the attempts from (0, 0), more than 1 m away, so it restarted at
+// attempt 1 every time and stood there until the run's timeout: BARN world 237 with the Jackal).
+TEST(Recovery, AWedgedRobotThatCanNeitherTurnNorBackOffFailsAfterTheBoundedAttempts) {
+  PlanningGrid g = MakeEmptyGrid(6.0, 6.0, kRes, Vec2(0.0, 0.0));
+  // The slot around the robot at (3, 3), heading +x: 0.6 x 0.3 m, walls 0.06 m from every edge.
+  g.AddBox({2.55, 2.0}, {3.45, 2.78});  // below
+  g.AddBox({2.55, 3.22}, {3.45, 4.0});  // above
+  g.AddBox({2.0, 2.0}, {2.63, 4.0});    // behind
+  g.AddBox({3.37, 2.0}, {4.0, 4.0});    // ahead
+  g.UpdateDistance();
+  NavigatorOptions o;
+  o.dwa.footprint.polygon_base = {{0.3, 0.15}, {-0.3, 0.15}, {-0.3, -0.15}, {0.3, -0.15}};
+  Navigator nav(o, {5.5, 5.5, 0.0});
+  const Pose2 pose{3.0, 3.0, 0.0};
+  int neither = 0;
+  for (int tick = 0; tick < 600 && nav.state() != NavState::kFailed; ++tick) {
+    const PlannerOutput out = nav.Plan({SecondsToNs(tick * kTick), pose, {}, g.View()});
+    if (out.event.find("neither rotating nor backing off is free") != std::string::npos) ++neither;
+  }
+  EXPECT_EQ(nav.state(), NavState::kFailed);
+  EXPECT_EQ(neither, o.max_recovery_attempts);
+}
+
 TEST(Oscillation, DitheringInPlaceLocksTheTurningDirectionUntilTheRobotMovesOn) {
   OscillationOptions o;
   o.max_flips = 2;

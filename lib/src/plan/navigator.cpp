@@ -518,6 +518,10 @@ void Navigator::StartRecovery(const PlannerInput& in, PlannerOutput& out) {
     state_ = NavState::kRecoveryBackoff;
     out.event = n + "back off";
   } else {
+    // The attempt ends here: the count is kept until the robot has moved recovery_reset_distance_m
+    // from this place (it was measured from the last recovery's end, or from (0, 0) before the
+    // first, so a wedged robot could be "attempt 1" for ever and never fail).
+    recovery_end_ = in.pose_map.translation();
     out.event = n + "neither rotating nor backing off is free";
   }
 }
