@@ -213,6 +213,7 @@ int Run(const Args& a) {
   log_options.write_depth = !a.no_depth_log;
   log_options.depth_every = a.depth_every;
   log_options.png_compression_level = a.png_level;
+  log_options.write_tracks = o.predict_people;
   log_options.Validate();
 
   // ---- Run ----
@@ -330,7 +331,7 @@ int main(int argc, char** argv) {
       "lidar \\\n"
       "             --robot-radius 0.25 --v-max 0.5 --timeout 100\n"
       "OUT: rig.yaml, cam_left/ cam_right/ (depth PNGs), laser/ (scan), pose/ (ground truth), odom/, "
-      "cmd_vel/,\n"
+      "cmd_vel/,\ntracks/ (with --prediction on: the robot's confirmed tracks after each scan, world frame), "
       "map/ (the static map the robot had; none without one), world_map/ (every static obstacle: the "
       "truth),\n"
       "costmap/ (the robot's layers at the end), planner.yaml (the robot's pipeline options: with "

@@ -5,6 +5,6 @@ fusion_add_test(NAME test_sim_barn SOURCES test_barn.cpp DEPS fusion::experiment
 fusion_add_test(NAME test_sim_replay SOURCES test_sim_replay.cpp DEPS fusion::experiments fusion::pipeline fusion::io)
 # fusion-sim's closed-loop command line (both forms of the contract).
 if(FUSION_BUILD_APPS)
-  fusion_add_test(NAME test_sim_cli SOURCES test_fusion_sim_cli.cpp DEPS fusion::core)
+  fusion_add_test(NAME test_sim_cli SOURCES test_fusion_sim_cli.cpp DEPS fusion::core fusion::io)
   add_dependencies(test_sim_cli fusion-sim)
 endif()

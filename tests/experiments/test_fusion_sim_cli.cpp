@@ -14,6 +14,7 @@
 #include <string>
 
 #include "common/test_paths.hpp"
+#include "fusion/io/streams.hpp"
 
 namespace fusion::sim {
 namespace {
@@ -136,6 +137,18 @@ TEST(FusionSimCli, FusionPlanOnASimulatedLogWithItsPlannerYamlSendsTheRunsComman
     EXPECT_EQ(code, 0) << log;
     return ReadFile(out / "cmd_vel" / "data.csv");
   };
+  // The robot's tracks are in the log (the contract's tracks stream, declared in rig.yaml): the
+  // crossing person is a confirmed moving track walking across the corridor (y), none else moves.
+  EXPECT_NE(ReadFile(sim / "rig.yaml").find("  tracks:\n    type: tracks\n"), std::string::npos);
+  const std::vector<fusion::io::TrackRecord> tracks = fusion::io::ReadTrackStream(sim / "tracks");
+  std::map<std::int64_t, int> moving_rows;
+  for (const auto& t : tracks) {
+    EXPECT_TRUE(t.confirmed);
+    if (!t.moving) continue;
+    ++moving_rows[t.id];
+    EXPECT_GT(std::abs(t.vy_mps), 2.0 * std::abs(t.vx_mps)) << "track " << t.id << " at " << t.t_ns;
+  }
+  EXPECT_EQ(moving_rows.size(), 1u);
   const std::string logged = ReadFile(sim / "cmd_vel" / "data.csv");
   ASSERT_GT(std::count(logged.begin(), logged.end(), '\n'), 70);  // 8 s at 10 Hz
   EXPECT_EQ(plan(sim / "planner.yaml", dir / "plan"), logged);
@@ -193,6 +206,7 @@ TEST(FusionSimCli, TheReactionDelayKeepsThePaperRoomsSeed7OffTheBoxItMarked) {
                             " --planner fused --prediction off --seed 7 --no-depth-log --timeout 12";
   ASSERT_TRUE(RunSimTo(world, dir / "delay"));
   const auto delay = ReadResult(dir / "delay");
+  EXPECT_FALSE(fs::exists(dir / "delay" / "tracks")) << "no tracker without --prediction on";
   EXPECT_EQ(delay.at("collided"), "false");
   EXPECT_GT(Number(delay.at("min_clearance_m")), 0.08);
   std::string planner = ReadFile(dir / "delay" / "planner.yaml");

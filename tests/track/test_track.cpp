@@ -387,6 +387,38 @@ TEST(TrackManagement, StandingIsNotMovingWalkingIsAndStoppingEndsIt) {
   EXPECT_LT(stopped_at, 7.5) << "not moving within 1.5 s of stopping";
 }
 
+// The moving evidence counts only at hits no more than moving_max_hit_gap_s apart. The same walk
+// (0.8 m/s after 1.5 s standing) seen in every scan becomes moving; seen once every 0.5 s (each
+// hit a re-acquisition after a coast, as a coasting prediction that lands on the next cylinder of
+// a forest) it is never moving nor maybe moving: before the rule its evidence held "at every hit
+// for moving_on_duration_s" across the gaps, with two hits (BARN world 243's phantom walker).
+TEST(TrackManagement, EvidenceCountsOnlyAtHitsCloseInTimeNotAcrossCoasts) {
+  for (const int every : {1, 12}) {
+    std::mt19937_64 rng(5);
+    Tracker tracker;
+    bool moving = false, maybe = false, tracked_while_walking = false;
+    for (int k = 0; k < 125; ++k) {
+      const double t = k * 0.04;
+      TrackerInput in;
+      in.t_ns = k * kScanPeriodNs;
+      const bool seen = t < 1.5 || k % every == 0;
+      if (seen)
+        in.laser_points_m = Scan({0, 0}, {{Vec2(3.0, -1.0 + 0.8 * std::max(0.0, t - 1.5)), 0.2}}, {},
+                                 kBeamStepRad, kMaxRangeM, kRangeSigmaM, rng);
+      const TrackerResult r = tracker.Update(in);
+      for (const Track& tr : r.tracks) {
+        if (!tr.confirmed()) continue;
+        if (t > 2.5) tracked_while_walking = true;
+        moving = moving || tr.moving;
+        maybe = maybe || tr.maybe_moving;
+      }
+    }
+    EXPECT_TRUE(tracked_while_walking) << "hit every " << every << " scans";
+    EXPECT_EQ(moving, every == 1) << "hit every " << every << " scans";
+    EXPECT_EQ(maybe, every == 1) << "hit every " << every << " scans";
+  }
+}
+
 TEST(TrackManagement, AnUnconfirmedWalkIsNotPredictedOnceItsTrackCoastsButAWalkerIs) {
   // A track that met the early moving conditions at its last hit (maybe_moving) and is then no
   // longer seen stays a predicted moving obstacle for maybe_moving_coast_s (default 0: only while

@@ -391,8 +391,15 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
       tm.observers_s += Since(tic);
       // The robot: camera_scan / fused_scan on the scan's beams, the LiDAR layer (pose: the
       // truth, standing in for localisation). Control ticks run on their own clock below.
-      robot.OnScan(scan, T_base_laser, pose, velocity, /*plan_now=*/false);
+      const pipeline::ScanTick tick = robot.OnScan(scan, T_base_laser, pose, velocity, /*plan_now=*/false);
       tm.costmap_s += Since(tic);
+      if (options.predict_people) {
+        std::vector<track::Track> confirmed;
+        for (const track::Track& tr : tick.tracks)
+          if (tr.confirmed()) confirmed.push_back(tr);
+        obs.OnTracks(scan.t_ns, confirmed);
+        tm.observers_s += Since(tic);
+      }
       ++result.scans;
       scan_s.Advance();
     }

@@ -16,6 +16,7 @@
 #include "fusion/io/images.hpp"
 #include "fusion/io/plot.hpp"
 #include "fusion/io/rig.hpp"
+#include "fusion/track/records.hpp"
 
 namespace fusion::sim {
 
@@ -107,6 +108,12 @@ RunLogWriter::RunLogWriter(const fs::path& dir, const io::Rig& rig, const RunLog
       }
     }
   }
+  if (options_.write_tracks && !rig_.sensors.count("tracks")) {
+    io::SensorSpec tracks;
+    tracks.name = "tracks";
+    tracks.type = io::StreamType::kTracks;
+    rig_.sensors["tracks"] = tracks;
+  }
   if (!rig_.sensors.count("cmd_vel")) {
     io::SensorSpec cmd;
     cmd.name = "cmd_vel";
@@ -152,6 +159,20 @@ void RunLogWriter::OnScan(const std::string& sensor, const io::ScanRecord& scan)
   Stream(sensor, io::kScanHeader).Write(scan);
 }
 void RunLogWriter::OnCommand(const io::CmdVelRecord& command) { Stream("cmd_vel", io::kCmdVelHeader).Write(command); }
+
+void RunLogWriter::OnTracks(TimeNs t_ns, const std::vector<track::Track>& confirmed) {
+  if (!options_.write_tracks) return;
+  io::StreamCsvWriter& w = Stream("tracks", io::kTrackHeader);
+  std::vector<const track::Track*> by_id;
+  for (const track::Track& t : confirmed) by_id.push_back(&t);
+  std::sort(by_id.begin(), by_id.end(),
+            [](const track::Track* a, const track::Track* b) { return a->id < b->id; });
+  for (const track::Track* t : by_id) {
+    io::TrackRecord r = track::ToRecord(*t);
+    r.t_ns = t_ns;
+    w.Write(r);
+  }
+}
 
 void RunLogWriter::OnDepth(const std::string& sensor, TimeNs t_ns, const DepthImage& image) {
   if (!options_.write_depth) return;

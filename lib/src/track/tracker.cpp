@@ -75,6 +75,8 @@ void TrackerOptions::Validate() const {
   RequirePositive(moving_window_s, "moving_window_s");
   if (!(moving_min_age_s >= 0.0)) throw InputError("tracking.moving_min_age_s must be >= 0");
   if (!(moving_on_duration_s >= 0.0)) throw InputError("tracking.moving_on_duration_s must be >= 0");
+  if (!(moving_max_hit_gap_s > 0.0) || !std::isfinite(moving_max_hit_gap_s))
+    throw InputError("tracking.moving_max_hit_gap_s must be a finite number of seconds > 0");
   if (!(moving_min_displacement_m >= 0.0))
     throw InputError("tracking.moving_min_displacement_m must be >= 0");
   if (!(early_min_displacement_m >= 0.0 && early_min_displacement_m <= moving_min_displacement_m))
@@ -208,6 +210,7 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     s.track.misses = 0;
     ++s.track.hits;
     s.hit_history |= 1u;
+    s.previous_hit_ns = s.last_hit_ns;
     s.last_hit_ns = input.t_ns;
   }
 
@@ -232,7 +235,7 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     s.track.hits = 1;
     s.hit_history = 1u;
     s.updates = 1;
-    s.birth_ns = s.last_hit_ns = input.t_ns;
+    s.birth_ns = s.last_hit_ns = s.previous_hit_ns = input.t_ns;
     slots_.push_back(std::move(s));
     detection_of_slot.push_back(j);
     ++result.born;
@@ -376,9 +379,11 @@ void Tracker::Manage(const TrackerInput& input, TrackerResult& result,
       return s.in_free_space && t.age_s >= o.moving_min_age_s && speed > o.moving_on_speed_mps &&
              displacement >= min_displacement_m;
     };
-    if (hit) s.early_evidence = moving_conditions(o.early_min_displacement_m);
+    // A hit after a longer coast is a re-acquisition: no evidence yet (it starts at the next hit).
+    const bool reacquired = hit && NsToSeconds(s.last_hit_ns - s.previous_hit_ns) > o.moving_max_hit_gap_s;
+    if (hit) s.early_evidence = !reacquired && moving_conditions(o.early_min_displacement_m);
     if (!t.moving) {
-      const bool evidence = moving_conditions(o.moving_min_displacement_m);
+      const bool evidence = !reacquired && moving_conditions(o.moving_min_displacement_m);
       if (!hit) {
         // a coast neither adds nor breaks evidence (but never completes it)
       } else if (!evidence) {

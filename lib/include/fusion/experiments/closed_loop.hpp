@@ -158,6 +158,8 @@ class ClosedLoopObserver {
   virtual void OnDepth(const std::string& /*sensor*/, TimeNs /*t_ns*/, const DepthImage& /*image*/) {}
   virtual void OnCommand(const io::CmdVelRecord& /*command*/) {}
   virtual void OnControl(const ControlTick& /*tick*/) {}
+  /// The robot's confirmed tracks after a scan at t_ns (world frame), when it tracks people.
+  virtual void OnTracks(TimeNs /*t_ns*/, const std::vector<track::Track>& /*confirmed*/) {}
 };
 
 struct ClosedLoopResult {
@@ -212,6 +214,9 @@ struct RunLogOptions {
   /// zlib level of the depth PNGs: 0 (default; stored and unfiltered: ~1.8x larger files,
   /// almost free to write and read, see SimLogOptions) .. 9; -1 = OpenCV's default (level 1).
   int png_compression_level = 0;
+  /// declare and write a `tracks` stream: the robot's confirmed tracks after each scan (what
+  /// fusion_node publishes; fusion-sim sets it with --prediction on)
+  bool write_tracks = false;
   void Validate() const;
 };
 
@@ -228,6 +233,7 @@ class RunLogWriter : public ClosedLoopObserver {
   void OnScan(const std::string& sensor, const io::ScanRecord& scan) override;
   void OnDepth(const std::string& sensor, TimeNs t_ns, const DepthImage& image) override;
   void OnCommand(const io::CmdVelRecord& command) override;
+  void OnTracks(TimeNs t_ns, const std::vector<track::Track>& confirmed) override;
   /// Closes every stream (data.csv renamed into place). Streams never written get a header only.
   void Close();
   /// The rig as written (with the cmd_vel sensor).

@@ -15,15 +15,15 @@
 //    max_position_sigma_m, and of the younger of two tracks that have merged (same place, same
 //    velocity);
 //  * the moving decision, with hysteresis: a track at least moving_min_age_s old becomes
-//    moving, at an update that hit it, when its speed exceeds moving_on_speed_mps *and* it moved moving_min_displacement_m from
-//    where it was hit moving_window_s ago (or at birth) *and* its detection lies in space that
-//    was free a moment ago: at most max_persistent_fraction of its points on persistent cells
-//    (a decaying per-cell memory of the hits, in the pose frame, as leg trackers keep a local
-//    occupancy grid: a chair's legs are hit for seconds on end, a walker's cells for a fraction
-//    of a second); it stops being moving when its speed drops below moving_off_speed_mps or
-//    when it is hit by a detection on persistent cells (it stopped, or slid onto structure). A
-//    coasting track never becomes moving. The conditions must hold at every hit for
-//    moving_on_duration_s before the track is declared moving.
+//    moving, at an update that hit it, when its speed exceeds moving_on_speed_mps *and* it moved
+//    moving_min_displacement_m from where it was hit moving_window_s ago (or at birth) *and* its detection
+//    lies in space that was free a moment ago: at most max_persistent_fraction of its points on persistent
+//    cells (a decaying per-cell memory of the hits, in the pose frame, as leg trackers keep a local occupancy
+//    grid: a chair's legs are hit for seconds on end, a walker's cells for a fraction of a second); it stops
+//    being moving when its speed drops below moving_off_speed_mps or when it is hit by a detection on
+//    persistent cells (it stopped, or slid onto structure). A coasting track never becomes moving. The
+//    conditions must hold at every hit for moving_on_duration_s before the track is declared moving, at hits
+//    no more than moving_max_hit_gap_s apart (a track re-acquired after a longer coast starts anew).
 //
 // Frames and units: every position and velocity is in the pose frame (the frame of the robot's
 // pose: map or odom), metres and metres per second; times are log-clock nanoseconds. No
@@ -71,6 +71,13 @@ struct TrackerOptions {
   double moving_window_s = 1.5;          ///< seconds; window of the displacement test
   double moving_min_age_s = 1.0;         ///< seconds; a younger track is never moving (a new track's first velocities come from few, possibly mismatched, detections; the persistence memory of a newly seen chair needs this long to fill)
   double moving_on_duration_s = 0.3;     ///< seconds; the conditions for becoming moving must hold at every hit for this long (a mismatched detection's velocity spike decays faster)
+  /// seconds; the moving evidence (and the early one) counts only at hits no more than this apart:
+  /// a track hit again after a longer coast starts its evidence anew. A coasting prediction that
+  /// lands on the next static obstacle gives a jump and a velocity the filter takes for a walk:
+  /// in BARN's forest of cylinders a track coasted 0.8 s at 2.4 m/s, was hit by another cylinder,
+  /// and its "every hit for moving_on_duration_s" held vacuously across the gap (one hit): a
+  /// phantom walker the navigator made way for. 0.25 s lets a 10 Hz laser miss a scan or two.
+  double moving_max_hit_gap_s = 0.25;
   double moving_min_displacement_m = 0.35;  ///< metres; a track becomes moving only if it moved this far within the window (more than a furniture group's centre jumps when its legs are occluded in turn: ~0.2-0.3 m)
   /// metres; a track that meets every moving condition at a hit but with only this displacement
   /// is maybe_moving (see maybe_moving_coast_s): a planner may already treat it as a moving obstacle
@@ -185,6 +192,7 @@ class Tracker {
     int updates = 0;                ///< updates since birth (birth included)
     TimeNs birth_ns = 0;
     TimeNs last_hit_ns = 0;
+    TimeNs previous_hit_ns = 0;         ///< the hit before last_hit_ns (birth: the birth)
     TimeNs moving_evidence_since = -1;  ///< since when the conditions for becoming moving hold (-1: they do not)
     bool in_free_space = false;     ///< this update's detection lies mostly on cells that are not persistent
     /// The moving conditions with early_min_displacement_m held at the last hit.
