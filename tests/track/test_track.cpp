@@ -419,6 +419,45 @@ TEST(TrackManagement, EvidenceCountsOnlyAtHitsCloseInTimeNotAcrossCoasts) {
   }
 }
 
+// A static object whose detection changes composition: a leg (0.05 m) seen alone for 2 s, then
+// with a larger part beside it (a table top's edge the camera sees, here a 0.2 m post 0.3 m
+// away): one detection of ~0.27 m (the paper corridor's table: 0.05 -> 0.35 m) whose centre is
+// 0.25 m off the leg's. The track takes the new
+// centre without a velocity from the jump: never moving nor maybe moving (before the rule the
+// jump gave ~0.6 m/s and the early evidence; the paper corridor's seed 8 made way for it).
+TEST(TrackManagement, ADetectionThatChangesSizeMovesTheTrackNotItsVelocity) {
+  for (const double jump_m : {0.2, 1e9}) {
+    TrackerOptions o;
+    o.max_radius_jump_m = jump_m;
+    std::mt19937_64 rng(6);
+    Tracker tracker(o);
+    bool maybe = false, one_track_on_both = false;
+    double max_speed = 0.0;
+    for (int k = 0; k < 150; ++k) {
+      const double t = k * 0.04;
+      std::vector<Circle> parts = {{Vec2(3.0, 0.0), 0.05}};
+      if (t >= 2.0) parts.push_back({Vec2(3.0, 0.3), 0.2});
+      TrackerInput in;
+      in.t_ns = k * kScanPeriodNs;
+      in.laser_points_m = Scan({0, 0}, parts, {}, kBeamStepRad, kMaxRangeM, kRangeSigmaM, rng);
+      const TrackerResult r = tracker.Update(in);
+      for (const Track& tr : r.tracks) {
+        if (!tr.confirmed()) continue;
+        maybe = maybe || tr.maybe_moving;
+        if (t >= 2.0) max_speed = std::max(max_speed, tr.velocity_mps.norm());
+        if (t >= 3.0 && tr.radius_m > 0.25 && tr.position_m.y() > 0.2) one_track_on_both = true;
+      }
+    }
+    if (jump_m < 1.0) {
+      EXPECT_TRUE(one_track_on_both) << "the leg and the part beside it are one detection";
+      EXPECT_FALSE(maybe);
+      EXPECT_LT(max_speed, 0.3);
+    } else {
+      EXPECT_TRUE(maybe) << "without the rule the jump is a walk (the test's premise)";
+    }
+  }
+}
+
 TEST(TrackManagement, AnUnconfirmedWalkIsNotPredictedOnceItsTrackCoastsButAWalkerIs) {
   // A track that met the early moving conditions at its last hit (maybe_moving) and is then no
   // longer seen stays a predicted moving obstacle for maybe_moving_coast_s (default 0: only while

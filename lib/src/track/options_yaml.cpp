@@ -44,6 +44,7 @@ void TrackerFields(O& o, F&& f) {
   f("moving_min_age_s", o.moving_min_age_s);
   f("moving_on_duration_s", o.moving_on_duration_s);
   f("moving_max_hit_gap_s", o.moving_max_hit_gap_s);
+  f("max_radius_jump_m", o.max_radius_jump_m);
   f("moving_min_displacement_m", o.moving_min_displacement_m);
   f("early_min_displacement_m", o.early_min_displacement_m);
   f("maybe_moving_coast_s", o.maybe_moving_coast_s);

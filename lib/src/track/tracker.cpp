@@ -75,6 +75,8 @@ void TrackerOptions::Validate() const {
   RequirePositive(moving_window_s, "moving_window_s");
   if (!(moving_min_age_s >= 0.0)) throw InputError("tracking.moving_min_age_s must be >= 0");
   if (!(moving_on_duration_s >= 0.0)) throw InputError("tracking.moving_on_duration_s must be >= 0");
+  if (!(max_radius_jump_m > 0.0) || !std::isfinite(max_radius_jump_m))
+    throw InputError("tracking.max_radius_jump_m must be a finite number of metres > 0");
   if (!(moving_max_hit_gap_s > 0.0) || !std::isfinite(moving_max_hit_gap_s))
     throw InputError("tracking.moving_max_hit_gap_s must be a finite number of seconds > 0");
   if (!(moving_min_displacement_m >= 0.0))
@@ -193,6 +195,19 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     const Detection& d = dets[static_cast<size_t>(j)];
     det_used[static_cast<size_t>(j)] = 1;
     ++result.associated;
+    // A detection much larger or smaller than the track is another composition of the object
+    // (a table leg alone, then with the table top's edge the camera sees beside it): its centre
+    // moved, the object did not. The track takes the new centre without a velocity from the jump
+    // and its displacement history starts there; the hit is no moving evidence.
+    s.recomposed = std::abs(d.radius_m - s.track.radius_m) > o.max_radius_jump_m;
+    if (s.recomposed) {
+      s.track.position_m = d.position_m;
+      s.track.radius_m = d.radius_m;
+      s.track.covariance.topLeftCorner<2, 2>() = Mat2::Identity() * r2;
+      s.track.covariance.topRightCorner<2, 2>().setZero();
+      s.track.covariance.bottomLeftCorner<2, 2>().setZero();
+      s.recent_positions.clear();
+    }
     // Kalman update, Joseph form (stays symmetric positive definite).
     Eigen::Matrix<double, 2, 4> H = Eigen::Matrix<double, 2, 4>::Zero();
     H(0, 0) = 1.0;
@@ -380,7 +395,8 @@ void Tracker::Manage(const TrackerInput& input, TrackerResult& result,
              displacement >= min_displacement_m;
     };
     // A hit after a longer coast is a re-acquisition: no evidence yet (it starts at the next hit).
-    const bool reacquired = hit && NsToSeconds(s.last_hit_ns - s.previous_hit_ns) > o.moving_max_hit_gap_s;
+    const bool reacquired =
+        hit && (s.recomposed || NsToSeconds(s.last_hit_ns - s.previous_hit_ns) > o.moving_max_hit_gap_s);
     if (hit) s.early_evidence = !reacquired && moving_conditions(o.early_min_displacement_m);
     if (!t.moving) {
       const bool evidence = !reacquired && moving_conditions(o.moving_min_displacement_m);

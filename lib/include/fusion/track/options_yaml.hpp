@@ -10,7 +10,8 @@
 //   max_association_distance_m, min_birth_separation_m, confirm_hits, confirm_window,
 //   max_coast_tentative_s, max_coast_confirmed_s, max_coast_unseen_s, max_position_sigma_m,
 //   merge_distance_m, merge_speed_difference_mps, moving_on_speed_mps, moving_off_speed_mps,
-//   moving_window_s, moving_min_age_s, moving_on_duration_s, moving_max_hit_gap_s, moving_min_displacement_m,
+//   moving_window_s, moving_min_age_s, moving_on_duration_s, moving_max_hit_gap_s, max_radius_jump_m,
+//   moving_min_displacement_m,
 //   early_min_displacement_m, maybe_moving_coast_s, persistence_cell_m, persistence_rise_s,
 //   persistence_decay_s, persistent_level, max_persistent_fraction, radius_smoothing
 //

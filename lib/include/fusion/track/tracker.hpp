@@ -78,6 +78,12 @@ struct TrackerOptions {
   /// and its "every hit for moving_on_duration_s" held vacuously across the gap (one hit): a
   /// phantom walker the navigator made way for. 0.25 s lets a 10 Hz laser miss a scan or two.
   double moving_max_hit_gap_s = 0.25;
+  /// metres; a detection whose radius differs from its track's by more than this is the object
+  /// seen in another composition (a table leg, then the leg with the table top's edge beside it:
+  /// 0.05 -> 0.35 m, the centre 0.17 m away, taken for a 0.6 m/s walk and made way for in the
+  /// paper corridor's seed 8): the track takes its centre without a velocity from the jump and
+  /// the hit is no moving evidence (a walker's legs alone, a pair and a body differ by < 0.2 m)
+  double max_radius_jump_m = 0.2;
   double moving_min_displacement_m = 0.35;  ///< metres; a track becomes moving only if it moved this far within the window (more than a furniture group's centre jumps when its legs are occluded in turn: ~0.2-0.3 m)
   /// metres; a track that meets every moving condition at a hit but with only this displacement
   /// is maybe_moving (see maybe_moving_coast_s): a planner may already treat it as a moving obstacle
@@ -194,6 +200,7 @@ class Tracker {
     TimeNs last_hit_ns = 0;
     TimeNs previous_hit_ns = 0;         ///< the hit before last_hit_ns (birth: the birth)
     TimeNs moving_evidence_since = -1;  ///< since when the conditions for becoming moving hold (-1: they do not)
+    bool recomposed = false;            ///< this update's detection differs in size (max_radius_jump_m)
     bool in_free_space = false;     ///< this update's detection lies mostly on cells that are not persistent
     /// The moving conditions with early_min_displacement_m held at the last hit.
     bool early_evidence = false;
