@@ -383,13 +383,17 @@ std::optional<Vec2> Navigator::EscapePoint(const PlannerInput& in, const MovingO
   };
   auto point = [&](const Vec2& side) { return Vec2(pos + side * (need_on(side) + 0.2)); };
   // The farthest usable point towards `side`, up to point(side), stepping by half a cell; none
-  // when it falls short of what the person needs by more than kShort_m (a side that passes or
-  // fails by a cell from one tick to the next, against a wall, must not flip the choice).
+  // when it falls short of what the person's body needs (their disc, the robot's and the personal
+  // space, without the prediction's inflation) by more than kShort_m (a side that passes or fails
+  // by a cell from one tick to the next, against a wall, must not flip the choice). A way out
+  // short of the inflated disc still beats backing up along the person's path at a third of their
+  // speed (the room's seed 4: backing up, then turning sideways, was walked into).
   constexpr double kShort_m = 0.15;
   auto reachable = [&](const Vec2& side) -> std::optional<Vec2> {
     const double need = need_on(side), full = need + 0.2, step = 0.5 * in.grid.resolution_m;
+    const double body_need = std::max(need - po.max_inflation_m, 0.0);
     if (usable(pos + side * full)) return Vec2(pos + side * full);
-    for (double d = full - step; d >= std::min(need, pass) - kShort_m && d > 0.0; d -= step)
+    for (double d = full - step; d >= std::min(body_need, pass) - kShort_m && d > 0.0; d -= step)
       if (usable(pos + side * d)) return Vec2(pos + side * d);
     return std::nullopt;
   };
