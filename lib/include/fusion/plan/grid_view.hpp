@@ -54,14 +54,14 @@ struct GridView {
   /// continuous in the position and equal to DistanceAtCell at a cell centre. The caller checks
   /// that (fx, fy) lies on the grid.
   double InterpolatedDistance(double fx, double fy) const {
-    const double gx = fx - 0.5, gy = fy - 0.5;
-    const double x0f = std::floor(gx), y0f = std::floor(gy);
-    const double tx = gx - x0f, ty = gy - y0f;
-    const int x0 = static_cast<int>(x0f), y0 = static_cast<int>(y0f);
+    // fx, fy >= 0: the lower centre's index is floor(f - 0.5) = trunc(f + 0.5) - 1 (no floor call).
+    const int x0 = static_cast<int>(fx + 0.5) - 1, y0 = static_cast<int>(fy + 0.5) - 1;
+    const double tx = (fx - 0.5) - x0, ty = (fy - 0.5) - y0;
     const int xa = x0 < 0 ? 0 : x0, xb = x0 + 1 >= width ? width - 1 : x0 + 1;
     const int ya = y0 < 0 ? 0 : y0, yb = y0 + 1 >= height ? height - 1 : y0 + 1;
-    const double d00 = DistanceAtCell(xa, ya), d10 = DistanceAtCell(xb, ya);
-    const double d01 = DistanceAtCell(xa, yb), d11 = DistanceAtCell(xb, yb);
+    const float* ra = distance_m + static_cast<size_t>(ya) * static_cast<size_t>(width);
+    const float* rb = distance_m + static_cast<size_t>(yb) * static_cast<size_t>(width);
+    const double d00 = ra[xa], d10 = ra[xb], d01 = rb[xa], d11 = rb[xb];
     return (1.0 - ty) * ((1.0 - tx) * d00 + tx * d10) + ty * ((1.0 - tx) * d01 + tx * d11);
   }
   /// Distance from a map-frame point to the nearest obstacle's edge, metres: the distance field
