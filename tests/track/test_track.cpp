@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 
@@ -538,6 +539,12 @@ TEST(TrackTracker, OptionsNameTheFieldAndTimeMustIncrease) {
   o = {};
   o.maybe_moving_coast_s = -0.1;
   EXPECT_NE(InputErrorOf([&] { Tracker t(o); }).find("maybe_moving_coast_s"), std::string::npos);
+  o = {};
+  o.moving_max_hit_gap_s = 0.0;
+  EXPECT_NE(InputErrorOf([&] { Tracker t(o); }).find("moving_max_hit_gap_s"), std::string::npos);
+  o = {};
+  o.max_radius_jump_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(InputErrorOf([&] { Tracker t(o); }).find("max_radius_jump_m"), std::string::npos);
   Tracker tracker;
   TrackerInput in;
   in.t_ns = 100;
