@@ -606,6 +606,54 @@ TEST(Recovery, AWedgedRobotThatCanNeitherTurnNorBackOffFailsAfterTheBoundedAttem
   EXPECT_EQ(neither, o.max_recovery_attempts);
 }
 
+// Backing off is checked with the bare footprint, as turning is: a rectangle 0.08 m from the walls
+// of a dead end (it cannot turn there, the DWA never reverses) whose way back passes a post 0.03 m
+// from its side, inside the DWA's 0.05 m contact margin but clear. With the margin it could
+// neither turn nor back off and failed (the Jackal wedged between BARN cylinders); it backs out
+// past the post without touching it and reaches the goal behind it.
+TEST(Recovery, BacksOffPastAnObstacleInsideTheContactMarginButClear) {
+  PlanningGrid g = MakeEmptyGrid(8.0, 6.0, kRes, Vec2(0.0, 0.0));
+  g.AddBox({0.0, 0.0}, {8.0, 0.1});
+  g.AddBox({0.0, 5.9}, {8.0, 6.0});
+  g.AddBox({0.0, 0.0}, {0.1, 6.0});
+  g.AddBox({7.9, 0.0}, {8.0, 6.0});
+  // The dead end: x in [5.0, 5.9], y in [2.75, 3.25] (robot 0.6 x 0.3 m at (5.5, 2.98): 0.08 m
+  // from the wall below, whose cells end at y = 2.75).
+  g.AddBox({5.0, 0.0}, {8.0, 2.76});
+  g.AddBox({5.0, 3.24}, {8.0, 6.0});
+  g.AddBox({5.9, 0.0}, {8.0, 6.0});
+  // The post behind: its cells' top edge at y = 2.80, 0.03 m below the robot's side (2.83).
+  g.AddBox({4.85, 2.71}, {4.95, 2.79});
+  g.UpdateDistance();
+  NavigatorOptions o;
+  o.dwa.footprint.polygon_base = {{0.3, 0.15}, {-0.3, 0.15}, {-0.3, -0.15}, {0.3, -0.15}};
+  o.backoff_distance_m = 1.2;
+  o.backoff_timeout_s = 15.0;
+  Navigator nav(o, {1.0, 3.0, kPi});
+  Pose2 pose{5.5, 2.98, 0.0};
+  Velocity vel;
+  bool backed_off = false;
+  double closest = 1e9;
+  for (int tick = 0; tick < 1200; ++tick) {
+    PlannerInput in{SecondsToNs(tick * kTick), pose, vel, g.View()};
+    const PlannerOutput out = nav.Plan(in);
+    backed_off = backed_off || out.state == NavState::kRecoveryBackoff;
+    Trace(tick, pose, out);
+    for (int k = 0; k < 10; ++k) pose = ArcPose(pose, out.command, kTick / 10);
+    for (const Vec2& q : {Vec2(0.3, 0.15), Vec2(-0.3, 0.15), Vec2(-0.3, -0.15), Vec2(0.3, -0.15),
+                          Vec2(0.3, 0.0), Vec2(-0.3, 0.0), Vec2(0.0, 0.15), Vec2(0.0, -0.15)}) {
+      const double d = g.View().ObstacleDistance(pose.transform(q));
+      closest = std::min(closest, d);
+      ASSERT_GT(d, -1e-9) << "tick " << tick;
+    }
+    vel = out.command;
+    if (out.state == NavState::kReached || out.state == NavState::kFailed) break;
+  }
+  EXPECT_TRUE(backed_off);
+  EXPECT_LT(closest, o.dwa.contact_margin_m) << "the way back passes inside the margin (the test's premise)";
+  EXPECT_EQ(nav.state(), NavState::kReached);
+}
+
 TEST(Oscillation, DitheringInPlaceLocksTheTurningDirectionUntilTheRobotMovesOn) {
   OscillationOptions o;
   o.max_flips = 2;

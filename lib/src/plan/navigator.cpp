@@ -481,6 +481,11 @@ bool Navigator::RotationIsFree(const PlannerInput& in, double to_theta) const {
 
 bool Navigator::BackoffIsFree(const PlannerInput& in) const {
   DwaOptions o = options_.dwa;
+  // The bare footprint, as the rotation's check: a recovery is a slow, straight manoeuvre
+  // re-checked every tick (the DWA's contact margin covers its roll-outs' speed and the control
+  // period). With the margin, a rectangle wedged 0.1 m from two cylinders, inside it, could
+  // neither turn nor back off (BARN worlds 137, 246, 253 with the Jackal).
+  o.contact_margin_m = 0.0;
   o.horizon_s = options_.backoff_distance_m / options_.backoff_speed_mps;
   o.sim_step_s = std::min(o.sim_step_s, o.horizon_s);
   const TrajectoryEvaluation e =
