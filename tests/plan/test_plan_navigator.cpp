@@ -535,18 +535,29 @@ TEST(Recovery, AFailedNavigatorStandingStillRetriesWhenItsMapHasGrown) {
   for (int i = 0; i < 50; ++i) ASSERT_FALSE(plan(g.View()).replanned);  // and not again
 }
 
-TEST(Recovery, BacksOffWhenItCannotTurnAndThenReachesTheGoal) {
-  // A 0.6 x 0.3 m rectangular robot has driven into a 0.5 m wide dead end: it cannot turn in
-  // place there and the DWA never reverses (v_min = 0). The goal is behind it, in the room.
+// An 8 x 6 m walled room with a dead end for a 0.6 x 0.3 m rectangle: open at x = 5.0, closed at
+// x = end_x, between walls whose boxes reach up to lo_y and down from hi_y (AddBox: cell centres).
+PlanningGrid RoomWithDeadEnd(double lo_y, double hi_y, double end_x) {
   PlanningGrid g = MakeEmptyGrid(8.0, 6.0, kRes, Vec2(0.0, 0.0));
   g.AddBox({0.0, 0.0}, {8.0, 0.1});
   g.AddBox({0.0, 5.9}, {8.0, 6.0});
   g.AddBox({0.0, 0.0}, {0.1, 6.0});
   g.AddBox({7.9, 0.0}, {8.0, 6.0});
+  g.AddBox({5.0, 0.0}, {8.0, lo_y});
+  g.AddBox({5.0, hi_y}, {8.0, 6.0});
+  g.AddBox({end_x, 0.0}, {8.0, 6.0});
+  return g;
+}
+// The rectangle's corners and edge midpoints (base_link frame), where contact is checked.
+const std::vector<Vec2> kRectangleChecks = {Vec2(0.3, 0.15),  Vec2(-0.3, 0.15), Vec2(-0.3, -0.15),
+                                            Vec2(0.3, -0.15), Vec2(0.3, 0.0),   Vec2(-0.3, 0.0),
+                                            Vec2(0.0, 0.15),  Vec2(0.0, -0.15)};
+
+TEST(Recovery, BacksOffWhenItCannotTurnAndThenReachesTheGoal) {
+  // A 0.6 x 0.3 m rectangular robot has driven into a 0.5 m wide dead end: it cannot turn in
+  // place there and the DWA never reverses (v_min = 0). The goal is behind it, in the room.
   // The dead end: x in [5.0, 6.2], y in [2.75, 3.25], closed at x = 6.2.
-  g.AddBox({5.0, 0.0}, {8.0, 2.74});
-  g.AddBox({5.0, 3.26}, {8.0, 6.0});
-  g.AddBox({6.2, 0.0}, {8.0, 6.0});
+  PlanningGrid g = RoomWithDeadEnd(2.74, 3.26, 6.2);
   g.UpdateDistance();
   NavigatorOptions o;
   o.dwa.footprint.polygon_base = {{0.3, 0.15}, {-0.3, 0.15}, {-0.3, -0.15}, {0.3, -0.15}};
@@ -570,8 +581,7 @@ TEST(Recovery, BacksOffWhenItCannotTurnAndThenReachesTheGoal) {
     }
     for (int k = 0; k < 10; ++k) pose = ArcPose(pose, out.command, kTick / 10);
     // The rectangle never touches a wall (checked at its corners and edge midpoints).
-    for (const Vec2& q : {Vec2(0.3, 0.15), Vec2(-0.3, 0.15), Vec2(-0.3, -0.15), Vec2(0.3, -0.15), Vec2(0.3, 0.0),
-                          Vec2(-0.3, 0.0), Vec2(0.0, 0.15), Vec2(0.0, -0.15)}) {
+    for (const Vec2& q : kRectangleChecks) {
       ASSERT_GT(g.View().ObstacleDistance(pose.transform(q)), -1e-9) << "tick " << tick;
     }
     vel = out.command;
@@ -612,16 +622,9 @@ TEST(Recovery, AWedgedRobotThatCanNeitherTurnNorBackOffFailsAfterTheBoundedAttem
 // neither turn nor back off and failed (the Jackal wedged between BARN cylinders); it backs out
 // past the post without touching it and reaches the goal behind it.
 TEST(Recovery, BacksOffPastAnObstacleInsideTheContactMarginButClear) {
-  PlanningGrid g = MakeEmptyGrid(8.0, 6.0, kRes, Vec2(0.0, 0.0));
-  g.AddBox({0.0, 0.0}, {8.0, 0.1});
-  g.AddBox({0.0, 5.9}, {8.0, 6.0});
-  g.AddBox({0.0, 0.0}, {0.1, 6.0});
-  g.AddBox({7.9, 0.0}, {8.0, 6.0});
   // The dead end: x in [5.0, 5.9], y in [2.75, 3.25] (robot 0.6 x 0.3 m at (5.5, 2.98): 0.08 m
   // from the wall below, whose cells end at y = 2.75).
-  g.AddBox({5.0, 0.0}, {8.0, 2.76});
-  g.AddBox({5.0, 3.24}, {8.0, 6.0});
-  g.AddBox({5.9, 0.0}, {8.0, 6.0});
+  PlanningGrid g = RoomWithDeadEnd(2.76, 3.24, 5.9);
   // The post behind: its cells' top edge at y = 2.80, 0.03 m below the robot's side (2.83).
   g.AddBox({4.85, 2.71}, {4.95, 2.79});
   g.UpdateDistance();
@@ -640,8 +643,7 @@ TEST(Recovery, BacksOffPastAnObstacleInsideTheContactMarginButClear) {
     backed_off = backed_off || out.state == NavState::kRecoveryBackoff;
     Trace(tick, pose, out);
     for (int k = 0; k < 10; ++k) pose = ArcPose(pose, out.command, kTick / 10);
-    for (const Vec2& q : {Vec2(0.3, 0.15), Vec2(-0.3, 0.15), Vec2(-0.3, -0.15), Vec2(0.3, -0.15),
-                          Vec2(0.3, 0.0), Vec2(-0.3, 0.0), Vec2(0.0, 0.15), Vec2(0.0, -0.15)}) {
+    for (const Vec2& q : kRectangleChecks) {
       const double d = g.View().ObstacleDistance(pose.transform(q));
       closest = std::min(closest, d);
       ASSERT_GT(d, -1e-9) << "tick " << tick;
