@@ -183,8 +183,8 @@ void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log,
     // T_base_laser by value: the callback runs after this block (AddressSanitizer saw
     // stack-use-after-scope when it was captured by reference).
     replay.on_scan = [&, T_base_laser](const pipeline::ScanTick& tick) {
-      for (const track::Track& t : tick.tracks)
-        if (t.confirmed()) track_rows.push_back(track::ToRecord(t));
+      const std::vector<io::TrackRecord> rows = track::ToRecords(tick.tracks, /*confirmed_only=*/true);
+      track_rows.insert(track_rows.end(), rows.begin(), rows.end());
       const Isometry3 T = replay.PoseAt(tick.fused_scan.t_ns).to3d() * T_base_laser;
       const Pose2 laser{T.translation().x(), T.translation().y(), std::atan2(T.linear()(1, 0), T.linear()(0, 0))};
       const std::vector<Vec2> returns = track::ScanPoints(tick.fused_scan, laser);

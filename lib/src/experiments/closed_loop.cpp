@@ -394,10 +394,7 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
       const pipeline::ScanTick tick = robot.OnScan(scan, T_base_laser, pose, velocity, /*plan_now=*/false);
       tm.costmap_s += Since(tic);
       if (options.predict_people) {
-        std::vector<track::Track> confirmed;
-        for (const track::Track& tr : tick.tracks)
-          if (tr.confirmed()) confirmed.push_back(tr);
-        obs.OnTracks(scan.t_ns, confirmed);
+        obs.OnTracks(tick.tracks);
         tm.observers_s += Since(tic);
       }
       ++result.scans;

@@ -160,18 +160,10 @@ void RunLogWriter::OnScan(const std::string& sensor, const io::ScanRecord& scan)
 }
 void RunLogWriter::OnCommand(const io::CmdVelRecord& command) { Stream("cmd_vel", io::kCmdVelHeader).Write(command); }
 
-void RunLogWriter::OnTracks(TimeNs t_ns, const std::vector<track::Track>& confirmed) {
+void RunLogWriter::OnTracks(const std::vector<track::Track>& tracks) {
   if (!options_.write_tracks) return;
   io::StreamCsvWriter& w = Stream("tracks", io::kTrackHeader);
-  std::vector<const track::Track*> by_id;
-  for (const track::Track& t : confirmed) by_id.push_back(&t);
-  std::sort(by_id.begin(), by_id.end(),
-            [](const track::Track* a, const track::Track* b) { return a->id < b->id; });
-  for (const track::Track* t : by_id) {
-    io::TrackRecord r = track::ToRecord(*t);
-    r.t_ns = t_ns;
-    w.Write(r);
-  }
+  for (const io::TrackRecord& r : track::ToRecords(tracks, /*confirmed_only=*/true)) w.Write(r);
 }
 
 void RunLogWriter::OnDepth(const std::string& sensor, TimeNs t_ns, const DepthImage& image) {

@@ -38,13 +38,8 @@ LogTimeCheck CheckStreamTimes(const LogDir& log, const std::vector<std::string>&
       throw InputError(DataCsv(log.StreamDir(name)).string() + ": stream '" + name + "' is missing (no data.csv)");
     // A tracks stream has one row per track of an update: its times are the updates'.
     const auto spec = log.rig.sensors.find(name);
-    std::vector<TimeNs> t;
-    if (spec != log.rig.sensors.end() && spec->second.type == StreamType::kTracks) {
-      for (const TrackRecord& r : ReadTrackStream(log.StreamDir(name)))
-        if (t.empty() || r.t_ns != t.back()) t.push_back(r.t_ns);
-    } else {
-      t = ReadStreamTimestamps(log.StreamDir(name));
-    }
+    const std::vector<TimeNs> t = ReadStreamTimestamps(
+        log.StreamDir(name), spec != log.rig.sensors.end() && spec->second.type == StreamType::kTracks);
     StreamTimeSpan span;
     span.stream = name;
     span.records = t.size();

@@ -255,12 +255,18 @@ std::vector<OdometryRecord> ReadOdometryStream(const fs::path& stream_dir) {
   return out;
 }
 
-std::vector<TimeNs> ReadStreamTimestamps(const fs::path& stream_dir) {
+std::vector<TimeNs> ReadStreamTimestamps(const fs::path& stream_dir, bool tracks) {
   CsvReader csv(stream_dir);
   std::vector<TimeNs> out;
   TimeNs last = 0;
   bool any = false;
-  while (csv.Next()) out.push_back(csv.Timestamp(&last, &any));
+  while (csv.Next()) {
+    if (!tracks) {
+      out.push_back(csv.Timestamp(&last, &any));
+    } else if (const TimeNs t = csv.TimestampNotBefore(&last, &any); out.empty() || t != out.back()) {
+      out.push_back(t);
+    }
+  }
   return out;
 }
 

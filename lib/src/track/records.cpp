@@ -81,8 +81,12 @@ io::TrackRecord ToRecord(const Track& track) {
 }
 
 std::vector<io::TrackRecord> ToRecords(const TrackerResult& result, bool confirmed_only) {
+  return ToRecords(result.tracks, confirmed_only);
+}
+
+std::vector<io::TrackRecord> ToRecords(const std::vector<Track>& tracks, bool confirmed_only) {
   std::vector<io::TrackRecord> out;
-  for (const Track& t : result.tracks)
+  for (const Track& t : tracks)
     if (!confirmed_only || t.confirmed()) out.push_back(ToRecord(t));
   std::sort(out.begin(), out.end(), [](const io::TrackRecord& a, const io::TrackRecord& b) { return a.id < b.id; });
   return out;

@@ -199,8 +199,9 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     // (a table leg alone, then with the table top's edge the camera sees beside it): its centre
     // moved, the object did not. The track takes the new centre without a velocity from the jump
     // and its displacement history starts there; the hit is no moving evidence.
-    s.recomposed = std::abs(d.radius_m - s.track.radius_m) > o.max_radius_jump_m;
-    if (s.recomposed) {
+    const bool recomposed = std::abs(d.radius_m - s.track.radius_m) > o.max_radius_jump_m;
+    s.reacquired = recomposed || NsToSeconds(input.t_ns - s.last_hit_ns) > o.moving_max_hit_gap_s;
+    if (recomposed) {
       s.track.position_m = d.position_m;
       s.track.radius_m = d.radius_m;
       s.track.covariance.topLeftCorner<2, 2>() = Mat2::Identity() * r2;
@@ -225,7 +226,6 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     s.track.misses = 0;
     ++s.track.hits;
     s.hit_history |= 1u;
-    s.previous_hit_ns = s.last_hit_ns;
     s.last_hit_ns = input.t_ns;
   }
 
@@ -250,7 +250,7 @@ TrackerResult Tracker::Update(const TrackerInput& input) {
     s.track.hits = 1;
     s.hit_history = 1u;
     s.updates = 1;
-    s.birth_ns = s.last_hit_ns = s.previous_hit_ns = input.t_ns;
+    s.birth_ns = s.last_hit_ns = input.t_ns;
     slots_.push_back(std::move(s));
     detection_of_slot.push_back(j);
     ++result.born;
@@ -394,9 +394,8 @@ void Tracker::Manage(const TrackerInput& input, TrackerResult& result,
       return s.in_free_space && t.age_s >= o.moving_min_age_s && speed > o.moving_on_speed_mps &&
              displacement >= min_displacement_m;
     };
-    // A hit after a longer coast is a re-acquisition: no evidence yet (it starts at the next hit).
-    const bool reacquired =
-        hit && (s.recomposed || NsToSeconds(s.last_hit_ns - s.previous_hit_ns) > o.moving_max_hit_gap_s);
+    // A re-acquiring hit is no evidence yet (it starts at the next hit).
+    const bool reacquired = hit && s.reacquired;
     if (hit) s.early_evidence = !reacquired && moving_conditions(o.early_min_displacement_m);
     if (!t.moving) {
       const bool evidence = !reacquired && moving_conditions(o.moving_min_displacement_m);

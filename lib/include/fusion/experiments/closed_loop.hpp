@@ -158,8 +158,9 @@ class ClosedLoopObserver {
   virtual void OnDepth(const std::string& /*sensor*/, TimeNs /*t_ns*/, const DepthImage& /*image*/) {}
   virtual void OnCommand(const io::CmdVelRecord& /*command*/) {}
   virtual void OnControl(const ControlTick& /*tick*/) {}
-  /// The robot's confirmed tracks after a scan at t_ns (world frame), when it tracks people.
-  virtual void OnTracks(TimeNs /*t_ns*/, const std::vector<track::Track>& /*confirmed*/) {}
+  /// Every live track of the robot's tracker after a scan (world frame, each at the scan's time),
+  /// when it tracks people.
+  virtual void OnTracks(const std::vector<track::Track>& /*tracks*/) {}
 };
 
 struct ClosedLoopResult {
@@ -233,7 +234,8 @@ class RunLogWriter : public ClosedLoopObserver {
   void OnScan(const std::string& sensor, const io::ScanRecord& scan) override;
   void OnDepth(const std::string& sensor, TimeNs t_ns, const DepthImage& image) override;
   void OnCommand(const io::CmdVelRecord& command) override;
-  void OnTracks(TimeNs t_ns, const std::vector<track::Track>& confirmed) override;
+  /// Writes the confirmed ones (with write_tracks).
+  void OnTracks(const std::vector<track::Track>& tracks) override;
   /// Closes every stream (data.csv renamed into place). Streams never written get a header only.
   void Close();
   /// The rig as written (with the cmd_vel sensor).

@@ -107,8 +107,9 @@ std::vector<ScanExtraRecord> ReadScanExtras(const std::filesystem::path& stream_
 /// Writes `<stream>/extra.csv` (atomic, like data.csv); one record per scan, same timestamps.
 void WriteScanExtras(const std::filesystem::path& stream_dir, const std::vector<ScanExtraRecord>& records);
 
-/// Only the timestamps (first column) of any stream's data.csv, checked as above.
-std::vector<TimeNs> ReadStreamTimestamps(const std::filesystem::path& stream_dir);
+/// Only the timestamps (first column) of any stream's data.csv, checked as above. A tracks
+/// stream's rows of one update share its timestamp (`tracks`: each update's time once, in order).
+std::vector<TimeNs> ReadStreamTimestamps(const std::filesystem::path& stream_dir, bool tracks = false);
 
 /// Timestamps of any record list (for time association).
 template <typename Record>

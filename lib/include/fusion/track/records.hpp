@@ -27,6 +27,7 @@ StaticQuery StaticMapQuery(const io::OccupancyGrid& map, const StaticMapOptions&
 /// One `tracks` row of a track at its time.
 io::TrackRecord ToRecord(const Track& track);
 /// The rows of one update, by id: every track, or only the confirmed ones.
+std::vector<io::TrackRecord> ToRecords(const std::vector<Track>& tracks, bool confirmed_only);
 std::vector<io::TrackRecord> ToRecords(const TrackerResult& result, bool confirmed_only);
 
 }  // namespace fusion::track

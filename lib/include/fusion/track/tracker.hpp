@@ -198,9 +198,10 @@ class Tracker {
     int updates = 0;                ///< updates since birth (birth included)
     TimeNs birth_ns = 0;
     TimeNs last_hit_ns = 0;
-    TimeNs previous_hit_ns = 0;         ///< the hit before last_hit_ns (birth: the birth)
     TimeNs moving_evidence_since = -1;  ///< since when the conditions for becoming moving hold (-1: they do not)
-    bool recomposed = false;            ///< this update's detection differs in size (max_radius_jump_m)
+    /// This update's hit re-acquires the track: it came after a coast longer than
+    /// moving_max_hit_gap_s, or its detection differs in size by more than max_radius_jump_m.
+    bool reacquired = false;
     bool in_free_space = false;     ///< this update's detection lies mostly on cells that are not persistent
     /// The moving conditions with early_min_displacement_m held at the last hit.
     bool early_evidence = false;
