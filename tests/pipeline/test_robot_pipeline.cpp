@@ -347,3 +347,34 @@ TEST(RobotPipeline, PeriodicReplansRunOnAWorkerAndTheirPathIsInstalled) {
   EXPECT_GT(pose.x, 3.0);    // and the robot drove on meanwhile
 }
 
+// A frame that went into the costmap on arrival (its band points straight in the map frame, no
+// laser-frame copy kept) goes into the costmap SetStaticMap rebuilds, at the next scan, projected
+// anew: the same evidence as a frame that came without a pose and waited for that scan.
+TEST(RobotPipeline, AFrameInsertedOnArrivalGoesIntoTheCostmapAStaticMapRebuilds) {
+  fp::PipelineOptions options;
+  const WallRig rig;
+  const Pose2 pose{1.0, 2.0, 0.0};  // in the corridor, the rig's wall 2 m ahead
+  const Vec2 wall_point(pose.x + kWallX + 0.02, pose.y), free_point(pose.x + 1.0, pose.y);
+  fp::RobotPipeline posed(options), deferred(options), fresh(options);
+  for (fp::RobotPipeline* p : {&posed, &deferred, &fresh}) {
+    p->AddCamera("cam", rig.cam, 0.001, rig.T_base_cam, rig.T_base_laser);
+    p->OnScan(rig.Scan(1000), rig.T_base_laser, pose, plan::Velocity{}, false);  // the beam grid
+  }
+  posed.AddDepth(0, 2000, rig.depth, pose);
+  deferred.AddDepth(0, 2000, rig.depth);
+  for (fp::RobotPipeline* p : {&posed, &deferred, &fresh}) p->SetStaticMap(CorridorMap());
+  fresh.StartCostmap(pose);
+  const std::int16_t prior = CameraLogOdds(fresh, wall_point), free_prior = CameraLogOdds(fresh, free_point);
+  const fp::ScanTick a = posed.OnScan(rig.Scan(2020), rig.T_base_laser, pose, plan::Velocity{}, false);
+  const fp::ScanTick b = deferred.OnScan(rig.Scan(2020), rig.T_base_laser, pose, plan::Velocity{}, false);
+  EXPECT_EQ(a.cameras_used, 1);
+  EXPECT_EQ(a.camera_scan.ranges_m, b.camera_scan.ranges_m);
+  EXPECT_GT(CameraLogOdds(posed, wall_point), prior);
+  EXPECT_LT(CameraLogOdds(posed, free_point), free_prior);
+  EXPECT_EQ(CameraLogOdds(posed, wall_point), CameraLogOdds(deferred, wall_point));
+  EXPECT_EQ(CameraLogOdds(posed, free_point), CameraLogOdds(deferred, free_point));
+  // ... once: the next scan does not insert it again.
+  const std::int16_t after = CameraLogOdds(posed, wall_point);
+  posed.OnScan(rig.Scan(2040), rig.T_base_laser, pose, plan::Velocity{}, false);
+  EXPECT_EQ(CameraLogOdds(posed, wall_point), after);
+}

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace fusion::test {
@@ -94,17 +95,46 @@ const char* Name(project::ProjectionKernel kernel) {
 namespace {
 
 // One kernel over the frames against the reference (gtest expectations; void for ASSERT_*).
-void ExpectKernelMatches(project::ProjectionKernel kernel, bool with_points,
+// Which point outputs a run asks for.
+enum class PointsWanted { kNone, kLaser, kOutFrame, kAll };
+
+const char* Name(PointsWanted p) {
+  switch (p) {
+    case PointsWanted::kNone:
+      return "no points";
+    case PointsWanted::kLaser:
+      return "laser cloud";
+    case PointsWanted::kOutFrame:
+      return "map-frame cloud only";
+    case PointsWanted::kAll:
+      return "laser, planar and map-frame clouds";
+  }
+  return "?";
+}
+
+void ExpectKernelMatches(project::ProjectionKernel kernel, PointsWanted wanted,
                          const std::vector<ReferenceFrame>& frames, const project::ScanGrid& grid,
                          const project::ProjectionOptions& options, const ReferenceScan& ref) {
   project::ScanAccumulator acc(grid, options.min_support_px);
   project::ProjectionScratch scratch;  // one for all frames, as a node holds it
   scratch.kernel = kernel;
-  Points3f cloud;
+  Points3f cloud, cloud_map;
+  std::vector<Vec2f> planar;
+  // A robot pose in a map: the map-frame points must be T * p of the laser points, bit for bit.
+  Eigen::Isometry3f T_map_laser = Eigen::Isometry3f::Identity();
+  T_map_laser.rotate(Eigen::AngleAxisf(2.3f, Vec3f(0.05f, -0.1f, 1.0f).normalized()));
+  T_map_laser.translation() = Vec3f(12.37f, -4.81f, 0.31f);
+  const bool laser = wanted == PointsWanted::kLaser || wanted == PointsWanted::kAll;
+  const bool out = wanted == PointsWanted::kOutFrame || wanted == PointsWanted::kAll;
   project::ProjectionStats stats;
   for (const ReferenceFrame& frame : frames) {
     project::ProjectionPoints points;
-    if (with_points) points.cloud_laser = &cloud;
+    if (laser) points.cloud_laser = &cloud;
+    if (wanted == PointsWanted::kAll) points.planar_laser = &planar;
+    if (out) {
+      points.cloud_out = &cloud_map;
+      points.T_out_laser = T_map_laser;
+    }
     stats.Add(project::AccumulateDepthFrame(*frame.rays, frame.depth, options, &acc, &scratch, points));
   }
   const std::vector<float> ranges = acc.Ranges();
@@ -122,9 +152,27 @@ void ExpectKernelMatches(project::ProjectionKernel kernel, bool with_points,
   EXPECT_EQ(stats.rejected_height, ref.stats.rejected_height);
   EXPECT_EQ(stats.outside_grid, ref.stats.outside_grid);
   EXPECT_EQ(stats.accepted, ref.stats.accepted);
-  if (with_points) {
+  auto same_bits = [](const Vec3f& a, const Vec3f& b) {
+    return std::memcmp(a.data(), b.data(), sizeof(Vec3f)) == 0;
+  };
+  if (laser) {
     ASSERT_EQ(cloud.size(), ref.cloud_laser.size());
-    for (size_t i = 0; i < cloud.size(); ++i) ASSERT_EQ(cloud[i], ref.cloud_laser[i]) << "point " << i;
+    for (size_t i = 0; i < cloud.size(); ++i)
+      ASSERT_TRUE(same_bits(cloud[i], ref.cloud_laser[i])) << "point " << i << ": " << cloud[i].transpose();
+  }
+  if (wanted == PointsWanted::kAll) {
+    ASSERT_EQ(planar.size(), ref.cloud_laser.size());
+    for (size_t i = 0; i < planar.size(); ++i)
+      ASSERT_EQ(planar[i], ref.cloud_laser[i].head<2>()) << "point " << i;
+  }
+  if (out) {
+    ASSERT_EQ(cloud_map.size(), ref.cloud_laser.size());
+    ASSERT_FALSE(cloud_map.empty());
+    for (size_t i = 0; i < cloud_map.size(); ++i) {
+      const Vec3f expected = T_map_laser * ref.cloud_laser[i];
+      ASSERT_TRUE(same_bits(cloud_map[i], expected))
+          << "point " << i << ": " << cloud_map[i].transpose() << " vs T * p = " << expected.transpose();
+    }
   }
 }
 
@@ -138,9 +186,10 @@ ReferenceScan ExpectEveryKernelMatchesReference(const std::vector<ReferenceFrame
                             project::ProjectionKernel::kAvx512, project::ProjectionKernel::kAuto}) {
     if (!project::ProjectionKernelAvailable(kernel)) continue;
     SCOPED_TRACE(std::string("kernel ") + Name(kernel));
-    for (const bool with_points : {false, true}) {
-      SCOPED_TRACE(with_points ? "points wanted" : "no points");
-      ExpectKernelMatches(kernel, with_points, frames, grid, options, ref);
+    for (const PointsWanted wanted :
+         {PointsWanted::kNone, PointsWanted::kLaser, PointsWanted::kOutFrame, PointsWanted::kAll}) {
+      SCOPED_TRACE(Name(wanted));
+      ExpectKernelMatches(kernel, wanted, frames, grid, options, ref);
     }
   }
   return ref;

@@ -49,13 +49,16 @@ struct RobotPipeline::Camera {
     TimeNs t_ns = 0;
     cv::Mat depth;
     std::shared_ptr<const project::ScanAccumulator> projection;  // null: not projected yet
-    std::shared_ptr<const Points3f> band_laser;                  // its band points, laser frame
+    std::shared_ptr<const Points3f> band_laser;  // its band points, laser frame (frames without a pose)
     bool in_costmap = false;
   };
   std::mutex state_mutex;    // frames
   std::deque<Frame> frames;  // oldest first
   std::mutex arrival_mutex;  // serialises AddDepth of this camera (its working memory below)
   project::ProjectionScratch scratch;
+  // Band clouds of earlier frames, for reuse once no frame or scan holds them (a full-resolution
+  // frame has ~10^5 band points: a fresh vector each frame costs its growth and page faults).
+  std::vector<std::shared_ptr<Points3f>> band_pool;
   Points3f band_map, evidence_map;            // AddDepth's costmap evidence
   Points3f scan_band_map, scan_evidence_map;  // OnScan's, for frames inserted at a scan
 };
@@ -72,19 +75,32 @@ DepthImageView ViewOf(const cv::Mat& depth16, double depth_scale) {
   return view;
 }
 
-// One frame projected onto `grid`: its accumulator and its band points in the laser frame.
-void ProjectFrame(const project::CameraRays& rays, const DepthImageView& view,
-                  const project::ProjectionOptions& o, const project::ScanGrid& grid,
-                  project::ProjectionScratch* scratch,
-                  std::shared_ptr<const project::ScanAccumulator>* projection,
-                  std::shared_ptr<const Points3f>* band_laser) {
+// An empty band cloud from `pool` that nothing else holds (the caller serialises the camera's
+// arrivals, so none can be handed out twice), or a new one kept in the pool for later frames.
+std::shared_ptr<Points3f> BandBuffer(std::vector<std::shared_ptr<Points3f>>* pool) {
+  for (const std::shared_ptr<Points3f>& b : *pool)
+    if (b.use_count() == 1) {
+      b->clear();
+      return b;
+    }
+  auto b = std::make_shared<Points3f>();
+  if (pool->size() < kFramesKept + 2) pool->push_back(b);
+  return b;
+}
+
+// One frame projected onto `grid`: its accumulator, and its band points in the laser frame into
+// `band_laser` and mapped by T_map_laser into `band_map` (each appended to, when not null).
+std::shared_ptr<const project::ScanAccumulator> ProjectFrame(
+    const project::CameraRays& rays, const DepthImageView& view, const project::ProjectionOptions& o,
+    const project::ScanGrid& grid, project::ProjectionScratch* scratch, Points3f* band_laser,
+    const Eigen::Isometry3f& T_map_laser, Points3f* band_map) {
   auto acc = std::make_shared<project::ScanAccumulator>(grid, o.min_support_px);
-  auto band = std::make_shared<Points3f>();
   project::ProjectionPoints points;
-  points.cloud_laser = band.get();
+  points.cloud_laser = band_laser;
+  points.cloud_out = band_map;
+  points.T_out_laser = T_map_laser;
   project::AccumulateDepthFrame(rays, view, o, acc.get(), scratch, points);
-  *projection = std::move(acc);
-  *band_laser = std::move(band);
+  return acc;
 }
 
 }  // namespace
@@ -192,16 +208,18 @@ std::optional<costmap::Grid<costmap::CellState>> CropAround(const costmap::Grid<
   return out;
 }
 
-// The camera layer's evidence of one frame in the pose frame: the filtered band marks; every
-// stride-th measured pixel, also beyond range_max (too far to mark, but its ray is free up to the
-// camera layer's range all the same), is free-space evidence only.
+Eigen::Isometry3f MapFromLaser(const project::CameraRays& rays, const Isometry3& T_map_base) {
+  return (T_map_base * rays.T_base_laser()).cast<float>();
+}
+
+// The camera layer's evidence of one frame in the pose frame: the filtered band marks (band_map,
+// already there); every stride-th measured pixel, also beyond range_max (too far to mark, but its
+// ray is free up to the camera layer's range all the same), is free-space evidence only.
 costmap::CameraObservation CameraEvidence(const project::CameraRays& rays, const DepthImageView& view,
-                                          const Points3f& band_laser, const Isometry3& T_map_base,
+                                          const Points3f* band_map, const Isometry3& T_map_base,
                                           const Isometry3& T_base_cam, double hfov_rad, int stride_px,
-                                          double range_min_m, Points3f* band_map, Points3f* evidence_map) {
-  const Eigen::Isometry3f T_map_laser = (T_map_base * rays.T_base_laser()).cast<float>();
-  band_map->resize(band_laser.size());
-  for (std::size_t i = 0; i < band_laser.size(); ++i) (*band_map)[i] = T_map_laser * band_laser[i];
+                                          double range_min_m, Points3f* evidence_map) {
+  const Eigen::Isometry3f T_map_laser = MapFromLaser(rays, T_map_base);
   evidence_map->clear();
   project::SampleDepthPoints(rays, view, stride_px, range_min_m, std::numeric_limits<double>::infinity(),
                              T_map_laser, evidence_map);
@@ -234,16 +252,28 @@ DepthArrival RobotPipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::
   const DepthImageView view = ViewOf(frame.depth, c.depth_scale);
   std::optional<project::ScanGrid> grid = Grid();
   if (!grid && pose_map_base) grid = c.fov_grid;  // no scan yet: the camera's own beams
-  if (grid) {
-    ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, &frame.projection, &frame.band_laser);
-    arrival_result.band_points = frame.band_laser->size();
-    if (pose_map_base) {
+  if (grid && !pose_map_base) {
+    // Kept in the laser frame, for the scan that will give it a pose.
+    std::shared_ptr<Points3f> band = BandBuffer(&c.band_pool);
+    frame.projection = ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, band.get(),
+                                    Eigen::Isometry3f::Identity(), nullptr);
+    arrival_result.band_points = band->size();
+    frame.band_laser = std::move(band);
+  } else if (grid) {
+    // Its band points straight into the map frame (the laser frame's copy is not kept: a scan
+    // that needs them again, after SetStaticMap, projects the frame anew).
+    const Isometry3 T_map_base = pose_map_base->to3d();
+    c.band_map.clear();
+    frame.projection = ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, nullptr,
+                                    MapFromLaser(c.rays, T_map_base), &c.band_map);
+    arrival_result.band_points = c.band_map.size();
+    {
       // The evidence is made outside the costmap's lock; only the insertion holds it.
       costmap::CostmapUpdateInput input;
       input.pose_map_base = *pose_map_base;
-      input.cameras.push_back(CameraEvidence(c.rays, view, *frame.band_laser, pose_map_base->to3d(),
-                                             c.T_base_cam, c.footprint_fov_rad, options_.cloud_stride_px,
-                                             options_.projection.range_min_m, &c.band_map, &c.evidence_map));
+      input.cameras.push_back(CameraEvidence(c.rays, view, &c.band_map, T_map_base, c.T_base_cam,
+                                             c.footprint_fov_rad, options_.cloud_stride_px,
+                                             options_.projection.range_min_m, &c.evidence_map));
       const std::lock_guard<std::mutex> lock(costmap_mutex_);
       EnsureCostmapLocked(*pose_map_base);
       costmap_->Update(input);
@@ -348,25 +378,34 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     }
     if (!frame) continue;
     const DepthImageView view = ViewOf(frame->depth, c.depth_scale);
-    if (!frame->projection || frame->projection->grid() != grid ||
-        frame->projection->support() != options_.projection.min_support_px) {
-      // Not projected yet (before the first scan) or onto another grid: project it now, once.
-      ProjectFrame(c.rays, view, options_.projection, grid, &scratch_, &frame->projection,
-                   &frame->band_laser);
+    const bool projected = frame->projection && frame->projection->grid() == grid &&
+                           frame->projection->support() == options_.projection.min_support_px;
+    const bool insert = !frame->in_costmap;  // this frame's evidence is not in the costmap yet
+    const Eigen::Isometry3f T_map_laser = MapFromLaser(c.rays, T_map_base);
+    if (insert) c.scan_band_map.clear();
+    if (!projected || (insert && !frame->band_laser)) {
+      // Not projected yet (before the first scan) or onto another grid, or its band points were
+      // not kept: project it now, once, with its band points in the map frame if it goes in.
+      frame->projection = ProjectFrame(c.rays, view, options_.projection, grid, &scratch_, nullptr,
+                                       T_map_laser, insert ? &c.scan_band_map : nullptr);
       const std::lock_guard<std::mutex> lock(c.state_mutex);
       for (Camera::Frame& f : c.frames)
         if (f.t_ns == frame->t_ns) {
           f.projection = frame->projection;
-          f.band_laser = frame->band_laser;
+          f.band_laser = nullptr;  // of the old grid, if any
         }
+    } else if (insert) {
+      c.scan_band_map.resize(frame->band_laser->size());
+      for (std::size_t i = 0; i < frame->band_laser->size(); ++i)
+        c.scan_band_map[i] = T_map_laser * (*frame->band_laser)[i];
     }
     accumulator_.Merge(*frame->projection);
     ++tick.cameras_used;
     camera_range_max = std::max(camera_range_max, c.max_planar_range_m);
-    if (frame->in_costmap) continue;  // this frame's evidence is in the costmap already
-    input.cameras.push_back(CameraEvidence(
-        c.rays, view, *frame->band_laser, T_map_base, c.T_base_cam, c.footprint_fov_rad,
-        options_.cloud_stride_px, options_.projection.range_min_m, &c.scan_band_map, &c.scan_evidence_map));
+    if (!insert) continue;
+    input.cameras.push_back(CameraEvidence(c.rays, view, &c.scan_band_map, T_map_base, c.T_base_cam,
+                                           c.footprint_fov_rad, options_.cloud_stride_px,
+                                           options_.projection.range_min_m, &c.scan_evidence_map));
     inserted.emplace_back(&c, frame->t_ns);
   }
 

@@ -460,6 +460,8 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
   scratch->r2.resize(row_px + internal::kKernelPadPx);
   scratch->beam.resize(row_px + internal::kKernelPadPx);
   scratch->candidate_u.resize(row_px);
+  const bool want_laser_points = points.cloud_laser != nullptr || points.planar_laser != nullptr;
+  const bool want_points = want_laser_points || points.cloud_out != nullptr;
   if (path == RowPath::kPortable) {
     scratch->x.resize(row_px);
     scratch->y.resize(row_px);
@@ -467,6 +469,16 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
     scratch->candidates.resize((row_px + 63) / 64);
   } else {
     scratch->pre.resize(row_px + 2 * internal::kKernelPadPx);
+    if (want_laser_points) {
+      scratch->x.resize(row_px + internal::kKernelPadPx);
+      scratch->y.resize(row_px + internal::kKernelPadPx);
+      scratch->z.resize(row_px + internal::kKernelPadPx);
+    }
+    if (points.cloud_out != nullptr) {
+      scratch->out_x.resize(row_px + internal::kKernelPadPx);
+      scratch->out_y.resize(row_px + internal::kKernelPadPx);
+      scratch->out_z.resize(row_px + internal::kKernelPadPx);
+    }
   }
   // Each beam's k-th nearest so far, contiguous (the accumulator keeps k per beam), padded for
   // the kernels' reads around a beam.
@@ -479,8 +491,6 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
   const RowBuffers bufs{scratch->x.data(),  scratch->y.data(),    scratch->pre.data(),
                         scratch->r2.data(), scratch->beam.data()};
   int* const candidates = scratch->candidate_u.data();
-  const internal::KernelOutput kernel_out{scratch->r2.data(), scratch->beam.data(), candidates,
-                                          scratch->pre.data()};
 
   const float scale = static_cast<float>(depth.depth_scale);
   auto load_row = [&](int v, float* dst) {
@@ -503,8 +513,23 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
   k_row.tx = rays.tx();
   k_row.ty = rays.ty();
   k_row.th = rays.th();
+  k_row.tz = rays.tz();
   const float tx = rays.tx(), ty = rays.ty(), tz = rays.tz();
-  const bool want_points = points.cloud_laser != nullptr || points.planar_laser != nullptr;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) k_row.T[4 * r + c] = points.T_out_laser.matrix()(r, c);
+  internal::KernelPoints kernel_points;
+  if (want_laser_points) {
+    kernel_points.x = scratch->x.data();
+    kernel_points.y = scratch->y.data();
+    kernel_points.z = scratch->z.data();
+  }
+  if (points.cloud_out != nullptr) {
+    kernel_points.out_x = scratch->out_x.data();
+    kernel_points.out_y = scratch->out_y.data();
+    kernel_points.out_z = scratch->out_z.data();
+  }
+  internal::KernelOutput kernel_out{scratch->r2.data(), scratch->beam.data(), candidates, scratch->pre.data(),
+                                    want_points ? &kernel_points : nullptr};
 
   ProjectionStats stats;
   stats.pixels = static_cast<std::int64_t>(w) * hgt;
@@ -545,8 +570,8 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
       // One hand-vectorised pass that stops, vector by vector, where no pixel is left.
       internal::KernelRow row;
       row.w = w;
-      const int components[3] = {0, 1, 3};  // laser x, y; base_link height
-      for (int c = 0; c < 3; ++c) {
+      const int components[4] = {0, 1, 3, 2};  // laser x, y; base_link height; laser z
+      for (int c = 0; c < 4; ++c) {
         row.a[c] = rays.affine() ? nullptr : row_rays.a[components[c]];
         row.b[c] = row_rays.b[components[c]];
         row.k[c] = row_rays.k[components[c]];
@@ -554,11 +579,36 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
       row.zc = zc;
       row.zu = zu;
       row.zd = zd;
-      row.kth_r2 = want_points ? nullptr : kth;
+      row.kth_r2 = kth;
       n_candidates = path == RowPath::kAvx512
                          ? internal::ProjectRowAvx512(k_row, row, &kernel_counts, kernel_out)
                          : internal::ProjectRowAvx2(k_row, row, &kernel_counts, kernel_out);
+      if (want_points) {
+        // The kernel made the row's points (every binned pixel, in column order).
+        const int n = kernel_points.n;
+        const float *px = kernel_points.x, *py = kernel_points.y, *pz = kernel_points.z;
+        auto append = [n](const float* x, const float* y, const float* z, Points3f* cloud) {
+          const size_t at = cloud->size();
+          cloud->resize(at + static_cast<size_t>(n));
+          float* out = (*cloud)[at].data();
+          for (int i = 0; i < n; ++i) {
+            out[3 * i] = x[i];
+            out[3 * i + 1] = y[i];
+            out[3 * i + 2] = z[i];
+          }
+        };
+        if (n > 0 && points.cloud_laser) append(px, py, pz, points.cloud_laser);
+        if (n > 0 && points.cloud_out)
+          append(kernel_points.out_x, kernel_points.out_y, kernel_points.out_z, points.cloud_out);
+        if (points.planar_laser) {
+          std::vector<Vec2f>& planar = *points.planar_laser;
+          const size_t at = planar.size();
+          planar.resize(at + static_cast<size_t>(n));
+          for (int i = 0; i < n; ++i) planar[at + i] = Vec2f(px[i], py[i]);
+        }
+      }
     }
+    const bool points_here = want_points && path == RowPath::kPortable;
 
     // The binning write (k nearest per beam, sorted) of the candidates.
     for (int i = 0; i < n_candidates; ++i) {
@@ -571,13 +621,15 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
       else
         InsertNearest(b, k, r2);
       kth[beam] = b[k - 1];
-      if (want_points) {
+      if (points_here) {
         const float z = zc[u + 1];
         float ray[4];
         for (int c = 0; c < 4; ++c) ray[c] = row_rays.b[c] + row_rays.k[c] * row_rays.a[c][u];
         const float x = z * ray[0] + tx, y = z * ray[1] + ty;
-        if (points.cloud_laser) points.cloud_laser->emplace_back(x, y, z * ray[2] + tz);
+        const Vec3f p(x, y, z * ray[2] + tz);
+        if (points.cloud_laser) points.cloud_laser->push_back(p);
         if (points.planar_laser) points.planar_laser->emplace_back(x, y);
+        if (points.cloud_out) points.cloud_out->push_back(points.T_out_laser * p);
       }
     }
 

@@ -9,6 +9,21 @@
 namespace fusion::project::internal {
 namespace {
 
+// Per 8-lane mask, the indices of its set lanes in order, one byte each (V::compress).
+struct CompressTable {
+  std::uint64_t lanes[256];
+};
+constexpr CompressTable MakeCompressTable() {
+  CompressTable t{};
+  for (unsigned m = 0; m < 256; ++m) {
+    int n = 0;
+    for (unsigned lane = 0; lane < 8; ++lane)
+      if ((m >> lane) & 1u) t.lanes[m] |= std::uint64_t{lane} << (8 * n++);
+  }
+  return t;
+}
+constexpr CompressTable kCompressTable = MakeCompressTable();
+
 struct V {
   static constexpr int kInterleave = 8;
   static constexpr int N = 8;
@@ -57,6 +72,13 @@ struct V {
   }
   static void storeu(float* p, F a) { _mm256_storeu_ps(p, a); }
   static void storeu_i(int* p, I a) { _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), a); }
+  static int compress(float* dst, M m, F a) {
+    const unsigned b = bits(m);
+    const __m256i idx =
+        _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(static_cast<long long>(kCompressTable.lanes[b])));
+    _mm256_storeu_ps(dst, _mm256_permutevar8x32_ps(a, idx));
+    return __builtin_popcount(b);
+  }
 };
 
 }  // namespace

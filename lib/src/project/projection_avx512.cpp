@@ -61,6 +61,11 @@ struct V {
   static int sum(I c) { return _mm512_reduce_add_epi32(c); }
   static void storeu(float* p, F a) { _mm512_storeu_ps(p, a); }
   static void storeu_i(int* p, I a) { _mm512_storeu_si512(p, a); }
+  // In a register, then one store: the memory form of vcompressps is slow on some CPUs (Zen 4).
+  static int compress(float* dst, M m, F a) {
+    _mm512_storeu_ps(dst, _mm512_maskz_compress_ps(m, a));
+    return __builtin_popcount(m);
+  }
 };
 
 }  // namespace

@@ -23,15 +23,32 @@ struct KernelConstants {
   int edge_on = 0;                               // flying-pixel test on
   float jratio = 0, jmin = 0;                    // its threshold: max(jmin, jratio * z)
   float tx = 0, ty = 0, th = 0;                  // camera origin: laser x, y (m); base height (m)
+  float tz = 0;                                  // camera origin: laser z (m)
+  float T[12] = {};                              // KernelPoints' out frame from the laser: row-major [R | t]
+};
+
+/// The binned pixels of a row as points in the laser frame, in increasing column order: x[i],
+/// y[i], z[i] for i < n (arrays of w + kKernelPadPx floats, owned by the caller; n is set).
+struct KernelPoints {
+  float* x = nullptr;
+  float* y = nullptr;
+  float* z = nullptr;
+  int n = 0;
+  // The same points mapped by KernelConstants::T, ((R0 x + R1 y) + R2 z) + t per component as
+  // Eigen's T * p; nullptr: not wanted.
+  float* out_x = nullptr;
+  float* out_y = nullptr;
+  float* out_z = nullptr;
 };
 
 /// One image row.
 struct KernelRow {
   int w = 0;  // pixels
-  // Rays per unit depth: component c (0 x, 1 y, 2 base_link height) of pixel u is
-  // b[c] + k[c] * a[c][u]; a[c] == nullptr for affine cameras, whose a[c][u] is u.
-  const float* a[3] = {nullptr, nullptr, nullptr};
-  float b[3] = {0, 0, 0}, k[3] = {0, 0, 0};
+  // Rays per unit depth: component c (0 laser x, 1 laser y, 2 base_link height, 3 laser z) of
+  // pixel u is b[c] + k[c] * a[c][u]; a[c] == nullptr for affine cameras, whose a[c][u] is u.
+  // Component 3 is read only when points are wanted (KernelOutput::points).
+  const float* a[4] = {nullptr, nullptr, nullptr, nullptr};
+  float b[4] = {0, 0, 0, 0}, k[4] = {0, 0, 0, 0};
   // Depth in metres of this row and the rows above and below: pixel u at index u + 1, index 0
   // and w + 1 the replicated border pixels; readable (any value) up to index w + 1 + kKernelPadPx.
   const float* zc = nullptr;
@@ -64,6 +81,7 @@ struct KernelOutput {
   int* beam = nullptr;        // per pixel (w + kKernelPadPx): the beam, set at candidates
   int* candidates = nullptr;  // the candidates' columns, increasing (w)
   int* work = nullptr;        // the kernel's working memory (w + 2 * kKernelPadPx)
+  KernelPoints* points = nullptr;  // nullptr: no points wanted
 };
 
 /// Returns the number of candidates.

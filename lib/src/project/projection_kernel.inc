@@ -6,6 +6,7 @@
 //     a frame) costs nothing more.
 //   Pass 2, the listed vectors, without a branch: the point on the scan plane, its arctangent and
 //     beam, and the binning's candidate test (nearer than the beam's k-th nearest before the row).
+//     With points wanted, the binned pixels' points in the laser frame too (compressed in order).
 //   Pass 3: the candidates' columns (rare once the beams fill).
 // The float operations on a pixel are those of the portable ProjectRow (projection.cpp) and of
 // FastAtan2 (projection.hpp), in their order and without FMA contraction (these files are compiled
@@ -15,7 +16,8 @@
 // beyond), iota (0, 1, ..., N-1); add, sub, mul, div, min, max, abs, neg (sign flip); lt, le,
 // gt, ge (ordered: false with NaN); and_, or_, andnot (a and not b), bits (lane i -> bit i),
 // first_n, from_bits; kInterleave (vectors per step of pass 2); sel (m ? a : b); cvtt (truncation); count (adds 1 to the lanes of m of an I);
-// sum (of an I's lanes); lookup (table[index] where m, any value elsewhere); storeu, storeu_i.
+// sum (of an I's lanes); lookup (table[index] where m, any value elsewhere); storeu, storeu_i;
+// compress (the lanes of m, in order, to dst[0..count): writes N floats; returns the count).
 
 namespace fusion::project::internal {
 namespace {
@@ -30,7 +32,7 @@ struct Count {
   static constexpr int value = P;
 };
 
-template <bool kAffine, bool kEdge>
+template <bool kAffine, bool kEdge, bool kPoints>
 int ProjectRowT(const KernelConstants& k, const KernelRow& row, KernelCounts* counts, const KernelOutput& out) {
   using F = V::F;
   using I = V::I;
@@ -101,8 +103,11 @@ int ProjectRowT(const KernelConstants& k, const KernelRow& row, KernelCounts* co
 
   // Pass 2. The list's lane bits become those of the candidates.
   {
-    const F tx = V::set1(k.tx), ty = V::set1(k.ty);
-    const float bx = row.b[0], kx = row.k[0], by = row.b[1], ky = row.k[1];
+    const F tx = V::set1(k.tx), ty = V::set1(k.ty), tz = V::set1(k.tz);
+    const float bx = row.b[0], kx = row.k[0], by = row.b[1], ky = row.k[1], bz = row.b[3], kz = row.k[3];
+    const float* const a_z = row.a[3];
+    KernelPoints* const pts = out.points;
+    if constexpr (kPoints) pts->n = 0;
     const F amin = V::set1(k.amin), inv_inc = V::set1(k.inv_inc), neg_half_inc = V::set1(-k.half_inc);
     const F fcount = V::set1(k.fcount), two_pi = V::set1(k.two_pi), half = V::set1(0.5f);
     I n_kept = V::zero_i();
@@ -113,14 +118,14 @@ int ProjectRowT(const KernelConstants& k, const KernelRow& row, KernelCounts* co
       constexpr int kP = decltype(count)::value;
       int u[kP];
       M in_band[kP];
-      F x[kP], y[kP];
+      F x[kP], y[kP], zs[kP], uf[kP];
       for (int p = 0; p < kP; ++p) {
         u[p] = list[2 * (j0 + p)];
         in_band[p] = V::from_bits(static_cast<unsigned>(list[2 * (j0 + p) + 1]));
-        const F z = V::load(zc + 1 + u[p]);
-        const F uf = kAffine ? V::add(V::set1(static_cast<float>(u[p])), V::iota()) : zero;
-        x[p] = V::add(V::mul(z, ray(a_x, bx, kx, u[p], uf, tail)), tx);
-        y[p] = V::add(V::mul(z, ray(a_y, by, ky, u[p], uf, tail)), ty);
+        zs[p] = V::load(zc + 1 + u[p]);
+        uf[p] = kAffine ? V::add(V::set1(static_cast<float>(u[p])), V::iota()) : zero;
+        x[p] = V::add(V::mul(zs[p], ray(a_x, bx, kx, u[p], uf[p], tail)), tx);
+        y[p] = V::add(V::mul(zs[p], ray(a_y, by, ky, u[p], uf[p], tail)), ty);
       }
       // FastAtan2(y, x), operation for operation.
       F fx[kP], fy[kP], a[kP], s[kP], r[kP];
@@ -157,6 +162,26 @@ int ProjectRowT(const KernelConstants& k, const KernelRow& row, KernelCounts* co
         V::storeu(out_r2 + u[p], r2);
         V::storeu_i(out_beam + u[p], beam);
         list[2 * (j0 + p) + 1] = static_cast<int>(V::bits(candidate));
+        if constexpr (kPoints) {
+          // The binned pixels' points, as the portable path makes them (z * ray + origin).
+          const F zl = V::add(V::mul(zs[p], ray(a_z, bz, kz, u[p], uf[p], tail)), tz);
+          if (pts->out_x != nullptr) {
+            F o[3];
+            for (int c = 0; c < 3; ++c)
+              o[c] = V::add(V::add(V::add(V::mul(V::set1(k.T[4 * c]), x[p]), V::mul(V::set1(k.T[4 * c + 1]), y[p])),
+                                   V::mul(V::set1(k.T[4 * c + 2]), zl)),
+                            V::set1(k.T[4 * c + 3]));
+            V::compress(pts->out_x + pts->n, kept, o[0]);
+            V::compress(pts->out_y + pts->n, kept, o[1]);
+            V::compress(pts->out_z + pts->n, kept, o[2]);
+          }
+          if (pts->x != nullptr) {
+            V::compress(pts->x + pts->n, kept, x[p]);
+            V::compress(pts->y + pts->n, kept, y[p]);
+            V::compress(pts->z + pts->n, kept, zl);
+          }
+          pts->n += static_cast<int>(__builtin_popcount(V::bits(kept)));
+        }
       }
     };
     // Only the last listed vector can be the row's partial one.
@@ -184,9 +209,15 @@ int ProjectRowT(const KernelConstants& k, const KernelRow& row, KernelCounts* co
 int FUSION_PROJECT_ROW_KERNEL(const KernelConstants& k, const KernelRow& row, KernelCounts* counts,
                               const KernelOutput& out) {
   const bool affine = row.a[0] == nullptr;
-  if (k.edge_on != 0)
-    return affine ? ProjectRowT<true, true>(k, row, counts, out) : ProjectRowT<false, true>(k, row, counts, out);
-  return affine ? ProjectRowT<true, false>(k, row, counts, out) : ProjectRowT<false, false>(k, row, counts, out);
+  auto run = [&](auto points) {
+    constexpr bool kPoints = decltype(points)::value;
+    if (k.edge_on != 0)
+      return affine ? ProjectRowT<true, true, kPoints>(k, row, counts, out)
+                    : ProjectRowT<false, true, kPoints>(k, row, counts, out);
+    return affine ? ProjectRowT<true, false, kPoints>(k, row, counts, out)
+                  : ProjectRowT<false, false, kPoints>(k, row, counts, out);
+  };
+  return out.points != nullptr ? run(Flag<true>()) : run(Flag<false>());
 }
 
 }  // namespace fusion::project::internal

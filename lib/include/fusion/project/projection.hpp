@@ -138,11 +138,15 @@ struct ProjectionStats {
   void Add(const ProjectionStats& o);
 };
 
-/// Optional per-point outputs of a frame (all in the laser frame, metres), for points that were
-/// binned (depth valid, not flying, inside the height band and the grid). Appended to.
+/// Optional per-point outputs of a frame (metres), for points that were binned (depth valid, not
+/// flying, inside the height band and the grid), in the order of their pixels. Appended to.
 struct ProjectionPoints {
-  Points3f* cloud_laser = nullptr;            ///< 3D points
+  Points3f* cloud_laser = nullptr;             ///< 3D points in the laser frame
   std::vector<Vec2f>* planar_laser = nullptr;  ///< the same points dropped onto the scan plane
+  /// The same points mapped into another frame (e.g. the map) by T_out_laser, exactly as
+  /// `T_out_laser * p` maps the cloud_laser point p (bit for bit): one pass over the frame.
+  Points3f* cloud_out = nullptr;
+  Eigen::Isometry3f T_out_laser = Eigen::Isometry3f::Identity();
 };
 
 /// Per-beam state across the frames of one scan instant (several cameras): the min_support_px
@@ -188,7 +192,10 @@ bool ProjectionKernelAvailable(ProjectionKernel kernel);
 /// Working memory of AccumulateDepthFrame, reused between calls (grown on first use).
 struct ProjectionScratch {
   std::vector<float> depth_rows;  ///< three padded rows of depth in metres
-  std::vector<float> x, y;        ///< per pixel of a row: the point in the laser frame (m)
+  std::vector<float> x,
+      y;                 ///< per pixel of a row: the point in the laser frame (m); kernels: the row's points
+  std::vector<float> z;  ///< kernels: the row's points' laser z (m)
+  std::vector<float> out_x, out_y, out_z;  ///< kernels: the row's points in ProjectionPoints' out frame (m)
   std::vector<std::int32_t>
       pre;  ///< per pixel of a row: valid, not flying, in the height band (kernels: their work)
   std::vector<float> r2;          ///< per pixel of a row: squared planar range, inf if dropped
