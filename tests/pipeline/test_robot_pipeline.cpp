@@ -378,3 +378,47 @@ TEST(RobotPipeline, AFrameInsertedOnArrivalGoesIntoTheCostmapAStaticMapRebuilds)
   posed.OnScan(rig.Scan(2040), rig.T_base_laser, pose, plan::Velocity{}, false);
   EXPECT_EQ(CameraLogOdds(posed, wall_point), after);
 }
+
+// AddDepth in two steps: a prepared frame changes nothing until it is committed (dropped
+// uncommitted, nothing happened and the camera takes frames again); two cameras prepared on two
+// threads and committed in order give the costmap and camera_scan of AddDepth in that order.
+TEST(RobotPipeline, PreparedFramesChangeNothingUntilCommittedAndCommitInOrderAsAddDepth) {
+  fp::PipelineOptions options;
+  options.costmap.window_m = 8.0;
+  const WallRig rig;
+  Isometry3 T_base_left = rig.T_base_cam;  // a second camera 20 degrees to the left
+  T_base_left.linear() =
+      Eigen::AngleAxisd(DegToRad(20.0), Vec3::UnitZ()).toRotationMatrix() * rig.T_base_cam.linear();
+  fp::RobotPipeline added(options), prepared(options);
+  for (fp::RobotPipeline* p : {&added, &prepared}) {
+    p->AddCamera("front", rig.cam, 0.001, rig.T_base_cam, rig.T_base_laser);
+    p->AddCamera("left", rig.cam, 0.001, T_base_left, rig.T_base_laser);
+    p->OnScan(rig.Scan(1000), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
+  }
+  const Vec2 wall_point(kWallX + 0.02, 0.0);
+  const std::int16_t prior = CameraLogOdds(prepared, wall_point);
+  {
+    fp::RobotPipeline::PreparedDepth dropped = prepared.PrepareDepth(0, 1500, rig.depth, Pose2{});
+    EXPECT_EQ(CameraLogOdds(prepared, wall_point), prior);  // not in the costmap before the commit
+  }
+  EXPECT_EQ(prepared.OnScan(rig.Scan(1600), rig.T_base_laser, Pose2{}, plan::Velocity{}, false).cameras_used,
+            0);
+  EXPECT_EQ(CameraLogOdds(prepared, wall_point), prior);
+
+  added.AddDepth(0, 2000, rig.depth, Pose2{});
+  added.AddDepth(1, 2000, rig.depth, Pose2{});
+  std::optional<fp::RobotPipeline::PreparedDepth> left;
+  std::thread other([&] { left = prepared.PrepareDepth(1, 2000, rig.depth, Pose2{}); });
+  fp::RobotPipeline::PreparedDepth front = prepared.PrepareDepth(0, 2000, rig.depth, Pose2{});
+  other.join();
+  EXPECT_TRUE(prepared.CommitDepth(std::move(front)).in_costmap);
+  EXPECT_TRUE(prepared.CommitDepth(std::move(*left)).in_costmap);
+  EXPECT_GT(CameraLogOdds(prepared, wall_point), prior);
+  EXPECT_EQ(prepared.costmap()->camera().log_odds_centi.cells,
+            added.costmap()->camera().log_odds_centi.cells);
+  const fp::ScanTick a = added.OnScan(rig.Scan(2020), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
+  const fp::ScanTick b = prepared.OnScan(rig.Scan(2020), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
+  EXPECT_EQ(a.cameras_used, 2);
+  EXPECT_EQ(b.cameras_used, 2);
+  EXPECT_EQ(a.camera_scan.ranges_m, b.camera_scan.ranges_m);
+}

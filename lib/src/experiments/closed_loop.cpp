@@ -402,31 +402,46 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
     }
     if (depth_s.Due(t)) {
       tm.motion_s += Since(tic);
-      // Every camera's frame of this instant, camera i + 1's rendered (render_depth_ahead) while
-      // camera i's goes through the robot's pipeline; each camera draws only from its own
-      // generator, so the images do not depend on which thread rendered them.
+      // Every camera's frame of this instant, rendered and prepared by the robot's pipeline
+      // (projection, costmap evidence: RobotPipeline::PrepareDepth), the other cameras' on the
+      // second thread (render_depth_ahead) while camera 0's is done here; committed into the
+      // costmap here in camera order, as AddDepth in that order would. Each camera draws only
+      // from its own generator, so nothing depends on which thread did what.
+      using Prepared = pipeline::RobotPipeline::PreparedDepth;
+      std::vector<std::optional<Prepared>> prepared(cameras.size());
       auto render = [&](size_t i) {
         DepthSensor& cam = cameras[i];
         depth_images[i] = RenderDepth(world, t, cam.render_rays, pose.to3d() * cam.T_base_cam, cam.depth_scale,
                                       depth_noise, cam.rng);
       };
-      tbb::task_group ahead;  // declared after what its task uses: destroyed (and waited for) first
-      if (!cameras.empty()) render(0);
-      for (size_t i = 0; i < cameras.size(); ++i) {
-        if (i > 0) {
-          if (options.render_depth_ahead) {
-            ahead.wait();
-          } else {
+      auto prepare = [&](size_t i) {
+        if (cameras[i].pipeline_index)
+          prepared[i] = robot.PrepareDepth(*cameras[i].pipeline_index, t, DepthMat(depth_images[i]), pose);
+      };
+      // Declared after what their tasks use: destroyed (and waited for) first.
+      std::vector<std::unique_ptr<tbb::task_group>> ahead;
+      if (options.render_depth_ahead)
+        for (size_t i = 1; i < cameras.size(); ++i) {
+          ahead.push_back(std::make_unique<tbb::task_group>());
+          ahead.back()->run([&render, &prepare, i] {
             render(i);
-          }
+            prepare(i);
+          });
         }
-        tm.render_depth_s += Since(tic);
-        if (options.render_depth_ahead && i + 1 < cameras.size()) ahead.run([&render, i] { render(i + 1); });
-        const DepthImage& image = depth_images[i];
-        obs.OnDepth(cameras[i].name, t, image);
+      for (size_t i = 0; i < cameras.size(); ++i) {
+        if (i == 0 || !options.render_depth_ahead) {
+          render(i);
+          tm.render_depth_s += Since(tic);
+          prepare(i);
+          tm.project_s += Since(tic);
+        } else {
+          ahead[i - 1]->wait();
+          tm.render_depth_s += Since(tic);
+        }
+        obs.OnDepth(cameras[i].name, t, depth_images[i]);
         tm.observers_s += Since(tic);
         // The robot's pipeline: the frame as it arrives, with the pose of its instant.
-        if (cameras[i].pipeline_index) robot.AddDepth(*cameras[i].pipeline_index, t, DepthMat(image), pose);
+        if (prepared[i]) robot.CommitDepth(std::move(*prepared[i]));
         tm.project_s += Since(tic);
       }
       ++result.depth_frames;

@@ -233,20 +233,40 @@ costmap::CameraObservation CameraEvidence(const project::CameraRays& rays, const
 
 }  // namespace
 
+struct RobotPipeline::PreparedDepth::State {
+  Camera* camera = nullptr;
+  std::unique_lock<std::mutex> arrival;  // the camera's arrival_mutex, held until committed
+  DepthArrival result;
+  Camera::Frame frame;
+  std::optional<costmap::CostmapUpdateInput> input;  // the frame's evidence, if it goes in now
+};
+
+RobotPipeline::PreparedDepth::PreparedDepth(std::unique_ptr<State> state) : state_(std::move(state)) {}
+RobotPipeline::PreparedDepth::PreparedDepth(PreparedDepth&&) noexcept = default;
+RobotPipeline::PreparedDepth& RobotPipeline::PreparedDepth::operator=(PreparedDepth&&) noexcept = default;
+RobotPipeline::PreparedDepth::~PreparedDepth() = default;
+
 DepthArrival RobotPipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
                                      const std::optional<Pose2>& pose_map_base) {
+  return CommitDepth(PrepareDepth(camera, t_ns, depth16, pose_map_base));
+}
+
+RobotPipeline::PreparedDepth RobotPipeline::PrepareDepth(std::size_t camera, TimeNs t_ns,
+                                                         const cv::Mat& depth16,
+                                                         const std::optional<Pose2>& pose_map_base) {
   Camera& c = *CameraAt(camera);
   FUSION_CHECK(depth16.type() == CV_16UC1 && depth16.cols == c.model.width && depth16.rows == c.model.height,
                "depth frame of the wrong type or size for " + c.name);
-  DepthArrival arrival_result;
-  const std::lock_guard<std::mutex> arrival(c.arrival_mutex);
+  auto st = std::make_unique<PreparedDepth::State>();
+  st->camera = &c;
+  st->arrival = std::unique_lock<std::mutex>(c.arrival_mutex);
   {
     const std::lock_guard<std::mutex> lock(c.state_mutex);
     if (!c.frames.empty() && t_ns <= c.frames.back().t_ns)
-      return arrival_result;  // out of order: keep the newest
+      return PreparedDepth(std::move(st));  // out of order: keep the newest
   }
-  arrival_result.kept = true;
-  Camera::Frame frame;
+  st->result.kept = true;
+  Camera::Frame& frame = st->frame;
   frame.t_ns = t_ns;
   frame.depth = depth16;
   const DepthImageView view = ViewOf(frame.depth, c.depth_scale);
@@ -257,36 +277,44 @@ DepthArrival RobotPipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::
     std::shared_ptr<Points3f> band = BandBuffer(&c.band_pool);
     frame.projection = ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, band.get(),
                                     Eigen::Isometry3f::Identity(), nullptr);
-    arrival_result.band_points = band->size();
+    st->result.band_points = band->size();
     frame.band_laser = std::move(band);
   } else if (grid) {
     // Its band points straight into the map frame (the laser frame's copy is not kept: a scan
-    // that needs them again, after SetStaticMap, projects the frame anew).
+    // that needs them again, after SetStaticMap, projects the frame anew). The evidence is made
+    // outside the costmap's lock; only the insertion holds it.
     const Isometry3 T_map_base = pose_map_base->to3d();
     c.band_map.clear();
     frame.projection = ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, nullptr,
                                     MapFromLaser(c.rays, T_map_base), &c.band_map);
-    arrival_result.band_points = c.band_map.size();
-    {
-      // The evidence is made outside the costmap's lock; only the insertion holds it.
-      costmap::CostmapUpdateInput input;
-      input.pose_map_base = *pose_map_base;
-      input.cameras.push_back(CameraEvidence(c.rays, view, &c.band_map, T_map_base, c.T_base_cam,
-                                             c.footprint_fov_rad, options_.cloud_stride_px,
-                                             options_.projection.range_min_m, &c.evidence_map));
-      const std::lock_guard<std::mutex> lock(costmap_mutex_);
-      EnsureCostmapLocked(*pose_map_base);
-      costmap_->Update(input);
-      frame.in_costmap = true;
-      arrival_result.in_costmap = true;
-    }
+    st->result.band_points = c.band_map.size();
+    st->input.emplace();
+    st->input->pose_map_base = *pose_map_base;
+    st->input->cameras.push_back(CameraEvidence(c.rays, view, &c.band_map, T_map_base, c.T_base_cam,
+                                                c.footprint_fov_rad, options_.cloud_stride_px,
+                                                options_.projection.range_min_m, &c.evidence_map));
+  }
+  return PreparedDepth(std::move(st));
+}
+
+DepthArrival RobotPipeline::CommitDepth(PreparedDepth prepared) {
+  FUSION_CHECK(prepared.state_ != nullptr, "CommitDepth: a PreparedDepth moved from");
+  PreparedDepth::State& st = *prepared.state_;
+  if (!st.result.kept) return st.result;
+  Camera& c = *st.camera;
+  if (st.input) {
+    const std::lock_guard<std::mutex> lock(costmap_mutex_);
+    EnsureCostmapLocked(st.input->pose_map_base);
+    costmap_->Update(*st.input);
+    st.frame.in_costmap = true;
+    st.result.in_costmap = true;
   }
   // Published only now, whole: a scan sees a frame with its projection (or none) and knows
   // whether it is in the costmap.
   const std::lock_guard<std::mutex> lock(c.state_mutex);
-  c.frames.push_back(std::move(frame));
+  c.frames.push_back(std::move(st.frame));
   while (c.frames.size() > kFramesKept) c.frames.pop_front();
-  return arrival_result;
+  return st.result;
 }
 
 void RobotPipeline::EnsureCostmapLocked(const Pose2& pose_map_base) {

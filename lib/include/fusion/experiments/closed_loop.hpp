@@ -107,9 +107,10 @@ struct ClosedLoopOptions {
   /// DecimateDepthSensors); the stereo noise is scaled so that it stays the full-resolution
   /// sensor's (its disparity error is in full-resolution pixels). 1 = as in the rig.
   int depth_decimation = 1;
-  /// Render each depth camera's frame on a second thread while the previous camera's frame of the
-  /// same instant is projected and logged (the projection is single-threaded: on 2 cores this
-  /// hides the rendering of all cameras but the first). Results are bit-identical either way.
+  /// Render every depth camera's frame but the first, and prepare it in the robot's pipeline
+  /// (RobotPipeline::PrepareDepth: projection, costmap evidence), on a second thread while the
+  /// first camera's is rendered, prepared and committed on the loop's thread; the frames are
+  /// committed into the costmap in camera order either way, so results are bit-identical.
   bool render_depth_ahead = true;
   ScanOptions scan;                  ///< the LiDAR model (its beams must match the rig's laser)
   DepthNoiseOptions depth;           ///< the depth model of every depth camera

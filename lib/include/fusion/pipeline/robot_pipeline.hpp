@@ -142,6 +142,30 @@ class RobotPipeline {
   DepthArrival AddDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
                         const std::optional<Pose2>& pose_map_base = std::nullopt);
 
+  /// AddDepth in two steps, for callers that overlap their cameras (the simulator renders and
+  /// prepares one camera's frame on its second core while another camera's is committed):
+  /// PrepareDepth does the frame's own work (the projection onto the beam grid and, with a
+  /// pose, its costmap evidence) and holds the camera's arrival until CommitDepth puts the frame
+  /// into the costmap and publishes it (or the PreparedDepth is destroyed: nothing happened).
+  /// AddDepth is CommitDepth(PrepareDepth(...)). PrepareDepth of different cameras may run
+  /// concurrently with each other and with the other calls; committing them in a fixed order,
+  /// with no scan between a prepare and its commit, gives what AddDepth in that order gives.
+  class PreparedDepth {
+   public:
+    PreparedDepth(PreparedDepth&&) noexcept;
+    PreparedDepth& operator=(PreparedDepth&&) noexcept;
+    ~PreparedDepth();
+
+   private:
+    friend class RobotPipeline;
+    struct State;
+    explicit PreparedDepth(std::unique_ptr<State> state);
+    std::unique_ptr<State> state_;
+  };
+  PreparedDepth PrepareDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
+                             const std::optional<Pose2>& pose_map_base = std::nullopt);
+  DepthArrival CommitDepth(PreparedDepth prepared);
+
   /// A scan of another laser than the control one (T_base_laser of its own): it updates the
   /// LiDAR layer only (no camera_scan, no plan), so a robot with several lasers gets one costmap.
   costmap::CostmapUpdateSummary AddScan(const io::ScanRecord& scan, const Isometry3& T_base_laser,
