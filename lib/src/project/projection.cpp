@@ -587,10 +587,11 @@ ProjectionStats AccumulateDepthFrame(const CameraRays& rays, const DepthImageVie
         // The kernel made the row's points (every binned pixel, in column order).
         const int n = kernel_points.n;
         const float *px = kernel_points.x, *py = kernel_points.y, *pz = kernel_points.z;
-        auto append = [n](const float* x, const float* y, const float* z, Points3f* cloud) {
+        auto append = [n, path](const float* x, const float* y, const float* z, Points3f* cloud) {
           const size_t at = cloud->size();
           cloud->resize(at + static_cast<size_t>(n));
           float* out = (*cloud)[at].data();
+          if (path == RowPath::kAvx512) return internal::InterleaveXyzAvx512(x, y, z, n, out);
           for (int i = 0; i < n; ++i) {
             out[3 * i] = x[i];
             out[3 * i + 1] = y[i];

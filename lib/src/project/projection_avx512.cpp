@@ -71,6 +71,38 @@ struct V {
 }  // namespace
 }  // namespace fusion::project::internal
 
+namespace fusion::project::internal {
+
+void InterleaveXyzAvx512(const float* x, const float* y, const float* z, int n, float* out) {
+  // Output vector k holds the floats 16 k .. 16 k + 15 of 16 triples: float f is component f % 3
+  // of point f / 3. First x and y by index (z's slots left), then z into its slots.
+  alignas(64) int first[3][16], second[3][16];
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 16; ++j) {
+      const int f = 16 * k + j, point = f / 3, comp = f % 3;
+      first[k][j] = comp == 0 ? point : comp == 1 ? 16 + point : 0;
+      second[k][j] = comp == 2 ? 16 + point : j;
+    }
+  __m512i i1[3], i2[3];
+  for (int k = 0; k < 3; ++k) {
+    i1[k] = _mm512_load_si512(first[k]);
+    i2[k] = _mm512_load_si512(second[k]);
+  }
+  int i = 0;
+  for (; i + 16 <= n; i += 16, out += 48) {
+    const __m512 vx = _mm512_loadu_ps(x + i), vy = _mm512_loadu_ps(y + i), vz = _mm512_loadu_ps(z + i);
+    for (int k = 0; k < 3; ++k)
+      _mm512_storeu_ps(out + 16 * k, _mm512_permutex2var_ps(_mm512_permutex2var_ps(vx, i1[k], vy), i2[k], vz));
+  }
+  for (; i < n; ++i, out += 3) {
+    out[0] = x[i];
+    out[1] = y[i];
+    out[2] = z[i];
+  }
+}
+
+}  // namespace fusion::project::internal
+
 // Defines ProjectRowAvx512 with V.
 #define FUSION_PROJECT_ROW_KERNEL ProjectRowAvx512
 #include "project/projection_kernel.inc"

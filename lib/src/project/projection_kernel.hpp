@@ -90,4 +90,7 @@ int ProjectRowAvx512(const KernelConstants& k, const KernelRow& row, KernelCount
 int ProjectRowAvx2(const KernelConstants& k, const KernelRow& row, KernelCounts* counts,
                    const KernelOutput& out);
 
+/// out[3 i + c] = (x, y, z)[c][i] for i < n: a row's points (KernelPoints) as xyz triples.
+void InterleaveXyzAvx512(const float* x, const float* y, const float* z, int n, float* out);
+
 }  // namespace fusion::project::internal
