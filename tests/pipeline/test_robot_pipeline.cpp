@@ -389,8 +389,8 @@ TEST(RobotPipeline, PreparedFramesChangeNothingUntilCommittedAndCommitInOrderAsA
   Isometry3 T_base_left = rig.T_base_cam;  // a second camera 20 degrees to the left
   T_base_left.linear() =
       Eigen::AngleAxisd(DegToRad(20.0), Vec3::UnitZ()).toRotationMatrix() * rig.T_base_cam.linear();
-  fp::RobotPipeline added(options), prepared(options);
-  for (fp::RobotPipeline* p : {&added, &prepared}) {
+  fp::RobotPipeline added(options), prepared(options), together(options);
+  for (fp::RobotPipeline* p : {&added, &prepared, &together}) {
     p->AddCamera("front", rig.cam, 0.001, rig.T_base_cam, rig.T_base_laser);
     p->AddCamera("left", rig.cam, 0.001, T_base_left, rig.T_base_laser);
     p->OnScan(rig.Scan(1000), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
@@ -416,6 +416,18 @@ TEST(RobotPipeline, PreparedFramesChangeNothingUntilCommittedAndCommitInOrderAsA
   EXPECT_GT(CameraLogOdds(prepared, wall_point), prior);
   EXPECT_EQ(prepared.costmap()->camera().log_odds_centi.cells,
             added.costmap()->camera().log_odds_centi.cells);
+  // Both in one commit: one costmap update, the same layers.
+  {
+    std::vector<fp::RobotPipeline::PreparedDepth> both;
+    both.push_back(together.PrepareDepth(0, 2000, rig.depth, Pose2{}));
+    both.push_back(together.PrepareDepth(1, 2000, rig.depth, Pose2{}));
+    const std::vector<fp::DepthArrival> arrivals = together.CommitDepth(std::move(both));
+    ASSERT_EQ(arrivals.size(), 2u);
+    EXPECT_TRUE(arrivals[0].in_costmap && arrivals[1].in_costmap);
+  }
+  EXPECT_EQ(together.costmap()->camera().log_odds_centi.cells,
+            added.costmap()->camera().log_odds_centi.cells);
+  EXPECT_EQ(together.FusedGrid().data, added.FusedGrid().data);
   const fp::ScanTick a = added.OnScan(rig.Scan(2020), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
   const fp::ScanTick b = prepared.OnScan(rig.Scan(2020), rig.T_base_laser, Pose2{}, plan::Velocity{}, false);
   EXPECT_EQ(a.cameras_used, 2);

@@ -5,11 +5,12 @@
 #include <cstring>
 #include <limits>
 #include <string>
-#include <thread>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
+
+#include <tbb/task_group.h>
 
 #include "costmap/raytrace.hpp"
 #include "fusion/core/error.hpp"
@@ -918,11 +919,12 @@ CostmapUpdateSummary LayeredCostmap::Update(const CostmapUpdateInput& input) {
       GatherCameraEvidence(input.cameras[k], co, g, options_.point_loop_isa, &camera_scratch_[k]);
   };
   if (n_threads > 1) {
-    std::vector<std::thread> workers;
-    workers.reserve(n_threads - 1);
-    for (std::size_t t = 1; t < n_threads; ++t) workers.emplace_back(gather, t);
+    // Tasks of the process's TBB pool (no thread started per update; a caller that runs its own
+    // TBB tasks shares the pool's threads with them instead of competing for the cores).
+    tbb::task_group workers;
+    for (std::size_t t = 1; t < n_threads; ++t) workers.run([&gather, t] { gather(t); });
     gather(0);
-    for (std::thread& w : workers) w.join();
+    workers.wait();
   } else {
     gather(0);
   }

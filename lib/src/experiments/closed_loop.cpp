@@ -267,7 +267,10 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
   std::mt19937_64 scan_rng = RngFor(options.seed, laser);
 
   // ---- The robot: its pipeline (fusion::pipeline, exactly what fusion_node runs) -------------
-  pipeline::RobotPipeline robot(options.RobotPipelineOptions(world));
+  pipeline::PipelineOptions robot_options = options.RobotPipelineOptions(world);
+  // The cameras' points of an instant gathered side by side (the result is the same).
+  if (options.render_depth_ahead) robot_options.costmap.camera_threads = 2;
+  pipeline::RobotPipeline robot(robot_options);
   if (options.static_map) robot.SetStaticMap(*options.static_map);
   robot.SetGoal(world.goal);
   const plan::NavigatorOptions& nav_options = robot.options().navigator;
@@ -440,10 +443,14 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
         }
         obs.OnDepth(cameras[i].name, t, depth_images[i]);
         tm.observers_s += Since(tic);
-        // The robot's pipeline: the frame as it arrives, with the pose of its instant.
-        if (prepared[i]) robot.CommitDepth(std::move(*prepared[i]));
-        tm.project_s += Since(tic);
       }
+      // The robot's pipeline: the frames as they arrive, with the pose of their instant (one
+      // costmap update, the cameras' points gathered side by side).
+      std::vector<Prepared> frames;
+      for (std::optional<Prepared>& p : prepared)
+        if (p) frames.push_back(std::move(*p));
+      robot.CommitDepth(std::move(frames));
+      tm.project_s += Since(tic);
       ++result.depth_frames;
       depth_s.Advance();
     }

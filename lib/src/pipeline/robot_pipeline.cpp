@@ -298,23 +298,59 @@ RobotPipeline::PreparedDepth RobotPipeline::PrepareDepth(std::size_t camera, Tim
 }
 
 DepthArrival RobotPipeline::CommitDepth(PreparedDepth prepared) {
-  FUSION_CHECK(prepared.state_ != nullptr, "CommitDepth: a PreparedDepth moved from");
-  PreparedDepth::State& st = *prepared.state_;
-  if (!st.result.kept) return st.result;
-  Camera& c = *st.camera;
-  if (st.input) {
+  std::vector<PreparedDepth> one;
+  one.push_back(std::move(prepared));
+  return CommitDepth(std::move(one)).front();
+}
+
+std::vector<DepthArrival> RobotPipeline::CommitDepth(std::vector<PreparedDepth> prepared) {
+  for (const PreparedDepth& p : prepared)
+    FUSION_CHECK(p.state_ != nullptr, "CommitDepth: a PreparedDepth moved from");
+  // The costmap: runs of frames with evidence at one pose in one update each. An update applies
+  // its cameras one after the other, each as its own observation; the window moves once for the
+  // pose and the fused layer is a function of the layers, so that is what updates one by one do.
+  {
     const std::lock_guard<std::mutex> lock(costmap_mutex_);
-    EnsureCostmapLocked(st.input->pose_map_base);
-    costmap_->Update(*st.input);
-    st.frame.in_costmap = true;
-    st.result.in_costmap = true;
+    std::size_t i = 0;
+    while (i < prepared.size()) {
+      PreparedDepth::State& first = *prepared[i].state_;
+      if (!first.result.kept || !first.input) {
+        ++i;
+        continue;
+      }
+      costmap::CostmapUpdateInput input = std::move(*first.input);
+      std::vector<PreparedDepth::State*> in_update{&first};
+      for (++i; i < prepared.size(); ++i) {
+        PreparedDepth::State& next = *prepared[i].state_;
+        if (!next.result.kept) continue;
+        if (!next.input || !(next.input->pose_map_base.x == input.pose_map_base.x &&
+                             next.input->pose_map_base.y == input.pose_map_base.y &&
+                             next.input->pose_map_base.theta == input.pose_map_base.theta))
+          break;
+        for (costmap::CameraObservation& obs : next.input->cameras) input.cameras.push_back(std::move(obs));
+        in_update.push_back(&next);
+      }
+      EnsureCostmapLocked(input.pose_map_base);
+      costmap_->Update(input);
+      for (PreparedDepth::State* st : in_update) {
+        st->frame.in_costmap = true;
+        st->result.in_costmap = true;
+      }
+    }
   }
   // Published only now, whole: a scan sees a frame with its projection (or none) and knows
   // whether it is in the costmap.
-  const std::lock_guard<std::mutex> lock(c.state_mutex);
-  c.frames.push_back(std::move(st.frame));
-  while (c.frames.size() > kFramesKept) c.frames.pop_front();
-  return st.result;
+  std::vector<DepthArrival> results;
+  for (PreparedDepth& p : prepared) {
+    PreparedDepth::State& st = *p.state_;
+    results.push_back(st.result);
+    if (!st.result.kept) continue;
+    Camera& c = *st.camera;
+    const std::lock_guard<std::mutex> lock(c.state_mutex);
+    c.frames.push_back(std::move(st.frame));
+    while (c.frames.size() > kFramesKept) c.frames.pop_front();
+  }
+  return results;
 }
 
 void RobotPipeline::EnsureCostmapLocked(const Pose2& pose_map_base) {

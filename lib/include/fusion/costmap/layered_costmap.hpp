@@ -114,10 +114,11 @@ struct LayeredCostmapOptions {
   int static_occupied_percent = 50;  ///< a map cell with occupancy >= this percent is a static obstacle
   double window_m = 20.0;      ///< metres; side of the rolling window
   bool rolling = false;        ///< with a static map: false = map-sized grid, true = window in the map frame
-  /// Threads gathering the cameras' points (one camera per thread; 1 = the caller's thread only).
-  /// The result is the same for any count (tested). On the paper's robot (2 cameras, 2 idle cores)
-  /// 2 runs the two cameras' point loops side by side; on a loaded machine it only adds the
-  /// threads' start-up (bench/README.md). A std::thread per extra camera per update.
+  /// Threads gathering the cameras' points of one update (one camera per thread; 1 = the
+  /// caller's thread only). The result is the same for any count (tested). On the paper's robot
+  /// (2 cameras, 2 idle cores) 2 runs the two cameras' point loops side by side; on a loaded
+  /// machine it gains nothing (bench/README.md). The extra threads are tasks of the process's
+  /// TBB pool.
   int camera_threads = 1;
   /// Instruction set of the camera points' loop (x86-64 GCC builds; checked at run time): kWidest
   /// uses AVX-512 or AVX2 where the CPU has them, kAvx2 at most AVX2, kPortable the SSE2 loop.

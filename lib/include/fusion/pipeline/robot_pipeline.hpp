@@ -165,6 +165,10 @@ class RobotPipeline {
   PreparedDepth PrepareDepth(std::size_t camera, TimeNs t_ns, const cv::Mat& depth16,
                              const std::optional<Pose2>& pose_map_base = std::nullopt);
   DepthArrival CommitDepth(PreparedDepth prepared);
+  /// Several prepared frames (of different cameras) committed as CommitDepth one by one in this
+  /// order would, with the same result; those taken at one pose go into the costmap in one
+  /// update, which gathers their points on costmap.camera_threads threads side by side.
+  std::vector<DepthArrival> CommitDepth(std::vector<PreparedDepth> prepared);
 
   /// A scan of another laser than the control one (T_base_laser of its own): it updates the
   /// LiDAR layer only (no camera_scan, no plan), so a robot with several lasers gets one costmap.
