@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "fusion/core/error.hpp"
 #include "fusion/plan/dwa.hpp"
+#include "plan/dwa_batch.hpp"  // lib/src: the batched roll-outs
 #include "plan/naive_dwa.hpp"
 
 namespace fusion::plan {
@@ -538,6 +540,92 @@ TEST(Naive, DistanceFieldDwaChoosesTheSameVelocityAsThePerObstacleDwa) {
   }
   EXPECT_EQ(compared, 12);
   EXPECT_GE(found, 10);
+}
+
+}  // namespace
+}  // namespace fusion::plan
+
+namespace fusion::plan {
+namespace {
+
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// RunDwa's batched roll-outs of a circle (8 samples at once with AVX-512, dwa_batch.cpp) give
+// every sample exactly what EvaluateTrajectory gives it alone: the distances, the terms and the
+// final pose, bit for bit. Starts in the open, inside the contact margin of a box (the "no pose
+// closer than the start" rule), next to the grid's edge (roll-outs leave the grid), with the
+// exact arc and Euler integration, the window straddling omega = 0 and a sample count that is
+// not a multiple of 8.
+TEST(Dwa, BatchedRollOutsEqualEvaluateTrajectoryBitForBit) {
+  PlanningGrid g = MakeEmptyGrid(6.0, 5.0, kRes, Vec2(-3.0, -2.5));
+  g.AddBox({0.6, -0.3}, {0.9, 0.4});
+  g.AddBox({-1.2, 0.8}, {-0.4, 1.1});
+  g.AddDisc({0.3, -1.0}, 0.15);
+  g.AddDisc({-0.8, -0.9}, 0.05);  // a leg
+  g.UpdateDistance();
+  const FootprintModel fp(DwaOptions{}.footprint, kRes);
+  ASSERT_TRUE(fp.footprint().IsCircle());
+  struct Case {
+    Pose2 start;
+    Velocity current;
+  };
+  const Case cases[] = {
+      {{0.0, 0.0, 0.3}, {0.3, 0.2}},
+      {{0.36, 0.05, 0.1}, {0.1, -0.3}},  // 0.04 m from the box: inside the 0.05 m margin
+      {{2.6, 2.1, 0.8}, {0.4, 0.5}},     // near the grid's corner: roll-outs leave it
+      {{-0.4, -0.9, -2.0}, {0.2, 1.0}},
+  };
+  int compared = 0, in_contact = 0, inside_margin = 0;
+  for (const Integration integration : {Integration::kExactArc, Integration::kEuler}) {
+    for (const Case& c : cases) {
+      DwaOptions o;
+      o.accel_v_mps2 = 3.0;  // a wide window: roll-outs reach the obstacles
+      o.accel_omega_radps2 = 15.0;
+      o.v_samples = 7;
+      o.omega_samples = 13;  // 91 samples: 11 blocks of 8 and 3
+      o.integration = integration;
+      DwaInput in;
+      in.pose_map = c.start;
+      in.current = c.current;
+      in.target_map = {2.0, 1.0};
+      in.grid = g.View();
+      in.keep_samples = true;
+      const DwaResult r = RunDwa(o, fp, in);
+      ASSERT_EQ(r.samples.size(), 91u);
+      if (fp.Clearance(in.grid, c.start, o.r_m) <= o.contact_margin_m) ++inside_margin;
+      for (const DwaSample& s : r.samples) {
+        const TrajectoryEvaluation e = EvaluateTrajectory(in.grid, fp, o, in.pose_map, s.u);
+        ASSERT_TRUE(SameBits(s.dis_m, e.dis_m))
+            << s.u.v_mps << ", " << s.u.omega_radps << ": " << s.dis_m << " vs " << e.dis_m;
+        ASSERT_TRUE(SameBits(s.d_o_m, e.d_o_m))
+            << s.u.v_mps << ", " << s.u.omega_radps << ": " << s.d_o_m << " vs " << e.d_o_m;
+        ASSERT_TRUE(SameBits(s.heading, HeadingTerm(e.final_pose, in.target_map)))
+            << s.u.v_mps << ", " << s.u.omega_radps;
+        ASSERT_EQ(s.admissible, IsAdmissible(o, s.u, e.dis_m, e.angle_to_contact_rad));
+        in_contact += e.collides();
+        ++compared;
+      }
+      // The batch itself (what RunDwa used on this CPU): the turn to contact and the final pose too.
+      if (internal::BatchedRollOutsAvailable()) {
+        std::vector<Velocity> us;
+        for (const DwaSample& s : r.samples) us.push_back(s.u);
+        const internal::CircleRollOuts ro = internal::MakeCircleRollOuts(o, fp, in.grid, in.pose_map);
+        std::vector<TrajectoryEvaluation> batch(us.size());
+        internal::EvaluateCircleTrajectories(ro, us.data(), static_cast<int>(us.size()), batch.data());
+        for (size_t i = 0; i < us.size(); ++i) {
+          const TrajectoryEvaluation e = EvaluateTrajectory(in.grid, fp, o, in.pose_map, us[i]);
+          ASSERT_TRUE(SameBits(batch[i].angle_to_contact_rad, e.angle_to_contact_rad)) << i;
+          ASSERT_TRUE(SameBits(batch[i].final_pose.x, e.final_pose.x)) << i;
+          ASSERT_TRUE(SameBits(batch[i].final_pose.y, e.final_pose.y)) << i;
+          ASSERT_TRUE(SameBits(batch[i].final_pose.theta, e.final_pose.theta)) << i;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(compared, 2 * 4 * 91);
+  EXPECT_GT(in_contact, 50);             // the comparison covers contacts ...
+  EXPECT_LT(in_contact, compared - 50);  // ... and free roll-outs
+  EXPECT_EQ(inside_margin, 2);           // and the start inside the margin (both integrations)
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "fusion/core/error.hpp"
+#include "plan/dwa_batch.hpp"
 #include "prediction_internal.hpp"
 
 namespace fusion::plan {
@@ -526,6 +527,23 @@ double HeadingTerm(const Pose2& final_pose, const Vec2& target_map) {
   return 1.0 - theta / kPi;
 }
 
+namespace internal {
+CircleRollOuts MakeCircleRollOuts(const DwaOptions& o, const FootprintModel& fp, const GridView& grid,
+                                  const Pose2& start) {
+  CircleRollOuts ro;
+  ro.grid = &grid;
+  ro.radius_m = fp.footprint().radius_m;
+  ro.sim_step_s = o.sim_step_s;
+  ro.steps = o.Steps();
+  ro.integration = o.integration;
+  ro.contact_margin_m = o.contact_margin_m;
+  ro.start = start;
+  ro.start_clearance_m =
+      ClearanceAt(grid, fp, start.x, start.y, std::cos(start.theta), std::sin(start.theta), o.r_m);
+  return ro;
+}
+}  // namespace internal
+
 DwaResult RunDwa(const DwaOptions& options, const DwaInput& input) {
   const FootprintModel fp(options.footprint, input.grid.resolution_m);
   return RunDwa(options, fp, input);
@@ -566,6 +584,19 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
   double sum_heading = 0.0, sum_dist = 0.0, sum_vel = 0.0;
   Poses poses;
   const double horizon = std::max(o.Steps(), scene.pred_steps) * o.sim_step_s;  // of the time to collision
+  // The static roll-outs of a circle: all at once, several side by side (the same results as
+  // EvaluateTrajectory one by one, bit for bit; internal/dwa_batch.hpp).
+  const bool batched = !dynamic && fp.footprint().IsCircle() && internal::BatchedRollOutsAvailable();
+  std::vector<TrajectoryEvaluation> batch;
+  if (batched) {
+    std::vector<Velocity> us;
+    us.reserve(vs.size() * ws.size());
+    for (double v : vs)
+      for (double w : ws) us.push_back({v, w});
+    const internal::CircleRollOuts ro = internal::MakeCircleRollOuts(o, fp, in.grid, in.pose_map);
+    batch.resize(us.size());
+    internal::EvaluateCircleTrajectories(ro, us.data(), static_cast<int>(us.size()), batch.data());
+  }
   for (double v : vs) {
     for (double w : ws) {
       DwaSample s;
@@ -573,7 +604,9 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
       const bool locked_out = (in.omega_sign_lock > 0 && w < 0.0) || (in.omega_sign_lock < 0 && w > 0.0);
       if (!locked_out) {
         TrajectoryEvaluation e;
-        if (!dynamic) {
+        if (batched) {
+          e = batch[samples.size()];
+        } else if (!dynamic) {
           e = EvaluateTrajectory(in.grid, fp, o, in.pose_map, s.u);
         } else {
           poses.Reset(o.Steps());
