@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <sstream>
 
 #include "fusion/core/error.hpp"
 
@@ -497,6 +498,53 @@ bool Navigator::BackoffIsFree(const PlannerInput& in) const {
               .contact;
 }
 
+double Navigator::FreeBackingLength(const PlannerInput& in, const Pose2& from, const Velocity& command,
+                                    double length_m) const {
+  DwaOptions o = options_.dwa;
+  o.contact_margin_m = 0.0;  // the bare footprint, as BackoffIsFree
+  const double speed = std::abs(command.v_mps);
+  o.horizon_s = length_m / speed;
+  o.sim_step_s = std::min(0.25 * in.grid.resolution_m / speed, o.horizon_s);  // a quarter cell per step
+  const TrajectoryEvaluation e = EvaluateTrajectory(in.grid, *footprint_, o, from, command);
+  // The last pose before the first contact (a step short of it).
+  const double free_m = e.collides() ? std::max(0.0, e.dis_m - speed * o.sim_step_s) : length_m;
+  if (free_m <= 0.0) return 0.0;
+  if (EvaluateAgainstMovingObstacles(options_.dwa, *footprint_, from, command, in.moving_obstacles).contact)
+    return 0.0;
+  return free_m;
+}
+
+std::optional<Navigator::EscapeArc> Navigator::FindEscapeArc(const PlannerInput& in) const {
+  constexpr double kMinEscape_m = 0.05;  // shorter is no way out, only a shuffle
+  const double speed = options_.backoff_speed_mps;
+  struct Candidate {
+    EscapeArc arc;
+    bool turn_free = false;
+    double clearance = -std::numeric_limits<double>::infinity();
+  };
+  std::optional<Candidate> best;
+  for (const double omega : {0.0, 0.25, -0.25, 0.5, -0.5, 1.0, -1.0}) {
+    const Velocity u{-speed, omega};
+    const double free_m = FreeBackingLength(in, in.pose_map, u, options_.backoff_distance_m);
+    if (free_m < kMinEscape_m) continue;
+    const double t = free_m / speed;
+    const int steps = std::max(1, static_cast<int>(std::ceil(t / 0.05)));
+    PlannerInput there = in;
+    there.pose_map = SimulateTrajectory(in.pose_map, u, t / steps, steps, options_.dwa.integration).back();
+    Candidate c;
+    c.arc = {u, free_m};
+    c.turn_free = RotationIsFree(there, recovery_theta_);
+    c.clearance = footprint_->Clearance(in.grid, there.pose_map, std::numeric_limits<double>::infinity());
+    if (!best || (c.turn_free && !best->turn_free) ||
+        (c.turn_free == best->turn_free && c.clearance > best->clearance))
+      best = c;
+  }
+  if (!best) return std::nullopt;
+  const double now = footprint_->Clearance(in.grid, in.pose_map, std::numeric_limits<double>::infinity());
+  if (!best->turn_free && !(best->clearance > now + 0.5 * in.grid.resolution_m)) return std::nullopt;
+  return best->arc;
+}
+
 void Navigator::ResetProgress(const Vec2& pos, TimeNs t_ns) {
   stuck_since_.reset();
   progress_anchor_ = pos;
@@ -525,7 +573,16 @@ void Navigator::StartRecovery(const PlannerInput& in, PlannerOutput& out) {
     out.event = n + "rotate to free space";
   } else if (BackoffIsFree(in)) {
     state_ = NavState::kRecoveryBackoff;
+    escape_.reset();
     out.event = n + "back off";
+  } else if ((escape_ = FindEscapeArc(in))) {
+    // Wedged: back out on the arc that frees the turn (BARN: a Jackal between cylinders).
+    state_ = NavState::kRecoveryBackoff;
+    std::ostringstream e;
+    e.precision(2);
+    e << n << "back off on an arc (omega " << escape_->command.omega_radps << " rad/s, " << escape_->length_m
+      << " m)";
+    out.event = e.str();
   } else {
     // The attempt ends here: the count is kept until the robot has moved recovery_reset_distance_m
     // from this place (it was measured from the last recovery's end, or from (0, 0) before the
@@ -767,6 +824,7 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
       EndRecovery(in, out, "recovery: free direction reached");
     } else if (BackoffIsFree(in)) {
       state_ = NavState::kRecoveryBackoff;
+      escape_.reset();
       phase_start_t_ = in.t_ns;
       phase_start_pose_ = in.pose_map;
       out.event = "recovery " + std::to_string(recovery_attempts_) + ": back off";
@@ -777,9 +835,19 @@ PlannerOutput Navigator::Plan(const PlannerInput& in) {
   if (state_ == NavState::kRecoveryBackoff) {
     const double moved = (pos - phase_start_pose_.translation()).norm();
     const bool timed_out = Seconds(phase_start_t_, in.t_ns) > options_.backoff_timeout_s;
-    if (moved < options_.backoff_distance_m && !timed_out && BackoffIsFree(in)) {
-      return finish(Limit({-options_.backoff_speed_mps, 0.0}, in.velocity));
+    if (!escape_) {
+      if (moved < options_.backoff_distance_m && !timed_out && BackoffIsFree(in)) {
+        return finish(Limit({-options_.backoff_speed_mps, 0.0}, in.velocity));
+      }
+    } else {
+      // The escape arc, as far as it was free, re-checked from here for what is left of it.
+      const double left = escape_->length_m - moved;
+      if (left > 0.0 && !timed_out &&
+          FreeBackingLength(in, in.pose_map, escape_->command, left) >= std::min(left, 0.02)) {
+        return finish(Limit(escape_->command, in.velocity));
+      }
     }
+    escape_.reset();
     EndRecovery(in, out, "recovery: backed off");
   }
 

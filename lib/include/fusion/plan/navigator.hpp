@@ -210,6 +210,19 @@ class Navigator {
   double FreeDirection(const PlannerInput& in, const Vec2& toward_map) const;
   bool RotationIsFree(const PlannerInput& in, double to_theta) const;
   bool BackoffIsFree(const PlannerInput& in) const;
+  /// A robot that can neither turn towards free space nor back off straight (a rectangle wedged
+  /// between obstacles): the backward arc (or shorter straight backing) whose free stretch, swept
+  /// with the bare footprint, ends where turning towards recovery_theta_ is free, else where the
+  /// footprint is clearest (only if clearer than now). The command and the stretch's length.
+  struct EscapeArc {
+    Velocity command;
+    double length_m = 0.0;
+  };
+  std::optional<EscapeArc> FindEscapeArc(const PlannerInput& in) const;
+  /// The free stretch (arc length, m, at most length_m) of backing on `command` from `from`,
+  /// the bare footprint checked every sim step, people's predicted discs too.
+  double FreeBackingLength(const PlannerInput& in, const Pose2& from, const Velocity& command,
+                           double length_m) const;
   void EndRecovery(const PlannerInput& in, PlannerOutput& out, const std::string& why);
   /// Records the situation a failure (or a failed retry) was met in; `off_map`: the global grid
   /// the goal lay outside of (a motion retries only once that grid, moved with the robot as a
@@ -266,6 +279,7 @@ class Navigator {
   TimeNs phase_start_t_ = 0;
   Pose2 phase_start_pose_;
   double recovery_theta_ = 0.0;
+  std::optional<EscapeArc> escape_;  // the backing phase follows this arc (nullopt: straight back)
   OscillationGuard oscillation_;
   TimeNs failed_t_ = 0;                      // when it failed or last retried
   Vec2 failed_pos_ = Vec2::Zero();           // where
