@@ -1,5 +1,7 @@
 // fusion-project: the depth cameras of a log onto the LiDAR's scan plane (camera_scan), fused with
-// the laser (fused_scan). Contract: issue 5 and ../shared/contracts/log-format.md.
+// the laser (fused_scan). Contract: issue 5 and ../shared/contracts/log-format.md. With a laser the
+// rows are made by the robot's pipeline (pipeline::ReplayScans -> RobotPipeline::OnScan, issue 14);
+// without one (instants at the depth frames), by a batch of its own below.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -27,6 +29,7 @@
 #include "fusion/io/log_check.hpp"
 #include "fusion/io/pcd.hpp"
 #include "fusion/io/streams.hpp"
+#include "fusion/pipeline/scan_replay.hpp"
 #include "fusion/project/fusion.hpp"
 #include "fusion/project/prefetch.hpp"
 #include "fusion/project/projection.hpp"
@@ -110,11 +113,17 @@ void LoadDepthFrame(const io::LogDir& log, const CameraStream& s, size_t index, 
                      std::to_string(s.cam.camera.height) + " for sensor " + s.cam.name);
 }
 
-/// One depth frame projected onto one scan grid: computed once, used by every scan that
-/// associates with the frame (ScanAccumulator::Merge gives exactly the result of projecting the
-/// frame into each scan's accumulator).
+/// The frame a camera gave one output instant, and its projection's counts.
+struct CameraUse {
+  std::optional<size_t> frame;  // none: no frame within --max-age
+  project::ProjectionStats stats;
+};
+
+/// Without a laser: one depth frame projected onto the combined FOV grid, computed once, used by
+/// every instant that associates with the frame (ScanAccumulator::Merge gives exactly the result
+/// of projecting the frame into each instant's accumulator).
 struct FrameJob {
-  size_t camera = 0, frame = 0, grid = 0;  // grid: index into the distinct grids
+  size_t camera = 0, frame = 0;
 };
 struct ProjectedFrame {
   project::ScanAccumulator acc;
@@ -354,76 +363,6 @@ int Run(const Args& args) {
   if (args.clouds) cloud_index.emplace(out.path() / kCloudStream, io::kImageHeader);
   if (args.points) points_index.emplace(out.path() / kPointsStream, io::kImageHeader);
 
-  const TimeNs max_age_ns = SecondsToNs(args.max_age_s);
-
-  // ---- plan: each instant's grid and, per camera, the projected frame it uses -----------------
-  // For each instant, each camera's latest frame not newer than it and not older than max-age.
-  // A frame is projected once per grid it is used with (consecutive scans share it), in the order
-  // the output first needs it.
-  std::vector<project::ScanGrid> grids;
-  std::vector<size_t> instant_grid(instants.size());
-  for (size_t i = 0; i < instants.size(); ++i) {
-    const Instant& instant = instants[i];
-    const project::ScanGrid grid =
-        instant.laser ? project::ScanGrid{instant.laser->angle_min_rad, instant.laser->angle_increment_rad,
-                                          static_cast<int>(instant.laser->ranges_m.size())}
-                      : fov_grid;
-    if (grids.empty() || grids.back() != grid) grids.push_back(grid);
-    instant_grid[i] = grids.size() - 1;
-  }
-  std::vector<FrameJob> jobs;
-  std::vector<std::vector<std::optional<size_t>>> use(instants.size());  // job per camera
-  std::vector<size_t> last_use;                                          // instant, per job
-  {
-    std::vector<std::optional<size_t>> last_job(streams.size());
-    for (size_t i = 0; i < instants.size(); ++i) {
-      for (size_t c = 0; c < streams.size(); ++c) {
-        const std::optional<size_t> frame = LatestNotNewer(streams[c].times, instants[i].t_ns, max_age_ns);
-        if (!frame) {
-          use[i].push_back(std::nullopt);
-          continue;
-        }
-        const FrameJob job{c, *frame, instant_grid[i]};
-        const auto& prev = last_job[c];
-        if (!prev || jobs[*prev].frame != job.frame || jobs[*prev].grid != job.grid) {
-          last_job[c] = jobs.size();
-          jobs.push_back(job);
-          last_use.push_back(i);
-        }
-        use[i].push_back(last_job[c]);
-        last_use[*last_job[c]] = i;
-      }
-    }
-  }
-
-  // ---- decode + project ahead on all cores (PNG decoding dominates), in output order ----------
-  const size_t n_threads = std::max(1u, std::thread::hardware_concurrency());
-  std::vector<WorkerScratch> worker_scratch(n_threads);
-  project::OrderedPrefetch<ProjectedFrame> frames(
-      jobs.size(), kPrefetchFrames, n_threads, [&](size_t j, size_t thread) {
-        const FrameJob& job = jobs[j];
-        const CameraStream& s = streams[job.camera];
-        WorkerScratch& w = worker_scratch[thread];
-        LoadDepthFrame(log, s, job.frame, &w.reader, &w.depth);
-        DepthImageView view;
-        view.data = w.depth.ptr<std::uint16_t>();
-        view.width = w.depth.cols;
-        view.height = w.depth.rows;
-        view.stride = static_cast<int>(w.depth.step1());
-        view.depth_scale = s.cam.depth_scale;
-        ProjectedFrame out;
-        out.acc = project::ScanAccumulator(grids[job.grid], options.min_support_px);
-        project::ProjectionPoints point_out;
-        if (args.clouds) point_out.cloud_laser = &out.cloud;
-        if (args.points) point_out.planar_laser = &out.planar;
-        out.stats = project::AccumulateDepthFrame(s.cam.rays, view, options, &out.acc, &w.projection, point_out);
-        return out;
-      });
-
-  project::ScanAccumulator acc;
-  std::vector<float> camera_ranges;
-  Points3f cloud;
-  std::vector<Vec2f> planar;
   project::ProjectionStats total;
   std::vector<project::ProjectionStats> per_camera(streams.size());
   std::vector<size_t> used_per_camera(streams.size(), 0);
@@ -433,74 +372,49 @@ int Run(const Args& args) {
   constexpr float kFigureNearerM = 0.05f;
   std::optional<size_t> figure_instant;
   int figure_score = -1;
+  project::ScanGrid figure_grid;
   std::vector<float> figure_camera, figure_fused;
   std::vector<std::optional<size_t>> figure_frames(streams.size());
   Progress progress("project", instants.size(), !args.quiet && Progress::StderrIsTerminal());
-  io::ScanRecord row;
 
-  for (size_t i = 0; i < instants.size(); ++i) {
+  // -- one instant's outputs: its rows, the figure's choice, the point outputs and the counts;
+  // uses[c]: the frame camera c gave it (and its projection's counts), if any.
+  auto emit = [&](size_t i, const io::ScanRecord& camera_row, const io::ScanRecord& fused_row,
+                  const std::vector<CameraUse>& uses, const Points3f& cloud,
+                  const std::vector<Vec2f>& planar) {
     const Instant& instant = instants[i];
-    // -- the grid of this instant: the laser scan's own, or the cameras' combined FOV
-    const project::ScanGrid& grid = grids[instant_grid[i]];
-    acc.Reset(grid, options.min_support_px);
-    cloud.clear();
-    planar.clear();
-
-    // -- every camera's projected frame into the one accumulator (a missing or late frame is skipped)
     for (size_t c = 0; c < streams.size(); ++c) {
-      const auto& job = use[i][c];
-      if (!job) {
+      if (!uses[c].frame) {
         ++frames_missing;
         continue;
       }
-      const ProjectedFrame& f = frames.Get(*job);
-      acc.Merge(f.acc);
-      total.Add(f.stats);
-      per_camera[c].Add(f.stats);
+      total.Add(uses[c].stats);
+      per_camera[c].Add(uses[c].stats);
       ++used_per_camera[c];
-      if (args.clouds) cloud.insert(cloud.end(), f.cloud.begin(), f.cloud.end());
-      if (args.points) planar.insert(planar.end(), f.planar.begin(), f.planar.end());
       ++frames_used;
-      if (last_use[*job] == i) frames.Release(*job);
     }
-    acc.Ranges(&camera_ranges);
-
-    // -- camera_scan and fused_scan rows
-    row.t_ns = instant.t_ns;
-    row.angle_min_rad = grid.angle_min_rad;
-    row.angle_increment_rad = grid.angle_increment_rad;
-    row.range_min_m = 0.0;
-    row.range_max_m = camera_range_max_m;
-    row.ranges_m = camera_ranges;
-    camera_scan_csv.Write(row);
-    if (instant.laser) {
-      row.ranges_m = project::FuseRanges(instant.laser->ranges_m, instant.laser->range_min_m,
-                                         instant.laser->range_max_m, camera_ranges);
-      row.range_max_m = std::max(camera_range_max_m, instant.laser->range_max_m);
-    }
-    fused_scan_csv.Write(row);  // without a laser the fused scan is the camera scan
-    {
-      int score = 0;
-      for (size_t b = 0; b < camera_ranges.size(); ++b) {
-        const bool camera_return = std::isfinite(camera_ranges[b]);
-        if (!instant.laser) {
-          score += camera_return;
-        } else if (camera_return) {
-          const float l = instant.laser->IsReturn(b) ? instant.laser->ranges_m[b] : INFINITY;
-          score += camera_ranges[b] < l - kFigureNearerM;
-        }
-      }
-      if (score > figure_score) {
-        figure_score = score;
-        figure_instant = i;
-        figure_camera = camera_ranges;
-        figure_fused = row.ranges_m;
-        for (size_t c = 0; c < streams.size(); ++c)
-          figure_frames[c] = use[i][c] ? std::optional<size_t>(jobs[*use[i][c]].frame) : std::nullopt;
+    camera_scan_csv.Write(camera_row);
+    fused_scan_csv.Write(fused_row);
+    const std::vector<float>& camera_ranges = camera_row.ranges_m;
+    int score = 0;
+    for (size_t b = 0; b < camera_ranges.size(); ++b) {
+      const bool camera_return = std::isfinite(camera_ranges[b]);
+      if (!instant.laser) {
+        score += camera_return;
+      } else if (camera_return) {
+        const float l = instant.laser->IsReturn(b) ? instant.laser->ranges_m[b] : INFINITY;
+        score += camera_ranges[b] < l - kFigureNearerM;
       }
     }
-
-    // -- optional point outputs
+    if (score > figure_score) {
+      figure_score = score;
+      figure_instant = i;
+      figure_grid = {camera_row.angle_min_rad, camera_row.angle_increment_rad,
+                     static_cast<int>(camera_ranges.size())};
+      figure_camera = camera_ranges;
+      figure_fused = fused_row.ranges_m;
+      for (size_t c = 0; c < streams.size(); ++c) figure_frames[c] = uses[c].frame;
+    }
     const std::string stem = std::to_string(instant.t_ns);
     if (args.clouds) {
       io::WritePcd(out.path() / kCloudStream / "data" / (stem + ".pcd"),
@@ -512,13 +426,133 @@ int Run(const Args& args) {
       points_index->Write(io::ImageRecord{instant.t_ns, stem + ".csv"});
     }
     progress.Update(i + 1);
+  };
+
+  const size_t n_threads = std::max(1u, std::thread::hardware_concurrency());
+  if (laser.stream) {
+    // ---- a control laser: the robot's pipeline makes the rows (pipeline::ReplayScans) ---------
+    const TransformTree tree = log.rig.Tree();
+    pipeline::ScanReplayInput in;
+    in.T_base_laser = tree.T("base_link", laser.frame);  // MakeDepthCamera checked the chain
+    in.scans = &scans;
+    for (const CameraStream& s : streams)
+      in.cameras.push_back(
+          {s.cam.name, s.cam.camera, s.cam.depth_scale, tree.T("base_link", s.cam.name), s.times});
+    std::vector<io::PngReader> readers(n_threads);
+    in.load = [&](size_t camera, size_t frame, size_t thread, cv::Mat* depth) {
+      LoadDepthFrame(log, streams[camera], frame, &readers[thread], depth);
+    };
+    in.threads = n_threads;
+    in.window = kPrefetchFrames;
+    pipeline::PipelineOptions pipeline_options;
+    pipeline_options.projection = options;
+    pipeline_options.max_age_s = args.max_age_s;
+    pipeline_options.keep_band_points = args.clouds || args.points;
+    std::vector<CameraUse> uses(streams.size());
+    Points3f cloud;
+    std::vector<Vec2f> planar;
+    pipeline::ReplayScans(pipeline_options, in, [&](size_t i, const pipeline::ScanTick& tick) {
+      std::fill(uses.begin(), uses.end(), CameraUse{});
+      cloud.clear();
+      planar.clear();
+      for (const pipeline::ScanFrame& f : tick.frames) {
+        const std::vector<TimeNs>& times = streams[f.camera].times;
+        uses[f.camera] = {
+            static_cast<size_t>(std::lower_bound(times.begin(), times.end(), f.t_ns) - times.begin()),
+            f.stats};
+        if (args.clouds) cloud.insert(cloud.end(), f.band_laser->begin(), f.band_laser->end());
+        if (args.points)
+          for (const Vec3f& p : *f.band_laser) planar.emplace_back(p.x(), p.y());
+      }
+      emit(i, tick.camera_scan, tick.fused_scan, uses, cloud, planar);
+    });
+  } else {
+    // ---- no laser: an instant at every depth frame on the cameras' combined FOV grid, a batch of
+    // its own (RobotPipeline has no scan-less clock): each camera's latest frame not newer than the
+    // instant and not older than max-age, each projected once on all cores (PNG decoding
+    // dominates), in the order the output first needs it.
+    const TimeNs max_age_ns = SecondsToNs(args.max_age_s);
+    std::vector<FrameJob> jobs;
+    std::vector<std::vector<std::optional<size_t>>> use(instants.size());  // job per camera
+    std::vector<size_t> last_use;                                          // instant, per job
+    {
+      std::vector<std::optional<size_t>> last_job(streams.size());
+      for (size_t i = 0; i < instants.size(); ++i) {
+        for (size_t c = 0; c < streams.size(); ++c) {
+          const std::optional<size_t> frame = LatestNotNewer(streams[c].times, instants[i].t_ns, max_age_ns);
+          if (!frame) {
+            use[i].push_back(std::nullopt);
+            continue;
+          }
+          const FrameJob job{c, *frame};
+          const auto& prev = last_job[c];
+          if (!prev || jobs[*prev].frame != job.frame) {
+            last_job[c] = jobs.size();
+            jobs.push_back(job);
+            last_use.push_back(i);
+          }
+          use[i].push_back(last_job[c]);
+          last_use[*last_job[c]] = i;
+        }
+      }
+    }
+    std::vector<WorkerScratch> worker_scratch(n_threads);
+    project::OrderedPrefetch<ProjectedFrame> frames(
+        jobs.size(), kPrefetchFrames, n_threads, [&](size_t j, size_t thread) {
+          const FrameJob& job = jobs[j];
+          const CameraStream& s = streams[job.camera];
+          WorkerScratch& w = worker_scratch[thread];
+          LoadDepthFrame(log, s, job.frame, &w.reader, &w.depth);
+          DepthImageView view;
+          view.data = w.depth.ptr<std::uint16_t>();
+          view.width = w.depth.cols;
+          view.height = w.depth.rows;
+          view.stride = static_cast<int>(w.depth.step1());
+          view.depth_scale = s.cam.depth_scale;
+          ProjectedFrame out;
+          out.acc = project::ScanAccumulator(fov_grid, options.min_support_px);
+          project::ProjectionPoints point_out;
+          if (args.clouds) point_out.cloud_laser = &out.cloud;
+          if (args.points) point_out.planar_laser = &out.planar;
+          out.stats =
+              project::AccumulateDepthFrame(s.cam.rays, view, options, &out.acc, &w.projection, point_out);
+          return out;
+        });
+    project::ScanAccumulator acc;
+    Points3f cloud;
+    std::vector<Vec2f> planar;
+    std::vector<CameraUse> uses(streams.size());
+    io::ScanRecord row;
+    for (size_t i = 0; i < instants.size(); ++i) {
+      acc.Reset(fov_grid, options.min_support_px);
+      cloud.clear();
+      planar.clear();
+      for (size_t c = 0; c < streams.size(); ++c) {
+        uses[c] = CameraUse{};
+        const auto& job = use[i][c];
+        if (!job) continue;
+        const ProjectedFrame& f = frames.Get(*job);
+        acc.Merge(f.acc);
+        uses[c] = {jobs[*job].frame, f.stats};
+        if (args.clouds) cloud.insert(cloud.end(), f.cloud.begin(), f.cloud.end());
+        if (args.points) planar.insert(planar.end(), f.planar.begin(), f.planar.end());
+      }
+      row.t_ns = instants[i].t_ns;
+      row.angle_min_rad = fov_grid.angle_min_rad;
+      row.angle_increment_rad = fov_grid.angle_increment_rad;
+      row.range_min_m = 0.0;
+      row.range_max_m = camera_range_max_m;
+      acc.Ranges(&row.ranges_m);
+      emit(i, row, row, uses, cloud, planar);  // without a laser the fused scan is the camera scan
+      for (size_t c = 0; c < streams.size(); ++c)
+        if (use[i][c] && last_use[*use[i][c]] == i) frames.Release(*use[i][c]);
+    }
   }
   progress.Finish();
   camera_scan_csv.Close();
   fused_scan_csv.Close();
   if (cloud_index) cloud_index->Close();
   if (points_index) points_index->Close();
-
   // ---- rig.yaml with the two new scan sensors (in the laser frame) ----------------------------
   io::Rig rig = log.rig;
   for (const char* name : {kCameraScan, kFusedScan}) {
@@ -536,7 +570,7 @@ int Run(const Args& args) {
     fig.t_s = NsToSeconds(instant.t_ns - instants.front().t_ns);
     fig.laser_frame = laser.frame;
     fig.laser_stream = laser.stream;
-    fig.grid = grids[instant_grid[*figure_instant]];
+    fig.grid = figure_grid;
     if (instant.laser)
       for (size_t b = 0; b < instant.laser->ranges_m.size(); ++b)
         fig.laser_m.push_back(instant.laser->IsReturn(b) ? instant.laser->ranges_m[b] : NAN);
@@ -638,7 +672,11 @@ int main(int argc, char** argv) {
       "Each camera_scan row has the timestamp and grid of a laser scan (or, without a scan stream, of each "
       "depth frame on a 0.25-degree grid over the cameras' field of view); each camera contributes its "
       "latest "
-      "frame not newer than the scan and not older than --max-age.\n"
+      "frame not newer than the scan and not older than --max-age. With a laser the rows are those of the "
+      "robot's "
+      "pipeline (RobotPipeline::OnScan, what fusion_node publishes); camera_scan's range_max is the farthest "
+      "planar "
+      "range of the cameras that gave the row a frame (0 when none did: nothing measured).\n"
       "A log without depth streams (a LiDAR-only robot) has nothing to project: with --costmap only costmap/ "
       "(static and LiDAR layers, from every laser) and rig.yaml are written (with --tracks also tracks/), "
       "without "

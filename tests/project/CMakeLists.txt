@@ -10,7 +10,7 @@ set_source_files_properties(scalar_reference.cpp PROPERTIES COMPILE_OPTIONS "-ff
 fusion_add_test(NAME test_project_projection SOURCES test_projection.cpp scalar_reference.cpp
   DEPS fusion::project fusion_test_project_scene)
 
-fusion_add_test(NAME test_project_tool SOURCES test_tool.cpp DEPS fusion::io fusion_test_project_scene)
+fusion_add_test(NAME test_project_tool SOURCES test_tool.cpp DEPS fusion::io fusion::pipeline fusion_test_project_scene)
 add_dependencies(test_project_tool fusion-project)
 
 # The PCL baseline of the benchmark, compiled in here too: both must give the same beams.

@@ -15,6 +15,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <tuple>
 
 #include "analytic_scene.hpp"
 #include "fusion/io/atomic.hpp"
@@ -22,6 +23,7 @@
 #include "fusion/io/log.hpp"
 #include "fusion/io/pcd.hpp"
 #include "fusion/io/streams.hpp"
+#include "fusion/pipeline/robot_pipeline.hpp"
 
 namespace fs = std::filesystem;
 
@@ -183,6 +185,94 @@ TEST_F(ToolTest, MissingAndLateFramesAreSkipped) {
   EXPECT_GT(low_box_beams(cam[0]), 20);  // t = 1.010: right frame of t = 1.000 is 10 ms old
   EXPECT_EQ(low_box_beams(cam[4]), 0);   // t = 1.110: it is 110 ms old > 50 ms
   EXPECT_NE(r.out.find("missing or older than --max-age"), std::string::npos);
+}
+
+// Issue 14: the rows are the robot's own. An independent driver here feeds every depth frame
+// and scan of a log, in time order (a frame of a scan's instant before it), to a full
+// RobotPipeline (costmap, tracker) and compares its OnScan rows with the tool's, byte for byte.
+// The log has scans before any frame (no camera: range_max 0, nothing measured), scans at a
+// frame's own instant (that frame is taken), and a camera silent for longer than --max-age.
+TEST_F(ToolTest, RowsAreTheRobotPipelinesOnScanRowsByteForByte) {
+  const fs::path log_dir = Fresh("log_pipeline");
+  std::vector<TimeNs> depth_t, scan_t;
+  for (int i = 0; i < 6; ++i) depth_t.push_back(1000 * kMs + i * 33333333);
+  for (int i = 0; i < 10; ++i) scan_t.push_back(950 * kMs + i * 25 * kMs);  // 1.000 s: a frame's instant
+  test::WriteAnalyticLog(log_dir, test::TestRoom(), test::PaperRig(40.0, 15.0, 212, 120), depth_t, scan_t);
+  {
+    auto frames = io::ReadImageStream(log_dir / "cam_right");  // silent from 1.033 s to 1.133 s
+    frames.erase(frames.begin() + 1, frames.begin() + 4);
+    io::WriteImageStream(log_dir / "cam_right", frames);
+  }
+  const fs::path out = Fresh("out_pipeline");
+  const RunResult r =
+      RunTool("--log " + log_dir.string() + " --out " + out.string() + " --max-age 0.05 --quiet", root_);
+  ASSERT_EQ(r.code, 0) << r.err;
+
+  const io::LogDir log = io::LogDir::Open(log_dir);
+  const TransformTree tree = log.rig.Tree();
+  pipeline::PipelineOptions o;
+  o.max_age_s = 0.05;
+  o.background_replan = false;
+  pipeline::RobotPipeline robot(o);
+  const Isometry3 T_base_laser = tree.T("base_link", "laser");
+  struct Event {
+    TimeNs t;
+    int kind;  // 0 depth, 1 scan
+    size_t stream, index;
+  };
+  std::vector<Event> events;
+  const std::vector<std::string> cameras = {"cam_left", "cam_right"};
+  std::vector<std::vector<io::ImageRecord>> frames;
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    const io::SensorSpec& spec = log.rig.Sensor(cameras[c]);
+    ASSERT_EQ(robot.AddCamera(cameras[c], *spec.camera, spec.depth_scale, tree.T("base_link", cameras[c]),
+                              T_base_laser),
+              c);
+    frames.push_back(io::ReadImageStream(log_dir / cameras[c]));
+    for (size_t i = 0; i < frames[c].size(); ++i) events.push_back({frames[c][i].t_ns, 0, c, i});
+  }
+  const auto scans = io::ReadScanStream(log_dir / "laser");
+  for (size_t i = 0; i < scans.size(); ++i) events.push_back({scans[i].t_ns, 1, 0, i});
+  std::stable_sort(events.begin(), events.end(), [](const Event& a, const Event& b) {
+    return std::tie(a.t, a.kind) < std::tie(b.t, b.kind);
+  });
+  const fs::path ref = Fresh("ref_pipeline");
+  io::StreamCsvWriter camera_csv(ref / "camera_scan", io::kScanHeader),
+      fused_csv(ref / "fused_scan", io::kScanHeader);
+  int without_camera = 0, one_camera = 0, same_instant = 0;
+  for (const Event& e : events) {
+    if (e.kind == 0) {
+      robot.AddDepth(e.stream, e.t,
+                     io::ReadDepthImage(log.ImagePath(cameras[e.stream], frames[e.stream][e.index].filename)),
+                     Pose2{});
+      continue;
+    }
+    const pipeline::ScanTick tick =
+        robot.OnScan(scans[e.index], T_base_laser, Pose2{}, plan::Velocity{}, false);
+    camera_csv.Write(tick.camera_scan);
+    fused_csv.Write(tick.fused_scan);
+    without_camera += tick.cameras_used == 0;
+    one_camera += tick.cameras_used == 1;
+    for (const auto& f : tick.frames) same_instant += f.t_ns == e.t;
+  }
+  camera_csv.Close();
+  fused_csv.Close();
+  EXPECT_EQ(without_camera, 2);  // 0.950 and 0.975 s: before the first frame
+  EXPECT_GE(one_camera, 2);      // cam_right older than 50 ms
+  EXPECT_EQ(same_instant, 2);    // 1.000 s: both cameras' first frames
+  for (const char* stream : {"camera_scan", "fused_scan"}) {
+    std::istringstream tool(io::ReadTextFile(out / stream / "data.csv")),
+        robot(io::ReadTextFile(ref / stream / "data.csv"));
+    std::string a, b;
+    int line = 1;
+    for (; std::getline(robot, b); ++line) {
+      ASSERT_TRUE(std::getline(tool, a)) << stream << ": the tool's rows end at line " << line;
+      ASSERT_EQ(a, b) << stream << " line " << line
+                      << " differs (tool, then OnScan; first 120 characters): " << a.substr(0, 120) << " | "
+                      << b.substr(0, 120);
+    }
+    EXPECT_FALSE(std::getline(tool, a)) << stream << ": the tool has more rows than " << line - 2;
+  }
 }
 
 // A LiDAR-only log (issue 17 item 2) is valid input: nothing to project (exit 3 naming --costmap),

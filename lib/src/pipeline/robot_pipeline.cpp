@@ -50,6 +50,7 @@ struct RobotPipeline::Camera {
     cv::Mat depth;
     std::shared_ptr<const project::ScanAccumulator> projection;  // null: not projected yet
     std::shared_ptr<const Points3f> band_laser;  // its band points, laser frame (frames without a pose)
+    project::ProjectionStats stats;              // of `projection`
     bool in_costmap = false;
   };
   std::mutex state_mutex;    // frames
@@ -93,13 +94,13 @@ std::shared_ptr<Points3f> BandBuffer(std::vector<std::shared_ptr<Points3f>>* poo
 std::shared_ptr<const project::ScanAccumulator> ProjectFrame(
     const project::CameraRays& rays, const DepthImageView& view, const project::ProjectionOptions& o,
     const project::ScanGrid& grid, project::ProjectionScratch* scratch, Points3f* band_laser,
-    const Eigen::Isometry3f& T_map_laser, Points3f* band_map) {
+    const Eigen::Isometry3f& T_map_laser, Points3f* band_map, project::ProjectionStats* stats) {
   auto acc = std::make_shared<project::ScanAccumulator>(grid, o.min_support_px);
   project::ProjectionPoints points;
   points.cloud_laser = band_laser;
   points.cloud_out = band_map;
   points.T_out_laser = T_map_laser;
-  project::AccumulateDepthFrame(rays, view, o, acc.get(), scratch, points);
+  *stats = project::AccumulateDepthFrame(rays, view, o, acc.get(), scratch, points);
   return acc;
 }
 
@@ -129,7 +130,7 @@ RobotPipeline::RobotPipeline(const PipelineOptions& options) : options_(options)
   // Marks from every band pixel, a cell by as many as a stride-th pixel's share of them.
   options_.costmap.camera.min_mark_points =
       std::min(255, options_.cloud_stride_px * options_.cloud_stride_px);
-  if (options_.track_people) tracker_.emplace(options_.tracking);
+  if (options_.track_people && !options_.scans_only) tracker_.emplace(options_.tracking);
 }
 
 RobotPipeline::~RobotPipeline() = default;
@@ -253,7 +254,9 @@ DepthArrival RobotPipeline::AddDepth(std::size_t camera, TimeNs t_ns, const cv::
 
 RobotPipeline::PreparedDepth RobotPipeline::PrepareDepth(std::size_t camera, TimeNs t_ns,
                                                          const cv::Mat& depth16,
-                                                         const std::optional<Pose2>& pose_map_base) {
+                                                         const std::optional<Pose2>& pose_given) {
+  // scans_only: no costmap, so a frame is kept as one without a pose (its points in the laser frame).
+  const std::optional<Pose2> pose_map_base = options_.scans_only ? std::nullopt : pose_given;
   Camera& c = *CameraAt(camera);
   FUSION_CHECK(depth16.type() == CV_16UC1 && depth16.cols == c.model.width && depth16.rows == c.model.height,
                "depth frame of the wrong type or size for " + c.name);
@@ -272,11 +275,15 @@ RobotPipeline::PreparedDepth RobotPipeline::PrepareDepth(std::size_t camera, Tim
   const DepthImageView view = ViewOf(frame.depth, c.depth_scale);
   std::optional<project::ScanGrid> grid = Grid();
   if (!grid && pose_map_base) grid = c.fov_grid;  // no scan yet: the camera's own beams
-  if (grid && !pose_map_base) {
+  if (grid && options_.scans_only && !options_.keep_band_points) {
+    // Its beams only: no costmap to give its points to.
+    frame.projection = ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, nullptr,
+                                    Eigen::Isometry3f::Identity(), nullptr, &frame.stats);
+  } else if (grid && !pose_map_base) {
     // Kept in the laser frame, for the scan that will give it a pose.
     std::shared_ptr<Points3f> band = BandBuffer(&c.band_pool);
     frame.projection = ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, band.get(),
-                                    Eigen::Isometry3f::Identity(), nullptr);
+                                    Eigen::Isometry3f::Identity(), nullptr, &frame.stats);
     st->result.band_points = band->size();
     frame.band_laser = std::move(band);
   } else if (grid) {
@@ -286,7 +293,7 @@ RobotPipeline::PreparedDepth RobotPipeline::PrepareDepth(std::size_t camera, Tim
     const Isometry3 T_map_base = pose_map_base->to3d();
     c.band_map.clear();
     frame.projection = ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, nullptr,
-                                    MapFromLaser(c.rays, T_map_base), &c.band_map);
+                                    MapFromLaser(c.rays, T_map_base), &c.band_map, &frame.stats);
     st->result.band_points = c.band_map.size();
     st->input.emplace();
     st->input->pose_map_base = *pose_map_base;
@@ -368,6 +375,7 @@ void RobotPipeline::StartCostmap(const Pose2& pose_map_base) {
 costmap::CostmapUpdateSummary RobotPipeline::AddScan(const io::ScanRecord& scan,
                                                      const Isometry3& T_base_laser,
                                                      const Pose2& pose_map_base) {
+  if (options_.scans_only) return {};  // no costmap
   costmap::CostmapUpdateInput input;
   input.pose_map_base = pose_map_base;
   input.scans.push_back({pose_map_base.to3d() * T_base_laser, &scan});
@@ -425,7 +433,8 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     const std::lock_guard<std::mutex> lock(cameras_mutex_);
     for (auto& cp : cameras_) cameras.push_back(cp.get());
   }
-  for (Camera* cp : cameras) {
+  for (std::size_t cp_index = 0; cp_index < cameras.size(); ++cp_index) {
+    Camera* cp = cameras[cp_index];
     Camera& c = *cp;
     FUSION_CHECK(c.rays.T_base_laser().isApprox(T_base_laser, 1e-9),
                  "cameras were set up for another laser pose");
@@ -444,19 +453,25 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     const DepthImageView view = ViewOf(frame->depth, c.depth_scale);
     const bool projected = frame->projection && frame->projection->grid() == grid &&
                            frame->projection->support() == options_.projection.min_support_px;
-    const bool insert = !frame->in_costmap;  // this frame's evidence is not in the costmap yet
+    // This frame's evidence is not in the costmap yet (scans_only: there is none).
+    const bool insert = !frame->in_costmap && !options_.scans_only;
     const Eigen::Isometry3f T_map_laser = MapFromLaser(c.rays, T_map_base);
     if (insert) c.scan_band_map.clear();
     if (!projected || (insert && !frame->band_laser)) {
       // Not projected yet (before the first scan) or onto another grid, or its band points were
-      // not kept: project it now, once, with its band points in the map frame if it goes in.
-      frame->projection = ProjectFrame(c.rays, view, options_.projection, grid, &scratch_, nullptr,
-                                       T_map_laser, insert ? &c.scan_band_map : nullptr);
+      // not kept: project it now, once, with its band points in the map frame if it goes in
+      // (scans_only: in the laser frame, kept with it).
+      std::shared_ptr<Points3f> band_laser =
+          options_.scans_only && options_.keep_band_points ? std::make_shared<Points3f>() : nullptr;
+      frame->projection = ProjectFrame(c.rays, view, options_.projection, grid, &scratch_, band_laser.get(),
+                                       T_map_laser, insert ? &c.scan_band_map : nullptr, &frame->stats);
+      frame->band_laser = band_laser;
       const std::lock_guard<std::mutex> lock(c.state_mutex);
       for (Camera::Frame& f : c.frames)
         if (f.t_ns == frame->t_ns) {
           f.projection = frame->projection;
-          f.band_laser = nullptr;  // of the old grid, if any
+          f.stats = frame->stats;
+          f.band_laser = band_laser;  // of this grid (null: of the old grid, if any, is dropped)
         }
     } else if (insert) {
       c.scan_band_map.resize(frame->band_laser->size());
@@ -465,6 +480,8 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
     }
     accumulator_.Merge(*frame->projection);
     ++tick.cameras_used;
+    tick.frames.push_back(
+        {cp_index, frame->t_ns, frame->stats, options_.scans_only ? frame->band_laser : nullptr});
     camera_range_max = std::max(camera_range_max, c.max_planar_range_m);
     if (!insert) continue;
     input.cameras.push_back(CameraEvidence(c.rays, view, &c.scan_band_map, T_map_base, c.T_base_cam,
@@ -486,6 +503,7 @@ ScanTick RobotPipeline::OnScan(const io::ScanRecord& scan, const Isometry3& T_ba
   tick.fused_scan.ranges_m =
       project::FuseRanges(scan.ranges_m, scan.range_min_m, scan.range_max_m, tick.camera_scan.ranges_m);
 
+  if (options_.scans_only) return tick;  // no costmap, no tracks, no plan
   input.scans.push_back({T_map_base * T_base_laser, &scan});
   if (tracker_) {
     // The laser's returns and the cameras' beams on the floor plane of the pose frame; known

@@ -93,6 +93,13 @@ struct PipelineOptions {
   track::TrackerOptions tracking;  ///< segmentation, association, the moving decision
   /// Beyond a moving track's radius: the disc whose sensor evidence is cleared, m (>= 0).
   double moving_clear_margin_m = 0.1;
+  /// camera_scan / fused_scan only (fusion-project's rows, pipeline::ReplayScans): no costmap, no
+  /// people tracking, no planning; the poses given to AddDepth and OnScan are not used.
+  /// camera_scan and fused_scan are exactly those of the full pipeline fed the same frames.
+  bool scans_only = false;
+  /// With scans_only: every frame keeps its binned points in the laser frame for the scans that
+  /// take it (ScanFrame::band_laser; fusion-project --clouds / --points). Costs ~30 % of a projection.
+  bool keep_band_points = false;
   /// Throws InputError naming the broken rule.
   void Validate() const;
 };
@@ -104,11 +111,24 @@ struct DepthArrival {
   std::size_t band_points = 0;  ///< its points in the height band
 };
 
+/// A depth frame that went into a scan's camera_scan.
+struct ScanFrame {
+  std::size_t camera = 0;          ///< index (AddCamera)
+  TimeNs t_ns = 0;                 ///< the frame's timestamp
+  project::ProjectionStats stats;  ///< of its projection onto the scan's grid
+  /// Its binned points (in the band and the beams) in the laser frame, in pixel order; kept with
+  /// PipelineOptions::scans_only and keep_band_points, else null.
+  std::shared_ptr<const Points3f> band_laser;
+};
+
 /// The output of one scan.
 struct ScanTick {
-  io::ScanRecord camera_scan;  ///< the scan's grid; +inf where no camera saw an obstacle
-  io::ScanRecord fused_scan;   ///< per beam min(laser return, camera)
-  int cameras_used = 0;        ///< depth frames that went into camera_scan
+  /// The scan's grid and time; +inf where no camera saw an obstacle. range_max_m: the farthest
+  /// planar range of the cameras that gave a frame (0 when none did: nothing measured).
+  io::ScanRecord camera_scan;
+  io::ScanRecord fused_scan;      ///< per beam min(laser return, camera); range_max: the larger one's
+  int cameras_used = 0;           ///< depth frames that went into camera_scan (frames.size())
+  std::vector<ScanFrame> frames;  ///< those frames, in camera order
   costmap::CostmapUpdateSummary costmap;
   /// Every live track after this scan (tentative and confirmed; empty without track_people).
   std::vector<track::Track> tracks;
