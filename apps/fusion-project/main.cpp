@@ -438,7 +438,7 @@ int Run(const Args& args) {
     for (const CameraStream& s : streams)
       in.cameras.push_back(
           {s.cam.name, s.cam.camera, s.cam.depth_scale, tree.T("base_link", s.cam.name), s.times});
-    std::vector<io::PngReader> readers(n_threads + streams.size());  // ScanReplayInput::threads
+    std::vector<io::PngReader> readers(n_threads);
     in.load = [&](size_t camera, size_t frame, size_t thread, cv::Mat* depth) {
       LoadDepthFrame(log, streams[camera], frame, &readers[thread], depth);
     };

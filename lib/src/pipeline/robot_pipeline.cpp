@@ -262,7 +262,10 @@ RobotPipeline::PreparedDepth RobotPipeline::PrepareDepth(std::size_t camera, Tim
                "depth frame of the wrong type or size for " + c.name);
   auto st = std::make_unique<PreparedDepth::State>();
   st->camera = &c;
-  st->arrival = std::unique_lock<std::mutex>(c.arrival_mutex);
+  // The beams alone (scans_only without band points) use no memory of the camera's: several
+  // frames of one camera may be prepared side by side (on a scratch of the thread's own).
+  const bool beams_only = options_.scans_only && !options_.keep_band_points;
+  if (!beams_only) st->arrival = std::unique_lock<std::mutex>(c.arrival_mutex);
   {
     const std::lock_guard<std::mutex> lock(c.state_mutex);
     if (!c.frames.empty() && t_ns <= c.frames.back().t_ns)
@@ -275,9 +278,10 @@ RobotPipeline::PreparedDepth RobotPipeline::PrepareDepth(std::size_t camera, Tim
   const DepthImageView view = ViewOf(frame.depth, c.depth_scale);
   std::optional<project::ScanGrid> grid = Grid();
   if (!grid && pose_map_base) grid = c.fov_grid;  // no scan yet: the camera's own beams
-  if (grid && options_.scans_only && !options_.keep_band_points) {
+  if (grid && beams_only) {
     // Its beams only: no costmap to give its points to.
-    frame.projection = ProjectFrame(c.rays, view, options_.projection, *grid, &c.scratch, nullptr,
+    thread_local project::ProjectionScratch scratch;
+    frame.projection = ProjectFrame(c.rays, view, options_.projection, *grid, &scratch, nullptr,
                                     Eigen::Isometry3f::Identity(), nullptr, &frame.stats);
   } else if (grid && !pose_map_base) {
     // Kept in the laser frame, for the scan that will give it a pose.

@@ -1,7 +1,6 @@
 #include "fusion/pipeline/scan_replay.hpp"
 
 #include <algorithm>
-#include <condition_variable>
 #include <mutex>
 #include <optional>
 #include <tuple>
@@ -61,80 +60,54 @@ void ReplayScans(const PipelineOptions& options, const ScanReplayInput& input,
     if (e.kind == 0) jobs.push_back(&e);
 
   // Each frame is read and prepared (RobotPipeline::PrepareDepth: its projection onto the last
-  // scan's beams) on a worker, and committed here in feeding order. A camera's frame is prepared
-  // only once its previous one is committed (the camera's arrivals are serialised): a worker
-  // waits for that here, where it can be told to stop. The beams are those of the scan before
-  // the frame in a log whose grid does not change; where it does, OnScan projects the frame
-  // again onto its own scan's beams, so the rows are those of feeding the frames one by one.
-  std::vector<std::size_t> seq(jobs.size());  // the job's place among its camera's jobs
-  {
-    std::vector<std::size_t> n(input.cameras.size(), 0);
-    for (std::size_t j = 0; j < jobs.size(); ++j) seq[j] = n[jobs[j]->stream]++;
-  }
-  std::mutex mutex;  // committed, stop, spare
-  std::condition_variable committed_cv;
-  std::vector<std::size_t> committed(input.cameras.size(), 0);
-  bool stop = false;
+  // scan's beams) on a worker, side by side (scans_only: a prepared frame holds nothing of its
+  // camera's), and committed here in feeding order (with keep_band_points: read there, added here). The beams
+  // are those of a scan before the frame: in a log whose grid does not change, those of the scan that takes
+  // it; where it changes, OnScan projects the frame again onto its own scan's beams, so the rows are those of
+  // feeding the frames one by one.
   // Image memory is reused (a fresh 16-bit image per frame costs its page faults): an image the
   // pipeline has let go of (only `lent` still holds it) goes back to `spare` for the next read.
-  // The images handed out are copied or dropped only on this thread, so their reference counts
-  // are read without a race.
+  // The images handed out are copied or dropped only on this thread once got, so their
+  // reference counts are read without a race.
+  std::mutex spare_mutex;
   std::vector<cv::Mat> spare, lent;
   struct Prepared {
     cv::Mat depth;
-    std::optional<RobotPipeline::PreparedDepth> frame;  // none: told to stop
+    std::optional<RobotPipeline::PreparedDepth> frame;
   };
   project::OrderedPrefetch<Prepared> frames(
-      // A thread more per camera: one may wait for its camera's commit while the others read.
-      jobs.size(), input.window, std::max<std::size_t>(input.threads, 1) + input.cameras.size(),
+      jobs.size(), input.window, std::max<std::size_t>(input.threads, 1),
       [&](std::size_t j, std::size_t thread) {
         const Event& e = *jobs[j];
         Prepared out;
         {
-          const std::lock_guard<std::mutex> lock(mutex);
+          const std::lock_guard<std::mutex> lock(spare_mutex);
           if (!spare.empty()) {
             out.depth = std::move(spare.back());
             spare.pop_back();
           }
         }
         input.load(e.stream, e.index, thread, &out.depth);
-        {
-          std::unique_lock<std::mutex> lock(mutex);
-          committed_cv.wait(lock, [&] { return stop || committed[e.stream] == seq[j]; });
-          if (stop) return out;
-        }
-        out.frame.emplace(robot.PrepareDepth(e.stream, e.t_ns, out.depth));
+        // Band points kept: a camera's arrivals are serialised (its band buffers), so the frame
+        // is added on the feeding thread.
+        if (!o.keep_band_points) out.frame.emplace(robot.PrepareDepth(e.stream, e.t_ns, out.depth));
         return out;
       });
-  struct StopWorkers {  // before `frames` is destroyed (an error here): no worker waits for a commit
-    std::mutex& mutex;
-    std::condition_variable& cv;
-    bool& stop;
-    ~StopWorkers() {
-      {
-        const std::lock_guard<std::mutex> lock(mutex);
-        stop = true;
-      }
-      cv.notify_all();
-    }
-  } stop_workers{mutex, committed_cv, stop};
   std::size_t job = 0;
   for (const Event& e : events) {
     if (e.kind == 0) {
       Prepared& p = frames.Get(job);
-      FUSION_CHECK(p.frame.has_value(), "ReplayScans: a worker stopped early");
       lent.push_back(p.depth);
-      robot.CommitDepth(std::move(*p.frame));  // the pipeline keeps the image (shared)
+      // The pipeline keeps the image (shared).
+      if (p.frame)
+        robot.CommitDepth(std::move(*p.frame));
+      else
+        robot.AddDepth(e.stream, e.t_ns, p.depth);
       frames.Release(job++);
-      {
-        const std::lock_guard<std::mutex> lock(mutex);
-        ++committed[e.stream];
-      }
-      committed_cv.notify_all();
       continue;
     }
     on_scan(e.index, robot.OnScan(scans[e.index], input.T_base_laser, Pose2{}, plan::Velocity{}, false));
-    const std::lock_guard<std::mutex> lock(mutex);
+    const std::lock_guard<std::mutex> lock(spare_mutex);
     for (std::size_t k = 0; k < lent.size();) {
       if (lent[k].u != nullptr && lent[k].u->refcount == 1) {
         spare.push_back(std::move(lent[k]));

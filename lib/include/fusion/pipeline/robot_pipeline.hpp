@@ -170,6 +170,9 @@ class RobotPipeline {
   /// AddDepth is CommitDepth(PrepareDepth(...)). PrepareDepth of different cameras may run
   /// concurrently with each other and with the other calls; committing them in a fixed order,
   /// with no scan between a prepare and its commit, gives what AddDepth in that order gives.
+  /// With scans_only and not keep_band_points a PreparedDepth holds nothing: frames of one camera
+  /// may also be prepared side by side, and are committed in time order (a frame prepared before
+  /// a scan with other beams is projected again by the scan that takes it).
   class PreparedDepth {
    public:
     PreparedDepth(PreparedDepth&&) noexcept;

@@ -40,9 +40,7 @@ struct ScanReplayInput {
   /// *depth is empty or an image the pipeline no longer holds, to reuse), on worker `thread`;
   /// throws for an unreadable file.
   std::function<void(std::size_t camera, std::size_t frame, std::size_t thread, cv::Mat* depth)> load;
-  /// Reading threads (>= 1); `load` sees thread indices below threads + cameras.size() (a
-  /// thread more per camera, which may wait for its camera's previous frame to be committed).
-  std::size_t threads = 1;
+  std::size_t threads = 1;  ///< reading (and projecting) threads, >= 1
   std::size_t window = 8;   ///< frames read ahead of the pipeline (>= 1)
 };
 
