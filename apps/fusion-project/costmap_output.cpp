@@ -153,16 +153,13 @@ void ValidateCostmapArgs(const CostmapArgs& args) {
 }
 
 void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log,
-                        const project::ProjectionOptions& projection, const fs::path& out_dir, bool quiet,
+                        const pipeline::PipelineOptions& robot, const fs::path& out_dir, bool quiet,
                         io::Rig* rig) {
   if (!args.enabled && !args.tracks) return;
   ValidateCostmapArgs(args);
 
   // The robot's pipeline, fed by the log (its costmap only: no goal, no planning).
-  pipeline::PipelineOptions options;
-  options.costmap.resolution_m = args.resolution_m;
-  options.costmap.window_m = args.window_m;
-  options.projection = projection;
+  pipeline::PipelineOptions options = robot;
   options.background_replan = false;
   std::optional<io::OccupancyGrid> static_map;
   std::string static_source = "none";

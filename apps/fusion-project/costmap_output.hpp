@@ -12,12 +12,12 @@
 //   OUT/tracks/data.csv   the `tracks` stream (docs/log-format.md): every confirmed track after
 //                         every scan of the control laser, pose frame
 //   OUT/tracks.png        their trajectories over the laser's returns (metric axes, legend)
+#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <string>
 
-#include <CLI/CLI.hpp>
-
 #include "fusion/io/log.hpp"
+#include "fusion/pipeline/robot_pipeline.hpp"
 #include "fusion/project/projection.hpp"
 
 namespace fusion::apps {
@@ -41,13 +41,14 @@ void AddCostmapOptions(CLI::App& app, CostmapArgs* args);
 void ValidateCostmapArgs(const CostmapArgs& args);
 
 /// Replays the log into the costmap and writes `out_dir`/costmap/ (out_dir: the tool's temporary
-/// output directory, committed by the caller). `projection`: the camera points' height band, range
-/// limits and filters (the tool's own, so scans and costmap agree). Errors: InputError for invalid
-/// options or unreadable input (naming the option or file), UnsolvableError without poses (and
+/// output directory, committed by the caller). `robot`: the pipeline's options (the tool's own
+/// projection, so scans and costmap agree, and --resolution / --window in robot.costmap). Errors: InputError
+/// for invalid options or unreadable input (naming the option or file), UnsolvableError without poses (and
 /// without --stationary).
 /// With args.tracks, also writes OUT/tracks/ and OUT/tracks.png and adds the `tracks` sensor to
 /// *rig (the output's rig.yaml). Does nothing when neither --costmap nor --tracks was given.
-void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log, const project::ProjectionOptions& projection,
-                        const std::filesystem::path& out_dir, bool quiet, io::Rig* rig);
+void WriteCostmapOutput(const CostmapArgs& args, const io::LogDir& log,
+                        const pipeline::PipelineOptions& robot, const std::filesystem::path& out_dir,
+                        bool quiet, io::Rig* rig);
 
 }  // namespace fusion::apps

@@ -29,6 +29,7 @@
 #include "fusion/io/log_check.hpp"
 #include "fusion/io/pcd.hpp"
 #include "fusion/io/streams.hpp"
+#include "fusion/pipeline/options_yaml.hpp"
 #include "fusion/pipeline/scan_replay.hpp"
 #include "fusion/project/fusion.hpp"
 #include "fusion/project/prefetch.hpp"
@@ -60,6 +61,8 @@ struct Args {
   double edge_jump_ratio = 0.1;
   bool clouds = false, points = false, quiet = false, overwrite = false;
   double voxel_m = 0.0;
+  std::string config;           // --config: the robot's options YAML
+  std::set<std::string> given;  // the flags on the command line (they override --config's keys)
   apps::CostmapArgs costmap;  // costmap (issue 6): --costmap, --resolution, --window, --costmap-every, --map
 };
 
@@ -69,30 +72,49 @@ std::string Num(double v) {
   return s.str();
 }
 
-/// Checks the numeric options with the names the user typed.
-project::ProjectionOptions OptionsFromArgs(const Args& a) {
-  if (!std::isfinite(a.min_height_m) || !std::isfinite(a.max_height_m) || !(a.min_height_m < a.max_height_m))
-    throw InputError("--min-height (" + Num(a.min_height_m) + ") must be below --max-height (" + Num(a.max_height_m) + ")");
-  if (!(a.range_min_m >= 0.0) || !std::isfinite(a.range_max_m) || !(a.range_min_m < a.range_max_m))
-    throw InputError("--range-min (" + Num(a.range_min_m) + ") and --range-max (" + Num(a.range_max_m) +
+/// The robot's options: --config's file (pipeline::ReadRobotConfig) or the defaults, with the
+/// flags the user gave over its keys (without --config every flag, given or default). Checks the
+/// numbers with the names the user wrote: the flag, or FILE: section.key for a file's value.
+pipeline::PipelineOptions OptionsFromArgs(const Args& a) {
+  pipeline::RobotConfig c;
+  if (!a.config.empty()) c = pipeline::ReadRobotConfig(a.config);
+  const auto flag = [&](const char* f) { return a.config.empty() || a.given.count(f) > 0; };
+  const auto name = [&](const char* f, const char* key) {
+    return flag(f) ? std::string(f) : a.config + ": " + key;
+  };
+  project::ProjectionOptions& o = c.projection;
+  if (flag("--min-height")) o.min_height_m = a.min_height_m;
+  if (flag("--max-height")) o.max_height_m = a.max_height_m;
+  if (flag("--range-min")) o.range_min_m = a.range_min_m;
+  if (flag("--range-max")) o.range_max_m = a.range_max_m;
+  if (flag("--min-support")) o.min_support_px = a.min_support_px;
+  if (flag("--edge-jump")) o.edge_jump_ratio = a.edge_jump_ratio;
+  if (flag("--max-age")) c.max_age_s = a.max_age_s;
+  if (flag("--resolution")) c.costmap.resolution_m = a.costmap.resolution_m;
+  if (flag("--window")) c.costmap.window_m = a.costmap.window_m;
+  if (!std::isfinite(o.min_height_m) || !std::isfinite(o.max_height_m) || !(o.min_height_m < o.max_height_m))
+    throw InputError(name("--min-height", "projection.min_height_m") + " (" + Num(o.min_height_m) +
+                     ") must be below " + name("--max-height", "projection.max_height_m") + " (" +
+                     Num(o.max_height_m) + ")");
+  if (!(o.range_min_m >= 0.0) || !std::isfinite(o.range_max_m) || !(o.range_min_m < o.range_max_m))
+    throw InputError(name("--range-min", "projection.range_min_m") + " (" + Num(o.range_min_m) + ") and " +
+                     name("--range-max", "projection.range_max_m") + " (" + Num(o.range_max_m) +
                      ") must satisfy 0 <= range-min < range-max");
-  if (!(a.max_age_s >= 0.0) || !std::isfinite(a.max_age_s))
-    throw InputError("--max-age (" + Num(a.max_age_s) + ") must be >= 0 seconds");
+  if (!(c.max_age_s >= 0.0) || !std::isfinite(c.max_age_s))
+    throw InputError("--max-age (" + Num(c.max_age_s) + ") must be >= 0 seconds");
   if (!(a.voxel_m >= 0.0) || !std::isfinite(a.voxel_m))
     throw InputError("--voxel (" + Num(a.voxel_m) + ") must be > 0 metres (or 0: no downsampling)");
-  if (a.min_support_px < 1 || a.min_support_px > 64)
-    throw InputError("--min-support (" + Num(a.min_support_px) + ") must be in [1, 64]");
-  if (!(a.edge_jump_ratio >= 0.0) || !std::isfinite(a.edge_jump_ratio))
-    throw InputError("--edge-jump (" + Num(a.edge_jump_ratio) + ") must be >= 0");
-  project::ProjectionOptions o;
-  o.min_height_m = a.min_height_m;
-  o.max_height_m = a.max_height_m;
-  o.range_min_m = a.range_min_m;
-  o.range_max_m = a.range_max_m;
-  o.min_support_px = a.min_support_px;
-  o.edge_jump_ratio = a.edge_jump_ratio;
+  if (o.min_support_px < 1 || o.min_support_px > 64)
+    throw InputError("--min-support (" + Num(o.min_support_px) + ") must be in [1, 64]");
+  if (!(o.edge_jump_ratio >= 0.0) || !std::isfinite(o.edge_jump_ratio))
+    throw InputError("--edge-jump (" + Num(o.edge_jump_ratio) + ") must be >= 0");
+  if (!(c.costmap.window_m >= 2 * c.costmap.resolution_m))
+    throw InputError(name("--window", "costmap.window_m") + " (" + Num(c.costmap.window_m) +
+                     ") must be at least two cells of " + name("--resolution", "costmap.resolution_m") +
+                     " (" + Num(c.costmap.resolution_m) + ")");
   o.Validate();
-  return o;
+  c.Validate();
+  return c;
 }
 
 /// One depth camera of the log: its rays and its frames.
@@ -266,7 +288,7 @@ void WritePointsCsv(const fs::path& path, const std::vector<Vec2f>& points) {
 
 /// A log without depth streams: nothing to project; the costmap (static and LiDAR layers) and the
 /// tracks when asked for, else exit 3.
-int RunLidarOnly(const Args& args, const io::LogDir& log, const project::ProjectionOptions& options,
+int RunLidarOnly(const Args& args, const io::LogDir& log, const pipeline::PipelineOptions& robot_options,
                  const io::OutputOptions& out_options, const std::string& rig_origin) {
   if (!args.costmap.enabled && !args.costmap.tracks)
     throw UnsolvableError(
@@ -277,7 +299,7 @@ int RunLidarOnly(const Args& args, const io::LogDir& log, const project::Project
   io::Rig rig = log.rig;
   apps::CostmapArgs costmap_args = args.costmap;
   costmap_args.laser = args.scan;  // the control laser (the tracker's clock); "" = the rig's first
-  apps::WriteCostmapOutput(costmap_args, log, options, out.path(), args.quiet, &rig);
+  apps::WriteCostmapOutput(costmap_args, log, robot_options, out.path(), args.quiet, &rig);
   if (args.costmap.enabled) apps::WriteLayersFigure(out.path() / "costmap" / "final");
   io::WriteRig(out.path() / "rig.yaml", rig);
   out.Commit();
@@ -288,18 +310,21 @@ int RunLidarOnly(const Args& args, const io::LogDir& log, const project::Project
 }
 
 int Run(const Args& args) {
-  const project::ProjectionOptions options = OptionsFromArgs(args);
+  const pipeline::PipelineOptions robot_options = OptionsFromArgs(args);
+  const project::ProjectionOptions& options = robot_options.projection;
+  const double max_age_s = robot_options.max_age_s;
   apps::ValidateCostmapArgs(args.costmap);
   io::OutputOptions out_options;
   out_options.tool = "fusion-project";
-  out_options.inputs = {{"--log", args.log}, {"--rig", args.rig}, {"--map", args.costmap.map}};
+  out_options.inputs = {
+      {"--log", args.log}, {"--rig", args.rig}, {"--map", args.costmap.map}, {"--config", args.config}};
   out_options.overwrite = args.overwrite;
   io::CheckOutputPath(args.out, out_options);  // before the work: an input is never replaced
   const std::optional<fs::path> rig_override = args.rig.empty() ? std::nullopt : std::optional<fs::path>(args.rig);
   const io::LogDir log = io::LogDir::Open(args.log, rig_override);
   const std::string rig_origin = rig_override ? args.rig : (log.root / "rig.yaml").string();
   if (args.cameras.empty() && log.Streams(io::StreamType::kDepth).empty())
-    return RunLidarOnly(args, log, options, out_options, rig_origin);
+    return RunLidarOnly(args, log, robot_options, out_options, rig_origin);
 
   // ---- input: laser, cameras, frames ---------------------------------------------------------
   const LaserChoice laser = ChooseLaser(log, args, rig_origin);
@@ -325,7 +350,7 @@ int Run(const Args& args) {
   std::vector<io::StreamTimeSpan> spans;
   if (laser.stream) spans.push_back(io::SpanOf(*laser.stream, scans));
   for (const auto& s : streams) spans.push_back(io::SpanOf(s.cam.name, s.frames));
-  io::RequireOneClock(log, spans, SecondsToNs(args.max_age_s));
+  io::RequireOneClock(log, spans, SecondsToNs(max_age_s));
 
   std::vector<Instant> instants;
   if (laser.stream) {
@@ -444,9 +469,7 @@ int Run(const Args& args) {
     };
     in.threads = n_threads;
     in.window = kPrefetchFrames;
-    pipeline::PipelineOptions pipeline_options;
-    pipeline_options.projection = options;
-    pipeline_options.max_age_s = args.max_age_s;
+    pipeline::PipelineOptions pipeline_options = robot_options;
     pipeline_options.keep_band_points = args.clouds || args.points;
     std::vector<CameraUse> uses(streams.size());
     Points3f cloud;
@@ -471,7 +494,7 @@ int Run(const Args& args) {
     // its own (RobotPipeline has no scan-less clock): each camera's latest frame not newer than the
     // instant and not older than max-age, each projected once on all cores (PNG decoding
     // dominates), in the order the output first needs it.
-    const TimeNs max_age_ns = SecondsToNs(args.max_age_s);
+    const TimeNs max_age_ns = SecondsToNs(max_age_s);
     std::vector<FrameJob> jobs;
     std::vector<std::vector<std::optional<size_t>>> use(instants.size());  // job per camera
     std::vector<size_t> last_use;                                          // instant, per job
@@ -593,7 +616,7 @@ int Run(const Args& args) {
   }
 
   // --costmap / --tracks: the log replayed through the robot's pipeline.
-  apps::WriteCostmapOutput(costmap_args, log, options, out.path(), args.quiet, &rig);
+  apps::WriteCostmapOutput(costmap_args, log, robot_options, out.path(), args.quiet, &rig);
   if (args.costmap.enabled) apps::WriteLayersFigure(out.path() / "costmap" / "final");
   io::WriteRig(out.path() / "rig.yaml", rig);
   out.Commit();
@@ -639,6 +662,11 @@ int main(int argc, char** argv) {
   app.add_option("--log", args.log, "input log directory")->required();
   app.add_option("--out", args.out, "output log directory (written atomically; an existing one is replaced only when it is this tool's earlier output, see --overwrite)")->required();
   app.add_option("--rig", args.rig, "rig.yaml to use instead of LOG/rig.yaml");
+  app.add_option(
+      "--config", args.config,
+      "the robot's options YAML (fusion/pipeline/options_yaml.hpp: projection, pipeline.max_age_s, "
+      "costmap, tracking, ...; fusion-sim's planner.yaml is one): the projection, costmap and tracks "
+      "as that robot's; the flags given below override its keys");
   app.add_option("--min-height", args.min_height_m, "lowest obstacle point, z above the floor in base_link [m]")
       ->capture_default_str();
   app.add_option("--max-height", args.max_height_m, "highest obstacle point, z in base_link [m]")
@@ -692,5 +720,8 @@ int main(int argc, char** argv) {
       "The summary has a line per camera; a camera that contributes no point is warned about on stderr with "
       "the reason (e.g. depth_scale 1 for millimetre images).");
   if (const auto code = fusion::apps::ParseArgs(app, argc, argv, kTool)) return *code;
+  for (const char* f : {"--min-height", "--max-height", "--range-min", "--range-max", "--min-support",
+                        "--edge-jump", "--max-age", "--resolution", "--window"})
+    if (app.get_option(f)->count() > 0) args.given.insert(f);
   return io::RunTool(kTool, [&] { return Run(args); });
 }

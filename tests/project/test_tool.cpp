@@ -275,6 +275,43 @@ TEST_F(ToolTest, RowsAreTheRobotPipelinesOnScanRowsByteForByte) {
   }
 }
 
+// --config: the robot's options file (pipeline::ReadRobotConfig) sets the projection and the
+// frame age; a flag given overrides its key; a wrong key or a rule broken between file and flag
+// is exit 2 naming the file's key and the flag, nothing written.
+TEST_F(ToolTest, ConfigFileSetsTheProjectionAndTheFlagsGivenOverrideIt) {
+  const fs::path log = root_ / "log_small";
+  const fs::path config = root_ / "robot.yaml";
+  io::WriteTextFile(config, "projection:\n  min_height_m: 0.3\npipeline:\n  max_age_s: 0.02\n");
+  auto rows = [&](const std::string& name, const std::string& flags) {
+    const fs::path out = Fresh(name);
+    const RunResult r =
+        RunTool("--log " + log.string() + " --out " + out.string() + " --quiet " + flags, root_);
+    EXPECT_EQ(r.code, 0) << name << ": " << r.err;
+    return io::ReadTextFile(out / "camera_scan" / "data.csv");
+  };
+  const std::string by_flags = rows("cfg_flags", "--min-height 0.3 --max-age 0.02");
+  const std::string defaults = rows("cfg_defaults", "");
+  ASSERT_NE(by_flags, defaults);  // the low box (0 - 0.15 m) and the frames older than 20 ms are gone
+  EXPECT_EQ(rows("cfg_file", "--config " + config.string()), by_flags);
+  EXPECT_EQ(rows("cfg_file_flags", "--config " + config.string() + " --min-height 0.05 --max-age 0.1"),
+            defaults);
+
+  const fs::path out = Fresh("cfg_bad");
+  RunResult r = RunTool("--log " + log.string() + " --out " + out.string() + " --config " + config.string() +
+                            " --max-height 0.2",
+                        root_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find(config.string() + ": projection.min_height_m (0.3) must be below --max-height (0.2)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  io::WriteTextFile(config, "projection:\n  min_hieght_m: 0.3\n");
+  r = RunTool("--log " + log.string() + " --out " + out.string() + " --config " + config.string(), root_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find(config.string() + ": projection.min_hieght_m"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
 // A LiDAR-only log (issue 17 item 2) is valid input: nothing to project (exit 3 naming --costmap),
 // and with --costmap its costmap from the laser alone, without camera_scan / fused_scan.
 TEST_F(ToolTest, LogWithoutDepthIsExitThreeAndGetsItsCostmapWithCostmap) {
