@@ -2,8 +2,9 @@
 // What a robot needs around the DWA to reach a goal: a global path (re-planned when blocked or
 // at a fixed rate) whose look-ahead point is the DWA's heading target, slowing down so it can
 // stop at the goal, a goal tolerance in position and heading, stopping when nothing is admissible
-// followed by a bounded number of recoveries (rotate in place towards free space, then back off),
-// and a guard against oscillation.
+// followed by a bounded number of recoveries (rotate in place towards free space, then back off;
+// a robot that can do neither, e.g. a rectangle wedged between posts, backs out on the short arc
+// whose free stretch ends where it can turn: FindEscapeArc), and a guard against oscillation.
 //
 // Moving obstacles (PlannerInput::moving_obstacles, dwa.prediction): the DWA checks them (dwa.hpp),
 // the global path pays global.crossing_cost_weight through their predicted sweeps over
@@ -133,7 +134,7 @@ enum class NavState {
   kTracking,         ///< following the global path with the DWA
   kRotatingToGoal,   ///< in position, turning to the goal heading
   kRecoveryRotate,   ///< recovery: rotating in place towards free space
-  kRecoveryBackoff,  ///< recovery: backing off
+  kRecoveryBackoff,  ///< recovery: backing off (straight, or on an escape arc)
   kReached,          ///< goal reached (command zero)
   kFailed,  ///< the goal off the map, or recoveries exhausted (command: brake; retried when the situation
             ///< changes)
