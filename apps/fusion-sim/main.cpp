@@ -241,6 +241,7 @@ int Run(const Args& a) {
   io::WriteTextFile(out.path() / "planner_events.csv", observer.EventsCsv());
   sim::RunFigureOptions fo;
   fo.robot_radius_m = o.robot_radius_m;
+  fo.robot_polygon_m = o.robot_polygon_m;
   fo.robot_height_m = o.robot_height_m;
   std::ostringstream title;
   title.setf(std::ios::fixed);

@@ -4,12 +4,12 @@
 #include <yaml-cpp/yaml.h>
 
 #include <opencv2/imgcodecs.hpp>
-
 #include <set>
 
 #include "common/map_server_rule.hpp"
 #include "common/test_paths.hpp"
 #include "costmap/analytic.hpp"
+#include "fusion/core/error.hpp"
 #include "fusion/costmap/layered_costmap.hpp"
 #include "fusion/costmap/map_output.hpp"
 #include "fusion/io/map.hpp"
@@ -149,6 +149,39 @@ TEST(MapOutput, RenderShowsLayersInThePapersColours) {
   const cv::Vec3b front = pixel({0.81, 0.5});
   EXPECT_EQ(front[0], 0);
   EXPECT_TRUE(front[1] > 100 || front[2] > 100);
+}
+
+// A polygonal robot (the Jackal) is drawn as its polygon at the last pose, not as a disc.
+TEST(MapOutput, RenderDrawsAPolygonRobotAsItsPolygon) {
+  const LayeredCostmap map = MixedCostmap();
+  const std::vector<Pose2> path{{-0.5, -2.0, kPi / 2}, {-0.5, -1.0, kPi / 2}};  // from below, facing +y
+  RenderOptions o;
+  o.robot_radius_m = 0.5;
+  o.robot_polygon_m = {{0.5, 0.1}, {-0.5, 0.1}, {-0.5, -0.1}, {0.5, -0.1}};  // 1.0 x 0.2 m, long along x
+  const cv::Mat poly = RenderLayers(map, path, o);
+  o.robot_polygon_m.clear();
+  const cv::Mat disc = RenderLayers(map, path, o);
+  const GridGeometry& g = map.geometry();
+  const int scale = poly.cols / g.width;
+  const auto blue = [&](const cv::Mat& img, const Vec2& p) {
+    const Vec2 u = (p - g.origin_m) / g.resolution_m * scale;
+    const cv::Vec3b v = img.at<cv::Vec3b>(static_cast<int>(std::lround(g.height * scale - u.y())),
+                                          static_cast<int>(std::lround(u.x())));
+    return v[0] > 150 && v[1] < 140 && v[2] < 60;  // the path's blue (200, 90, 0)
+  };
+  // Facing +y, the polygon's long side runs from y = -1.5 to -0.5 at x = -0.6 and -0.4.
+  EXPECT_TRUE(blue(poly, {-0.6, -1.25}));
+  EXPECT_TRUE(blue(poly, {-0.4, -0.75}));
+  EXPECT_FALSE(blue(disc, {-0.6, -1.25}));  // inside the disc: nothing drawn there
+  EXPECT_TRUE(blue(disc, {-1.0, -1.0}));    // the disc's rim, 0.5 m to the side (off the path)
+  EXPECT_FALSE(blue(poly, {-1.0, -1.0}));   // ... where the polygon draws nothing
+  o.robot_polygon_m = {{0.5, 0.1}, {-0.5, 0.1}};
+  try {
+    RenderLayers(map, path, o);
+    ADD_FAILURE() << "a 2-vertex polygon was drawn";
+  } catch (const fusion::Error& e) {
+    EXPECT_EQ(e.code(), fusion::ExitCode::kInvalidInput);
+  }
 }
 
 TEST(MapOutput, RealMapsLoadAsStaticLayers) {

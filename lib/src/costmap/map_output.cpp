@@ -108,6 +108,9 @@ void WriteLayerMaps(const LayeredCostmap& costmap, const fs::path& dir) {
 void RenderOptions::Validate() const {
   if (max_side_px < 1) throw InputError("costmap: render max_side_px must be >= 1");
   if (!(robot_radius_m >= 0.0)) throw InputError("costmap: render robot_radius_m must be >= 0");
+  if (!robot_polygon_m.empty() && robot_polygon_m.size() < 3)
+    throw InputError("costmap: render robot_polygon_m needs >= 3 vertices, got " +
+                     std::to_string(robot_polygon_m.size()));
 }
 
 cv::Mat RenderLayers(const LayeredCostmap& costmap, const std::vector<Pose2>& path, const RenderOptions& options) {
@@ -146,8 +149,15 @@ cv::Mat RenderLayers(const LayeredCostmap& costmap, const std::vector<Pose2>& pa
     cv::line(img, to_px(path[k - 1].translation()), to_px(path[k].translation()), kPath, 1, cv::LINE_AA);
   if (!path.empty()) {
     const Pose2& p = path.back();
-    const int radius_px = std::max(2, static_cast<int>(std::lround(options.robot_radius_m / g.resolution_m * scale)));
-    cv::circle(img, to_px(p.translation()), radius_px, kPath, 1, cv::LINE_AA);
+    if (options.robot_polygon_m.empty()) {
+      const int radius_px =
+          std::max(2, static_cast<int>(std::lround(options.robot_radius_m / g.resolution_m * scale)));
+      cv::circle(img, to_px(p.translation()), radius_px, kPath, 1, cv::LINE_AA);
+    } else {
+      std::vector<cv::Point> outline;
+      for (const Vec2& v : options.robot_polygon_m) outline.push_back(to_px(p.transform(v)));
+      cv::polylines(img, outline, true, kPath, 1, cv::LINE_AA);
+    }
     const Vec2 nose = p.translation() + Vec2(std::cos(p.theta), std::sin(p.theta)) * std::max(options.robot_radius_m, g.resolution_m * 3);
     cv::line(img, to_px(p.translation()), to_px(nose), kPath, 1, cv::LINE_AA);
   }

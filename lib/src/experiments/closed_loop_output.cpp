@@ -198,6 +198,7 @@ cv::Mat RenderRunFigure(const World& world, const ClosedLoopResult& result, doub
   costmap::RenderOptions ro;
   ro.max_side_px = options.max_side_px;
   ro.robot_radius_m = options.robot_radius_m;
+  ro.robot_polygon_m = options.robot_polygon_m;
   cv::Mat img = costmap::RenderLayers(cm, path, ro);
 
   // The same cell-to-pixel mapping as RenderLayers (integer pixels per cell, north up).
@@ -299,7 +300,10 @@ cv::Mat RenderRunFigure(const World& world, const ClosedLoopResult& result, doub
       const int cy = y + 9, cx = x + 9;
       switch (entries[k].first) {
         case Mark::kRobot:
-          cv::circle(legend2, {cx, cy}, 8, cv::Scalar(200, 90, 0), 1, cv::LINE_AA);
+          if (options.robot_polygon_m.empty())
+            cv::circle(legend2, {cx, cy}, 8, cv::Scalar(200, 90, 0), 1, cv::LINE_AA);
+          else
+            cv::rectangle(legend2, cv::Rect(x + 1, y + 3, 17, 12), cv::Scalar(200, 90, 0), 1);
           break;
         case Mark::kObject:
           cv::rectangle(legend2, cv::Rect(x + 1, y + 2, 16, 14), cv::Scalar(110, 110, 110), 1);

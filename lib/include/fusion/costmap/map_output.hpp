@@ -62,6 +62,9 @@ void WriteLayerMaps(const LayeredCostmap& costmap, const std::filesystem::path& 
 struct RenderOptions {
   int max_side_px = 1000;  ///< pixels; cells are drawn as squares of an integer number of pixels, the image no larger than this (at least 1 pixel a cell)
   double robot_radius_m = 0.25;  ///< metres; radius of the robot's disc at the last pose
+  /// The robot's polygonal footprint in base_link (x forward, y left), metres: drawn at the last
+  /// pose instead of the disc (empty: the disc; else >= 3 vertices).
+  std::vector<Vec2> robot_polygon_m;
   void Validate() const;
 };
 

@@ -260,6 +260,9 @@ struct RunFigureOptions {
   bool draw_truth = true;       ///< outline the true footprints of touchable obstacles (grey)
   double robot_height_m = 1.0;  ///< which obstacles are touchable (z_min below this), metres
   double robot_radius_m = 0.25; ///< robot disc at the end pose, metres
+  /// The robot's polygon in base_link, metres (ClosedLoopOptions::robot_polygon_m): drawn at the
+  /// end pose instead of the disc when not empty.
+  std::vector<Vec2> robot_polygon_m;
 };
 
 /// The top-down figure of a run, as in the paper's figures: the robot's costmap at the end
