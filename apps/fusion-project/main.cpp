@@ -101,13 +101,16 @@ pipeline::PipelineOptions OptionsFromArgs(const Args& a) {
                      name("--range-max", "projection.range_max_m") + " (" + Num(o.range_max_m) +
                      ") must satisfy 0 <= range-min < range-max");
   if (!(c.max_age_s >= 0.0) || !std::isfinite(c.max_age_s))
-    throw InputError("--max-age (" + Num(c.max_age_s) + ") must be >= 0 seconds");
+    throw InputError(name("--max-age", "pipeline.max_age_s") + " (" + Num(c.max_age_s) +
+                     ") must be >= 0 seconds");
   if (!(a.voxel_m >= 0.0) || !std::isfinite(a.voxel_m))
     throw InputError("--voxel (" + Num(a.voxel_m) + ") must be > 0 metres (or 0: no downsampling)");
   if (o.min_support_px < 1 || o.min_support_px > 64)
-    throw InputError("--min-support (" + Num(o.min_support_px) + ") must be in [1, 64]");
+    throw InputError(name("--min-support", "projection.min_support_px") + " (" + Num(o.min_support_px) +
+                     ") must be in [1, 64]");
   if (!(o.edge_jump_ratio >= 0.0) || !std::isfinite(o.edge_jump_ratio))
-    throw InputError("--edge-jump (" + Num(o.edge_jump_ratio) + ") must be >= 0");
+    throw InputError(name("--edge-jump", "projection.edge_jump_ratio") + " (" + Num(o.edge_jump_ratio) +
+                     ") must be >= 0");
   if (!(c.costmap.window_m >= 2 * c.costmap.resolution_m))
     throw InputError(name("--window", "costmap.window_m") + " (" + Num(c.costmap.window_m) +
                      ") must be at least two cells of " + name("--resolution", "costmap.resolution_m") +

@@ -118,6 +118,9 @@ pipeline::PipelineOptions ClosedLoopOptions::RobotPipelineOptions(const World& w
   po.distance = distance;
   po.local_window_m = local_window_m;
   po.background_replan = false;  // deterministic: re-plans in the tick
+  // An instant's frames are committed together (see RunClosedLoop): their points gathered side by
+  // side (the layers are the same for any thread count).
+  if (render_depth_ahead) po.costmap.camera_threads = 2;
   po.navigator = RobotNavigator();
   po.track_people = predict_people;
   po.tracking = tracking;
@@ -267,10 +270,7 @@ ClosedLoopResult RunClosedLoop(const World& world_in, const ClosedLoopOptions& o
   std::mt19937_64 scan_rng = RngFor(options.seed, laser);
 
   // ---- The robot: its pipeline (fusion::pipeline, exactly what fusion_node runs) -------------
-  pipeline::PipelineOptions robot_options = options.RobotPipelineOptions(world);
-  // The cameras' points of an instant gathered side by side (the result is the same).
-  if (options.render_depth_ahead) robot_options.costmap.camera_threads = 2;
-  pipeline::RobotPipeline robot(robot_options);
+  pipeline::RobotPipeline robot(options.RobotPipelineOptions(world));
   if (options.static_map) robot.SetStaticMap(*options.static_map);
   robot.SetGoal(world.goal);
   const plan::NavigatorOptions& nav_options = robot.options().navigator;

@@ -585,7 +585,7 @@ DwaResult RunDwa(const DwaOptions& o, const FootprintModel& fp, const DwaInput& 
   Poses poses;
   const double horizon = std::max(o.Steps(), scene.pred_steps) * o.sim_step_s;  // of the time to collision
   // The static roll-outs of a circle: all at once, several side by side (the same results as
-  // EvaluateTrajectory one by one, bit for bit; internal/dwa_batch.hpp).
+  // EvaluateTrajectory one by one, bit for bit; plan/dwa_batch.hpp).
   const bool batched = !dynamic && fp.footprint().IsCircle() && internal::BatchedRollOutsAvailable();
   std::vector<TrajectoryEvaluation> batch;
   if (batched) {

@@ -480,15 +480,21 @@ bool Navigator::RotationIsFree(const PlannerInput& in, double to_theta) const {
   return true;
 }
 
-bool Navigator::BackoffIsFree(const PlannerInput& in) const {
+DwaOptions Navigator::BackingOptions(double length_m, double speed_mps, double step_s) const {
   DwaOptions o = options_.dwa;
-  // The bare footprint, as the rotation's check: a recovery is a slow, straight manoeuvre
-  // re-checked every tick (the DWA's contact margin covers its roll-outs' speed and the control
-  // period). With the margin, a rectangle wedged 0.1 m from two cylinders, inside it, could
-  // neither turn nor back off (BARN worlds 137, 246, 253 with the Jackal).
+  // The bare footprint, as the rotation's check: a recovery is a slow manoeuvre re-checked every
+  // tick (the DWA's contact margin covers its roll-outs' speed and the control period). With the
+  // margin, a rectangle wedged 0.1 m from two cylinders, inside it, could neither turn nor back
+  // off (BARN worlds 137, 246, 253 with the Jackal).
   o.contact_margin_m = 0.0;
-  o.horizon_s = options_.backoff_distance_m / options_.backoff_speed_mps;
-  o.sim_step_s = std::min(o.sim_step_s, o.horizon_s);
+  o.horizon_s = length_m / speed_mps;
+  o.sim_step_s = std::min(step_s, o.horizon_s);
+  return o;
+}
+
+bool Navigator::BackoffIsFree(const PlannerInput& in) const {
+  const DwaOptions o =
+      BackingOptions(options_.backoff_distance_m, options_.backoff_speed_mps, options_.dwa.sim_step_s);
   const TrajectoryEvaluation e =
       EvaluateTrajectory(in.grid, *footprint_, o, in.pose_map, {-options_.backoff_speed_mps, 0.0});
   if (e.collides()) return false;
@@ -500,11 +506,9 @@ bool Navigator::BackoffIsFree(const PlannerInput& in) const {
 
 double Navigator::FreeBackingLength(const PlannerInput& in, const Pose2& from, const Velocity& command,
                                     double length_m) const {
-  DwaOptions o = options_.dwa;
-  o.contact_margin_m = 0.0;  // the bare footprint, as BackoffIsFree
   const double speed = std::abs(command.v_mps);
-  o.horizon_s = length_m / speed;
-  o.sim_step_s = std::min(0.25 * in.grid.resolution_m / speed, o.horizon_s);  // a quarter cell per step
+  const DwaOptions o =
+      BackingOptions(length_m, speed, 0.25 * in.grid.resolution_m / speed);  // a quarter cell a step
   const TrajectoryEvaluation e = EvaluateTrajectory(in.grid, *footprint_, o, from, command);
   // The last pose before the first contact (a step short of it).
   const double free_m = e.collides() ? std::max(0.0, e.dis_m - speed * o.sim_step_s) : length_m;

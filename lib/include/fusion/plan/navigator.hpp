@@ -211,6 +211,9 @@ class Navigator {
   double FreeDirection(const PlannerInput& in, const Vec2& toward_map) const;
   bool RotationIsFree(const PlannerInput& in, double to_theta) const;
   bool BackoffIsFree(const PlannerInput& in) const;
+  /// The DWA's options for checking a backing manoeuvre of length_m at speed_mps, in steps of at
+  /// most step_s, with the bare footprint (no contact margin).
+  DwaOptions BackingOptions(double length_m, double speed_mps, double step_s) const;
   /// A robot that can neither turn towards free space nor back off straight (a rectangle wedged
   /// between obstacles): the backward arc (or shorter straight backing) whose free stretch, swept
   /// with the bare footprint, ends where turning towards recovery_theta_ is free, else where the
